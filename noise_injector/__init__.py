@@ -1,0 +1,1 @@
+"""Colored noise: streaming generators (core) and the node that injects them."""

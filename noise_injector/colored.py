@@ -1,0 +1,118 @@
+"""Seeded, streaming 1/f^alpha noise held for a sample time (pure, no rclpy).
+
+Every color is white Gaussian noise passed through Kasdin's fractional-difference
+filter (1 - z^-1)^(-alpha/2), truncated to ``length`` taps (N. J. Kasdin, Proc. IEEE
+83(5), 1995). Truncation sets a low-frequency corner near 1/(length * Ts), below which
+the spectrum flattens: that is what keeps brown noise (a random walk) stationary and
+bounded over a run. For alpha < 0 the filter is a short FIR anyway (purple is exactly a
+first difference).
+
+Level convention: the kernel is scaled to unit energy, so every color has unit variance;
+the caller multiplies by an RMS. Equal variance across colors is what makes "the same
+noise level, different color" a fair comparison. Band-limited white noise of Simulink
+power P (PSD height) held for Ts has variance P/Ts, so ``rms_from_power`` gives the RMS
+every color gets for a given P.
+
+The stream is warmed up with ``length`` white samples before its first output, so it
+is stationary from sample 0 and streaming one sample at a time equals ``take(n)``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+COLOR_EXPONENTS: dict[str, float] = {
+    "white": 0.0, "pink": 1.0, "brown": 2.0, "blue": -1.0, "purple": -2.0,
+}
+DEFAULT_CORNER_HZ = 0.02
+
+
+def rms_from_power(power: float, sample_time: float) -> float:
+    """RMS of band-limited white noise of power P (PSD height) held for sample_time s."""
+    return math.sqrt(power / sample_time)
+
+
+def kernel_length(alpha: float, sample_time: float, corner_hz: float) -> int:
+    """Taps needed for a low-frequency corner near corner_hz; 1 for white."""
+    if alpha == 0.0:
+        return 1
+    return max(2, math.ceil(1.0 / (corner_hz * sample_time)))
+
+
+def kasdin_kernel(alpha: float, length: int) -> np.ndarray:
+    """Impulse response of (1 - z^-1)^(-alpha/2), truncated to length taps, unit energy."""
+    h = np.empty(length)
+    h[0] = 1.0
+    for k in range(1, length):
+        h[k] = h[k - 1] * (k - 1 + alpha / 2) / k
+    return h / np.sqrt(np.sum(h * h))
+
+
+class ColoredNoise:
+    """One channel of unit-variance 1/f^alpha noise, one value per sample period."""
+
+    def __init__(self, alpha: float, length: int, rng: np.random.Generator) -> None:
+        self._taps = kasdin_kernel(alpha, length)[::-1].copy()  # oldest sample first
+        self._rng = rng
+        self._m = length
+        # Each white sample is stored twice so the latest `length` are always contiguous.
+        self._ring = np.empty(2 * length)
+        history = rng.standard_normal(length)
+        self._ring[:length] = history
+        self._ring[length:] = history
+        self._pos = 0
+
+    def next(self) -> float:
+        """Draw the next sample."""
+        w = self._rng.standard_normal()
+        self._ring[self._pos] = w
+        self._ring[self._pos + self._m] = w
+        self._pos = (self._pos + 1) % self._m
+        return float(np.dot(self._taps, self._ring[self._pos:self._pos + self._m]))
+
+    def take(self, n: int) -> np.ndarray:
+        """Draw the next n samples at once (same values as n calls of next())."""
+        window = self._ring[self._pos:self._pos + self._m]
+        white = np.concatenate([window, self._rng.standard_normal(n)])
+        out = np.lib.stride_tricks.sliding_window_view(white, self._m)[1:] @ self._taps
+        tail = white[-self._m:]
+        self._ring[:self._m] = tail
+        self._ring[self._m:] = tail
+        self._pos = 0
+        return out
+
+
+def channel_rng(seed: int, channel: int) -> np.random.Generator:
+    """Independent generator for one channel of one run, from a single run seed."""
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(channel,)))
+
+
+class HeldNoise:
+    """Multichannel colored noise on simulated time: each value is held for sample_time.
+
+    ``rms`` (one entry per channel, physical units) scales the unit-variance streams.
+    Times must not go backwards; the value at t belongs to sample floor(t / Ts).
+    """
+
+    def __init__(self, color: str, sample_time: float, rms: list[float], seed: int,
+                 corner_hz: float = DEFAULT_CORNER_HZ, first_channel: int = 0) -> None:
+        alpha = COLOR_EXPONENTS[color]
+        length = kernel_length(alpha, sample_time, corner_hz)
+        self._period_ns = round(sample_time * 1e9)
+        self._rms = np.asarray(rms, dtype=float)
+        self._streams = [ColoredNoise(alpha, length, channel_rng(seed, first_channel + i))
+                         for i in range(len(rms))]
+        self._index = -1
+        self._value = np.zeros(len(rms))
+
+    def at(self, t_ns: int) -> np.ndarray:
+        """Noise vector at simulated time t_ns (integer nanoseconds)."""
+        index = t_ns // self._period_ns
+        if index < self._index:
+            raise ValueError(f"noise asked for t={t_ns} ns, before the current sample")
+        while self._index < index:
+            self._value = np.array([s.next() for s in self._streams]) * self._rms
+            self._index += 1
+        return self._value.copy()

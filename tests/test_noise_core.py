@@ -1,0 +1,106 @@
+"""Spectral, level, streaming and seeding checks of the colored-noise core (no ROS)."""
+
+import numpy as np
+import pytest
+from scipy.signal import welch
+
+from noise_injector import colored
+from noise_injector.colored import COLOR_EXPONENTS, ColoredNoise, HeldNoise
+
+TS = 0.1
+FS = 1 / TS
+BAND = (0.1, 1.25)  # Hz: 5x above the 0.02 Hz corner, 4x below Nyquist (5 Hz)
+
+
+def _stream(color, seed=1, n=2**19):
+    alpha = COLOR_EXPONENTS[color]
+    length = colored.kernel_length(alpha, TS, colored.DEFAULT_CORNER_HZ)
+    return ColoredNoise(alpha, length, np.random.default_rng(seed)).take(n)
+
+
+def psd_slope(x, fs, band):
+    """Log-log slope of the Welch PSD of x over band (Hz)."""
+    f, pxx = welch(x, fs=fs, nperseg=2**12)
+    keep = (f >= band[0]) & (f <= band[1])
+    return np.polyfit(np.log10(f[keep]), np.log10(pxx[keep]), 1)[0]
+
+
+@pytest.mark.parametrize("color", sorted(COLOR_EXPONENTS))
+def test_psd_slope_is_minus_alpha(color):
+    slope = psd_slope(_stream(color), FS, BAND)
+    assert slope == pytest.approx(-COLOR_EXPONENTS[color], abs=0.2)
+
+
+@pytest.mark.parametrize("color", sorted(COLOR_EXPONENTS))
+def test_every_color_has_unit_variance(color):
+    # Brown's long memory makes its sample variance converge slowest: average over seeds.
+    var = np.mean([np.var(_stream(color, seed=s, n=2**16)) for s in range(8)])
+    assert var == pytest.approx(1.0, rel=0.1)
+
+
+def test_white_variance_is_power_over_sample_time():
+    power = 0.01
+    noise = HeldNoise("white", TS, [colored.rms_from_power(power, TS)], seed=3)
+    values = np.array([noise.at(k * 100_000_000)[0] for k in range(20000)])
+    assert np.var(values) == pytest.approx(power / TS, rel=0.05)
+
+
+def test_samples_are_held_for_exactly_the_sample_time():
+    noise = HeldNoise("pink", TS, [1.0], seed=0)
+    step_ns = 10_000_000  # 100 Hz control
+    values = [noise.at(k * step_ns)[0] for k in range(100)]
+    for k in range(100):
+        assert values[k] == values[(k // 10) * 10]
+    distinct = [values[k] for k in range(0, 100, 10)]
+    assert len(set(distinct)) == 10
+
+
+@pytest.mark.parametrize("color", sorted(COLOR_EXPONENTS))
+def test_streaming_equals_batch(color):
+    alpha = COLOR_EXPONENTS[color]
+    a = ColoredNoise(alpha, 64, np.random.default_rng(5))
+    b = ColoredNoise(alpha, 64, np.random.default_rng(5))
+    one_by_one = np.array([a.next() for _ in range(1000)])
+    batch = np.concatenate([b.take(400), b.take(600)])
+    assert one_by_one == pytest.approx(batch, rel=1e-12, abs=1e-12)
+    assert a.next() == pytest.approx(b.next(), rel=1e-12)
+
+
+@pytest.mark.parametrize("color", ["white", "brown", "purple"])
+def test_stream_does_not_repeat_over_a_million_samples(color):
+    x = _stream(color, n=10**6)
+    assert np.unique(x).size == x.size
+    # A repeating stream would show a periodic autocorrelation spike far from lag 0.
+    first = x[:256]
+    hits = np.flatnonzero(np.isclose(x[1:], first[0], rtol=0, atol=0))
+    assert all(not np.array_equal(x[h + 1:h + 257], first) for h in hits)
+
+
+def test_same_seed_same_noise_different_seed_different_noise():
+    times = [k * 100_000_000 for k in range(500)]
+
+    def run(seed):
+        noise = HeldNoise("brown", TS, [1.0, 1.0], seed=seed)
+        return np.array([noise.at(t) for t in times])
+
+    assert np.array_equal(run(7), run(7))
+    assert not np.allclose(run(7), run(8))
+
+
+def test_channels_and_seeds_are_uncorrelated():
+    n = 20000
+    noise = HeldNoise("white", TS, [1.0, 1.0, 1.0, 1.0], seed=11)
+    x = np.array([noise.at(k * 100_000_000) for k in range(n)])
+    corr = np.corrcoef(x.T)
+    off_diagonal = corr[~np.eye(4, dtype=bool)]
+    assert np.max(np.abs(off_diagonal)) < 4 / np.sqrt(n)
+    other = HeldNoise("white", TS, [1.0], seed=12)
+    y = np.array([other.at(k * 100_000_000)[0] for k in range(n)])
+    assert abs(np.corrcoef(x[:, 0], y)[0, 1]) < 4 / np.sqrt(n)
+
+
+def test_time_going_backwards_is_refused():
+    noise = HeldNoise("white", TS, [1.0], seed=0)
+    noise.at(500_000_000)
+    with pytest.raises(ValueError):
+        noise.at(0)
