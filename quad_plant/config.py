@@ -1,0 +1,61 @@
+"""Parameter specs of the vehicle and the plant node (pure, no rclpy)."""
+
+from __future__ import annotations
+
+from dataclasses import fields
+from typing import Any
+
+from quadsil.params import Param
+from quad_plant.model import QuadParams
+
+_D = QuadParams()
+
+# Shared by the plant and the model-based controllers (the '/**' section of a scenario);
+# a controller section may override them to study model mismatch.
+VEHICLE_PARAMS = [
+    Param("mass", _D.mass, "vehicle mass m", "kg", strictly_positive=True),
+    Param("gravity", _D.gravity, "gravitational acceleration g", "m/s^2", strictly_positive=True),
+    Param("arm_length", _D.arm_length, "arm length l", "m", strictly_positive=True),
+    Param("thrust_coeff", _D.thrust_coeff, "rotor thrust coefficient b (Table 1's 3.13 is 3.13e-5)",
+          "N s^2", strictly_positive=True),
+    Param("drag_coeff", _D.drag_coeff, "rotor drag coefficient d", "N m s^2", strictly_positive=True),
+    Param("inertia_x", _D.inertia_x, "moment of inertia Ix", "kg m^2", strictly_positive=True),
+    Param("inertia_y", _D.inertia_y, "moment of inertia Iy", "kg m^2", strictly_positive=True),
+    Param("inertia_z", _D.inertia_z, "moment of inertia Iz", "kg m^2", strictly_positive=True),
+    Param("rotor_inertia", _D.rotor_inertia, "rotor inertia J_R", "kg m^2", low=0.0),
+    Param("max_rotor_speed", _D.max_rotor_speed, "rotor speed limit w_max", "rad/s",
+          strictly_positive=True),
+    Param("max_torque", _D.max_torque, "limit on each body torque U2..U4 (Table 1's t_max)", "N m",
+          strictly_positive=True),
+]
+
+RUN_PARAMS = [
+    Param("duration", 20.0, "simulated length of the run", "s", strictly_positive=True),
+    Param("control_period", 0.01, "lockstep control period; a multiple of physics_step", "s",
+          strictly_positive=True),
+]
+
+PLANT_PARAMS = RUN_PARAMS + VEHICLE_PARAMS + [
+    Param("physics_step", 0.001, "fixed RK4 step", "s", strictly_positive=True),
+    Param("initial_position", [0.0, 0.0, 0.0], "x, y, z at t = 0 (world, z up)", "m", length=3),
+    Param("initial_velocity", [0.0, 0.0, 0.0], "world velocity at t = 0", "m/s", length=3),
+    Param("initial_euler", [0.0, 0.0, 0.0], "roll, pitch, yaw at t = 0", "rad", length=3,
+          low=-1.5, high=1.5),
+    Param("initial_euler_rates", [0.0, 0.0, 0.0], "Euler-angle rates at t = 0", "rad/s", length=3),
+    Param("reference_times", [0.0, 1.0], "times at which the step references change", "s"),
+    Param("reference_roll", [0.0, 0.1], "roll reference from each reference time", "rad",
+          low=-0.5, high=0.5),
+    Param("reference_pitch", [0.0, 0.1], "pitch reference from each reference time", "rad",
+          low=-0.5, high=0.5),
+    Param("reference_yaw", [0.0, 0.1], "yaw reference from each reference time", "rad",
+          low=-3.14159, high=3.14159),
+    Param("reference_altitude", [0.0, 1.0], "altitude reference from each reference time", "m",
+          low=-100.0, high=100.0),
+    Param("lockstep_timeout", 10.0, "wall-clock seconds to wait for a step's command",
+          "s", strictly_positive=True),
+]
+
+
+def quad_params(values: dict[str, Any]) -> QuadParams:
+    """QuadParams from resolved parameter values (extra keys ignored)."""
+    return QuadParams(**{f.name: float(values[f.name]) for f in fields(QuadParams)})

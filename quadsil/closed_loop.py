@@ -1,0 +1,49 @@
+"""The lockstep loop without ROS: plant core, a law and the step references (pure).
+
+Same sequence as the ROS graph (state at t_k, command stamped t_k, hold it for one
+control period), so a noise-free graph run reproduces it exactly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from quad_controllers.base import ControlLaw, measurement_from_state
+from quad_plant import model
+from quad_plant.model import QuadParams
+from quad_plant.references import Reference, StepSchedule
+
+
+@dataclass
+class Trajectory:
+    t: np.ndarray          # (K+1,) s
+    states: np.ndarray     # (K+1, 12), see quad_plant.model
+    commands: np.ndarray   # (K+1, 4) law output at each state
+    references: list[Reference]
+
+
+def simulate(law: ControlLaw, schedule: StepSchedule, vehicle: QuadParams, duration: float,
+             control_period: float = 0.01, physics_step: float = 0.001,
+             initial_state: np.ndarray | None = None,
+             disturbance: Callable[[int], np.ndarray] | None = None) -> Trajectory:
+    """Run the loop for duration s; disturbance(t_ns) is added to each command if given."""
+    period_ns = round(control_period * 1e9)
+    steps = round(duration / control_period)
+    substeps = round(control_period / physics_step)
+    s = np.zeros(model.STATE_SIZE) if initial_state is None else np.array(initial_state, float)
+    ts, states, commands, refs = [], [], [], []
+    for k in range(steps + 1):
+        t_ns = k * period_ns
+        ref = schedule.at(t_ns)
+        u = law.compute(measurement_from_state(t_ns * 1e-9, s), ref)
+        ts.append(t_ns * 1e-9)
+        states.append(s)
+        commands.append(u)
+        refs.append(ref)
+        if k < steps:
+            applied = u if disturbance is None else u + disturbance(t_ns)
+            s, _ = model.step(s, applied, vehicle, physics_step, substeps)
+    return Trajectory(np.array(ts), np.array(states), np.array(commands), refs)

@@ -1,0 +1,111 @@
+"""Declarative parameter specs (pure, no rclpy).
+
+Each node's settings are listed once, as ``Param`` entries next to the core that uses
+them. The node declares them as ROS parameters; the orchestrator checks scenario files
+against the same entries before any process starts, so a bad value is reported with
+its file, key and expected type or range instead of surfacing as a crash mid-run.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Iterable, Sequence
+
+Value = bool | int | float | str | list
+
+
+class ParamError(ValueError):
+    """A parameter value that does not fit its spec; the message is one line."""
+
+
+@dataclass(frozen=True)
+class Param:
+    """One ROS parameter: its default fixes its type (bool, int, float, str or list of float)."""
+
+    name: str
+    default: Value
+    description: str
+    unit: str = ""
+    low: float | None = None
+    high: float | None = None
+    strictly_positive: bool = False
+    choices: tuple[str, ...] | None = None
+    length: int | None = None
+
+    @property
+    def kind(self) -> str:
+        return type(self.default).__name__
+
+    def expected(self) -> str:
+        """Human-readable type and range, for error messages and docs."""
+        if self.choices:
+            return "one of " + ", ".join(self.choices)
+        if isinstance(self.default, list):
+            text = f"a list of {self.length} numbers" if self.length else "a list of numbers"
+        else:
+            text = {"bool": "true or false", "int": "an integer", "float": "a number",
+                    "str": "a string"}[self.kind]
+        bounds = []
+        if self.strictly_positive:
+            bounds.append("> 0")
+        if self.low is not None:
+            bounds.append(f">= {self.low:g}")
+        if self.high is not None:
+            bounds.append(f"<= {self.high:g}")
+        return text + (" " + " and ".join(bounds) if bounds else "")
+
+    def check(self, value: Any) -> Value:
+        """Return value in the spec's type (ints accepted for floats) or raise ParamError."""
+        if isinstance(self.default, list):
+            if not isinstance(value, list) or (self.length and len(value) != self.length):
+                raise ParamError(f"expected {self.expected()}, got {value!r}")
+            return [self._number(v) for v in value]
+        if isinstance(self.default, bool):
+            if not isinstance(value, bool):
+                raise ParamError(f"expected {self.expected()}, got {value!r}")
+            return value
+        if isinstance(self.default, str):
+            if not isinstance(value, str) or (self.choices and value not in self.choices):
+                raise ParamError(f"expected {self.expected()}, got {value!r}")
+            return value
+        if isinstance(self.default, int):
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ParamError(f"expected {self.expected()}, got {value!r}")
+            self._range(value)
+            return value
+        return self._number(value)
+
+    def _number(self, value: Any) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ParamError(f"expected {self.expected()}, got {value!r}")
+        value = float(value)
+        if not math.isfinite(value):
+            raise ParamError(f"expected {self.expected()}, got {value!r} (not finite)")
+        self._range(value)
+        return value
+
+    def _range(self, value: float) -> None:
+        if ((self.strictly_positive and value <= 0)
+                or (self.low is not None and value < self.low)
+                or (self.high is not None and value > self.high)):
+            raise ParamError(f"expected {self.expected()}, got {value!r}")
+
+
+def by_name(specs: Iterable[Param]) -> dict[str, Param]:
+    return {p.name: p for p in specs}
+
+
+def resolve(specs: Sequence[Param], given: dict[str, Any]) -> dict[str, Value]:
+    """Defaults overlaid with given values, each checked; unknown names are refused."""
+    table = by_name(specs)
+    unknown = sorted(set(given) - set(table))
+    if unknown:
+        raise ParamError(f"unknown parameter {unknown[0]!r}; known: {', '.join(sorted(table))}")
+    out: dict[str, Value] = {p.name: p.default for p in specs}
+    for name, value in given.items():
+        try:
+            out[name] = table[name].check(value)
+        except ParamError as err:
+            raise ParamError(f"{name}: {err}") from None
+    return out
