@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import fields
 from typing import Any
 
-from quadsil.params import Param
+from quadsil.params import Param, ParamError
 from quad_plant.model import QuadParams
 
 _D = QuadParams()
@@ -59,3 +59,18 @@ PLANT_PARAMS = RUN_PARAMS + VEHICLE_PARAMS + [
 def quad_params(values: dict[str, Any]) -> QuadParams:
     """QuadParams from resolved parameter values (extra keys ignored)."""
     return QuadParams(**{f.name: float(values[f.name]) for f in fields(QuadParams)})
+
+
+def lockstep_counts(duration: float, control_period: float, physics_step: float
+                    ) -> tuple[int, int, int]:
+    """(control period in ns, number of control steps, RK4 substeps per step)."""
+    period_ns = round(control_period * 1e9)
+    substeps = round(control_period / physics_step)
+    steps = round(duration / control_period)
+    if substeps < 1 or abs(substeps * physics_step - control_period) > 1e-9 * control_period:
+        raise ParamError(f"control_period {control_period} s is not a multiple of "
+                         f"physics_step {physics_step} s")
+    if abs(steps * control_period - duration) > 1e-9 * duration:
+        raise ParamError(f"duration {duration} s is not a multiple of "
+                         f"control_period {control_period} s")
+    return period_ns, steps, substeps

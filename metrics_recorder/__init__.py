@@ -1,0 +1,1 @@
+"""Recording runs into rosbag2 (MCAP) bags, and reading them back into metrics."""

@@ -1,0 +1,5 @@
+import sys
+
+from metrics_recorder.node import main
+
+sys.exit(main())

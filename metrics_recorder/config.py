@@ -1,0 +1,10 @@
+"""Parameter specs of the recorder node (pure, no rclpy)."""
+
+from quadsil.params import Param
+
+RECORDER_PARAMS = [
+    Param("run_dir", "", "run folder; the bag goes to RUN_DIR/bag, the manifest beside it"),
+    Param("run_info", "{}", "JSON object copied into the manifest (scenario, seed, versions)"),
+    Param("drain_timeout", 5.0, "wall-clock seconds to wait for in-flight messages after "
+          "the plant reports the end of the run", "s", strictly_positive=True),
+]

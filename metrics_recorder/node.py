@@ -1,0 +1,101 @@
+"""Recorder node: writes every contract topic into the run's bag, closes it on every path.
+
+Subscriptions are raw (serialized bytes), so nothing is deserialized on the way to
+disk. When the plant reports the end on /quad/run_status, the recorder waits until
+every lockstep topic holds all the steps (bounded by drain_timeout), closes the bag,
+writes manifest.json and exits. SIGINT/SIGTERM close the bag too.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.serialization import deserialize_message
+from rclpy.task import Future
+
+from metrics_recorder.bag import BAG_DIR, BagRecorder, cdr_stamp_ns, write_manifest
+from metrics_recorder.config import RECORDER_PARAMS
+from quadsil import topics
+from quadsil.params import ParamError
+from quadsil.ros import EXECUTOR_PARAM, LOCKSTEP_QOS, declare, run
+
+
+def message_class(msgtype: str):
+    package, _, name = msgtype.split("/")
+    return getattr(importlib.import_module(f"{package}.msg"), name)
+
+
+class RecorderNode(Node):
+    def __init__(self) -> None:
+        super().__init__(topics.RECORDER_NODE)
+        cfg = declare(self, RECORDER_PARAMS + [EXECUTOR_PARAM])
+        if not cfg["run_dir"]:
+            raise ParamError("metrics_recorder: run_dir: expected a folder path, got ''")
+        self.run_dir = Path(cfg["run_dir"])
+        self.run_info = json.loads(cfg["run_info"])
+        self.drain_timeout = cfg["drain_timeout"]
+        self.done = Future()
+        self.bag: BagRecorder | None = None
+        self.started_at = datetime.now(timezone.utc).isoformat()
+        self.bag = BagRecorder(self.run_dir / BAG_DIR, topics.TYPES)
+        self.end: dict | None = None
+        self.end_seen_at = 0.0
+        self.status = "interrupted"
+        for topic, msgtype in topics.TYPES.items():
+            callback = self.on_status if topic == topics.RUN_STATUS else self._writer_for(topic)
+            self.create_subscription(message_class(msgtype), topic, callback, LOCKSTEP_QOS,
+                                     raw=True)
+        self.create_timer(0.02, self.check_drained, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _writer_for(self, topic: str):
+        def write(data: bytes) -> None:
+            self.bag.write(topic, cdr_stamp_ns(data), data)
+        return write
+
+    def on_status(self, data: bytes) -> None:
+        msg = deserialize_message(data, DiagnosticStatus)
+        values = {kv.key: kv.value for kv in msg.values}
+        sim_time_ns = int(values.get("sim_time_ns", 0))
+        self.bag.write(topics.RUN_STATUS, sim_time_ns, data)
+        self.end = {"ok": msg.level == DiagnosticStatus.OK, "message": msg.message, "steps": int(values.get("steps", 0)),
+                    "sim_time_ns": sim_time_ns}
+        self.end_seen_at = time.monotonic()
+
+    def check_drained(self) -> None:
+        if self.end is None or self.done.done():
+            return
+        complete = all(self.bag.counts[t] >= self.end["steps"] for t in topics.LOCKSTEP_TOPICS)
+        timed_out = time.monotonic() - self.end_seen_at > self.drain_timeout
+        if not (complete or timed_out):
+            return
+        if not self.end["ok"]:
+            self.status = "failed"
+        else:
+            self.status = "finished" if complete else "incomplete"
+        self.close()
+        self.done.set_result(0 if self.status == "finished" else 1)
+
+    def close(self) -> None:
+        if self.bag is None or self.bag.closed:
+            return
+        self.bag.close()
+        write_manifest(self.run_dir, {
+            **self.run_info,
+            "status": self.status,
+            "plant_report": self.end,
+            "message_counts": self.bag.counts,
+            "bag": BAG_DIR,
+            "recorder_started_at": self.started_at,
+            "recorder_closed_at": datetime.now(timezone.utc).isoformat(),
+        })
+
+
+def main(args: list[str] | None = None) -> int:
+    return run(RecorderNode, args)

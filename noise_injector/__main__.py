@@ -1,0 +1,5 @@
+import sys
+
+from noise_injector.node import main
+
+sys.exit(main())

@@ -1,0 +1,20 @@
+"""Parameter specs of the noise injector (pure, no rclpy)."""
+
+from noise_injector.colored import COLOR_EXPONENTS, DEFAULT_CORNER_HZ
+from quadsil.params import Param
+
+NOISE_COLORS = ("none",) + tuple(COLOR_EXPONENTS)
+
+NOISE_PARAMS = [
+    Param("color", "none", "noise color added to the controller output",
+          choices=NOISE_COLORS),
+    Param("sample_time", 0.1, "noise sample time Ts; each value is held for Ts", "s",
+          strictly_positive=True),
+    Param("power", [0.01, 1e-6, 1e-6, 1e-6],
+          "Simulink-style noise power P per channel (thrust, roll, pitch, yaw torque); "
+          "every color gets RMS sqrt(P / Ts)", "N^2 s, (N m)^2 s", length=4, low=0.0),
+    Param("corner_frequency", DEFAULT_CORNER_HZ,
+          "low-frequency corner of the 1/f^alpha colors (kernel length 1/(f Ts))", "Hz",
+          strictly_positive=True),
+    Param("seed", 0, "run seed; each channel gets its own stream from it", low=0),
+]

@@ -1,0 +1,5 @@
+import sys
+
+from quad_controllers.node import main
+
+sys.exit(main())

@@ -1,0 +1,5 @@
+import sys
+
+from quad_plant.node import main
+
+sys.exit(main())

@@ -1,0 +1,149 @@
+"""Plant node: owns /clock and steps the OS4 model in lockstep with the command path.
+
+Lockstep rule: at step k the node publishes /clock, the reference and the state for
+t_k = k * control_period, then waits for /quad/wrench_applied stamped t_k, holds it for
+one control period (physics_step RK4 substeps) and moves to k + 1. After the state at
+t = duration has been answered it publishes "finished" on /quad/run_status.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+
+from quad_plant import model
+from quad_plant.config import PLANT_PARAMS, lockstep_counts, quad_params
+from quad_plant.references import StepSchedule
+from quadsil import frames, topics
+from quadsil.ros import EXECUTOR_PARAM, LOCKSTEP_QOS, declare, from_time, run, to_time
+
+SPECS = PLANT_PARAMS + [EXECUTOR_PARAM]
+
+
+class PlantNode(Node):
+    def __init__(self) -> None:
+        super().__init__(topics.PLANT_NODE)
+        cfg = declare(self, SPECS)
+        self.vehicle = quad_params(cfg)
+        self.period_ns, self.steps, self.substeps = lockstep_counts(
+            cfg["duration"], cfg["control_period"], cfg["physics_step"])
+        self.physics_step = cfg["physics_step"]
+        self.schedule = StepSchedule(cfg["reference_times"], cfg["reference_roll"],
+                                     cfg["reference_pitch"], cfg["reference_yaw"],
+                                     cfg["reference_altitude"])
+        self.state = np.array(cfg["initial_position"] + cfg["initial_velocity"]
+                              + cfg["initial_euler"] + cfg["initial_euler_rates"])
+        self.timeout = cfg["lockstep_timeout"]
+        self.k = 0
+        self.running = False
+        self.started = False
+        self._last_progress = time.monotonic()
+
+        self.clock_pub = self.create_publisher(ClockMsg, topics.CLOCK, LOCKSTEP_QOS)
+        self.reference_pub = self.create_publisher(PoseStamped, topics.REFERENCE, LOCKSTEP_QOS)
+        self.state_pub = self.create_publisher(Odometry, topics.STATE, LOCKSTEP_QOS)
+        self.rotor_pub = self.create_publisher(JointState, topics.ROTOR_SPEEDS, LOCKSTEP_QOS)
+        self.status_pub = self.create_publisher(DiagnosticStatus, topics.RUN_STATUS, LOCKSTEP_QOS)
+        self.create_subscription(WrenchStamped, topics.WRENCH_APPLIED, self.on_command,
+                                 LOCKSTEP_QOS)
+        self.create_service(Trigger, topics.PLANT_START_SERVICE, self.on_start)
+        self.create_timer(0.1, self.check_lockstep, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def on_start(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        response.success = not self.started
+        response.message = "started" if response.success else "already started"
+        if response.success:
+            self.started = self.running = True
+            self.publish_step()
+        return response
+
+    def on_command(self, msg: WrenchStamped) -> None:
+        if not self.running:
+            return
+        t_ns = self.k * self.period_ns
+        if from_time(msg.header.stamp) != t_ns:
+            self.get_logger().warn(f"ignoring a command stamped {from_time(msg.header.stamp)} ns "
+                                   f"while waiting for {t_ns} ns")
+            return
+        u = np.array([msg.wrench.force.z, msg.wrench.torque.x, msg.wrench.torque.y,
+                      msg.wrench.torque.z])
+        if self.k == self.steps:
+            self.publish_rotor_speeds(t_ns, model.rotor_speeds(u, self.vehicle))
+            self.finish(DiagnosticStatus.OK, topics.STATUS_FINISHED)
+            return
+        self.state, w = model.step(self.state, u, self.vehicle, self.physics_step, self.substeps)
+        self.publish_rotor_speeds(t_ns, w)
+        self.k += 1
+        self.publish_step()
+
+    def publish_step(self) -> None:
+        self._last_progress = time.monotonic()
+        stamp = to_time(self.k * self.period_ns)
+        self.clock_pub.publish(ClockMsg(clock=stamp))
+        self.reference_pub.publish(self.reference_msg(stamp))
+        self.state_pub.publish(self.state_msg(stamp))
+
+    def reference_msg(self, stamp) -> PoseStamped:
+        ref = self.schedule.at(from_time(stamp))
+        msg = PoseStamped()
+        msg.header.stamp = stamp
+        msg.header.frame_id = topics.WORLD_FRAME
+        msg.pose.position.z = ref.altitude
+        q = msg.pose.orientation
+        q.x, q.y, q.z, q.w = frames.euler_to_quaternion(ref.roll, ref.pitch, ref.yaw)
+        return msg
+
+    def state_msg(self, stamp) -> Odometry:
+        x, y, z, vx, vy, vz, roll, pitch, yaw, droll, dpitch, dyaw = (float(v) for v in self.state)
+        msg = Odometry()
+        msg.header.stamp = stamp
+        msg.header.frame_id = topics.WORLD_FRAME
+        msg.child_frame_id = topics.BODY_FRAME
+        p = msg.pose.pose.position
+        p.x, p.y, p.z = x, y, z
+        q = msg.pose.pose.orientation
+        q.x, q.y, q.z, q.w = frames.euler_to_quaternion(roll, pitch, yaw)
+        v = msg.twist.twist.linear
+        v.x, v.y, v.z = frames.world_to_body((vx, vy, vz), roll, pitch, yaw)
+        w = msg.twist.twist.angular
+        w.x, w.y, w.z = frames.euler_rates_to_body_rates(roll, pitch, droll, dpitch, dyaw)
+        return msg
+
+    def publish_rotor_speeds(self, t_ns: int, w: np.ndarray) -> None:
+        msg = JointState()
+        msg.header.stamp = to_time(t_ns)
+        msg.header.frame_id = topics.BODY_FRAME
+        msg.name = list(topics.ROTOR_NAMES)
+        msg.velocity = [float(v) for v in w]
+        self.rotor_pub.publish(msg)
+
+    def check_lockstep(self) -> None:
+        waited = time.monotonic() - self._last_progress
+        if self.running and waited > self.timeout:
+            t = self.k * self.period_ns * 1e-9
+            publishers = [f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in
+                          self.get_publishers_info_by_topic(topics.WRENCH_APPLIED)]
+            self.finish(DiagnosticStatus.ERROR,
+                        f"{topics.STATUS_FAILED}: no command for t = {t:.3f} s within "
+                        f"{self.timeout:g} s; {topics.WRENCH_APPLIED} publishers: "
+                        f"{', '.join(publishers) or 'none'}")
+
+    def finish(self, level: bytes, message: str) -> None:
+        msg = DiagnosticStatus(level=level, name=self.get_name(), message=message)
+        msg.values = [KeyValue(key="steps", value=str(self.k + 1)),
+                      KeyValue(key="sim_time_ns", value=str(self.k * self.period_ns))]
+        self.status_pub.publish(msg)
+        self.running = False
+
+
+def main(args: list[str] | None = None) -> int:
+    return run(PlantNode, args)

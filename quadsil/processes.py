@@ -1,0 +1,124 @@
+"""Child processes of a run: started in their own session, never outliving the run.
+
+Each node runs as ``python -m PACKAGE --ros-args --params-file params.yaml``. On Linux
+the kernel sends SIGTERM to a child if the orchestrator dies (PR_SET_PDEATHSIG), so no
+exit path of the orchestrator, even SIGKILL, leaves nodes behind; ``stop()`` ends the
+rest: SIGINT (nodes close cleanly), then SIGKILL after a grace period.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import fcntl
+import os
+import random
+import select
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+_PR_SET_PDEATHSIG = 1
+LOCK_DIR = Path(tempfile.gettempdir()) / "quadsil-domains"
+DOMAIN_RANGE = range(1, 101)  # 0 is everyone's default; Fast DDS ports stay below the ephemeral range
+
+
+def _die_with_parent() -> None:
+    libc = ctypes.CDLL(None, use_errno=True)
+    libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
+class DomainLease:
+    """An exclusive ROS_DOMAIN_ID for one run, held by a file lock (freed if we die)."""
+
+    def __init__(self) -> None:
+        self.domain_id: int | None = None
+        self._fd: int | None = None
+
+    def __enter__(self) -> int:
+        LOCK_DIR.mkdir(exist_ok=True)
+        ids = list(DOMAIN_RANGE)
+        start = random.randrange(len(ids))
+        for domain_id in ids[start:] + ids[:start]:
+            fd = os.open(LOCK_DIR / f"{domain_id}.lock", os.O_CREAT | os.O_RDWR, 0o666)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                os.close(fd)
+                continue
+            self.domain_id, self._fd = domain_id, fd
+            return domain_id
+        raise RuntimeError(f"no free ROS_DOMAIN_ID in {DOMAIN_RANGE.start}..{DOMAIN_RANGE.stop - 1}")
+
+    def __exit__(self, *exc) -> None:
+        if self._fd is not None:
+            os.close(self._fd)  # closing releases the lock
+            self._fd = None
+
+
+def ros_env(domain_id: int) -> dict[str, str]:
+    """Environment of every process of a run: its own domain, discovery on loopback only."""
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(domain_id)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env.pop("ROS_STATIC_PEERS", None)
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+class Child:
+    """One node process with its log file."""
+
+    def __init__(self, name: str, module: str, params_file: Path, log_dir: Path,
+                 env: dict[str, str]) -> None:
+        self.name = name
+        self.log_path = log_dir / f"{name}.log"
+        log = open(self.log_path, "wb")
+        try:
+            self.proc = subprocess.Popen(
+                [sys.executable, "-m", module, "--ros-args", "--params-file", str(params_file)],
+                stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT, env=env,
+                start_new_session=True, preexec_fn=_die_with_parent)
+        finally:
+            log.close()
+        self.pidfd = os.pidfd_open(self.proc.pid)
+
+    def exited(self) -> bool:
+        return self.proc.poll() is not None
+
+    def last_log_line(self) -> str:
+        lines = [line for line in self.log_path.read_text(errors="replace").splitlines()
+                 if line.strip()]
+        return lines[-1] if lines else ""
+
+
+def wait_any(children: list[Child], timeout: float) -> list[Child]:
+    """Block until a child exits or timeout s pass; return the children that have exited."""
+    live = [c for c in children if not c.exited()]
+    if live:
+        select.select([c.pidfd for c in live], [], [], max(timeout, 0.0))
+    return [c for c in children if c.exited()]
+
+
+def stop(children: list[Child], grace: float = 5.0) -> None:
+    """SIGINT every live child, SIGKILL what is left after grace s, reap all."""
+    for c in children:
+        if not c.exited():
+            _signal_group(c, signal.SIGINT)
+    deadline = time.monotonic() + grace
+    while any(not c.exited() for c in children) and time.monotonic() < deadline:
+        wait_any(children, deadline - time.monotonic())
+    for c in children:
+        if not c.exited():
+            _signal_group(c, signal.SIGKILL)
+        c.proc.wait()
+        os.close(c.pidfd)
+
+
+def _signal_group(child: Child, sig: int) -> None:
+    try:
+        os.killpg(child.proc.pid, sig)
+    except ProcessLookupError:
+        pass

@@ -1,0 +1,97 @@
+"""rclpy helpers shared by every node: QoS, parameters, stamps and the main loop."""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any, Callable, Sequence
+
+import rclpy
+from builtin_interfaces.msg import Time
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from quadsil.params import Param, ParamError
+
+# Reliable so no step is lost; transient-local so a reader that matches a moment late
+# still gets what was published before; the depth bounds what a writer keeps for it.
+LOCKSTEP_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1000,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+
+EXECUTOR_PARAM = Param("executor", "single", "rclpy executor spinning the node",
+                       choices=("single", "events"))
+
+
+def declare(node: Node, specs: Sequence[Param]) -> dict[str, Any]:
+    """Declare each spec as a ROS parameter and return the checked values."""
+    values = {}
+    for spec in specs:
+        descriptor = ParameterDescriptor(description=f"{spec.description} [{spec.unit}]"
+                                         if spec.unit else spec.description)
+        value = node.declare_parameter(spec.name, spec.default, descriptor).value
+        try:
+            values[spec.name] = spec.check(list(value) if isinstance(spec.default, list)
+                                           else value)
+        except ParamError as err:
+            raise ParamError(f"{node.get_name()}: {spec.name}: {err}") from None
+    return values
+
+
+def to_time(t_ns: int) -> Time:
+    return Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
+
+
+def from_time(stamp: Time) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def _executor(name: str):
+    if name == "events":
+        return importlib.import_module("rclpy.experimental").EventsExecutor()
+    return SingleThreadedExecutor()
+
+
+def run(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
+    """Create a node, spin it until it is done or SIGINT/SIGTERM, always clean up.
+
+    A node may expose ``done`` (an rclpy Future) to end the spin by itself and
+    ``close()`` to release what it holds (the recorder closes its bag there).
+    Returns the process exit code: 0, 2 for bad parameters, 1 for other failures.
+    """
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = make_node()
+        executor = _executor(node.get_parameter("executor").value)
+        executor.add_node(node)
+        done = getattr(node, "done", None)
+        if done is None:
+            executor.spin()
+        else:
+            executor.spin_until_future_complete(done)
+            code = int(done.result() or 0)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ParamError as err:
+        print(f"error: {err}", flush=True)
+        code = 2
+    except rclpy.exceptions.ROSInterruptException:
+        pass
+    except Exception as err:  # a signal can invalidate the context inside a wait
+        if rclpy.ok():
+            raise
+        del err
+    finally:
+        if node is not None:
+            close = getattr(node, "close", None)
+            if close is not None:
+                close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

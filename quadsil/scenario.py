@@ -1,0 +1,149 @@
+"""Scenario files: find, merge and check them before any process starts (pure, no rclpy).
+
+A scenario is ROS 2 parameter YAML, the format nodes load with --params-file:
+``scenarios/common.yaml`` (shared set-up), ``scenarios/noise/NOISE.yaml`` and
+``scenarios/controllers/CONTROLLER.yaml``, merged in that order. Sections are node
+names, plus ``/**`` for values every node may read. Every value is checked against the
+spec of the node that reads it, so a bad file fails with one line naming the file, the
+key and what was expected.
+"""
+
+from __future__ import annotations
+
+import difflib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from metrics_recorder.config import RECORDER_PARAMS
+from noise_injector.config import NOISE_PARAMS
+from quad_controllers.laws import CONTROLLER_PARAMS, all_law_params
+from quad_plant.config import PLANT_PARAMS, VEHICLE_PARAMS, lockstep_counts
+from quad_plant.references import StepSchedule
+from quadsil import topics
+from quadsil.params import Param, ParamError, by_name
+
+SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
+SHARED = "/**"
+_COMMON = [Param("use_sim_time", False, "follow /clock"),
+           Param("executor", "single", "rclpy executor", choices=("single", "events"))]
+
+NODE_SPECS: dict[str, dict[str, Param]] = {
+    topics.PLANT_NODE: by_name(PLANT_PARAMS + _COMMON),
+    topics.CONTROLLER_NODE: by_name(CONTROLLER_PARAMS + VEHICLE_PARAMS + all_law_params()
+                                    + _COMMON),
+    topics.NOISE_NODE: by_name(NOISE_PARAMS + _COMMON),
+    topics.RECORDER_NODE: by_name(RECORDER_PARAMS + _COMMON),
+}
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot run; the message is one line naming the culprit."""
+
+
+@dataclass
+class Scenario:
+    """Checked parameters per section (SHARED and node names), ready to write as YAML."""
+
+    noise: str
+    controller: str
+    files: list[Path]
+    sections: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+    def value(self, node: str, name: str) -> Any:
+        """What node will read for name: its own section, else SHARED, else the default."""
+        for section in (node, SHARED):
+            if name in self.sections.get(section, {}):
+                return self.sections[section][name]
+        return NODE_SPECS[node][name].default
+
+    def to_yaml(self) -> str:
+        return yaml.safe_dump({k: {"ros__parameters": v} for k, v in self.sections.items()},
+                              sort_keys=True, default_flow_style=None)
+
+
+def choices(kind: str) -> list[str]:
+    """Names of the scenario files of a kind ('noise' or 'controllers')."""
+    return sorted(p.stem for p in (SCENARIO_DIR / kind).glob("*.yaml"))
+
+
+def pick(kind: str, label: str, name: str) -> Path:
+    valid = choices(kind)
+    if name not in valid:
+        close = difflib.get_close_matches(name, valid, n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        raise ScenarioError(f"unknown {label} {name!r}{hint} (valid: {', '.join(valid)})")
+    return SCENARIO_DIR / kind / f"{name}.yaml"
+
+
+def read_sections(path: Path) -> dict[str, dict[str, Any]]:
+    """Sections of one parameter file: {section: {name: value}}."""
+    try:
+        data = yaml.safe_load(Path(path).read_text())
+    except FileNotFoundError:
+        raise ScenarioError(f"{path}: scenario file not found") from None
+    except yaml.YAMLError as err:
+        where = getattr(err, "problem_mark", None)
+        line = f" at line {where.line + 1}" if where else ""
+        raise ScenarioError(f"{path}: not valid YAML{line}") from None
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{path}: expected sections of node names, got {type(data).__name__}")
+    out = {}
+    for section, body in data.items():
+        if section != SHARED and section not in NODE_SPECS:
+            raise ScenarioError(f"{path}: unknown section {section!r} "
+                                f"(valid: {', '.join([SHARED, *NODE_SPECS])})")
+        if not isinstance(body, dict) or not isinstance(body.get("ros__parameters"), dict):
+            raise ScenarioError(f"{path}: section {section!r} needs a 'ros__parameters' mapping")
+        out[section] = body["ros__parameters"]
+    return out
+
+
+def _check(path: Path, section: str, name: str, value: Any) -> Any:
+    specs = ([NODE_SPECS[section]] if section != SHARED else list(NODE_SPECS.values()))
+    owners = [s[name] for s in specs if name in s]
+    if not owners:
+        known = sorted({n for s in specs for n in s})
+        close = difflib.get_close_matches(name, known, n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        raise ScenarioError(f"{path}: {section}: unknown key {name!r}{hint}")
+    try:
+        return owners[0].check(value)
+    except ParamError as err:
+        raise ScenarioError(f"{path}: {section}: {name}: {err}") from None
+
+
+def load(files: list[Path], overrides: dict[str, dict[str, Any]] | None = None,
+         noise: str = "", controller: str = "") -> Scenario:
+    """Merge parameter files (later wins) and overrides, check everything."""
+    scenario = Scenario(noise, controller, [Path(f) for f in files])
+    layers = [(Path(f), read_sections(Path(f))) for f in files]
+    layers.append((Path("command line"), overrides or {}))
+    for path, sections in layers:
+        for section, values in sections.items():
+            merged = scenario.sections.setdefault(section, {})
+            for name, value in values.items():
+                merged[name] = _check(path, section, name, value)
+    _check_consistency(scenario)
+    return scenario
+
+
+def _check_consistency(s: Scenario) -> None:
+    plant = topics.PLANT_NODE
+    try:
+        lockstep_counts(s.value(plant, "duration"), s.value(plant, "control_period"),
+                        s.value(plant, "physics_step"))
+        StepSchedule(*(s.value(plant, f"reference_{n}")
+                       for n in ("times", "roll", "pitch", "yaw", "altitude")))
+    except ValueError as err:
+        raise ScenarioError(f"scenario {' + '.join(str(f) for f in s.files)}: {err}") from None
+
+
+def build(noise: str, controller: str, overrides: dict[str, dict[str, Any]] | None = None
+          ) -> Scenario:
+    """The scenario `run_scenario.py NOISE CONTROLLER` runs."""
+    files = [SCENARIO_DIR / "common.yaml", pick("noise", "noise", noise),
+             pick("controllers", "controller", controller)]
+    return load(files, overrides, noise, controller)

@@ -1,0 +1,46 @@
+"""The topic contract: names, types and frames (pure; see docs/interfaces.md).
+
+This is the product's public API: a controller or a flight stack that honours these
+topics and the lockstep rule can replace the built-in controller node.
+"""
+
+from __future__ import annotations
+
+WORLD_FRAME = "world"      # REP 103, z up
+BODY_FRAME = "base_link"   # FLU
+
+CLOCK = "/clock"
+STATE = "/quad/state"
+REFERENCE = "/quad/reference"
+ROTOR_SPEEDS = "/quad/rotor_speeds"
+WRENCH_COMMAND = "/quad/wrench_command"
+WRENCH_NOISE = "/quad/wrench_noise"
+WRENCH_APPLIED = "/quad/wrench_applied"
+RUN_STATUS = "/quad/run_status"
+PLANT_START_SERVICE = "/quad_plant/start"
+
+TYPES = {
+    CLOCK: "rosgraph_msgs/msg/Clock",
+    STATE: "nav_msgs/msg/Odometry",
+    REFERENCE: "geometry_msgs/msg/PoseStamped",
+    ROTOR_SPEEDS: "sensor_msgs/msg/JointState",
+    WRENCH_COMMAND: "geometry_msgs/msg/WrenchStamped",
+    WRENCH_NOISE: "geometry_msgs/msg/WrenchStamped",
+    WRENCH_APPLIED: "geometry_msgs/msg/WrenchStamped",
+    RUN_STATUS: "diagnostic_msgs/msg/DiagnosticStatus",
+}
+
+# Topics that carry exactly one message per control step, stamped with that step's time.
+LOCKSTEP_TOPICS = (CLOCK, REFERENCE, STATE, WRENCH_COMMAND, WRENCH_NOISE, WRENCH_APPLIED,
+                   ROTOR_SPEEDS)
+
+ROTOR_NAMES = ("rotor_1", "rotor_2", "rotor_3", "rotor_4")
+
+# Node names the orchestrator starts (and scenario sections use).
+PLANT_NODE = "quad_plant"
+CONTROLLER_NODE = "controller"
+NOISE_NODE = "noise_injector"
+RECORDER_NODE = "metrics_recorder"
+
+STATUS_FINISHED = "finished"
+STATUS_FAILED = "failed"
