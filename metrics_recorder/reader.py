@@ -1,0 +1,106 @@
+"""Reading a run's bag back into arrays (pure, no rclpy; works on any later day).
+
+``load_run(run_dir)`` gives the recorded signals on the lockstep time base, in the
+paper's variables: Euler angles from the state quaternion, world velocity, the
+reference, the controller output, the noise and the applied wrench.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterator
+
+import numpy as np
+from rosbags.rosbag2 import Reader
+from rosbags.typesys import Stores, get_typestore
+
+from metrics_recorder.bag import BAG_DIR, read_manifest
+from quadsil import frames, topics
+
+_TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+
+
+def messages(bag_dir: Path, topic_names: list[str] | None = None
+             ) -> Iterator[tuple[str, int, Any]]:
+    """(topic, bag time ns, deserialized message) in bag order."""
+    with Reader(bag_dir) as reader:
+        conns = [c for c in reader.connections if topic_names is None or c.topic in topic_names]
+        for conn, t_ns, raw in reader.messages(connections=conns):
+            yield conn.topic, t_ns, _TYPESTORE.deserialize_cdr(raw, conn.msgtype)
+
+
+def raw_messages(bag_dir: Path) -> dict[str, list[tuple[int, bytes]]]:
+    """Per topic, the (time ns, serialized bytes) sequence: the bag's payload."""
+    out: dict[str, list[tuple[int, bytes]]] = {}
+    with Reader(bag_dir) as reader:
+        for conn, t_ns, raw in reader.messages():
+            out.setdefault(conn.topic, []).append((t_ns, bytes(raw)))
+    for seq in out.values():
+        seq.sort(key=lambda item: item[0])
+    return out
+
+
+def _stamp(msg) -> int:
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
+def _wrench(msg) -> list[float]:
+    w = msg.wrench
+    return [w.force.z, w.torque.x, w.torque.y, w.torque.z]
+
+
+@dataclass
+class RunData:
+    """Signals of one run; row k of every array is control step k (t[k] seconds)."""
+
+    t: np.ndarray            # (K,) s
+    position: np.ndarray     # (K, 3) m, world
+    velocity: np.ndarray     # (K, 3) m/s, world
+    euler: np.ndarray        # (K, 3) rad: roll, pitch, yaw
+    reference: np.ndarray    # (K, 4): roll, pitch, yaw (rad), altitude (m)
+    command: np.ndarray      # (K, 4): U1 (N), U2..U4 (N m), controller output
+    noise: np.ndarray        # (K, 4), added by the injector
+    applied: np.ndarray      # (K, 4), what the plant applied (before its limits)
+    rotor_speeds: np.ndarray  # (K, 4) rad/s
+    manifest: dict[str, Any]
+
+    def axis(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """(response, reference) of 'roll', 'pitch', 'yaw' or 'altitude'."""
+        if name == "altitude":
+            return self.position[:, 2], self.reference[:, 3]
+        i = ("roll", "pitch", "yaw").index(name)
+        return self.euler[:, i], self.reference[:, i]
+
+
+def load_run(run_dir: Path) -> RunData:
+    """Arrays of a run folder (RUN_DIR/bag and RUN_DIR/manifest.json)."""
+    run_dir = Path(run_dir)
+    rows: dict[str, dict[int, list[float]]] = {t: {} for t in topics.LOCKSTEP_TOPICS}
+    for topic, _, msg in messages(run_dir / BAG_DIR, list(topics.LOCKSTEP_TOPICS)):
+        if topic == topics.STATE:
+            p, q = msg.pose.pose.position, msg.pose.pose.orientation
+            euler = frames.quaternion_to_euler(q.x, q.y, q.z, q.w)
+            v = msg.twist.twist.linear
+            rows[topic][_stamp(msg)] = [p.x, p.y, p.z, *frames.body_to_world((v.x, v.y, v.z),
+                                                                             *euler), *euler]
+        elif topic == topics.REFERENCE:
+            q = msg.pose.orientation
+            rows[topic][_stamp(msg)] = [*frames.quaternion_to_euler(q.x, q.y, q.z, q.w),
+                                        msg.pose.position.z]
+        elif topic == topics.ROTOR_SPEEDS:
+            rows[topic][_stamp(msg)] = list(msg.velocity)
+        elif topic != topics.CLOCK:
+            rows[topic][_stamp(msg)] = _wrench(msg)
+    stamps = sorted(rows[topics.STATE])
+
+    def table(topic: str, width: int) -> np.ndarray:
+        return np.array([rows[topic].get(t, [np.nan] * width) for t in stamps]).reshape(-1, width)
+
+    state = table(topics.STATE, 9)
+    return RunData(
+        t=np.array(stamps) * 1e-9, position=state[:, 0:3], velocity=state[:, 3:6],
+        euler=state[:, 6:9], reference=table(topics.REFERENCE, 4),
+        command=table(topics.WRENCH_COMMAND, 4), noise=table(topics.WRENCH_NOISE, 4),
+        applied=table(topics.WRENCH_APPLIED, 4), rotor_speeds=table(topics.ROTOR_SPEEDS, 4),
+        manifest=read_manifest(run_dir))
