@@ -1,9 +1,10 @@
 #!/usr/bin/env python3
-"""Run one SIL scenario: python run_scenario.py NOISE CONTROLLER [options].
+"""Run SIL scenarios: python run_scenario.py NOISE CONTROLLER [options].
 
 Starts the plant, the controller, the noise injector and the recorder as separate ROS 2
 processes in lockstep on simulated time and writes RUN_DIR/bag (rosbag2, MCAP).
-Exit codes: 0 finished, 1 the run failed, 2 bad input, 130 interrupted.
+NOISE or CONTROLLER "all" runs a campaign (all all: the paper's 5 x 3) and writes a
+report. Exit codes: 0 finished, 1 a run failed, 2 bad input, 130 interrupted.
 """
 
 from __future__ import annotations
@@ -17,6 +18,9 @@ from pathlib import Path
 
 from quadsil import scenario as scenarios
 from quadsil import topics
+
+PAPER_NOISES = ("white", "pink", "brown", "blue", "purple")
+PAPER_CONTROLLERS = ("pid", "lyapunov", "backstepping")
 
 REPO = Path(__file__).resolve().parent
 
@@ -34,14 +38,25 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
         prog="run_scenario.py", description=__doc__.split("\n\n")[0],
         epilog=f"NOISE: {', '.join(noises)}.  CONTROLLER: {', '.join(controllers)}.")
-    parser.add_argument("noise", metavar="NOISE", help="noise scenario: " + ", ".join(noises))
+    parser.add_argument("noise", metavar="NOISE",
+                        help="noise scenario: " + ", ".join(noises) + ", or all")
     parser.add_argument("controller", metavar="CONTROLLER",
-                        help="control law: " + ", ".join(controllers))
+                        help="control law: " + ", ".join(controllers) + ", or all")
     parser.add_argument("--duration", type=float, help="simulated seconds (default: scenario's)")
     parser.add_argument("--seed", type=int, help="noise seed (default: scenario's)")
     parser.add_argument("--out", type=Path,
-                        help="run folder to create (default: runs/NOISE_CONTROLLER_seedN_TIME)")
+                        help="run (or campaign) folder to create "
+                             "(default: runs/NOISE_CONTROLLER_seedN_TIME)")
+    parser.add_argument("--band", type=float, default=2.0,
+                        help="settling band in percent of the step for metrics (default 2)")
     return parser.parse_args(argv)
+
+
+def expand(name: str, kind: str) -> list[str]:
+    """'all' to the paper's set, any other name to itself."""
+    if name != "all":
+        return [name]
+    return list(PAPER_NOISES) if kind == "noise" else list(PAPER_CONTROLLERS)
 
 
 def overrides(args: argparse.Namespace) -> dict:
@@ -53,12 +68,10 @@ def overrides(args: argparse.Namespace) -> dict:
     return out
 
 
-def run_dir_for(args: argparse.Namespace, scenario: scenarios.Scenario) -> Path:
-    if args.out is not None:
-        return args.out
-    seed = scenario.value(topics.NOISE_NODE, "seed")
+def default_out(args: argparse.Namespace, seed: int) -> Path:
     stamp = time.strftime("%Y%m%d-%H%M%S")
-    return REPO / "runs" / f"{args.noise}_{args.controller}_seed{seed}_{stamp}_{os.getpid()}"
+    kind = "campaign_" if "all" in (args.noise, args.controller) else ""
+    return REPO / "runs" / f"{kind}{args.noise}_{args.controller}_seed{seed}_{stamp}_{os.getpid()}"
 
 
 def check_out_dir(path: Path) -> None:
@@ -70,6 +83,13 @@ def check_out_dir(path: Path) -> None:
     if not os.access(parent, os.W_OK | os.X_OK):
         raise scenarios.ScenarioError(f"output folder {path} cannot be created: "
                                       f"{parent} is not writable")
+
+
+def print_metrics(run_dir: Path, band: float) -> None:
+    from metrics_recorder.metrics import metrics_table, run_metrics
+    from metrics_recorder.reader import load_run
+    print(f"metrics (settling band {band:g} %):")
+    print(metrics_table(run_metrics(load_run(run_dir), band=band / 100)))
 
 
 def print_summary(result) -> None:
@@ -87,25 +107,37 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, _on_sigterm)
     args = parse_args(sys.argv[1:] if argv is None else argv)
     try:
-        scenario = scenarios.build(args.noise, args.controller, overrides(args))
-        run_dir = run_dir_for(args, scenario)
-        check_out_dir(run_dir)
+        plan = [(n, c, scenarios.build(n, c, overrides(args)))
+                for n in expand(args.noise, "noise") for c in expand(args.controller, "controller")]
+        out = args.out or default_out(args, plan[0][2].value(topics.NOISE_NODE, "seed"))
+        check_out_dir(out)
     except scenarios.ScenarioError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     from quadsil.orchestrator import RunError, execute  # after validation: rclpy is slow to import
 
-    print(f"running {args.noise} / {args.controller} -> {run_dir}", flush=True)
-    try:
-        result = execute(scenario, run_dir)
-    except KeyboardInterrupt:
-        print(f"interrupted; partial run in {run_dir}", file=sys.stderr)
-        return 130
-    except RunError as err:
-        print(f"error: {err} (logs: {run_dir / 'logs'})", file=sys.stderr)
-        return 1
-    print_summary(result)
-    return 0
+    campaign = len(plan) > 1 or "all" in (args.noise, args.controller)
+    failed = 0
+    for i, (noise, controller, scenario) in enumerate(plan, 1):
+        run_dir = out / f"{noise}_{controller}" if campaign else out
+        label = f"[{i}/{len(plan)}] " if campaign else ""
+        print(f"{label}running {noise} / {controller} -> {run_dir}", flush=True)
+        try:
+            result = execute(scenario, run_dir)
+        except KeyboardInterrupt:
+            print(f"interrupted; partial run in {run_dir}", file=sys.stderr)
+            return 130
+        except RunError as err:
+            print(f"error: {err} (logs: {run_dir / 'logs'})", file=sys.stderr)
+            failed += 1
+            continue
+        print_summary(result)
+        if not campaign:
+            print_metrics(run_dir, args.band)
+    if campaign:
+        from metrics_recorder.report import build_report
+        print(f"report: {build_report(out, band=args.band / 100)}")
+    return 1 if failed else 0
 
 
 if __name__ == "__main__":

@@ -1,0 +1,69 @@
+"""python -m metrics_recorder {info,metrics,report} ...: inspect bags without the run."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from rosbags.rosbag2 import Reader
+
+from metrics_recorder.bag import BAG_DIR, MANIFEST
+
+COMMANDS = ("info", "metrics", "report")
+
+
+def _run_dir(path: Path) -> Path:
+    """Accept a run folder or its bag folder."""
+    path = Path(path)
+    return path.parent if (path / "metadata.yaml").exists() and path.name == BAG_DIR else path
+
+
+def info(run: Path) -> str:
+    run = _run_dir(run)
+    lines = []
+    with Reader(run / BAG_DIR) as reader:
+        lines.append(f"bag: {run / BAG_DIR}")
+        lines.append(f"duration: {reader.duration * 1e-9:.3f} s simulated, "
+                     f"{reader.message_count} messages")
+        for c in sorted(reader.connections, key=lambda c: c.topic):
+            lines.append(f"  {c.topic:24s} {c.msgtype:38s} {c.msgcount}")
+    manifest_path = run / MANIFEST
+    if manifest_path.exists():
+        lines.append("manifest:")
+        lines.append(json.dumps(json.loads(manifest_path.read_text()), indent=2))
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m metrics_recorder",
+                                     description="Inspect recorded runs.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("info", help="topics, types, counts, duration and manifest of a run")
+    p.add_argument("run", type=Path, help="run folder (or its bag folder)")
+    p = sub.add_parser("metrics", help="step metrics of a run")
+    p.add_argument("run", type=Path)
+    p.add_argument("--band", type=float, default=2.0, help="settling band, percent (default 2)")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p = sub.add_parser("report", help="campaign report from the runs below a folder")
+    p.add_argument("runs", type=Path)
+    p.add_argument("--out", type=Path, help="report folder (default RUNS/report)")
+    p.add_argument("--band", type=float, default=2.0, help="settling band, percent (default 2)")
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "info":
+            print(info(args.run))
+        elif args.command == "metrics":
+            from metrics_recorder.metrics import metrics_table, run_metrics
+            from metrics_recorder.reader import load_run
+            rows = run_metrics(load_run(_run_dir(args.run)), band=args.band / 100)
+            print(json.dumps([r.as_dict() for r in rows], indent=2) if args.json
+                  else metrics_table(rows))
+        else:
+            from metrics_recorder.report import build_report
+            print(build_report(args.runs, args.out, band=args.band / 100))
+    except FileNotFoundError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    return 0

@@ -1,0 +1,154 @@
+"""Step-response metrics of recorded runs (pure, no rclpy).
+
+``step_info`` follows MATLAB's stepinfo with yinit and yfinal given: yinit is the
+response when the step is commanded, yfinal the commanded reference (not the noisy
+last sample), S = yfinal - yinit.
+
+* rise time: from the first crossing of yinit + 0.1 S to the first crossing of
+  yinit + 0.9 S after it (limits configurable), linearly interpolated between samples;
+* overshoot: 100 * (peak beyond yfinal) / |S|, 0 if the response never crosses yfinal;
+* settling time: from the step to the moment after which |y - yfinal| <= band * |S|
+  until the end of the segment, interpolated at the band edge;
+* steady-state error: mean of yfinal - y over the last 10 % of the segment;
+* RMS tracking error: over the segment, against the reference;
+* control effort: RMS of the axis's command channel over the segment (U1 in N for
+  altitude, U2..U4 in N m for roll, pitch, yaw).
+
+A metric that does not exist (never reaches 90 %, never settles) is NaN, shown "–".
+A segment runs from a step to the next step of the same axis, or to the end.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+AXES = ("roll", "pitch", "yaw", "altitude")
+AXIS_CHANNEL = {"altitude": 0, "roll": 1, "pitch": 2, "yaw": 3}
+AXIS_UNITS = {"roll": "rad", "pitch": "rad", "yaw": "rad", "altitude": "m"}
+
+
+@dataclass(frozen=True)
+class StepMetrics:
+    axis: str
+    step_time: float          # s
+    initial: float            # yinit
+    final: float              # yfinal, the commanded reference
+    rise_time: float          # s
+    overshoot: float          # percent of |S|
+    settling_time: float      # s after the step
+    steady_state_error: float  # axis units
+    rms_error: float          # axis units
+    control_effort: float     # N or N m
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def _first_crossing(t: np.ndarray, r: np.ndarray, level: float) -> float:
+    """First time the normalised response r reaches level, interpolated; NaN if never."""
+    above = np.flatnonzero(r >= level)
+    if above.size == 0:
+        return float("nan")
+    i = int(above[0])
+    if i == 0:
+        return float(t[0])
+    return float(np.interp(level, [r[i - 1], r[i]], [t[i - 1], t[i]]))
+
+
+def rise_time(t: np.ndarray, r: np.ndarray, limits: tuple[float, float] = (0.1, 0.9)) -> float:
+    low = _first_crossing(t, r, limits[0])
+    if np.isnan(low):
+        return float("nan")
+    after = t >= low
+    high = _first_crossing(t[after], r[after], limits[1])
+    return high - low
+
+
+def overshoot(r: np.ndarray) -> float:
+    return float(max(0.0, np.max(r) - 1.0) * 100.0)
+
+
+def settling_time(t: np.ndarray, r: np.ndarray, band: float) -> float:
+    """Time from t[0] after which |r - 1| stays <= band; NaN if it is outside at the end."""
+    error = np.abs(r - 1.0)
+    outside = np.flatnonzero(error > band)
+    if outside.size == 0:
+        return 0.0
+    i = int(outside[-1])
+    if i == len(r) - 1:
+        return float("nan")
+    crossing = np.interp(band, [error[i + 1], error[i]], [t[i + 1], t[i]])
+    return float(crossing - t[0])
+
+
+def step_info(t: np.ndarray, y: np.ndarray, yinit: float, yfinal: float,
+              band: float = 0.02, rise_limits: tuple[float, float] = (0.1, 0.9)) -> dict:
+    """Rise time (s), overshoot (%) and settling time (s, from t[0]) of one step.
+
+    t starts at the step; band is a fraction of the step size (0.02 for 2 %).
+    """
+    size = yfinal - yinit
+    if size == 0 or not np.all(np.isfinite(y)):
+        return {"rise_time": float("nan"), "overshoot": float("nan"),
+                "settling_time": float("nan")}
+    r = (np.asarray(y) - yinit) / size
+    return {"rise_time": rise_time(t, r, rise_limits), "overshoot": overshoot(r),
+            "settling_time": settling_time(t, r, band)}
+
+
+def step_times(reference: np.ndarray) -> list[int]:
+    """Indices at which a piecewise-constant reference changes."""
+    return [int(i) + 1 for i in np.flatnonzero(np.diff(reference) != 0)]
+
+
+def axis_metrics(axis: str, t: np.ndarray, y: np.ndarray, reference: np.ndarray,
+                 command: np.ndarray, band: float = 0.02,
+                 rise_limits: tuple[float, float] = (0.1, 0.9)) -> list[StepMetrics]:
+    """Metrics of every step of one axis; command is that axis's channel."""
+    out = []
+    starts = step_times(reference)
+    for n, i in enumerate(starts):
+        end = starts[n + 1] if n + 1 < len(starts) else len(t)
+        seg = slice(i, end)
+        yinit, yfinal = float(y[i]), float(reference[i])
+        info = step_info(t[seg] - t[i], y[seg], yinit, yfinal, band, rise_limits)
+        tail = slice(end - max(1, (end - i) // 10), end)
+        out.append(StepMetrics(
+            axis=axis, step_time=float(t[i]), initial=yinit, final=yfinal, **info,
+            steady_state_error=float(np.mean(reference[tail] - y[tail])),
+            rms_error=float(np.sqrt(np.mean((y[seg] - reference[seg]) ** 2))),
+            control_effort=float(np.sqrt(np.mean(command[seg] ** 2)))))
+    return out
+
+
+def run_metrics(run, band: float = 0.02, rise_limits: tuple[float, float] = (0.1, 0.9)
+                ) -> list[StepMetrics]:
+    """Metrics of every step on every axis of a loaded run (metrics_recorder.reader)."""
+    out = []
+    for axis in AXES:
+        y, reference = run.axis(axis)
+        out += axis_metrics(axis, run.t, y, reference, run.command[:, AXIS_CHANNEL[axis]],
+                            band, rise_limits)
+    return out
+
+
+def fmt(value: float, digits: int = 2) -> str:
+    """A metric as the paper prints it: '–' when it does not exist."""
+    return "–" if value is None or not np.isfinite(value) else f"{value:.{digits}f}"
+
+
+def metrics_table(rows: list[StepMetrics]) -> str:
+    """Markdown table of a run's metrics."""
+    head = ("| axis | step at (s) | from → to | rise time (s) | overshoot (%) | settling time (s) "
+            "| steady-state error | RMS error | control effort |")
+    lines = [head, "|" + "---|" * 9]
+    for m in rows:
+        unit = AXIS_UNITS[m.axis]
+        lines.append(
+            f"| {m.axis} | {m.step_time:g} | {m.initial:.3g} → {m.final:.3g} {unit} "
+            f"| {fmt(m.rise_time)} | {fmt(m.overshoot)} | {fmt(m.settling_time)} "
+            f"| {m.steady_state_error:.2e} {unit} | {m.rms_error:.2e} {unit} "
+            f"| {m.control_effort:.3g} {'N' if m.axis == 'altitude' else 'N m'} |")
+    return "\n".join(lines)

@@ -1,0 +1,91 @@
+"""Step metrics on analytic responses with known answers."""
+
+import math
+
+import numpy as np
+import pytest
+
+from metrics_recorder import metrics
+
+T = np.arange(0.0, 20.0, 0.001)
+
+
+def test_first_order_rise_time_is_tau_ln9_and_no_overshoot():
+    tau = 0.7
+    y = 1.0 - np.exp(-T / tau)
+    info = metrics.step_info(T, y, 0.0, 1.0)
+    assert info["rise_time"] == pytest.approx(tau * math.log(9), rel=1e-4)
+    assert info["overshoot"] == 0.0
+    assert info["settling_time"] == pytest.approx(tau * math.log(50), rel=1e-4)
+
+
+def _second_order(zeta, wn, t):
+    wd = wn * math.sqrt(1 - zeta**2)
+    phi = math.acos(zeta)
+    return 1 - np.exp(-zeta * wn * t) * np.sin(wd * t + phi) / math.sqrt(1 - zeta**2)
+
+
+@pytest.mark.parametrize("zeta", [0.2, 0.5, 0.7])
+def test_underdamped_second_order_overshoot(zeta):
+    y = _second_order(zeta, 3.0, T)
+    info = metrics.step_info(T, y, 0.0, 1.0)
+    assert info["overshoot"] == pytest.approx(
+        100 * math.exp(-zeta * math.pi / math.sqrt(1 - zeta**2)), rel=1e-4)
+    ts = info["settling_time"]
+    after = T >= ts + 1e-3
+    assert np.all(np.abs(y[after] - 1.0) <= 0.02)
+    assert abs(y[np.searchsorted(T, ts) - 2] - 1.0) > 0.0199
+
+
+def test_five_percent_band_settles_earlier_than_two_percent():
+    y = _second_order(0.3, 2.0, T)
+    assert (metrics.step_info(T, y, 0.0, 1.0, band=0.05)["settling_time"]
+            < metrics.step_info(T, y, 0.0, 1.0, band=0.02)["settling_time"])
+
+
+def test_response_that_never_settles_or_rises_is_nan():
+    y = 1.0 + 0.1 * np.sin(5 * T)  # keeps oscillating beyond the band
+    assert math.isnan(metrics.step_info(T, y, 0.0, 1.0)["settling_time"])
+    slow = 0.5 * (1 - np.exp(-T))  # tops out at 50 %
+    info = metrics.step_info(T, slow, 0.0, 1.0)
+    assert math.isnan(info["rise_time"]) and math.isnan(info["settling_time"])
+    assert metrics.fmt(info["rise_time"]) == "–"
+
+
+def test_negative_step_is_measured_like_a_positive_one():
+    tau = 0.4
+    y = 2.0 - 3.0 * (1 - np.exp(-T / tau))  # 2 -> -1
+    info = metrics.step_info(T, y, 2.0, -1.0)
+    assert info["rise_time"] == pytest.approx(tau * math.log(9), rel=1e-4)
+    undershoot = 2.0 - 3.0 * _second_order(0.5, 3.0, T)
+    assert metrics.step_info(T, undershoot, 2.0, -1.0)["overshoot"] == pytest.approx(
+        100 * math.exp(-0.5 * math.pi / math.sqrt(0.75)), rel=1e-4)
+
+
+def test_noisy_signal_that_reenters_the_band_late_settles_late():
+    y = 1.0 - np.exp(-T / 0.2)
+    y[(T > 12.0) & (T < 12.5)] += 0.05  # a late excursion beyond 2 %
+    info = metrics.step_info(T, y, 0.0, 1.0)
+    assert info["settling_time"] == pytest.approx(12.5, abs=2e-3)
+
+
+def test_yfinal_is_the_reference_not_the_last_sample():
+    y = 1.0 - np.exp(-T / 0.5)
+    y[-1] = 1.5  # a noisy last sample must not move the target
+    info = metrics.step_info(T, y, 0.0, 1.0)
+    assert info["rise_time"] == pytest.approx(0.5 * math.log(9), rel=1e-4)
+
+
+def test_axis_metrics_finds_every_step_and_measures_from_it():
+    t = np.arange(0.0, 10.0, 0.01)
+    reference = np.where(t < 1.0, 0.0, np.where(t < 6.0, 1.0, 0.5))
+    tau = 0.3
+    y = np.zeros_like(t)
+    for i in range(1, len(t)):  # exact first-order discretisation
+        y[i] = reference[i - 1] + (y[i - 1] - reference[i - 1]) * math.exp(-0.01 / tau)
+    rows = metrics.axis_metrics("roll", t, y, reference, np.zeros_like(t))
+    assert [r.step_time for r in rows] == pytest.approx([1.0, 6.0])
+    assert rows[1].final == 0.5 and rows[1].initial == pytest.approx(1.0, abs=1e-6)
+    for r in rows:
+        assert r.rise_time == pytest.approx(tau * math.log(9), abs=0.011)
+        assert abs(r.steady_state_error) < 1e-3
