@@ -16,6 +16,8 @@ import sys
 import time
 from pathlib import Path
 
+import yaml
+
 from quadsil import scenario as scenarios
 from quadsil import topics
 
@@ -47,6 +49,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--out", type=Path,
                         help="run (or campaign) folder to create "
                              "(default: runs/NOISE_CONTROLLER_seedN_TIME)")
+    parser.add_argument("-p", "--param", action="append", default=[], metavar="NODE:NAME=VALUE",
+                        help="override one parameter, e.g. -p controller:pid.kp=[1,0.1,0.1,0.1] "
+                             "or -p /**:duration=5 (VALUE is YAML); repeatable")
     parser.add_argument("--band", type=float, default=2.0,
                         help="settling band in percent of the step for metrics (default 2)")
     return parser.parse_args(argv)
@@ -59,8 +64,25 @@ def expand(name: str, kind: str) -> list[str]:
     return list(PAPER_NOISES) if kind == "noise" else list(PAPER_CONTROLLERS)
 
 
+def parse_param(text: str) -> tuple[str, str, object]:
+    """'NODE:NAME=VALUE' to (node, name, YAML-parsed value)."""
+    section, sep, rest = text.partition(":")
+    name, eq, raw = rest.partition("=")
+    if not (sep and eq and section and name):
+        raise scenarios.ScenarioError(f"--param {text!r}: expected NODE:NAME=VALUE "
+                                      f"(NODE one of {', '.join([scenarios.SHARED, *scenarios.NODE_SPECS])})")
+    try:
+        value = yaml.safe_load(raw)
+    except yaml.YAMLError:
+        raise scenarios.ScenarioError(f"--param {text!r}: VALUE is not valid YAML") from None
+    return section, name, value
+
+
 def overrides(args: argparse.Namespace) -> dict:
     out: dict = {}
+    for text in args.param:
+        section, name, value = parse_param(text)
+        out.setdefault(section, {})[name] = value
     if args.duration is not None:
         out.setdefault(scenarios.SHARED, {})["duration"] = args.duration
     if args.seed is not None:

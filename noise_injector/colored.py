@@ -1,11 +1,13 @@
 """Seeded, streaming 1/f^alpha noise held for a sample time (pure, no rclpy).
 
-Every color is white Gaussian noise passed through Kasdin's fractional-difference
-filter (1 - z^-1)^(-alpha/2), truncated to ``length`` taps (N. J. Kasdin, Proc. IEEE
-83(5), 1995). Truncation sets a low-frequency corner near 1/(length * Ts), below which
-the spectrum flattens: that is what keeps brown noise (a random walk) stationary and
-bounded over a run. For alpha < 0 the filter is a short FIR anyway (purple is exactly a
-first difference).
+Every color is white Gaussian noise through a damped form of Kasdin's fractional
+difference filter, (1 - rho z^-1)^(-alpha/2) (N. J. Kasdin, Proc. IEEE 83(5), 1995):
+its impulse response is Kasdin's h_k times rho^k. The damping rho = exp(-2 pi f_c Ts)
+sets a low-frequency corner f_c: above it the PSD falls as 1/f^alpha, below it the PSD
+is flat. That is what keeps brown noise (alpha = 2, here exactly a leaky random walk)
+stationary and bounded over a run. The kernel is cut where rho^k < e^-20, so the cut
+leaves no ripple in the spectrum (a plainly truncated kernel would: a moving sum has
+nulls every 1/(length Ts)).
 
 Level convention: the kernel is scaled to unit energy, so every color has unit variance;
 the caller multiplies by an RMS. Equal variance across colors is what makes "the same
@@ -34,27 +36,33 @@ def rms_from_power(power: float, sample_time: float) -> float:
     return math.sqrt(power / sample_time)
 
 
+def damping(sample_time: float, corner_hz: float) -> float:
+    """rho = exp(-2 pi f_c Ts): the pole that puts the low-frequency corner at f_c (Hz)."""
+    return math.exp(-2 * math.pi * corner_hz * sample_time)
+
+
 def kernel_length(alpha: float, sample_time: float, corner_hz: float) -> int:
-    """Taps needed for a low-frequency corner near corner_hz; 1 for white."""
+    """Taps until rho^k < e^-20 (1 for white)."""
     if alpha == 0.0:
         return 1
-    return max(2, math.ceil(1.0 / (corner_hz * sample_time)))
+    return max(2, math.ceil(20.0 / -math.log(damping(sample_time, corner_hz))))
 
 
-def kasdin_kernel(alpha: float, length: int) -> np.ndarray:
-    """Impulse response of (1 - z^-1)^(-alpha/2), truncated to length taps, unit energy."""
+def kasdin_kernel(alpha: float, length: int, rho: float = 1.0) -> np.ndarray:
+    """Impulse response of (1 - rho z^-1)^(-alpha/2), length taps, scaled to unit energy."""
     h = np.empty(length)
     h[0] = 1.0
     for k in range(1, length):
-        h[k] = h[k - 1] * (k - 1 + alpha / 2) / k
+        h[k] = h[k - 1] * (k - 1 + alpha / 2) / k * rho
     return h / np.sqrt(np.sum(h * h))
 
 
 class ColoredNoise:
     """One channel of unit-variance 1/f^alpha noise, one value per sample period."""
 
-    def __init__(self, alpha: float, length: int, rng: np.random.Generator) -> None:
-        self._taps = kasdin_kernel(alpha, length)[::-1].copy()  # oldest sample first
+    def __init__(self, alpha: float, length: int, rng: np.random.Generator,
+                 rho: float = 1.0) -> None:
+        self._taps = kasdin_kernel(alpha, length, rho)[::-1].copy()  # oldest sample first
         self._rng = rng
         self._m = length
         # Each white sample is stored twice so the latest `length` are always contiguous.
@@ -102,7 +110,8 @@ class HeldNoise:
         length = kernel_length(alpha, sample_time, corner_hz)
         self._period_ns = round(sample_time * 1e9)
         self._rms = np.asarray(rms, dtype=float)
-        self._streams = [ColoredNoise(alpha, length, channel_rng(seed, first_channel + i))
+        rho = damping(sample_time, corner_hz)
+        self._streams = [ColoredNoise(alpha, length, channel_rng(seed, first_channel + i), rho)
                          for i in range(len(rms))]
         self._index = -1
         self._value = np.zeros(len(rms))

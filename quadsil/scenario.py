@@ -123,6 +123,9 @@ def load(files: list[Path], overrides: dict[str, dict[str, Any]] | None = None,
     layers.append((Path("command line"), overrides or {}))
     for path, sections in layers:
         for section, values in sections.items():
+            if section != SHARED and section not in NODE_SPECS:
+                raise ScenarioError(f"{path}: unknown node {section!r} "
+                                    f"(valid: {', '.join([SHARED, *NODE_SPECS])})")
             merged = scenario.sections.setdefault(section, {})
             for name, value in values.items():
                 merged[name] = _check(path, section, name, value)

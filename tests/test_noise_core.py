@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
-from scipy.signal import welch
 
 from noise_injector import colored
 from noise_injector.colored import COLOR_EXPONENTS, ColoredNoise, HeldNoise
+from noise_injector.spectrum import plot_psds, psd_slope
 
 TS = 0.1
 FS = 1 / TS
@@ -15,20 +15,24 @@ BAND = (0.1, 1.25)  # Hz: 5x above the 0.02 Hz corner, 4x below Nyquist (5 Hz)
 def _stream(color, seed=1, n=2**19):
     alpha = COLOR_EXPONENTS[color]
     length = colored.kernel_length(alpha, TS, colored.DEFAULT_CORNER_HZ)
-    return ColoredNoise(alpha, length, np.random.default_rng(seed)).take(n)
-
-
-def psd_slope(x, fs, band):
-    """Log-log slope of the Welch PSD of x over band (Hz)."""
-    f, pxx = welch(x, fs=fs, nperseg=2**12)
-    keep = (f >= band[0]) & (f <= band[1])
-    return np.polyfit(np.log10(f[keep]), np.log10(pxx[keep]), 1)[0]
+    rho = colored.damping(TS, colored.DEFAULT_CORNER_HZ)
+    return ColoredNoise(alpha, length, np.random.default_rng(seed), rho).take(n)
 
 
 @pytest.mark.parametrize("color", sorted(COLOR_EXPONENTS))
 def test_psd_slope_is_minus_alpha(color):
     slope = psd_slope(_stream(color), FS, BAND)
     assert slope == pytest.approx(-COLOR_EXPONENTS[color], abs=0.2)
+
+
+@pytest.mark.parametrize("color", sorted(COLOR_EXPONENTS))
+def test_spectrum_is_smooth_with_no_truncation_nulls(color):
+    """Neighbouring PSD bins never differ by orders of magnitude (a cut kernel's nulls)."""
+    from noise_injector.spectrum import psd
+    f, pxx = psd(_stream(color), FS, segment=2**14)
+    keep = (f > 0.01) & (f < 4.0)
+    jumps = np.abs(np.diff(np.log10(pxx[keep])))
+    assert np.percentile(jumps, 99) < 0.4
 
 
 @pytest.mark.parametrize("color", sorted(COLOR_EXPONENTS))
@@ -58,8 +62,8 @@ def test_samples_are_held_for_exactly_the_sample_time():
 @pytest.mark.parametrize("color", sorted(COLOR_EXPONENTS))
 def test_streaming_equals_batch(color):
     alpha = COLOR_EXPONENTS[color]
-    a = ColoredNoise(alpha, 64, np.random.default_rng(5))
-    b = ColoredNoise(alpha, 64, np.random.default_rng(5))
+    a = ColoredNoise(alpha, 64, np.random.default_rng(5), 0.95)
+    b = ColoredNoise(alpha, 64, np.random.default_rng(5), 0.95)
     one_by_one = np.array([a.next() for _ in range(1000)])
     batch = np.concatenate([b.take(400), b.take(600)])
     assert one_by_one == pytest.approx(batch, rel=1e-12, abs=1e-12)
@@ -104,3 +108,8 @@ def test_time_going_backwards_is_refused():
     noise.at(500_000_000)
     with pytest.raises(ValueError):
         noise.at(0)
+
+
+def test_psd_plot_command_writes_a_png(tmp_path):
+    path = plot_psds(tmp_path / "psd.png", samples=2**14)
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

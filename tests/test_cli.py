@@ -1,0 +1,95 @@
+"""The command line as a user meets it: bad input, inspection, campaigns and reports."""
+
+import csv
+import json
+import math
+
+import pytest
+
+from conftest import finished_run, processes_mentioning, run_cli
+from metrics_recorder.metrics import run_metrics
+from metrics_recorder.reader import load_run
+from metrics_recorder.report import first_steps
+from quadsil import topics
+
+
+@pytest.mark.parametrize("args, culprit, hint", [
+    (["bron", "backstepping"], "'bron'", "did you mean 'brown'?"),
+    (["brown", "backsteping"], "'backsteping'", "did you mean 'backstepping'?"),
+    (["brown", "pid", "-p", "quad_plant:physics_step=0.003"], "not a multiple", "physics_step"),
+    (["brown", "pid", "-p", "/**:duration=-1"], "duration", "> 0"),
+    (["brown", "pid", "-p", "noise_injector:power=[-1,0,0,0]"], "power", ">= 0"),
+    (["brown", "pid", "-p", "quad_plant:reference_roll=[0.0,2.0]"], "reference_roll", "<= 0.5"),
+    (["brown", "pid", "-p", "controller:pid.kq=[1,1,1,1]"], "'pid.kq'", "did you mean 'pid.kp'?"),
+    (["brown", "pid", "-p", "quad_plant:mass=.nan"], "mass", "not finite"),
+    (["brown", "pid", "-p", "quad_plant:mass=heavy"], "mass", "expected a number"),
+])
+def test_bad_input_is_one_line_exit_2_and_leaves_nothing(tmp_path, args, culprit, hint):
+    out = tmp_path / "run"
+    result = run_cli(*args, "--out", str(out), timeout=60)
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and culprit in lines[0] and hint in lines[0], result.stderr
+    assert not out.exists()
+    assert not processes_mentioning(str(out))
+
+
+def test_unknown_name_lists_the_valid_choices(tmp_path):
+    result = run_cli("green", "pid", "--out", str(tmp_path / "x"), timeout=60)
+    assert result.returncode == 2
+    assert "valid: blue, brown, none, pink, purple, white" in result.stderr
+
+
+def test_existing_output_folder_is_refused(tmp_path):
+    out = tmp_path / "taken"
+    out.mkdir()
+    result = run_cli("none", "pid", "--out", str(out), timeout=60)
+    assert result.returncode == 2 and "exists already" in result.stderr
+    assert list(out.iterdir()) == []
+
+
+def test_info_and_metrics_work_on_a_finished_run_without_its_processes(runs_dir):
+    run = finished_run(runs_dir, "clean", "none", "backstepping", "--duration", "6.0")
+    info = run_cli_module("info", str(run))
+    assert info.returncode == 0
+    for topic in topics.TYPES:
+        assert topic in info.stdout
+    assert '"status": "finished"' in info.stdout
+    metrics = run_cli_module("metrics", str(run), "--json")
+    rows = json.loads(metrics.stdout)
+    assert {r["axis"] for r in rows} == {"roll", "pitch", "yaw", "altitude"}
+    expected = [m.as_dict() for m in run_metrics(load_run(run))]
+    assert rows == expected
+
+
+def run_cli_module(*args):
+    import subprocess
+    import sys
+    return subprocess.run([sys.executable, "-m", "metrics_recorder", *args],
+                          capture_output=True, text=True, timeout=60)
+
+
+def test_small_campaign_report_equals_metrics_recomputed_from_the_bags(tmp_path):
+    out = tmp_path / "campaign"
+    result = run_cli("all", "backstepping", "--duration", "3", "--out", str(out),
+                     "-p", "quad_plant:reference_times=[0.0,0.5]", timeout=600)
+    assert result.returncode == 0, result.stderr
+    for noise in ("white", "pink", "brown", "blue", "purple"):
+        assert f"running {noise} / backstepping" in result.stdout
+        assert (out / "report" / f"{noise}.png").stat().st_size > 10_000
+        with open(out / "report" / f"{noise}.csv", newline="") as f:
+            rows = {r["axis"]: r for r in csv.DictReader(f)}
+        cells = first_steps(run_metrics(load_run(out / f"{noise}_backstepping")))
+        for axis, cell in cells.items():
+            for key, column in (("rise_time", "rise_time_s"), ("overshoot", "overshoot_pct"),
+                                ("settling_time", "settling_time_s")):
+                value = getattr(cell, key)
+                written = rows[axis][column]
+                if math.isnan(value):
+                    assert written == ""
+                else:
+                    assert float(written) == pytest.approx(value, rel=1e-5)
+            assert rows[axis]["paper_rise_time_s"] != ""
+    report = (out / "report" / "report.md").read_text()
+    assert "Side by side with the paper's Table 7" in report
+    assert not processes_mentioning(str(out))
