@@ -44,11 +44,14 @@ class RecorderNode(Node):
         self.done = Future()
         self.bag: BagRecorder | None = None
         self.started_at = datetime.now(timezone.utc).isoformat()
-        self.bag = BagRecorder(self.run_dir / BAG_DIR, topics.TYPES)
+        recorded = {t: topics.TYPES[t] for t in cfg["topics"]}
+        recorded[topics.RUN_STATUS] = topics.TYPES[topics.RUN_STATUS]
+        self.lockstep = [t for t in recorded if t != topics.RUN_STATUS]
+        self.bag = BagRecorder(self.run_dir / BAG_DIR, recorded)
         self.end: dict | None = None
         self.end_seen_at = 0.0
         self.status = "interrupted"
-        for topic, msgtype in topics.TYPES.items():
+        for topic, msgtype in recorded.items():
             callback = self.on_status if topic == topics.RUN_STATUS else self._writer_for(topic)
             self.create_subscription(message_class(msgtype), topic, callback, LOCKSTEP_QOS,
                                      raw=True)
@@ -71,7 +74,7 @@ class RecorderNode(Node):
     def check_drained(self) -> None:
         if self.end is None or self.done.done():
             return
-        complete = all(self.bag.counts[t] >= self.end["steps"] for t in topics.LOCKSTEP_TOPICS)
+        complete = all(self.bag.counts[t] >= self.end["steps"] for t in self.lockstep)
         timed_out = time.monotonic() - self.end_seen_at > self.drain_timeout
         if not (complete or timed_out):
             return

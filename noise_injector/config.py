@@ -13,8 +13,16 @@ NOISE_PARAMS = [
     Param("power", [0.01, 1e-6, 1e-6, 1e-6],
           "Simulink-style noise power P per channel (thrust, roll, pitch, yaw torque); "
           "every color gets RMS sqrt(P / Ts)", "N^2 s, (N m)^2 s", length=4, low=0.0),
+    Param("injection", "actuator", "where noise is added: the controller output (the "
+          "paper's set-up), the state fed back to the controller, or both",
+          choices=("actuator", "sensor", "both")),
+    Param("sensor_power", [1.0e-6, 1.0e-6, 1.0e-6, 1.0e-5],
+          "noise power P per measured channel (roll, pitch, yaw, z) with sensor injection; "
+          "RMS sqrt(P / Ts)", "rad^2 s, m^2 s", length=4, low=0.0),
     Param("corner_frequency", DEFAULT_CORNER_HZ,
           "low-frequency corner of the 1/f^alpha colors (kernel length 1/(f Ts))", "Hz",
           strictly_positive=True),
     Param("seed", 0, "run seed; each channel gets its own stream from it", low=0),
 ]
+
+SENSOR_CHANNEL_OFFSET = 4  # seed streams 0-3 are the actuator channels, 4-7 the sensor ones

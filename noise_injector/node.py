@@ -1,19 +1,27 @@
-"""Noise injector node: on the command path, controller -> injector -> plant.
+"""Noise injector node: on the command path, and on the state path if asked.
 
-Each /quad/wrench_command stamped t is answered with /quad/wrench_noise (the noise
-alone) and /quad/wrench_applied (command + noise), both stamped t. The noise value at t
-comes from the seeded generator and the stamp only, so runs are reproducible.
+Actuator noise (injection actuator or both): each /quad/wrench_command stamped t is
+answered with /quad/wrench_noise (the noise alone) and /quad/wrench_applied (command +
+noise), both stamped t. Sensor noise (sensor or both): each /quad/state stamped t is
+republished as /quad/state_measured with noise on roll, pitch, yaw and z, and the noise
+itself goes out on /quad/state_noise; the orchestrator points the controller at
+/quad/state_measured. Every noise value comes from the seeded generator and the stamp
+only, so runs are reproducible.
 """
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
 from rclpy.node import Node
+from sensor_msgs.msg import JointState
 
 from noise_injector.colored import HeldNoise, rms_from_power
-from noise_injector.config import NOISE_PARAMS
-from quadsil import topics
+from noise_injector.config import NOISE_PARAMS, SENSOR_CHANNEL_OFFSET
+from quadsil import frames, topics
 from quadsil.ros import EXECUTOR_PARAM, LOCKSTEP_QOS, declare, from_time, run
 
 
@@ -32,27 +40,61 @@ def wrench_msg(stamp, frame_id: str, u: np.ndarray) -> WrenchStamped:
     return msg
 
 
+def noisy_state(msg: Odometry, noise: np.ndarray) -> Odometry:
+    """The state with noise added to roll, pitch, yaw (rad) and z (m); rates untouched."""
+    out = copy.deepcopy(msg)
+    q = msg.pose.pose.orientation
+    roll, pitch, yaw = frames.quaternion_to_euler(q.x, q.y, q.z, q.w)
+    o = out.pose.pose.orientation
+    o.x, o.y, o.z, o.w = frames.euler_to_quaternion(roll + noise[0], pitch + noise[1],
+                                                    yaw + noise[2])
+    out.pose.pose.position.z = msg.pose.pose.position.z + float(noise[3])
+    return out
+
+
 class NoiseInjectorNode(Node):
     def __init__(self) -> None:
         super().__init__(topics.NOISE_NODE)
         cfg = declare(self, NOISE_PARAMS + [EXECUTOR_PARAM])
-        self.noise = None
-        if cfg["color"] != "none":
-            rms = [rms_from_power(p, cfg["sample_time"]) for p in cfg["power"]]
-            self.noise = HeldNoise(cfg["color"], cfg["sample_time"], rms, cfg["seed"],
-                                   cfg["corner_frequency"])
+        on = cfg["color"] != "none"
+        where = cfg["injection"]
+        self.actuator_noise = self.sensor_noise = None
+        if on and where in ("actuator", "both"):
+            self.actuator_noise = self._generator(cfg, cfg["power"], 0)
+        if on and where in ("sensor", "both"):
+            self.sensor_noise = self._generator(cfg, cfg["sensor_power"], SENSOR_CHANNEL_OFFSET)
         self.noise_pub = self.create_publisher(WrenchStamped, topics.WRENCH_NOISE, LOCKSTEP_QOS)
         self.applied_pub = self.create_publisher(WrenchStamped, topics.WRENCH_APPLIED,
                                                  LOCKSTEP_QOS)
         self.create_subscription(WrenchStamped, topics.WRENCH_COMMAND, self.on_command,
                                  LOCKSTEP_QOS)
+        if where in ("sensor", "both"):
+            self.state_noise_pub = self.create_publisher(JointState, topics.STATE_NOISE,
+                                                         LOCKSTEP_QOS)
+            self.measured_pub = self.create_publisher(Odometry, topics.STATE_MEASURED,
+                                                      LOCKSTEP_QOS)
+            self.create_subscription(Odometry, topics.STATE, self.on_state, LOCKSTEP_QOS)
+
+    @staticmethod
+    def _generator(cfg: dict, power: list[float], first_channel: int) -> HeldNoise:
+        rms = [rms_from_power(p, cfg["sample_time"]) for p in power]
+        return HeldNoise(cfg["color"], cfg["sample_time"], rms, cfg["seed"],
+                         cfg["corner_frequency"], first_channel)
 
     def on_command(self, msg: WrenchStamped) -> None:
         t_ns = from_time(msg.header.stamp)
-        noise = np.zeros(4) if self.noise is None else self.noise.at(t_ns)
+        noise = np.zeros(4) if self.actuator_noise is None else self.actuator_noise.at(t_ns)
         self.noise_pub.publish(wrench_msg(msg.header.stamp, msg.header.frame_id, noise))
         self.applied_pub.publish(
             wrench_msg(msg.header.stamp, msg.header.frame_id, wrench_vector(msg) + noise))
+
+    def on_state(self, msg: Odometry) -> None:
+        t_ns = from_time(msg.header.stamp)
+        noise = np.zeros(4) if self.sensor_noise is None else self.sensor_noise.at(t_ns)
+        self.state_noise_pub.publish(JointState(header=msg.header,
+                                                name=list(topics.SENSOR_NOISE_NAMES),
+                                                position=[float(v) for v in noise]))
+        self.measured_pub.publish(noisy_state(msg, noise))
 
 
 def main(args: list[str] | None = None) -> int:

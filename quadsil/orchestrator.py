@@ -29,13 +29,29 @@ NODE_MODULES = {
     topics.NOISE_NODE: "noise_injector",
 }
 
-# (topic, publishers, subscribers) the graph needs before the first step.
-GRAPH = [
-    (topics.STATE, 1, 2), (topics.REFERENCE, 1, 2), (topics.WRENCH_COMMAND, 1, 2),
-    (topics.WRENCH_APPLIED, 1, 2), (topics.WRENCH_NOISE, 1, 1), (topics.ROTOR_SPEEDS, 1, 1),
-    (topics.CLOCK, 1, 1), (topics.RUN_STATUS, 1, 1),
-]
 REPO = Path(__file__).resolve().parent.parent
+
+
+def sensor_noise_on(scenario: Scenario) -> bool:
+    return scenario.value(topics.NOISE_NODE, "injection") in ("sensor", "both")
+
+
+def graph(scenario: Scenario) -> list[tuple[str, int, int]]:
+    """(topic, publishers, subscribers) the run needs connected before its first step."""
+    edges = [(topics.REFERENCE, 1, 2), (topics.WRENCH_COMMAND, 1, 2),
+             (topics.WRENCH_APPLIED, 1, 2), (topics.WRENCH_NOISE, 1, 1),
+             (topics.ROTOR_SPEEDS, 1, 1), (topics.CLOCK, 1, 1), (topics.RUN_STATUS, 1, 1),
+             (topics.STATE, 1, 2)]
+    if sensor_noise_on(scenario):
+        edges += [(topics.STATE_MEASURED, 1, 2), (topics.STATE_NOISE, 1, 1)]
+    return edges
+
+
+def node_arguments(scenario: Scenario) -> dict[str, list[str]]:
+    """Extra ROS arguments per node: with sensor noise the controller reads the noisy state."""
+    if sensor_noise_on(scenario):
+        return {topics.CONTROLLER_NODE: ["-r", f"{topics.STATE}:={topics.STATE_MEASURED}"]}
+    return {}
 
 
 class RunError(RuntimeError):
@@ -91,16 +107,22 @@ def execute(scenario: Scenario, run_dir: Path, connect_timeout: float = 60.0) ->
     run_dir.mkdir(parents=True)
     (run_dir / "logs").mkdir()
     with processes.DomainLease() as domain_id:
+        recorded = list(topics.BASE_TOPICS)
+        if sensor_noise_on(scenario):
+            recorded += topics.SENSOR_TOPICS
         scenario.sections.setdefault(topics.RECORDER_NODE, {}).update(
-            run_dir=str(run_dir.resolve()), run_info=json.dumps(run_info(scenario, domain_id)))
+            run_dir=str(run_dir.resolve()), run_info=json.dumps(run_info(scenario, domain_id)),
+            topics=recorded)
         params = run_dir / "params.yaml"
         params.write_text(scenario.to_yaml())
         env = processes.ros_env(domain_id)
         children: list[processes.Child] = []
         try:
+            extra = node_arguments(scenario)
             for name, module in NODE_MODULES.items():
-                children.append(processes.Child(name, module, params, run_dir / "logs", env))
-            started = _connect_and_start(domain_id, children, connect_timeout)
+                children.append(processes.Child(name, module, params, run_dir / "logs", env,
+                                                extra.get(name, [])))
+            started = _connect_and_start(domain_id, children, graph(scenario), connect_timeout)
             _wait_for_recorder(children)
         except BaseException as err:
             processes.stop(children)
@@ -115,8 +137,9 @@ def execute(scenario: Scenario, run_dir: Path, connect_timeout: float = 60.0) ->
     return RunResult(run_dir, manifest, now - began, now - started)
 
 
-def _connect_and_start(domain_id: int, children: list[processes.Child], timeout: float) -> float:
-    """Wait for every endpoint of GRAPH, then call the plant's start service."""
+def _connect_and_start(domain_id: int, children: list[processes.Child],
+                       edges: list[tuple[str, int, int]], timeout: float) -> float:
+    """Wait for every endpoint in edges, then call the plant's start service."""
     import rclpy  # here, so that a bad scenario fails before rclpy's start-up cost
     from rclpy.signals import SignalHandlerOptions
     from std_srvs.srv import Trigger
@@ -128,11 +151,11 @@ def _connect_and_start(domain_id: int, children: list[processes.Child], timeout:
     try:
         deadline = time.monotonic() + timeout
         client = node.create_client(Trigger, topics.PLANT_START_SERVICE)
-        while not (_graph_ready(node) and client.service_is_ready()):
+        while _missing(node, edges) or not client.service_is_ready():
             _fail_if_exited(children)
             if time.monotonic() > deadline:
                 raise RunError(f"graph not connected after {timeout:g} s: "
-                               f"{_missing(node) or 'plant start service'} missing")
+                               f"{_missing(node, edges) or 'plant start service'} missing")
             processes.wait_any(children, 0.01)
         future = client.call_async(Trigger.Request())
         executor = rclpy.executors.SingleThreadedExecutor(context=context)
@@ -146,12 +169,9 @@ def _connect_and_start(domain_id: int, children: list[processes.Child], timeout:
         rclpy.try_shutdown(context=context)
 
 
-def _graph_ready(node) -> bool:
-    return not _missing(node)
-
-
-def _missing(node) -> str:
-    for topic, pubs, subs in GRAPH:
+def _missing(node, edges: list[tuple[str, int, int]]) -> str:
+    """The first endpoint not yet in the graph, or '' when all are."""
+    for topic, pubs, subs in edges:
         have_pubs, have_subs = node.count_publishers(topic), node.count_subscribers(topic)
         if have_pubs < pubs or have_subs < subs:
             return f"{topic} ({have_pubs}/{pubs} publishers, {have_subs}/{subs} subscribers)"
@@ -167,7 +187,7 @@ def _fail_if_exited(children: list[processes.Child]) -> None:
 
 
 def _wait_for_recorder(children: list[processes.Child]) -> None:
-    recorder = children[0]
+    [recorder] = [c for c in children if c.name == topics.RECORDER_NODE]
     while not recorder.exited():
         exited = processes.wait_any(children, 1.0)
         others = [c for c in exited if c is not recorder]

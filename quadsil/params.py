@@ -21,7 +21,8 @@ class ParamError(ValueError):
 
 @dataclass(frozen=True)
 class Param:
-    """One ROS parameter: its default fixes its type (bool, int, float, str or list of float)."""
+    """One ROS parameter: its default fixes its type (bool, int, float, str, list of float,
+    or list of str when choices are given)."""
 
     name: str
     default: Value
@@ -39,8 +40,10 @@ class Param:
 
     def expected(self) -> str:
         """Human-readable type and range, for error messages and docs."""
-        if self.choices:
+        if self.choices and not isinstance(self.default, list):
             return "one of " + ", ".join(self.choices)
+        if isinstance(self.default, list) and self.choices:
+            return "a list of " + ", ".join(self.choices)
         if isinstance(self.default, list):
             text = f"a list of {self.length} numbers" if self.length else "a list of numbers"
         else:
@@ -60,6 +63,10 @@ class Param:
         if isinstance(self.default, list):
             if not isinstance(value, list) or (self.length and len(value) != self.length):
                 raise ParamError(f"expected {self.expected()}, got {value!r}")
+            if self.choices:
+                if not all(isinstance(v, str) and v in self.choices for v in value):
+                    raise ParamError(f"expected {self.expected()}, got {value!r}")
+                return list(value)
             return [self._number(v) for v in value]
         if isinstance(self.default, bool):
             if not isinstance(value, bool):

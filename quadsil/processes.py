@@ -72,13 +72,14 @@ class Child:
     """One node process with its log file."""
 
     def __init__(self, name: str, module: str, params_file: Path, log_dir: Path,
-                 env: dict[str, str]) -> None:
+                 env: dict[str, str], ros_args: list[str] | None = None) -> None:
         self.name = name
         self.log_path = log_dir / f"{name}.log"
         log = open(self.log_path, "wb")
         try:
             self.proc = subprocess.Popen(
-                [sys.executable, "-m", module, "--ros-args", "--params-file", str(params_file)],
+                [sys.executable, "-m", module, "--ros-args", "--params-file", str(params_file),
+                 *(ros_args or [])],
                 stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT, env=env,
                 start_new_session=True, preexec_fn=_die_with_parent)
         finally:

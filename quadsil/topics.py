@@ -17,6 +17,8 @@ WRENCH_COMMAND = "/quad/wrench_command"
 WRENCH_NOISE = "/quad/wrench_noise"
 WRENCH_APPLIED = "/quad/wrench_applied"
 RUN_STATUS = "/quad/run_status"
+STATE_MEASURED = "/quad/state_measured"   # only with sensor-noise injection
+STATE_NOISE = "/quad/state_noise"         # only with sensor-noise injection
 PLANT_START_SERVICE = "/quad_plant/start"
 
 TYPES = {
@@ -28,11 +30,16 @@ TYPES = {
     WRENCH_NOISE: "geometry_msgs/msg/WrenchStamped",
     WRENCH_APPLIED: "geometry_msgs/msg/WrenchStamped",
     RUN_STATUS: "diagnostic_msgs/msg/DiagnosticStatus",
+    STATE_MEASURED: "nav_msgs/msg/Odometry",
+    STATE_NOISE: "sensor_msgs/msg/JointState",
 }
-
+SENSOR_TOPICS = (STATE_MEASURED, STATE_NOISE)
 # Topics that carry exactly one message per control step, stamped with that step's time.
 LOCKSTEP_TOPICS = (CLOCK, REFERENCE, STATE, WRENCH_COMMAND, WRENCH_NOISE, WRENCH_APPLIED,
                    ROTOR_SPEEDS)
+BASE_TOPICS = tuple(t for t in TYPES if t not in SENSOR_TOPICS)
+SENSOR_NOISE_NAMES = ("roll", "pitch", "yaw", "z")
+
 
 ROTOR_NAMES = ("rotor_1", "rotor_2", "rotor_3", "rotor_4")
 

@@ -4,7 +4,13 @@ import numpy as np
 import pytest
 
 from conftest import finished_run
-from metrics_recorder.reader import load_run
+from metrics_recorder.reader import load_run, messages
+from quad_controllers.backstepping import Backstepping
+from quad_controllers.base import measurement_from_odometry
+from quad_plant.model import QuadParams
+from quad_plant.references import Reference
+from quadsil import topics
+from quadsil.params import resolve
 from noise_injector.colored import HeldNoise, rms_from_power
 from noise_injector.spectrum import psd_slope
 
@@ -31,3 +37,32 @@ def test_pink_noise_read_back_from_the_bag_has_slope_minus_one(runs_dir):
         assert slope == pytest.approx(-1.0, abs=0.2), channel
     white_like = np.diff(run.noise[:, 0])  # differencing pink gives a rising spectrum
     assert psd_slope(white_like, rate, band=(1.0, rate / 8), segment=512) > 0.5
+
+
+def test_sensor_injection_feeds_the_controller_the_noisy_state(runs_dir):
+    run_dir = finished_run(runs_dir, "sensor", "white", "backstepping", "--duration", "2",
+                           "-p", "noise_injector:injection=both")
+    run = load_run(run_dir)
+    measured, noise = {}, {}
+    for topic, t_ns, msg in messages(run_dir / "bag", [topics.STATE_MEASURED,
+                                                       topics.STATE_NOISE]):
+        if topic == topics.STATE_NOISE:
+            noise[t_ns] = list(msg.position)
+        else:
+            p, q, v, w = (msg.pose.pose.position, msg.pose.pose.orientation,
+                          msg.twist.twist.linear, msg.twist.twist.angular)
+            measured[t_ns] = measurement_from_odometry(
+                t_ns * 1e-9, (p.x, p.y, p.z), (q.x, q.y, q.z, q.w), (v.x, v.y, v.z),
+                (w.x, w.y, w.z))
+    stamps = [round(t * 1e9) for t in run.t]
+    sensor = np.array([noise[t] for t in stamps])
+    assert np.any(sensor != 0.0) and np.any(run.noise != 0.0)
+    m_euler = np.array([measured[t].euler for t in stamps])
+    m_z = np.array([measured[t].position[2] for t in stamps])
+    assert m_euler == pytest.approx(run.euler + sensor[:, :3], abs=1e-9)
+    assert m_z == pytest.approx(run.position[:, 2] + sensor[:, 3], abs=1e-12)
+
+    law = Backstepping(resolve(Backstepping.PARAMS, {}), QuadParams())
+    replay = np.array([law.compute(measured[t], Reference(*ref))
+                       for t, ref in zip(stamps, run.reference)])
+    assert replay == pytest.approx(run.command, rel=1e-9, abs=1e-9)
