@@ -52,7 +52,7 @@ def test_info_and_metrics_work_on_a_finished_run_without_its_processes(runs_dir)
     run = finished_run(runs_dir, "clean", "none", "backstepping", "--duration", "6.0")
     info = run_cli_module("info", str(run))
     assert info.returncode == 0
-    for topic in topics.TYPES:
+    for topic in topics.BASE_TOPICS:
         assert topic in info.stdout
     assert '"status": "finished"' in info.stdout
     metrics = run_cli_module("metrics", str(run), "--json")
