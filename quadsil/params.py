@@ -116,3 +116,8 @@ def resolve(specs: Sequence[Param], given: dict[str, Any]) -> dict[str, Value]:
         except ParamError as err:
             raise ParamError(f"{name}: {err}") from None
     return out
+
+
+EXECUTOR_PARAM = Param("executor", "events", "rclpy executor spinning the node: events "
+                       "(rclpy.experimental.EventsExecutor) or single (SingleThreadedExecutor)",
+                       choices=("single", "events"))

@@ -12,7 +12,9 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from quadsil.params import Param, ParamError
+from quadsil.params import EXECUTOR_PARAM, Param, ParamError
+
+__all__ = ["EXECUTOR_PARAM", "LOCKSTEP_QOS", "declare", "from_time", "run", "to_time"]
 
 # Reliable so no step is lost; transient-local so a reader that matches a moment late
 # still gets what was published before; the depth bounds what a writer keeps for it.
@@ -23,8 +25,6 @@ LOCKSTEP_QOS = QoSProfile(
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 
-EXECUTOR_PARAM = Param("executor", "single", "rclpy executor spinning the node",
-                       choices=("single", "events"))
 
 
 def declare(node: Node, specs: Sequence[Param]) -> dict[str, Any]:
@@ -71,10 +71,11 @@ def run(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
         executor = _executor(node.get_parameter("executor").value)
         executor.add_node(node)
         done = getattr(node, "done", None)
-        if done is None:
-            executor.spin()
-        else:
-            executor.spin_until_future_complete(done)
+        # spin_once in a loop, not spin(): this EventsExecutor build never returns from
+        # spin() and ignores signals there, while spin_once works for both executors.
+        while rclpy.ok() and not (done is not None and done.done()):
+            executor.spin_once(timeout_sec=0.1)
+        if done is not None and done.done():
             code = int(done.result() or 0)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

@@ -23,12 +23,11 @@ from quad_controllers.laws import CONTROLLER_PARAMS, all_law_params
 from quad_plant.config import PLANT_PARAMS, VEHICLE_PARAMS, lockstep_counts
 from quad_plant.references import StepSchedule
 from quadsil import topics
-from quadsil.params import Param, ParamError, by_name
+from quadsil.params import EXECUTOR_PARAM, Param, ParamError, by_name
 
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
 SHARED = "/**"
-_COMMON = [Param("use_sim_time", False, "follow /clock"),
-           Param("executor", "single", "rclpy executor", choices=("single", "events"))]
+_COMMON = [Param("use_sim_time", False, "follow /clock"), EXECUTOR_PARAM]
 
 NODE_SPECS: dict[str, dict[str, Param]] = {
     topics.PLANT_NODE: by_name(PLANT_PARAMS + _COMMON),
