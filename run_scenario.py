@@ -145,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
         label = f"[{i}/{len(plan)}] " if campaign else ""
         print(f"{label}running {noise} / {controller} -> {run_dir}", flush=True)
         try:
-            result = execute(scenario, run_dir)
+            result = execute(scenario, run_dir, progress=lambda text: print(text, flush=True))
         except KeyboardInterrupt:
             print(f"interrupted; partial run in {run_dir}", file=sys.stderr)
             return 130

@@ -43,11 +43,13 @@ class BagRecorder:
                                                                 typestore=typestore)
                              for topic, msgtype in topic_types.items()}
         self.counts = {topic: 0 for topic in topic_types}
+        self.last_ns: dict[str, int] = {}
         self.closed = False
 
     def write(self, topic: str, t_ns: int, data: bytes | memoryview) -> None:
         self._writer.write(self._connections[topic], t_ns, data)
         self.counts[topic] += 1
+        self.last_ns[topic] = t_ns
 
     def close(self) -> None:
         """Finish the file; only a closed MCAP file is readable. Safe to call twice."""

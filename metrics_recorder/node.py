@@ -78,12 +78,24 @@ class RecorderNode(Node):
         timed_out = time.monotonic() - self.end_seen_at > self.drain_timeout
         if not (complete or timed_out):
             return
-        if not self.end["ok"]:
-            self.status = "failed"
+        message = self.end["message"]
+        if message.startswith(topics.STATUS_DIVERGED):
+            self.status = topics.STATUS_DIVERGED
+        elif not self.end["ok"]:
+            self.status = topics.STATUS_FAILED
         else:
-            self.status = "finished" if complete else "incomplete"
+            self.status = topics.STATUS_FINISHED if complete else "incomplete"
         self.close()
         self.done.set_result(0 if self.status == "finished" else 1)
+
+    def silent_node(self) -> str:
+        """Which node's step is missing: the first link of the chain behind the state."""
+        states = self.bag.counts.get(topics.STATE, 0)
+        for topic, node in topics.CHAIN:
+            if topic in self.bag.counts and self.bag.counts[topic] < states:
+                return (f"silent: {node} (no {topic} for the state at "
+                        f"t = {self.bag.last_ns[topics.STATE] * 1e-9:.3f} s)")
+        return ""
 
     def close(self) -> None:
         if self.bag is None or self.bag.closed:
@@ -94,6 +106,8 @@ class RecorderNode(Node):
             "status": self.status,
             "plant_report": self.end,
             "message_counts": self.bag.counts,
+            "silent": self.silent_node() if self.status != topics.STATUS_FINISHED else "",
+            "ended_at_s": self.end["sim_time_ns"] * 1e-9 if self.end else None,
             "bag": BAG_DIR,
             "recorder_started_at": self.started_at,
             "recorder_closed_at": datetime.now(timezone.utc).isoformat(),

@@ -51,6 +51,10 @@ PLANT_PARAMS = RUN_PARAMS + VEHICLE_PARAMS + [
           low=-3.14159, high=3.14159),
     Param("reference_altitude", [0.0, 1.0], "altitude reference from each reference time", "m",
           low=-100.0, high=100.0),
+    Param("divergence_tilt", 1.5708, "a |roll| or |pitch| beyond this ends the run as diverged",
+          "rad", strictly_positive=True),
+    Param("divergence_min_altitude", -50.0, "an altitude below this ends the run as diverged",
+          "m"),
     Param("lockstep_timeout", 10.0, "wall-clock seconds to wait for a step's command",
           "s", strictly_positive=True),
 ]

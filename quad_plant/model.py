@@ -146,3 +146,15 @@ def step(s: np.ndarray, u: np.ndarray, p: QuadParams, dt: float, substeps: int
 def hover_input(p: QuadParams) -> np.ndarray:
     """The input that holds a level vehicle in place: (m g, 0, 0, 0)."""
     return np.array([p.mass * p.gravity, 0.0, 0.0, 0.0])
+
+
+def divergence(s: np.ndarray, max_tilt: float, min_altitude: float) -> str:
+    """Why the state counts as diverged ('' if it does not): non-finite, tilt or altitude."""
+    if not np.all(np.isfinite(s)):
+        return "state is not finite"
+    for name, angle in (("roll", s[6]), ("pitch", s[7])):
+        if abs(angle) > max_tilt:
+            return f"|{name}| = {abs(angle):.3f} rad > {max_tilt:.4g} rad"
+    if s[2] < min_altitude:
+        return f"altitude {s[2]:.2f} m < {min_altitude:g} m"
+    return ""

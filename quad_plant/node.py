@@ -43,6 +43,8 @@ class PlantNode(Node):
         self.state = np.array(cfg["initial_position"] + cfg["initial_velocity"]
                               + cfg["initial_euler"] + cfg["initial_euler_rates"])
         self.timeout = cfg["lockstep_timeout"]
+        self.limits = (cfg["divergence_tilt"], cfg["divergence_min_altitude"])
+        self.diverged = ""
         self.k = 0
         self.running = False
         self.started = False
@@ -76,13 +78,19 @@ class PlantNode(Node):
             return
         u = np.array([msg.wrench.force.z, msg.wrench.torque.x, msg.wrench.torque.y,
                       msg.wrench.torque.z])
-        if self.k == self.steps:
+        if self.k == self.steps or self.diverged:
+            # The last state is answered like any other, so the bag ends deterministically.
             self.publish_rotor_speeds(t_ns, model.rotor_speeds(u, self.vehicle))
-            self.finish(DiagnosticStatus.OK, topics.STATUS_FINISHED)
+            if self.diverged:
+                self.finish(DiagnosticStatus.ERROR, f"{topics.STATUS_DIVERGED} at "
+                            f"t = {t_ns * 1e-9:.3f} s: {self.diverged}")
+            else:
+                self.finish(DiagnosticStatus.OK, topics.STATUS_FINISHED)
             return
         self.state, w = model.step(self.state, u, self.vehicle, self.physics_step, self.substeps)
         self.publish_rotor_speeds(t_ns, w)
         self.k += 1
+        self.diverged = model.divergence(self.state, *self.limits)
         self.publish_step()
 
     def publish_step(self) -> None:
@@ -130,12 +138,8 @@ class PlantNode(Node):
         waited = time.monotonic() - self._last_progress
         if self.running and waited > self.timeout:
             t = self.k * self.period_ns * 1e-9
-            publishers = [f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in
-                          self.get_publishers_info_by_topic(topics.WRENCH_APPLIED)]
-            self.finish(DiagnosticStatus.ERROR,
-                        f"{topics.STATUS_FAILED}: no command for t = {t:.3f} s within "
-                        f"{self.timeout:g} s; {topics.WRENCH_APPLIED} publishers: "
-                        f"{', '.join(publishers) or 'none'}")
+            self.finish(DiagnosticStatus.ERROR, f"{topics.STATUS_FAILED}: no command for "
+                        f"t = {t:.3f} s within {self.timeout:g} s")
 
     def finish(self, level: bytes, message: str) -> None:
         msg = DiagnosticStatus(level=level, name=self.get_name(), message=message)

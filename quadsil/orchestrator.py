@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from datetime import datetime, timezone
 from importlib import metadata
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 from metrics_recorder.bag import MANIFEST, read_manifest, write_manifest
 from quadsil import __version__, processes, topics
@@ -101,7 +101,8 @@ def run_info(scenario: Scenario, domain_id: int) -> dict[str, Any]:
     }
 
 
-def execute(scenario: Scenario, run_dir: Path, connect_timeout: float = 60.0) -> RunResult:
+def execute(scenario: Scenario, run_dir: Path, connect_timeout: float = 60.0,
+            progress: Callable[[str], None] | None = None) -> RunResult:
     """Run the scenario into run_dir (which must not exist yet)."""
     began = time.monotonic()
     run_dir.mkdir(parents=True)
@@ -122,8 +123,15 @@ def execute(scenario: Scenario, run_dir: Path, connect_timeout: float = 60.0) ->
             for name, module in NODE_MODULES.items():
                 children.append(processes.Child(name, module, params, run_dir / "logs", env,
                                                 extra.get(name, [])))
-            started = _connect_and_start(domain_id, children, graph(scenario), connect_timeout)
-            _wait_for_recorder(children)
+            with Monitor(domain_id, children) as monitor:
+                monitor.connect(graph(scenario), connect_timeout)
+                started = time.monotonic()
+                if progress:
+                    progress(f"stepping (ROS_DOMAIN_ID {domain_id})")
+                monitor.wait_for_end(stall_timeout=scenario.value(topics.PLANT_NODE,
+                                                                  "lockstep_timeout") + 5.0,
+                                     drain_timeout=scenario.value(topics.RECORDER_NODE,
+                                                                  "drain_timeout") + 10.0)
         except BaseException as err:
             processes.stop(children)
             _record_failure(run_dir, err)
@@ -131,42 +139,99 @@ def execute(scenario: Scenario, run_dir: Path, connect_timeout: float = 60.0) ->
         processes.stop(children)
     manifest = read_manifest(run_dir)
     if manifest["status"] != "finished":
-        raise RunError(f"run {manifest['status']}: "
-                       f"{(manifest.get('plant_report') or {}).get('message', 'see logs')}")
+        raise RunError(failure_text(manifest))
     now = time.monotonic()
     return RunResult(run_dir, manifest, now - began, now - started)
 
 
-def _connect_and_start(domain_id: int, children: list[processes.Child],
-                       edges: list[tuple[str, int, int]], timeout: float) -> float:
-    """Wait for every endpoint in edges, then call the plant's start service."""
-    import rclpy  # here, so that a bad scenario fails before rclpy's start-up cost
-    from rclpy.signals import SignalHandlerOptions
-    from std_srvs.srv import Trigger
+def failure_text(manifest: dict[str, Any]) -> str:
+    """One line: how the run ended and why, from its manifest."""
+    status = manifest["status"]
+    why = (manifest.get("plant_report") or {}).get("message") or manifest.get("failure") or ""
+    text = f"run {why}" if why.startswith(status) else f"run {status}: {why or 'see the logs'}"
+    return text + (f"; {manifest['silent']}" if manifest.get("silent") else "")
 
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=domain_id,
-               signal_handler_options=SignalHandlerOptions.NO)
-    node = rclpy.create_node("orchestrator", context=context)
-    try:
+
+class Monitor:
+    """The orchestrator's own node: graph checks, the start call, and run health.
+
+    It watches /clock to see the plant advance and /quad/run_status to see the end,
+    and the child processes to see one exit; it is the only thing that can notice a
+    plant that stopped (e.g. SIGSTOP) or a recorder that never finishes.
+    """
+
+    def __init__(self, domain_id: int, children: list[processes.Child]) -> None:
+        self.domain_id = domain_id
+        self.children = children
+        self.last_clock_ns = -1
+        self.last_progress = time.monotonic()
+        self.ended_at: float | None = None
+
+    def __enter__(self) -> "Monitor":
+        import rclpy  # here, so that a bad scenario fails before rclpy's start-up cost
+        from diagnostic_msgs.msg import DiagnosticStatus
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from rclpy.signals import SignalHandlerOptions
+        from rosgraph_msgs.msg import Clock
+
+        self._rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=self.domain_id,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        self.node = rclpy.create_node("orchestrator", context=self.context)
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        latest = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+        self.node.create_subscription(Clock, topics.CLOCK, self._on_clock, latest)
+        self.node.create_subscription(DiagnosticStatus, topics.RUN_STATUS, self._on_status,
+                                      QoSProfile(depth=1))
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.node.destroy_node()
+        self._rclpy.try_shutdown(context=self.context)
+
+    def _on_clock(self, msg) -> None:
+        t_ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
+        if t_ns != self.last_clock_ns:
+            self.last_clock_ns, self.last_progress = t_ns, time.monotonic()
+
+    def _on_status(self, msg) -> None:
+        if self.ended_at is None:
+            self.ended_at = time.monotonic()
+
+    def connect(self, edges: list[tuple[str, int, int]], timeout: float) -> None:
+        """Wait for every endpoint in edges, then call the plant's start service."""
+        from std_srvs.srv import Trigger
+
         deadline = time.monotonic() + timeout
-        client = node.create_client(Trigger, topics.PLANT_START_SERVICE)
-        while _missing(node, edges) or not client.service_is_ready():
-            _fail_if_exited(children)
+        client = self.node.create_client(Trigger, topics.PLANT_START_SERVICE)
+        while _missing(self.node, edges) or not client.service_is_ready():
+            _fail_if_exited(self.children)
             if time.monotonic() > deadline:
                 raise RunError(f"graph not connected after {timeout:g} s: "
-                               f"{_missing(node, edges) or 'plant start service'} missing")
-            processes.wait_any(children, 0.01)
+                               f"{_missing(self.node, edges) or 'plant start service'} missing")
+            processes.wait_any(self.children, 0.01)
         future = client.call_async(Trigger.Request())
-        executor = rclpy.executors.SingleThreadedExecutor(context=context)
-        executor.add_node(node)
-        executor.spin_until_future_complete(future, timeout_sec=10.0)
+        self.executor.spin_until_future_complete(future, timeout_sec=10.0)
         if not future.done() or not future.result().success:
             raise RunError("the plant did not accept the start request")
-        return time.monotonic()
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
+        self.last_progress = time.monotonic()
+
+    def wait_for_end(self, stall_timeout: float, drain_timeout: float) -> None:
+        """Until the recorder exits; raise RunError if a node dies or the run stalls."""
+        [recorder] = [c for c in self.children if c.name == topics.RECORDER_NODE]
+        while not recorder.exited():
+            self.executor.spin_once(timeout_sec=0.1)
+            _fail_if_exited([c for c in self.children if c is not recorder])
+            now = time.monotonic()
+            if self.ended_at is None and now - self.last_progress > stall_timeout:
+                raise RunError(f"{topics.PLANT_NODE} stopped advancing {topics.CLOCK} at "
+                               f"t = {max(self.last_clock_ns, 0) * 1e-9:.3f} s "
+                               f"for {stall_timeout:g} s")
+            if self.ended_at is not None and now - self.ended_at > drain_timeout:
+                raise RunError(f"{topics.RECORDER_NODE} did not close the bag within "
+                               f"{drain_timeout:g} s of the end")
 
 
 def _missing(node, edges: list[tuple[str, int, int]]) -> str:
@@ -186,24 +251,15 @@ def _fail_if_exited(children: list[processes.Child]) -> None:
                            + (f": {detail}" if detail else ""))
 
 
-def _wait_for_recorder(children: list[processes.Child]) -> None:
-    [recorder] = [c for c in children if c.name == topics.RECORDER_NODE]
-    while not recorder.exited():
-        exited = processes.wait_any(children, 1.0)
-        others = [c for c in exited if c is not recorder]
-        if others:
-            _fail_if_exited(others)
-
-
 def _record_failure(run_dir: Path, err: BaseException) -> None:
     """Put the cause of an abnormal end into the manifest the recorder left (or a new one)."""
-    cause = "interrupted" if isinstance(err, KeyboardInterrupt) else str(err)
+    interrupted = isinstance(err, KeyboardInterrupt)
     try:
         manifest = read_manifest(run_dir)
     except (OSError, ValueError):
         manifest = {"status": "failed", "bag": None}
-    manifest["status"] = "interrupted" if isinstance(err, KeyboardInterrupt) else "failed"
-    manifest["failure"] = cause
+    manifest["status"] = "interrupted" if interrupted else "failed"
+    manifest["failure"] = "interrupted (SIGINT or SIGTERM)" if interrupted else str(err)
     write_manifest(run_dir, manifest)
 
 

@@ -51,3 +51,8 @@ RECORDER_NODE = "metrics_recorder"
 
 STATUS_FINISHED = "finished"
 STATUS_FAILED = "failed"
+STATUS_DIVERGED = "diverged"
+
+# Who publishes what: the lockstep chain, in the order a step travels it.
+CHAIN = ((STATE, PLANT_NODE), (STATE_MEASURED, NOISE_NODE), (WRENCH_COMMAND, CONTROLLER_NODE),
+         (WRENCH_APPLIED, NOISE_NODE))
