@@ -11,7 +11,7 @@ from rosbags.rosbag2 import Reader
 
 from metrics_recorder.bag import BAG_DIR, MANIFEST
 
-COMMANDS = ("info", "metrics", "report")
+COMMANDS = ("info", "metrics", "report", "recover")
 
 
 def _run_dir(path: Path) -> Path:
@@ -36,6 +36,16 @@ def info(run: Path) -> str:
     return "\n".join(lines)
 
 
+def status_note(manifest: dict) -> str:
+    """A line for runs that did not finish, so nobody mistakes their metrics for a full run."""
+    status = manifest.get("status")
+    if status == "finished":
+        return ""
+    why = (manifest.get("plant_report") or {}).get("message") or manifest.get("failure", "")
+    return (f"note: run {status}" + (f" ({why})" if why else "")
+            + f"; metrics cover only what was recorded, to t = {manifest.get('ended_at_s')} s")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m metrics_recorder",
                                      description="Inspect recorded runs.")
@@ -50,6 +60,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("runs", type=Path)
     p.add_argument("--out", type=Path, help="report folder (default RUNS/report)")
     p.add_argument("--band", type=float, default=2.0, help="settling band, percent (default 2)")
+    p = sub.add_parser("recover", help="rebuild a readable bag after the recorder was killed")
+    p.add_argument("run", type=Path)
     args = parser.parse_args(argv)
     try:
         if args.command == "info":
@@ -57,13 +69,21 @@ def main(argv: list[str] | None = None) -> int:
         elif args.command == "metrics":
             from metrics_recorder.metrics import metrics_table, run_metrics
             from metrics_recorder.reader import load_run
-            rows = run_metrics(load_run(_run_dir(args.run)), band=args.band / 100)
-            print(json.dumps([r.as_dict() for r in rows], indent=2) if args.json
-                  else metrics_table(rows))
+            run = load_run(_run_dir(args.run))
+            rows = run_metrics(run, band=args.band / 100)
+            if args.json:
+                print(json.dumps([r.as_dict() for r in rows], indent=2))
+            else:
+                note = status_note(run.manifest)
+                print((note + "\n" if note else "") + metrics_table(rows))
+        elif args.command == "recover":
+            from metrics_recorder.recover import recover
+            counts = recover(_run_dir(args.run))
+            print(f"recovered {sum(counts.values())} messages into {_run_dir(args.run) / BAG_DIR}")
         else:
             from metrics_recorder.report import build_report
             print(build_report(args.runs, args.out, band=args.band / 100))
-    except FileNotFoundError as err:
+    except (FileNotFoundError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     return 0

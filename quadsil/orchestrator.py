@@ -106,19 +106,12 @@ def execute(scenario: Scenario, run_dir: Path, connect_timeout: float = 60.0,
     """Run the scenario into run_dir (which must not exist yet)."""
     began = time.monotonic()
     run_dir.mkdir(parents=True)
-    (run_dir / "logs").mkdir()
-    with processes.DomainLease() as domain_id:
-        recorded = list(topics.BASE_TOPICS)
-        if sensor_noise_on(scenario):
-            recorded += topics.SENSOR_TOPICS
-        scenario.sections.setdefault(topics.RECORDER_NODE, {}).update(
-            run_dir=str(run_dir.resolve()), run_info=json.dumps(run_info(scenario, domain_id)),
-            topics=recorded)
-        params = run_dir / "params.yaml"
-        params.write_text(scenario.to_yaml())
-        env = processes.ros_env(domain_id)
-        children: list[processes.Child] = []
-        try:
+    children: list[processes.Child] = []
+    try:
+        (run_dir / "logs").mkdir()
+        with processes.DomainLease() as domain_id:
+            params = _write_params(scenario, run_dir, domain_id)
+            env = processes.ros_env(domain_id)
             extra = node_arguments(scenario)
             for name, module in NODE_MODULES.items():
                 children.append(processes.Child(name, module, params, run_dir / "logs", env,
@@ -128,20 +121,32 @@ def execute(scenario: Scenario, run_dir: Path, connect_timeout: float = 60.0,
                 started = time.monotonic()
                 if progress:
                     progress(f"stepping (ROS_DOMAIN_ID {domain_id})")
-                monitor.wait_for_end(stall_timeout=scenario.value(topics.PLANT_NODE,
-                                                                  "lockstep_timeout") + 5.0,
-                                     drain_timeout=scenario.value(topics.RECORDER_NODE,
-                                                                  "drain_timeout") + 10.0)
-        except BaseException as err:
+                monitor.wait_for_end(
+                    stall_timeout=scenario.value(topics.PLANT_NODE, "lockstep_timeout") + 5.0,
+                    drain_timeout=scenario.value(topics.RECORDER_NODE, "drain_timeout") + 10.0)
             processes.stop(children)
-            _record_failure(run_dir, err)
-            raise
+    except BaseException as err:
         processes.stop(children)
+        _record_failure(run_dir, err)
+        raise
     manifest = read_manifest(run_dir)
     if manifest["status"] != "finished":
         raise RunError(failure_text(manifest))
     now = time.monotonic()
     return RunResult(run_dir, manifest, now - began, now - started)
+
+
+def _write_params(scenario: Scenario, run_dir: Path, domain_id: int) -> Path:
+    """params.yaml of the run: the checked scenario plus what the recorder must know."""
+    recorded = list(topics.BASE_TOPICS)
+    if sensor_noise_on(scenario):
+        recorded += topics.SENSOR_TOPICS
+    scenario.sections.setdefault(topics.RECORDER_NODE, {}).update(
+        run_dir=str(run_dir.resolve()), run_info=json.dumps(run_info(scenario, domain_id)),
+        topics=recorded)
+    params = run_dir / "params.yaml"
+    params.write_text(scenario.to_yaml())
+    return params
 
 
 def failure_text(manifest: dict[str, Any]) -> str:
@@ -232,6 +237,10 @@ class Monitor:
             if self.ended_at is not None and now - self.ended_at > drain_timeout:
                 raise RunError(f"{topics.RECORDER_NODE} did not close the bag within "
                                f"{drain_timeout:g} s of the end")
+        if recorder.proc.returncode < 0:  # killed: the bag was never closed
+            raise RunError(f"{topics.RECORDER_NODE} was killed (signal "
+                           f"{-recorder.proc.returncode}); rebuild the bag with "
+                           f"python -m metrics_recorder recover RUN_DIR")
 
 
 def _missing(node, edges: list[tuple[str, int, int]]) -> str:

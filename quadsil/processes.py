@@ -108,6 +108,7 @@ def stop(children: list[Child], grace: float = 5.0) -> None:
     for c in children:
         if not c.exited():
             _signal_group(c, signal.SIGINT)
+            _signal_group(c, signal.SIGCONT)  # a stopped (hung) process handles SIGINT too
     deadline = time.monotonic() + grace
     while any(not c.exited() for c in children) and time.monotonic() < deadline:
         wait_any(children, deadline - time.monotonic())

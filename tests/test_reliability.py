@@ -1,0 +1,211 @@
+"""Faults, interrupts, divergence, isolation and determinism, through the real CLI."""
+
+import json
+import os
+import select
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from conftest import REPO, finished_run, processes_mentioning, run_cli
+from metrics_recorder.reader import load_run, raw_messages
+from quadsil import topics
+
+LONG = ("--duration", "120")  # long enough to be stepping when the fault hits
+
+
+class Run:
+    """run_scenario.py in the background, with its output readable line by line."""
+
+    def __init__(self, out: Path, *args: str) -> None:
+        self.out = out
+        self.proc = subprocess.Popen(
+            [sys.executable, str(REPO / "run_scenario.py"), *args, "--out", str(out)],
+            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+    def wait_for(self, text: str, timeout: float = 60.0) -> None:
+        """Block until the CLI prints a line containing text."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            ready, _, _ = select.select([self.proc.stdout], [], [], deadline - time.monotonic())
+            line = self.proc.stdout.readline() if ready else ""
+            if text in line:
+                return
+            if ready and line == "":
+                raise AssertionError(f"CLI ended before {text!r}: {self.proc.stderr.read()}")
+        raise AssertionError(f"no {text!r} within {timeout} s")
+
+    def pid_of(self, module: str) -> int:
+        for entry in processes_mentioning(str(self.out)):
+            pid, cmdline = entry.split(": ", 1)
+            if f"-m {module} " in cmdline:
+                return int(pid)
+        raise AssertionError(f"no {module} process for {self.out}")
+
+    def finish(self, timeout: float = 60.0) -> tuple[int, str]:
+        _, err = self.proc.communicate(timeout=timeout)
+        return self.proc.returncode, err
+
+
+def manifest(out: Path) -> dict:
+    return json.loads((out / "manifest.json").read_text())
+
+
+def assert_clean_end(out: Path) -> None:
+    """Nothing left running, a readable bag, a manifest that says why."""
+    assert not processes_mentioning(str(out))
+    assert (out / "bag" / "metadata.yaml").is_file()
+    data = raw_messages(out / "bag")
+    states = data.get(topics.STATE, [])
+    assert [t for t, _ in states] == [k * 10_000_000 for k in range(len(states))]
+
+
+@pytest.mark.parametrize("node, module", [
+    ("controller", "quad_controllers"), ("noise_injector", "noise_injector"),
+    ("quad_plant", "quad_plant")])
+def test_a_node_killed_mid_run_ends_the_run_cleanly(tmp_path, node, module):
+    run = Run(tmp_path / "run", "brown", "pid", *LONG)
+    run.wait_for("stepping (")
+    os.kill(run.pid_of(module), signal.SIGKILL)
+    code, err = run.finish()
+    assert code == 1
+    assert err.strip().splitlines()[-1].startswith(f"error: {node} exited with code -9")
+    assert manifest(run.out)["status"] == "failed"
+    assert node in manifest(run.out)["failure"]
+    assert_clean_end(run.out)
+
+
+def test_a_hung_controller_is_named_after_the_lockstep_timeout(tmp_path):
+    run = Run(tmp_path / "run", "brown", "pid", *LONG, "-p", "quad_plant:lockstep_timeout=1.5")
+    run.wait_for("stepping (")
+    os.kill(run.pid_of("quad_controllers"), signal.SIGSTOP)
+    code, err = run.finish()
+    assert code == 1
+    assert "no command for t =" in err and "within 1.5 s" in err
+    assert "silent: controller" in err
+    m = manifest(run.out)
+    assert m["status"] == "failed" and m["silent"].startswith("silent: controller")
+    assert_clean_end(run.out)
+
+
+@pytest.mark.parametrize("sig, status", [(signal.SIGINT, 130), (signal.SIGTERM, 130)])
+def test_interrupting_the_orchestrator_closes_the_bag(tmp_path, sig, status):
+    run = Run(tmp_path / "run", "white", "backstepping", *LONG)
+    run.wait_for("stepping (")
+    run.proc.send_signal(sig)
+    code, err = run.finish()
+    assert code == status and "interrupted" in err
+    assert manifest(run.out)["status"] == "interrupted"
+    assert_clean_end(run.out)
+    assert len(raw_messages(run.out / "bag")[topics.STATE]) > 0
+
+
+def test_a_killed_recorder_is_reported_and_its_bag_recovered(tmp_path):
+    run = Run(tmp_path / "run", "white", "backstepping", *LONG)
+    run.wait_for("stepping (")
+    [partial] = (run.out / "bag").glob("*.mcap")
+    deadline = time.monotonic() + 60
+    while partial.stat().st_size < 2.5 * 2**20:  # two 1 MiB chunks on disk
+        assert time.monotonic() < deadline, "the recorder wrote no chunks"
+        time.sleep(0.05)
+    os.kill(run.pid_of("metrics_recorder"), signal.SIGKILL)
+    code, err = run.finish()
+    assert code == 1 and "metrics_recorder was killed" in err and "recover" in err
+    assert not processes_mentioning(str(run.out))
+    result = subprocess.run([sys.executable, "-m", "metrics_recorder", "recover", str(run.out)],
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    data = raw_messages(run.out / "bag")
+    states = [t for t, _ in data[topics.STATE]]
+    assert len(states) > 1000
+    assert states == [k * 10_000_000 for k in range(len(states))]
+    assert manifest(run.out)["status"] == "recovered"
+    assert (run.out / "bag.partial").is_dir()
+
+
+def test_divergence_ends_the_run_early_and_says_when(tmp_path):
+    out = tmp_path / "run"
+    result = run_cli("none", "backstepping", "--duration", "15", "--out", str(out),
+                     "-p", "/**:max_rotor_speed=200")  # below the 226 rad/s hover speed
+    assert result.returncode == 1
+    assert "run diverged at t = " in result.stderr and "altitude" in result.stderr
+    m = manifest(out)
+    assert m["status"] == "diverged" and 0 < m["ended_at_s"] < 15
+    run = load_run(out)
+    assert run.t[-1] == pytest.approx(m["ended_at_s"])
+    assert run.position[-1, 2] < -50 < run.position[-2, 2]
+    metrics = subprocess.run([sys.executable, "-m", "metrics_recorder", "metrics", str(out)],
+                             capture_output=True, text=True, timeout=60)
+    assert metrics.returncode == 0 and "diverged at t = " in metrics.stdout
+    assert not processes_mentioning(str(out))
+
+
+def test_concurrent_runs_equal_sequential_ones(runs_dir, tmp_path):
+    args = ("brown", "backstepping", "--duration", "3", "--seed", "4")
+    sequential = raw_messages(finished_run(runs_dir, "brown_a", *args) / "bag")
+    runs = [Run(tmp_path / f"c{i}", *args) for i in range(2)]
+    for run in runs:
+        code, err = run.finish(timeout=120)
+        assert code == 0, err
+    domains = {manifest(run.out)["ros_domain_id"] for run in runs}
+    assert len(domains) == 2
+    for run in runs:
+        assert raw_messages(run.out / "bag") == sequential
+
+
+def test_a_different_seed_changes_the_noise_and_nothing_else(runs_dir):
+    a = finished_run(runs_dir, "brown_a", "brown", "backstepping", "--duration", "3", "--seed", "4")
+    b = finished_run(runs_dir, "brown_seed5", "brown", "backstepping", "--duration", "3",
+                     "--seed", "5")
+    pa, pb = raw_messages(a / "bag"), raw_messages(b / "bag")
+    assert pa[topics.REFERENCE] == pb[topics.REFERENCE]
+    assert pa[topics.CLOCK] == pb[topics.CLOCK]
+    assert pa[topics.WRENCH_NOISE] != pb[topics.WRENCH_NOISE]
+
+    def params(run_dir):
+        sections = yaml.safe_load((run_dir / "params.yaml").read_text())
+        recorder = sections[topics.RECORDER_NODE]["ros__parameters"]
+        del recorder["run_dir"], recorder["run_info"]
+        return sections
+
+    pa_params, pb_params = params(a), params(b)
+    noise = (pa_params[topics.NOISE_NODE]["ros__parameters"],
+             pb_params[topics.NOISE_NODE]["ros__parameters"])
+    assert (noise[0].pop("seed"), noise[1].pop("seed")) == (4, 5)
+    assert pa_params == pb_params
+
+
+def test_without_noise_the_seed_changes_nothing(runs_dir):
+    a = finished_run(runs_dir, "none_s1", "none", "pid", "--duration", "1", "--seed", "1")
+    b = finished_run(runs_dir, "none_s2", "none", "pid", "--duration", "1", "--seed", "2")
+    assert raw_messages(a / "bag") == raw_messages(b / "bag")
+
+
+def test_the_single_threaded_executor_gives_the_same_bag(runs_dir):
+    args = ("brown", "backstepping", "--duration", "3", "--seed", "4")
+    events = raw_messages(finished_run(runs_dir, "brown_a", *args) / "bag")
+    single = raw_messages(finished_run(runs_dir, "brown_single", *args,
+                                       "-p", "/**:executor=single") / "bag")
+    assert single == events
+
+
+def test_every_process_of_a_run_discovers_on_loopback_in_the_runs_domain(tmp_path):
+    run = Run(tmp_path / "run", "none", "pid", *LONG)
+    run.wait_for("stepping (")
+    envs = []
+    for module in ("quad_plant", "quad_controllers", "noise_injector", "metrics_recorder"):
+        raw = Path(f"/proc/{run.pid_of(module)}/environ").read_bytes().split(b"\0")
+        envs.append(dict(item.decode().split("=", 1) for item in raw if b"=" in item))
+    run.proc.send_signal(signal.SIGINT)
+    run.finish()
+    domain = str(manifest(run.out)["ros_domain_id"])
+    for env in envs:
+        assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+        assert env["ROS_DOMAIN_ID"] == domain
+        assert "ROS_STATIC_PEERS" not in env
+    assert not processes_mentioning(str(run.out))
