@@ -49,6 +49,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--out", type=Path,
                         help="run (or campaign) folder to create "
                              "(default: runs/NOISE_CONTROLLER_seedN_TIME)")
+    parser.add_argument("--scenario", action="append", default=[], type=Path, metavar="FILE",
+                        help="extra ROS 2 parameter file merged over the named scenario; "
+                             "repeatable")
     parser.add_argument("-p", "--param", action="append", default=[], metavar="NODE:NAME=VALUE",
                         help="override one parameter, e.g. -p controller:pid.kp=[1,0.1,0.1,0.1] "
                              "or -p /**:duration=5 (VALUE is YAML); repeatable")
@@ -102,9 +105,9 @@ def check_out_dir(path: Path) -> None:
     parent = path.parent
     while not parent.exists():
         parent = parent.parent
-    if not os.access(parent, os.W_OK | os.X_OK):
+    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
         raise scenarios.ScenarioError(f"output folder {path} cannot be created: "
-                                      f"{parent} is not writable")
+                                      f"{parent} is not a writable folder")
 
 
 def print_metrics(run_dir: Path, band: float) -> None:
@@ -129,7 +132,7 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, _on_sigterm)
     args = parse_args(sys.argv[1:] if argv is None else argv)
     try:
-        plan = [(n, c, scenarios.build(n, c, overrides(args)))
+        plan = [(n, c, scenarios.build(n, c, overrides(args), args.scenario))
                 for n in expand(args.noise, "noise") for c in expand(args.controller, "controller")]
         out = args.out or default_out(args, plan[0][2].value(topics.NOISE_NODE, "seed"))
         check_out_dir(out)

@@ -143,9 +143,9 @@ def _check_consistency(s: Scenario) -> None:
         raise ScenarioError(f"scenario {' + '.join(str(f) for f in s.files)}: {err}") from None
 
 
-def build(noise: str, controller: str, overrides: dict[str, dict[str, Any]] | None = None
-          ) -> Scenario:
-    """The scenario `run_scenario.py NOISE CONTROLLER` runs."""
+def build(noise: str, controller: str, overrides: dict[str, dict[str, Any]] | None = None,
+          extra_files: list[Path] | None = None) -> Scenario:
+    """The scenario `run_scenario.py NOISE CONTROLLER` runs; extra files go on top."""
     files = [SCENARIO_DIR / "common.yaml", pick("noise", "noise", noise),
-             pick("controllers", "controller", controller)]
+             pick("controllers", "controller", controller), *(extra_files or [])]
     return load(files, overrides, noise, controller)

@@ -34,6 +34,36 @@ def test_bad_input_is_one_line_exit_2_and_leaves_nothing(tmp_path, args, culprit
     assert not processes_mentioning(str(out))
 
 
+@pytest.mark.parametrize("text, culprit, hint", [
+    (None, "scenario file not found", ""),
+    ("quad_plant: {ros__parameters: {mass: [0.65\n", "not valid YAML", "line"),
+    ("quad_plant:\n  ros__parameters:\n    mas: 0.7\n", "unknown key 'mas'",
+     "did you mean 'mass'?"),
+    ("controller:\n  ros__parameters:\n    law: 3\n", "law", "one of pid, lyapunov"),
+    ("noise_injector:\n  ros__parameters:\n    seed: 1.5\n", "seed", "an integer"),
+    ("quad_plant:\n  ros__parameters:\n    duration: .inf\n", "duration", "not finite"),
+    ("quad_plnat:\n  ros__parameters: {}\n", "unknown section 'quad_plnat'", "valid:"),
+])
+def test_bad_scenario_file_names_the_file_and_key(tmp_path, text, culprit, hint):
+    path = tmp_path / "mine.yaml"
+    if text is not None:
+        path.write_text(text)
+    out = tmp_path / "run"
+    result = run_cli("brown", "pid", "--scenario", str(path), "--out", str(out), timeout=60)
+    assert result.returncode == 2
+    [line] = result.stderr.strip().splitlines()
+    assert str(path) in line and culprit in line and hint in line, line
+    assert not out.exists()
+
+
+def test_output_folder_that_cannot_be_created_is_refused(tmp_path):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    result = run_cli("none", "pid", "--out", str(blocker / "run"), timeout=60)
+    assert result.returncode == 2 and "cannot be created" in result.stderr
+    assert blocker.read_text() == ""
+
+
 def test_unknown_name_lists_the_valid_choices(tmp_path):
     result = run_cli("green", "pid", "--out", str(tmp_path / "x"), timeout=60)
     assert result.returncode == 2
