@@ -43,7 +43,8 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("noise", metavar="NOISE",
                         help="noise scenario: " + ", ".join(noises) + ", or all")
     parser.add_argument("controller", metavar="CONTROLLER",
-                        help="control law: " + ", ".join(controllers) + ", or all")
+                        help="control law: " + ", ".join(controllers) + ", all, external "
+                             "(bring your own controller node) or package.module:Class (a plug-in law)")
     parser.add_argument("--duration", type=float, help="simulated seconds (default: scenario's)")
     parser.add_argument("--seed", type=int, help="noise seed (default: scenario's)")
     parser.add_argument("--out", type=Path,
@@ -55,6 +56,11 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("-p", "--param", action="append", default=[], metavar="NODE:NAME=VALUE",
                         help="override one parameter, e.g. -p controller:pid.kp=[1,0.1,0.1,0.1] "
                              "or -p /**:duration=5 (VALUE is YAML); repeatable")
+    parser.add_argument("--wait", type=float, default=60.0, metavar="S",
+                        help="with CONTROLLER external: wall-clock seconds to wait for it (default 60)")
+    parser.add_argument("--domain-id", type=int, metavar="N",
+                        help="use this ROS_DOMAIN_ID (1-100) instead of a free one, e.g. to "
+                             "connect an external controller from another terminal")
     parser.add_argument("--band", type=float, default=2.0,
                         help="settling band in percent of the step for metrics (default 2)")
     return parser.parse_args(argv)
@@ -130,12 +136,18 @@ def print_summary(result) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, _on_sigterm)
+    if os.getcwd() not in sys.path:  # plug-in laws import from here, as in the nodes (-m)
+        sys.path.insert(1, os.getcwd())
     args = parse_args(sys.argv[1:] if argv is None else argv)
     try:
         plan = [(n, c, scenarios.build(n, c, overrides(args), args.scenario))
                 for n in expand(args.noise, "noise") for c in expand(args.controller, "controller")]
         out = args.out or default_out(args, plan[0][2].value(topics.NOISE_NODE, "seed"))
         check_out_dir(out)
+        if args.domain_id is not None and not 1 <= args.domain_id <= 100:
+            raise scenarios.ScenarioError(f"--domain-id {args.domain_id}: expected 1 to 100")
+        if args.wait <= 0:
+            raise scenarios.ScenarioError(f"--wait {args.wait:g}: expected a number > 0")
     except scenarios.ScenarioError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
@@ -148,7 +160,9 @@ def main(argv: list[str] | None = None) -> int:
         label = f"[{i}/{len(plan)}] " if campaign else ""
         print(f"{label}running {noise} / {controller} -> {run_dir}", flush=True)
         try:
-            result = execute(scenario, run_dir, progress=lambda text: print(text, flush=True))
+            result = execute(scenario, run_dir, connect_timeout=args.wait,
+                             progress=lambda text: print(text, flush=True),
+                             domain_id_wanted=args.domain_id)
         except KeyboardInterrupt:
             print(f"interrupted; partial run in {run_dir}", file=sys.stderr)
             return 130

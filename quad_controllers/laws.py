@@ -1,22 +1,73 @@
-"""Registry of the built-in control laws, by the name a scenario uses."""
+"""The control laws a controller node can host: built-in by name, or a plug-in by path.
+
+A plug-in is ``package.module:ClassName``: a class with the built-in laws' interface
+(quad_controllers.base.ControlLaw): a ``PARAMS`` list of quadsil.params.Param,
+``__init__(gains, vehicle)`` and ``compute(measurement, reference) -> (U1, U2, U3, U4)``.
+"""
 
 from __future__ import annotations
+
+import importlib
+import inspect
 
 from quad_controllers.backstepping import Backstepping
 from quad_controllers.lyapunov import Lyapunov
 from quad_controllers.pid import PID
-from quadsil.params import Param
+from quadsil.params import Param, ParamError
 
 LAWS = {"pid": PID, "lyapunov": Lyapunov, "backstepping": Backstepping}
 
 CONTROLLER_PARAMS = [
-    Param("law", "backstepping", "control law hosted by the node", choices=tuple(LAWS)),
+    Param("law", "backstepping", "control law: " + ", ".join(LAWS)
+          + ", or a plug-in package.module:ClassName"),
 ]
+
+
+class LawError(ParamError):
+    """A law that cannot be loaded (a bad ``law`` parameter); the message is one line."""
+
+
+def load_law(name: str) -> type:
+    """The class of a built-in law or a plug-in, with its interface checked."""
+    if name in LAWS:
+        return LAWS[name]
+    module_name, sep, class_name = name.partition(":")
+    if not (sep and module_name and class_name):
+        raise LawError(f"unknown law {name!r} (valid: {', '.join(LAWS)}, "
+                       "or a plug-in package.module:ClassName)")
+    try:
+        module = importlib.import_module(module_name)
+    except Exception as err:  # a plug-in can fail to import in any way
+        raise LawError(f"plug-in law {name!r}: cannot import {module_name!r}: "
+                       f"{type(err).__name__}: {err}") from None
+    cls = getattr(module, class_name, None)
+    if not inspect.isclass(cls):
+        raise LawError(f"plug-in law {name!r}: {module_name} has no class {class_name!r}")
+    problems = interface_problems(cls)
+    if problems:
+        raise LawError(f"plug-in law {name!r} does not implement the law interface: {problems}")
+    return cls
+
+
+def interface_problems(cls: type) -> str:
+    """'' if cls looks like a law, else what is missing."""
+    missing = []
+    params = getattr(cls, "PARAMS", None)
+    if not isinstance(params, list) or not all(isinstance(p, Param) for p in params):
+        missing.append("PARAMS (a list of quadsil.params.Param)")
+    if not callable(getattr(cls, "compute", None)):
+        missing.append("compute(measurement, reference)")
+    else:
+        try:
+            inspect.signature(cls).bind(None, None)
+        except TypeError:
+            missing.append("__init__(gains, vehicle)")
+    return ", ".join(missing)
 
 
 def law_params(name: str) -> list[Param]:
     """Specs of one law's gains and options."""
-    return list(LAWS[name].PARAMS)
+    return list(load_law(name).PARAMS)
 
 
 def all_law_params() -> list[Param]:

@@ -13,7 +13,7 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
 from quad_controllers.base import measurement_from_odometry
-from quad_controllers.laws import CONTROLLER_PARAMS, LAWS, law_params
+from quad_controllers.laws import CONTROLLER_PARAMS, load_law
 from quad_plant.config import VEHICLE_PARAMS, quad_params
 from quad_plant.references import Reference
 from quadsil import frames, topics
@@ -30,8 +30,8 @@ class ControllerNode(Node):
     def __init__(self) -> None:
         super().__init__(topics.CONTROLLER_NODE)
         cfg = declare(self, CONTROLLER_PARAMS + VEHICLE_PARAMS + [EXECUTOR_PARAM])
-        gains = declare(self, law_params(cfg["law"]))
-        self.law = LAWS[cfg["law"]](gains, quad_params(cfg))
+        law = load_law(cfg["law"])
+        self.law = law(declare(self, law.PARAMS), quad_params(cfg))
         self.states: dict[int, Odometry] = {}
         self.references: dict[int, Reference] = {}
         self.command_pub = self.create_publisher(WrenchStamped, topics.WRENCH_COMMAND,

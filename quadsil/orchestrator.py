@@ -20,7 +20,7 @@ from typing import Any, Callable
 
 from metrics_recorder.bag import MANIFEST, read_manifest, write_manifest
 from quadsil import __version__, processes, topics
-from quadsil.scenario import Scenario
+from quadsil.scenario import EXTERNAL, Scenario
 
 NODE_MODULES = {
     topics.RECORDER_NODE: "metrics_recorder",
@@ -101,21 +101,40 @@ def run_info(scenario: Scenario, domain_id: int) -> dict[str, Any]:
     }
 
 
+EXTERNAL_HELP = (
+    "waiting up to {wait:g} s for an external controller on ROS_DOMAIN_ID={domain} with "
+    "ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST: it must subscribe to /quad/state "
+    "(nav_msgs/Odometry) and /quad/reference (geometry_msgs/PoseStamped) and answer every "
+    "state with one /quad/wrench_command (geometry_msgs/WrenchStamped, RELIABLE + "
+    "TRANSIENT_LOCAL) carrying the state's stamp (docs/interfaces.md), e.g. "
+    "ROS_DOMAIN_ID={domain} ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST "
+    "python examples/external_controller.py")
+
+
 def execute(scenario: Scenario, run_dir: Path, connect_timeout: float = 60.0,
-            progress: Callable[[str], None] | None = None) -> RunResult:
-    """Run the scenario into run_dir (which must not exist yet)."""
+            progress: Callable[[str], None] | None = None,
+            domain_id_wanted: int | None = None) -> RunResult:
+    """Run the scenario into run_dir (which must not exist yet).
+
+    With scenario.controller == "external" no controller node is started: the run waits
+    up to connect_timeout s for one to connect from outside, then steps it.
+    """
     began = time.monotonic()
     run_dir.mkdir(parents=True)
     children: list[processes.Child] = []
     try:
         (run_dir / "logs").mkdir()
-        with processes.DomainLease() as domain_id:
+        with processes.DomainLease(domain_id_wanted) as domain_id:
             params = _write_params(scenario, run_dir, domain_id)
             env = processes.ros_env(domain_id)
             extra = node_arguments(scenario)
+            external = scenario.controller == EXTERNAL
             for name, module in NODE_MODULES.items():
-                children.append(processes.Child(name, module, params, run_dir / "logs", env,
-                                                extra.get(name, [])))
+                if not (external and name == topics.CONTROLLER_NODE):
+                    children.append(processes.Child(name, module, params, run_dir / "logs",
+                                                    env, extra.get(name, [])))
+            if external and progress:
+                progress(EXTERNAL_HELP.format(wait=connect_timeout, domain=domain_id))
             with Monitor(domain_id, children) as monitor:
                 monitor.connect(graph(scenario), connect_timeout)
                 started = time.monotonic()
@@ -125,6 +144,10 @@ def execute(scenario: Scenario, run_dir: Path, connect_timeout: float = 60.0,
                     stall_timeout=scenario.value(topics.PLANT_NODE, "lockstep_timeout") + 5.0,
                     drain_timeout=scenario.value(topics.RECORDER_NODE, "drain_timeout") + 10.0)
             processes.stop(children)
+    except RuntimeError as err:
+        processes.stop(children)
+        _record_failure(run_dir, err)
+        raise err if isinstance(err, RunError) else RunError(str(err)) from None
     except BaseException as err:
         processes.stop(children)
         _record_failure(run_dir, err)
@@ -214,8 +237,11 @@ class Monitor:
         while _missing(self.node, edges) or not client.service_is_ready():
             _fail_if_exited(self.children)
             if time.monotonic() > deadline:
-                raise RunError(f"graph not connected after {timeout:g} s: "
-                               f"{_missing(self.node, edges) or 'plant start service'} missing")
+                missing = _missing(self.node, edges) or "plant start service"
+                if not any(c.name == topics.CONTROLLER_NODE for c in self.children):
+                    raise RunError(f"no external controller connected within {timeout:g} s: "
+                                   f"{missing} missing")
+                raise RunError(f"graph not connected after {timeout:g} s: {missing} missing")
             processes.wait_any(self.children, 0.01)
         future = client.call_async(Trigger.Request())
         self.executor.spin_until_future_complete(future, timeout_sec=10.0)

@@ -33,7 +33,8 @@ def _die_with_parent() -> None:
 class DomainLease:
     """An exclusive ROS_DOMAIN_ID for one run, held by a file lock (freed if we die)."""
 
-    def __init__(self) -> None:
+    def __init__(self, wanted: int | None = None) -> None:
+        self.wanted = wanted
         self.domain_id: int | None = None
         self._fd: int | None = None
 
@@ -41,7 +42,8 @@ class DomainLease:
         LOCK_DIR.mkdir(exist_ok=True)
         ids = list(DOMAIN_RANGE)
         start = random.randrange(len(ids))
-        for domain_id in ids[start:] + ids[:start]:
+        candidates = [self.wanted] if self.wanted is not None else ids[start:] + ids[:start]
+        for domain_id in candidates:
             fd = os.open(LOCK_DIR / f"{domain_id}.lock", os.O_CREAT | os.O_RDWR, 0o666)
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -50,6 +52,8 @@ class DomainLease:
                 continue
             self.domain_id, self._fd = domain_id, fd
             return domain_id
+        if self.wanted is not None:
+            raise RuntimeError(f"ROS_DOMAIN_ID {self.wanted} is in use by another run")
         raise RuntimeError(f"no free ROS_DOMAIN_ID in {DOMAIN_RANGE.start}..{DOMAIN_RANGE.stop - 1}")
 
     def __exit__(self, *exc) -> None:

@@ -19,7 +19,7 @@ import yaml
 
 from metrics_recorder.config import RECORDER_PARAMS
 from noise_injector.config import NOISE_PARAMS
-from quad_controllers.laws import CONTROLLER_PARAMS, all_law_params
+from quad_controllers.laws import CONTROLLER_PARAMS, LAWS, LawError, all_law_params, load_law
 from quad_plant.config import PLANT_PARAMS, VEHICLE_PARAMS, lockstep_counts
 from quad_plant.references import StepSchedule
 from quadsil import topics
@@ -100,8 +100,9 @@ def read_sections(path: Path) -> dict[str, dict[str, Any]]:
     return out
 
 
-def _check(path: Path, section: str, name: str, value: Any) -> Any:
-    specs = ([NODE_SPECS[section]] if section != SHARED else list(NODE_SPECS.values()))
+def _check(path: Path, section: str, name: str, value: Any,
+           node_specs: dict[str, dict[str, Param]]) -> Any:
+    specs = ([node_specs[section]] if section != SHARED else list(node_specs.values()))
     owners = [s[name] for s in specs if name in s]
     if not owners:
         known = sorted({n for s in specs for n in s})
@@ -120,6 +121,7 @@ def load(files: list[Path], overrides: dict[str, dict[str, Any]] | None = None,
     scenario = Scenario(noise, controller, [Path(f) for f in files])
     layers = [(Path(f), read_sections(Path(f))) for f in files]
     layers.append((Path("command line"), overrides or {}))
+    node_specs = _specs_with_plugin(layers)
     for path, sections in layers:
         for section, values in sections.items():
             if section != SHARED and section not in NODE_SPECS:
@@ -127,9 +129,26 @@ def load(files: list[Path], overrides: dict[str, dict[str, Any]] | None = None,
                                     f"(valid: {', '.join([SHARED, *NODE_SPECS])})")
             merged = scenario.sections.setdefault(section, {})
             for name, value in values.items():
-                merged[name] = _check(path, section, name, value)
+                merged[name] = _check(path, section, name, value, node_specs)
     _check_consistency(scenario)
     return scenario
+
+
+def _specs_with_plugin(layers: list[tuple[Path, dict]]) -> dict[str, dict[str, Param]]:
+    """NODE_SPECS, plus the gains of a plug-in law if the scenario names one."""
+    law = None
+    for _, sections in layers:
+        law = sections.get(topics.CONTROLLER_NODE, {}).get("law", law)
+    if not isinstance(law, str) or law in LAWS:
+        return NODE_SPECS
+    try:
+        plugin = load_law(law)
+    except LawError as err:
+        raise ScenarioError(str(err)) from None
+    specs = dict(NODE_SPECS)
+    specs[topics.CONTROLLER_NODE] = {**NODE_SPECS[topics.CONTROLLER_NODE],
+                                     **by_name(plugin.PARAMS)}
+    return specs
 
 
 def _check_consistency(s: Scenario) -> None:
@@ -143,9 +162,20 @@ def _check_consistency(s: Scenario) -> None:
         raise ScenarioError(f"scenario {' + '.join(str(f) for f in s.files)}: {err}") from None
 
 
+EXTERNAL = "external"
+
+
 def build(noise: str, controller: str, overrides: dict[str, dict[str, Any]] | None = None,
           extra_files: list[Path] | None = None) -> Scenario:
-    """The scenario `run_scenario.py NOISE CONTROLLER` runs; extra files go on top."""
-    files = [SCENARIO_DIR / "common.yaml", pick("noise", "noise", noise),
-             pick("controllers", "controller", controller), *(extra_files or [])]
-    return load(files, overrides, noise, controller)
+    """The scenario `run_scenario.py NOISE CONTROLLER` runs; extra files go on top.
+
+    CONTROLLER is a scenario name, "external" (no controller node: one is brought in
+    from outside), or a plug-in law package.module:ClassName hosted by the controller node.
+    """
+    files = [SCENARIO_DIR / "common.yaml", pick("noise", "noise", noise)]
+    overrides = {k: dict(v) for k, v in (overrides or {}).items()}
+    if ":" in controller:
+        overrides.setdefault(topics.CONTROLLER_NODE, {})["law"] = controller
+    elif controller != EXTERNAL:
+        files.append(pick("controllers", "controller", controller))
+    return load(files + list(extra_files or []), overrides, noise, controller)
