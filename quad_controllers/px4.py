@@ -1,0 +1,80 @@
+"""The bench's contract in PX4's offboard conventions, both ways (pure, no rclpy).
+
+Bench (REP 103): world ENU-like (z up), body FLU, forces in N, torques in N m.
+PX4: world NED, body FRD, VehicleOdometry.q rotates FRD into NED as (w, x, y, z),
+thrust and torque setpoints normalised to [-1, 1] in FRD (a multicopter's upward thrust
+is a negative z), timestamps in microseconds.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+Vec3 = tuple[float, float, float]
+QuatXYZW = tuple[float, float, float, float]
+
+_S = 0.5 ** 0.5
+Q_ENU_TO_NED = (_S, _S, 0.0, 0.0)   # x, y, z, w: pi about (1, 1, 0)/sqrt(2)
+Q_FLU_TO_FRD = (1.0, 0.0, 0.0, 0.0)  # pi about x
+
+
+def enu_to_ned(v: Sequence[float]) -> Vec3:
+    return (v[1], v[0], -v[2])
+
+
+ned_to_enu = enu_to_ned  # the swap is its own inverse
+
+
+def flu_to_frd(v: Sequence[float]) -> Vec3:
+    return (v[0], -v[1], -v[2])
+
+
+frd_to_flu = flu_to_frd
+
+
+def quat_multiply(a: QuatXYZW, b: QuatXYZW) -> QuatXYZW:
+    """Hamilton product a * b, both (x, y, z, w)."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+            aw * bw - ax * bx - ay * by - az * bz)
+
+
+def attitude_to_px4(q_enu_flu: QuatXYZW) -> tuple[float, float, float, float]:
+    """Bench attitude (FLU into ENU, x y z w) to PX4's q (FRD into NED) as (w, x, y, z)."""
+    x, y, z, w = quat_multiply(quat_multiply(Q_ENU_TO_NED, q_enu_flu), Q_FLU_TO_FRD)
+    if w < 0:  # one of the two equal quaternions, PX4's habit of w >= 0
+        x, y, z, w = -x, -y, -z, -w
+    return (w, x, y, z)
+
+
+def attitude_from_px4(q_wxyz: Sequence[float]) -> QuatXYZW:
+    """PX4's q (w, x, y, z; FRD into NED) to the bench attitude (FLU into ENU, x y z w)."""
+    w, x, y, z = q_wxyz
+    inverse_e2n = (-Q_ENU_TO_NED[0], -Q_ENU_TO_NED[1], -Q_ENU_TO_NED[2], Q_ENU_TO_NED[3])
+    return quat_multiply(quat_multiply(inverse_e2n, (x, y, z, w)), Q_FLU_TO_FRD)
+
+
+def wrench_to_setpoints(u: Sequence[float], max_thrust: float, max_torque: Sequence[float]
+                        ) -> tuple[Vec3, Vec3]:
+    """(U1 N, U2..U4 N m, FLU) to PX4 (thrust xyz, torque xyz), normalised, FRD."""
+    torque = flu_to_frd(u[1:4])
+    return ((0.0, 0.0, -u[0] / max_thrust),
+            tuple(t / m for t, m in zip(torque, max_torque)))  # type: ignore[return-value]
+
+
+def setpoints_to_wrench(thrust: Sequence[float], torque: Sequence[float], max_thrust: float,
+                        max_torque: Sequence[float]) -> tuple[float, float, float, float]:
+    """PX4 normalised FRD setpoints to (U1 N, U2..U4 N m, FLU); in-plane thrust is dropped."""
+    t = frd_to_flu([v * m for v, m in zip(torque, max_torque)])
+    return (-thrust[2] * max_thrust, t[0], t[1], t[2])
+
+
+def to_microseconds(t_ns: int) -> int:
+    return t_ns // 1000
+
+
+def from_microseconds(t_us: int) -> int:
+    return t_us * 1000

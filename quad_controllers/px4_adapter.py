@@ -1,0 +1,101 @@
+"""PX4-facing adapter node: the bench's contract in PX4's offboard conventions.
+
+px4_msgs is not a wheel here, so PX4's field layouts travel in standard messages
+(docs/interfaces.md, "PX4 adapter"); swapping in real px4_msgs changes this file only.
+
+  /quad/state (Odometry, ENU/FLU)  ->  /fmu/out/vehicle_odometry (Odometry, NED/FRD)
+  /fmu/in/vehicle_thrust_setpoint + /fmu/in/vehicle_torque_setpoint (Vector3Stamped,
+  normalised FRD)  ->  /quad/wrench_command (WrenchStamped, N and N m, FLU)
+
+Run with `python run_scenario.py NOISE external` and, in other terminals, this node and
+the flight stack: python -m quad_controllers.px4_adapter --ros-args -p max_thrust:=125.2
+"""
+
+from __future__ import annotations
+
+import sys
+
+from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+
+from quad_controllers import px4
+from quad_plant.model import QuadParams
+from quadsil import frames, topics
+from quadsil.params import EXECUTOR_PARAM, Param
+from quadsil.ros import LOCKSTEP_QOS, declare, from_time, run
+
+ODOMETRY_OUT = "/fmu/out/vehicle_odometry"
+THRUST_IN = "/fmu/in/vehicle_thrust_setpoint"
+TORQUE_IN = "/fmu/in/vehicle_torque_setpoint"
+NED_FRAME, FRD_FRAME = "ned", "frd"
+
+_V = QuadParams()
+PARAMS = [
+    Param("max_thrust", 4 * _V.thrust_coeff * _V.max_rotor_speed ** 2,
+          "thrust at a normalised setpoint of -1 (all rotors at w_max)", "N", strictly_positive=True),
+    Param("max_torque", [_V.max_torque] * 3, "torque at a normalised setpoint of 1, FRD x y z",
+          "N m", length=3, strictly_positive=True),
+    EXECUTOR_PARAM,
+]
+
+
+def px4_odometry(state: Odometry) -> Odometry:
+    """VehicleOdometry's layout: NED position, q (FRD into NED), NED velocity, FRD rates."""
+    p, q = state.pose.pose.position, state.pose.pose.orientation
+    roll, pitch, yaw = frames.quaternion_to_euler(q.x, q.y, q.z, q.w)
+    v, w = state.twist.twist.linear, state.twist.twist.angular
+    out = Odometry()
+    out.header.stamp = state.header.stamp
+    out.header.frame_id, out.child_frame_id = NED_FRAME, FRD_FRAME
+    pos = out.pose.pose.position
+    pos.x, pos.y, pos.z = px4.enu_to_ned((p.x, p.y, p.z))
+    qw, qx, qy, qz = px4.attitude_to_px4((q.x, q.y, q.z, q.w))
+    o = out.pose.pose.orientation
+    o.x, o.y, o.z, o.w = qx, qy, qz, qw
+    vel = out.twist.twist.linear  # NED, as VehicleOdometry.velocity (velocity_frame NED)
+    vel.x, vel.y, vel.z = px4.enu_to_ned(frames.body_to_world((v.x, v.y, v.z), roll, pitch, yaw))
+    rates = out.twist.twist.angular
+    rates.x, rates.y, rates.z = px4.flu_to_frd((w.x, w.y, w.z))
+    return out
+
+
+class Px4AdapterNode(Node):
+    def __init__(self) -> None:
+        super().__init__("px4_adapter")
+        cfg = declare(self, PARAMS)
+        self.max_thrust, self.max_torque = cfg["max_thrust"], cfg["max_torque"]
+        self.thrust: dict[int, Vector3Stamped] = {}
+        self.torque: dict[int, Vector3Stamped] = {}
+        self.odometry_pub = self.create_publisher(Odometry, ODOMETRY_OUT, LOCKSTEP_QOS)
+        self.command_pub = self.create_publisher(WrenchStamped, topics.WRENCH_COMMAND,
+                                                 LOCKSTEP_QOS)
+        self.create_subscription(Odometry, topics.STATE,
+                                 lambda m: self.odometry_pub.publish(px4_odometry(m)),
+                                 LOCKSTEP_QOS)
+        self.create_subscription(Vector3Stamped, THRUST_IN,
+                                 lambda m: self.on_setpoint(self.thrust, m), LOCKSTEP_QOS)
+        self.create_subscription(Vector3Stamped, TORQUE_IN,
+                                 lambda m: self.on_setpoint(self.torque, m), LOCKSTEP_QOS)
+
+    def on_setpoint(self, store: dict, msg: Vector3Stamped) -> None:
+        t_ns = from_time(msg.header.stamp)
+        store[t_ns] = msg
+        if t_ns in self.thrust and t_ns in self.torque:
+            thrust, torque = self.thrust.pop(t_ns).vector, self.torque.pop(t_ns).vector
+            u = px4.setpoints_to_wrench((thrust.x, thrust.y, thrust.z),
+                                        (torque.x, torque.y, torque.z),
+                                        self.max_thrust, self.max_torque)
+            cmd = WrenchStamped()
+            cmd.header.stamp, cmd.header.frame_id = msg.header.stamp, topics.BODY_FRAME
+            cmd.wrench.force.z = u[0]
+            cmd.wrench.torque.x, cmd.wrench.torque.y, cmd.wrench.torque.z = u[1:]
+            self.command_pub.publish(cmd)
+
+
+def main(args: list[str] | None = None) -> int:
+    return run(Px4AdapterNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

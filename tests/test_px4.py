@@ -1,0 +1,95 @@
+"""PX4 frame, sign and normalisation conversions, both ways, with known vectors."""
+
+import math
+
+import pytest
+
+from quad_controllers import px4
+from quadsil import frames
+
+
+def test_positions_and_velocities_enu_to_ned():
+    assert px4.enu_to_ned((1.0, 2.0, 3.0)) == (2.0, 1.0, -3.0)
+    assert px4.ned_to_enu(px4.enu_to_ned((1.0, 2.0, 3.0))) == (1.0, 2.0, 3.0)
+
+
+def test_body_rates_flu_to_frd():
+    assert px4.flu_to_frd((0.1, 0.2, 0.3)) == (0.1, -0.2, -0.3)
+
+
+def test_level_vehicle_facing_east_has_ned_heading_of_90_degrees():
+    w, x, y, z = px4.attitude_to_px4((0.0, 0.0, 0.0, 1.0))
+    assert (w, x, y, z) == pytest.approx((math.cos(math.pi / 4), 0.0, 0.0, math.sin(math.pi / 4)))
+
+
+def test_bench_yaw_to_the_north_is_ned_heading_zero():
+    q = frames.euler_to_quaternion(0.0, 0.0, math.pi / 2)  # FLU x axis points to ENU y (north)
+    assert px4.attitude_to_px4(q) == pytest.approx((1.0, 0.0, 0.0, 0.0), abs=1e-12)
+
+
+def test_nose_down_attitude_points_the_nose_down_in_ned():
+    """Frames can flip signs of angles; the direction of the nose must not change."""
+    q = frames.euler_to_quaternion(0.0, 0.2, math.pi / 2)  # facing north, FLU pitch: nose down
+    w, x, y, z = px4.attitude_to_px4(q)
+    nose_ned = _rotate((x, y, z, w), (1.0, 0.0, 0.0))
+    assert nose_ned[0] > 0.9 and nose_ned[2] > 0.19  # north and down (NED z down)
+
+
+def _rotate(q, v):
+    x, y, z, w = q
+    qv = px4.quat_multiply(px4.quat_multiply(q, (*v, 0.0)), (-x, -y, -z, w))
+    return qv[:3]
+
+
+@pytest.mark.parametrize("rpy", [(0.1, -0.2, 0.3), (-0.5, 0.4, -2.9), (1.0, 1.2, 3.0)])
+def test_attitude_round_trip(rpy):
+    q = frames.euler_to_quaternion(*rpy)
+    back = px4.attitude_from_px4(px4.attitude_to_px4(q))
+    same = back if back[3] * q[3] >= 0 else tuple(-c for c in back)
+    assert same == pytest.approx(q, abs=1e-12)
+
+
+def test_frd_vector_equals_flu_vector_rotated_by_the_px4_attitude():
+    """The same physical vector, expressed body-side in FRD and world-side in NED."""
+    q = frames.euler_to_quaternion(0.3, -0.1, 0.8)
+    v_flu = (0.2, -0.4, 1.0)
+    v_enu = frames.body_to_world(v_flu, 0.3, -0.1, 0.8)
+    w, x, y, z = px4.attitude_to_px4(q)
+    assert _rotate((x, y, z, w), px4.flu_to_frd(v_flu)) == pytest.approx(px4.enu_to_ned(v_enu))
+
+
+def test_hover_thrust_is_a_negative_normalised_z():
+    thrust, torque = px4.wrench_to_setpoints((6.3765, 0.015, -0.03, 0.075), 125.2,
+                                             (0.15, 0.15, 0.15))
+    assert thrust == pytest.approx((0.0, 0.0, -6.3765 / 125.2))
+    assert torque == pytest.approx((0.1, 0.2, -0.5))
+
+
+def test_setpoints_round_trip_to_the_same_wrench():
+    u = (7.0, 0.01, -0.02, 0.003)
+    thrust, torque = px4.wrench_to_setpoints(u, 100.0, (0.15, 0.15, 0.1))
+    assert px4.setpoints_to_wrench(thrust, torque, 100.0, (0.15, 0.15, 0.1)) == pytest.approx(u)
+
+
+def test_timestamps_are_microseconds():
+    assert px4.to_microseconds(1_230_000_000) == 1_230_000
+    assert px4.from_microseconds(px4.to_microseconds(10_000_000)) == 10_000_000
+
+
+def test_adapter_odometry_carries_vehicle_odometry_fields():
+    from nav_msgs.msg import Odometry
+
+    from quad_controllers.px4_adapter import px4_odometry
+    state = Odometry()
+    state.pose.pose.position.x, state.pose.pose.position.y, state.pose.pose.position.z = 1.0, 2.0, 3.0
+    q = state.pose.pose.orientation
+    q.x, q.y, q.z, q.w = frames.euler_to_quaternion(0.0, 0.0, 0.0)
+    state.twist.twist.linear.x = 0.5          # body forward = east when level, yaw 0
+    state.twist.twist.angular.z = 0.2         # yaw rate, FLU z up
+    out = px4_odometry(state)
+    p = out.pose.pose.position
+    assert (p.x, p.y, p.z) == (2.0, 1.0, -3.0)
+    v = out.twist.twist.linear
+    assert (v.x, v.y, v.z) == pytest.approx((0.0, 0.5, 0.0))  # east is NED y
+    assert out.twist.twist.angular.z == pytest.approx(-0.2)    # FRD z down
+    assert (out.header.frame_id, out.child_frame_id) == ("ned", "frd")
