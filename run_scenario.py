@@ -61,6 +61,8 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--domain-id", type=int, metavar="N",
                         help="use this ROS_DOMAIN_ID (1-100) instead of a free one, e.g. to "
                              "connect an external controller from another terminal")
+    parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1, metavar="N",
+                        help="campaign runs at once (default: the core count)")
     parser.add_argument("--band", type=float, default=2.0,
                         help="settling band in percent of the step for metrics (default 2)")
     return parser.parse_args(argv)
@@ -146,37 +148,103 @@ def main(argv: list[str] | None = None) -> int:
         check_out_dir(out)
         if args.domain_id is not None and not 1 <= args.domain_id <= 100:
             raise scenarios.ScenarioError(f"--domain-id {args.domain_id}: expected 1 to 100")
+        if args.jobs < 1:
+            raise scenarios.ScenarioError(f"--jobs {args.jobs}: expected 1 or more")
         if args.wait <= 0:
             raise scenarios.ScenarioError(f"--wait {args.wait:g}: expected a number > 0")
     except scenarios.ScenarioError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
+    if len(plan) == 1 and "all" not in (args.noise, args.controller):
+        return run_one(plan[0][2], out, args)
+    return run_campaign(plan, out, args)
+
+
+def run_one(scenario: scenarios.Scenario, run_dir: Path, args: argparse.Namespace,
+            label: str = "") -> int:
     from quadsil.orchestrator import RunError, execute  # after validation: rclpy is slow to import
 
-    campaign = len(plan) > 1 or "all" in (args.noise, args.controller)
+    print(f"{label}running {scenario.noise} / {scenario.controller} -> {run_dir}", flush=True)
+    try:
+        result = execute(scenario, run_dir, connect_timeout=args.wait,
+                         progress=lambda text: print(text, flush=True),
+                         domain_id_wanted=args.domain_id)
+    except KeyboardInterrupt:
+        print(f"interrupted; partial run in {run_dir}", file=sys.stderr)
+        return 130
+    except RunError as err:
+        print(f"error: {err} (logs: {run_dir / 'logs'})", file=sys.stderr)
+        return 1
+    print_summary(result)
+    print_metrics(run_dir, args.band)
+    return 0
+
+
+def run_campaign(plan: list, out: Path, args: argparse.Namespace) -> int:
+    """Each run as its own run_scenario.py process, up to --jobs at once, then the report."""
+    import subprocess
+    out.mkdir(parents=True)
+    pending = list(enumerate(plan, 1))
+    running: dict = {}
     failed = 0
-    for i, (noise, controller, scenario) in enumerate(plan, 1):
-        run_dir = out / f"{noise}_{controller}" if campaign else out
-        label = f"[{i}/{len(plan)}] " if campaign else ""
-        print(f"{label}running {noise} / {controller} -> {run_dir}", flush=True)
-        try:
-            result = execute(scenario, run_dir, connect_timeout=args.wait,
-                             progress=lambda text: print(text, flush=True),
-                             domain_id_wanted=args.domain_id)
-        except KeyboardInterrupt:
-            print(f"interrupted; partial run in {run_dir}", file=sys.stderr)
-            return 130
-        except RunError as err:
-            print(f"error: {err} (logs: {run_dir / 'logs'})", file=sys.stderr)
-            failed += 1
-            continue
-        print_summary(result)
-        if not campaign:
-            print_metrics(run_dir, args.band)
-    if campaign:
-        from metrics_recorder.report import build_report
-        print(f"report: {build_report(out, band=args.band / 100)}")
+    began = time.monotonic()
+    forwarded = _forwarded_options(args)
+    try:
+        while pending or running:
+            while pending and len(running) < max(1, args.jobs):
+                i, (noise, controller, _) = pending.pop(0)
+                run_dir = out / f"{noise}_{controller}"
+                log = open(out / f"{noise}_{controller}.log", "w")
+                proc = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), noise,
+                                         controller, "--out", str(run_dir), *forwarded],
+                                        stdout=log, stderr=subprocess.STDOUT)
+                running[proc] = (i, noise, controller, log, time.monotonic())
+            proc = _wait_any(list(running))
+            i, noise, controller, log, t0 = running.pop(proc)
+            log.close()
+            done = len(plan) - len(pending) - len(running)
+            state = "finished" if proc.returncode == 0 else f"FAILED (exit {proc.returncode})"
+            failed += proc.returncode != 0
+            print(f"[{done}/{len(plan)}] {noise} / {controller}: {state} in "
+                  f"{time.monotonic() - t0:.1f} s; {len(running)} running, {failed} failed; "
+                  f"elapsed {time.monotonic() - began:.0f} s", flush=True)
+    except KeyboardInterrupt:
+        for proc in running:
+            proc.send_signal(signal.SIGINT)
+        for proc in running:
+            proc.wait()
+        print(f"interrupted; partial campaign in {out}", file=sys.stderr)
+        return 130
+    from metrics_recorder.report import build_report
+    print(f"report: {build_report(out, band=args.band / 100)}")
     return 1 if failed else 0
+
+
+def _forwarded_options(args: argparse.Namespace) -> list[str]:
+    """The options every run of a campaign gets."""
+    out = [f"--band={args.band}", f"--wait={args.wait}"]
+    out += [f"--param={p}" for p in args.param]
+    out += [f"--scenario={s}" for s in args.scenario]
+    if args.duration is not None:
+        out.append(f"--duration={args.duration}")
+    if args.seed is not None:
+        out.append(f"--seed={args.seed}")
+    return out
+
+
+def _wait_any(procs: list) -> object:
+    """The first of procs to exit (blocking on their pidfds)."""
+    import select
+    fds = {os.pidfd_open(p.pid): p for p in procs}
+    try:
+        while True:
+            for p in procs:
+                if p.poll() is not None:
+                    return p
+            select.select(list(fds), [], [])
+    finally:
+        for fd in fds:
+            os.close(fd)
 
 
 if __name__ == "__main__":

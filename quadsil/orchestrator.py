@@ -135,6 +135,7 @@ def execute(scenario: Scenario, run_dir: Path, connect_timeout: float = 60.0,
                                                     env, extra.get(name, [])))
             if external and progress:
                 progress(EXTERNAL_HELP.format(wait=connect_timeout, domain=domain_id))
+            spawned = time.monotonic()
             with Monitor(domain_id, children) as monitor:
                 monitor.connect(graph(scenario), connect_timeout)
                 started = time.monotonic()
@@ -143,6 +144,7 @@ def execute(scenario: Scenario, run_dir: Path, connect_timeout: float = 60.0,
                 monitor.wait_for_end(
                     stall_timeout=scenario.value(topics.PLANT_NODE, "lockstep_timeout") + 5.0,
                     drain_timeout=scenario.value(topics.RECORDER_NODE, "drain_timeout") + 10.0)
+                closed = time.monotonic()
             processes.stop(children)
     except RuntimeError as err:
         processes.stop(children)
@@ -156,7 +158,11 @@ def execute(scenario: Scenario, run_dir: Path, connect_timeout: float = 60.0,
     if manifest["status"] != "finished":
         raise RunError(failure_text(manifest))
     now = time.monotonic()
-    return RunResult(run_dir, manifest, now - began, now - started)
+    timing = {"setup_s": spawned - began, "startup_and_discovery_s": started - spawned,
+              "stepping_s": closed - started, "shutdown_s": now - closed, "total_s": now - began,
+              "steps": (manifest.get("plant_report") or {}).get("steps")}
+    (run_dir / "timing.json").write_text(json.dumps(timing, indent=2) + "\n")
+    return RunResult(run_dir, manifest, now - began, closed - started)
 
 
 def _write_params(scenario: Scenario, run_dir: Path, domain_id: int) -> Path:

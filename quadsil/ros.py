@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+import resource
 from typing import Any, Callable, Sequence
 
 import rclpy
@@ -95,4 +96,6 @@ def run(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
                 close()
             node.destroy_node()
         rclpy.try_shutdown()
+        # For benchmarks/: the process's peak memory, the last line of its log.
+        print(f"peak_rss_kib={resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}", flush=True)
     return code

@@ -136,15 +136,16 @@ def load(files: list[Path], overrides: dict[str, dict[str, Any]] | None = None,
 
 def _specs_with_plugin(layers: list[tuple[Path, dict]]) -> dict[str, dict[str, Param]]:
     """NODE_SPECS, plus the gains of a plug-in law if the scenario names one."""
-    law = None
-    for _, sections in layers:
-        law = sections.get(topics.CONTROLLER_NODE, {}).get("law", law)
+    law, source = None, None
+    for path, sections in layers:
+        if "law" in sections.get(topics.CONTROLLER_NODE, {}):
+            law, source = sections[topics.CONTROLLER_NODE]["law"], path
     if not isinstance(law, str) or law in LAWS:
         return NODE_SPECS
     try:
         plugin = load_law(law)
     except LawError as err:
-        raise ScenarioError(str(err)) from None
+        raise ScenarioError(f"{source}: {topics.CONTROLLER_NODE}: law: {err}") from None
     specs = dict(NODE_SPECS)
     specs[topics.CONTROLLER_NODE] = {**NODE_SPECS[topics.CONTROLLER_NODE],
                                      **by_name(plugin.PARAMS)}

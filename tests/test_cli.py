@@ -39,7 +39,8 @@ def test_bad_input_is_one_line_exit_2_and_leaves_nothing(tmp_path, args, culprit
     ("quad_plant: {ros__parameters: {mass: [0.65\n", "not valid YAML", "line"),
     ("quad_plant:\n  ros__parameters:\n    mas: 0.7\n", "unknown key 'mas'",
      "did you mean 'mass'?"),
-    ("controller:\n  ros__parameters:\n    law: 3\n", "law", "one of pid, lyapunov"),
+    ("controller:\n  ros__parameters:\n    law: 3\n", "law", "expected a string"),
+    ("controller:\n  ros__parameters:\n    law: pidd\n", "unknown law 'pidd'", "valid: pid"),
     ("noise_injector:\n  ros__parameters:\n    seed: 1.5\n", "seed", "an integer"),
     ("quad_plant:\n  ros__parameters:\n    duration: .inf\n", "duration", "not finite"),
     ("quad_plnat:\n  ros__parameters: {}\n", "unknown section 'quad_plnat'", "valid:"),
@@ -105,7 +106,7 @@ def test_small_campaign_report_equals_metrics_recomputed_from_the_bags(tmp_path)
                      "-p", "quad_plant:reference_times=[0.0,0.5]", timeout=600)
     assert result.returncode == 0, result.stderr
     for noise in ("white", "pink", "brown", "blue", "purple"):
-        assert f"running {noise} / backstepping" in result.stdout
+        assert f"{noise} / backstepping: finished" in result.stdout
         assert (out / "report" / f"{noise}.png").stat().st_size > 10_000
         with open(out / "report" / f"{noise}.csv", newline="") as f:
             rows = {r["axis"]: r for r in csv.DictReader(f)}

@@ -76,5 +76,5 @@ def test_broken_plugin_gets_a_clear_error_and_nothing_runs(tmp_path, law, messag
     result = run_cli("none", law, "--out", str(out), timeout=60)
     assert result.returncode == 2
     [line] = result.stderr.strip().splitlines()
-    assert message in line and law in line
+    assert message in line and law in line and "command line" in line
     assert not out.exists()
