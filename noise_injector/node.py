@@ -84,9 +84,10 @@ class NoiseInjectorNode(Node):
     def on_command(self, msg: WrenchStamped) -> None:
         t_ns = from_time(msg.header.stamp)
         noise = np.zeros(4) if self.actuator_noise is None else self.actuator_noise.at(t_ns)
-        self.noise_pub.publish(wrench_msg(msg.header.stamp, msg.header.frame_id, noise))
+        # The applied wrench first: the plant is waiting for it.
         self.applied_pub.publish(
             wrench_msg(msg.header.stamp, msg.header.frame_id, wrench_vector(msg) + noise))
+        self.noise_pub.publish(wrench_msg(msg.header.stamp, msg.header.frame_id, noise))
 
     def on_state(self, msg: Odometry) -> None:
         t_ns = from_time(msg.header.stamp)

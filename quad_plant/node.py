@@ -50,6 +50,15 @@ class PlantNode(Node):
         self.started = False
         self._last_progress = time.monotonic()
 
+        # One message object per topic, refilled every step (publish serializes at once).
+        self._clock = ClockMsg()
+        self._reference = PoseStamped()
+        self._reference.header.frame_id = topics.WORLD_FRAME
+        self._state = Odometry()
+        self._state.header.frame_id = topics.WORLD_FRAME
+        self._state.child_frame_id = topics.BODY_FRAME
+        self._rotors = JointState(name=list(topics.ROTOR_NAMES))
+        self._rotors.header.frame_id = topics.BODY_FRAME
         self.clock_pub = self.create_publisher(ClockMsg, topics.CLOCK, LOCKSTEP_QOS)
         self.reference_pub = self.create_publisher(PoseStamped, topics.REFERENCE, LOCKSTEP_QOS)
         self.state_pub = self.create_publisher(Odometry, topics.STATE, LOCKSTEP_QOS)
@@ -88,23 +97,25 @@ class PlantNode(Node):
                 self.finish(DiagnosticStatus.OK, topics.STATUS_FINISHED)
             return
         self.state, w = model.step(self.state, u, self.vehicle, self.physics_step, self.substeps)
-        self.publish_rotor_speeds(t_ns, w)
         self.k += 1
         self.diverged = model.divergence(self.state, *self.limits)
         self.publish_step()
+        # Off the critical path: the next state is already on its way to the controller.
+        self.publish_rotor_speeds(t_ns, w)
 
     def publish_step(self) -> None:
+        """Reference and state first (the controller waits for them), then /clock."""
         self._last_progress = time.monotonic()
         stamp = to_time(self.k * self.period_ns)
-        self.clock_pub.publish(ClockMsg(clock=stamp))
         self.reference_pub.publish(self.reference_msg(stamp))
         self.state_pub.publish(self.state_msg(stamp))
+        self._clock.clock = stamp
+        self.clock_pub.publish(self._clock)
 
     def reference_msg(self, stamp) -> PoseStamped:
         ref = self.schedule.at(from_time(stamp))
-        msg = PoseStamped()
+        msg = self._reference
         msg.header.stamp = stamp
-        msg.header.frame_id = topics.WORLD_FRAME
         msg.pose.position.z = ref.altitude
         q = msg.pose.orientation
         q.x, q.y, q.z, q.w = frames.euler_to_quaternion(ref.roll, ref.pitch, ref.yaw)
@@ -112,10 +123,8 @@ class PlantNode(Node):
 
     def state_msg(self, stamp) -> Odometry:
         x, y, z, vx, vy, vz, roll, pitch, yaw, droll, dpitch, dyaw = (float(v) for v in self.state)
-        msg = Odometry()
+        msg = self._state
         msg.header.stamp = stamp
-        msg.header.frame_id = topics.WORLD_FRAME
-        msg.child_frame_id = topics.BODY_FRAME
         p = msg.pose.pose.position
         p.x, p.y, p.z = x, y, z
         q = msg.pose.pose.orientation
@@ -127,10 +136,8 @@ class PlantNode(Node):
         return msg
 
     def publish_rotor_speeds(self, t_ns: int, w: np.ndarray) -> None:
-        msg = JointState()
+        msg = self._rotors
         msg.header.stamp = to_time(t_ns)
-        msg.header.frame_id = topics.BODY_FRAME
-        msg.name = list(topics.ROTOR_NAMES)
         msg.velocity = [float(v) for v in w]
         self.rotor_pub.publish(msg)
 

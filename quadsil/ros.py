@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import cProfile
 import importlib
+import os
 import resource
 from typing import Any, Callable, Sequence
 
@@ -67,8 +69,14 @@ def run(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
     rclpy.init(args=args)
     node = None
     code = 0
+    profile_dir = os.environ.get("QUADSIL_PROFILE_DIR")  # benchmarks/: where the time goes
+    profiler = cProfile.Profile() if profile_dir else None
+    name = "node"
     try:
+        if profiler:
+            profiler.enable()
         node = make_node()
+        name = node.get_name()
         executor = _executor(node.get_parameter("executor").value)
         executor.add_node(node)
         done = getattr(node, "done", None)
@@ -96,6 +104,11 @@ def run(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
                 close()
             node.destroy_node()
         rclpy.try_shutdown()
-        # For benchmarks/: the process's peak memory, the last line of its log.
-        print(f"peak_rss_kib={resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}", flush=True)
+        if profiler:
+            profiler.disable()
+            profiler.dump_stats(os.path.join(profile_dir, f"{name}.prof"))
+        # For benchmarks/: the process's peak memory and CPU time, the last line of its log.
+        usage = resource.getrusage(resource.RUSAGE_SELF)
+        print(f"peak_rss_kib={usage.ru_maxrss} cpu_s={usage.ru_utime + usage.ru_stime:.3f}",
+              flush=True)
     return code

@@ -32,14 +32,17 @@ quad_plant:
     reference_altitude: [0.0, 1.0]    # m
     lockstep_timeout: 10.0            # s of wall time to wait for a step's command
 
+# The controller, the noise injector and the recorder work from message stamps only and
+# never read their clock, so they do not follow /clock (use_sim_time would cost each of
+# them a callback per step). A node of yours that does read its clock sets it true.
 controller:
   ros__parameters:
-    use_sim_time: true
+    use_sim_time: false
 
 noise_injector:
   ros__parameters:
-    use_sim_time: true
+    use_sim_time: false
 
 metrics_recorder:
   ros__parameters:
-    use_sim_time: true
+    use_sim_time: false

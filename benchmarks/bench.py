@@ -1,0 +1,157 @@
+"""Speed of the bench, measured in one invocation (issue: "Fast enough that nobody waits").
+
+python benchmarks/bench.py [--quick] [--executor events|single]
+
+Prints a table and writes benchmarks/results/bench-TIME.json. Everything is measured
+side by side in this one run, because the machine is noisy: the bare relay right before
+the real graph, and ratios between them. Nothing here is asserted; tests never time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+
+from quadsil import processes  # noqa: E402
+
+
+def relay(executor: str, steps: int, sink: bool = False) -> float:
+    """Steps per second of the bare 3-process relay (plus a 4th reading every topic)."""
+    with processes.DomainLease() as domain_id:
+        env = processes.ros_env(domain_id)
+        script = str(REPO / "benchmarks" / "relay.py")
+        relays = [subprocess.Popen([sys.executable, script, role, executor, str(steps)], env=env)
+                  for role in ("relay1", "relay2") + (("sink",) if sink else ())]
+        try:
+            out = subprocess.run([sys.executable, script, "source", executor, str(steps)],
+                                 env=env, capture_output=True, text=True, timeout=300)
+        finally:
+            for p in relays:
+                p.terminate()
+                p.wait()
+    return json.loads(out.stdout.strip().splitlines()[-1])["steps_per_s"]
+
+
+def run_cli(out: Path, *args: str) -> float:
+    began = time.monotonic()
+    subprocess.run([sys.executable, str(REPO / "run_scenario.py"), *args, "--out", str(out)],
+                   check=True, capture_output=True, timeout=3600, cwd=REPO)
+    return time.monotonic() - began
+
+
+def peak_rss(run_dir: Path) -> dict[str, int]:
+    out = {}
+    for log in sorted((run_dir / "logs").glob("*.log")):
+        lines = [line for line in log.read_text().splitlines() if line.startswith("peak_rss_kib=")]
+        if lines:
+            out[log.stem] = int(lines[-1].split()[0].split("=")[1])
+    return out
+
+
+def cpu_seconds(run_dir: Path) -> dict[str, float]:
+    out = {}
+    for log in sorted((run_dir / "logs").glob("*.log")):
+        lines = [line for line in log.read_text().splitlines() if " cpu_s=" in line]
+        if lines:
+            out[log.stem] = float(lines[-1].split("cpu_s=")[1])
+    return out
+
+
+def analysis_time(run_dir: Path) -> float:
+    from metrics_recorder.metrics import run_metrics
+    from metrics_recorder.reader import load_run
+    best = float("inf")
+    for _ in range(3):
+        t0 = time.perf_counter()
+        run_metrics(load_run(run_dir))
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--quick", action="store_true",
+                        help="skip the 10-minute memory run and the campaigns")
+    parser.add_argument("--executor", default="events", choices=("events", "single"))
+    parser.add_argument("--steps", type=int, default=2000, help="relay steps (default 2000)")
+    args = parser.parse_args()
+    tmp = Path(tempfile.mkdtemp(prefix="quadsil-bench-"))
+    ex = ["-p", f"/**:executor={args.executor}"]
+    result: dict = {"machine": {"cores": os.cpu_count(), "python": platform.python_version(),
+                                "platform": platform.platform()},
+                    "executor": args.executor}
+
+    result["relay_steps_per_s"] = relay(args.executor, args.steps)
+    wall = run_cli(tmp / "default", "brown", "backstepping", *ex)
+    timing = json.loads((tmp / "default" / "timing.json").read_text())
+    graph_rate = timing["steps"] / timing["stepping_s"]
+    result["graph"] = {"wall_s": wall, **timing, "steps_per_s": graph_rate,
+                       "ratio_to_relay": graph_rate / result["relay_steps_per_s"],
+                       "real_time_factor_end_to_end": 20.0 / wall,
+                       "real_time_factor_stepping": 20.0 / timing["stepping_s"]}
+    result["analysis_s"] = analysis_time(tmp / "default")
+    result["peak_rss_kib_20s"] = peak_rss(tmp / "default")
+    result["cpu_s_20s"] = cpu_seconds(tmp / "default")
+    if not args.quick:
+        run_cli(tmp / "long", "brown", "backstepping", "--duration", "600", *ex)
+        long_rss = peak_rss(tmp / "long")
+        result["peak_rss_kib_600s"] = long_rss
+        result["peak_rss_growth"] = {k: long_rss[k] / v - 1
+                                     for k, v in result["peak_rss_kib_20s"].items() if k in long_rss}
+        jobs = os.cpu_count() or 1
+        result["campaign_parallel_s"] = run_cli(tmp / "par", "all", "all", "--jobs", str(jobs), *ex)
+        result["campaign_sequential_s"] = run_cli(tmp / "seq", "all", "all", "--jobs", "1", *ex)
+        result["campaign_jobs"] = jobs
+        result["campaign_results_identical"] = all(
+            (tmp / "par" / "report" / f"{n}.csv").read_text()
+            == (tmp / "seq" / "report" / f"{n}.csv").read_text()
+            for n in ("white", "pink", "brown", "blue", "purple"))
+    report(result)
+    results = REPO / "benchmarks" / "results"
+    results.mkdir(exist_ok=True)
+    path = results / f"bench-{time.strftime('%Y%m%d-%H%M%S')}.json"
+    path.write_text(json.dumps(result, indent=2) + "\n")
+    print(f"\nwritten: {path} (run folders in {tmp})")
+    return 0
+
+
+def report(r: dict) -> None:
+    g = r["graph"]
+    rows = [
+        ("machine", f"{r['machine']['cores']} cores, Python {r['machine']['python']}", ""),
+        ("executor", r["executor"], ""),
+        ("bare relay", f"{r['relay_steps_per_s']:.0f} steps/s", ""),
+        ("graph stepping", f"{g['steps_per_s']:.0f} steps/s", f"{100 * g['ratio_to_relay']:.0f} % of relay (target >= 80 %)"),
+        ("default run end to end", f"{g['wall_s']:.2f} s", f"{g['real_time_factor_end_to_end']:.1f}x real time (target >= 6x)"),
+        ("  stepping phase", f"{g['stepping_s']:.2f} s", f"{g['real_time_factor_stepping']:.1f}x real time (target >= 12x)"),
+        ("  setup / start-up + discovery / shutdown",
+         f"{g['setup_s']:.2f} / {g['startup_and_discovery_s']:.2f} / {g['shutdown_s']:.2f} s", ""),
+        ("analysis of the default bag", f"{r['analysis_s']:.3f} s", "(target < 0.5 s)"),
+        ("peak RSS, 20 s run (KiB)", json.dumps(r["peak_rss_kib_20s"]), ""),
+        ("CPU s per node, 20 s run", json.dumps(r["cpu_s_20s"]), ""),
+    ]
+    if "peak_rss_kib_600s" in r:
+        growth = max(r["peak_rss_growth"].values())
+        rows += [("peak RSS, 600 s run (KiB)", json.dumps(r["peak_rss_kib_600s"]),
+                  f"largest growth {100 * growth:+.0f} % (target within 20 %)"),
+                 (f"15-run campaign, {r['campaign_jobs']} jobs", f"{r['campaign_parallel_s']:.1f} s",
+                  "(target < 40 s)"),
+                 ("15-run campaign, 1 job", f"{r['campaign_sequential_s']:.1f} s",
+                  f"results identical: {r['campaign_results_identical']}")]
+    width = max(len(a) for a, _, _ in rows)
+    for a, b, c in rows:
+        print(f"{a:<{width}}  {b:<34} {c}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
