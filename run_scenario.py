@@ -83,7 +83,7 @@ def parse_param(text: str) -> tuple[str, str, object]:
         raise scenarios.ScenarioError(f"--param {text!r}: expected NODE:NAME=VALUE "
                                       f"(NODE one of {', '.join([scenarios.SHARED, *scenarios.NODE_SPECS])})")
     try:
-        value = yaml.safe_load(raw)
+        value = scenarios.parse_yaml(raw)
     except yaml.YAMLError:
         raise scenarios.ScenarioError(f"--param {text!r}: VALUE is not valid YAML") from None
     return section, name, value
@@ -138,6 +138,9 @@ def print_summary(result) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, _on_sigterm)
+    if os.environ.pop("QUADSIL_DIE_WITH_PARENT", None):  # a campaign's run: end with it
+        from quadsil.processes import die_with_parent
+        die_with_parent()
     if os.getcwd() not in sys.path:  # plug-in laws import from here, as in the nodes (-m)
         sys.path.insert(1, os.getcwd())
     args = parse_args(sys.argv[1:] if argv is None else argv)

@@ -11,7 +11,7 @@ from rosbags.rosbag2 import Reader
 
 from metrics_recorder.bag import BAG_DIR, MANIFEST
 
-COMMANDS = ("info", "metrics", "report", "recover")
+COMMANDS = ("info", "metrics", "report", "recover", "statistics")
 
 
 def _run_dir(path: Path) -> Path:
@@ -60,6 +60,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("runs", type=Path)
     p.add_argument("--out", type=Path, help="report folder (default RUNS/report)")
     p.add_argument("--band", type=float, default=2.0, help="settling band, percent (default 2)")
+    p = sub.add_parser("statistics", help="Monte Carlo statistics of a run_campaign.py folder")
+    p.add_argument("campaign", type=Path)
+    p.add_argument("--band", type=float, default=2.0, help="settling band, percent (default 2)")
     p = sub.add_parser("recover", help="rebuild a readable bag after the recorder was killed")
     p.add_argument("run", type=Path)
     args = parser.parse_args(argv)
@@ -76,6 +79,9 @@ def main(argv: list[str] | None = None) -> int:
             else:
                 note = status_note(run.manifest)
                 print((note + "\n" if note else "") + metrics_table(rows))
+        elif args.command == "statistics":
+            from metrics_recorder.statistics import build_statistics_report
+            print(build_statistics_report(args.campaign, args.band / 100))
         elif args.command == "recover":
             from metrics_recorder.recover import recover
             counts = recover(_run_dir(args.run))

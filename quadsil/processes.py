@@ -25,7 +25,8 @@ LOCK_DIR = Path(tempfile.gettempdir()) / "quadsil-domains"
 DOMAIN_RANGE = range(1, 101)  # 0 is everyone's default; Fast DDS ports stay below the ephemeral range
 
 
-def _die_with_parent() -> None:
+def die_with_parent() -> None:
+    """Have the kernel send this process SIGTERM when its parent dies (Linux)."""
     libc = ctypes.CDLL(None, use_errno=True)
     libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
 
@@ -85,7 +86,7 @@ class Child:
                 [sys.executable, "-m", module, "--ros-args", "--params-file", str(params_file),
                  *(ros_args or [])],
                 stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT, env=env,
-                start_new_session=True, preexec_fn=_die_with_parent)
+                start_new_session=True, preexec_fn=die_with_parent)
         finally:
             log.close()
         self.pidfd = os.pidfd_open(self.proc.pid)

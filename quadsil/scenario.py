@@ -11,6 +11,7 @@ key and what was expected.
 from __future__ import annotations
 
 import difflib
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -36,6 +37,25 @@ NODE_SPECS: dict[str, dict[str, Param]] = {
     topics.NOISE_NODE: by_name(NOISE_PARAMS + _COMMON),
     topics.RECORDER_NODE: by_name(RECORDER_PARAMS + _COMMON),
 }
+
+
+class _Loader(yaml.SafeLoader):
+    """Safe YAML with YAML 1.2 floats: 1e-6 is a number, as ROS's parameter parser reads it."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+                  |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+                  |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+                  |[-+]?\.(?:inf|Inf|INF)
+                  |\.(?:nan|NaN|NAN))$""", re.X),
+    list("-+0123456789."))
+
+
+def parse_yaml(text: str) -> Any:
+    """YAML as scenario files and -p values are read (raises yaml.YAMLError)."""
+    return yaml.load(text, Loader=_Loader)
 
 
 class ScenarioError(ValueError):
@@ -80,7 +100,7 @@ def pick(kind: str, label: str, name: str) -> Path:
 def read_sections(path: Path) -> dict[str, dict[str, Any]]:
     """Sections of one parameter file: {section: {name: value}}."""
     try:
-        data = yaml.safe_load(Path(path).read_text())
+        data = parse_yaml(Path(path).read_text())
     except FileNotFoundError:
         raise ScenarioError(f"{path}: scenario file not found") from None
     except yaml.YAMLError as err:

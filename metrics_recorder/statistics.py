@@ -1,0 +1,173 @@
+"""Statistics of a Monte Carlo campaign over seeds, from its bags alone (pure, no rclpy).
+
+Per (controller, noise, scale, injection, axis): mean, standard deviation (n - 1) and a
+95 % confidence interval of the mean (Student t) of each metric over the runs where it
+exists; the fraction of runs that settled (settling time exists), diverged or failed;
+and the run with the worst overshoot, to open its bag.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy import stats
+
+from metrics_recorder.bag import read_manifest
+from metrics_recorder.metrics import AXES, fmt, run_metrics
+from metrics_recorder.reader import load_run
+
+METRIC_KEYS = ("rise_time", "overshoot", "settling_time")
+GROUP = ("controller", "noise", "scale", "injection")
+
+
+def summarize(values: list[float]) -> dict[str, float]:
+    """n, mean, std and 95 % CI half-width of the finite values (NaN where undefined)."""
+    x = np.array([v for v in values if v is not None and np.isfinite(v)], dtype=float)
+    n = int(x.size)
+    mean = float(np.mean(x)) if n else math.nan
+    std = float(np.std(x, ddof=1)) if n > 1 else math.nan
+    ci = float(stats.t.ppf(0.975, n - 1) * std / math.sqrt(n)) if n > 1 else math.nan
+    return {"n": n, "mean": mean, "std": std, "ci95": ci}
+
+
+def run_records(run_dir: Path, band: float) -> list[dict[str, Any]]:
+    """One record per axis of a run folder: its campaign coordinates, status and metrics."""
+    m = read_manifest(run_dir)
+    name = Path(run_dir).name
+    scale = float(name.split("_x")[1].split("_")[0])
+    injection = name.split("_x")[1].split("_")[1]
+    base = {"controller": m.get("controller"), "noise": m.get("noise"), "scale": scale,
+            "injection": injection, "seed": m.get("seed"), "status": m.get("status"),
+            "run_dir": str(run_dir)}
+    if m.get("status") not in ("finished", "diverged"):
+        return [{**base, "axis": axis, **{k: math.nan for k in METRIC_KEYS}} for axis in AXES]
+    firsts = {}
+    for row in run_metrics(load_run(run_dir), band=band):
+        firsts.setdefault(row.axis, row)
+    return [{**base, "axis": axis, **{k: getattr(firsts[axis], k) if axis in firsts else math.nan
+                                      for k in METRIC_KEYS}} for axis in AXES]
+
+
+def campaign_statistics(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    groups: dict[tuple, list[dict]] = defaultdict(list)
+    for r in records:
+        groups[tuple(r[k] for k in GROUP) + (r["axis"],)].append(r)
+    out = []
+    for key in sorted(groups, key=lambda k: (k[0], k[1], k[2], k[3], AXES.index(k[4]))):
+        rows = groups[key]
+        n = len(rows)
+        entry = dict(zip(GROUP + ("axis",), key))
+        entry["runs"] = n
+        for metric in METRIC_KEYS:
+            for stat, value in summarize([r[metric] for r in rows]).items():
+                entry[f"{metric}_{stat}"] = value
+        entry["settled_fraction"] = sum(np.isfinite(r["settling_time"]) for r in rows) / n
+        entry["diverged_fraction"] = sum(r["status"] == "diverged" for r in rows) / n
+        entry["failed_fraction"] = sum(r["status"] not in ("finished", "diverged") for r in rows) / n
+        finite = [r for r in rows if np.isfinite(r["overshoot"])]
+        entry["worst_overshoot_run"] = max(finite, key=lambda r: r["overshoot"])["run_dir"] \
+            if finite else ""
+        out.append(entry)
+    return out
+
+
+def write_statistics(out: Path, table: list[dict[str, Any]]) -> None:
+    with open(out / "statistics.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(table[0]))
+        writer.writeheader()
+        for row in table:
+            writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) and np.isfinite(v) else
+                                 "" if isinstance(v, float) else v) for k, v in row.items()})
+
+
+def _pm(row: dict, metric: str) -> str:
+    mean, ci = row[f"{metric}_mean"], row[f"{metric}_ci95"]
+    if not np.isfinite(mean):
+        return "–"
+    return f"{fmt(mean)} ± {fmt(ci)} (n={row[f'{metric}_n']})" if np.isfinite(ci) else fmt(mean)
+
+
+def markdown(table: list[dict[str, Any]], root: Path) -> str:
+    lines = []
+    for (noise, scale, injection) in sorted({(r["noise"], r["scale"], r["injection"]) for r in table}):
+        lines += [f"### {noise} noise, scale {scale:g}, {injection} injection", "",
+                  "| Controller | Rise time (s) | Overshoot (%) | Settling time (s) | settled | "
+                  "diverged | failed | worst run |", "|---" * 8 + "|"]
+        for axis in AXES:
+            for r in table:
+                if (r["noise"], r["scale"], r["injection"], r["axis"]) != (noise, scale, injection, axis):
+                    continue
+                worst = r["worst_overshoot_run"]
+                link = f"[bag]({Path(worst).relative_to(root).as_posix()}/bag)" if worst else "–"
+                lines.append(f"| {axis} {r['controller']} | {_pm(r, 'rise_time')} | "
+                             f"{_pm(r, 'overshoot')} | {_pm(r, 'settling_time')} | "
+                             f"{r['settled_fraction']:.0%} | {r['diverged_fraction']:.0%} | "
+                             f"{r['failed_fraction']:.0%} | {link} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def robustness_figure(path: Path, table: list[dict[str, Any]], injection: str) -> None:
+    """Overshoot (mean, worst axis) and settled fraction against scale, a panel per color."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = [r for r in table if r["injection"] == injection]
+    noises = sorted({r["noise"] for r in rows})
+    fig, axes = plt.subplots(2, len(noises), figsize=(4 * len(noises), 6.5), squeeze=False)
+    for j, noise in enumerate(noises):
+        for controller in sorted({r["controller"] for r in rows}):
+            sel = [r for r in rows if (r["noise"], r["controller"]) == (noise, controller)]
+            scales = sorted({r["scale"] for r in sel})
+            over = [np.nanmax([r["overshoot_mean"] for r in sel if r["scale"] == s] + [np.nan])
+                    for s in scales]
+            settled = [np.mean([r["settled_fraction"] for r in sel if r["scale"] == s])
+                       for s in scales]
+            axes[0, j].plot(scales, over, "o-", label=controller)
+            axes[1, j].plot(scales, settled, "o-", label=controller)
+        axes[0, j].set_title(f"{noise} noise ({injection})")
+        axes[0, j].set_ylabel("overshoot (%), mean, worst axis")
+        axes[1, j].set_ylabel("fraction settled (all axes)")
+        axes[1, j].set_xlabel("noise scale (x default RMS)")
+        axes[1, j].set_ylim(-0.05, 1.05)
+        for ax in axes[:, j]:
+            ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def build_statistics_report(root: Path, band: float) -> Path:
+    """Write ROOT/report/{statistics.csv,statistics.md,robustness_*.png}; returns the .md."""
+    root = Path(root)
+    out = root / "report"
+    out.mkdir(parents=True, exist_ok=True)
+    records = []
+    for run_dir in sorted((root / "runs").iterdir()):
+        if (run_dir / "manifest.json").exists():
+            records += run_records(run_dir, band)
+    if not records:
+        raise FileNotFoundError(f"no runs below {root / 'runs'}")
+    table = campaign_statistics(records)
+    write_statistics(out, table)
+    figures = []
+    for injection in sorted({r["injection"] for r in table}):
+        robustness_figure(out / f"robustness_{injection}.png", table, injection)
+        figures.append(f"![robustness, {injection}](robustness_{injection}.png)")
+    text = "\n".join([
+        "# Robustness campaign", "",
+        f"{len({r['run_dir'] for r in records})} runs below `{root / 'runs'}`; metrics of the "
+        f"first step per axis, settling band ±{band * 100:g} %; mean ± 95 % CI of the mean over "
+        "the seeds where the metric exists (n), Student t. 'settled' counts the runs that "
+        "settled; 'worst run' opens the bag with the largest overshoot.", "",
+        *figures, "", markdown(table, root),
+        "All numbers: [statistics.csv](statistics.csv)."])
+    (out / "statistics.md").write_text(text + "\n")
+    return out / "statistics.md"

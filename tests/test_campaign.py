@@ -1,0 +1,116 @@
+"""Monte Carlo campaigns: backends agree, reruns resume, statistics match the bags."""
+
+import csv
+import math
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from conftest import REPO, processes_mentioning
+from metrics_recorder.reader import load_run
+from quadsil import campaign
+
+SMALL = REPO / "scenarios" / "campaigns" / "small.yaml"
+
+
+def run_campaign_cli(*args, timeout=900):
+    return subprocess.run([sys.executable, str(REPO / "run_campaign.py"), *map(str, args)],
+                          cwd=REPO, capture_output=True, text=True, timeout=timeout)
+
+
+def statistics(out: Path) -> list[dict]:
+    with open(out / "report" / "statistics.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    for row in rows:  # the worst run's folder differs by campaign root only
+        row["worst_overshoot_run"] = Path(row["worst_overshoot_run"]).name
+    return rows
+
+
+@pytest.fixture(scope="module")
+def local_campaign(tmp_path_factory):
+    out = tmp_path_factory.mktemp("campaign") / "local"
+    result = run_campaign_cli(SMALL, "--out", out, "--jobs", "2")
+    assert result.returncode == 0, result.stderr + result.stdout
+    assert "24 to run" in result.stdout and "[24/24]" in result.stdout and "ETA" in result.stdout
+    return out
+
+
+def test_dask_cluster_gives_the_same_statistics_as_the_local_pool(local_campaign, tmp_path):
+    from dask.distributed import LocalCluster
+    out = tmp_path / "dask"
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster:
+        result = run_campaign_cli(SMALL, "--out", out, "--scheduler", cluster.scheduler_address)
+    assert result.returncode == 0, result.stderr + result.stdout
+    assert "24 to run on 2 at once" in result.stdout
+    assert statistics(out) == statistics(local_campaign)
+    assert not processes_mentioning(str(out))
+
+
+def test_rerunning_a_finished_campaign_runs_nothing(local_campaign):
+    result = run_campaign_cli(SMALL, "--out", local_campaign)
+    assert result.returncode == 0
+    assert "24 already finished" in result.stdout and "0 to run" in result.stdout
+    assert "[1/" not in result.stdout
+
+
+def test_a_campaign_killed_halfway_completes_only_the_missing_runs(tmp_path):
+    spec = tmp_path / "six.yaml"
+    spec.write_text("controllers: [backstepping]\nnoises: [white]\nscales: [1.0]\n"
+                    "injections: [actuator]\nseeds: 6\nduration: 2.0\n")
+    out = tmp_path / "six"
+    proc = subprocess.Popen([sys.executable, str(REPO / "run_campaign.py"), str(spec),
+                             "--out", str(out), "--jobs", "1"], cwd=REPO, text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            start_new_session=True)
+    for line in proc.stdout:
+        if line.startswith("[2/6]"):
+            break
+    os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C, as a terminal sends it
+    proc.communicate(timeout=120)
+    assert not processes_mentioning(str(out))
+    finished = [d for d in (out / "runs").iterdir() if campaign.is_done(d)]
+    assert 2 <= len(finished) < 6
+    mtimes = {d.name: (d / "manifest.json").stat().st_mtime_ns for d in finished}
+    result = run_campaign_cli(spec, "--out", out)
+    assert result.returncode == 0, result.stderr
+    assert f"{len(finished)} already finished" in result.stdout
+    assert f"{6 - len(finished)} to run" in result.stdout
+    assert all(campaign.is_done(d) for d in (out / "runs").iterdir())
+    assert {d.name: (out / "runs" / d.name / "manifest.json").stat().st_mtime_ns
+            for d in finished} == mtimes
+
+
+def test_statistics_match_a_direct_recomputation_from_the_bags(local_campaign):
+    rows = {(r["controller"], r["noise"], r["scale"], r["axis"]): r
+            for r in csv.DictReader(open(local_campaign / "report" / "statistics.csv"))}
+    for controller, noise, scale in (("pid", "brown", "2"), ("backstepping", "white", "0.5")):
+        overshoots = []
+        for seed in range(3):
+            run = load_run(local_campaign / "runs" / f"{controller}_{noise}_x{scale}_actuator_seed{seed}")
+            y, ref = run.euler[:, 0], run.reference[:, 0]  # roll
+            k = int(np.flatnonzero(np.diff(ref))[0]) + 1
+            size = ref[k] - y[k]
+            overshoots.append(max(0.0, (np.max(y[k:]) - ref[k]) / size) * 100)
+        row = rows[(controller, noise, scale, "roll")]
+        assert float(row["overshoot_mean"]) == pytest.approx(np.mean(overshoots), rel=1e-5)
+        ci = stats.t.ppf(0.975, 2) * np.std(overshoots, ddof=1) / math.sqrt(3)
+        assert float(row["overshoot_ci95"]) == pytest.approx(ci, rel=1e-5)
+        assert row["runs"] == "3"
+
+
+def test_bad_campaign_spec_is_one_line_and_runs_nothing(tmp_path):
+    spec = tmp_path / "bad.yaml"
+    spec.write_text("controllers: [pidd]\nnoises: [white]\nscales: [1.0]\n"
+                    "injections: [actuator]\nseeds: 2\n")
+    result = run_campaign_cli(spec, "--out", tmp_path / "x", timeout=60)
+    assert result.returncode == 2
+    [line] = result.stderr.strip().splitlines()
+    assert "did you mean 'pid'?" in line
+    assert not (tmp_path / "x").exists()
