@@ -79,7 +79,6 @@ class ExternalBackstepping(Node):
         q = state.pose.pose.orientation
         roll, pitch, yaw = euler(q.x, q.y, q.z, q.w)
         cf, sf, ct, st = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
-        cp, sp = math.cos(yaw), math.sin(yaw)
         v, w = state.twist.twist.linear, state.twist.twist.angular   # body frame
         dz = -st * v.x + ct * sf * v.y + ct * cf * v.z                # world z velocity
         tt, sec = math.tan(pitch), 1.0 / ct                            # Eqs. 6-7

@@ -22,22 +22,8 @@ from sensor_msgs.msg import JointState
 from noise_injector.colored import HeldNoise, rms_from_power
 from noise_injector.config import NOISE_PARAMS, SENSOR_CHANNEL_OFFSET
 from quadsil import frames, topics
+from quadsil.messages import wrench_msg, wrench_vector
 from quadsil.ros import EXECUTOR_PARAM, LOCKSTEP_QOS, declare, from_time, run
-
-
-def wrench_vector(msg: WrenchStamped) -> np.ndarray:
-    """(U1, U2, U3, U4) carried by a WrenchStamped of the contract."""
-    w = msg.wrench
-    return np.array([w.force.z, w.torque.x, w.torque.y, w.torque.z])
-
-
-def wrench_msg(stamp, frame_id: str, u: np.ndarray) -> WrenchStamped:
-    msg = WrenchStamped()
-    msg.header.stamp = stamp
-    msg.header.frame_id = frame_id
-    msg.wrench.force.z = float(u[0])
-    msg.wrench.torque.x, msg.wrench.torque.y, msg.wrench.torque.z = (float(v) for v in u[1:])
-    return msg
 
 
 def noisy_state(msg: Odometry, noise: np.ndarray) -> Odometry:
@@ -86,8 +72,8 @@ class NoiseInjectorNode(Node):
         noise = np.zeros(4) if self.actuator_noise is None else self.actuator_noise.at(t_ns)
         # The applied wrench first: the plant is waiting for it.
         self.applied_pub.publish(
-            wrench_msg(msg.header.stamp, msg.header.frame_id, wrench_vector(msg) + noise))
-        self.noise_pub.publish(wrench_msg(msg.header.stamp, msg.header.frame_id, noise))
+            wrench_msg(msg.header.stamp, wrench_vector(msg) + noise, msg.header.frame_id))
+        self.noise_pub.publish(wrench_msg(msg.header.stamp, noise, msg.header.frame_id))
 
     def on_state(self, msg: Odometry) -> None:
         t_ns = from_time(msg.header.stamp)

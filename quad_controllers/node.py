@@ -17,6 +17,7 @@ from quad_controllers.laws import CONTROLLER_PARAMS, load_law
 from quad_plant.config import VEHICLE_PARAMS, quad_params
 from quad_plant.references import Reference
 from quadsil import frames, topics
+from quadsil.messages import wrench_msg
 from quadsil.ros import EXECUTOR_PARAM, LOCKSTEP_QOS, declare, from_time, run
 
 
@@ -60,13 +61,7 @@ class ControllerNode(Node):
             (pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w),
             (twist.linear.x, twist.linear.y, twist.linear.z),
             (twist.angular.x, twist.angular.y, twist.angular.z))
-        u1, u2, u3, u4 = (float(v) for v in self.law.compute(m, reference))
-        cmd = WrenchStamped()
-        cmd.header.stamp = state.header.stamp
-        cmd.header.frame_id = topics.BODY_FRAME
-        cmd.wrench.force.z = u1
-        cmd.wrench.torque.x, cmd.wrench.torque.y, cmd.wrench.torque.z = u2, u3, u4
-        self.command_pub.publish(cmd)
+        self.command_pub.publish(wrench_msg(state.header.stamp, self.law.compute(m, reference)))
 
 
 def main(args: list[str] | None = None) -> int:

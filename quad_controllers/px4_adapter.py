@@ -22,6 +22,7 @@ from rclpy.node import Node
 from quad_controllers import px4
 from quad_plant.model import QuadParams
 from quadsil import frames, topics
+from quadsil.messages import wrench_msg
 from quadsil.params import EXECUTOR_PARAM, Param
 from quadsil.ros import LOCKSTEP_QOS, declare, from_time, run
 
@@ -86,11 +87,7 @@ class Px4AdapterNode(Node):
             u = px4.setpoints_to_wrench((thrust.x, thrust.y, thrust.z),
                                         (torque.x, torque.y, torque.z),
                                         self.max_thrust, self.max_torque)
-            cmd = WrenchStamped()
-            cmd.header.stamp, cmd.header.frame_id = msg.header.stamp, topics.BODY_FRAME
-            cmd.wrench.force.z = u[0]
-            cmd.wrench.torque.x, cmd.wrench.torque.y, cmd.wrench.torque.z = u[1:]
-            self.command_pub.publish(cmd)
+            self.command_pub.publish(wrench_msg(msg.header.stamp, u))
 
 
 def main(args: list[str] | None = None) -> int:

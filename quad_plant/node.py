@@ -24,6 +24,7 @@ from quad_plant import model
 from quad_plant.config import PLANT_PARAMS, lockstep_counts, quad_params
 from quad_plant.references import StepSchedule
 from quadsil import frames, topics
+from quadsil.messages import wrench_vector
 from quadsil.ros import EXECUTOR_PARAM, LOCKSTEP_QOS, declare, from_time, run, to_time
 
 SPECS = PLANT_PARAMS + [EXECUTOR_PARAM]
@@ -85,8 +86,7 @@ class PlantNode(Node):
             self.get_logger().warn(f"ignoring a command stamped {from_time(msg.header.stamp)} ns "
                                    f"while waiting for {t_ns} ns")
             return
-        u = np.array([msg.wrench.force.z, msg.wrench.torque.x, msg.wrench.torque.y,
-                      msg.wrench.torque.z])
+        u = wrench_vector(msg)
         if self.k == self.steps or self.diverged:
             # The last state is answered like any other, so the bag ends deterministically.
             self.publish_rotor_speeds(t_ns, model.rotor_speeds(u, self.vehicle))

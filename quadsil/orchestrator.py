@@ -10,7 +10,6 @@ from __future__ import annotations
 import json
 import platform
 import subprocess
-import sys
 import time
 from dataclasses import dataclass
 from datetime import datetime, timezone
