@@ -185,37 +185,24 @@ def run_one(scenario: scenarios.Scenario, run_dir: Path, args: argparse.Namespac
 
 def run_campaign(plan: list, out: Path, args: argparse.Namespace) -> int:
     """Each run as its own run_scenario.py process, up to --jobs at once, then the report."""
-    import subprocess
+    from quadsil.campaign import LocalPool
+
     out.mkdir(parents=True)
-    pending = list(enumerate(plan, 1))
-    running: dict = {}
+    tasks = [([noise, controller, "--out", str(out / f"{noise}_{controller}"),
+               *_forwarded_options(args)], str(out / f"{noise}_{controller}"))
+             for noise, controller, _ in plan]
     failed = 0
     began = time.monotonic()
-    forwarded = _forwarded_options(args)
     try:
-        while pending or running:
-            while pending and len(running) < max(1, args.jobs):
-                i, (noise, controller, _) = pending.pop(0)
-                run_dir = out / f"{noise}_{controller}"
-                log = open(out / f"{noise}_{controller}.log", "w")
-                proc = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), noise,
-                                         controller, "--out", str(run_dir), *forwarded],
-                                        stdout=log, stderr=subprocess.STDOUT)
-                running[proc] = (i, noise, controller, log, time.monotonic())
-            proc = _wait_any(list(running))
-            i, noise, controller, log, t0 = running.pop(proc)
-            log.close()
-            done = len(plan) - len(pending) - len(running)
-            state = "finished" if proc.returncode == 0 else f"FAILED (exit {proc.returncode})"
-            failed += proc.returncode != 0
+        for done, summary in enumerate(LocalPool(args.jobs).map(tasks), 1):
+            ok = summary["status"] == "finished"
+            failed += not ok
+            noise, controller = Path(summary["run_dir"]).name.split("_", 1)
+            state = "finished" if ok else f"FAILED: {summary['error']}"
             print(f"[{done}/{len(plan)}] {noise} / {controller}: {state} in "
-                  f"{time.monotonic() - t0:.1f} s; {len(running)} running, {failed} failed; "
-                  f"elapsed {time.monotonic() - began:.0f} s", flush=True)
+                  f"{summary['wall_s']:.1f} s; {failed} failed; elapsed "
+                  f"{time.monotonic() - began:.0f} s", flush=True)
     except KeyboardInterrupt:
-        for proc in running:
-            proc.send_signal(signal.SIGINT)
-        for proc in running:
-            proc.wait()
         print(f"interrupted; partial campaign in {out}", file=sys.stderr)
         return 130
     from metrics_recorder.report import build_report
@@ -227,27 +214,12 @@ def _forwarded_options(args: argparse.Namespace) -> list[str]:
     """The options every run of a campaign gets."""
     out = [f"--band={args.band}", f"--wait={args.wait}"]
     out += [f"--param={p}" for p in args.param]
-    out += [f"--scenario={s}" for s in args.scenario]
+    out += [f"--scenario={Path(s).resolve()}" for s in args.scenario]
     if args.duration is not None:
         out.append(f"--duration={args.duration}")
     if args.seed is not None:
         out.append(f"--seed={args.seed}")
     return out
-
-
-def _wait_any(procs: list) -> object:
-    """The first of procs to exit (blocking on their pidfds)."""
-    import select
-    fds = {os.pidfd_open(p.pid): p for p in procs}
-    try:
-        while True:
-            for p in procs:
-                if p.poll() is not None:
-                    return p
-            select.select(list(fds), [], [])
-    finally:
-        for fd in fds:
-            os.close(fd)
 
 
 if __name__ == "__main__":

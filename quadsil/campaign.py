@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
 import subprocess
 import sys
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -130,19 +132,38 @@ def attempted(run_dir: Path) -> bool:
         return False
 
 
+_LIVE: set[subprocess.Popen] = set()  # this process's running runs, to interrupt them
+_LIVE_LOCK = threading.Lock()
+
+
 def execute_run(args: list[str], run_dir: str) -> dict[str, Any]:
     """Run one graph (on whatever machine calls this) and summarise its folder."""
     began = time.monotonic()
     env = dict(os.environ, QUADSIL_DIE_WITH_PARENT="1")
-    result = subprocess.run([sys.executable, str(REPO / "run_scenario.py"), *args],
-                            cwd=REPO, capture_output=True, text=True, env=env)
+    # In the caller's folder, where plug-in laws import from, as for a single run.
+    proc = subprocess.Popen([sys.executable, str(REPO / "run_scenario.py"), *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    with _LIVE_LOCK:
+        _LIVE.add(proc)
+    try:
+        _, err = proc.communicate()
+    finally:
+        with _LIVE_LOCK:
+            _LIVE.discard(proc)
     try:
         status = read_manifest(Path(run_dir)).get("status", "failed")
     except (OSError, ValueError):
         status = "failed"
-    last = result.stderr.strip().splitlines()[-1:] or [""]
-    return {"run_dir": run_dir, "status": status, "returncode": result.returncode,
-            "error": last[0] if result.returncode else "", "wall_s": time.monotonic() - began}
+    last = err.strip().splitlines()[-1:] or [""]
+    return {"run_dir": run_dir, "status": status, "returncode": proc.returncode,
+            "error": last[0] if proc.returncode else "", "wall_s": time.monotonic() - began}
+
+
+def interrupt_live_runs() -> None:
+    """SIGINT every run this process started: each closes its bag and stops its nodes."""
+    with _LIVE_LOCK:
+        for proc in _LIVE:
+            proc.send_signal(signal.SIGINT)
 
 
 class LocalPool:
@@ -157,6 +178,10 @@ class LocalPool:
             futures = [pool.submit(execute_run, args, run_dir) for args, run_dir in tasks]
             for future in as_completed(futures):
                 yield future.result()
+        except BaseException:
+            pool.shutdown(wait=False, cancel_futures=True)
+            interrupt_live_runs()
+            raise
         finally:
             pool.shutdown(wait=True, cancel_futures=True)
 

@@ -93,6 +93,17 @@ def test_a_hung_controller_is_named_after_the_lockstep_timeout(tmp_path):
     assert_clean_end(run.out)
 
 
+def test_a_hung_plant_is_caught_by_the_orchestrators_clock_watch(tmp_path):
+    run = Run(tmp_path / "run", "none", "pid", *LONG, "-p", "quad_plant:lockstep_timeout=1.0")
+    run.wait_for("stepping (")
+    os.kill(run.pid_of("quad_plant"), signal.SIGSTOP)
+    code, err = run.finish()
+    assert code == 1
+    assert "quad_plant stopped advancing /clock at t = " in err and "for 6 s" in err
+    assert manifest(run.out)["status"] == "failed"
+    assert_clean_end(run.out)
+
+
 @pytest.mark.parametrize("sig, status", [(signal.SIGINT, 130), (signal.SIGTERM, 130)])
 def test_interrupting_the_orchestrator_closes_the_bag(tmp_path, sig, status):
     run = Run(tmp_path / "run", "white", "backstepping", *LONG)
