@@ -7,14 +7,17 @@ python benchmarks/relay.py {source,relay1,relay2} EXECUTOR STEPS   (run by bench
 import json
 import sys
 import time
+from pathlib import Path
 
-import rclpy
-import rclpy.executors
-from geometry_msgs.msg import WrenchStamped
-from nav_msgs.msg import Odometry
-from rclpy.node import Node
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from quadsil.ros import LOCKSTEP_QOS, _executor
+import rclpy  # noqa: E402
+import rclpy.executors  # noqa: E402
+from geometry_msgs.msg import WrenchStamped  # noqa: E402
+from nav_msgs.msg import Odometry  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+
+from quadsil.ros import LOCKSTEP_QOS, _executor  # noqa: E402
 
 WARMUP = 100
 
