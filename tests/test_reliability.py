@@ -52,6 +52,15 @@ class Run:
         return self.proc.returncode, err
 
 
+def fault(tmp_path: Path, module: str, sig: int, *args: str) -> tuple[Run, int, str]:
+    """Start a long run, send sig to one node's process once it is stepping, let it end."""
+    run = Run(tmp_path / "run", *args, *LONG)
+    run.wait_for("stepping (")
+    os.kill(run.pid_of(module), sig)
+    code, err = run.finish()
+    return run, code, err
+
+
 def manifest(out: Path) -> dict:
     return json.loads((out / "manifest.json").read_text())
 
@@ -69,10 +78,7 @@ def assert_clean_end(out: Path) -> None:
     ("controller", "quad_controllers"), ("noise_injector", "noise_injector"),
     ("quad_plant", "quad_plant")])
 def test_a_node_killed_mid_run_ends_the_run_cleanly(tmp_path, node, module):
-    run = Run(tmp_path / "run", "brown", "pid", *LONG)
-    run.wait_for("stepping (")
-    os.kill(run.pid_of(module), signal.SIGKILL)
-    code, err = run.finish()
+    run, code, err = fault(tmp_path, module, signal.SIGKILL, "brown", "pid")
     assert code == 1
     assert err.strip().splitlines()[-1].startswith(f"error: {node} exited with code -9")
     assert manifest(run.out)["status"] == "failed"
@@ -81,10 +87,8 @@ def test_a_node_killed_mid_run_ends_the_run_cleanly(tmp_path, node, module):
 
 
 def test_a_hung_controller_is_named_after_the_lockstep_timeout(tmp_path):
-    run = Run(tmp_path / "run", "brown", "pid", *LONG, "-p", "quad_plant:lockstep_timeout=1.5")
-    run.wait_for("stepping (")
-    os.kill(run.pid_of("quad_controllers"), signal.SIGSTOP)
-    code, err = run.finish()
+    run, code, err = fault(tmp_path, "quad_controllers", signal.SIGSTOP, "brown", "pid",
+                           "-p", "quad_plant:lockstep_timeout=1.5")
     assert code == 1
     assert "no command for t =" in err and "within 1.5 s" in err
     assert "silent: controller" in err
@@ -94,10 +98,8 @@ def test_a_hung_controller_is_named_after_the_lockstep_timeout(tmp_path):
 
 
 def test_a_hung_plant_is_caught_by_the_orchestrators_clock_watch(tmp_path):
-    run = Run(tmp_path / "run", "none", "pid", *LONG, "-p", "quad_plant:lockstep_timeout=1.0")
-    run.wait_for("stepping (")
-    os.kill(run.pid_of("quad_plant"), signal.SIGSTOP)
-    code, err = run.finish()
+    run, code, err = fault(tmp_path, "quad_plant", signal.SIGSTOP, "none", "pid",
+                           "-p", "quad_plant:lockstep_timeout=1.0")
     assert code == 1
     assert "quad_plant stopped advancing /clock at t = " in err and "for 6 s" in err
     assert manifest(run.out)["status"] == "failed"
