@@ -27,6 +27,10 @@ from quadsil.params import ParamError
 from quadsil.ros import EXECUTOR_PARAM, LOCKSTEP_QOS, declare, run
 
 
+STATUS_INTERRUPTED = "interrupted"
+STATUS_INCOMPLETE = "incomplete"
+
+
 def message_class(msgtype: str):
     package, _, name = msgtype.split("/")
     return getattr(importlib.import_module(f"{package}.msg"), name)
@@ -50,7 +54,7 @@ class RecorderNode(Node):
         self.bag = BagRecorder(self.run_dir / BAG_DIR, recorded)
         self.end: dict | None = None
         self.end_seen_at = 0.0
-        self.status = "interrupted"
+        self.status = STATUS_INTERRUPTED
         for topic, msgtype in recorded.items():
             callback = self.on_status if topic == topics.RUN_STATUS else self._writer_for(topic)
             self.create_subscription(message_class(msgtype), topic, callback, LOCKSTEP_QOS,
@@ -84,9 +88,9 @@ class RecorderNode(Node):
         elif not self.end["ok"]:
             self.status = topics.STATUS_FAILED
         else:
-            self.status = topics.STATUS_FINISHED if complete else "incomplete"
+            self.status = topics.STATUS_FINISHED if complete else STATUS_INCOMPLETE
         self.close()
-        self.done.set_result(0 if self.status == "finished" else 1)
+        self.done.set_result(0 if self.status == topics.STATUS_FINISHED else 1)
 
     def silent_node(self) -> str:
         """Which node's step is missing: the first link of the chain behind the state."""

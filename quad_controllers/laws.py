@@ -65,10 +65,5 @@ def interface_problems(cls: type) -> str:
     return ", ".join(missing)
 
 
-def law_params(name: str) -> list[Param]:
-    """Specs of one law's gains and options."""
-    return list(load_law(name).PARAMS)
-
-
 def all_law_params() -> list[Param]:
     return [p for law in LAWS.values() for p in law.PARAMS]

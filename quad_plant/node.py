@@ -55,6 +55,7 @@ class PlantNode(Node):
         self._clock = ClockMsg()
         self._reference = PoseStamped()
         self._reference.header.frame_id = topics.WORLD_FRAME
+        self._last_reference = None
         self._state = Odometry()
         self._state.header.frame_id = topics.WORLD_FRAME
         self._state.child_frame_id = topics.BODY_FRAME
@@ -106,19 +107,22 @@ class PlantNode(Node):
     def publish_step(self) -> None:
         """Reference and state first (the controller waits for them), then /clock."""
         self._last_progress = time.monotonic()
-        stamp = to_time(self.k * self.period_ns)
-        self.reference_pub.publish(self.reference_msg(stamp))
+        t_ns = self.k * self.period_ns
+        stamp = to_time(t_ns)
+        self.reference_pub.publish(self.reference_msg(t_ns, stamp))
         self.state_pub.publish(self.state_msg(stamp))
         self._clock.clock = stamp
         self.clock_pub.publish(self._clock)
 
-    def reference_msg(self, stamp) -> PoseStamped:
-        ref = self.schedule.at(from_time(stamp))
+    def reference_msg(self, t_ns: int, stamp) -> PoseStamped:
+        ref = self.schedule.at(t_ns)
         msg = self._reference
         msg.header.stamp = stamp
-        msg.pose.position.z = ref.altitude
-        q = msg.pose.orientation
-        q.x, q.y, q.z, q.w = frames.euler_to_quaternion(ref.roll, ref.pitch, ref.yaw)
+        if ref is not self._last_reference:  # steps: refill only when the reference changes
+            self._last_reference = ref
+            msg.pose.position.z = ref.altitude
+            q = msg.pose.orientation
+            q.x, q.y, q.z, q.w = frames.euler_to_quaternion(ref.roll, ref.pitch, ref.yaw)
         return msg
 
     def state_msg(self, stamp) -> Odometry:

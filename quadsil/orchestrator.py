@@ -17,7 +17,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any, Callable
 
-from metrics_recorder.bag import MANIFEST, read_manifest, write_manifest
+from metrics_recorder.bag import read_manifest, write_manifest
 from quadsil import __version__, processes, topics
 from quadsil.scenario import EXTERNAL, Scenario
 
@@ -303,4 +303,3 @@ def _record_failure(run_dir: Path, err: BaseException) -> None:
     write_manifest(run_dir, manifest)
 
 
-__all__ = ["execute", "RunError", "RunResult", "MANIFEST"]

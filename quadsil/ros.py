@@ -93,10 +93,9 @@ def run(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
         code = 2
     except rclpy.exceptions.ROSInterruptException:
         pass
-    except Exception as err:  # a signal can invalidate the context inside a wait
+    except Exception:  # a signal can invalidate the context inside a wait
         if rclpy.ok():
             raise
-        del err
     finally:
         if node is not None:
             close = getattr(node, "close", None)
