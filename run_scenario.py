@@ -18,8 +18,8 @@ from pathlib import Path
 
 import yaml
 
+from quadsil import processes, topics
 from quadsil import scenario as scenarios
-from quadsil import topics
 
 PAPER_NOISES = ("white", "pink", "brown", "blue", "purple")
 PAPER_CONTROLLERS = ("pid", "lyapunov", "backstepping")
@@ -27,12 +27,14 @@ PAPER_CONTROLLERS = ("pid", "lyapunov", "backstepping")
 REPO = Path(__file__).resolve().parent
 
 
-class _Terminated(KeyboardInterrupt):
-    """SIGTERM, handled like Ctrl-C so every clean-up path runs."""
+def _on_interrupt(signum, frame):
+    """SIGINT and SIGTERM alike: every clean-up path runs, exit 130.
 
-
-def _on_sigterm(signum, frame):
-    raise _Terminated()
+    No imports in here: one that waits for the import lock held by the interrupted
+    main thread would deadlock.
+    """
+    processes.request_interrupt()
+    raise KeyboardInterrupt
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
@@ -137,10 +139,10 @@ def print_summary(result) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    signal.signal(signal.SIGTERM, _on_sigterm)
+    signal.signal(signal.SIGTERM, _on_interrupt)
+    signal.signal(signal.SIGINT, _on_interrupt)
     if os.environ.pop("QUADSIL_DIE_WITH_PARENT", None):  # a campaign's run: end with it
-        from quadsil.processes import die_with_parent
-        die_with_parent()
+        processes.die_with_parent()
     if os.getcwd() not in sys.path:  # plug-in laws import from here, as in the nodes (-m)
         sys.path.insert(1, os.getcwd())
     args = parse_args(sys.argv[1:] if argv is None else argv)

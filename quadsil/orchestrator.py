@@ -240,6 +240,7 @@ class Monitor:
         deadline = time.monotonic() + timeout
         client = self.node.create_client(Trigger, topics.PLANT_START_SERVICE)
         while _missing(self.node, edges) or not client.service_is_ready():
+            processes.check_interrupt()
             _fail_if_exited(self.children)
             if time.monotonic() > deadline:
                 missing = _missing(self.node, edges) or "plant start service"
@@ -259,6 +260,7 @@ class Monitor:
         [recorder] = [c for c in self.children if c.name == topics.RECORDER_NODE]
         while not recorder.exited():
             self.executor.spin_once(timeout_sec=0.1)
+            processes.check_interrupt()
             _fail_if_exited([c for c in self.children if c is not recorder])
             now = time.monotonic()
             if self.ended_at is None and now - self.last_progress > stall_timeout:

@@ -17,12 +17,31 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
 _PR_SET_PDEATHSIG = 1
 LOCK_DIR = Path(tempfile.gettempdir()) / "quadsil-domains"
 DOMAIN_RANGE = range(1, 101)  # 0 is everyone's default; Fast DDS ports stay below the ephemeral range
+
+
+_interrupted = threading.Event()
+
+
+def request_interrupt() -> None:
+    """Called from the SIGINT/SIGTERM handler: the run's waiting loops end it."""
+    _interrupted.set()
+
+
+def check_interrupt() -> None:
+    """Raise KeyboardInterrupt if an interrupt was requested.
+
+    The handler raises too, but an exception raised while the main thread is inside
+    rclpy's C++ wait can be lost; the loops check this flag at every wake-up.
+    """
+    if _interrupted.is_set():
+        raise KeyboardInterrupt
 
 
 def die_with_parent() -> None:
