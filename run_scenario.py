@@ -27,16 +27,6 @@ PAPER_CONTROLLERS = ("pid", "lyapunov", "backstepping")
 REPO = Path(__file__).resolve().parent
 
 
-def _on_interrupt(signum, frame):
-    """SIGINT and SIGTERM alike: every clean-up path runs, exit 130.
-
-    No imports in here: one that waits for the import lock held by the interrupted
-    main thread would deadlock.
-    """
-    processes.request_interrupt()
-    raise KeyboardInterrupt
-
-
 def parse_args(argv: list[str]) -> argparse.Namespace:
     noises, controllers = scenarios.choices("noise"), scenarios.choices("controllers")
     parser = argparse.ArgumentParser(
@@ -139,8 +129,9 @@ def print_summary(result) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    signal.signal(signal.SIGTERM, _on_interrupt)
-    signal.signal(signal.SIGINT, _on_interrupt)
+    # SIGINT and SIGTERM alike: every clean-up path runs, exit 130.
+    signal.signal(signal.SIGTERM, processes.on_interrupt_signal)
+    signal.signal(signal.SIGINT, processes.on_interrupt_signal)
     if os.environ.pop("QUADSIL_DIE_WITH_PARENT", None):  # a campaign's run: end with it
         processes.die_with_parent()
     if os.getcwd() not in sys.path:  # plug-in laws import from here, as in the nodes (-m)

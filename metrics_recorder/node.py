@@ -51,10 +51,17 @@ class RecorderNode(Node):
         recorded = {t: topics.TYPES[t] for t in cfg["topics"]}
         recorded[topics.RUN_STATUS] = topics.TYPES[topics.RUN_STATUS]
         self.lockstep = [t for t in recorded if t != topics.RUN_STATUS]
-        self.bag = BagRecorder(self.run_dir / BAG_DIR, recorded)
         self.end: dict | None = None
         self.end_seen_at = 0.0
         self.status = STATUS_INTERRUPTED
+        self.bag = BagRecorder(self.run_dir / BAG_DIR, recorded)
+        try:
+            self._subscribe(recorded)
+        except BaseException:  # e.g. SIGINT mid-construction: run() never gets the node
+            self.close()
+            raise
+
+    def _subscribe(self, recorded: dict[str, str]) -> None:
         for topic, msgtype in recorded.items():
             callback = self.on_status if topic == topics.RUN_STATUS else self._writer_for(topic)
             self.create_subscription(message_class(msgtype), topic, callback, LOCKSTEP_QOS,

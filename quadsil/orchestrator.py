@@ -118,6 +118,12 @@ def execute(scenario: Scenario, run_dir: Path, connect_timeout: float = 60.0,
     With scenario.controller == "external" no controller node is started: the run waits
     up to connect_timeout s for one to connect from outside, then steps it.
     """
+    with processes.interrupts_deferred():
+        return _execute(scenario, run_dir, connect_timeout, progress, domain_id_wanted)
+
+
+def _execute(scenario: Scenario, run_dir: Path, connect_timeout: float,
+             progress: Callable[[str], None] | None, domain_id_wanted: int | None) -> RunResult:
     began = time.monotonic()
     run_dir.mkdir(parents=True)
     children: list[processes.Child] = []
@@ -132,6 +138,7 @@ def execute(scenario: Scenario, run_dir: Path, connect_timeout: float = 60.0,
                 if not (external and name == topics.CONTROLLER_NODE):
                     children.append(processes.Child(name, module, params, run_dir / "logs",
                                                     env, extra.get(name, [])))
+            processes.check_interrupt()
             if external and progress:
                 progress(EXTERNAL_HELP.format(wait=connect_timeout, domain=domain_id))
             spawned = time.monotonic()

@@ -8,6 +8,7 @@ rest: SIGINT (nodes close cleanly), then SIGKILL after a grace period.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import fcntl
 import os
@@ -20,6 +21,7 @@ import tempfile
 import threading
 import time
 from pathlib import Path
+from typing import Iterator
 
 _PR_SET_PDEATHSIG = 1
 LOCK_DIR = Path(tempfile.gettempdir()) / "quadsil-domains"
@@ -27,19 +29,35 @@ DOMAIN_RANGE = range(1, 101)  # 0 is everyone's default; Fast DDS ports stay bel
 
 
 _interrupted = threading.Event()
+_deferring = threading.Event()
 
 
-def request_interrupt() -> None:
-    """Called from the SIGINT/SIGTERM handler: the run's waiting loops end it."""
+def on_interrupt_signal(signum, frame) -> None:
+    """SIGINT/SIGTERM handler: raise at once, or only record it while a run is live.
+
+    While a run's processes are watched, an exception raised at an arbitrary point can
+    be lost inside rclpy's C++ wait, or can leave Popen's internal lock held (raised
+    inside poll()) so that reaping the children blocks forever. There the waiting loops
+    call check_interrupt() at every wake-up instead.
+    """
     _interrupted.set()
+    if not _deferring.is_set():
+        raise KeyboardInterrupt
+
+
+@contextlib.contextmanager
+def interrupts_deferred() -> Iterator[None]:
+    """Inside, SIGINT/SIGTERM only set a flag that check_interrupt() turns into KeyboardInterrupt."""
+    _deferring.set()
+    try:
+        check_interrupt()
+        yield
+    finally:
+        _deferring.clear()
 
 
 def check_interrupt() -> None:
-    """Raise KeyboardInterrupt if an interrupt was requested.
-
-    The handler raises too, but an exception raised while the main thread is inside
-    rclpy's C++ wait can be lost; the loops check this flag at every wake-up.
-    """
+    """Raise KeyboardInterrupt if SIGINT or SIGTERM arrived."""
     if _interrupted.is_set():
         raise KeyboardInterrupt
 

@@ -48,7 +48,12 @@ class Run:
         raise AssertionError(f"no {module} process for {self.out}")
 
     def finish(self, timeout: float = 60.0) -> tuple[int, str]:
-        _, err = self.proc.communicate(timeout=timeout)
+        try:
+            _, err = self.proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()  # its nodes follow (PR_SET_PDEATHSIG); the test still fails
+            self.proc.communicate()
+            raise
         return self.proc.returncode, err
 
 
@@ -115,7 +120,10 @@ def test_interrupting_the_orchestrator_closes_the_bag(tmp_path, sig, status):
     assert code == status and "interrupted" in err
     assert manifest(run.out)["status"] == "interrupted"
     assert_clean_end(run.out)
-    assert len(raw_messages(run.out / "bag")[topics.STATE]) > 0
+    # Every message the recorder received is in the closed bag (it may be none, if the
+    # interrupt beat the first step).
+    counts = {t: len(seq) for t, seq in raw_messages(run.out / "bag").items()}
+    assert {t: n for t, n in manifest(run.out)["message_counts"].items() if n} == counts
 
 
 def test_a_killed_recorder_is_reported_and_its_bag_recovered(tmp_path):
