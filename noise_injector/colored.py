@@ -115,6 +115,7 @@ class HeldNoise:
                          for i in range(len(rms))]
         self._index = -1
         self._value = np.zeros(len(rms))
+        self._ahead: np.ndarray | None = None
 
     def at(self, t_ns: int) -> np.ndarray:
         """Noise vector at simulated time t_ns (integer nanoseconds)."""
@@ -122,6 +123,19 @@ class HeldNoise:
         if index < self._index:
             raise ValueError(f"noise asked for t={t_ns} ns, before the current sample")
         while self._index < index:
-            self._value = np.array([s.next() for s in self._streams]) * self._rms
+            self._value, self._ahead = (self._draw() if self._ahead is None else self._ahead), None
             self._index += 1
         return self._value.copy()
+
+    def draw_ahead(self) -> None:
+        """Draw the next sample now, so the at() that reaches it only looks it up.
+
+        The values are those at() would draw, in the same order; this only moves the
+        work (a 16k-tap dot product per channel for pink or brown) to a moment when
+        nobody waits for it.
+        """
+        if self._ahead is None:
+            self._ahead = self._draw()
+
+    def _draw(self) -> np.ndarray:
+        return np.array([s.next() for s in self._streams]) * self._rms

@@ -22,7 +22,7 @@ from sensor_msgs.msg import JointState
 from noise_injector.colored import HeldNoise, rms_from_power
 from noise_injector.config import NOISE_PARAMS, SENSOR_CHANNEL_OFFSET
 from quadsil import frames, topics
-from quadsil.messages import wrench_msg, wrench_vector
+from quadsil.messages import fill_wrench, wrench_vector
 from quadsil.ros import EXECUTOR_PARAM, LOCKSTEP_QOS, declare, from_time, run
 
 
@@ -49,6 +49,7 @@ class NoiseInjectorNode(Node):
             self.actuator_noise = self._generator(cfg, cfg["power"], 0)
         if on and where in ("sensor", "both"):
             self.sensor_noise = self._generator(cfg, cfg["sensor_power"], SENSOR_CHANNEL_OFFSET)
+        self._applied, self._noise = WrenchStamped(), WrenchStamped()  # refilled per step
         self.noise_pub = self.create_publisher(WrenchStamped, topics.WRENCH_NOISE, LOCKSTEP_QOS)
         self.applied_pub = self.create_publisher(WrenchStamped, topics.WRENCH_APPLIED,
                                                  LOCKSTEP_QOS)
@@ -70,10 +71,13 @@ class NoiseInjectorNode(Node):
     def on_command(self, msg: WrenchStamped) -> None:
         t_ns = from_time(msg.header.stamp)
         noise = np.zeros(4) if self.actuator_noise is None else self.actuator_noise.at(t_ns)
+        stamp, frame = msg.header.stamp, msg.header.frame_id
         # The applied wrench first: the plant is waiting for it.
-        self.applied_pub.publish(
-            wrench_msg(msg.header.stamp, wrench_vector(msg) + noise, msg.header.frame_id))
-        self.noise_pub.publish(wrench_msg(msg.header.stamp, noise, msg.header.frame_id))
+        self.applied_pub.publish(fill_wrench(self._applied, stamp, wrench_vector(msg) + noise,
+                                             frame))
+        self.noise_pub.publish(fill_wrench(self._noise, stamp, noise, frame))
+        if self.actuator_noise is not None:
+            self.actuator_noise.draw_ahead()
 
     def on_state(self, msg: Odometry) -> None:
         t_ns = from_time(msg.header.stamp)
@@ -82,6 +86,8 @@ class NoiseInjectorNode(Node):
                                                 name=list(topics.SENSOR_NOISE_NAMES),
                                                 position=[float(v) for v in noise]))
         self.measured_pub.publish(noisy_state(msg, noise))
+        if self.sensor_noise is not None:
+            self.sensor_noise.draw_ahead()
 
 
 def main(args: list[str] | None = None) -> int:

@@ -17,7 +17,7 @@ from quad_controllers.laws import CONTROLLER_PARAMS, load_law
 from quad_plant.config import VEHICLE_PARAMS, quad_params
 from quad_plant.references import Reference
 from quadsil import frames, topics
-from quadsil.messages import wrench_msg
+from quadsil.messages import fill_wrench
 from quadsil.ros import EXECUTOR_PARAM, LOCKSTEP_QOS, declare, from_time, run
 
 
@@ -35,6 +35,7 @@ class ControllerNode(Node):
         self.law = law(declare(self, law.PARAMS), quad_params(cfg))
         self.states: dict[int, Odometry] = {}
         self.references: dict[int, Reference] = {}
+        self._command = WrenchStamped()  # refilled per step: publish copies it out
         self.command_pub = self.create_publisher(WrenchStamped, topics.WRENCH_COMMAND,
                                                  LOCKSTEP_QOS)
         self.create_subscription(Odometry, topics.STATE, self.on_state, LOCKSTEP_QOS)
@@ -61,7 +62,8 @@ class ControllerNode(Node):
             (pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w),
             (twist.linear.x, twist.linear.y, twist.linear.z),
             (twist.angular.x, twist.angular.y, twist.angular.z))
-        self.command_pub.publish(wrench_msg(state.header.stamp, self.law.compute(m, reference)))
+        self.command_pub.publish(fill_wrench(self._command, state.header.stamp,
+                                             self.law.compute(m, reference)))
 
 
 def main(args: list[str] | None = None) -> int:

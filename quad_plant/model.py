@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -127,7 +128,103 @@ def step(s: np.ndarray, u: np.ndarray, p: QuadParams, dt: float, substeps: int
     u is held for the whole interval (zero-order hold over one control period): it is
     limited, mixed to rotor speeds, clipped, and the wrench the clipped rotors produce
     drives Eqs. 17-22. Returns the new state and the rotor speeds (rad/s) used.
+    The result equals ``step_reference`` bit for bit; this form is faster.
     """
+    w = rotor_speeds(u, p)
+    u1, u2, u3, u4 = (float(v) for v in wrench_from_rotor_speeds(w, p))
+    w_r = relative_rotor_speed(w)
+    ix, iy, iz, jr = p.inertia_x, p.inertia_y, p.inertia_z, p.rotor_inertia
+    # The input-only terms of Eqs. 17-22, computed once per control period in the
+    # exact operation order of _derivative, so every rounding stays the same.
+    held = _HeldTerms(u1 / p.mass, p.gravity, u2 / ix, (iy - iz) / ix, w_r * jr / ix,
+                      u3 / iy, (iz - ix) / iy, w_r * jr / iy, u4 / iz, (ix - iy) / iz)
+    return np.array(_rk4(tuple(float(v) for v in s), held, dt, substeps)), w
+
+
+class _HeldTerms(NamedTuple):
+    """The input-only terms of Eqs. 17-22 for one control period."""
+
+    a: float    # U1 / m
+    g: float
+    c20: float  # U2 / Ix, then the two coefficients of Eq. 20
+    k20: float
+    r20: float
+    c21: float  # Eq. 21
+    k21: float
+    r21: float
+    c22: float  # Eq. 22
+    k22: float
+
+
+def _rk4(x: tuple[float, ...], held: _HeldTerms, dt: float, substeps: int) -> list[float]:
+    # Unrolled on purpose: this loop is most of the plant's time on the lockstep's critical
+    # path. Positions and angles integrate velocities and rates, so each of the 4 stages
+    # evaluates only the 6 accelerations, written exactly as in _derivative.
+    a, g, c20, k20, r20, c21, k21, r21, c22, k22 = held
+    cos, sin = math.cos, math.sin
+    h2, h6 = dt / 2, dt / 6
+    px, py, pz, vx, vy, vz, r, t, y, dr, dt_, dy = x
+    for _ in range(substeps):
+        cf, sf, ct, st, cp, sp = cos(r), sin(r), cos(t), sin(t), cos(y), sin(y)
+        ax1 = a * (cf * st * cp + sf * sp)
+        ay1 = a * (st * sp * cf - sf * cp)
+        az1 = -g + a * cf * ct
+        ar1 = c20 + k20 * dy * dt_ + r20 * dt_
+        at1 = c21 + k21 * dr * dy - r21 * dr
+        ap1 = c22 + k22 * dt_ * dr
+        vx2, vy2, vz2 = vx + h2 * ax1, vy + h2 * ay1, vz + h2 * az1
+        r2, t2, y2 = r + h2 * dr, t + h2 * dt_, y + h2 * dy
+        dr2, dt2, dy2 = dr + h2 * ar1, dt_ + h2 * at1, dy + h2 * ap1
+
+        cf, sf, ct, st, cp, sp = cos(r2), sin(r2), cos(t2), sin(t2), cos(y2), sin(y2)
+        ax2 = a * (cf * st * cp + sf * sp)
+        ay2 = a * (st * sp * cf - sf * cp)
+        az2 = -g + a * cf * ct
+        ar2 = c20 + k20 * dy2 * dt2 + r20 * dt2
+        at2 = c21 + k21 * dr2 * dy2 - r21 * dr2
+        ap2 = c22 + k22 * dt2 * dr2
+        vx3, vy3, vz3 = vx + h2 * ax2, vy + h2 * ay2, vz + h2 * az2
+        r3, t3, y3 = r + h2 * dr2, t + h2 * dt2, y + h2 * dy2
+        dr3, dt3, dy3 = dr + h2 * ar2, dt_ + h2 * at2, dy + h2 * ap2
+
+        cf, sf, ct, st, cp, sp = cos(r3), sin(r3), cos(t3), sin(t3), cos(y3), sin(y3)
+        ax3 = a * (cf * st * cp + sf * sp)
+        ay3 = a * (st * sp * cf - sf * cp)
+        az3 = -g + a * cf * ct
+        ar3 = c20 + k20 * dy3 * dt3 + r20 * dt3
+        at3 = c21 + k21 * dr3 * dy3 - r21 * dr3
+        ap3 = c22 + k22 * dt3 * dr3
+        vx4, vy4, vz4 = vx + dt * ax3, vy + dt * ay3, vz + dt * az3
+        r4, t4, y4 = r + dt * dr3, t + dt * dt3, y + dt * dy3
+        dr4, dt4, dy4 = dr + dt * ar3, dt_ + dt * at3, dy + dt * ap3
+
+        cf, sf, ct, st, cp, sp = cos(r4), sin(r4), cos(t4), sin(t4), cos(y4), sin(y4)
+        ax4 = a * (cf * st * cp + sf * sp)
+        ay4 = a * (st * sp * cf - sf * cp)
+        az4 = -g + a * cf * ct
+        ar4 = c20 + k20 * dy4 * dt4 + r20 * dt4
+        at4 = c21 + k21 * dr4 * dy4 - r21 * dr4
+        ap4 = c22 + k22 * dt4 * dr4
+
+        px = px + h6 * (vx + 2 * vx2 + 2 * vx3 + vx4)
+        py = py + h6 * (vy + 2 * vy2 + 2 * vy3 + vy4)
+        pz = pz + h6 * (vz + 2 * vz2 + 2 * vz3 + vz4)
+        r = r + h6 * (dr + 2 * dr2 + 2 * dr3 + dr4)
+        t = t + h6 * (dt_ + 2 * dt2 + 2 * dt3 + dt4)
+        y = y + h6 * (dy + 2 * dy2 + 2 * dy3 + dy4)
+        vx = vx + h6 * (ax1 + 2 * ax2 + 2 * ax3 + ax4)
+        vy = vy + h6 * (ay1 + 2 * ay2 + 2 * ay3 + ay4)
+        vz = vz + h6 * (az1 + 2 * az2 + 2 * az3 + az4)
+        dr = dr + h6 * (ar1 + 2 * ar2 + 2 * ar3 + ar4)
+        dt_ = dt_ + h6 * (at1 + 2 * at2 + 2 * at3 + at4)
+        dy = dy + h6 * (ap1 + 2 * ap2 + 2 * ap3 + ap4)
+    return [px, py, pz, vx, vy, vz, r, t, y, dr, dt_, dy]
+
+
+def step_reference(s: np.ndarray, u: np.ndarray, p: QuadParams, dt: float, substeps: int
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """``step`` written straight from _derivative and the RK4 formula: the specification
+    that ``step`` is tested against, bit for bit."""
     w = rotor_speeds(u, p)
     u_eff = tuple(float(v) for v in wrench_from_rotor_speeds(w, p))
     w_r = relative_rotor_speed(w)

@@ -1,9 +1,12 @@
 """Plant node: owns /clock and steps the OS4 model in lockstep with the command path.
 
-Lockstep rule: at step k the node publishes /clock, the reference and the state for
-t_k = k * control_period, then waits for /quad/wrench_applied stamped t_k, holds it for
-one control period (physics_step RK4 substeps) and moves to k + 1. After the state at
-t = duration has been answered it publishes "finished" on /quad/run_status.
+Lockstep rule: at step k the node publishes the state and /clock for t_k = k *
+control_period, then waits for /quad/wrench_applied stamped t_k, holds it for one
+control period (physics_step RK4 substeps) and moves to k + 1. The reference stamped
+t_k is published one step ahead, since the schedule is known, so a controller already
+holds it when the state arrives. After the state at t = duration has been answered it
+publishes "finished" on /quad/run_status. A heartbeat on /diagnostics (wall time, not
+recorded) tells the orchestrator the plant is alive and how far it is.
 """
 
 from __future__ import annotations
@@ -11,7 +14,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
@@ -52,7 +55,7 @@ class PlantNode(Node):
         self._last_progress = time.monotonic()
 
         # One message object per topic, refilled every step (publish serializes at once).
-        self._clock = ClockMsg()
+        self._clock_msg = ClockMsg()
         self._reference = PoseStamped()
         self._reference.header.frame_id = topics.WORLD_FRAME
         self._last_reference = None
@@ -66,6 +69,7 @@ class PlantNode(Node):
         self.state_pub = self.create_publisher(Odometry, topics.STATE, LOCKSTEP_QOS)
         self.rotor_pub = self.create_publisher(JointState, topics.ROTOR_SPEEDS, LOCKSTEP_QOS)
         self.status_pub = self.create_publisher(DiagnosticStatus, topics.RUN_STATUS, LOCKSTEP_QOS)
+        self.heartbeat_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         self.create_subscription(WrenchStamped, topics.WRENCH_APPLIED, self.on_command,
                                  LOCKSTEP_QOS)
         self.create_service(Trigger, topics.PLANT_START_SERVICE, self.on_start)
@@ -76,7 +80,9 @@ class PlantNode(Node):
         response.message = "started" if response.success else "already started"
         if response.success:
             self.started = self.running = True
-            self.publish_step()
+            self.publish_reference(0)
+            self.publish_state()
+            self.publish_next_reference()
         return response
 
     def on_command(self, msg: WrenchStamped) -> None:
@@ -99,25 +105,32 @@ class PlantNode(Node):
             return
         self.state, w = model.step(self.state, u, self.vehicle, self.physics_step, self.substeps)
         self.k += 1
+        self.publish_state()
+        # Off the critical path from here: the state is on its way to the controller.
         self.diverged = model.divergence(self.state, *self.limits)
-        self.publish_step()
-        # Off the critical path: the next state is already on its way to the controller.
+        self.publish_next_reference()
         self.publish_rotor_speeds(t_ns, w)
 
-    def publish_step(self) -> None:
-        """Reference and state first (the controller waits for them), then /clock."""
+    def publish_state(self) -> None:
+        """The state first (the controller waits for it), then /clock."""
         self._last_progress = time.monotonic()
-        t_ns = self.k * self.period_ns
-        stamp = to_time(t_ns)
-        self.reference_pub.publish(self.reference_msg(t_ns, stamp))
+        stamp = to_time(self.k * self.period_ns)
         self.state_pub.publish(self.state_msg(stamp))
-        self._clock.clock = stamp
-        self.clock_pub.publish(self._clock)
+        self._clock_msg.clock = stamp
+        self.clock_pub.publish(self._clock_msg)
 
-    def reference_msg(self, t_ns: int, stamp) -> PoseStamped:
+    def publish_next_reference(self) -> None:
+        """The reference for step k + 1, unless the run ends at step k."""
+        if self.k < self.steps and not self.diverged:
+            self.publish_reference((self.k + 1) * self.period_ns)
+
+    def publish_reference(self, t_ns: int) -> None:
+        self.reference_pub.publish(self.reference_msg(t_ns))
+
+    def reference_msg(self, t_ns: int) -> PoseStamped:
         ref = self.schedule.at(t_ns)
         msg = self._reference
-        msg.header.stamp = stamp
+        msg.header.stamp = to_time(t_ns)
         if ref is not self._last_reference:  # steps: refill only when the reference changes
             self._last_reference = ref
             msg.pose.position.z = ref.altitude
@@ -146,16 +159,28 @@ class PlantNode(Node):
         self.rotor_pub.publish(msg)
 
     def check_lockstep(self) -> None:
+        self.publish_heartbeat()
         waited = time.monotonic() - self._last_progress
         if self.running and waited > self.timeout:
             t = self.k * self.period_ns * 1e-9
             self.finish(DiagnosticStatus.ERROR, f"{topics.STATUS_FAILED}: no command for "
                         f"t = {t:.3f} s within {self.timeout:g} s")
 
+    def publish_heartbeat(self) -> None:
+        state = "stepping" if self.running else ("ended" if self.started else "waiting")
+        status = DiagnosticStatus(level=DiagnosticStatus.OK, name=self.get_name(), message=state,
+                                  values=self.progress())
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.heartbeat_pub.publish(msg)
+
+    def progress(self) -> list[KeyValue]:
+        return [KeyValue(key="steps", value=str(self.k + 1)),
+                KeyValue(key="sim_time_ns", value=str(self.k * self.period_ns))]
+
     def finish(self, level: bytes, message: str) -> None:
         msg = DiagnosticStatus(level=level, name=self.get_name(), message=message)
-        msg.values = [KeyValue(key="steps", value=str(self.k + 1)),
-                      KeyValue(key="sim_time_ns", value=str(self.k * self.period_ns))]
+        msg.values = self.progress()
         self.status_pub.publish(msg)
         self.running = False
 

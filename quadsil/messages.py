@@ -14,7 +14,12 @@ from quadsil import topics
 def wrench_msg(stamp: Time, u: Sequence[float], frame_id: str = topics.BODY_FRAME
                ) -> WrenchStamped:
     """force.z = U1 (N), torque = (U2, U3, U4) (N m), body frame."""
-    msg = WrenchStamped()
+    return fill_wrench(WrenchStamped(), stamp, u, frame_id)
+
+
+def fill_wrench(msg: WrenchStamped, stamp: Time, u: Sequence[float],
+                frame_id: str = topics.BODY_FRAME) -> WrenchStamped:
+    """wrench_msg into an existing message (a node reuses one per topic: publish copies)."""
     msg.header.stamp = stamp
     msg.header.frame_id = frame_id
     msg.wrench.force.z = float(u[0])

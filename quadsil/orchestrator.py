@@ -195,24 +195,25 @@ def failure_text(manifest: dict[str, Any]) -> str:
 class Monitor:
     """The orchestrator's own node: graph checks, the start call, and run health.
 
-    It watches /clock to see the plant advance and /quad/run_status to see the end,
-    and the child processes to see one exit; it is the only thing that can notice a
-    plant that stopped (e.g. SIGSTOP) or a recorder that never finishes.
+    It watches the plant's heartbeat on /diagnostics to see it advance (a few messages
+    a second, where following /clock would cost every step a delivery),
+    /quad/run_status to see the end, and the child processes to see one exit; it is
+    the only thing that can notice a plant that stopped (e.g. SIGSTOP) or a recorder
+    that never finishes.
     """
 
     def __init__(self, domain_id: int, children: list[processes.Child]) -> None:
         self.domain_id = domain_id
         self.children = children
-        self.last_clock_ns = -1
+        self.last_sim_time_ns = -1
         self.last_progress = time.monotonic()
         self.ended_at: float | None = None
 
     def __enter__(self) -> "Monitor":
         import rclpy  # here, so that a bad scenario fails before rclpy's start-up cost
-        from diagnostic_msgs.msg import DiagnosticStatus
-        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+        from rclpy.qos import QoSProfile
         from rclpy.signals import SignalHandlerOptions
-        from rosgraph_msgs.msg import Clock
 
         self._rclpy = rclpy
         self.context = rclpy.Context()
@@ -221,8 +222,8 @@ class Monitor:
         self.node = rclpy.create_node("orchestrator", context=self.context)
         self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
-        latest = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
-        self.node.create_subscription(Clock, topics.CLOCK, self._on_clock, latest)
+        self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_heartbeat,
+                                      QoSProfile(depth=10))
         self.node.create_subscription(DiagnosticStatus, topics.RUN_STATUS, self._on_status,
                                       QoSProfile(depth=1))
         return self
@@ -231,10 +232,13 @@ class Monitor:
         self.node.destroy_node()
         self._rclpy.try_shutdown(context=self.context)
 
-    def _on_clock(self, msg) -> None:
-        t_ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
-        if t_ns != self.last_clock_ns:
-            self.last_clock_ns, self.last_progress = t_ns, time.monotonic()
+    def _on_heartbeat(self, msg) -> None:
+        for status in msg.status:
+            if status.name == topics.PLANT_NODE:
+                values = {kv.key: kv.value for kv in status.values}
+                t_ns = int(values.get("sim_time_ns", -1))
+                if t_ns != self.last_sim_time_ns:
+                    self.last_sim_time_ns, self.last_progress = t_ns, time.monotonic()
 
     def _on_status(self, msg) -> None:
         if self.ended_at is None:
@@ -271,9 +275,9 @@ class Monitor:
             _fail_if_exited([c for c in self.children if c is not recorder])
             now = time.monotonic()
             if self.ended_at is None and now - self.last_progress > stall_timeout:
-                raise RunError(f"{topics.PLANT_NODE} stopped advancing {topics.CLOCK} at "
-                               f"t = {max(self.last_clock_ns, 0) * 1e-9:.3f} s "
-                               f"for {stall_timeout:g} s")
+                raise RunError(f"{topics.PLANT_NODE} stopped stepping at "
+                               f"t = {max(self.last_sim_time_ns, 0) * 1e-9:.3f} s "
+                               f"for {stall_timeout:g} s (no progress on {topics.DIAGNOSTICS})")
             if self.ended_at is not None and now - self.ended_at > drain_timeout:
                 raise RunError(f"{topics.RECORDER_NODE} did not close the bag within "
                                f"{drain_timeout:g} s of the end")

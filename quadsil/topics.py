@@ -20,6 +20,10 @@ RUN_STATUS = "/quad/run_status"
 STATE_MEASURED = "/quad/state_measured"   # only with sensor-noise injection
 STATE_NOISE = "/quad/state_noise"         # only with sensor-noise injection
 PLANT_START_SERVICE = "/quad_plant/start"
+# Wall-clock heartbeat (diagnostic_msgs/DiagnosticArray, ROS's usual diagnostics topic):
+# the plant's progress for the orchestrator, a few times a second. Not recorded, so the
+# bag stays free of anything that depends on wall time.
+DIAGNOSTICS = "/diagnostics"
 
 TYPES = {
     CLOCK: "rosgraph_msgs/msg/Clock",

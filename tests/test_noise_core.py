@@ -103,6 +103,18 @@ def test_channels_and_seeds_are_uncorrelated():
     assert abs(np.corrcoef(x[:, 0], y)[0, 1]) < 4 / np.sqrt(n)
 
 
+@pytest.mark.parametrize("step_ns", [10_000_000, 100_000_000, 250_000_000])
+def test_drawing_ahead_gives_the_same_values(step_ns):
+    """The injector draws each next sample after publishing; the stream must not change."""
+    plain = HeldNoise("brown", TS, [1.0, 2.0], seed=4)
+    ahead = HeldNoise("brown", TS, [1.0, 2.0], seed=4)
+    for k in range(300):
+        t = k * step_ns
+        assert np.array_equal(plain.at(t), ahead.at(t))
+        ahead.draw_ahead()
+        ahead.draw_ahead()  # twice is the same as once
+
+
 def test_time_going_backwards_is_refused():
     noise = HeldNoise("white", TS, [1.0], seed=0)
     noise.at(500_000_000)

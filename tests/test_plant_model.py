@@ -111,3 +111,16 @@ def test_tilt_drives_horizontal_drift_along_eq17():
     ds = model.derivative(s0, model.hover_input(P), 0.0, P)
     assert ds[3] == pytest.approx(P.gravity * math.sin(0.1))
     assert ds[4] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_the_fast_step_equals_the_reference_step_bit_for_bit():
+    """model.step is an unrolled rewrite for speed; the bag payloads must not move by an ulp."""
+    rng = np.random.default_rng(7)
+    for _ in range(500):
+        s = rng.normal(size=model.STATE_SIZE) * rng.choice([1e-3, 0.3, 3.0])
+        # Around hover, and far outside the rotor and torque limits (clipping paths).
+        u = model.hover_input(P) + rng.normal(size=4) * rng.choice([0.1, 10.0]) * [10, 0.1, 0.1, 0.1]
+        substeps = int(rng.integers(1, 12))
+        fast, w_fast = model.step(s, u, P, 1e-3, substeps)
+        slow, w_slow = model.step_reference(s, u, P, 1e-3, substeps)
+        assert np.array_equal(fast, slow) and np.array_equal(w_fast, w_slow)

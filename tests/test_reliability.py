@@ -102,11 +102,11 @@ def test_a_hung_controller_is_named_after_the_lockstep_timeout(tmp_path):
     assert_clean_end(run.out)
 
 
-def test_a_hung_plant_is_caught_by_the_orchestrators_clock_watch(tmp_path):
+def test_a_hung_plant_is_caught_by_the_orchestrators_heartbeat_watch(tmp_path):
     run, code, err = fault(tmp_path, "quad_plant", signal.SIGSTOP, "none", "pid",
                            "-p", "quad_plant:lockstep_timeout=1.0")
     assert code == 1
-    assert "quad_plant stopped advancing /clock at t = " in err and "for 6 s" in err
+    assert "quad_plant stopped stepping at t = " in err and "for 6 s" in err
     assert manifest(run.out)["status"] == "failed"
     assert_clean_end(run.out)
 
