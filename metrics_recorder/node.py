@@ -1,9 +1,13 @@
 """Recorder node: writes every contract topic into the run's bag, closes it on every path.
 
 Subscriptions are raw (serialized bytes), so nothing is deserialized on the way to
-disk. When the plant reports the end on /quad/run_status, the recorder waits until
-every lockstep topic holds all the steps (bounded by drain_timeout), closes the bag,
-writes manifest.json and exits. SIGINT/SIGTERM close the bag too.
+disk. The lockstep topics are not read one callback per message: their readers belong
+to a second node that no executor spins, and a timer takes whatever has queued every
+TAKE_PERIOD s (KEEP_ALL, so nothing queued is dropped). That turns eight wake-ups per
+step of this process, which competes for the same cores as the lockstep chain, into
+one per TAKE_PERIOD. When the plant reports the end on /quad/run_status, the recorder
+waits until every lockstep topic holds all the steps (bounded by drain_timeout),
+closes the bag, writes manifest.json and exits. SIGINT/SIGTERM close the bag too.
 """
 
 from __future__ import annotations
@@ -17,6 +21,8 @@ from pathlib import Path
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile
+from rclpy.subscription import Subscription
 from rclpy.serialization import deserialize_message
 from rclpy.task import Future
 
@@ -29,6 +35,10 @@ from quadsil.ros import EXECUTOR_PARAM, LOCKSTEP_QOS, declare, run
 
 STATUS_INTERRUPTED = "interrupted"
 STATUS_INCOMPLETE = "incomplete"
+TAKE_PERIOD = 0.01  # s of wall time between takes of the queued lockstep messages
+# Same as the writers' QoS, but a reader that keeps all it has not taken yet.
+RECORDER_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=LOCKSTEP_QOS.reliability,
+                          durability=LOCKSTEP_QOS.durability)
 
 
 def message_class(msgtype: str):
@@ -54,6 +64,8 @@ class RecorderNode(Node):
         self.end: dict | None = None
         self.end_seen_at = 0.0
         self.status = STATUS_INTERRUPTED
+        self.reader: Node | None = None
+        self.readers: list[tuple[str, Subscription]] = []
         self.bag = BagRecorder(self.run_dir / BAG_DIR, recorded)
         try:
             self._subscribe(recorded)
@@ -62,16 +74,30 @@ class RecorderNode(Node):
             raise
 
     def _subscribe(self, recorded: dict[str, str]) -> None:
+        self.reader = Node(f"{topics.RECORDER_NODE}_reader")  # never spun: see the docstring
         for topic, msgtype in recorded.items():
-            callback = self.on_status if topic == topics.RUN_STATUS else self._writer_for(topic)
-            self.create_subscription(message_class(msgtype), topic, callback, LOCKSTEP_QOS,
-                                     raw=True)
-        self.create_timer(0.02, self.check_drained, clock=Clock(clock_type=ClockType.STEADY_TIME))
+            if topic == topics.RUN_STATUS:
+                self.create_subscription(message_class(msgtype), topic, self.on_status,
+                                         LOCKSTEP_QOS, raw=True)
+            else:
+                sub = self.reader.create_subscription(message_class(msgtype), topic,
+                                                      lambda data: None, RECORDER_QOS, raw=True)
+                self.readers.append((topic, sub))
+        self.create_timer(TAKE_PERIOD, self.on_take_timer,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
 
-    def _writer_for(self, topic: str):
-        def write(data: bytes) -> None:
-            self.bag.write(topic, cdr_stamp_ns(data), data)
-        return write
+    def take_queued(self) -> None:
+        """Write every lockstep message that has arrived and not been written yet."""
+        for topic, sub in self.readers:
+            with sub.handle:
+                # What rclpy's own executor does to take one message (Executor._take_subscription).
+                while (taken := sub.handle.take_message(sub.msg_type, True)) is not None:
+                    data = taken[0]
+                    self.bag.write(topic, cdr_stamp_ns(data), data)
+
+    def on_take_timer(self) -> None:
+        self.take_queued()
+        self.check_drained()
 
     def on_status(self, data: bytes) -> None:
         msg = deserialize_message(data, DiagnosticStatus)
@@ -111,7 +137,12 @@ class RecorderNode(Node):
     def close(self) -> None:
         if self.bag is None or self.bag.closed:
             return
-        self.bag.close()
+        try:
+            self.take_queued()  # what arrived since the last take still goes into the bag
+        finally:
+            self.bag.close()
+            if self.reader is not None:
+                self.reader.destroy_node()
         write_manifest(self.run_dir, {
             **self.run_info,
             "status": self.status,
