@@ -6,7 +6,8 @@ from metrics_recorder.cli import COMMANDS
 
 if len(sys.argv) > 1 and sys.argv[1] in COMMANDS + ("-h", "--help"):
     from metrics_recorder.cli import main
+    sys.exit(main())
 else:
     from metrics_recorder.node import main
-
-sys.exit(main())
+    from quadsil.ros import exit_now
+    exit_now(main())

@@ -1,5 +1,4 @@
-import sys
-
 from quad_plant.node import main
+from quadsil.ros import exit_now
 
-sys.exit(main())
+exit_now(main())

@@ -62,7 +62,7 @@ class RunResult:
     run_dir: Path
     manifest: dict[str, Any]
     wall_time: float       # s, command to closed bag
-    stepping_time: float   # s, first step to closed bag
+    stepping_time: float   # s, first step to the plant's end report
 
 
 def git_commit() -> str:
@@ -151,6 +151,7 @@ def _execute(scenario: Scenario, run_dir: Path, connect_timeout: float,
                     stall_timeout=scenario.value(topics.PLANT_NODE, "lockstep_timeout") + 5.0,
                     drain_timeout=scenario.value(topics.RECORDER_NODE, "drain_timeout") + 10.0)
                 closed = time.monotonic()
+                ended = monitor.ended_at or closed
             processes.stop(children)
     except RuntimeError as err:
         processes.stop(children)
@@ -164,11 +165,14 @@ def _execute(scenario: Scenario, run_dir: Path, connect_timeout: float,
     if manifest["status"] != "finished":
         raise RunError(failure_text(manifest))
     now = time.monotonic()
+    # Stepping ends when the plant's end report reaches the orchestrator; the recorder
+    # then takes the last messages, closes the bag and exits (drain_and_close).
     timing = {"setup_s": spawned - began, "startup_and_discovery_s": started - spawned,
-              "stepping_s": closed - started, "shutdown_s": now - closed, "total_s": now - began,
+              "stepping_s": ended - started, "drain_and_close_s": closed - ended,
+              "shutdown_s": now - closed, "total_s": now - began,
               "steps": (manifest.get("plant_report") or {}).get("steps")}
     (run_dir / "timing.json").write_text(json.dumps(timing, indent=2) + "\n")
-    return RunResult(run_dir, manifest, now - began, closed - started)
+    return RunResult(run_dir, manifest, now - began, ended - started)
 
 
 def _write_params(scenario: Scenario, run_dir: Path, domain_id: int) -> Path:

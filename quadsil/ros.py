@@ -6,7 +6,8 @@ import cProfile
 import importlib
 import os
 import resource
-from typing import Any, Callable, Sequence
+import sys
+from typing import Any, Callable, NoReturn, Sequence
 
 import rclpy
 from builtin_interfaces.msg import Time
@@ -17,7 +18,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from quadsil.params import EXECUTOR_PARAM, Param, ParamError
 
-__all__ = ["EXECUTOR_PARAM", "LOCKSTEP_QOS", "declare", "from_time", "run", "to_time"]
+__all__ = ["EXECUTOR_PARAM", "LOCKSTEP_QOS", "declare", "exit_now", "from_time", "run", "to_time"]
 
 # Reliable so no step is lost; transient-local so a reader that matches a moment late
 # still gets what was published before; the depth bounds what a writer keeps for it.
@@ -111,3 +112,15 @@ def run(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
         print(f"peak_rss_kib={usage.ru_maxrss} cpu_s={usage.ru_utime + usage.ru_stime:.3f}",
               flush=True)
     return code
+
+
+def exit_now(code: int) -> NoReturn:
+    """End a node's process as soon as run() has returned.
+
+    run() has closed everything that matters (the bag, the manifest, the DDS
+    participant); Python's own finalization after that (module teardown) takes about
+    0.13 s per process here, and every run waits for four of them.
+    """
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
