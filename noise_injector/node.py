@@ -22,7 +22,7 @@ from sensor_msgs.msg import JointState
 from noise_injector.colored import HeldNoise, rms_from_power
 from noise_injector.config import NOISE_PARAMS, SENSOR_CHANNEL_OFFSET
 from quadsil import frames, topics
-from quadsil.messages import fill_wrench, wrench_vector
+from quadsil.messages import wrench_bytes, wrench_from_bytes
 from quadsil.ros import EXECUTOR_PARAM, LOCKSTEP_QOS, declare, from_time, run
 
 
@@ -49,12 +49,12 @@ class NoiseInjectorNode(Node):
             self.actuator_noise = self._generator(cfg, cfg["power"], 0)
         if on and where in ("sensor", "both"):
             self.sensor_noise = self._generator(cfg, cfg["sensor_power"], SENSOR_CHANNEL_OFFSET)
-        self._applied, self._noise = WrenchStamped(), WrenchStamped()  # refilled per step
         self.noise_pub = self.create_publisher(WrenchStamped, topics.WRENCH_NOISE, LOCKSTEP_QOS)
         self.applied_pub = self.create_publisher(WrenchStamped, topics.WRENCH_APPLIED,
                                                  LOCKSTEP_QOS)
+        # Serialized in and out on the critical path (quadsil.cdr: same bytes, less time).
         self.create_subscription(WrenchStamped, topics.WRENCH_COMMAND, self.on_command,
-                                 LOCKSTEP_QOS)
+                                 LOCKSTEP_QOS, raw=True)
         if where in ("sensor", "both"):
             self.state_noise_pub = self.create_publisher(JointState, topics.STATE_NOISE,
                                                          LOCKSTEP_QOS)
@@ -68,14 +68,13 @@ class NoiseInjectorNode(Node):
         return HeldNoise(cfg["color"], cfg["sample_time"], rms, cfg["seed"],
                          cfg["corner_frequency"], first_channel)
 
-    def on_command(self, msg: WrenchStamped) -> None:
-        t_ns = from_time(msg.header.stamp)
+    def on_command(self, data: bytes) -> None:
+        sec, nanosec, frame, u = wrench_from_bytes(data)
+        t_ns = sec * 1_000_000_000 + nanosec
         noise = np.zeros(4) if self.actuator_noise is None else self.actuator_noise.at(t_ns)
-        stamp, frame = msg.header.stamp, msg.header.frame_id
         # The applied wrench first: the plant is waiting for it.
-        self.applied_pub.publish(fill_wrench(self._applied, stamp, wrench_vector(msg) + noise,
-                                             frame))
-        self.noise_pub.publish(fill_wrench(self._noise, stamp, noise, frame))
+        self.applied_pub.publish(wrench_bytes(sec, nanosec, np.array(u) + noise, frame))
+        self.noise_pub.publish(wrench_bytes(sec, nanosec, noise, frame))
         if self.actuator_noise is not None:
             self.actuator_noise.draw_ahead()
 

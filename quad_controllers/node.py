@@ -3,7 +3,8 @@
 For each /quad/state stamped t it waits for the /quad/reference stamped t (they come
 on separate topics, so either may arrive first), runs the law and publishes
 /quad/wrench_command with the same stamp: force.z = U1 (N), torque = (U2, U3, U4) (N m),
-body frame.
+body frame. Messages go in and out serialized (quadsil.cdr), which costs less than
+rclpy's message objects on the lockstep's critical path.
 """
 
 from __future__ import annotations
@@ -16,15 +17,17 @@ from quad_controllers.base import measurement_from_odometry
 from quad_controllers.laws import CONTROLLER_PARAMS, load_law
 from quad_plant.config import VEHICLE_PARAMS, quad_params
 from quad_plant.references import Reference
-from quadsil import frames, topics
-from quadsil.messages import fill_wrench
-from quadsil.ros import EXECUTOR_PARAM, LOCKSTEP_QOS, declare, from_time, run
+from quadsil import cdr, frames, topics
+from quadsil.messages import wrench_bytes
+from quadsil.ros import EXECUTOR_PARAM, LOCKSTEP_QOS, declare, run
+
+State = tuple[int, int, tuple[float, ...], tuple[float, ...]]  # cdr.decode_odometry
 
 
-def reference_from_pose(msg: PoseStamped) -> Reference:
-    q = msg.pose.orientation
-    roll, pitch, yaw = frames.quaternion_to_euler(q.x, q.y, q.z, q.w)
-    return Reference(roll, pitch, yaw, msg.pose.position.z)
+def reference_from_pose(pose: tuple[float, ...]) -> Reference:
+    """The Reference of a PoseStamped's (px, py, pz, qx, qy, qz, qw)."""
+    roll, pitch, yaw = frames.quaternion_to_euler(*pose[3:7])
+    return Reference(roll, pitch, yaw, pose[2])
 
 
 class ControllerNode(Node):
@@ -33,37 +36,33 @@ class ControllerNode(Node):
         cfg = declare(self, CONTROLLER_PARAMS + VEHICLE_PARAMS + [EXECUTOR_PARAM])
         law = load_law(cfg["law"])
         self.law = law(declare(self, law.PARAMS), quad_params(cfg))
-        self.states: dict[int, Odometry] = {}
+        self.states: dict[int, State] = {}
         self.references: dict[int, Reference] = {}
-        self._command = WrenchStamped()  # refilled per step: publish copies it out
         self.command_pub = self.create_publisher(WrenchStamped, topics.WRENCH_COMMAND,
                                                  LOCKSTEP_QOS)
-        self.create_subscription(Odometry, topics.STATE, self.on_state, LOCKSTEP_QOS)
-        self.create_subscription(PoseStamped, topics.REFERENCE, self.on_reference, LOCKSTEP_QOS)
+        self.create_subscription(Odometry, topics.STATE, self.on_state, LOCKSTEP_QOS, raw=True)
+        self.create_subscription(PoseStamped, topics.REFERENCE, self.on_reference, LOCKSTEP_QOS,
+                                 raw=True)
 
-    def on_state(self, msg: Odometry) -> None:
-        t_ns = from_time(msg.header.stamp)
-        self.states[t_ns] = msg
+    def on_state(self, data: bytes) -> None:
+        state = cdr.decode_odometry(data)
+        t_ns = state[0] * 1_000_000_000 + state[1]
+        self.states[t_ns] = state
         self.answer(t_ns)
 
-    def on_reference(self, msg: PoseStamped) -> None:
-        t_ns = from_time(msg.header.stamp)
-        self.references[t_ns] = reference_from_pose(msg)
+    def on_reference(self, data: bytes) -> None:
+        sec, nanosec, _, pose = cdr.decode_pose_stamped(data)
+        t_ns = sec * 1_000_000_000 + nanosec
+        self.references[t_ns] = reference_from_pose(pose)
         self.answer(t_ns)
 
     def answer(self, t_ns: int) -> None:
         if t_ns not in self.states or t_ns not in self.references:
             return
-        state = self.states.pop(t_ns)
+        sec, nanosec, pose, twist = self.states.pop(t_ns)
         reference = self.references.pop(t_ns)
-        pose, twist = state.pose.pose, state.twist.twist
-        m = measurement_from_odometry(
-            t_ns * 1e-9, (pose.position.x, pose.position.y, pose.position.z),
-            (pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w),
-            (twist.linear.x, twist.linear.y, twist.linear.z),
-            (twist.angular.x, twist.angular.y, twist.angular.z))
-        self.command_pub.publish(fill_wrench(self._command, state.header.stamp,
-                                             self.law.compute(m, reference)))
+        m = measurement_from_odometry(t_ns * 1e-9, pose[0:3], pose[3:7], twist[0:3], twist[3:6])
+        self.command_pub.publish(wrench_bytes(sec, nanosec, self.law.compute(m, reference)))
 
 
 def main(args: list[str] | None = None) -> int:

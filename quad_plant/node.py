@@ -26,9 +26,9 @@ from std_srvs.srv import Trigger
 from quad_plant import model
 from quad_plant.config import PLANT_PARAMS, lockstep_counts, quad_params
 from quad_plant.references import StepSchedule
-from quadsil import frames, topics
-from quadsil.messages import wrench_vector
-from quadsil.ros import EXECUTOR_PARAM, LOCKSTEP_QOS, declare, from_time, run, to_time
+from quadsil import cdr, frames, topics
+from quadsil.messages import wrench_from_bytes
+from quadsil.ros import EXECUTOR_PARAM, LOCKSTEP_QOS, declare, run, to_time
 
 SPECS = PLANT_PARAMS + [EXECUTOR_PARAM]
 
@@ -54,14 +54,9 @@ class PlantNode(Node):
         self.started = False
         self._last_progress = time.monotonic()
 
-        # One message object per topic, refilled every step (publish serializes at once).
-        self._clock_msg = ClockMsg()
-        self._reference = PoseStamped()
-        self._reference.header.frame_id = topics.WORLD_FRAME
-        self._last_reference = None
-        self._state = Odometry()
-        self._state.header.frame_id = topics.WORLD_FRAME
-        self._state.child_frame_id = topics.BODY_FRAME
+        # The lockstep messages go out serialized (quadsil.cdr: the same bytes rclpy would
+        # write, in a fraction of the time); the rotor speeds as one reused message object.
+        self._world, self._body = topics.WORLD_FRAME.encode(), topics.BODY_FRAME.encode()
         self._rotors = JointState(name=list(topics.ROTOR_NAMES))
         self._rotors.header.frame_id = topics.BODY_FRAME
         self.clock_pub = self.create_publisher(ClockMsg, topics.CLOCK, LOCKSTEP_QOS)
@@ -71,7 +66,7 @@ class PlantNode(Node):
         self.status_pub = self.create_publisher(DiagnosticStatus, topics.RUN_STATUS, LOCKSTEP_QOS)
         self.heartbeat_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         self.create_subscription(WrenchStamped, topics.WRENCH_APPLIED, self.on_command,
-                                 LOCKSTEP_QOS)
+                                 LOCKSTEP_QOS, raw=True)
         self.create_service(Trigger, topics.PLANT_START_SERVICE, self.on_start)
         self.create_timer(0.1, self.check_lockstep, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
@@ -85,15 +80,15 @@ class PlantNode(Node):
             self.publish_next_reference()
         return response
 
-    def on_command(self, msg: WrenchStamped) -> None:
+    def on_command(self, data: bytes) -> None:
         if not self.running:
             return
         t_ns = self.k * self.period_ns
-        if from_time(msg.header.stamp) != t_ns:
-            self.get_logger().warn(f"ignoring a command stamped {from_time(msg.header.stamp)} ns "
-                                   f"while waiting for {t_ns} ns")
+        sec, nanosec, _, u = wrench_from_bytes(data)
+        if sec * 1_000_000_000 + nanosec != t_ns:
+            self.get_logger().warn(f"ignoring a command stamped {sec * 1_000_000_000 + nanosec} "
+                                   f"ns while waiting for {t_ns} ns")
             return
-        u = wrench_vector(msg)
         if self.k == self.steps or self.diverged:
             # The last state is answered like any other, so the bag ends deterministically.
             self.publish_rotor_speeds(t_ns, model.rotor_speeds(u, self.vehicle))
@@ -114,10 +109,9 @@ class PlantNode(Node):
     def publish_state(self) -> None:
         """The state first (the controller waits for it), then /clock."""
         self._last_progress = time.monotonic()
-        stamp = to_time(self.k * self.period_ns)
-        self.state_pub.publish(self.state_msg(stamp))
-        self._clock_msg.clock = stamp
-        self.clock_pub.publish(self._clock_msg)
+        sec, nanosec = divmod(self.k * self.period_ns, 1_000_000_000)
+        self.state_pub.publish(self.state_bytes(sec, nanosec))
+        self.clock_pub.publish(cdr.encode_clock(sec, nanosec))
 
     def publish_next_reference(self) -> None:
         """The reference for step k + 1, unless the run ends at step k."""
@@ -125,32 +119,20 @@ class PlantNode(Node):
             self.publish_reference((self.k + 1) * self.period_ns)
 
     def publish_reference(self, t_ns: int) -> None:
-        self.reference_pub.publish(self.reference_msg(t_ns))
-
-    def reference_msg(self, t_ns: int) -> PoseStamped:
         ref = self.schedule.at(t_ns)
-        msg = self._reference
-        msg.header.stamp = to_time(t_ns)
-        if ref is not self._last_reference:  # steps: refill only when the reference changes
-            self._last_reference = ref
-            msg.pose.position.z = ref.altitude
-            q = msg.pose.orientation
-            q.x, q.y, q.z, q.w = frames.euler_to_quaternion(ref.roll, ref.pitch, ref.yaw)
-        return msg
+        sec, nanosec = divmod(t_ns, 1_000_000_000)
+        self.reference_pub.publish(cdr.encode_pose_stamped(
+            sec, nanosec, self._world, (0.0, 0.0, ref.altitude),
+            frames.euler_to_quaternion(ref.roll, ref.pitch, ref.yaw)))
 
-    def state_msg(self, stamp) -> Odometry:
+    def state_bytes(self, sec: int, nanosec: int) -> bytes:
+        """Odometry: world pose, body-frame twist (REP 103), zero covariances."""
         x, y, z, vx, vy, vz, roll, pitch, yaw, droll, dpitch, dyaw = (float(v) for v in self.state)
-        msg = self._state
-        msg.header.stamp = stamp
-        p = msg.pose.pose.position
-        p.x, p.y, p.z = x, y, z
-        q = msg.pose.pose.orientation
-        q.x, q.y, q.z, q.w = frames.euler_to_quaternion(roll, pitch, yaw)
-        v = msg.twist.twist.linear
-        v.x, v.y, v.z = frames.world_to_body((vx, vy, vz), roll, pitch, yaw)
-        w = msg.twist.twist.angular
-        w.x, w.y, w.z = frames.euler_rates_to_body_rates(roll, pitch, droll, dpitch, dyaw)
-        return msg
+        return cdr.encode_odometry(
+            sec, nanosec, self._world, self._body, (x, y, z),
+            frames.euler_to_quaternion(roll, pitch, yaw),
+            frames.world_to_body((vx, vy, vz), roll, pitch, yaw),
+            frames.euler_rates_to_body_rates(roll, pitch, droll, dpitch, dyaw))
 
     def publish_rotor_speeds(self, t_ns: int, w: np.ndarray) -> None:
         msg = self._rotors

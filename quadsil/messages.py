@@ -1,25 +1,25 @@
-"""The contract's wrench message, built and read in one place (U1..U4 <-> WrenchStamped)."""
+"""The contract's wrench message, built and read in one place (U1..U4 <-> WrenchStamped).
+
+force.z = U1 (N), torque = (U2, U3, U4) (N m), body frame. The lockstep nodes use the
+serialized form (quadsil.cdr); a node that works with message objects uses wrench_msg.
+"""
 
 from __future__ import annotations
 
 from typing import Sequence
 
-import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import WrenchStamped
 
-from quadsil import topics
+from quadsil import cdr, topics
+
+BODY_FRAME = topics.BODY_FRAME.encode()
 
 
 def wrench_msg(stamp: Time, u: Sequence[float], frame_id: str = topics.BODY_FRAME
                ) -> WrenchStamped:
-    """force.z = U1 (N), torque = (U2, U3, U4) (N m), body frame."""
-    return fill_wrench(WrenchStamped(), stamp, u, frame_id)
-
-
-def fill_wrench(msg: WrenchStamped, stamp: Time, u: Sequence[float],
-                frame_id: str = topics.BODY_FRAME) -> WrenchStamped:
-    """wrench_msg into an existing message (a node reuses one per topic: publish copies)."""
+    """A WrenchStamped carrying (U1, U2, U3, U4)."""
+    msg = WrenchStamped()
     msg.header.stamp = stamp
     msg.header.frame_id = frame_id
     msg.wrench.force.z = float(u[0])
@@ -27,7 +27,12 @@ def fill_wrench(msg: WrenchStamped, stamp: Time, u: Sequence[float],
     return msg
 
 
-def wrench_vector(msg: WrenchStamped) -> np.ndarray:
-    """(U1, U2, U3, U4) carried by a WrenchStamped of the contract."""
-    w = msg.wrench
-    return np.array([w.force.z, w.torque.x, w.torque.y, w.torque.z])
+def wrench_bytes(sec: int, nanosec: int, u: Sequence[float], frame: bytes = BODY_FRAME) -> bytes:
+    """Serialized WrenchStamped carrying (U1, U2, U3, U4); every other field 0."""
+    return cdr.encode_wrench(sec, nanosec, frame, u)
+
+
+def wrench_from_bytes(data: bytes) -> tuple[int, int, bytes, tuple[float, float, float, float]]:
+    """(sec, nanosec, frame_id, (U1, U2, U3, U4)) of a serialized WrenchStamped."""
+    sec, nanosec, frame, (_, _, u1, u2, u3, u4) = cdr.decode_wrench(data)
+    return sec, nanosec, frame, (u1, u2, u3, u4)

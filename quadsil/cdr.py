@@ -1,0 +1,127 @@
+"""CDR bytes of the lockstep chain's hot messages, written and read with ``struct`` (pure).
+
+The plant, the controller and the noise injector publish and subscribe the messages
+on the lockstep's critical path as serialized bytes (rclpy accepts bytes in
+``publish`` and hands bytes to ``raw=True`` subscriptions). Filling and reading
+rclpy's Python message objects costs more than the whole control law; one
+``struct.pack`` into the standard layout does not. The wire format is unchanged:
+plain CDR, little endian, exactly the bytes rclpy's serializer produces for the same
+message (tests/test_cdr.py compares them for every type here), so any ROS 2 node
+reads them as the standard types they are.
+
+Layout (XCDR1 as ROS 2 uses it): a 4-byte encapsulation header (00 01 00 00, CDR
+little endian), then the fields, each aligned to its own size counted from the end of
+that header; a string is a uint32 length that counts a trailing NUL, then the bytes.
+Stamps are (sec, nanosec) of builtin_interfaces/Time.
+"""
+
+from __future__ import annotations
+
+import struct
+from functools import lru_cache
+from typing import Sequence
+
+ENCAPSULATION = b"\x00\x01\x00\x00"
+_HEADER = struct.Struct("<iII")  # stamp.sec, stamp.nanosec, frame_id length
+_ZEROS_36 = (0.0,) * 36          # a covariance left at zero
+
+
+def _pad(offset: int, alignment: int) -> int:
+    return -offset % alignment
+
+
+def _string(offset: int, text: bytes) -> tuple[str, int]:
+    """struct code for a string field starting at a 4-aligned offset, and the offset after it."""
+    size = len(text) + 1
+    return f"I{size}s", offset + 4 + size
+
+
+@lru_cache(maxsize=None)
+def _wrench_struct(frame: bytes) -> struct.Struct:
+    code, end = _string(8, frame)
+    return struct.Struct(f"<4siI{code}{_pad(end, 8)}x6d")
+
+
+@lru_cache(maxsize=None)
+def _pose_stamped_struct(frame: bytes) -> struct.Struct:
+    code, end = _string(8, frame)
+    return struct.Struct(f"<4siI{code}{_pad(end, 8)}x7d")
+
+
+@lru_cache(maxsize=None)
+def _odometry_struct(frame: bytes, child: bytes) -> struct.Struct:
+    code1, end = _string(8, frame)
+    pad1 = _pad(end, 4)
+    code2, end = _string(end + pad1, child)
+    return struct.Struct(f"<4siI{code1}{pad1}x{code2}{_pad(end, 8)}x85d")
+
+
+def _body_offset(data: bytes, strings: int) -> tuple[int, int, bytes, int]:
+    """(sec, nanosec, frame_id, offset of the first field after the header's strings)."""
+    sec, nanosec, size = _HEADER.unpack_from(data, 4)
+    frame = bytes(data[16:16 + size - 1])
+    offset = 12 + size  # payload offset, counted after the encapsulation header
+    for _ in range(strings - 1):
+        offset += _pad(offset, 4)
+        (size,) = struct.unpack_from("<I", data, 4 + offset)
+        offset += 4 + size
+    return sec, nanosec, frame, 4 + offset + _pad(offset, 8)
+
+
+def _check(data: bytes) -> None:
+    if data[:2] != ENCAPSULATION[:2]:
+        raise ValueError(f"not little-endian plain CDR: encapsulation {bytes(data[:4]).hex()}")
+
+
+_CLOCK = struct.Struct("<4siI")
+
+
+def encode_clock(sec: int, nanosec: int) -> bytes:
+    """rosgraph_msgs/Clock."""
+    return _CLOCK.pack(ENCAPSULATION, sec, nanosec)
+
+
+def encode_wrench(sec: int, nanosec: int, frame: bytes, u: Sequence[float]) -> bytes:
+    """geometry_msgs/WrenchStamped with force.z = u[0], torque = u[1:4], the rest 0."""
+    s = _wrench_struct(frame)
+    return s.pack(ENCAPSULATION, sec, nanosec, len(frame) + 1, frame,
+                  0.0, 0.0, float(u[0]), float(u[1]), float(u[2]), float(u[3]))
+
+
+def decode_wrench(data: bytes) -> tuple[int, int, bytes, tuple[float, ...]]:
+    """(sec, nanosec, frame_id, (force x, y, z, torque x, y, z)) of a WrenchStamped."""
+    _check(data)
+    sec, nanosec, frame, offset = _body_offset(data, 1)
+    return sec, nanosec, frame, struct.unpack_from("<6d", data, offset)
+
+
+def encode_pose_stamped(sec: int, nanosec: int, frame: bytes, position: Sequence[float],
+                        orientation: Sequence[float]) -> bytes:
+    """geometry_msgs/PoseStamped; orientation is the quaternion (x, y, z, w)."""
+    s = _pose_stamped_struct(frame)
+    return s.pack(ENCAPSULATION, sec, nanosec, len(frame) + 1, frame, *position, *orientation)
+
+
+def decode_pose_stamped(data: bytes) -> tuple[int, int, bytes, tuple[float, ...]]:
+    """(sec, nanosec, frame_id, (px, py, pz, qx, qy, qz, qw)) of a PoseStamped."""
+    _check(data)
+    sec, nanosec, frame, offset = _body_offset(data, 1)
+    return sec, nanosec, frame, struct.unpack_from("<7d", data, offset)
+
+
+def encode_odometry(sec: int, nanosec: int, frame: bytes, child: bytes,
+                    position: Sequence[float], orientation: Sequence[float],
+                    linear: Sequence[float], angular: Sequence[float]) -> bytes:
+    """nav_msgs/Odometry with zero covariances."""
+    s = _odometry_struct(frame, child)
+    return s.pack(ENCAPSULATION, sec, nanosec, len(frame) + 1, frame, len(child) + 1, child,
+                  *position, *orientation, *_ZEROS_36, *linear, *angular, *_ZEROS_36)
+
+
+def decode_odometry(data: bytes) -> tuple[int, int, tuple[float, ...], tuple[float, ...]]:
+    """(sec, nanosec, pose (px, py, pz, qx, qy, qz, qw), twist (vx, vy, vz, wx, wy, wz))."""
+    _check(data)
+    sec, nanosec, _, offset = _body_offset(data, 2)
+    pose = struct.unpack_from("<7d", data, offset)
+    twist = struct.unpack_from("<6d", data, offset + 8 * (7 + 36))
+    return sec, nanosec, pose, twist

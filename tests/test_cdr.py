@@ -1,0 +1,104 @@
+"""The hand-written CDR of the hot messages equals rclpy's serializer, byte for byte.
+
+rclpy's serialize_message leaves alignment padding uninitialised, while its publish
+path (what lands in a bag) writes zeros; so every byte must either equal
+serialize_message's or be padding, which must be zero, and the bytes must deserialize
+to the very same message.
+"""
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.serialization import deserialize_message, serialize_message
+from rosgraph_msgs.msg import Clock
+
+from quadsil import cdr
+
+# Every padding case: frame_id lengths 0..8 cover all alignments of what follows.
+FRAMES = [b"", b"w", b"ab", b"abc", b"world", b"base_link", b"odom_frame", b"x" * 17]
+rng = np.random.default_rng(3)
+
+
+def assert_same_cdr(data: bytes, msg) -> None:
+    reference = serialize_message(msg)
+    assert len(data) == len(reference)
+    assert deserialize_message(data, type(msg)) == msg
+    differing = [i for i, (a, b) in enumerate(zip(data, reference)) if a != b]
+    assert all(data[i] == 0 for i in differing), f"non-zero bytes at {differing}"
+
+
+def _stamp():
+    return int(rng.integers(0, 2**31 - 1)), int(rng.integers(0, 10**9))
+
+
+def _values(n):
+    return tuple(float(v) for v in rng.normal(size=n) * 10.0 ** rng.integers(-8, 4, size=n))
+
+
+@pytest.mark.parametrize("frame", FRAMES)
+def test_wrench_bytes_equal_rclpy(frame):
+    sec, nanosec = _stamp()
+    u = _values(4)
+    msg = WrenchStamped()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+    msg.header.frame_id = frame.decode()
+    msg.wrench.force.z = u[0]
+    msg.wrench.torque.x, msg.wrench.torque.y, msg.wrench.torque.z = u[1:]
+    data = cdr.encode_wrench(sec, nanosec, frame, u)
+    assert_same_cdr(data, msg)
+    assert cdr.decode_wrench(data) == (sec, nanosec, frame, (0.0, 0.0) + u)
+    # Decoding reads what others wrote too: force x and y are not assumed to be 0.
+    msg.wrench.force.x, msg.wrench.force.y = 1.5, -2.5
+    assert cdr.decode_wrench(serialize_message(msg))[3][:2] == (1.5, -2.5)
+
+
+@pytest.mark.parametrize("frame", FRAMES)
+def test_pose_stamped_bytes_equal_rclpy(frame):
+    sec, nanosec = _stamp()
+    position, orientation = _values(3), _values(4)
+    msg = PoseStamped()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+    msg.header.frame_id = frame.decode()
+    p, q = msg.pose.position, msg.pose.orientation
+    p.x, p.y, p.z = position
+    q.x, q.y, q.z, q.w = orientation
+    data = cdr.encode_pose_stamped(sec, nanosec, frame, position, orientation)
+    assert_same_cdr(data, msg)
+    assert cdr.decode_pose_stamped(data) == (sec, nanosec, frame, position + orientation)
+
+
+@pytest.mark.parametrize("frame", FRAMES)
+@pytest.mark.parametrize("child", FRAMES[:6])
+def test_odometry_bytes_equal_rclpy(frame, child):
+    sec, nanosec = _stamp()
+    position, orientation, linear, angular = _values(3), _values(4), _values(3), _values(3)
+    msg = Odometry()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+    msg.header.frame_id, msg.child_frame_id = frame.decode(), child.decode()
+    p, q = msg.pose.pose.position, msg.pose.pose.orientation
+    p.x, p.y, p.z = position
+    q.x, q.y, q.z, q.w = orientation
+    v, w = msg.twist.twist.linear, msg.twist.twist.angular
+    v.x, v.y, v.z = linear
+    w.x, w.y, w.z = angular
+    data = cdr.encode_odometry(sec, nanosec, frame, child, position, orientation, linear, angular)
+    assert_same_cdr(data, msg)
+    assert cdr.decode_odometry(data) == (sec, nanosec, position + orientation, linear + angular)
+    # A state with covariances (another publisher's) decodes the same.
+    msg.pose.covariance[0] = msg.twist.covariance[35] = 9.0
+    assert cdr.decode_odometry(serialize_message(msg)) == cdr.decode_odometry(data)
+
+
+def test_clock_bytes_equal_rclpy():
+    sec, nanosec = _stamp()
+    msg = Clock()
+    msg.clock.sec, msg.clock.nanosec = sec, nanosec
+    assert_same_cdr(cdr.encode_clock(sec, nanosec), msg)
+
+
+def test_big_endian_or_unknown_encapsulation_is_refused():
+    data = bytearray(cdr.encode_wrench(1, 2, b"base_link", (1.0, 2.0, 3.0, 4.0)))
+    data[1] = 0x00  # CDR big endian
+    with pytest.raises(ValueError, match="encapsulation"):
+        cdr.decode_wrench(bytes(data))
