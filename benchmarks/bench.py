@@ -1,10 +1,11 @@
 """Speed of the bench, measured in one invocation (issue: "Fast enough that nobody waits").
 
-python benchmarks/bench.py [--quick] [--executor events|single]
+python benchmarks/bench.py [--quick] [--executor events|single] [--rounds N]
 
 Prints a table and writes benchmarks/results/bench-TIME.json. Everything is measured
-side by side in this one run, because the machine is noisy: the bare relay right before
-the real graph, and ratios between them. Nothing here is asserted; tests never time.
+side by side in this one run, because the machine is noisy: in each of N rounds the
+bare relays right before the real graph, and the ratio within the round; the table
+gives medians over the rounds. Nothing here is asserted; tests never time.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import argparse
 import json
 import os
 import platform
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -25,15 +27,16 @@ sys.path.insert(0, str(REPO))
 from quadsil import processes  # noqa: E402
 
 
-def relay(executor: str, steps: int, sink: bool = False) -> float:
+def relay(executor: str, form: str, steps: int, sink: bool = False) -> float:
     """Steps per second of the bare 3-process relay (plus a 4th reading every topic)."""
     with processes.DomainLease() as domain_id:
         env = processes.ros_env(domain_id)
         script = str(REPO / "benchmarks" / "relay.py")
-        relays = [subprocess.Popen([sys.executable, script, role, executor, str(steps)], env=env)
+        args = [executor, form, str(steps)]
+        relays = [subprocess.Popen([sys.executable, script, role, *args], env=env)
                   for role in ("relay1", "relay2") + (("sink",) if sink else ())]
         try:
-            out = subprocess.run([sys.executable, script, "source", executor, str(steps)],
+            out = subprocess.run([sys.executable, script, "source", *args],
                                  env=env, capture_output=True, text=True, timeout=300)
         finally:
             for p in relays:
@@ -84,6 +87,8 @@ def main() -> int:
                         help="skip the 10-minute memory run and the campaigns")
     parser.add_argument("--executor", default="events", choices=("events", "single"))
     parser.add_argument("--steps", type=int, default=2000, help="relay steps (default 2000)")
+    parser.add_argument("--rounds", type=int, default=5,
+                        help="relay-relay-graph rounds; medians are reported (default 5)")
     args = parser.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="quadsil-bench-"))
     ex = ["-p", f"/**:executor={args.executor}"]
@@ -91,17 +96,27 @@ def main() -> int:
                                 "platform": platform.platform()},
                     "executor": args.executor}
 
-    result["relay_steps_per_s"] = relay(args.executor, args.steps)
-    wall = run_cli(tmp / "default", "brown", "backstepping", *ex)
-    timing = json.loads((tmp / "default" / "timing.json").read_text())
-    graph_rate = timing["steps"] / timing["stepping_s"]
-    result["graph"] = {"wall_s": wall, **timing, "steps_per_s": graph_rate,
-                       "ratio_to_relay": graph_rate / result["relay_steps_per_s"],
-                       "real_time_factor_end_to_end": 20.0 / wall,
-                       "real_time_factor_stepping": 20.0 / timing["stepping_s"]}
-    result["analysis_s"] = analysis_time(tmp / "default")
-    result["peak_rss_kib_20s"] = peak_rss(tmp / "default")
-    result["cpu_s_20s"] = cpu_seconds(tmp / "default")
+    rounds = []
+    for i in range(args.rounds):
+        objects = relay(args.executor, "objects", args.steps)
+        raw = relay(args.executor, "bytes", args.steps)
+        run_dir = tmp / f"default-{i}"
+        wall = run_cli(run_dir, "brown", "backstepping", *ex)
+        timing = json.loads((run_dir / "timing.json").read_text())
+        rate = timing["steps"] / timing["stepping_s"]
+        rounds.append({"relay_objects_steps_per_s": objects, "relay_bytes_steps_per_s": raw,
+                       "graph_steps_per_s": rate, "ratio_to_relay_objects": rate / objects,
+                       "ratio_to_relay_bytes": rate / raw, "wall_s": wall, **timing})
+    result["rounds"] = rounds
+    result["median"] = {key: statistics.median(r[key] for r in rounds)
+                        for key in rounds[0] if key != "steps"}
+    med = result["median"]
+    med["real_time_factor_end_to_end"] = 20.0 / med["wall_s"]
+    med["real_time_factor_stepping"] = 20.0 / med["stepping_s"]
+    default = tmp / "default-0"
+    result["analysis_s"] = analysis_time(default)
+    result["peak_rss_kib_20s"] = peak_rss(default)
+    result["cpu_s_20s"] = cpu_seconds(default)
     if not args.quick:
         run_cli(tmp / "long", "brown", "backstepping", "--duration", "600", *ex)
         long_rss = peak_rss(tmp / "long")
@@ -126,16 +141,23 @@ def main() -> int:
 
 
 def report(r: dict) -> None:
-    g = r["graph"]
+    g = r["median"]
+    n = len(r["rounds"])
     rows = [
         ("machine", f"{r['machine']['cores']} cores, Python {r['machine']['python']}", ""),
-        ("executor", r["executor"], ""),
-        ("bare relay", f"{r['relay_steps_per_s']:.0f} steps/s", ""),
-        ("graph stepping", f"{g['steps_per_s']:.0f} steps/s", f"{100 * g['ratio_to_relay']:.0f} % of relay (target >= 80 %)"),
-        ("default run end to end", f"{g['wall_s']:.2f} s", f"{g['real_time_factor_end_to_end']:.1f}x real time (target >= 6x)"),
-        ("  stepping phase", f"{g['stepping_s']:.2f} s", f"{g['real_time_factor_stepping']:.1f}x real time (target >= 12x)"),
-        ("  setup / start-up + discovery / shutdown",
-         f"{g['setup_s']:.2f} / {g['startup_and_discovery_s']:.2f} / {g['shutdown_s']:.2f} s", ""),
+        ("executor", r["executor"], f"medians of {n} rounds"),
+        ("bare relay, message objects", f"{g['relay_objects_steps_per_s']:.0f} steps/s", ""),
+        ("bare relay, serialized bytes", f"{g['relay_bytes_steps_per_s']:.0f} steps/s", ""),
+        ("graph stepping", f"{g['graph_steps_per_s']:.0f} steps/s",
+         f"{100 * g['ratio_to_relay_objects']:.0f} % of the objects relay, "
+         f"{100 * g['ratio_to_relay_bytes']:.0f} % of the bytes relay (target >= 80 %)"),
+        ("default run end to end", f"{g['wall_s']:.2f} s",
+         f"{g['real_time_factor_end_to_end']:.1f}x real time (target >= 6x)"),
+        ("  stepping phase", f"{g['stepping_s']:.2f} s",
+         f"{g['real_time_factor_stepping']:.1f}x real time (target >= 12x)"),
+        ("  setup / start-up + discovery / drain + close / shutdown",
+         f"{g['setup_s']:.2f} / {g['startup_and_discovery_s']:.2f} / "
+         f"{g['drain_and_close_s']:.2f} / {g['shutdown_s']:.2f} s", ""),
         ("analysis of the default bag", f"{r['analysis_s']:.3f} s", "(target < 0.5 s)"),
         ("peak RSS, 20 s run (KiB)", json.dumps(r["peak_rss_kib_20s"]), ""),
         ("CPU s per node, 20 s run", json.dumps(r["cpu_s_20s"]), ""),

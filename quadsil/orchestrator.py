@@ -142,7 +142,8 @@ def _execute(scenario: Scenario, run_dir: Path, connect_timeout: float,
             if external and progress:
                 progress(EXTERNAL_HELP.format(wait=connect_timeout, domain=domain_id))
             spawned = time.monotonic()
-            with Monitor(domain_id, children) as monitor:
+            # The orchestrator's own participant follows the run's network rule too.
+            with processes.ros_env_here(domain_id), Monitor(domain_id, children) as monitor:
                 monitor.connect(graph(scenario), connect_timeout)
                 started = time.monotonic()
                 if progress:

@@ -100,14 +100,41 @@ class DomainLease:
             self._fd = None
 
 
-def ros_env(domain_id: int) -> dict[str, str]:
-    """Environment of every process of a run: its own domain, discovery on loopback only."""
-    env = dict(os.environ)
+FASTDDS_PROFILE = Path(__file__).resolve().with_name("fastdds_profile.xml")
+_PROFILE_VARIABLES = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
+
+
+def ros_env(domain_id: int, base: dict[str, str] | None = None) -> dict[str, str]:
+    """Environment of every process of a run: its own domain, discovery on loopback only.
+
+    Also the project's Fast DDS profile (faster discovery, see the file), unless the
+    user points Fast DDS at a profile of their own.
+    """
+    env = dict(os.environ if base is None else base)
     env["ROS_DOMAIN_ID"] = str(domain_id)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env.pop("ROS_STATIC_PEERS", None)
+    if not any(env.get(name) for name in _PROFILE_VARIABLES):
+        env.update({name: str(FASTDDS_PROFILE) for name in _PROFILE_VARIABLES})
     env["PYTHONUNBUFFERED"] = "1"
     return env
+
+
+@contextlib.contextmanager
+def ros_env_here(domain_id: int) -> Iterator[None]:
+    """This process has the run's environment inside (for its own DDS participant).
+
+    The orchestrator's participant is one of the run's: without this it would use the
+    shell's settings, whose default discovery range (SUBNET) multicasts on the network.
+    """
+    saved = dict(os.environ)
+    os.environ.update(ros_env(domain_id))
+    os.environ.pop("ROS_STATIC_PEERS", None)
+    try:
+        yield
+    finally:
+        os.environ.clear()
+        os.environ.update(saved)
 
 
 class Child:

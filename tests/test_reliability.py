@@ -215,6 +215,28 @@ def test_the_single_threaded_executor_gives_the_same_bag(runs_dir):
     assert single == events
 
 
+def _packets_sent_off_loopback() -> int:
+    """Packets every non-loopback interface of this machine has sent (/proc/net/dev)."""
+    total = 0
+    for line in Path("/proc/net/dev").read_text().splitlines()[2:]:
+        name, counters = line.split(":", 1)
+        if name.strip() != "lo":
+            total += int(counters.split()[9])
+    return total
+
+
+def test_a_run_from_a_shell_without_ros_settings_sends_nothing_off_loopback(tmp_path):
+    # A user's shell has no ROS_AUTOMATIC_DISCOVERY_RANGE: rclpy's default (SUBNET) would
+    # multicast from the orchestrator's own participant unless the run overrides it.
+    env = {k: v for k, v in os.environ.items() if not k.startswith("ROS_")}
+    before = _packets_sent_off_loopback()
+    done = subprocess.run([sys.executable, str(REPO / "run_scenario.py"), "none", "pid",
+                           "--duration", "2", "--out", str(tmp_path / "run")],
+                          cwd=REPO, env=env, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert _packets_sent_off_loopback() - before == 0
+
+
 def test_every_process_of_a_run_discovers_on_loopback_in_the_runs_domain(tmp_path):
     run = Run(tmp_path / "run", "none", "pid", *LONG)
     run.wait_for("stepping (")
