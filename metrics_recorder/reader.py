@@ -76,8 +76,9 @@ class RunData:
 def load_run(run_dir: Path) -> RunData:
     """Arrays of a run folder (RUN_DIR/bag and RUN_DIR/manifest.json)."""
     run_dir = Path(run_dir)
-    rows: dict[str, dict[int, list[float]]] = {t: {} for t in topics.LOCKSTEP_TOPICS}
-    for topic, _, msg in messages(run_dir / BAG_DIR, list(topics.LOCKSTEP_TOPICS)):
+    wanted = [t for t in topics.LOCKSTEP_TOPICS if t != topics.CLOCK]  # stamps say it all
+    rows: dict[str, dict[int, list[float]]] = {t: {} for t in wanted}
+    for topic, _, msg in messages(run_dir / BAG_DIR, wanted):
         if topic == topics.STATE:
             p, q = msg.pose.pose.position, msg.pose.pose.orientation
             euler = frames.quaternion_to_euler(q.x, q.y, q.z, q.w)
@@ -90,7 +91,7 @@ def load_run(run_dir: Path) -> RunData:
                                         msg.pose.position.z]
         elif topic == topics.ROTOR_SPEEDS:
             rows[topic][_stamp(msg)] = list(msg.velocity)
-        elif topic != topics.CLOCK:
+        else:
             rows[topic][_stamp(msg)] = _wrench(msg)
     stamps = sorted(rows[topics.STATE])
 
