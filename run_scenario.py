@@ -57,6 +57,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                         help="campaign runs at once (default: the core count)")
     parser.add_argument("--band", type=float, default=2.0,
                         help="settling band in percent of the step for metrics (default 2)")
+    parser.add_argument("--no-metrics", action="store_true",
+                        help="do not print the metrics table after a run (campaign runs pass "
+                             "this: their report has the metrics)")
     return parser.parse_args(argv)
 
 
@@ -172,7 +175,8 @@ def run_one(scenario: scenarios.Scenario, run_dir: Path, args: argparse.Namespac
         print(f"error: {err} (logs: {run_dir / 'logs'})", file=sys.stderr)
         return 1
     print_summary(result)
-    print_metrics(run_dir, args.band)
+    if not args.no_metrics:
+        print_metrics(run_dir, args.band)
     return 0
 
 
@@ -205,7 +209,7 @@ def run_campaign(plan: list, out: Path, args: argparse.Namespace) -> int:
 
 def _forwarded_options(args: argparse.Namespace) -> list[str]:
     """The options every run of a campaign gets."""
-    out = [f"--band={args.band}", f"--wait={args.wait}"]
+    out = [f"--band={args.band}", f"--wait={args.wait}", "--no-metrics"]
     out += [f"--param={p}" for p in args.param]
     out += [f"--scenario={Path(s).resolve()}" for s in args.scenario]
     if args.duration is not None:

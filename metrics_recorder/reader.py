@@ -16,7 +16,7 @@ from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
 from metrics_recorder.bag import BAG_DIR, read_manifest
-from quadsil import frames, topics
+from quadsil import cdr, frames, topics
 
 _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
@@ -41,13 +41,34 @@ def raw_messages(bag_dir: Path) -> dict[str, list[tuple[int, bytes]]]:
     return out
 
 
-def _stamp(msg) -> int:
-    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+def _state_row(data: bytes) -> tuple[int, list[float]]:
+    sec, nanosec, pose, twist = cdr.decode_odometry(data)
+    euler = frames.quaternion_to_euler(*pose[3:7])
+    return (sec * 1_000_000_000 + nanosec,
+            [*pose[0:3], *frames.body_to_world(twist[0:3], *euler), *euler])
 
 
-def _wrench(msg) -> list[float]:
-    w = msg.wrench
-    return [w.force.z, w.torque.x, w.torque.y, w.torque.z]
+def _reference_row(data: bytes) -> tuple[int, list[float]]:
+    sec, nanosec, _, pose = cdr.decode_pose_stamped(data)
+    return sec * 1_000_000_000 + nanosec, [*frames.quaternion_to_euler(*pose[3:7]), pose[2]]
+
+
+def _rotor_row(data: bytes) -> tuple[int, list[float]]:
+    sec, nanosec, _, _, velocity, _ = cdr.decode_joint_state(data)
+    return sec * 1_000_000_000 + nanosec, list(velocity)
+
+
+def _wrench_row(data: bytes) -> tuple[int, list[float]]:
+    sec, nanosec, _, (_, _, u1, u2, u3, u4) = cdr.decode_wrench(data)  # quadsil.messages' layout
+    return sec * 1_000_000_000 + nanosec, [u1, u2, u3, u4]
+
+
+# The signals analysis reads, decoded straight from their CDR bytes (quadsil.cdr; the
+# general deserializer is several times slower, and the analysis of a campaign reads
+# every message of every run).
+_ROWS = {topics.STATE: _state_row, topics.REFERENCE: _reference_row,
+         topics.ROTOR_SPEEDS: _rotor_row, topics.WRENCH_COMMAND: _wrench_row,
+         topics.WRENCH_NOISE: _wrench_row, topics.WRENCH_APPLIED: _wrench_row}
 
 
 @dataclass
@@ -76,23 +97,12 @@ class RunData:
 def load_run(run_dir: Path) -> RunData:
     """Arrays of a run folder (RUN_DIR/bag and RUN_DIR/manifest.json)."""
     run_dir = Path(run_dir)
-    wanted = [t for t in topics.LOCKSTEP_TOPICS if t != topics.CLOCK]  # stamps say it all
-    rows: dict[str, dict[int, list[float]]] = {t: {} for t in wanted}
-    for topic, _, msg in messages(run_dir / BAG_DIR, wanted):
-        if topic == topics.STATE:
-            p, q = msg.pose.pose.position, msg.pose.pose.orientation
-            euler = frames.quaternion_to_euler(q.x, q.y, q.z, q.w)
-            v = msg.twist.twist.linear
-            rows[topic][_stamp(msg)] = [p.x, p.y, p.z, *frames.body_to_world((v.x, v.y, v.z),
-                                                                             *euler), *euler]
-        elif topic == topics.REFERENCE:
-            q = msg.pose.orientation
-            rows[topic][_stamp(msg)] = [*frames.quaternion_to_euler(q.x, q.y, q.z, q.w),
-                                        msg.pose.position.z]
-        elif topic == topics.ROTOR_SPEEDS:
-            rows[topic][_stamp(msg)] = list(msg.velocity)
-        else:
-            rows[topic][_stamp(msg)] = _wrench(msg)
+    rows: dict[str, dict[int, list[float]]] = {t: {} for t in _ROWS}
+    with Reader(run_dir / BAG_DIR) as reader:
+        conns = [c for c in reader.connections if c.topic in _ROWS]
+        for conn, _, raw in reader.messages(connections=conns):
+            stamp, row = _ROWS[conn.topic](raw)
+            rows[conn.topic][stamp] = row
     stamps = sorted(rows[topics.STATE])
 
     def table(topic: str, width: int) -> np.ndarray:

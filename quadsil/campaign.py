@@ -66,6 +66,7 @@ class CampaignSpec:
         sensor = [p * run.scale ** 2 for p in base.value(topics.NOISE_NODE, "sensor_power")]
         args = [run.noise, run.controller, "--seed", str(run.seed),
                 "--duration", repr(self.duration), "--out", str(run_dir), "--band", repr(self.band),
+                "--no-metrics",
                 "-p", f"noise_injector:power={power}", "-p", f"noise_injector:sensor_power={sensor}",
                 "-p", f"noise_injector:injection={run.injection}"]
         for p in self.params:

@@ -125,3 +125,33 @@ def decode_odometry(data: bytes) -> tuple[int, int, tuple[float, ...], tuple[flo
     pose = struct.unpack_from("<7d", data, offset)
     twist = struct.unpack_from("<6d", data, offset + 8 * (7 + 36))
     return sec, nanosec, pose, twist
+
+
+def _doubles(data: bytes, offset: int) -> tuple[tuple[float, ...], int]:
+    """A sequence<float64> at data offset (4-aligned count, 8-aligned values), and the end."""
+    offset += _pad(offset - 4, 4)
+    (count,) = struct.unpack_from("<I", data, offset)
+    offset += 4
+    offset += _pad(offset - 4, 8) if count else 0
+    return struct.unpack_from(f"<{count}d", data, offset), offset + 8 * count
+
+
+def decode_joint_state(data: bytes) -> tuple[int, int, tuple[str, ...], tuple[float, ...],
+                                             tuple[float, ...], tuple[float, ...]]:
+    """(sec, nanosec, names, position, velocity, effort) of a sensor_msgs/JointState."""
+    _check(data)
+    sec, nanosec, size = _HEADER.unpack_from(data, 4)
+    offset = 16 + size  # data offset after the frame_id
+    offset += _pad(offset - 4, 4)
+    (count,) = struct.unpack_from("<I", data, offset)
+    offset += 4
+    names = []
+    for _ in range(count):
+        offset += _pad(offset - 4, 4)
+        (size,) = struct.unpack_from("<I", data, offset)
+        names.append(bytes(data[offset + 4:offset + 3 + size]).decode())
+        offset += 4 + size
+    position, offset = _doubles(data, offset)
+    velocity, offset = _doubles(data, offset)
+    effort, _ = _doubles(data, offset)
+    return sec, nanosec, tuple(names), position, velocity, effort

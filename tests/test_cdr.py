@@ -12,6 +12,7 @@ from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
 
 from quadsil import cdr
 
@@ -95,6 +96,20 @@ def test_clock_bytes_equal_rclpy():
     msg = Clock()
     msg.clock.sec, msg.clock.nanosec = sec, nanosec
     assert_same_cdr(cdr.encode_clock(sec, nanosec), msg)
+
+
+@pytest.mark.parametrize("frame", FRAMES[:5])
+@pytest.mark.parametrize("sizes", [(4, 0, 4, 0), (0, 0, 0, 0), (3, 3, 3, 3), (1, 2, 0, 5)])
+def test_joint_state_decodes_what_rclpy_writes(frame, sizes):
+    names, npos, nvel, neff = sizes
+    msg = JointState()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = _stamp()
+    msg.header.frame_id = frame.decode()
+    msg.name = [f"rotor_{'x' * i}" for i in range(names)]
+    msg.position, msg.velocity, msg.effort = (list(_values(n)) for n in (npos, nvel, neff))
+    decoded = cdr.decode_joint_state(serialize_message(msg))
+    assert decoded == (msg.header.stamp.sec, msg.header.stamp.nanosec, tuple(msg.name),
+                       tuple(msg.position), tuple(msg.velocity), tuple(msg.effort))
 
 
 def test_big_endian_or_unknown_encapsulation_is_refused():
