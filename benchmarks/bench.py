@@ -100,13 +100,16 @@ def main() -> int:
     for i in range(args.rounds):
         objects = relay(args.executor, "objects", args.steps)
         raw = relay(args.executor, "bytes", args.steps)
+        raw_sink = relay(args.executor, "bytes", args.steps, sink=True)
         run_dir = tmp / f"default-{i}"
         wall = run_cli(run_dir, "brown", "backstepping", *ex)
         timing = json.loads((run_dir / "timing.json").read_text())
         rate = timing["steps"] / timing["stepping_s"]
         rounds.append({"relay_objects_steps_per_s": objects, "relay_bytes_steps_per_s": raw,
+                       "relay_bytes_sink_steps_per_s": raw_sink,
                        "graph_steps_per_s": rate, "ratio_to_relay_objects": rate / objects,
-                       "ratio_to_relay_bytes": rate / raw, "wall_s": wall, **timing})
+                       "ratio_to_relay_bytes": rate / raw,
+                       "ratio_to_relay_bytes_sink": rate / raw_sink, "wall_s": wall, **timing})
     result["rounds"] = rounds
     result["median"] = {key: statistics.median(r[key] for r in rounds)
                         for key in rounds[0] if key != "steps"}
@@ -148,9 +151,12 @@ def report(r: dict) -> None:
         ("executor", r["executor"], f"medians of {n} rounds"),
         ("bare relay, message objects", f"{g['relay_objects_steps_per_s']:.0f} steps/s", ""),
         ("bare relay, serialized bytes", f"{g['relay_bytes_steps_per_s']:.0f} steps/s", ""),
+        ("  the same plus a 4th process reading every topic",
+         f"{g['relay_bytes_sink_steps_per_s']:.0f} steps/s", "(the recorder's share)"),
         ("graph stepping", f"{g['graph_steps_per_s']:.0f} steps/s",
-         f"{100 * g['ratio_to_relay_objects']:.0f} % of the objects relay, "
-         f"{100 * g['ratio_to_relay_bytes']:.0f} % of the bytes relay (target >= 80 %)"),
+         f"{100 * g['ratio_to_relay_objects']:.0f} % of the objects relay (target >= 80 %); "
+         f"{100 * g['ratio_to_relay_bytes']:.0f} % / {100 * g['ratio_to_relay_bytes_sink']:.0f} %"
+         " of the bytes relay without / with the 4th reader"),
         ("default run end to end", f"{g['wall_s']:.2f} s",
          f"{g['real_time_factor_end_to_end']:.1f}x real time (target >= 6x)"),
         ("  stepping phase", f"{g['stepping_s']:.2f} s",
