@@ -44,23 +44,23 @@ def raw_messages(bag_dir: Path) -> dict[str, list[tuple[int, bytes]]]:
 def _state_row(data: bytes) -> tuple[int, list[float]]:
     sec, nanosec, pose, twist = cdr.decode_odometry(data)
     euler = frames.quaternion_to_euler(*pose[3:7])
-    return (sec * 1_000_000_000 + nanosec,
+    return (cdr.stamp_ns(sec, nanosec),
             [*pose[0:3], *frames.body_to_world(twist[0:3], *euler), *euler])
 
 
 def _reference_row(data: bytes) -> tuple[int, list[float]]:
     sec, nanosec, _, pose = cdr.decode_pose_stamped(data)
-    return sec * 1_000_000_000 + nanosec, [*frames.quaternion_to_euler(*pose[3:7]), pose[2]]
+    return cdr.stamp_ns(sec, nanosec), [*frames.quaternion_to_euler(*pose[3:7]), pose[2]]
 
 
 def _rotor_row(data: bytes) -> tuple[int, list[float]]:
     sec, nanosec, _, _, velocity, _ = cdr.decode_joint_state(data)
-    return sec * 1_000_000_000 + nanosec, list(velocity)
+    return cdr.stamp_ns(sec, nanosec), list(velocity)
 
 
 def _wrench_row(data: bytes) -> tuple[int, list[float]]:
     sec, nanosec, _, (_, _, u1, u2, u3, u4) = cdr.decode_wrench(data)  # quadsil.messages' layout
-    return sec * 1_000_000_000 + nanosec, [u1, u2, u3, u4]
+    return cdr.stamp_ns(sec, nanosec), [u1, u2, u3, u4]
 
 
 # The signals analysis reads, decoded straight from their CDR bytes (quadsil.cdr; the

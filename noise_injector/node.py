@@ -21,7 +21,7 @@ from sensor_msgs.msg import JointState
 
 from noise_injector.colored import HeldNoise, rms_from_power
 from noise_injector.config import NOISE_PARAMS, SENSOR_CHANNEL_OFFSET
-from quadsil import frames, topics
+from quadsil import cdr, frames, topics
 from quadsil.messages import wrench_bytes, wrench_from_bytes
 from quadsil.ros import EXECUTOR_PARAM, LOCKSTEP_QOS, declare, from_time, run
 
@@ -70,7 +70,7 @@ class NoiseInjectorNode(Node):
 
     def on_command(self, data: bytes) -> None:
         sec, nanosec, frame, u = wrench_from_bytes(data)
-        t_ns = sec * 1_000_000_000 + nanosec
+        t_ns = cdr.stamp_ns(sec, nanosec)
         noise = np.zeros(4) if self.actuator_noise is None else self.actuator_noise.at(t_ns)
         # The applied wrench first: the plant is waiting for it.
         self.applied_pub.publish(wrench_bytes(sec, nanosec, np.array(u) + noise, frame))

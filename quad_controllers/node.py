@@ -46,13 +46,13 @@ class ControllerNode(Node):
 
     def on_state(self, data: bytes) -> None:
         state = cdr.decode_odometry(data)
-        t_ns = state[0] * 1_000_000_000 + state[1]
+        t_ns = cdr.stamp_ns(state[0], state[1])
         self.states[t_ns] = state
         self.answer(t_ns)
 
     def on_reference(self, data: bytes) -> None:
         sec, nanosec, _, pose = cdr.decode_pose_stamped(data)
-        t_ns = sec * 1_000_000_000 + nanosec
+        t_ns = cdr.stamp_ns(sec, nanosec)
         self.references[t_ns] = reference_from_pose(pose)
         self.answer(t_ns)
 

@@ -85,9 +85,10 @@ class PlantNode(Node):
             return
         t_ns = self.k * self.period_ns
         sec, nanosec, _, u = wrench_from_bytes(data)
-        if sec * 1_000_000_000 + nanosec != t_ns:
-            self.get_logger().warn(f"ignoring a command stamped {sec * 1_000_000_000 + nanosec} "
-                                   f"ns while waiting for {t_ns} ns")
+        stamp_ns = cdr.stamp_ns(sec, nanosec)
+        if stamp_ns != t_ns:
+            self.get_logger().warn(f"ignoring a command stamped {stamp_ns} ns "
+                                   f"while waiting for {t_ns} ns")
             return
         if self.k == self.steps or self.diverged:
             # The last state is answered like any other, so the bag ends deterministically.

@@ -26,6 +26,11 @@ _HEADER = struct.Struct("<iII")  # stamp.sec, stamp.nanosec, frame_id length
 _ZEROS_36 = (0.0,) * 36          # a covariance left at zero
 
 
+def stamp_ns(sec: int, nanosec: int) -> int:
+    """A stamp's (sec, nanosec) as integer nanoseconds."""
+    return sec * 1_000_000_000 + nanosec
+
+
 def _pad(offset: int, alignment: int) -> int:
     return -offset % alignment
 
