@@ -102,7 +102,9 @@ def main() -> int:
         raw = relay(args.executor, "bytes", args.steps)
         raw_sink = relay(args.executor, "bytes", args.steps, sink=True)
         run_dir = tmp / f"default-{i}"
-        wall = run_cli(run_dir, "brown", "backstepping", *ex)
+        # Command to closed bag, as the issue defines it: without the metrics table the
+        # CLI prints after the bag is closed (the analysis is measured on its own below).
+        wall = run_cli(run_dir, "brown", "backstepping", "--no-metrics", *ex)
         timing = json.loads((run_dir / "timing.json").read_text())
         rate = timing["steps"] / timing["stepping_s"]
         rounds.append({"relay_objects_steps_per_s": objects, "relay_bytes_steps_per_s": raw,
