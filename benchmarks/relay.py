@@ -21,7 +21,6 @@ from geometry_msgs.msg import WrenchStamped  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 
-from metrics_recorder.bag import cdr_stamp_ns  # noqa: E402
 from quadsil import cdr  # noqa: E402
 from quadsil.ros import LOCKSTEP_QOS, _executor  # noqa: E402
 
@@ -39,7 +38,7 @@ def state(k: int, raw: bool):
 
 
 def step_of(msg, raw: bool) -> int:
-    return cdr_stamp_ns(msg) if raw else msg.header.stamp.nanosec
+    return cdr.message_stamp_ns(msg) if raw else msg.header.stamp.nanosec
 
 
 def main() -> None:
@@ -52,7 +51,7 @@ def main() -> None:
         pub = node.create_publisher(WrenchStamped, "/relay/command", LOCKSTEP_QOS)
         if raw:
             def answer(data):
-                pub.publish(cdr.encode_wrench(0, cdr_stamp_ns(data), b"base_link",
+                pub.publish(cdr.encode_wrench(0, cdr.message_stamp_ns(data), b"base_link",
                                               (0.0, 0.0, 0.0, 0.0)))
         else:
             def answer(msg):

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import json
 import os
-import struct
 from pathlib import Path
 from typing import Any
 
@@ -17,18 +16,6 @@ from rosbags.typesys import Stores, get_typestore
 
 BAG_DIR = "bag"
 MANIFEST = "manifest.json"
-
-
-def cdr_stamp_ns(data: bytes | memoryview) -> int:
-    """Simulated time (ns) of a serialized message whose first field is a Time.
-
-    True for every lockstep topic: std_msgs/Header.stamp opens Odometry, PoseStamped,
-    WrenchStamped and JointState, and Clock.clock opens rosgraph_msgs/Clock. Bytes 0-3
-    are the CDR encapsulation header (byte 1 odd: little endian), then sec, nanosec.
-    """
-    order = "<" if data[1] & 1 else ">"
-    sec, nanosec = struct.unpack_from(order + "iI", data, 4)
-    return sec * 1_000_000_000 + nanosec
 
 
 class BagRecorder:

@@ -3,7 +3,7 @@
 Subscriptions are raw (serialized bytes), so nothing is deserialized on the way to
 disk. The lockstep topics are not read one callback per message: their readers belong
 to a second node that no executor spins, and a timer takes whatever has queued every
-TAKE_PERIOD s (KEEP_ALL, so nothing queued is dropped). That turns eight wake-ups per
+TAKE_PERIOD s (KEEP_ALL, so nothing queued is dropped). That turns seven wake-ups per
 step of this process, which competes for the same cores as the lockstep chain, into
 one per TAKE_PERIOD. When the plant reports the end on /quad/run_status, the recorder
 waits until every lockstep topic holds all the steps (bounded by drain_timeout),
@@ -26,9 +26,10 @@ from rclpy.subscription import Subscription
 from rclpy.serialization import deserialize_message
 from rclpy.task import Future
 
-from metrics_recorder.bag import BAG_DIR, BagRecorder, cdr_stamp_ns, write_manifest
+from metrics_recorder.bag import BAG_DIR, BagRecorder, write_manifest
 from metrics_recorder.config import RECORDER_PARAMS
 from quadsil import topics
+from quadsil.cdr import message_stamp_ns
 from quadsil.params import ParamError
 from quadsil.ros import EXECUTOR_PARAM, LOCKSTEP_QOS, declare, run
 
@@ -93,7 +94,7 @@ class RecorderNode(Node):
                 # What rclpy's own executor does to take one message (Executor._take_subscription).
                 while (taken := sub.handle.take_message(sub.msg_type, True)) is not None:
                     data = taken[0]
-                    self.bag.write(topic, cdr_stamp_ns(data), data)
+                    self.bag.write(topic, message_stamp_ns(data), data)
 
     def on_take_timer(self) -> None:
         self.take_queued()

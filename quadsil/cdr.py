@@ -5,9 +5,9 @@ on the lockstep's critical path as serialized bytes (rclpy accepts bytes in
 ``publish`` and hands bytes to ``raw=True`` subscriptions). Filling and reading
 rclpy's Python message objects costs more than the whole control law; one
 ``struct.pack`` into the standard layout does not. The wire format is unchanged:
-plain CDR, little endian, exactly the bytes rclpy's serializer produces for the same
-message (tests/test_cdr.py compares them for every type here), so any ROS 2 node
-reads them as the standard types they are.
+plain CDR, little endian, the bytes rclpy's publish path writes for the same message
+(same length and fields as its serializer, alignment padding zero; tests/test_cdr.py
+checks every type here), so any ROS 2 node reads them as the standard types they are.
 
 Layout (XCDR1 as ROS 2 uses it): a 4-byte encapsulation header (00 01 00 00, CDR
 little endian), then the fields, each aligned to its own size counted from the end of
@@ -29,6 +29,18 @@ _ZEROS_36 = (0.0,) * 36          # a covariance left at zero
 def stamp_ns(sec: int, nanosec: int) -> int:
     """A stamp's (sec, nanosec) as integer nanoseconds."""
     return sec * 1_000_000_000 + nanosec
+
+
+def message_stamp_ns(data: bytes | memoryview) -> int:
+    """Stamp (ns) of any serialized message whose first field is a Time, either byte order.
+
+    True for every lockstep topic: std_msgs/Header.stamp opens Odometry, PoseStamped,
+    WrenchStamped and JointState, and Clock.clock opens rosgraph_msgs/Clock. Byte 1 of
+    the encapsulation header is odd for little endian.
+    """
+    order = "<" if data[1] & 1 else ">"
+    sec, nanosec = struct.unpack_from(order + "iI", data, 4)
+    return stamp_ns(sec, nanosec)
 
 
 def _pad(offset: int, alignment: int) -> int:

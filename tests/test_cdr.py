@@ -8,11 +8,13 @@ to the very same message.
 
 import numpy as np
 import pytest
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Header
 
 from quadsil import cdr
 
@@ -117,3 +119,14 @@ def test_big_endian_or_unknown_encapsulation_is_refused():
     data[1] = 0x00  # CDR big endian
     with pytest.raises(ValueError, match="encapsulation"):
         cdr.decode_wrench(bytes(data))
+
+
+def test_the_stamp_of_any_lockstep_message_is_read_in_either_byte_order():
+    sec, nanosec = _stamp()
+    for data in (cdr.encode_clock(sec, nanosec),
+                 cdr.encode_wrench(sec, nanosec, b"base_link", (1.0, 2.0, 3.0, 4.0)),
+                 serialize_message(JointState(header=Header(stamp=Time(sec=sec,
+                                                                       nanosec=nanosec))))):
+        assert cdr.message_stamp_ns(data) == sec * 1_000_000_000 + nanosec
+    big_endian = b"\x00\x00\x00\x00" + sec.to_bytes(4, "big") + nanosec.to_bytes(4, "big")
+    assert cdr.message_stamp_ns(big_endian) == sec * 1_000_000_000 + nanosec
