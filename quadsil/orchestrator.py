@@ -134,10 +134,12 @@ def _execute(scenario: Scenario, run_dir: Path, connect_timeout: float,
             env = processes.ros_env(domain_id)
             extra = node_arguments(scenario)
             external = scenario.controller == EXTERNAL
-            for name, module in NODE_MODULES.items():
-                if not (external and name == topics.CONTROLLER_NODE):
-                    children.append(processes.Child(name, module, params, run_dir / "logs",
-                                                    env, extra.get(name, [])))
+            nodes = {name: module for name, module in NODE_MODULES.items()
+                     if not (external and name == topics.CONTROLLER_NODE)}
+            processes.preload(nodes.values())
+            for name, module in nodes.items():
+                children.append(processes.Child(name, module, params, run_dir / "logs",
+                                                env, extra.get(name, [])))
             processes.check_interrupt()
             if external and progress:
                 progress(EXTERNAL_HELP.format(wait=connect_timeout, domain=domain_id))

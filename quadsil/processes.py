@@ -1,9 +1,13 @@
 """Child processes of a run: started in their own session, never outliving the run.
 
-Each node runs as ``python -m PACKAGE --ros-args --params-file params.yaml``. On Linux
-the kernel sends SIGTERM to a child if the orchestrator dies (PR_SET_PDEATHSIG), so no
-exit path of the orchestrator, even SIGKILL, leaves nodes behind; ``stop()`` ends the
-rest: SIGINT (nodes close cleanly), then SIGKILL after a grace period.
+Each node runs what ``python -m PACKAGE --ros-args --params-file params.yaml`` runs,
+and its process title says so. The orchestrator imports the nodes' code once
+(``preload``) and forks each node from that image, because four fresh interpreters
+importing rclpy, NumPy and SciPy cost about 2 s of CPU per run; it falls back to a
+fresh interpreter where forking is unsafe (see ``fork_is_safe``). On Linux the kernel
+sends SIGTERM to a child if the orchestrator dies (PR_SET_PDEATHSIG), so no exit path
+of the orchestrator, even SIGKILL, leaves nodes behind; ``stop()`` ends the rest:
+SIGINT (nodes close cleanly), then SIGKILL after a grace period.
 """
 
 from __future__ import annotations
@@ -11,6 +15,8 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import fcntl
+import importlib
+import io
 import os
 import random
 import select
@@ -20,8 +26,9 @@ import sys
 import tempfile
 import threading
 import time
+import traceback
 from pathlib import Path
-from typing import Iterator
+from typing import Callable, Iterable, Iterator
 
 _PR_SET_PDEATHSIG = 1
 LOCK_DIR = Path(tempfile.gettempdir()) / "quadsil-domains"
@@ -137,6 +144,56 @@ def ros_env_here(domain_id: int) -> Iterator[None]:
         os.environ.update(saved)
 
 
+def preload(modules: Iterable[str]) -> None:
+    """Import each node package's code into this process, for the children forked from it."""
+    for module in modules:
+        importlib.import_module(f"{module}.node")
+
+
+def fork_is_safe() -> bool:
+    """True while this process runs no thread that a fork could leave half-done.
+
+    Python threads and DDS threads (an rclpy context was started here) hold locks and
+    state a forked child would inherit without them. The threads that importing NumPy
+    (OpenBLAS) and rclpy (LTTng listeners) start are made for fork: a child simply
+    runs without them.
+    """
+    if threading.active_count() > 1:
+        return False
+    for task in Path("/proc/self/task").iterdir():
+        try:
+            if (task / "comm").read_text().startswith("dds."):
+                return False
+        except OSError:
+            continue
+    return True
+
+
+class ForkedProcess:
+    """The parts of subprocess.Popen the orchestrator uses, for a forked child."""
+
+    def __init__(self, pid: int) -> None:
+        self.pid = pid
+        self.returncode: int | None = None
+
+    def poll(self) -> int | None:
+        if self.returncode is None:
+            pid, status = os.waitpid(self.pid, os.WNOHANG)
+            if pid:
+                self.returncode = os.waitstatus_to_exitcode(status)
+        return self.returncode
+
+    def send_signal(self, sig: int) -> None:
+        if self.poll() is None:
+            os.kill(self.pid, sig)
+
+    def wait(self) -> int:
+        if self.returncode is None:
+            _, status = os.waitpid(self.pid, 0)
+            self.returncode = os.waitstatus_to_exitcode(status)
+        return self.returncode
+
+
 class Child:
     """One node process with its log file."""
 
@@ -144,13 +201,16 @@ class Child:
                  env: dict[str, str], ros_args: list[str] | None = None) -> None:
         self.name = name
         self.log_path = log_dir / f"{name}.log"
+        argv = ["--ros-args", "--params-file", str(params_file), *(ros_args or [])]
         log = open(self.log_path, "wb")
         try:
-            self.proc = subprocess.Popen(
-                [sys.executable, "-m", module, "--ros-args", "--params-file", str(params_file),
-                 *(ros_args or [])],
-                stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT, env=env,
-                start_new_session=True, preexec_fn=die_with_parent)
+            if f"{module}.node" in sys.modules and fork_is_safe():
+                self.proc = _fork(module, argv, env, log.fileno())
+            else:
+                self.proc = subprocess.Popen(
+                    [sys.executable, "-m", module, *argv],
+                    stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT, env=env,
+                    start_new_session=True, preexec_fn=die_with_parent)
         finally:
             log.close()
         self.pidfd = os.pidfd_open(self.proc.pid)
@@ -162,6 +222,86 @@ class Child:
         lines = [line for line in self.log_path.read_text(errors="replace").splitlines()
                  if line.strip()]
         return lines[-1] if lines else ""
+
+
+def _fork(module: str, argv: list[str], env: dict[str, str], log_fd: int) -> ForkedProcess:
+    """Start what ``python -m module *argv`` runs, as a fork of this (preloaded) process."""
+    def node_main() -> int:
+        sys.argv = [f"{module}/__main__.py", *argv]
+        os.environ.clear()
+        os.environ.update(env)
+        return importlib.import_module(f"{module}.node").main()
+
+    return fork_call(node_main, [sys.executable, "-m", module, *argv], module,
+                     stdout_fd=log_fd, stderr_fd=log_fd, new_session=True)
+
+
+def fork_call(target: Callable[[], int | None], title: list[str], short_title: str,
+              stdout_fd: int, stderr_fd: int, new_session: bool) -> ForkedProcess:
+    """Run target() in a forked child that dies with this process; its return is the exit code.
+
+    The child starts as a fresh interpreter would: default signal handlers, stdin from
+    /dev/null, its own stdout and stderr, no interrupt recorded, and a process title
+    (what ps and /proc/PID/cmdline show) of title. Call only where fork_is_safe().
+    """
+    sys.stdout.flush()
+    sys.stderr.flush()
+    parent = os.getpid()
+    pid = os.fork()
+    if pid:
+        return ForkedProcess(pid)
+    code: int | None = 1
+    try:  # the child: never returns into the caller's code
+        if new_session:
+            os.setsid()
+        die_with_parent()
+        if os.getppid() != parent:  # the parent died before prctl took effect
+            os._exit(1)
+        _start_fresh(title, short_title, stdout_fd, stderr_fd)
+        code = target()
+    except SystemExit as end:
+        code = end.code if isinstance(end.code, int) else 1
+    except BaseException:
+        traceback.print_exc()
+    finally:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code or 0)
+
+
+def _start_fresh(title: list[str], short_title: str, stdout_fd: int, stderr_fd: int) -> None:
+    signal.signal(signal.SIGINT, signal.default_int_handler)  # not the parent's handlers
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    _interrupted.clear()
+    _deferring.clear()
+    devnull = os.open(os.devnull, os.O_RDONLY)
+    os.dup2(devnull, 0)
+    os.close(devnull)
+    os.dup2(stdout_fd, 1)
+    os.dup2(stderr_fd, 2)
+    sys.stdout = io.TextIOWrapper(io.FileIO(1, "w", closefd=False), line_buffering=True)
+    sys.stderr = io.TextIOWrapper(io.FileIO(2, "w", closefd=False), line_buffering=True)
+    _set_title(" ".join(title), short_title)
+
+
+_program_name: ctypes.Array | None = None  # the child's own copy, see _set_title
+
+
+def _set_title(title: str, short_title: str) -> None:
+    """What ps shows; the C program name (ROS's log file names) stays the interpreter's.
+
+    setproctitle writes the title over argv's memory, where glibc's
+    program_invocation_name points, and rcutils names each ~/.ros/log file after it.
+    Call before environ changes: setproctitle finds argv's memory next to environ's.
+    """
+    global _program_name
+    import setproctitle
+    libc = ctypes.CDLL(None)
+    _program_name = ctypes.create_string_buffer(
+        ctypes.c_char_p.in_dll(libc, "program_invocation_name").value or b"python")
+    setproctitle.setproctitle(title)
+    setproctitle.setthreadtitle(short_title)  # what ps -e and top show (15 characters)
+    ctypes.c_void_p.in_dll(libc, "program_invocation_name").value = ctypes.addressof(_program_name)
 
 
 def wait_any(children: list[Child], timeout: float) -> list[Child]:

@@ -68,6 +68,7 @@ def run(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
     Returns the process exit code: 0, 2 for bad parameters, 1 for other failures.
     """
     rclpy.init(args=args)
+    print(network_settings(), flush=True)
     node = None
     code = 0
     profile_dir = os.environ.get("QUADSIL_PROFILE_DIR")  # benchmarks/: where the time goes
@@ -112,6 +113,18 @@ def run(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
         print(f"peak_rss_kib={usage.ru_maxrss} cpu_s={usage.ru_utime + usage.ru_stime:.3f}",
               flush=True)
     return code
+
+
+def network_settings() -> str:
+    """The first line of every node's log: the domain rcl joined and the discovery settings.
+
+    A forked node's /proc/PID/environ still shows the environment it was forked with,
+    so this line is where to check them.
+    """
+    domain = rclpy.get_default_context().get_domain_id()
+    return (f"network: ROS_DOMAIN_ID={domain} "
+            f"ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', '')} "
+            f"ROS_STATIC_PEERS={os.environ.get('ROS_STATIC_PEERS', '')}")
 
 
 def exit_now(code: int) -> NoReturn:

@@ -238,17 +238,18 @@ def test_a_run_from_a_shell_without_ros_settings_sends_nothing_off_loopback(tmp_
 
 
 def test_every_process_of_a_run_discovers_on_loopback_in_the_runs_domain(tmp_path):
-    run = Run(tmp_path / "run", "none", "pid", *LONG)
-    run.wait_for("stepping (")
-    envs = []
-    for module in ("quad_plant", "quad_controllers", "noise_injector", "metrics_recorder"):
-        raw = Path(f"/proc/{run.pid_of(module)}/environ").read_bytes().split(b"\0")
-        envs.append(dict(item.decode().split("=", 1) for item in raw if b"=" in item))
-    run.proc.send_signal(signal.SIGINT)
-    run.finish()
-    domain = str(manifest(run.out)["ros_domain_id"])
-    for env in envs:
-        assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
-        assert env["ROS_DOMAIN_ID"] == domain
-        assert "ROS_STATIC_PEERS" not in env
-    assert not processes_mentioning(str(run.out))
+    # A shell whose settings would break the rule: the run must override every one.
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="OFF", ROS_STATIC_PEERS="127.0.0.1",
+               ROS_DOMAIN_ID="0")
+    out = tmp_path / "run"
+    done = subprocess.run([sys.executable, str(REPO / "run_scenario.py"), "none", "pid",
+                           "--duration", "1", "--out", str(out)],
+                          cwd=REPO, env=env, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    domain = manifest(out)["ros_domain_id"]
+    assert domain != 0
+    for node in ("quad_plant", "controller", "noise_injector", "metrics_recorder"):
+        first = (out / "logs" / f"{node}.log").read_text().splitlines()[0]
+        assert first == (f"network: ROS_DOMAIN_ID={domain} "
+                         "ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_STATIC_PEERS="), node
+    assert not processes_mentioning(str(out))

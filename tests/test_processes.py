@@ -1,0 +1,56 @@
+"""quadsil.processes: a forked child starts as a fresh interpreter would, and is reaped."""
+
+import subprocess
+import sys
+import textwrap
+
+from conftest import REPO
+
+# Run in a fresh interpreter: this test process may have threads (Dask) that make a fork unsafe.
+CHILD = textwrap.dedent("""
+    import ctypes, os, signal, sys
+    from pathlib import Path
+    from quadsil import processes
+
+    def target():
+        cmdline = Path("/proc/self/cmdline").read_bytes().replace(b"\\0", b" ").decode().strip()
+        name = ctypes.c_char_p.in_dll(ctypes.CDLL(None), "program_invocation_name").value
+        print(cmdline)
+        print(os.path.basename(name.decode()))
+        print(Path("/proc/self/comm").read_text().strip())
+        print(os.getsid(0) == os.getpid(), signal.getsignal(signal.SIGTERM) == signal.SIG_DFL)
+        print("to stderr", file=sys.stderr)
+        return 3
+
+    signal.signal(signal.SIGTERM, processes.on_interrupt_signal)
+    assert processes.fork_is_safe()
+    with open(sys.argv[1], "wb") as out, open(sys.argv[2], "wb") as err:
+        child = processes.fork_call(target, ["python", "-m", "demo", "--x", "/a/b.yaml"], "demo",
+                                    stdout_fd=out.fileno(), stderr_fd=err.fileno(),
+                                    new_session=True)
+    print(child.wait())
+""")
+
+
+def test_a_forked_child_has_its_title_stdio_session_signals_and_exit_code(tmp_path):
+    out, err = tmp_path / "out", tmp_path / "err"
+    done = subprocess.run([sys.executable, "-c", CHILD, str(out), str(err)], cwd=REPO,
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "3"
+    title, program, comm, flags = out.read_text().splitlines()
+    assert title == "python -m demo --x /a/b.yaml"
+    # ROS names its log files after the C program name: it must not become the title.
+    assert program == "python" or program.startswith("python3")
+    assert comm == "demo"
+    assert flags == "True True"
+    assert err.read_text() == "to stderr\n"
+
+
+def test_fork_is_unsafe_once_a_python_thread_runs():
+    code = ("import threading; from quadsil import processes; e = threading.Event();"
+            "before = processes.fork_is_safe(); t = threading.Thread(target=e.wait); t.start();"
+            "print(before, processes.fork_is_safe()); e.set(); t.join()")
+    done = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True,
+                          text=True, timeout=60)
+    assert done.stdout.split() == ["True", "False"], done.stderr
