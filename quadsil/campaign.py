@@ -1,9 +1,10 @@
 """Monte Carlo campaigns: a spec file, its runs, and the backends that execute them.
 
-A run is one complete `run_scenario.py` graph in its own process group and ROS domain;
-both backends call the same ``execute_run`` (a local thread pool that waits on run
-processes, or a Dask cluster whose workers run them where they are). A run whose folder
-holds a closed bag and a manifest with status "finished" is done and never run again.
+A run is one complete `run_scenario.py` graph in its own ROS domain, run by one of two
+backends: ``LocalPool`` (this machine, runs forked from this process) or
+``DaskCluster`` (each worker starts ``run_scenario.py`` where it is, ``execute_run``).
+A run whose folder holds a closed bag and a manifest with status "finished" is done
+and never run again.
 """
 
 from __future__ import annotations
@@ -13,9 +14,8 @@ import shutil
 import signal
 import subprocess
 import sys
-import threading
+import tempfile
 import time
-from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterator
@@ -23,8 +23,8 @@ from typing import Any, Callable, Iterator
 import yaml
 
 from metrics_recorder.bag import BAG_DIR, read_manifest
+from quadsil import processes, topics
 from quadsil import scenario as scenarios
-from quadsil import topics
 
 REPO = Path(__file__).resolve().parent.parent
 INJECTIONS = ("actuator", "sensor", "both")
@@ -133,58 +133,99 @@ def attempted(run_dir: Path) -> bool:
         return False
 
 
-_LIVE: set[subprocess.Popen] = set()  # this process's running runs, to interrupt them
-_LIVE_LOCK = threading.Lock()
-
-
 def execute_run(args: list[str], run_dir: str) -> dict[str, Any]:
-    """Run one graph (on whatever machine calls this) and summarise its folder."""
+    """Run one graph as a fresh run_scenario.py process and summarise its folder (Dask)."""
     began = time.monotonic()
     env = dict(os.environ, QUADSIL_DIE_WITH_PARENT="1")
     # In the caller's folder, where plug-in laws import from, as for a single run.
-    proc = subprocess.Popen([sys.executable, str(REPO / "run_scenario.py"), *args],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-    with _LIVE_LOCK:
-        _LIVE.add(proc)
-    try:
-        _, err = proc.communicate()
-    finally:
-        with _LIVE_LOCK:
-            _LIVE.discard(proc)
+    proc = subprocess.run([sys.executable, str(REPO / "run_scenario.py"), *args],
+                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env)
+    return summarise(run_dir, proc.returncode, proc.stderr, began)
+
+
+def summarise(run_dir: str, returncode: int, stderr: str, began: float) -> dict[str, Any]:
+    """What a campaign reports of one ended run."""
     try:
         status = read_manifest(Path(run_dir)).get("status", "failed")
     except (OSError, ValueError):
         status = "failed"
-    last = err.strip().splitlines()[-1:] or [""]
-    return {"run_dir": run_dir, "status": status, "returncode": proc.returncode,
-            "error": last[0] if proc.returncode else "", "wall_s": time.monotonic() - began}
+    last = stderr.strip().splitlines()[-1:] or [""]
+    return {"run_dir": run_dir, "status": status, "returncode": returncode,
+            "error": last[0] if returncode else "", "wall_s": time.monotonic() - began}
 
 
-def interrupt_live_runs() -> None:
-    """SIGINT every run this process started: each closes its bag and stops its nodes."""
-    with _LIVE_LOCK:
-        for proc in _LIVE:
-            proc.send_signal(signal.SIGINT)
+class _LocalRun:
+    """One run_scenario.py run, forked from this process when it can be (see LocalPool)."""
+
+    def __init__(self, args: list[str], run_dir: str) -> None:
+        self.run_dir = run_dir
+        self.began = time.monotonic()
+        self.stderr = tempfile.TemporaryFile()
+        if processes.fork_is_safe():
+            import run_scenario
+            with open(os.devnull, "wb") as devnull:
+                self.proc = processes.fork_call(
+                    lambda: run_scenario.main(args),
+                    [sys.executable, str(REPO / "run_scenario.py"), *args], "run_scenario",
+                    stdout_fd=devnull.fileno(), stderr_fd=self.stderr.fileno(),
+                    new_session=False)
+        else:
+            self.proc = subprocess.Popen(
+                [sys.executable, str(REPO / "run_scenario.py"), *args],
+                stdout=subprocess.DEVNULL, stderr=self.stderr,
+                env=dict(os.environ, QUADSIL_DIE_WITH_PARENT="1"))
+        self.pidfd = os.pidfd_open(self.proc.pid)
+
+    def exited(self) -> bool:
+        return self.proc.poll() is not None
+
+    def summary(self) -> dict[str, Any]:
+        os.close(self.pidfd)
+        self.stderr.seek(0)
+        err = self.stderr.read().decode(errors="replace")
+        self.stderr.close()
+        return summarise(self.run_dir, self.proc.wait(), err, self.began)
 
 
 class LocalPool:
-    """Runs in parallel on this machine, up to jobs at once (each its own process group)."""
+    """Runs in parallel on this machine, up to jobs at once.
+
+    This process imports what a run needs once and forks every run from that image
+    (each run then forks its nodes), which saves each run the start of five fresh
+    interpreters; results are the same as for a run started by hand.
+    """
 
     def __init__(self, jobs: int) -> None:
         self.jobs = jobs
 
     def map(self, tasks: list[tuple[list[str], str]]) -> Iterator[dict[str, Any]]:
-        pool = ThreadPoolExecutor(max_workers=self.jobs)
+        _preload_runs()
+        pending, live = list(tasks), []
         try:
-            futures = [pool.submit(execute_run, args, run_dir) for args, run_dir in tasks]
-            for future in as_completed(futures):
-                yield future.result()
+            with processes.interrupts_deferred():  # not raised inside waitpid, see there
+                while pending or live:
+                    while pending and len(live) < self.jobs:
+                        live.append(_LocalRun(*pending.pop(0)))
+                    processes.wait_any(live, 0.2)
+                    processes.check_interrupt()
+                    for run in [r for r in live if r.exited()]:
+                        live.remove(run)
+                        yield run.summary()
         except BaseException:
-            pool.shutdown(wait=False, cancel_futures=True)
-            interrupt_live_runs()
+            for run in live:  # each closes its bag and stops its nodes
+                run.proc.send_signal(signal.SIGINT)
+            for run in live:
+                run.proc.wait()
             raise
-        finally:
-            pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _preload_runs() -> None:
+    """Import run_scenario.py, the orchestrator and the nodes' code, for forked runs."""
+    if str(REPO) not in sys.path:
+        sys.path.insert(0, str(REPO))
+    import run_scenario  # noqa: F401  (the forked run calls its main)
+    from quadsil import orchestrator
+    processes.preload(orchestrator.NODE_MODULES.values())
 
 
 class DaskCluster:
