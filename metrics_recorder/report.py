@@ -10,14 +10,19 @@ from __future__ import annotations
 
 import csv
 import math
+import multiprocessing
+import os
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
 from metrics_recorder.bag import MANIFEST, read_manifest
 from metrics_recorder.metrics import AXES, StepMetrics, fmt, run_metrics
 from metrics_recorder.reader import RunData, load_run
+from quadsil import processes
 
 PAPER_TABLES = Path(__file__).with_name("paper_tables.csv")
 NOISES = ("white", "pink", "brown", "blue", "purple")
@@ -152,11 +157,15 @@ def write_csv(path: Path, cells: dict, paper: dict, noise: str, controllers: lis
                               theirs.rise_time, theirs.overshoot, theirs.settling_time)])
 
 
-def figure(path: Path, runs: dict[str, RunData], noise: str) -> None:
+def _pyplot():
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    return plt
 
+
+def figure(path: Path, runs: dict[str, RunData], noise: str) -> None:
+    plt = _pyplot()
     fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
     for ax, axis, tag in zip(axes.flat, AXES, "abcd"):
         reference_drawn = False
@@ -172,9 +181,29 @@ def figure(path: Path, runs: dict[str, RunData], noise: str) -> None:
     for ax in axes[1]:
         ax.set_xlabel("time (s)")
     axes[0, 0].legend(loc="lower right", fontsize=8)
-    fig.tight_layout()
+    # Fixed margins: tight_layout measured every label and cost half of the figure's time.
+    fig.subplots_adjust(left=0.07, right=0.985, bottom=0.075, top=0.955, wspace=0.2, hspace=0.2)
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def _noise_figure_and_cells(job: tuple[str, dict[str, Path], Path, float]
+                            ) -> dict[tuple[str, str, str], Cell]:
+    """Load one noise's runs, draw its figure, return its first-step cells."""
+    noise, run_dirs, out, band = job
+    runs = {controller: load_run(run_dir) for controller, run_dir in run_dirs.items()}
+    figure(out / f"{noise}.png", runs, noise)
+    return {(noise, controller, axis): cell for controller, run in runs.items()
+            for axis, cell in first_steps(run_metrics(run, band=band)).items()}
+
+
+def _map(function: Callable, jobs: list) -> list:
+    """function over jobs, on every core when this process may fork (the report is CPU-bound)."""
+    workers = min(len(jobs), os.cpu_count() or 1)
+    if workers < 2 or not processes.fork_is_safe():
+        return [function(job) for job in jobs]
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as pool:
+        return list(pool.map(function, jobs))
 
 
 def build_report(root: Path, out: Path | None = None, band: float = 0.02) -> Path:
@@ -190,16 +219,14 @@ def build_report(root: Path, out: Path | None = None, band: float = 0.02) -> Pat
         {k[0] for k in found} - set(NOISES))
     controllers = [c for c in CONTROLLERS if any(k[1] == c for k in found)]
     cells: dict[tuple[str, str, str], Cell] = {}
-    loaded: dict[tuple[str, str], RunData] = {}
-    for (noise, controller), run_dir in found.items():
-        loaded[(noise, controller)] = run = load_run(run_dir)
-        for axis, cell in first_steps(run_metrics(run, band=band)).items():
-            cells[(noise, controller, axis)] = cell
+    jobs = [(noise, {c: found[(noise, c)] for c in controllers if (noise, c) in found}, out,
+             band) for noise in noises]
+    _pyplot()  # imported once, before the figures are drawn in forked workers
+    for noise_cells in _map(_noise_figure_and_cells, jobs):
+        cells.update(noise_cells)
 
     sections = []
     for noise in noises:
-        figure(out / f"{noise}.png", {c: loaded[(noise, c)] for c in controllers
-                                      if (noise, c) in loaded}, noise)
         write_csv(out / f"{noise}.csv", cells, paper, noise, controllers)
         table = noise_table(cells, noise, controllers)
         (out / f"{noise}.md").write_text(table + "\n")
