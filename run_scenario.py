@@ -220,4 +220,4 @@ def _forwarded_options(args: argparse.Namespace) -> list[str]:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    processes.exit_now(main())

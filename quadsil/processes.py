@@ -28,7 +28,7 @@ import threading
 import time
 import traceback
 from pathlib import Path
-from typing import Callable, Iterable, Iterator
+from typing import Callable, Iterable, Iterator, NoReturn
 
 _PR_SET_PDEATHSIG = 1
 LOCK_DIR = Path(tempfile.gettempdir()) / "quadsil-domains"
@@ -67,6 +67,18 @@ def check_interrupt() -> None:
     """Raise KeyboardInterrupt if SIGINT or SIGTERM arrived."""
     if _interrupted.is_set():
         raise KeyboardInterrupt
+
+
+def exit_now(code: int | None) -> NoReturn:
+    """End this process as soon as its work is done and closed, skipping Python's finalization.
+
+    By then every file, the bag, the manifest and the DDS participant are closed; the
+    module teardown that would follow (rclpy, NumPy, SciPy) takes 0.13 s in a node and
+    0.2 s in the CLI here, and every run waits for five of them.
+    """
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code or 0)
 
 
 def die_with_parent() -> None:
@@ -145,9 +157,30 @@ def ros_env_here(domain_id: int) -> Iterator[None]:
 
 
 def preload(modules: Iterable[str]) -> None:
-    """Import each node package's code into this process, for the children forked from it."""
+    """Import each node package's code into this process, for the children forked from it.
+
+    Also the type support of every ROS interface loaded by then, which rclpy would
+    otherwise import in each child at its first publisher (through rosidl_generator_py,
+    which imports a parser: 50 ms of a node's start-up here).
+    """
     for module in modules:
         importlib.import_module(f"{module}.node")
+    import rclpy.type_description_service  # noqa: F401  (every node starts one)
+    from rclpy.type_support import check_for_type_support
+
+    for interface in _loaded_interfaces():
+        check_for_type_support(interface)
+
+
+def _loaded_interfaces() -> list[type]:
+    """Message and service classes of every imported PACKAGE.msg / PACKAGE.srv module."""
+    found = []
+    for name, module in list(sys.modules.items()):
+        if module is None or name.rpartition(".")[2] not in ("msg", "srv"):
+            continue
+        found += [value for value in vars(module).values()
+                  if isinstance(value, type) and hasattr(type(value), "__import_type_support__")]
+    return found
 
 
 def fork_is_safe() -> bool:
@@ -264,9 +297,7 @@ def fork_call(target: Callable[[], int | None], title: list[str], short_title: s
     except BaseException:
         traceback.print_exc()
     finally:
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(code or 0)
+        exit_now(code)
 
 
 def _start_fresh(title: list[str], short_title: str, stdout_fd: int, stderr_fd: int) -> None:

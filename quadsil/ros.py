@@ -6,8 +6,7 @@ import cProfile
 import importlib
 import os
 import resource
-import sys
-from typing import Any, Callable, NoReturn, Sequence
+from typing import Any, Callable, Sequence
 
 import rclpy
 from builtin_interfaces.msg import Time
@@ -18,7 +17,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from quadsil.params import EXECUTOR_PARAM, Param, ParamError
 
-__all__ = ["EXECUTOR_PARAM", "LOCKSTEP_QOS", "declare", "exit_now", "from_time", "run", "to_time"]
+__all__ = ["EXECUTOR_PARAM", "LOCKSTEP_QOS", "declare", "from_time", "run", "to_time"]
 
 # Reliable so no step is lost; transient-local so a reader that matches a moment late
 # still gets what was published before; the depth bounds what a writer keeps for it.
@@ -125,15 +124,3 @@ def network_settings() -> str:
     return (f"network: ROS_DOMAIN_ID={domain} "
             f"ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', '')} "
             f"ROS_STATIC_PEERS={os.environ.get('ROS_STATIC_PEERS', '')}")
-
-
-def exit_now(code: int) -> NoReturn:
-    """End a node's process as soon as run() has returned.
-
-    run() has closed everything that matters (the bag, the manifest, the DDS
-    participant); Python's own finalization after that (module teardown) takes about
-    0.13 s per process here, and every run waits for four of them.
-    """
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(code)
