@@ -28,7 +28,7 @@ from quad_plant.config import PLANT_PARAMS, lockstep_counts, quad_params
 from quad_plant.references import StepSchedule
 from quadsil import cdr, frames, topics
 from quadsil.messages import wrench_from_bytes
-from quadsil.ros import EXECUTOR_PARAM, LOCKSTEP_QOS, declare, run, to_time
+from quadsil.ros import EXECUTOR_PARAM, LOCKSTEP_QOS, declare, run
 
 SPECS = PLANT_PARAMS + [EXECUTOR_PARAM]
 
@@ -54,11 +54,10 @@ class PlantNode(Node):
         self.started = False
         self._last_progress = time.monotonic()
 
-        # The lockstep messages go out serialized (quadsil.cdr: the same bytes rclpy would
-        # write, in a fraction of the time); the rotor speeds as one reused message object.
+        # Every per-step message goes out serialized (quadsil.cdr: the same bytes rclpy
+        # would write, in a fraction of the time).
         self._world, self._body = topics.WORLD_FRAME.encode(), topics.BODY_FRAME.encode()
-        self._rotors = JointState(name=list(topics.ROTOR_NAMES))
-        self._rotors.header.frame_id = topics.BODY_FRAME
+        self._rotor_names = tuple(name.encode() for name in topics.ROTOR_NAMES)
         self.clock_pub = self.create_publisher(ClockMsg, topics.CLOCK, LOCKSTEP_QOS)
         self.reference_pub = self.create_publisher(PoseStamped, topics.REFERENCE, LOCKSTEP_QOS)
         self.state_pub = self.create_publisher(Odometry, topics.STATE, LOCKSTEP_QOS)
@@ -136,10 +135,9 @@ class PlantNode(Node):
             frames.euler_rates_to_body_rates(roll, pitch, droll, dpitch, dyaw))
 
     def publish_rotor_speeds(self, t_ns: int, w: np.ndarray) -> None:
-        msg = self._rotors
-        msg.header.stamp = to_time(t_ns)
-        msg.velocity = [float(v) for v in w]
-        self.rotor_pub.publish(msg)
+        sec, nanosec = divmod(t_ns, 1_000_000_000)
+        self.rotor_pub.publish(cdr.encode_joint_state(sec, nanosec, self._body,
+                                                      self._rotor_names, w))
 
     def check_lockstep(self) -> None:
         self.publish_heartbeat()

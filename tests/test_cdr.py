@@ -114,6 +114,67 @@ def test_joint_state_decodes_what_rclpy_writes(frame, sizes):
                        tuple(msg.position), tuple(msg.velocity), tuple(msg.effort))
 
 
+def published_bytes(messages: list) -> list[bytes]:
+    """What rclpy's publish path writes for each message object (a raw subscription's bytes).
+
+    serialize_message is no reference for JointState: its buffer ends with the slack of
+    its size estimate (4-8 bytes past the last field), which the publish path does not send.
+    """
+    import rclpy
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    kind = type(messages[0])
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        node = rclpy.create_node("cdr_reference", context=context)
+        received: list[bytes] = []
+        done = rclpy.task.Future()
+        qos = QoSProfile(depth=len(messages), reliability=ReliabilityPolicy.RELIABLE)
+
+        def on_data(data: bytes) -> None:
+            received.append(data)
+            if len(received) == len(messages):
+                done.set_result(True)
+
+        node.create_subscription(kind, "/cdr_reference", on_data, qos, raw=True)
+        publisher = node.create_publisher(kind, "/cdr_reference", qos)
+        executor = rclpy.executors.SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        while publisher.get_subscription_count() == 0:
+            executor.spin_once(timeout_sec=0.05)
+        for msg in messages:
+            publisher.publish(msg)
+        executor.spin_until_future_complete(done, timeout_sec=10.0)
+        assert done.done(), f"{len(received)} of {len(messages)} messages came back"
+        return received
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+JOINT_CASES = [(frame, names, count) for frame in FRAMES
+               for names, count in [((b"rotor_1", b"rotor_2", b"rotor_3", b"rotor_4"), 4),
+                                    ((), 0), ((b"a",), 1), ((b"ab", b"abcde", b""), 3),
+                                    ((b"abc",), 0)]]
+
+
+def test_joint_state_bytes_equal_rclpys_publish_path():
+    messages, ours = [], []
+    for frame, names, count in JOINT_CASES:
+        sec, nanosec = _stamp()
+        velocity = _values(count)
+        msg = JointState()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+        msg.header.frame_id = frame.decode()
+        msg.name = [n.decode() for n in names]
+        msg.velocity = list(velocity)
+        messages.append(msg)
+        ours.append(cdr.encode_joint_state(sec, nanosec, frame, names, velocity))
+        assert cdr.decode_joint_state(ours[-1]) == (sec, nanosec, tuple(msg.name), (), velocity, ())
+        assert deserialize_message(ours[-1], JointState) == msg
+    assert published_bytes(messages) == ours
+
+
 def test_big_endian_or_unknown_encapsulation_is_refused():
     data = bytearray(cdr.encode_wrench(1, 2, b"base_link", (1.0, 2.0, 3.0, 4.0)))
     data[1] = 0x00  # CDR big endian

@@ -71,6 +71,13 @@ def expected_reference(t_ns, ref):
     return msg
 
 
+def expected_rotor_speeds(t_ns, w):
+    msg = JointState(name=list(topics.ROTOR_NAMES), velocity=[float(v) for v in w])
+    msg.header.stamp = to_time(t_ns)
+    msg.header.frame_id = topics.BODY_FRAME
+    return msg
+
+
 def wrench(msg):
     w = msg.wrench
     return np.array([w.force.z, w.torque.x, w.torque.y, w.torque.z])
@@ -116,7 +123,7 @@ def test_plant_messages_equal_the_reference_integration(replay):
         assert recorded[topics.REFERENCE][k] == expected_reference(t_ns, schedule.at(t_ns))
         assert recorded[topics.CLOCK][k] == Clock(clock=to_time(t_ns))
         s_next, w = model.step_reference(s, wrench(applied), vehicle, dt, substeps)
-        assert recorded[topics.ROTOR_SPEEDS][k].velocity.tolist() == w.tolist()
+        assert recorded[topics.ROTOR_SPEEDS][k] == expected_rotor_speeds(t_ns, w)
         s = s_next
 
 
