@@ -6,8 +6,10 @@ on the lockstep's critical path as serialized bytes (rclpy accepts bytes in
 rclpy's Python message objects costs more than the whole control law; one
 ``struct.pack`` into the standard layout does not. The wire format is unchanged:
 plain CDR, little endian, the bytes rclpy's publish path writes for the same message
-(same length and fields as its serializer, alignment padding zero; tests/test_cdr.py
-checks every type here), so any ROS 2 node reads them as the standard types they are.
+(alignment padding zero; tests/test_cdr.py checks every type here, against
+serialize_message or, for JointState, whose serialize_message buffer ends with a few
+bytes of slack, against what a publisher sends), so any ROS 2 node reads them as the
+standard types they are.
 
 Layout (XCDR1 as ROS 2 uses it): a 4-byte encapsulation header (00 01 00 00, CDR
 little endian), then the fields, each aligned to its own size counted from the end of
