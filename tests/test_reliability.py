@@ -126,6 +126,30 @@ def test_interrupting_the_orchestrator_closes_the_bag(tmp_path, sig, status):
     assert {t: n for t, n in manifest(run.out)["message_counts"].items() if n} == counts
 
 
+def test_a_killed_orchestrator_takes_its_nodes_along_and_the_bag_is_closed(tmp_path):
+    run = Run(tmp_path / "run", "white", "pid", *LONG)
+    run.wait_for("stepping (")
+    pids = [run.pid_of(m) for m in
+            ("quad_plant", "quad_controllers", "noise_injector", "metrics_recorder")]
+    nodes = {os.pidfd_open(pid): pid for pid in pids}
+    run.proc.kill()  # SIGKILL: no handler runs; the kernel's PR_SET_PDEATHSIG must act
+    run.proc.communicate()
+    try:
+        deadline = time.monotonic() + 30
+        while nodes and time.monotonic() < deadline:
+            ready, _, _ = select.select(list(nodes), [], [], deadline - time.monotonic())
+            for fd in ready:
+                del nodes[fd]
+                os.close(fd)
+        assert not nodes, "a node outlived its orchestrator by 30 s"
+    finally:
+        for fd, pid in nodes.items():  # the test fails, but leaves nothing running
+            os.kill(pid, signal.SIGKILL)
+            os.close(fd)
+    assert manifest(run.out)["status"] == "interrupted"
+    assert_clean_end(run.out)
+
+
 def test_a_killed_recorder_is_reported_and_its_bag_recovered(tmp_path):
     run = Run(tmp_path / "run", "white", "backstepping", *LONG)
     run.wait_for("stepping (")
