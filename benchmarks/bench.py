@@ -27,6 +27,18 @@ sys.path.insert(0, str(REPO))
 from quadsil import processes  # noqa: E402
 
 
+def python_loop_s() -> float:
+    """Seconds for a 10-million-step pure-Python loop: this machine's speed of the moment.
+
+    It drifts by 2-3x within an hour here, so the table says which phase it was taken in.
+    """
+    began = time.perf_counter()
+    total = 0
+    for i in range(10_000_000):
+        total += i
+    return time.perf_counter() - began
+
+
 def relay(executor: str, form: str, steps: int, sink: bool = False) -> float:
     """Steps per second of the bare 3-process relay (plus a 4th reading every topic)."""
     with processes.DomainLease() as domain_id:
@@ -96,6 +108,7 @@ def main() -> int:
                                 "platform": platform.platform()},
                     "executor": args.executor}
 
+    result["python_loop_s_before"] = python_loop_s()
     rounds = []
     for i in range(args.rounds):
         objects = relay(args.executor, "objects", args.steps)
@@ -136,6 +149,7 @@ def main() -> int:
             (tmp / "par" / "report" / f"{n}.csv").read_text()
             == (tmp / "seq" / "report" / f"{n}.csv").read_text()
             for n in ("white", "pink", "brown", "blue", "purple"))
+    result["python_loop_s_after"] = python_loop_s()
     report(result)
     results = REPO / "benchmarks" / "results"
     results.mkdir(exist_ok=True)
@@ -151,6 +165,9 @@ def report(r: dict) -> None:
     rows = [
         ("machine", f"{r['machine']['cores']} cores, Python {r['machine']['python']}", ""),
         ("executor", r["executor"], f"medians of {n} rounds"),
+        ("machine speed: 10M-step Python loop, before / after",
+         f"{r['python_loop_s_before']:.2f} / {r['python_loop_s_after']:.2f} s",
+         "(it drifts 2-3x here; compare only within a run)"),
         ("bare relay, message objects", f"{g['relay_objects_steps_per_s']:.0f} steps/s", ""),
         ("bare relay, serialized bytes", f"{g['relay_bytes_steps_per_s']:.0f} steps/s", ""),
         ("  the same plus a 4th process reading every topic",
