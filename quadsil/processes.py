@@ -274,7 +274,8 @@ def fork_call(target: Callable[[], int | None], title: list[str], short_title: s
     """Run target() in a forked child that dies with this process; its return is the exit code.
 
     The child starts as a fresh interpreter would: default signal handlers, stdin from
-    /dev/null, its own stdout and stderr, no interrupt recorded, and a process title
+    /dev/null, its own stdout and stderr, no other file descriptor of this process, no
+    interrupt recorded, and a process title
     (what ps and /proc/PID/cmdline show) of title. Call only where fork_is_safe().
     """
     sys.stdout.flush()
@@ -310,6 +311,8 @@ def _start_fresh(title: list[str], short_title: str, stdout_fd: int, stderr_fd: 
     os.close(devnull)
     os.dup2(stdout_fd, 1)
     os.dup2(stderr_fd, 2)
+    # As Popen's close_fds: no domain lock, log file or pidfd of the parent's stays open.
+    os.closerange(3, os.sysconf("SC_OPEN_MAX"))
     sys.stdout = io.TextIOWrapper(io.FileIO(1, "w", closefd=False), line_buffering=True)
     sys.stderr = io.TextIOWrapper(io.FileIO(2, "w", closefd=False), line_buffering=True)
     _set_title(" ".join(title), short_title)

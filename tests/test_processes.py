@@ -19,6 +19,7 @@ CHILD = textwrap.dedent("""
         print(os.path.basename(name.decode()))
         print(Path("/proc/self/comm").read_text().strip())
         print(os.getsid(0) == os.getpid(), signal.getsignal(signal.SIGTERM) == signal.SIG_DFL)
+        print(sorted(int(fd) for fd in os.listdir("/proc/self/fd")))  # 3: the listing's own
         print("to stderr", file=sys.stderr)
         return 3
 
@@ -38,12 +39,13 @@ def test_a_forked_child_has_its_title_stdio_session_signals_and_exit_code(tmp_pa
                           capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "3"
-    title, program, comm, flags = out.read_text().splitlines()
+    title, program, comm, flags, fds = out.read_text().splitlines()
     assert title == "python -m demo --x /a/b.yaml"
     # ROS names its log files after the C program name: it must not become the title.
     assert program == "python" or program.startswith("python3")
     assert comm == "demo"
     assert flags == "True True"
+    assert fds == "[0, 1, 2, 3]"  # none of the parent's (its out and err files among them)
     assert err.read_text() == "to stderr\n"
 
 
