@@ -133,12 +133,17 @@ def attempted(run_dir: Path) -> bool:
         return False
 
 
+def run_command(args: list[str]) -> list[str]:
+    """The command line of one run: ``python run_scenario.py ARGS``."""
+    return [sys.executable, str(REPO / "run_scenario.py"), *args]
+
+
 def execute_run(args: list[str], run_dir: str) -> dict[str, Any]:
     """Run one graph as a fresh run_scenario.py process and summarise its folder (Dask)."""
     began = time.monotonic()
     env = dict(os.environ, QUADSIL_DIE_WITH_PARENT="1")
     # In the caller's folder, where plug-in laws import from, as for a single run.
-    proc = subprocess.run([sys.executable, str(REPO / "run_scenario.py"), *args],
+    proc = subprocess.run(run_command(args),
                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env)
     return summarise(run_dir, proc.returncode, proc.stderr, began)
 
@@ -166,13 +171,12 @@ class _LocalRun:
             with open(os.devnull, "wb") as devnull:
                 self.proc = processes.fork_call(
                     lambda: run_scenario.main(args),
-                    [sys.executable, str(REPO / "run_scenario.py"), *args], "run_scenario",
+                    run_command(args), "run_scenario",
                     stdout_fd=devnull.fileno(), stderr_fd=self.stderr.fileno(),
                     new_session=False)
         else:
             self.proc = subprocess.Popen(
-                [sys.executable, str(REPO / "run_scenario.py"), *args],
-                stdout=subprocess.DEVNULL, stderr=self.stderr,
+                run_command(args), stdout=subprocess.DEVNULL, stderr=self.stderr,
                 env=dict(os.environ, QUADSIL_DIE_WITH_PARENT="1"))
         self.pidfd = os.pidfd_open(self.proc.pid)
 
