@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import signal
 import sys
 import time
 from pathlib import Path
@@ -133,8 +132,7 @@ def print_summary(result) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     # SIGINT and SIGTERM alike: every clean-up path runs, exit 130.
-    signal.signal(signal.SIGTERM, processes.on_interrupt_signal)
-    signal.signal(signal.SIGINT, processes.on_interrupt_signal)
+    processes.handle_interrupts()
     if os.environ.pop("QUADSIL_DIE_WITH_PARENT", None):  # a campaign's run: end with it
         processes.die_with_parent()
     if os.getcwd() not in sys.path:  # plug-in laws import from here, as in the nodes (-m)

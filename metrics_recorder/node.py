@@ -70,7 +70,7 @@ class RecorderNode(Node):
         self.bag = BagRecorder(self.run_dir / BAG_DIR, recorded)
         try:
             self._subscribe(recorded)
-        except BaseException:  # e.g. SIGINT mid-construction: run() never gets the node
+        except BaseException:  # e.g. an unknown message type: run() never gets the node
             self.close()
             raise
 

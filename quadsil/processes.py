@@ -63,6 +63,17 @@ def interrupts_deferred() -> Iterator[None]:
         _deferring.clear()
 
 
+def handle_interrupts() -> None:
+    """Route SIGINT and SIGTERM alike to on_interrupt_signal."""
+    signal.signal(signal.SIGINT, on_interrupt_signal)
+    signal.signal(signal.SIGTERM, on_interrupt_signal)
+
+
+def interrupt_requested() -> bool:
+    """Whether SIGINT or SIGTERM arrived (what check_interrupt() raises on)."""
+    return _interrupted.is_set()
+
+
 def check_interrupt() -> None:
     """Raise KeyboardInterrupt if SIGINT or SIGTERM arrived."""
     if _interrupted.is_set():

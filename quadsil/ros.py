@@ -14,7 +14,9 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 
+from quadsil import processes
 from quadsil.params import EXECUTOR_PARAM, Param, ParamError
 
 __all__ = ["EXECUTOR_PARAM", "LOCKSTEP_QOS", "declare", "from_time", "run", "to_time"]
@@ -65,8 +67,22 @@ def run(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
     A node may expose ``done`` (an rclpy Future) to end the spin by itself and
     ``close()`` to release what it holds (the recorder closes its bag there).
     Returns the process exit code: 0, 2 for bad parameters, 1 for other failures.
+
+    SIGINT and SIGTERM end the loop between two callbacks, never inside one: rclpy's
+    own handlers shut the context down and have Python raise KeyboardInterrupt at
+    whatever line runs. In the recorder that line could be the one after a take, and
+    the message already taken from DDS was lost (a gap in an interrupted bag).
     """
-    rclpy.init(args=args)
+    processes.handle_interrupts()
+    try:
+        with processes.interrupts_deferred():
+            return _spin_until_done(make_node, args)
+    except KeyboardInterrupt:  # arrived before the deferral began: nothing to clean up yet
+        return 0
+
+
+def _spin_until_done(make_node: Callable[[], Node], args: list[str] | None) -> int:
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     print(network_settings(), flush=True)
     node = None
     code = 0
@@ -82,21 +98,18 @@ def run(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
         executor.add_node(node)
         done = getattr(node, "done", None)
         # spin_once in a loop, not spin(): this EventsExecutor build never returns from
-        # spin() and ignores signals there, while spin_once works for both executors.
-        while rclpy.ok() and not (done is not None and done.done()):
+        # spin(), while spin_once works for both executors. Its timeout bounds how long
+        # an idle node takes to notice a signal.
+        while (rclpy.ok() and not processes.interrupt_requested()
+               and not (done is not None and done.done())):
             executor.spin_once(timeout_sec=0.1)
         if done is not None and done.done():
             code = int(done.result() or 0)
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except ExternalShutdownException:
         pass
     except ParamError as err:
         print(f"error: {err}", flush=True)
         code = 2
-    except rclpy.exceptions.ROSInterruptException:
-        pass
-    except Exception:  # a signal can invalidate the context inside a wait
-        if rclpy.ok():
-            raise
     finally:
         if node is not None:
             close = getattr(node, "close", None)
