@@ -35,8 +35,11 @@ LOCK_DIR = Path(tempfile.gettempdir()) / "quadsil-domains"
 DOMAIN_RANGE = range(1, 101)  # 0 is everyone's default; Fast DDS ports stay below the ephemeral range
 
 
-_interrupted = threading.Event()
-_deferring = threading.Event()
+# Plain flags, not threading.Event: a handler that takes a lock deadlocks when a second
+# signal interrupts it while it holds that lock (seen: a node's SIGTERM handler nested
+# 3-5 deep inside Event.set(), the node hung until SIGKILL). Handlers run in the main
+# thread only, and a dict item assignment needs no lock.
+_flags = {"interrupted": False, "deferring": False}
 
 
 def on_interrupt_signal(signum, frame) -> None:
@@ -47,20 +50,20 @@ def on_interrupt_signal(signum, frame) -> None:
     inside poll()) so that reaping the children blocks forever. There the waiting loops
     call check_interrupt() at every wake-up instead.
     """
-    _interrupted.set()
-    if not _deferring.is_set():
+    _flags["interrupted"] = True
+    if not _flags["deferring"]:
         raise KeyboardInterrupt
 
 
 @contextlib.contextmanager
 def interrupts_deferred() -> Iterator[None]:
     """Inside, SIGINT/SIGTERM only set a flag that check_interrupt() turns into KeyboardInterrupt."""
-    _deferring.set()
+    _flags["deferring"] = True
     try:
         check_interrupt()
         yield
     finally:
-        _deferring.clear()
+        _flags["deferring"] = False
 
 
 def handle_interrupts() -> None:
@@ -71,12 +74,12 @@ def handle_interrupts() -> None:
 
 def interrupt_requested() -> bool:
     """Whether SIGINT or SIGTERM arrived (what check_interrupt() raises on)."""
-    return _interrupted.is_set()
+    return _flags["interrupted"]
 
 
 def check_interrupt() -> None:
     """Raise KeyboardInterrupt if SIGINT or SIGTERM arrived."""
-    if _interrupted.is_set():
+    if _flags["interrupted"]:
         raise KeyboardInterrupt
 
 
@@ -315,8 +318,7 @@ def fork_call(target: Callable[[], int | None], title: list[str], short_title: s
 def _start_fresh(title: list[str], short_title: str, stdout_fd: int, stderr_fd: int) -> None:
     signal.signal(signal.SIGINT, signal.default_int_handler)  # not the parent's handlers
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    _interrupted.clear()
-    _deferring.clear()
+    _flags.update(interrupted=False, deferring=False)
     devnull = os.open(os.devnull, os.O_RDONLY)
     os.dup2(devnull, 0)
     os.close(devnull)

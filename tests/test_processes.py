@@ -1,5 +1,7 @@
 """quadsil.processes: a forked child starts as a fresh interpreter would, and is reaped."""
 
+import os
+import signal
 import subprocess
 import sys
 import textwrap
@@ -56,3 +58,29 @@ def test_fork_is_unsafe_once_a_python_thread_runs():
     done = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True,
                           text=True, timeout=60)
     assert done.stdout.split() == ["True", "False"], done.stderr
+
+
+# Blocked in a read, as a node is in its executor's wait, while signals keep coming.
+DEFERRED = textwrap.dedent("""
+    import sys
+    from quadsil import processes
+    processes.handle_interrupts()
+    with processes.interrupts_deferred():
+        print("ready", flush=True)
+        sys.stdin.readline()
+        print("interrupted:", processes.interrupt_requested(), flush=True)
+""")
+
+
+def test_a_burst_of_signals_is_recorded_and_never_deadlocks_the_handler():
+    child = subprocess.Popen([sys.executable, "-c", DEFERRED], cwd=REPO, stdin=subprocess.PIPE,
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert child.stdout.readline() == "ready\n"
+        for _ in range(5000):  # a handler that took a lock hung in 4 of 5 such bursts
+            os.kill(child.pid, signal.SIGTERM)
+        out, err = child.communicate("\n", timeout=30)
+    finally:
+        child.kill()
+        child.communicate()
+    assert (child.returncode, out) == (0, "interrupted: True\n"), err
