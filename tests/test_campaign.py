@@ -63,20 +63,23 @@ def test_rerunning_a_finished_campaign_runs_nothing(local_campaign):
 def test_a_campaign_killed_halfway_completes_only_the_missing_runs(tmp_path):
     spec = tmp_path / "six.yaml"
     spec.write_text("controllers: [backstepping]\nnoises: [white]\nscales: [1.0]\n"
-                    "injections: [actuator]\nseeds: 6\nduration: 2.0\n")
+                    "injections: [actuator]\nseeds: 6\nduration: 5.0\n")
     out = tmp_path / "six"
     proc = subprocess.Popen([sys.executable, str(REPO / "run_campaign.py"), str(spec),
                              "--out", str(out), "--jobs", "1"], cwd=REPO, text=True,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             start_new_session=True)
+    # Interrupted after the first run, the campaign has five runs (about 4 s here) left for
+    # this process to read the line and signal: with two runs left, a loaded machine
+    # once let the campaign finish first.
     for line in proc.stdout:
-        if line.startswith("[2/6]"):
+        if line.startswith("[1/6]"):
             break
     os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C, as a terminal sends it
     proc.communicate(timeout=120)
     assert not processes_mentioning(str(out))
     finished = [d for d in (out / "runs").iterdir() if campaign.is_done(d)]
-    assert 2 <= len(finished) < 6
+    assert 1 <= len(finished) < 6
     mtimes = {d.name: (d / "manifest.json").stat().st_mtime_ns for d in finished}
     result = run_campaign_cli(spec, "--out", out)
     assert result.returncode == 0, result.stderr
