@@ -14,11 +14,13 @@ import os
 import sys
 from pathlib import Path
 
-from quadsil import campaign
+from quadsil import campaign, processes
 from quadsil.scenario import ScenarioError
 
 
 def main(argv: list[str] | None = None) -> int:
+    # SIGINT and SIGTERM alike; while runs are live, only at the pool's wake-ups (processes).
+    processes.handle_interrupts()
     parser = argparse.ArgumentParser(prog="run_campaign.py", description=__doc__.split("\n\n")[0])
     parser.add_argument("spec", type=Path, help="campaign file, e.g. scenarios/campaigns/small.yaml")
     parser.add_argument("--out", type=Path, help="campaign folder (default runs/campaign_SPEC); "

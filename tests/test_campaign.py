@@ -60,25 +60,31 @@ def test_rerunning_a_finished_campaign_runs_nothing(local_campaign):
     assert "[1/" not in result.stdout
 
 
-def test_a_campaign_killed_halfway_completes_only_the_missing_runs(tmp_path):
+@pytest.mark.parametrize("sig, to_group", [(signal.SIGINT, True), (signal.SIGTERM, False)])
+def test_a_campaign_killed_halfway_completes_only_the_missing_runs(tmp_path, sig, to_group):
     spec = tmp_path / "six.yaml"
     spec.write_text("controllers: [backstepping]\nnoises: [white]\nscales: [1.0]\n"
-                    "injections: [actuator]\nseeds: 6\nduration: 5.0\n")
+                    "injections: [actuator]\nseeds: 6\nduration: 2.0\n")
     out = tmp_path / "six"
     proc = subprocess.Popen([sys.executable, str(REPO / "run_campaign.py"), str(spec),
                              "--out", str(out), "--jobs", "1"], cwd=REPO, text=True,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             start_new_session=True)
-    # Interrupted after the first run, the campaign has five runs (about 4 s here) left for
-    # this process to read the line and signal: with two runs left, a loaded machine
-    # once let the campaign finish first.
     for line in proc.stdout:
         if line.startswith("[1/6]"):
             break
-    os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C, as a terminal sends it
-    proc.communicate(timeout=120)
+    if to_group:
+        os.killpg(proc.pid, sig)  # Ctrl-C, as a terminal sends it
+    else:
+        proc.send_signal(sig)  # kill PID
+    _, err = proc.communicate(timeout=120)
+    # Once a Ctrl-C raised inside fork's at-fork hooks, where Python drops exceptions,
+    # and the campaign ran on to the end; SIGTERM ended it without stopping its runs.
+    assert proc.returncode == 130 and "interrupted; rerun the same command" in err, err
     assert not processes_mentioning(str(out))
-    finished = [d for d in (out / "runs").iterdir() if campaign.is_done(d)]
+    runs = list((out / "runs").iterdir())
+    assert all((d / "manifest.json").is_file() for d in runs)  # none left half-written
+    finished = [d for d in runs if campaign.is_done(d)]
     assert 1 <= len(finished) < 6
     mtimes = {d.name: (d / "manifest.json").stat().st_mtime_ns for d in finished}
     result = run_campaign_cli(spec, "--out", out)
