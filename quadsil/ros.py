@@ -31,6 +31,12 @@ LOCKSTEP_QOS = QoSProfile(
 )
 
 
+# s: the longest an idle node waits in its executor before it sees a signal's flag (a
+# Python handler runs only once the main thread is back from the executor's wait). The
+# orchestrator stops the idle nodes at every run's end: 0.1 s made that stop 0.11 s
+# instead of 0.03 s; during stepping the executor returns at every message anyway.
+SIGNAL_LATENCY = 0.02
+
 
 def declare(node: Node, specs: Sequence[Param]) -> dict[str, Any]:
     """Declare each spec as a ROS parameter and return the checked values."""
@@ -98,11 +104,10 @@ def _spin_until_done(make_node: Callable[[], Node], args: list[str] | None) -> i
         executor.add_node(node)
         done = getattr(node, "done", None)
         # spin_once in a loop, not spin(): this EventsExecutor build never returns from
-        # spin(), while spin_once works for both executors. Its timeout bounds how long
-        # an idle node takes to notice a signal.
+        # spin(), while spin_once works for both executors.
         while (rclpy.ok() and not processes.interrupt_requested()
                and not (done is not None and done.done())):
-            executor.spin_once(timeout_sec=0.1)
+            executor.spin_once(timeout_sec=SIGNAL_LATENCY)
         if done is not None and done.done():
             code = int(done.result() or 0)
     except ExternalShutdownException:
