@@ -17,10 +17,8 @@ Nothing is asserted; the counts are printed. Run outputs go to a temporary folde
 from __future__ import annotations
 
 import contextlib
-import json
 import os
 import random
-import select
 import signal
 import subprocess
 import sys
@@ -31,8 +29,9 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
+from metrics_recorder.bag import MANIFEST, read_manifest  # noqa: E402
 from metrics_recorder.reader import raw_messages  # noqa: E402
-from quadsil import topics  # noqa: E402
+from quadsil import processes, topics  # noqa: E402
 
 STEP_NS = 10_000_000  # the default control period
 
@@ -71,22 +70,6 @@ def logs_with_a_traceback(run_dir: Path) -> int:
                for f in (run_dir / "logs").glob("*.log"))
 
 
-def node_pids(run_dir: Path) -> list[int]:
-    return [int(e.split(": ", 1)[0]) for e in _cmdlines() if str(run_dir) in e and " -m " in e]
-
-
-def _cmdlines() -> list[str]:
-    found = []
-    for entry in Path("/proc").iterdir():
-        try:
-            if entry.name.isdigit():
-                found.append(f"{entry.name}: " + (entry / "cmdline").read_bytes()
-                             .replace(b"\0", b" ").decode())
-        except OSError:
-            continue
-    return found
-
-
 def interrupt(out: Path) -> dict[str, int]:
     with started(["run_scenario.py", "white", "backstepping", "--duration", "120"], out) as proc:
         wait_for_line(proc, "stepping (")
@@ -101,25 +84,17 @@ def kill_orchestrator(out: Path) -> dict[str, int]:
     with started(["run_scenario.py", "white", "pid", "--duration", "120"], out) as proc:
         wait_for_line(proc, "stepping (")
         time.sleep(random.uniform(0, 0.2))
-        nodes = {os.pidfd_open(pid): pid for pid in node_pids(out)}
+        nodes = [pid for pid, line in processes.command_lines(str(out)).items() if " -m " in line]
         proc.kill()
-    deadline = time.monotonic() + 15
-    while nodes and time.monotonic() < deadline:
-        ready, _, _ = select.select(list(nodes), [], [], deadline - time.monotonic())
-        for fd in ready:
-            del nodes[fd]
-            os.close(fd)
-    for fd, pid in nodes.items():
-        os.kill(pid, signal.SIGKILL)
-        os.close(fd)
+    survivors = processes.kill_survivors(nodes, 15)
     status = run_status(out)
-    return {"nodes alive after 15 s": len(nodes), "status not interrupted": status != "interrupted",
+    return {"nodes alive after 15 s": len(survivors), "status not interrupted": status != "interrupted",
             "bags with a gap": status is not None and bool(topics_with_a_gap(out / "bag"))}
 
 
 def run_status(run_dir: Path) -> str | None:
     try:
-        return json.loads((run_dir / "manifest.json").read_text())["status"]
+        return read_manifest(run_dir)["status"]
     except (OSError, ValueError):
         return None
 
@@ -135,7 +110,7 @@ def campaign(out: Path) -> dict[str, int]:
     runs = list((out / "runs").iterdir())
     return {"campaigns not ended with 130": proc.returncode != 130,
             "campaigns with a run folder without manifest": any(
-                not (d / "manifest.json").is_file() for d in runs)}
+                not (d / MANIFEST).is_file() for d in runs)}
 
 
 MODES = {"interrupt": interrupt, "kill-orchestrator": kill_orchestrator, "campaign": campaign}

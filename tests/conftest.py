@@ -7,6 +7,8 @@ from pathlib import Path
 
 import pytest
 
+from quadsil import processes
+
 REPO = Path(__file__).resolve().parent.parent
 
 # Anything this test process itself starts stays on loopback, away from the default domain.
@@ -17,17 +19,8 @@ os.environ.pop("ROS_STATIC_PEERS", None)
 
 def processes_mentioning(text: str) -> list[str]:
     """Command lines of live processes that contain text (e.g. a run folder)."""
-    found = []
-    for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit():
-            continue
-        try:
-            cmdline = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode()
-        except OSError:
-            continue
-        if text in cmdline and str(os.getpid()) != entry.name:
-            found.append(f"{entry.name}: {cmdline}")
-    return found
+    return [f"{pid}: {line}" for pid, line in processes.command_lines(text).items()
+            if pid != os.getpid()]
 
 
 def run_cli(*args: str, timeout: float = 180) -> subprocess.CompletedProcess:

@@ -14,7 +14,7 @@ import yaml
 
 from conftest import REPO, finished_run, processes_mentioning, run_cli
 from metrics_recorder.reader import load_run, raw_messages
-from quadsil import topics
+from quadsil import processes, topics
 
 LONG = ("--duration", "120")  # long enough to be stepping when the fault hits
 
@@ -131,21 +131,9 @@ def test_a_killed_orchestrator_takes_its_nodes_along_and_the_bag_is_closed(tmp_p
     run.wait_for("stepping (")
     pids = [run.pid_of(m) for m in
             ("quad_plant", "quad_controllers", "noise_injector", "metrics_recorder")]
-    nodes = {os.pidfd_open(pid): pid for pid in pids}
     run.proc.kill()  # SIGKILL: no handler runs; the kernel's PR_SET_PDEATHSIG must act
     run.proc.communicate()
-    try:
-        deadline = time.monotonic() + 30
-        while nodes and time.monotonic() < deadline:
-            ready, _, _ = select.select(list(nodes), [], [], deadline - time.monotonic())
-            for fd in ready:
-                del nodes[fd]
-                os.close(fd)
-        assert not nodes, "a node outlived its orchestrator by 30 s"
-    finally:
-        for fd, pid in nodes.items():  # the test fails, but leaves nothing running
-            os.kill(pid, signal.SIGKILL)
-            os.close(fd)
+    assert not processes.kill_survivors(pids, 30), "a node outlived its orchestrator by 30 s"
     assert manifest(run.out)["status"] == "interrupted"
     assert_clean_end(run.out)
 
