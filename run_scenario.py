@@ -17,6 +17,7 @@ from pathlib import Path
 
 import yaml
 
+from quad_plant.stepping import CLOCK_MODES, WALLCLOCK
 from quadsil import processes, topics
 from quadsil import scenario as scenarios
 
@@ -26,9 +27,16 @@ PAPER_CONTROLLERS = ("pid", "lyapunov", "backstepping")
 REPO = Path(__file__).resolve().parent
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """Bad arguments give one line (and exit 2), like every other bad input."""
+
+    def error(self, message: str):
+        self.exit(2, f"error: {message} (see {self.prog} --help)\n")
+
+
 def parse_args(argv: list[str]) -> argparse.Namespace:
     noises, controllers = scenarios.choices("noise"), scenarios.choices("controllers")
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="run_scenario.py", description=__doc__.split("\n\n")[0],
         epilog=f"NOISE: {', '.join(noises)}.  CONTROLLER: {', '.join(controllers)}.")
     parser.add_argument("noise", metavar="NOISE",
@@ -47,8 +55,20 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("-p", "--param", action="append", default=[], metavar="NODE:NAME=VALUE",
                         help="override one parameter, e.g. -p controller:pid.kp=[1,0.1,0.1,0.1] "
                              "or -p /**:duration=5 (VALUE is YAML); repeatable")
+    parser.add_argument("--clock", choices=CLOCK_MODES,
+                        help="how the plant advances simulated time (default lockstep): "
+                             "lockstep, each step waits for the command stamped with it "
+                             "(deterministic); stepped, one control period per command that "
+                             "follows the state, for controllers on a /clock timer; wallclock, "
+                             "paced by the wall clock with the newest command held, for stacks "
+                             "on their own clock")
+    parser.add_argument("--real-time-factor", type=float, metavar="X",
+                        help="with --clock wallclock: simulated seconds per wall second "
+                             "(default 1; > 0, at most 10)")
     parser.add_argument("--wait", type=float, default=60.0, metavar="S",
-                        help="with CONTROLLER external: wall-clock seconds to wait for it (default 60)")
+                        help="with CONTROLLER external: wall-clock seconds to wait for it "
+                             "(default 60). It may use any QoS: rclpy's default (RELIABLE, "
+                             "VOLATILE), sensor data (BEST_EFFORT) or RELIABLE + TRANSIENT_LOCAL")
     parser.add_argument("--domain-id", type=int, metavar="N",
                         help="use this ROS_DOMAIN_ID (1-100) instead of a free one, e.g. to "
                              "connect an external controller from another terminal")
@@ -92,6 +112,13 @@ def overrides(args: argparse.Namespace) -> dict:
         out.setdefault(scenarios.SHARED, {})["duration"] = args.duration
     if args.seed is not None:
         out.setdefault(topics.NOISE_NODE, {})["seed"] = args.seed
+    if args.clock is not None:
+        out.setdefault(scenarios.SHARED, {})["clock_mode"] = args.clock
+    if args.real_time_factor is not None:
+        if args.clock != WALLCLOCK:
+            raise scenarios.ScenarioError(f"--real-time-factor {args.real_time_factor:g}: "
+                                          f"only with --clock {WALLCLOCK}")
+        out.setdefault(topics.PLANT_NODE, {})["real_time_factor"] = args.real_time_factor
     return out
 
 
@@ -115,8 +142,13 @@ def check_out_dir(path: Path) -> None:
 def print_metrics(run_dir: Path, band: float) -> None:
     from metrics_recorder.metrics import metrics_table, run_metrics
     from metrics_recorder.reader import load_run
+    from metrics_recorder.status import timing_line
+    run = load_run(run_dir)
     print(f"metrics (settling band {band:g} %):")
-    print(metrics_table(run_metrics(load_run(run_dir), band=band / 100)))
+    print(metrics_table(run_metrics(run, band=band / 100)))
+    timing = timing_line(run.manifest.get("timing"))
+    if timing:
+        print(timing)
 
 
 def print_summary(result) -> None:
@@ -147,7 +179,7 @@ def main(argv: list[str] | None = None) -> int:
             raise scenarios.ScenarioError(f"--domain-id {args.domain_id}: expected 1 to 100")
         if args.jobs < 1:
             raise scenarios.ScenarioError(f"--jobs {args.jobs}: expected 1 or more")
-        if args.wait <= 0:
+        if not 0 < args.wait < float("inf"):
             raise scenarios.ScenarioError(f"--wait {args.wait:g}: expected a number > 0")
     except scenarios.ScenarioError as err:
         print(f"error: {err}", file=sys.stderr)
@@ -212,6 +244,10 @@ def _forwarded_options(args: argparse.Namespace) -> list[str]:
     out += [f"--scenario={Path(s).resolve()}" for s in args.scenario]
     if args.duration is not None:
         out.append(f"--duration={args.duration}")
+    if args.clock is not None:
+        out.append(f"--clock={args.clock}")
+    if args.real_time_factor is not None:
+        out.append(f"--real-time-factor={args.real_time_factor}")
     if args.seed is not None:
         out.append(f"--seed={args.seed}")
     return out

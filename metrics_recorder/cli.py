@@ -77,8 +77,11 @@ def main(argv: list[str] | None = None) -> int:
             if args.json:
                 print(json.dumps([r.as_dict() for r in rows], indent=2))
             else:
+                from metrics_recorder.status import timing_line
                 note = status_note(run.manifest)
-                print((note + "\n" if note else "") + metrics_table(rows))
+                timing = timing_line(run.manifest.get("timing"))
+                print((note + "\n" if note else "") + metrics_table(rows)
+                      + ("\n" + timing if timing else ""))
         elif args.command == "statistics":
             from metrics_recorder.statistics import build_statistics_report
             print(build_statistics_report(args.campaign, args.band / 100))

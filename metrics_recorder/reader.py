@@ -2,7 +2,10 @@
 
 ``load_run(run_dir)`` gives the recorded signals on the lockstep time base, in the
 paper's variables: Euler angles from the state quaternion, world velocity, the
-reference, the controller output, the noise and the applied wrench.
+reference, the controller output, the noise and the applied wrench. In lockstep each
+step's command carries the step's stamp; in the stepped and wallclock clock modes a
+command carries its sender's stamp, so row k holds the newest command, noise and applied
+wrench recorded at or before t_k (bag time, simulated), a zero-order hold.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
 from metrics_recorder.bag import BAG_DIR, read_manifest
+from quad_plant.stepping import LOCKSTEP
 from quadsil import cdr, frames, topics
 
 _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -69,6 +73,7 @@ def _wrench_row(data: bytes) -> tuple[int, list[float]]:
 _ROWS = {topics.STATE: _state_row, topics.REFERENCE: _reference_row,
          topics.ROTOR_SPEEDS: _rotor_row, topics.WRENCH_COMMAND: _wrench_row,
          topics.WRENCH_NOISE: _wrench_row, topics.WRENCH_APPLIED: _wrench_row}
+_COMMAND_PATH = (topics.WRENCH_COMMAND, topics.WRENCH_NOISE, topics.WRENCH_APPLIED)
 
 
 @dataclass
@@ -97,15 +102,19 @@ class RunData:
 def load_run(run_dir: Path) -> RunData:
     """Arrays of a run folder (RUN_DIR/bag and RUN_DIR/manifest.json)."""
     run_dir = Path(run_dir)
+    manifest = read_manifest(run_dir)
+    held = manifest.get("clock_mode", LOCKSTEP) != LOCKSTEP
     rows: dict[str, dict[int, list[float]]] = {t: {} for t in _ROWS}
     with Reader(run_dir / BAG_DIR) as reader:
         conns = [c for c in reader.connections if c.topic in _ROWS]
-        for conn, _, raw in reader.messages(connections=conns):
+        for conn, bag_ns, raw in reader.messages(connections=conns):
             stamp, row = _ROWS[conn.topic](raw)
-            rows[conn.topic][stamp] = row
+            rows[conn.topic][bag_ns if held and conn.topic in _COMMAND_PATH else stamp] = row
     stamps = sorted(rows[topics.STATE])
 
     def table(topic: str, width: int) -> np.ndarray:
+        if held and topic in _COMMAND_PATH:
+            return _held(rows[topic], stamps, width)
         return np.array([rows[topic].get(t, [np.nan] * width) for t in stamps]).reshape(-1, width)
 
     state = table(topics.STATE, 9)
@@ -114,4 +123,14 @@ def load_run(run_dir: Path) -> RunData:
         euler=state[:, 6:9], reference=table(topics.REFERENCE, 4),
         command=table(topics.WRENCH_COMMAND, 4), noise=table(topics.WRENCH_NOISE, 4),
         applied=table(topics.WRENCH_APPLIED, 4), rotor_speeds=table(topics.ROTOR_SPEEDS, 4),
-        manifest=read_manifest(run_dir))
+        manifest=manifest)
+
+
+def _held(rows: dict[int, list[float]], stamps: list[int], width: int) -> np.ndarray:
+    """Row k: the newest row at or before stamps[k] (nan before the first)."""
+    times = np.array(sorted(rows), dtype=np.int64)
+    values = np.array([rows[t] for t in times]).reshape(-1, width)
+    index = np.searchsorted(times, np.array(stamps, dtype=np.int64), side="right") - 1
+    out = np.full((len(stamps), width), np.nan)
+    out[index >= 0] = values[index[index >= 0]]
+    return out

@@ -6,7 +6,9 @@ noise), both stamped t. Sensor noise (sensor or both): each /quad/state stamped 
 republished as /quad/state_measured with noise on roll, pitch, yaw and z, and the noise
 itself goes out on /quad/state_noise; the orchestrator points the controller at
 /quad/state_measured. Every noise value comes from the seeded generator and the stamp
-only, so runs are reproducible.
+only, so runs are reproducible. In the stepped and wallclock clock modes a command's
+stamp is the controller's own (possibly its wall clock), so the noise, and the stamp of
+what goes out, is that of the newest /clock instead: the period the command will act in.
 """
 
 from __future__ import annotations
@@ -16,14 +18,18 @@ import copy
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
 from noise_injector.colored import HeldNoise, rms_from_power
 from noise_injector.config import NOISE_PARAMS, SENSOR_CHANNEL_OFFSET
+from quad_plant.stepping import CLOCK_MODE_PARAM, LOCKSTEP
 from quadsil import cdr, frames, topics
 from quadsil.messages import wrench_bytes, wrench_from_bytes
-from quadsil.ros import EXECUTOR_PARAM, LOCKSTEP_QOS, declare, from_time, run
+from quadsil.ros import (EXECUTOR_PARAM, LOCKSTEP_QOS, READER_QOS, DeferredSubscription,
+                         Heartbeat, declare, from_time, run)
 
 
 def noisy_state(msg: Odometry, noise: np.ndarray) -> Odometry:
@@ -41,7 +47,7 @@ def noisy_state(msg: Odometry, noise: np.ndarray) -> Odometry:
 class NoiseInjectorNode(Node):
     def __init__(self) -> None:
         super().__init__(topics.NOISE_NODE)
-        cfg = declare(self, NOISE_PARAMS + [EXECUTOR_PARAM])
+        cfg = declare(self, NOISE_PARAMS + [CLOCK_MODE_PARAM, EXECUTOR_PARAM])
         on = cfg["color"] != "none"
         where = cfg["injection"]
         self.actuator_noise = self.sensor_noise = None
@@ -49,18 +55,38 @@ class NoiseInjectorNode(Node):
             self.actuator_noise = self._generator(cfg, cfg["power"], 0)
         if on and where in ("sensor", "both"):
             self.sensor_noise = self._generator(cfg, cfg["sensor_power"], SENSOR_CHANNEL_OFFSET)
-        self.noise_pub = self.create_publisher(WrenchStamped, topics.WRENCH_NOISE, LOCKSTEP_QOS)
-        self.applied_pub = self.create_publisher(WrenchStamped, topics.WRENCH_APPLIED,
-                                                 LOCKSTEP_QOS)
+        self.heartbeat = Heartbeat(self)
+        self.noise_pub = self._publisher(WrenchStamped, topics.WRENCH_NOISE)
+        self.applied_pub = self._publisher(WrenchStamped, topics.WRENCH_APPLIED)
+        self.clock_ns: int | None = None
+        if cfg["clock_mode"] != LOCKSTEP:
+            self.clock_ns = 0
+            self.heartbeat.watch("sub", topics.CLOCK, self.create_subscription(
+                ClockMsg, topics.CLOCK, self.on_clock, READER_QOS, raw=True))
         # Serialized in and out on the critical path (quadsil.cdr: same bytes, less time).
-        self.create_subscription(WrenchStamped, topics.WRENCH_COMMAND, self.on_command,
-                                 LOCKSTEP_QOS, raw=True)
+        # The command may come from outside: its reader is made once it has a publisher.
+        self.command_reader = DeferredSubscription(self, WrenchStamped, topics.WRENCH_COMMAND,
+                                                   self.on_command, raw=True)
+        self._until_command_reader = self.create_timer(
+            0.005, self.make_command_reader, clock=Clock(clock_type=ClockType.STEADY_TIME))
         if where in ("sensor", "both"):
-            self.state_noise_pub = self.create_publisher(JointState, topics.STATE_NOISE,
-                                                         LOCKSTEP_QOS)
-            self.measured_pub = self.create_publisher(Odometry, topics.STATE_MEASURED,
-                                                      LOCKSTEP_QOS)
-            self.create_subscription(Odometry, topics.STATE, self.on_state, LOCKSTEP_QOS)
+            self.state_noise_pub = self._publisher(JointState, topics.STATE_NOISE)
+            self.measured_pub = self._publisher(Odometry, topics.STATE_MEASURED)
+            self.heartbeat.watch("sub", topics.STATE, self.create_subscription(
+                Odometry, topics.STATE, self.on_state, READER_QOS))
+
+    def _publisher(self, msg_type: type, topic: str):
+        return self.heartbeat.watch("pub", topic, self.create_publisher(msg_type, topic,
+                                                                        LOCKSTEP_QOS))
+
+    def make_command_reader(self) -> None:
+        reader = self.command_reader.poll()
+        if reader is not None:
+            self.heartbeat.watch("sub", topics.WRENCH_COMMAND, reader)
+            self._until_command_reader.cancel()
+
+    def on_clock(self, data: bytes) -> None:
+        self.clock_ns = cdr.message_stamp_ns(data)
 
     @staticmethod
     def _generator(cfg: dict, power: list[float], first_channel: int) -> HeldNoise:
@@ -70,7 +96,11 @@ class NoiseInjectorNode(Node):
 
     def on_command(self, data: bytes) -> None:
         sec, nanosec, frame, u = wrench_from_bytes(data)
-        t_ns = cdr.stamp_ns(sec, nanosec)
+        if self.clock_ns is None:
+            t_ns = cdr.stamp_ns(sec, nanosec)
+        else:
+            t_ns = self.clock_ns
+            sec, nanosec = divmod(t_ns, 1_000_000_000)
         noise = np.zeros(4) if self.actuator_noise is None else self.actuator_noise.at(t_ns)
         # The applied wrench first: the plant is waiting for it.
         self.applied_pub.publish(wrench_bytes(sec, nanosec, np.array(u) + noise, frame))

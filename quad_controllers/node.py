@@ -19,7 +19,7 @@ from quad_plant.config import VEHICLE_PARAMS, quad_params
 from quad_plant.references import Reference
 from quadsil import cdr, frames, topics
 from quadsil.messages import wrench_bytes
-from quadsil.ros import EXECUTOR_PARAM, LOCKSTEP_QOS, declare, run
+from quadsil.ros import EXECUTOR_PARAM, LOCKSTEP_QOS, READER_QOS, Heartbeat, declare, run
 
 State = tuple[int, int, tuple[float, ...], tuple[float, ...]]  # cdr.decode_odometry
 
@@ -38,11 +38,15 @@ class ControllerNode(Node):
         self.law = law(declare(self, law.PARAMS), quad_params(cfg))
         self.states: dict[int, State] = {}
         self.references: dict[int, Reference] = {}
-        self.command_pub = self.create_publisher(WrenchStamped, topics.WRENCH_COMMAND,
-                                                 LOCKSTEP_QOS)
-        self.create_subscription(Odometry, topics.STATE, self.on_state, LOCKSTEP_QOS, raw=True)
-        self.create_subscription(PoseStamped, topics.REFERENCE, self.on_reference, LOCKSTEP_QOS,
-                                 raw=True)
+        heartbeat = Heartbeat(self)
+        self.command_pub = heartbeat.watch("pub", topics.WRENCH_COMMAND, self.create_publisher(
+            WrenchStamped, topics.WRENCH_COMMAND, LOCKSTEP_QOS))
+        # The state topic as resolved (a sensor-noise run remaps it to /quad/state_measured).
+        state = self.create_subscription(Odometry, topics.STATE, self.on_state, READER_QOS,
+                                         raw=True)
+        heartbeat.watch("sub", state.topic_name, state)
+        heartbeat.watch("sub", topics.REFERENCE, self.create_subscription(
+            PoseStamped, topics.REFERENCE, self.on_reference, READER_QOS, raw=True))
 
     def on_state(self, data: bytes) -> None:
         state = cdr.decode_odometry(data)

@@ -9,6 +9,9 @@ px4_msgs is not a wheel here, so PX4's field layouts travel in standard messages
 
 Run with `python run_scenario.py NOISE external` and, in other terminals, this node and
 the flight stack: python -m quad_controllers.px4_adapter --ros-args -p max_thrust:=125.2
+A stack that answers each odometry with its stamp can lockstep; one on its own clock
+needs --clock wallclock. The setpoint readers take the stack's QoS (BEST_EFFORT too),
+and the node exits when the plant reports the end of the run.
 """
 
 from __future__ import annotations
@@ -17,14 +20,17 @@ import sys
 
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
+from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.task import Future
 
 from quad_controllers import px4
 from quad_plant.model import QuadParams
 from quadsil import frames, topics
 from quadsil.messages import wrench_msg
 from quadsil.params import EXECUTOR_PARAM, Param
-from quadsil.ros import LOCKSTEP_QOS, declare, from_time, run
+from quadsil.ros import LOCKSTEP_QOS, READER_QOS, DeferredSubscription, declare, from_time, run
 
 ODOMETRY_OUT = "/fmu/out/vehicle_odometry"
 THRUST_IN = "/fmu/in/vehicle_thrust_setpoint"
@@ -68,22 +74,48 @@ class Px4AdapterNode(Node):
         self.max_thrust, self.max_torque = cfg["max_thrust"], cfg["max_torque"]
         self.thrust: dict[int, Vector3Stamped] = {}
         self.torque: dict[int, Vector3Stamped] = {}
+        self.done = Future()
         self.odometry_pub = self.create_publisher(Odometry, ODOMETRY_OUT, LOCKSTEP_QOS)
+        self.create_subscription(DiagnosticStatus, topics.RUN_STATUS,
+                                 lambda m: self.done.done() or self.done.set_result(0), READER_QOS)
+        # A flight stack often publishes BEST_EFFORT: each reader takes the publisher's QoS.
+        self.setpoint_readers = [
+            DeferredSubscription(self, Vector3Stamped, THRUST_IN,
+                                 lambda m: self.on_setpoint(self.thrust, m)),
+            DeferredSubscription(self, Vector3Stamped, TORQUE_IN,
+                                 lambda m: self.on_setpoint(self.torque, m))]
+        self.command_pub = None
+        self._until_stack = self.create_timer(0.005, self.join_when_stack_matched,
+                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def join_when_stack_matched(self) -> None:
+        """Join the bench's contract only once the flight stack's side is matched.
+
+        The run starts stepping when the contract's endpoints are matched; the stack's
+        links are this node's own, so it shows itself to the run (reading /quad/state,
+        publishing /quad/wrench_command) only when they are, and nothing is lost at the start.
+        """
+        readers = [reader.poll() for reader in self.setpoint_readers]
+        if not all(readers) or any(r.get_publisher_count() < 1 for r in readers):
+            return
+        if self.odometry_pub.get_subscription_count() < 1:
+            return
+        self._until_stack.cancel()
         self.command_pub = self.create_publisher(WrenchStamped, topics.WRENCH_COMMAND,
                                                  LOCKSTEP_QOS)
         self.create_subscription(Odometry, topics.STATE,
                                  lambda m: self.odometry_pub.publish(px4_odometry(m)),
-                                 LOCKSTEP_QOS)
-        self.create_subscription(Vector3Stamped, THRUST_IN,
-                                 lambda m: self.on_setpoint(self.thrust, m), LOCKSTEP_QOS)
-        self.create_subscription(Vector3Stamped, TORQUE_IN,
-                                 lambda m: self.on_setpoint(self.torque, m), LOCKSTEP_QOS)
+                                 READER_QOS)
 
     def on_setpoint(self, store: dict, msg: Vector3Stamped) -> None:
         t_ns = from_time(msg.header.stamp)
         store[t_ns] = msg
         if t_ns in self.thrust and t_ns in self.torque:
             thrust, torque = self.thrust.pop(t_ns).vector, self.torque.pop(t_ns).vector
+            # A half of a pair that lost its other half (best effort) is never joined.
+            for older in (self.thrust, self.torque):
+                for stamp in [s for s in older if s < t_ns]:
+                    del older[stamp]
             u = px4.setpoints_to_wrench((thrust.x, thrust.y, thrust.z),
                                         (torque.x, torque.y, torque.z),
                                         self.max_thrust, self.max_torque)

@@ -7,6 +7,7 @@ from typing import Any
 
 from quadsil.params import Param, ParamError
 from quad_plant.model import QuadParams
+from quad_plant.stepping import STEPPING_PARAMS
 
 _D = QuadParams()
 
@@ -55,9 +56,10 @@ PLANT_PARAMS = RUN_PARAMS + VEHICLE_PARAMS + [
           "rad", strictly_positive=True),
     Param("divergence_min_altitude", -50.0, "an altitude below this ends the run as diverged",
           "m"),
-    Param("lockstep_timeout", 10.0, "wall-clock seconds to wait for a step's command",
-          "s", strictly_positive=True),
-]
+    Param("lockstep_timeout", 10.0, "wall-clock seconds to wait for a step's command "
+          "(stepped and wallclock modes: for any new command) before the run fails",
+          "s", strictly_positive=True, high=3600.0),
+] + STEPPING_PARAMS
 
 
 def quad_params(values: dict[str, Any]) -> QuadParams:

@@ -1,12 +1,14 @@
-"""Plant node: owns /clock and steps the OS4 model in lockstep with the command path.
+"""Plant node: owns /clock and steps the OS4 model by the rule of its clock mode.
 
-Lockstep rule: at step k the node publishes the state and /clock for t_k = k *
-control_period, then waits for /quad/wrench_applied stamped t_k, holds it for one
-control period (physics_step RK4 substeps) and moves to k + 1. The reference stamped
+At step k the node publishes the state and /clock for t_k = k * control_period. Its
+clock mode (quad_plant/stepping.py) decides when step k ends and which command it
+applies: in lockstep the /quad/wrench_applied stamped t_k, held for one control period
+(physics_step RK4 substeps); in the stepped and wallclock modes the newest command
+(zero-order hold), with each step's timing on /quad/step_timing. The reference stamped
 t_k is published one step ahead, since the schedule is known, so a controller already
 holds it when the state arrives. After the state at t = duration has been answered it
-publishes "finished" on /quad/run_status. A heartbeat on /diagnostics (wall time, not
-recorded) tells the orchestrator the plant is alive and how far it is.
+publishes the end on /quad/run_status. A heartbeat on /diagnostics (wall time, not
+recorded) tells the orchestrator what the plant matched, that it is alive and how far it is.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
@@ -26,11 +28,13 @@ from std_srvs.srv import Trigger
 from quad_plant import model
 from quad_plant.config import PLANT_PARAMS, lockstep_counts, quad_params
 from quad_plant.references import StepSchedule
+from quad_plant.stepping import IGNORED, LOCKSTEP, REFUSED, STEPPED, StepRow, make_rule
 from quadsil import cdr, frames, topics
 from quadsil.messages import wrench_from_bytes
-from quadsil.ros import EXECUTOR_PARAM, LOCKSTEP_QOS, declare, run
+from quadsil.ros import EXECUTOR_PARAM, LOCKSTEP_QOS, READER_QOS, Heartbeat, declare, run
 
 SPECS = PLANT_PARAMS + [EXECUTOR_PARAM]
+STEADY = ClockType.STEADY_TIME
 
 
 class PlantNode(Node):
@@ -46,28 +50,37 @@ class PlantNode(Node):
                                      cfg["reference_altitude"])
         self.state = np.array(cfg["initial_position"] + cfg["initial_velocity"]
                               + cfg["initial_euler"] + cfg["initial_euler_rates"])
-        self.timeout = cfg["lockstep_timeout"]
+        self.rule = make_rule(cfg["clock_mode"], self.steps, self.period_ns,
+                              cfg["lockstep_timeout"], cfg["real_time_factor"],
+                              cfg["command_wait"])
+        self.max_stale_fraction = cfg["max_stale_fraction"]
         self.limits = (cfg["divergence_tilt"], cfg["divergence_min_altitude"])
         self.diverged = ""
-        self.k = 0
+        self.k = 0  # the step of the newest state published
         self.running = False
         self.started = False
-        self._last_progress = time.monotonic()
 
         # Every per-step message goes out serialized (quadsil.cdr: the same bytes rclpy
         # would write, in a fraction of the time).
         self._world, self._body = topics.WORLD_FRAME.encode(), topics.BODY_FRAME.encode()
         self._rotor_names = tuple(name.encode() for name in topics.ROTOR_NAMES)
-        self.clock_pub = self.create_publisher(ClockMsg, topics.CLOCK, LOCKSTEP_QOS)
-        self.reference_pub = self.create_publisher(PoseStamped, topics.REFERENCE, LOCKSTEP_QOS)
-        self.state_pub = self.create_publisher(Odometry, topics.STATE, LOCKSTEP_QOS)
-        self.rotor_pub = self.create_publisher(JointState, topics.ROTOR_SPEEDS, LOCKSTEP_QOS)
-        self.status_pub = self.create_publisher(DiagnosticStatus, topics.RUN_STATUS, LOCKSTEP_QOS)
-        self.heartbeat_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
-        self.create_subscription(WrenchStamped, topics.WRENCH_APPLIED, self.on_command,
-                                 LOCKSTEP_QOS, raw=True)
+        self.heartbeat = Heartbeat(self, self.progress_values, self.progress_message)
+        pub = self._publisher
+        self.clock_pub = pub(ClockMsg, topics.CLOCK)
+        self.reference_pub = pub(PoseStamped, topics.REFERENCE)
+        self.state_pub = pub(Odometry, topics.STATE)
+        self.rotor_pub = pub(JointState, topics.ROTOR_SPEEDS)
+        self.status_pub = pub(DiagnosticStatus, topics.RUN_STATUS)
+        self.timing_pub = None if self.rule.mode == LOCKSTEP else pub(JointState,
+                                                                      topics.STEP_TIMING)
+        self.heartbeat.watch("sub", topics.WRENCH_APPLIED, self.create_subscription(
+            WrenchStamped, topics.WRENCH_APPLIED, self.on_command, READER_QOS, raw=True))
         self.create_service(Trigger, topics.PLANT_START_SERVICE, self.on_start)
-        self.create_timer(0.1, self.check_lockstep, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.create_timer(0.1, self.check_silence, clock=Clock(clock_type=STEADY))
+
+    def _publisher(self, msg_type: type, topic: str):
+        return self.heartbeat.watch("pub", topic, self.create_publisher(msg_type, topic,
+                                                                        LOCKSTEP_QOS))
 
     def on_start(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         response.success = not self.started
@@ -77,38 +90,72 @@ class PlantNode(Node):
             self.publish_reference(0)
             self.publish_state()
             self.publish_next_reference()
+            self.rule.start(time.monotonic())
+            if self.rule.mode != LOCKSTEP:
+                # Made now, so that a wallclock tick falls on the schedule (rcl timers keep
+                # a fixed rate from their creation); stepped polls for its bounded wait.
+                tick = (self.rule.period_wall if self.rule.mode != STEPPED
+                        else min(0.005, self.rule.command_wait / 4))
+                self.create_timer(tick, self.on_tick, clock=Clock(clock_type=STEADY))
         return response
 
     def on_command(self, data: bytes) -> None:
         if not self.running:
             return
-        t_ns = self.k * self.period_ns
         sec, nanosec, _, u = wrench_from_bytes(data)
         stamp_ns = cdr.stamp_ns(sec, nanosec)
-        if stamp_ns != t_ns:
+        verdict = self.rule.offer(stamp_ns, u, time.monotonic())
+        if verdict == IGNORED:
             self.get_logger().warn(f"ignoring a command stamped {stamp_ns} ns "
-                                   f"while waiting for {t_ns} ns")
-            return
-        if self.k == self.steps or self.diverged:
+                                   f"while waiting for {self.rule.k * self.period_ns} ns")
+        elif verdict == REFUSED:
+            self.get_logger().warn(f"refusing a command with a non-finite field: {u}",
+                                   throttle_duration_sec=1.0)
+        self.step_while_due()
+
+    def on_tick(self) -> None:
+        if self.running:
+            self.step_while_due()
+
+    def step_while_due(self) -> None:
+        now = time.monotonic()
+        for _ in range(self.rule.due(now)):
+            self.advance(now)
+            if not self.running:
+                return
+
+    def advance(self, now: float) -> None:
+        """End step k with the rule's command: integrate it, or end the run after the last."""
+        t_ns = self.rule.k * self.period_ns
+        last = self.rule.k == self.steps or self.diverged
+        u, row = self.rule.apply(now)
+        if self.timing_pub is not None:
+            self.publish_timing(t_ns, row)
+        if last:
             # The last state is answered like any other, so the bag ends deterministically.
             self.publish_rotor_speeds(t_ns, model.rotor_speeds(u, self.vehicle))
-            if self.diverged:
-                self.finish(DiagnosticStatus.ERROR, f"{topics.STATUS_DIVERGED} at "
-                            f"t = {t_ns * 1e-9:.3f} s: {self.diverged}")
-            else:
-                self.finish(DiagnosticStatus.OK, topics.STATUS_FINISHED)
+            self.finish(*self.verdict(t_ns))
             return
         self.state, w = model.step(self.state, u, self.vehicle, self.physics_step, self.substeps)
-        self.k += 1
         self.publish_state()
         # Off the critical path from here: the state is on its way to the controller.
         self.diverged = model.divergence(self.state, *self.limits)
         self.publish_next_reference()
         self.publish_rotor_speeds(t_ns, w)
 
+    def verdict(self, t_ns: int) -> tuple[bytes, str]:
+        """(level, message) of the end report."""
+        if self.diverged:
+            return DiagnosticStatus.ERROR, (f"{topics.STATUS_DIVERGED} at "
+                                            f"t = {t_ns * 1e-9:.3f} s: {self.diverged}")
+        stale = self.rule.end_message(self.max_stale_fraction)
+        if stale:
+            return DiagnosticStatus.ERROR, stale
+        return DiagnosticStatus.OK, topics.STATUS_FINISHED
+
     def publish_state(self) -> None:
         """The state first (the controller waits for it), then /clock."""
-        self._last_progress = time.monotonic()
+        self.k = self.rule.k
         sec, nanosec = divmod(self.k * self.period_ns, 1_000_000_000)
         self.state_pub.publish(self.state_bytes(sec, nanosec))
         self.clock_pub.publish(cdr.encode_clock(sec, nanosec))
@@ -139,29 +186,41 @@ class PlantNode(Node):
         self.rotor_pub.publish(cdr.encode_joint_state(sec, nanosec, self._body,
                                                       self._rotor_names, w))
 
-    def check_lockstep(self) -> None:
-        self.publish_heartbeat()
-        waited = time.monotonic() - self._last_progress
-        if self.running and waited > self.timeout:
-            t = self.k * self.period_ns * 1e-9
-            self.finish(DiagnosticStatus.ERROR, f"{topics.STATUS_FAILED}: no command for "
-                        f"t = {t:.3f} s within {self.timeout:g} s")
+    def publish_timing(self, t_ns: int, row: StepRow) -> None:
+        msg = JointState(name=list(topics.STEP_TIMING_NAMES),
+                         position=[float(row.commands_received), row.command_age,
+                                   float(row.stale), row.lateness])
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+        msg.header.frame_id = topics.BODY_FRAME
+        self.timing_pub.publish(msg)
 
-    def publish_heartbeat(self) -> None:
-        state = "stepping" if self.running else ("ended" if self.started else "waiting")
-        status = DiagnosticStatus(level=DiagnosticStatus.OK, name=self.get_name(), message=state,
-                                  values=self.progress())
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = self.get_clock().now().to_msg()
-        self.heartbeat_pub.publish(msg)
+    def check_silence(self) -> None:
+        if self.running:
+            failure = self.rule.silence(time.monotonic())
+            if failure:
+                self.finish(DiagnosticStatus.ERROR, failure)
 
-    def progress(self) -> list[KeyValue]:
-        return [KeyValue(key="steps", value=str(self.k + 1)),
-                KeyValue(key="sim_time_ns", value=str(self.k * self.period_ns))]
+    def progress_message(self) -> str:
+        return "stepping" if self.running else ("ended" if self.started else "waiting")
+
+    def progress_values(self) -> dict[str, str]:
+        return {"steps": str(self.k + 1), "sim_time_ns": str(self.k * self.period_ns)}
+
+    def report_values(self) -> list[KeyValue]:
+        """The end report's values: progress, and the timing quality outside lockstep."""
+        values = self.progress_values()
+        totals = self.rule.totals
+        if self.rule.mode != LOCKSTEP:
+            values.update(clock_mode=self.rule.mode, **totals.as_values())
+        elif totals.commands_refused or totals.commands_ignored:
+            # Only when it happened, so that a clean lockstep bag stays as it always was.
+            values.update(commands_refused=str(totals.commands_refused),
+                          commands_ignored=str(totals.commands_ignored))
+        return [KeyValue(key=k, value=v) for k, v in values.items()]
 
     def finish(self, level: bytes, message: str) -> None:
         msg = DiagnosticStatus(level=level, name=self.get_name(), message=message)
-        msg.values = self.progress()
+        msg.values = self.report_values()
         self.status_pub.publish(msg)
         self.running = False
 

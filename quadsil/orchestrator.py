@@ -18,7 +18,9 @@ from pathlib import Path
 from typing import Any, Callable
 
 from metrics_recorder.bag import read_manifest, write_manifest
+from quad_plant.stepping import LOCKSTEP, STEPPED
 from quadsil import __version__, processes, topics
+from quadsil.ros import endpoint_key
 from quadsil.scenario import EXTERNAL, Scenario
 
 NODE_MODULES = {
@@ -35,14 +37,54 @@ def sensor_noise_on(scenario: Scenario) -> bool:
     return scenario.value(topics.NOISE_NODE, "injection") in ("sensor", "both")
 
 
-def graph(scenario: Scenario) -> list[tuple[str, int, int]]:
-    """(topic, publishers, subscribers) the run needs connected before its first step."""
-    edges = [(topics.REFERENCE, 1, 2), (topics.WRENCH_COMMAND, 1, 2),
-             (topics.WRENCH_APPLIED, 1, 2), (topics.WRENCH_NOISE, 1, 1),
-             (topics.ROTOR_SPEEDS, 1, 1), (topics.CLOCK, 1, 1), (topics.RUN_STATUS, 1, 1),
-             (topics.STATE, 1, 2)]
-    if sensor_noise_on(scenario):
-        edges += [(topics.STATE_MEASURED, 1, 2), (topics.STATE_NOISE, 1, 1)]
+def clock_mode(scenario: Scenario) -> str:
+    return scenario.value(topics.PLANT_NODE, "clock_mode")
+
+
+OUTSIDE = "external"  # an endpoint of a node the run did not start
+# s of wall time a run stays ready before its first step when a node from outside
+# publishes into it. Our readers report their side of every match, but the outside
+# writer's side is out of sight, and a volatile writer (rclpy's default) drops what it
+# publishes before it has matched a reader. Its side follows ours by one discovery
+# message: milliseconds, and well under this with two CPU hogs on two cores.
+OUTSIDE_WRITER_GRACE = 0.5
+
+
+@dataclass(frozen=True)
+class Edge:
+    """A topic of the run and the nodes that must publish and subscribe it."""
+
+    topic: str
+    publishers: tuple[str, ...]
+    subscribers: tuple[str, ...]
+
+
+def graph(scenario: Scenario) -> list[Edge]:
+    """Every topic the run needs matched before its first step, and by whom.
+
+    An external controller must read the state and publish commands; /quad/reference is
+    the recorder's only, since a flight stack may bring its own setpoints.
+    """
+    external = scenario.controller == EXTERNAL
+    controller = OUTSIDE if external else topics.CONTROLLER_NODE
+    plant, noise, recorder = topics.PLANT_NODE, topics.NOISE_NODE, topics.RECORDER_NODE
+    sensor = sensor_noise_on(scenario)
+    lockstep = clock_mode(scenario) == LOCKSTEP
+    edges = [
+        Edge(topics.STATE, (plant,), (noise, recorder) if sensor else (controller, recorder)),
+        Edge(topics.REFERENCE, (plant,), (recorder,) if external else (controller, recorder)),
+        Edge(topics.CLOCK, (plant,), (recorder,) if lockstep else (noise, recorder)),
+        Edge(topics.WRENCH_COMMAND, (controller,), (noise, recorder)),
+        Edge(topics.WRENCH_NOISE, (noise,), (recorder,)),
+        Edge(topics.WRENCH_APPLIED, (noise,), (plant, recorder)),
+        Edge(topics.ROTOR_SPEEDS, (plant,), (recorder,)),
+        Edge(topics.RUN_STATUS, (plant,), (recorder,)),
+    ]
+    if sensor:
+        edges += [Edge(topics.STATE_MEASURED, (noise,), (controller, recorder)),
+                  Edge(topics.STATE_NOISE, (noise,), (recorder,))]
+    if not lockstep:
+        edges.append(Edge(topics.STEP_TIMING, (plant,), (recorder,)))
     return edges
 
 
@@ -90,6 +132,7 @@ def run_info(scenario: Scenario, domain_id: int) -> dict[str, Any]:
         "controller": scenario.controller,
         "seed": scenario.value(topics.NOISE_NODE, "seed"),
         "duration_s": scenario.value(topics.PLANT_NODE, "duration"),
+        "clock_mode": clock_mode(scenario),
         "control_period_s": scenario.value(topics.PLANT_NODE, "control_period"),
         "scenario_files": [str(f) for f in scenario.files],
         "params_file": "params.yaml",
@@ -102,12 +145,32 @@ def run_info(scenario: Scenario, domain_id: int) -> dict[str, Any]:
 
 EXTERNAL_HELP = (
     "waiting up to {wait:g} s for an external controller on ROS_DOMAIN_ID={domain} with "
-    "ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST: it must subscribe to /quad/state "
-    "(nav_msgs/Odometry) and /quad/reference (geometry_msgs/PoseStamped) and answer every "
-    "state with one /quad/wrench_command (geometry_msgs/WrenchStamped, RELIABLE + "
-    "TRANSIENT_LOCAL) carrying the state's stamp (docs/interfaces.md), e.g. "
-    "ROS_DOMAIN_ID={domain} ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST "
-    "python examples/external_controller.py")
+    "ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, clock mode {mode}: it must subscribe to "
+    "/quad/state (nav_msgs/Odometry) and publish /quad/wrench_command "
+    "(geometry_msgs/WrenchStamped); /quad/reference (geometry_msgs/PoseStamped) is there if "
+    "it wants it. Any QoS is accepted: rclpy's default (RELIABLE, VOLATILE, depth 10), "
+    "sensor data (BEST_EFFORT) or RELIABLE + TRANSIENT_LOCAL. {rule} (docs/interfaces.md, "
+    "'Which clock mode for which controller'), e.g. ROS_DOMAIN_ID={domain} "
+    "ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST python {example}")
+
+MODE_RULES = {
+    LOCKSTEP: ("Lockstep: answer every state with one command carrying the state's stamp; a "
+               "timer-driven node needs --clock stepped (timer on /clock) or --clock wallclock "
+               "(its own clock)", "examples/external_controller.py"),
+    STEPPED: ("Stepped: /clock moves one control period once a command follows each state; "
+              "compute from a timer with use_sim_time true", "examples/timer_controller.py"),
+    "wallclock": ("Wallclock: the plant steps at {rtf:g}x real time and applies the newest "
+                  "command, whatever its stamp", "examples/timer_controller.py --ros-args "
+                  "-p use_sim_time:=false"),
+}
+
+
+def external_help(scenario: Scenario, wait: float, domain_id: int) -> str:
+    mode = clock_mode(scenario)
+    rule, example = MODE_RULES[mode]
+    rule = rule.format(rtf=scenario.value(topics.PLANT_NODE, "real_time_factor"))
+    return EXTERNAL_HELP.format(wait=wait, domain=domain_id, mode=mode, rule=rule,
+                                example=example)
 
 
 def execute(scenario: Scenario, run_dir: Path, connect_timeout: float = 60.0,
@@ -142,7 +205,7 @@ def _execute(scenario: Scenario, run_dir: Path, connect_timeout: float,
                                                 env, extra.get(name, [])))
             processes.check_interrupt()
             if external and progress:
-                progress(EXTERNAL_HELP.format(wait=connect_timeout, domain=domain_id))
+                progress(external_help(scenario, connect_timeout, domain_id))
             spawned = time.monotonic()
             # The orchestrator's own participant follows the run's network rule too.
             with processes.ros_env_here(domain_id), Monitor(domain_id, children) as monitor:
@@ -183,6 +246,8 @@ def _write_params(scenario: Scenario, run_dir: Path, domain_id: int) -> Path:
     recorded = list(topics.BASE_TOPICS)
     if sensor_noise_on(scenario):
         recorded += topics.SENSOR_TOPICS
+    if clock_mode(scenario) != LOCKSTEP:
+        recorded += topics.TIMING_TOPICS
     scenario.sections.setdefault(topics.RECORDER_NODE, {}).update(
         run_dir=str(run_dir.resolve()), run_info=json.dumps(run_info(scenario, domain_id)),
         topics=recorded)
@@ -215,6 +280,7 @@ class Monitor:
         self.last_sim_time_ns = -1
         self.last_progress = time.monotonic()
         self.ended_at: float | None = None
+        self.reports: dict[str, dict[str, str]] = {}  # node name: its newest heartbeat values
 
     def __enter__(self) -> "Monitor":
         import rclpy  # here, so that a bad scenario fails before rclpy's start-up cost
@@ -241,8 +307,9 @@ class Monitor:
 
     def _on_heartbeat(self, msg) -> None:
         for status in msg.status:
+            values = {kv.key: kv.value for kv in status.values}
+            self.reports[status.name] = values
             if status.name == topics.PLANT_NODE:
-                values = {kv.key: kv.value for kv in status.values}
                 t_ns = int(values.get("sim_time_ns", -1))
                 if t_ns != self.last_sim_time_ns:
                     self.last_sim_time_ns, self.last_progress = t_ns, time.monotonic()
@@ -251,27 +318,49 @@ class Monitor:
         if self.ended_at is None:
             self.ended_at = time.monotonic()
 
-    def connect(self, edges: list[tuple[str, int, int]], timeout: float) -> None:
-        """Wait for every endpoint in edges, then call the plant's start service."""
+    def connect(self, edges: list[Edge], timeout: float) -> None:
+        """Wait until every edge is matched from both sides, then call the plant's start.
+
+        Ready means: every endpoint is in the graph, every one of our nodes reports each
+        of its endpoints matched with every peer the graph shows (DDS matching, so the
+        first sample reaches every reader), and the start service is up. A pair of
+        endpoints whose QoS can never match ends the wait at once, naming both.
+        """
         from std_srvs.srv import Trigger
 
         deadline = time.monotonic() + timeout
         client = self.node.create_client(Trigger, topics.PLANT_START_SERVICE)
-        while _missing(self.node, edges) or not client.service_is_ready():
+        grace = OUTSIDE_WRITER_GRACE if any(OUTSIDE in e.publishers for e in edges) else 0.0
+        ready_since = None
+        while True:
             processes.check_interrupt()
             _fail_if_exited(self.children)
+            mismatch = qos_mismatch(self.node, edges)
+            if mismatch:
+                raise RunError(mismatch)
+            missing = (_missing(self.node, edges) or self._unmatched(edges)
+                       or ("" if client.service_is_ready() else "plant start service"))
+            now = time.monotonic()
+            ready_since = None if missing else (ready_since or now)
+            if ready_since is not None and now - ready_since >= grace:
+                break
             if time.monotonic() > deadline:
-                missing = _missing(self.node, edges) or "plant start service"
                 if not any(c.name == topics.CONTROLLER_NODE for c in self.children):
                     raise RunError(f"no external controller connected within {timeout:g} s: "
                                    f"{missing} missing")
                 raise RunError(f"graph not connected after {timeout:g} s: {missing} missing")
-            processes.wait_any(self.children, 0.01)
+            self.executor.spin_once(timeout_sec=0.01)
         future = client.call_async(Trigger.Request())
         self.executor.spin_until_future_complete(future, timeout_sec=10.0)
         if not future.done() or not future.result().success:
             raise RunError("the plant did not accept the start request")
         self.last_progress = time.monotonic()
+
+    def _unmatched(self, edges: list[Edge]) -> str:
+        def peers(kind: str, topic: str) -> int:
+            return (self.node.count_subscribers(topic) if kind == "pub"
+                    else self.node.count_publishers(topic))
+        return unmatched(edges, self.reports, peers)
 
     def wait_for_end(self, stall_timeout: float, drain_timeout: float) -> None:
         """Until the recorder exits; raise RunError if a node dies or the run stalls."""
@@ -294,13 +383,60 @@ class Monitor:
                            f"python -m metrics_recorder recover RUN_DIR")
 
 
-def _missing(node, edges: list[tuple[str, int, int]]) -> str:
+def _missing(node, edges: list[Edge]) -> str:
     """The first endpoint not yet in the graph, or '' when all are."""
-    for topic, pubs, subs in edges:
-        have_pubs, have_subs = node.count_publishers(topic), node.count_subscribers(topic)
+    for edge in edges:
+        have_pubs, have_subs = node.count_publishers(edge.topic), node.count_subscribers(edge.topic)
+        pubs, subs = len(edge.publishers), len(edge.subscribers)
         if have_pubs < pubs or have_subs < subs:
-            return f"{topic} ({have_pubs}/{pubs} publishers, {have_subs}/{subs} subscribers)"
+            return f"{edge.topic} ({have_pubs}/{pubs} publishers, {have_subs}/{subs} subscribers)"
     return ""
+
+
+def unmatched(edges: list[Edge], reports: dict[str, dict[str, str]],
+              peers: Callable[[str, str], int]) -> str:
+    """The first endpoint of ours not matched with all its peers, or '' (pure).
+
+    reports: each node's newest heartbeat values ('pub TOPIC' / 'sub TOPIC': matched
+    count); peers(kind, topic): how many endpoints of the other kind the graph shows.
+    """
+    for edge in edges:
+        for kind, owners, other in (("pub", edge.publishers, edge.subscribers),
+                                    ("sub", edge.subscribers, edge.publishers)):
+            need = max(len(other), peers(kind, edge.topic))
+            for owner in owners:
+                if owner == OUTSIDE:
+                    continue
+                have = int(reports.get(owner, {}).get(endpoint_key(kind, edge.topic), 0))
+                if have < need:
+                    side = "subscribers" if kind == "pub" else "publishers"
+                    return f"{owner}'s {kind} {edge.topic} (matched {have}/{need} {side})"
+    return ""
+
+
+def qos_mismatch(node, edges: list[Edge]) -> str:
+    """A one-line report of the first publisher/subscriber pair whose QoS never matches."""
+    from rclpy.qos import QoSCompatibility, qos_check_compatible
+
+    for edge in edges:
+        for pub in node.get_publishers_info_by_topic(edge.topic):
+            for sub in node.get_subscriptions_info_by_topic(edge.topic):
+                if UNKNOWN_NODE in (pub.node_name, sub.node_name):
+                    continue  # rmw learns an endpoint before its node's name: report once named
+                verdict, reason = qos_check_compatible(pub.qos_profile, sub.qos_profile)
+                if verdict == QoSCompatibility.ERROR:
+                    return (f"QoS mismatch on {edge.topic}: {pub.node_name} publishes "
+                            f"{_qos_text(pub.qos_profile)} and {sub.node_name} subscribes "
+                            f"{_qos_text(sub.qos_profile)}; they never match "
+                            f"({reason.strip(' ;')})")
+    return ""
+
+
+UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"  # rmw's node name of an endpoint not yet matched to its node
+
+
+def _qos_text(qos) -> str:
+    return f"{qos.reliability.name} + {qos.durability.name}"
 
 
 def _fail_if_exited(children: list[processes.Child]) -> None:

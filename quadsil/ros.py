@@ -10,25 +10,50 @@ from typing import Any, Callable, Sequence
 
 import rclpy
 from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from rclpy.subscription import Subscription
+
+from quadsil import topics
 
 from quadsil import processes
 from quadsil.params import EXECUTOR_PARAM, Param, ParamError
 
-__all__ = ["EXECUTOR_PARAM", "LOCKSTEP_QOS", "declare", "from_time", "run", "to_time"]
+__all__ = ["EXECUTOR_PARAM", "LOCKSTEP_QOS", "READER_QOS", "DeferredSubscription", "Heartbeat",
+           "declare", "from_time", "run", "to_time"]
 
-# Reliable so no step is lost; transient-local so a reader that matches a moment late
-# still gets what was published before; the depth bounds what a writer keeps for it.
+# Every publisher of the contract: the strongest offer (reliable, transient-local), which
+# every reader matches, whatever it asks for: rclpy's default profile, sensor data, or this.
+# The depth bounds what a writer keeps for a reader that is behind.
 LOCKSTEP_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=1000,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
+# Every reader of the contract: volatile, so it also matches a volatile writer (rclpy's
+# default), reliable so no step is lost. Nothing is published before every reader has
+# matched (the orchestrator waits for the nodes' match reports), so volatile loses nothing.
+READER_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1000,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+# Readers of topics that a node from outside publishes (an external controller, a flight
+# stack): the publisher's own reliability, so a BEST_EFFORT one matches too.
+ADOPTING_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1000,
+    reliability=ReliabilityPolicy.BEST_AVAILABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+HEARTBEAT_PERIOD = 0.1  # s of wall time between /diagnostics reports
 
 
 # s: the longest an idle node waits in its executor before it sees a signal's flag (a
@@ -59,6 +84,69 @@ def to_time(t_ns: int) -> Time:
 
 def from_time(stamp: Time) -> int:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+class DeferredSubscription:
+    """A subscription made once its topic has a publisher, with the publisher's reliability.
+
+    rmw resolves BEST_AVAILABLE when the subscription is created: with no publisher yet
+    it becomes RELIABLE and would never match a BEST_EFFORT publisher that comes later.
+    ``poll()`` (from a timer) creates it as soon as the graph shows a publisher.
+    """
+
+    def __init__(self, node: Node, msg_type: type, topic: str, callback: Callable,
+                 raw: bool = False, qos: QoSProfile = ADOPTING_QOS) -> None:
+        self.node, self.msg_type, self.topic = node, msg_type, topic
+        self.callback, self.raw, self.qos = callback, raw, qos
+        self.subscription: Subscription | None = None
+
+    def poll(self) -> Subscription | None:
+        if self.subscription is None and self.node.count_publishers(self.topic) > 0:
+            self.subscription = self.node.create_subscription(
+                self.msg_type, self.topic, self.callback, self.qos, raw=self.raw)
+        return self.subscription
+
+
+def endpoint_key(kind: str, topic: str) -> str:
+    """How a heartbeat names an endpoint: 'pub /quad/state', 'sub /quad/wrench_command'."""
+    return f"{kind} {topic}"
+
+
+class Heartbeat:
+    """A node's wall-clock report on /diagnostics, HEARTBEAT_PERIOD s apart (not recorded).
+
+    It carries how many peers each of the node's contract endpoints has matched (DDS
+    matching, not mere discovery): the orchestrator starts stepping only once every
+    endpoint of the run is matched from its side, so a volatile reader misses nothing.
+    ``values()`` of the owner adds its own keys (the plant: steps and simulated time).
+    """
+
+    def __init__(self, node: Node, values: Callable[[], dict[str, str]] | None = None,
+                 message: Callable[[], str] | None = None) -> None:
+        self.node = node
+        self.endpoints: dict[str, object] = {}
+        self._values, self._message = values, message
+        self._pub = node.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
+        node.create_timer(HEARTBEAT_PERIOD, self.publish,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def watch(self, kind: str, topic: str, endpoint: object) -> object:
+        """Report endpoint (a publisher for kind 'pub', a subscription for 'sub')."""
+        self.endpoints[endpoint_key(kind, topic)] = endpoint
+        return endpoint
+
+    def matched(self) -> dict[str, str]:
+        return {key: str(e.get_subscription_count() if key.startswith("pub") else
+                         e.get_publisher_count()) for key, e in self.endpoints.items()}
+
+    def publish(self) -> None:
+        values = {**self.matched(), **(self._values() if self._values else {})}
+        status = DiagnosticStatus(level=DiagnosticStatus.OK, name=self.node.get_name(),
+                                  message=self._message() if self._message else "alive",
+                                  values=[KeyValue(key=k, value=v) for k, v in values.items()])
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.node.get_clock().now().to_msg()
+        self._pub.publish(msg)
 
 
 def _executor(name: str):

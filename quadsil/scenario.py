@@ -23,6 +23,7 @@ from noise_injector.config import NOISE_PARAMS
 from quad_controllers.laws import CONTROLLER_PARAMS, LAWS, LawError, all_law_params, load_law
 from quad_plant.config import PLANT_PARAMS, VEHICLE_PARAMS, lockstep_counts
 from quad_plant.references import StepSchedule
+from quad_plant.stepping import CLOCK_MODE_PARAM
 from quadsil import topics
 from quadsil.params import EXECUTOR_PARAM, Param, ParamError, by_name
 
@@ -34,8 +35,8 @@ NODE_SPECS: dict[str, dict[str, Param]] = {
     topics.PLANT_NODE: by_name(PLANT_PARAMS + _COMMON),
     topics.CONTROLLER_NODE: by_name(CONTROLLER_PARAMS + VEHICLE_PARAMS + all_law_params()
                                     + _COMMON),
-    topics.NOISE_NODE: by_name(NOISE_PARAMS + _COMMON),
-    topics.RECORDER_NODE: by_name(RECORDER_PARAMS + _COMMON),
+    topics.NOISE_NODE: by_name(NOISE_PARAMS + [CLOCK_MODE_PARAM] + _COMMON),
+    topics.RECORDER_NODE: by_name(RECORDER_PARAMS + [CLOCK_MODE_PARAM] + _COMMON),
 }
 
 
@@ -174,6 +175,11 @@ def _specs_with_plugin(layers: list[tuple[Path, dict]]) -> dict[str, dict[str, P
 
 def _check_consistency(s: Scenario) -> None:
     plant = topics.PLANT_NODE
+    modes = {node: s.value(node, "clock_mode")
+             for node in (plant, topics.NOISE_NODE, topics.RECORDER_NODE)}
+    if len(set(modes.values())) > 1:
+        raise ScenarioError(f"clock_mode differs between nodes ({', '.join(f'{n}: {m}' for n, m in modes.items())}); "
+                            f"set it once under {SHARED} or with --clock")
     try:
         lockstep_counts(s.value(plant, "duration"), s.value(plant, "control_period"),
                         s.value(plant, "physics_step"))

@@ -19,6 +19,7 @@ WRENCH_APPLIED = "/quad/wrench_applied"
 RUN_STATUS = "/quad/run_status"
 STATE_MEASURED = "/quad/state_measured"   # only with sensor-noise injection
 STATE_NOISE = "/quad/state_noise"         # only with sensor-noise injection
+STEP_TIMING = "/quad/step_timing"         # only in the stepped and wallclock clock modes
 PLANT_START_SERVICE = "/quad_plant/start"
 # Wall-clock heartbeat (diagnostic_msgs/DiagnosticArray, ROS's usual diagnostics topic):
 # the plant's progress for the orchestrator, a few times a second. Not recorded, so the
@@ -36,12 +37,18 @@ TYPES = {
     RUN_STATUS: "diagnostic_msgs/msg/DiagnosticStatus",
     STATE_MEASURED: "nav_msgs/msg/Odometry",
     STATE_NOISE: "sensor_msgs/msg/JointState",
+    STEP_TIMING: "sensor_msgs/msg/JointState",
 }
 SENSOR_TOPICS = (STATE_MEASURED, STATE_NOISE)
+TIMING_TOPICS = (STEP_TIMING,)
+# /quad/step_timing's JointState: one `position` entry per name, for each step.
+STEP_TIMING_NAMES = ("commands_received", "command_age", "stale", "lateness")
 # Topics that carry exactly one message per control step, stamped with that step's time.
 LOCKSTEP_TOPICS = (CLOCK, REFERENCE, STATE, WRENCH_COMMAND, WRENCH_NOISE, WRENCH_APPLIED,
                    ROTOR_SPEEDS)
-BASE_TOPICS = tuple(t for t in TYPES if t not in SENSOR_TOPICS)
+BASE_TOPICS = tuple(t for t in TYPES if t not in SENSOR_TOPICS + TIMING_TOPICS)
+# Topics that a node from outside the run may publish into (an external controller).
+OPEN_TOPICS = (WRENCH_COMMAND,)
 SENSOR_NOISE_NAMES = ("roll", "pitch", "yaw", "z")
 
 
@@ -56,6 +63,7 @@ RECORDER_NODE = "metrics_recorder"
 STATUS_FINISHED = "finished"
 STATUS_FAILED = "failed"
 STATUS_DIVERGED = "diverged"
+STATUS_STALE = "stale"
 
 # Who publishes what: the lockstep chain, in the order a step travels it.
 CHAIN = ((STATE, PLANT_NODE), (STATE_MEASURED, NOISE_NODE), (WRENCH_COMMAND, CONTROLLER_NODE),

@@ -4,6 +4,9 @@
   ros__parameters:
     duration: 20.0            # s, simulated
     control_period: 0.01      # s, 100 Hz lockstep; a multiple of physics_step
+    # How the plant advances simulated time: lockstep (deterministic), stepped or
+    # wallclock (docs/interfaces.md, "Which clock mode for which controller").
+    clock_mode: lockstep
     # Vehicle: the paper's Table 1 (OS4). Read by the plant and the model-based laws.
     mass: 0.65                # kg
     gravity: 9.81             # m/s^2
