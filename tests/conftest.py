@@ -1,8 +1,10 @@
 """Shared fixtures: every process a test starts stays on loopback, in its own domain."""
 
 import os
+import select
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -42,3 +44,65 @@ def finished_run(runs_dir: Path, name: str, *args: str) -> Path:
         assert result.returncode == 0, result.stderr + result.stdout
         assert not processes_mentioning(str(out)), "a process of the run outlived it"
     return out
+
+
+class Run:
+    """run_scenario.py in the background, with its output readable line by line."""
+
+    def __init__(self, out: Path, *args: str) -> None:
+        self.out = out
+        self.stdout_rest = ""  # what the CLI printed after the last wait_for, once finished
+        self.proc = subprocess.Popen(
+            [sys.executable, str(REPO / "run_scenario.py"), *args, "--out", str(out)],
+            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+    def wait_for(self, text: str, timeout: float = 60.0) -> None:
+        """Block until the CLI prints a line containing text."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            ready, _, _ = select.select([self.proc.stdout], [], [], deadline - time.monotonic())
+            line = self.proc.stdout.readline() if ready else ""
+            if text in line:
+                return
+            if ready and line == "":
+                raise AssertionError(f"CLI ended before {text!r}: {self.proc.stderr.read()}")
+        raise AssertionError(f"no {text!r} within {timeout} s")
+
+    def pid_of(self, module: str) -> int:
+        for entry in processes_mentioning(str(self.out)):
+            pid, cmdline = entry.split(": ", 1)
+            if f"-m {module} " in cmdline:
+                return int(pid)
+        raise AssertionError(f"no {module} process for {self.out}")
+
+    def finish(self, timeout: float = 60.0) -> tuple[int, str]:
+        try:
+            self.stdout_rest, err = self.proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()  # its nodes follow (PR_SET_PDEATHSIG); the test still fails
+            self.proc.communicate()
+            raise
+        return self.proc.returncode, err
+
+
+def domain_of(run_dir: Path) -> int:
+    """The ROS_DOMAIN_ID a run claimed (from its params.yaml)."""
+    import json
+    import yaml
+    sections = yaml.safe_load((run_dir / "params.yaml").read_text())
+    return json.loads(sections["metrics_recorder"]["ros__parameters"]["run_info"])["ros_domain_id"]
+
+
+def start_in_domain(run_dir: Path, *argv: str) -> subprocess.Popen:
+    """A process of the user's (python ARGV) in the run's domain, on loopback."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_of(run_dir)),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    return subprocess.Popen([sys.executable, *argv], cwd=REPO, env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+
+
+def stop(proc: subprocess.Popen) -> None:
+    """End a process of the user's if it is still there (it should have ended by itself)."""
+    if proc.poll() is None:
+        proc.kill()
+        proc.wait(timeout=30)

@@ -16,6 +16,8 @@ from conftest import REPO, processes_mentioning
 from metrics_recorder.reader import load_run
 from quadsil import campaign
 
+pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
+
 SMALL = REPO / "scenarios" / "campaigns" / "small.yaml"
 
 

@@ -12,6 +12,8 @@ from metrics_recorder.reader import load_run
 from metrics_recorder.report import first_steps
 from quadsil import topics
 
+pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
+
 
 @pytest.mark.parametrize("args, culprit, hint", [
     (["bron", "backstepping"], "'bron'", "did you mean 'brown'?"),

@@ -8,9 +8,10 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import REPO, finished_run, processes_mentioning, run_cli
+from conftest import REPO, Run, domain_of, finished_run, processes_mentioning, run_cli
 from metrics_recorder.reader import load_run
-from test_reliability import Run
+
+pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
 
 
 def test_external_example_controller_runs_in_lockstep_and_equals_the_builtin_law(tmp_path,
@@ -18,15 +19,18 @@ def test_external_example_controller_runs_in_lockstep_and_equals_the_builtin_law
     out = tmp_path / "ext"
     run = Run(out, "none", "external", "--duration", "6.0", "--wait", "60")
     run.wait_for("waiting up to")
-    domain = str(_domain_of(out))
+    domain = str(domain_of(out))
     env = dict(os.environ, ROS_DOMAIN_ID=domain, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     example = subprocess.Popen([sys.executable, str(REPO / "examples" / "external_controller.py")],
                                env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     try:
         code, err = run.finish(timeout=120)
+        # It ends by itself when the plant reports the end of the run.
+        assert example.wait(timeout=30) == 0
     finally:
-        example.send_signal(signal.SIGINT)
-        example.wait(timeout=30)
+        if example.poll() is None:
+            example.send_signal(signal.SIGINT)
+            example.wait(timeout=30)
     assert code == 0, err
     external = load_run(out)
     builtin = load_run(finished_run(runs_dir, "clean", "none", "backstepping",
@@ -36,13 +40,6 @@ def test_external_example_controller_runs_in_lockstep_and_equals_the_builtin_law
     assert external.command == pytest.approx(builtin.command, rel=1e-9, abs=1e-9)
     assert external.euler == pytest.approx(builtin.euler, abs=1e-9)
     assert not processes_mentioning(str(out))
-
-
-def _domain_of(run_dir):
-    import yaml
-    import json
-    sections = yaml.safe_load((run_dir / "params.yaml").read_text())
-    return json.loads(sections["metrics_recorder"]["ros__parameters"]["run_info"])["ros_domain_id"]
 
 
 def test_no_external_controller_is_a_bounded_wait_and_a_clear_error(tmp_path):

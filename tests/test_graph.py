@@ -16,6 +16,8 @@ from quadsil import scenario, topics
 from quadsil.closed_loop import simulate
 from quadsil.params import resolve
 
+pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
+
 DURATION = 6.0
 PERIOD = 0.01
 STEPS = round(DURATION / PERIOD) + 1

@@ -9,6 +9,8 @@ import pytest
 
 from conftest import REPO
 
+pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
+
 # The callback signals its own process, then goes on: a KeyboardInterrupt raised at the
 # next line (what rclpy's handlers make Python do) would cut it short, as it once cut
 # the recorder between taking a message and writing it.

@@ -14,6 +14,8 @@ from quadsil.params import resolve
 from noise_injector.colored import HeldNoise, rms_from_power
 from noise_injector.spectrum import psd_slope
 
+pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
+
 
 def test_pink_run_holds_the_injected_noise_for_exactly_ts(runs_dir):
     run = load_run(finished_run(runs_dir, "pink", "pink", "backstepping", "--duration", "3"))

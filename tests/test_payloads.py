@@ -32,6 +32,8 @@ from quadsil.messages import wrench_msg
 from quadsil.ros import to_time
 from quadsil.scenario import NODE_SPECS
 
+pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
+
 VEHICLE = [f.name for f in fields(model.QuadParams)]
 
 

@@ -7,6 +7,9 @@ import sys
 import textwrap
 
 from conftest import REPO
+import pytest
+
+pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
 
 # Run in a fresh interpreter: this test process may have threads (Dask) that make a fork unsafe.
 CHILD = textwrap.dedent("""

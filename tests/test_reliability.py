@@ -2,7 +2,6 @@
 
 import json
 import os
-import select
 import signal
 import subprocess
 import sys
@@ -12,49 +11,13 @@ from pathlib import Path
 import pytest
 import yaml
 
-from conftest import REPO, finished_run, processes_mentioning, run_cli
+from conftest import REPO, Run, finished_run, processes_mentioning, run_cli
 from metrics_recorder.reader import load_run, raw_messages
 from quadsil import processes, topics
 
+pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
+
 LONG = ("--duration", "120")  # long enough to be stepping when the fault hits
-
-
-class Run:
-    """run_scenario.py in the background, with its output readable line by line."""
-
-    def __init__(self, out: Path, *args: str) -> None:
-        self.out = out
-        self.proc = subprocess.Popen(
-            [sys.executable, str(REPO / "run_scenario.py"), *args, "--out", str(out)],
-            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-
-    def wait_for(self, text: str, timeout: float = 60.0) -> None:
-        """Block until the CLI prints a line containing text."""
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            ready, _, _ = select.select([self.proc.stdout], [], [], deadline - time.monotonic())
-            line = self.proc.stdout.readline() if ready else ""
-            if text in line:
-                return
-            if ready and line == "":
-                raise AssertionError(f"CLI ended before {text!r}: {self.proc.stderr.read()}")
-        raise AssertionError(f"no {text!r} within {timeout} s")
-
-    def pid_of(self, module: str) -> int:
-        for entry in processes_mentioning(str(self.out)):
-            pid, cmdline = entry.split(": ", 1)
-            if f"-m {module} " in cmdline:
-                return int(pid)
-        raise AssertionError(f"no {module} process for {self.out}")
-
-    def finish(self, timeout: float = 60.0) -> tuple[int, str]:
-        try:
-            _, err = self.proc.communicate(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()  # its nodes follow (PR_SET_PDEATHSIG); the test still fails
-            self.proc.communicate()
-            raise
-        return self.proc.returncode, err
 
 
 def fault(tmp_path: Path, module: str, sig: int, *args: str) -> tuple[Run, int, str]:

@@ -1,0 +1,185 @@
+"""Controllers as ROS users write them, each in its own process, through the real CLI.
+
+Every controller here is an example written against docs/interfaces.md only: a
+default-QoS node answering each state (lockstep), a timer on /clock (stepped), a timer
+on the wall clock (wallclock), and a PX4-style offboard node behind the PX4 adapter,
+once answering each odometry and once on its own 100 Hz timer.
+"""
+
+import json
+import signal
+
+import numpy as np
+import pytest
+
+from conftest import Run, processes_mentioning, run_cli, start_in_domain, stop
+from metrics_recorder.reader import load_run, raw_messages
+from quadsil import topics
+
+pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
+
+DURATION = "6"
+
+
+def run_with(tmp_path, controllers, *args):
+    """Run the CLI with CONTROLLER external and the given user processes; all must end."""
+    out = tmp_path / "run"
+    run = Run(out, *args, "--duration", DURATION, "--wait", "60")
+    run.wait_for("waiting up to")
+    procs = [start_in_domain(out, *argv) for argv in controllers]
+    try:
+        code, err = run.finish(timeout=120)
+        ends = [p.wait(timeout=30) for p in procs]   # each exits when the run ends
+    finally:
+        for p in procs:
+            stop(p)
+    assert not processes_mentioning(str(out))
+    return out, code, err, ends, run
+
+
+def assert_altitude_reached(out):
+    data = load_run(out)
+    assert len(data.t) == int(float(DURATION) * 100) + 1
+    z, ref = data.axis("altitude")
+    assert abs(z[-1] - 1.0) < 0.1, z[-1]
+    return data
+
+
+def manifest(out):
+    return json.loads((out / "manifest.json").read_text())
+
+
+def test_default_qos_node_answering_each_state_runs_in_lockstep(tmp_path):
+    out, code, err, ends, run = run_with(tmp_path, [["examples/external_controller.py"]],
+                                         "white", "external")
+    assert code == 0, err
+    assert ends == [0]
+    assert_altitude_reached(out)
+    timing = manifest(out)["timing"]
+    assert timing == {"clock_mode": "lockstep", "steps": 601, "commands_received": 601,
+                      "stale_steps": 0, "commands_refused": 0, "commands_ignored": 0}
+    assert "timing: lockstep, 601 steps" in run.stdout_rest
+
+
+def test_timer_node_on_sim_time_steps_one_period_per_command(tmp_path):
+    out, code, err, ends, run = run_with(
+        tmp_path, [["examples/timer_controller.py", "--ros-args", "-p", "use_sim_time:=true"]],
+        "white", "external", "--clock", "stepped")
+    assert code == 0, err
+    assert ends == [0]
+    assert_altitude_reached(out)
+    timing = manifest(out)["timing"]
+    # Its first tick is at /clock 0.01 s, so step 0 waits out command_wait; then one
+    # command per period.
+    assert timing["clock_mode"] == "stepped" and timing["steps"] == 601
+    assert 1 <= timing["stale_steps"] < 0.05 * 601
+    assert timing["commands_received"] >= 601 - timing["stale_steps"]
+    bag = raw_messages(out / "bag")
+    assert len(bag[topics.STEP_TIMING]) == 601
+    assert "timing: stepped, 601 steps" in run.stdout_rest
+
+
+def test_wall_clock_node_at_100_hz_runs_paced_with_its_timing_recorded(tmp_path):
+    out, code, err, ends, run = run_with(tmp_path, [["examples/timer_controller.py"]],
+                                         "white", "external", "--clock", "wallclock")
+    assert code == 0, err
+    assert ends == [0]
+    assert_altitude_reached(out)
+    timing = manifest(out)["timing"]
+    assert timing["clock_mode"] == "wallclock" and timing["steps"] == 601
+    assert timing["stale_steps"] <= 0.5 * 601               # the default limit
+    assert 0 <= timing["command_age_mean_s"] <= timing["command_age_max_s"] < 0.1
+    assert timing["lateness_p50_s"] <= timing["lateness_p99_s"] <= timing["lateness_max_s"]
+    line = [ln for ln in run.stdout_rest.splitlines() if ln.startswith("timing: wallclock")]
+    assert line and "lateness p50" in line[0]
+
+
+def test_slow_wall_clock_node_ends_the_run_stale_not_finished(tmp_path):
+    out, code, err, ends, run = run_with(
+        tmp_path, [["examples/timer_controller.py", "--ros-args", "-p", "rate_hz:=20.0"]],
+        "none", "external", "--clock", "wallclock")
+    assert code == 1
+    m = manifest(out)
+    assert m["status"] == "stale"
+    assert m["timing"]["stale_steps"] > 0.5 * 601
+    assert "run stale:" in err and "limit 50 %" in err
+
+
+@pytest.mark.parametrize("answer, clock", [("each", "lockstep"), ("timer", "wallclock")])
+def test_px4_offboard_node_behind_the_adapter_flies_its_own_setpoints(tmp_path, answer, clock):
+    out, code, err, ends, run = run_with(
+        tmp_path, [["-m", "quad_controllers.px4_adapter"],
+                   ["examples/px4_offboard_standin.py", "--ros-args", "-p", f"answer:={answer}"]],
+        "none", "external", "--clock", clock)
+    assert code == 0, err
+    assert ends == [0, 0]
+    data = assert_altitude_reached(out)
+    assert np.max(np.abs(data.euler[:, :2])) < 0.02      # level: it never read /quad/reference
+    assert manifest(out)["timing"]["clock_mode"] == clock
+
+
+def test_wall_clock_controller_that_stops_ends_the_run_naming_the_topic(tmp_path):
+    out = tmp_path / "run"
+    run = Run(out, "none", "external", "--clock", "wallclock", "--duration", "60",
+              "-p", "quad_plant:lockstep_timeout=2")
+    run.wait_for("waiting up to")
+    controller = start_in_domain(out, "examples/timer_controller.py")
+    try:
+        run.wait_for("stepping (")
+        controller.send_signal(signal.SIGKILL)
+        code, err = run.finish(timeout=60)
+    finally:
+        stop(controller)
+    assert code == 1
+    assert "no new command for 2 s of wall time" in err and "/quad/wrench_command" in err
+    assert manifest(out)["status"] == "failed"
+    assert raw_messages(out / "bag")[topics.STATE]            # the bag is readable
+    assert not processes_mentioning(str(out))
+
+
+def test_qos_that_can_never_match_is_reported_before_stepping(tmp_path):
+    out = tmp_path / "run"
+    run = Run(out, "none", "external", "--wait", "30")
+    run.wait_for("waiting up to")
+    reader = start_in_domain(out, "tests/deadline_reader.py")
+    try:
+        code, err = run.finish(timeout=60)
+    finally:
+        stop(reader)
+    assert code == 1
+    [line] = [ln for ln in err.splitlines() if ln.startswith("error:")]
+    assert "QoS mismatch on /quad/state" in line
+    assert "quad_plant publishes RELIABLE + TRANSIENT_LOCAL" in line
+    assert "deadline_reader subscribes" in line and "deadline" in line
+    assert "stepping" not in run.stdout_rest
+    assert not processes_mentioning(str(out))
+
+
+def test_non_finite_commands_are_refused_counted_and_never_applied(tmp_path):
+    out = tmp_path / "run"
+    result = run_cli("none", "tests.nan_law:NaNLaw", "--duration", "2", "--out", str(out),
+                     "-p", "quad_plant:lockstep_timeout=2", timeout=60)
+    assert result.returncode == 1
+    m = manifest(out)
+    assert m["status"] == "failed" and m["timing"]["commands_refused"] >= 1
+    assert "no command for t = 0.000 s" in result.stderr
+    states = raw_messages(out / "bag")[topics.STATE]
+    assert len(states) == 1                                   # the plant never stepped
+
+
+@pytest.mark.parametrize("args, message", [
+    (("--clock", "fast"), "invalid choice: 'fast' (choose from 'lockstep', 'stepped', 'wallclock')"),
+    (("--clock", "wallclock", "--real-time-factor", "nan"), "real_time_factor: expected a number > 0"),
+    (("--clock", "wallclock", "--real-time-factor", "inf"), "real_time_factor: expected a number > 0"),
+    (("--clock", "wallclock", "--real-time-factor", "0"), "real_time_factor: expected a number > 0"),
+    (("--clock", "wallclock", "--real-time-factor", "-1"), "real_time_factor: expected a number > 0"),
+    (("--real-time-factor", "2"), "--real-time-factor 2: only with --clock wallclock"),
+    (("-p", "quad_plant:clock_mode=stepped"), "clock_mode differs between nodes"),
+])
+def test_bad_clock_input_is_one_line_exit_2_and_nothing_starts(tmp_path, args, message):
+    out = tmp_path / "run"
+    result = run_cli("none", "pid", "--out", str(out), *args, timeout=60)
+    assert result.returncode == 2
+    [line] = result.stderr.strip().splitlines()
+    assert message in line
+    assert not out.exists()
