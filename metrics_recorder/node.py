@@ -38,6 +38,10 @@ from quadsil.ros import (ADOPTING_QOS, EXECUTOR_PARAM, READER_QOS, DeferredSubsc
                          Heartbeat, declare, run)
 
 TAKE_PERIOD = 0.01  # s of wall time between takes of the queued lockstep messages
+# A command stamped this far past the newest /clock taken is on another clock: a
+# sim-time stamp is at most a few periods ahead of a /clock still in the queue, while a
+# wall-clock or boot-time stamp is years or hours ahead.
+FOREIGN_STAMP_NS = 1_000_000_000
 
 
 def keep_all(qos: QoSProfile) -> QoSProfile:
@@ -119,12 +123,13 @@ class RecorderNode(Node):
                     self.bag.write(topic, self.bag_time(topic, data), data)
 
     def bag_time(self, topic: str, data: bytes) -> int:
-        """A message's simulated stamp; outside lockstep a command may carry the sender's
-        own clock (its wall time), and is then filed at the newest /clock taken."""
+        """A message's simulated stamp; outside lockstep a command may carry its sender's
+        own clock (wall time), and is then filed at the newest /clock taken instead."""
         t_ns = message_stamp_ns(data)
         if topic == topics.CLOCK:
             self.clock_ns = t_ns
-        elif topic in topics.OPEN_TOPICS and self.clock_mode != LOCKSTEP and t_ns > self.clock_ns:
+        elif (topic in topics.OPEN_TOPICS and self.clock_mode != LOCKSTEP
+              and t_ns > self.clock_ns + FOREIGN_STAMP_NS):
             return self.clock_ns
         return t_ns
 

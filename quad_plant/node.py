@@ -73,6 +73,10 @@ class PlantNode(Node):
         self.status_pub = pub(DiagnosticStatus, topics.RUN_STATUS)
         self.timing_pub = None if self.rule.mode == LOCKSTEP else pub(JointState,
                                                                       topics.STEP_TIMING)
+        # Lockstep sends each reference one step ahead (a controller matching stamps holds
+        # it before the state). A controller that takes the newest reference instead would
+        # race the early one at a reference change, so the other modes send it with the state.
+        self.reference_ahead = self.rule.mode == LOCKSTEP
         self.heartbeat.watch("sub", topics.WRENCH_APPLIED, self.create_subscription(
             WrenchStamped, topics.WRENCH_APPLIED, self.on_command, READER_QOS, raw=True))
         self.create_service(Trigger, topics.PLANT_START_SERVICE, self.on_start)
@@ -87,7 +91,8 @@ class PlantNode(Node):
         response.message = "started" if response.success else "already started"
         if response.success:
             self.started = self.running = True
-            self.publish_reference(0)
+            if self.reference_ahead:
+                self.publish_reference(0)
             self.publish_state()
             self.publish_next_reference()
             self.rule.start(time.monotonic())
@@ -156,13 +161,15 @@ class PlantNode(Node):
     def publish_state(self) -> None:
         """The state first (the controller waits for it), then /clock."""
         self.k = self.rule.k
+        if not self.reference_ahead:
+            self.publish_reference(self.k * self.period_ns)
         sec, nanosec = divmod(self.k * self.period_ns, 1_000_000_000)
         self.state_pub.publish(self.state_bytes(sec, nanosec))
         self.clock_pub.publish(cdr.encode_clock(sec, nanosec))
 
     def publish_next_reference(self) -> None:
-        """The reference for step k + 1, unless the run ends at step k."""
-        if self.k < self.steps and not self.diverged:
+        """The reference for step k + 1 (lockstep only), unless the run ends at step k."""
+        if self.reference_ahead and self.k < self.steps and not self.diverged:
             self.publish_reference((self.k + 1) * self.period_ns)
 
     def publish_reference(self, t_ns: int) -> None:

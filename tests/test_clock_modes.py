@@ -79,6 +79,19 @@ def test_timer_node_on_sim_time_steps_one_period_per_command(tmp_path):
     assert "timing: stepped, 601 steps" in run.stdout_rest
 
 
+def test_timer_node_on_sim_time_gives_the_same_bag_twice(tmp_path):
+    timer = ["examples/timer_controller.py", "--ros-args", "-p", "use_sim_time:=true"]
+    bags = []
+    for name in ("first", "second"):
+        out, code, err, ends, _ = run_with(tmp_path / name, [timer], "pink", "external",
+                                           "--clock", "stepped", "--seed", "3")
+        assert code == 0, err
+        bags.append(raw_messages(out / "bag"))
+    assert bags[0].keys() == bags[1].keys()
+    for topic in bags[0]:
+        assert bags[0][topic] == bags[1][topic], topic
+
+
 def test_wall_clock_node_at_100_hz_runs_paced_with_its_timing_recorded(tmp_path):
     out, code, err, ends, run = run_with(tmp_path, [["examples/timer_controller.py"]],
                                          "white", "external", "--clock", "wallclock")
