@@ -137,6 +137,8 @@ class RecorderNode(Node):
         if self.deferred:
             self.make_deferred_readers()
         self.take_queued()
+        if self.bag.counts.get(topics.STATE):
+            self.heartbeat.stepping()
         self.check_drained()
 
     def on_status(self, data: bytes) -> None:

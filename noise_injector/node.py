@@ -95,6 +95,7 @@ class NoiseInjectorNode(Node):
                          cfg["corner_frequency"], first_channel)
 
     def on_command(self, data: bytes) -> None:
+        self.heartbeat.stepping()  # a no-op after the first command
         sec, nanosec, frame, u = wrench_from_bytes(data)
         if self.clock_ns is None:
             t_ns = cdr.stamp_ns(sec, nanosec)

@@ -38,7 +38,7 @@ class ControllerNode(Node):
         self.law = law(declare(self, law.PARAMS), quad_params(cfg))
         self.states: dict[int, State] = {}
         self.references: dict[int, Reference] = {}
-        heartbeat = Heartbeat(self)
+        self.heartbeat = heartbeat = Heartbeat(self)
         self.command_pub = heartbeat.watch("pub", topics.WRENCH_COMMAND, self.create_publisher(
             WrenchStamped, topics.WRENCH_COMMAND, LOCKSTEP_QOS))
         # The state topic as resolved (a sensor-noise run remaps it to /quad/state_measured).
@@ -49,6 +49,7 @@ class ControllerNode(Node):
             PoseStamped, topics.REFERENCE, self.on_reference, READER_QOS, raw=True))
 
     def on_state(self, data: bytes) -> None:
+        self.heartbeat.stepping()  # a no-op after the first state
         state = cdr.decode_odometry(data)
         t_ns = cdr.stamp_ns(state[0], state[1])
         self.states[t_ns] = state

@@ -64,7 +64,8 @@ class PlantNode(Node):
         # would write, in a fraction of the time).
         self._world, self._body = topics.WORLD_FRAME.encode(), topics.BODY_FRAME.encode()
         self._rotor_names = tuple(name.encode() for name in topics.ROTOR_NAMES)
-        self.heartbeat = Heartbeat(self, self.progress_values, self.progress_message)
+        self.heartbeat = Heartbeat(self, self.progress_values, self.progress_message,
+                                   keep_alive=True)
         pub = self._publisher
         self.clock_pub = pub(ClockMsg, topics.CLOCK)
         self.reference_pub = pub(PoseStamped, topics.REFERENCE)
@@ -91,6 +92,7 @@ class PlantNode(Node):
         response.message = "started" if response.success else "already started"
         if response.success:
             self.started = self.running = True
+            self.heartbeat.stepping()
             if self.reference_ahead:
                 self.publish_reference(0)
             self.publish_state()

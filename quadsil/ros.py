@@ -53,7 +53,8 @@ ADOPTING_QOS = QoSProfile(
     reliability=ReliabilityPolicy.BEST_AVAILABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
-HEARTBEAT_PERIOD = 0.1  # s of wall time between /diagnostics reports
+HEARTBEAT_PERIOD = 0.1  # s of wall time between the plant's /diagnostics reports while stepping
+CONNECT_PERIOD = 0.01   # s between every node's reports until the run steps
 
 
 # s: the longest an idle node waits in its executor before it sees a signal's flag (a
@@ -113,22 +114,36 @@ def endpoint_key(kind: str, topic: str) -> str:
 
 
 class Heartbeat:
-    """A node's wall-clock report on /diagnostics, HEARTBEAT_PERIOD s apart (not recorded).
+    """A node's wall-clock report on /diagnostics (not recorded).
 
     It carries how many peers each of the node's contract endpoints has matched (DDS
     matching, not mere discovery): the orchestrator starts stepping only once every
     endpoint of the run is matched from its side, so a volatile reader misses nothing.
     ``values()`` of the owner adds its own keys (the plant: steps and simulated time).
+    It reports every CONNECT_PERIOD s until ``stepping()``, so readiness is seen at once;
+    then the plant goes on every HEARTBEAT_PERIOD s (its liveness) and the others stop:
+    40 wake-ups a second of the orchestrator cost the lockstep chain 10 % of its speed.
     """
 
     def __init__(self, node: Node, values: Callable[[], dict[str, str]] | None = None,
-                 message: Callable[[], str] | None = None) -> None:
+                 message: Callable[[], str] | None = None, keep_alive: bool = False) -> None:
         self.node = node
         self.endpoints: dict[str, object] = {}
-        self._values, self._message = values, message
+        self._values, self._message, self._keep_alive = values, message, keep_alive
         self._pub = node.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
-        node.create_timer(HEARTBEAT_PERIOD, self.publish,
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._timer = self._every(CONNECT_PERIOD)
+
+    def _every(self, period: float):
+        return self.node.create_timer(period, self.publish,
+                                      clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def stepping(self) -> None:
+        """The run is under way: slow down (keep_alive) or stop. Safe to call again."""
+        if self._timer is not None:
+            self._timer.cancel()
+            self.node.destroy_timer(self._timer)
+            self._timer = self._every(HEARTBEAT_PERIOD) if self._keep_alive else None
+            self._keep_alive = False
 
     def watch(self, kind: str, topic: str, endpoint: object) -> object:
         """Report endpoint (a publisher for kind 'pub', a subscription for 'sub')."""
