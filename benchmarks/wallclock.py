@@ -40,7 +40,7 @@ def main() -> int:
     parser.add_argument("--runs", type=int, default=3)
     opts = parser.parse_args()
     every = []
-    print(f"| run | steps | p50 (ms) | p99 (ms) | max (ms) | overruns | stale |")
+    print("| run | steps | p50 (ms) | p99 (ms) | max (ms) | overruns | stale |")
     print("|---|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(opts.runs):

@@ -235,8 +235,9 @@ def build_report(root: Path, out: Path | None = None, band: float = 0.02) -> Pat
                 "(no table in the paper for this noise)")
         best = []
         for key, name in METRICS:
-            picks = ", ".join(f"{axis}: {'/'.join(LABELS[c] for c in winners(cells, noise, axis, key, controllers)) or '–'}"
-                              for axis in AXES)
+            picks = ", ".join(
+                f"{axis}: {'/'.join(LABELS[c] for c in winners(cells, noise, axis, key, controllers)) or '–'}"
+                for axis in AXES)
             best.append(f"- {name}: {picks}")
         sections.append("\n".join([
             f"## {noise} noise", "", f"![{noise}]({noise}.png)", "",

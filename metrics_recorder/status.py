@@ -78,9 +78,10 @@ def silent_node(counts: Mapping[str, int], last_state_ns: int | None) -> str:
     return ""
 
 
-TIMING_KEYS = ("commands_received", "commands_refused", "commands_ignored", "stale_steps",
-               "command_age_mean_s", "command_age_max_s", "overruns", "lateness_p50_s",
-               "lateness_p99_s", "lateness_max_s")
+COUNT_KEYS = ("commands_received", "commands_refused", "commands_ignored", "stale_steps",
+              "overruns")
+SECONDS_KEYS = ("command_age_mean_s", "command_age_max_s", "lateness_p50_s", "lateness_p99_s",
+                "lateness_max_s")
 
 
 def timing_summary(end: EndReport | None, clock_mode: str) -> dict | None:
@@ -93,12 +94,10 @@ def timing_summary(end: EndReport | None, clock_mode: str) -> dict | None:
                    commands_refused=int(end.values.get("commands_refused", 0)),
                    commands_ignored=int(end.values.get("commands_ignored", 0)))
         return out
-    for key in TIMING_KEYS:
+    for key in COUNT_KEYS + SECONDS_KEYS:
         if key in end.values:
             value = float(end.values[key])
-            out[key] = None if value != value else int(value) if key in ("commands_received", "commands_refused",
-                                             "commands_ignored", "stale_steps",
-                                             "overruns") else value
+            out[key] = None if value != value else (int(value) if key in COUNT_KEYS else value)
     return out
 
 

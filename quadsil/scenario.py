@@ -178,7 +178,8 @@ def _check_consistency(s: Scenario) -> None:
     modes = {node: s.value(node, "clock_mode")
              for node in (plant, topics.NOISE_NODE, topics.RECORDER_NODE)}
     if len(set(modes.values())) > 1:
-        raise ScenarioError(f"clock_mode differs between nodes ({', '.join(f'{n}: {m}' for n, m in modes.items())}); "
+        each = ", ".join(f"{node}: {mode}" for node, mode in modes.items())
+        raise ScenarioError(f"clock_mode differs between nodes ({each}); "
                             f"set it once under {SHARED} or with --clock")
     try:
         lockstep_counts(s.value(plant, "duration"), s.value(plant, "control_period"),
