@@ -23,10 +23,10 @@ from typing import Any, Callable, Iterator
 import yaml
 
 from metrics_recorder.bag import BAG_DIR, read_manifest
+from metrics_recorder.metrics import DEFAULT_BAND_PERCENT
 from quadsil import processes, topics
 from quadsil import scenario as scenarios
 
-REPO = Path(__file__).resolve().parent.parent
 INJECTIONS = ("actuator", "sensor", "both")
 
 
@@ -52,7 +52,7 @@ class CampaignSpec:
     injections: list[str]
     seeds: list[int]
     duration: float
-    band: float = 2.0
+    band: float = DEFAULT_BAND_PERCENT
     params: list[str] = field(default_factory=list)
 
     def runs(self) -> list[RunSpec]:
@@ -107,8 +107,9 @@ def load_spec(path: Path) -> CampaignSpec:
     duration = data.get("duration", 20.0)
     if not isinstance(duration, (int, float)) or duration <= 0:
         raise scenarios.ScenarioError(f"{path}: duration: expected a number > 0, got {duration!r}")
+    band = float(data.get("band", DEFAULT_BAND_PERCENT))
     spec = CampaignSpec(path, _list(data, "controllers", path, str), _list(data, "noises", path, str),
-                        scales, injections, seeds, float(duration), float(data.get("band", 2.0)),
+                        scales, injections, seeds, float(duration), band,
                         list(data.get("params") or []))
     for c in spec.controllers:
         for n in spec.noises:
@@ -134,8 +135,8 @@ def attempted(run_dir: Path) -> bool:
 
 
 def run_command(args: list[str]) -> list[str]:
-    """The command line of one run: ``python run_scenario.py ARGS``."""
-    return [sys.executable, str(REPO / "run_scenario.py"), *args]
+    """The command line of one run: ``python -m quadsil ARGS``."""
+    return [sys.executable, "-m", "quadsil", *args]
 
 
 def execute_run(args: list[str], run_dir: str) -> dict[str, Any]:
@@ -167,11 +168,11 @@ class _LocalRun:
         self.began = time.monotonic()
         self.stderr = tempfile.TemporaryFile()
         if processes.fork_is_safe():
-            import run_scenario
+            from quadsil import cli
             with open(os.devnull, "wb") as devnull:
                 self.proc = processes.fork_call(
-                    lambda: run_scenario.main(args),
-                    run_command(args), "run_scenario",
+                    lambda: cli.main(args),
+                    run_command(args), "quadsil",
                     stdout_fd=devnull.fileno(), stderr_fd=self.stderr.fileno(),
                     new_session=False)
         else:
@@ -224,11 +225,8 @@ class LocalPool:
 
 
 def _preload_runs() -> None:
-    """Import run_scenario.py, the orchestrator and the nodes' code, for forked runs."""
-    if str(REPO) not in sys.path:
-        sys.path.insert(0, str(REPO))
-    import run_scenario  # noqa: F401  (the forked run calls its main)
-    from quadsil import orchestrator
+    """Import the CLI, the orchestrator and the nodes' code, for forked runs."""
+    from quadsil import cli, orchestrator  # noqa: F401  (the forked run calls cli.main)
     processes.preload(orchestrator.NODE_MODULES.values())
 
 

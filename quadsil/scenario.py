@@ -1,8 +1,9 @@
 """Scenario files: find, merge and check them before any process starts (pure, no rclpy).
 
 A scenario is ROS 2 parameter YAML, the format nodes load with --params-file:
-``scenarios/common.yaml`` (shared set-up), ``scenarios/noise/NOISE.yaml`` and
-``scenarios/controllers/CONTROLLER.yaml``, merged in that order. Sections are node
+``quadsil/scenarios/common.yaml`` (shared set-up), ``quadsil/scenarios/noise/NOISE.yaml``
+and ``quadsil/scenarios/controllers/CONTROLLER.yaml``, merged in that order (package data,
+so an installed quadsil finds them as a checkout does). Sections are node
 names, plus ``/**`` for values every node may read. Every value is checked against the
 spec of the node that reads it, so a bad file fails with one line naming the file, the
 key and what was expected.
@@ -27,7 +28,7 @@ from quad_plant.stepping import CLOCK_MODE_PARAM
 from quadsil import topics
 from quadsil.params import EXECUTOR_PARAM, Param, ParamError, by_name
 
-SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
+SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 SHARED = "/**"
 _COMMON = [Param("use_sim_time", False, "follow /clock"), EXECUTOR_PARAM]
 

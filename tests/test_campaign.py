@@ -18,7 +18,7 @@ from quadsil import campaign
 
 pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
 
-SMALL = REPO / "scenarios" / "campaigns" / "small.yaml"
+SMALL = REPO / "quadsil" / "scenarios" / "campaigns" / "small.yaml"
 
 
 def run_campaign_cli(*args, timeout=900):

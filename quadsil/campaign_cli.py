@@ -1,0 +1,57 @@
+"""Run a Monte Carlo campaign: python run_campaign.py SPEC [--out DIR] [--scheduler ADDR].
+
+SPEC is a campaign file (quadsil/scenarios/campaigns/*.yaml): controllers x noise colors x noise
+scales x injection points x seeds. Runs already finished are skipped, so a rerun (or a
+rerun after Ctrl-C) completes only what is missing. Then the statistics report is written
+to DIR/report/statistics.md. Exit codes: 0 all finished, 1 some failed, 2 bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from quadsil import campaign, processes
+from quadsil.scenario import ScenarioError
+
+
+def main(argv: list[str] | None = None) -> int:
+    # SIGINT and SIGTERM alike; while runs are live, only at the pool's wake-ups (processes).
+    processes.handle_interrupts()
+    parser = argparse.ArgumentParser(prog="run_campaign.py", description=__doc__.split("\n\n")[0])
+    parser.add_argument("spec", type=Path, help="campaign file, e.g. quadsil/scenarios/campaigns/small.yaml")
+    parser.add_argument("--out", type=Path, help="campaign folder (default runs/campaign_SPEC in "
+                        "this folder); with --scheduler, a path every worker can write")
+    parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+                        help="local pool: runs at once (default: the core count)")
+    parser.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                        help="run on this Dask distributed scheduler instead of locally")
+    parser.add_argument("--retry-failed", action="store_true", help="rerun failed runs")
+    args = parser.parse_args(argv)
+    try:
+        spec = campaign.load_spec(args.spec)
+        if args.jobs < 1:
+            raise ScenarioError(f"--jobs {args.jobs}: expected 1 or more")
+    except ScenarioError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    out = args.out or Path.cwd() / "runs" / f"campaign_{args.spec.stem}"
+    backend = campaign.DaskCluster(args.scheduler) if args.scheduler else campaign.LocalPool(args.jobs)
+    try:
+        counts = campaign.run_campaign(spec, out, backend, args.retry_failed,
+                                       progress=lambda text: print(text, flush=True))
+    except KeyboardInterrupt:
+        print(f"interrupted; rerun the same command to finish {out}", file=sys.stderr)
+        return 130
+    finally:
+        if args.scheduler:
+            backend.close()
+    from metrics_recorder.statistics import build_statistics_report
+    print(f"report: {build_statistics_report(out, spec.band / 100)}")
+    return 1 if counts["failed"] else 0
+
+
+def main_entry() -> None:
+    sys.exit(main())

@@ -1,0 +1,266 @@
+"""Run SIL scenarios: python -m quadsil NOISE CONTROLLER [options] (or run_scenario.py).
+
+Starts the plant, the controller, the noise injector and the recorder as separate ROS 2
+processes in lockstep on simulated time and writes RUN_DIR/bag (rosbag2, MCAP).
+NOISE or CONTROLLER "all" runs a campaign (all all: the paper's 5 x 3) and writes a
+report. Exit codes: 0 finished, 1 a run failed, 2 bad input, 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+import yaml
+
+from metrics_recorder.metrics import DEFAULT_BAND_PERCENT
+from noise_injector.colored import COLOR_EXPONENTS
+from quad_controllers.laws import LAWS
+from quad_plant.stepping import CLOCK_MODES, WALLCLOCK
+from quadsil import processes, topics
+from quadsil import scenario as scenarios
+
+PAPER_NOISES = tuple(COLOR_EXPONENTS)   # "all": the paper's five colors
+PAPER_CONTROLLERS = tuple(LAWS)         # "all": the paper's three laws
+DOMAINS = f"{processes.DOMAIN_RANGE.start} to {processes.DOMAIN_RANGE.stop - 1}"
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """Bad arguments give one line (and exit 2), like every other bad input."""
+
+    def error(self, message: str):
+        self.exit(2, f"error: {message} (see {self.prog} --help)\n")
+
+
+def program_name() -> str:
+    """How the user started it: run_scenario.py (the checkout's shim) or python -m quadsil."""
+    name = Path(sys.argv[0]).name
+    return "python -m quadsil" if name == "__main__.py" else name
+
+
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    noises, controllers = scenarios.choices("noise"), scenarios.choices("controllers")
+    parser = OneLineParser(
+        prog=program_name(), description=__doc__.split("\n\n")[0],
+        epilog=f"NOISE: {', '.join(noises)}.  CONTROLLER: {', '.join(controllers)}.")
+    parser.add_argument("noise", metavar="NOISE",
+                        help="noise scenario: " + ", ".join(noises) + ", or all")
+    parser.add_argument("controller", metavar="CONTROLLER",
+                        help="control law: " + ", ".join(controllers) + ", all, external "
+                             "(bring your own controller node) or package.module:Class (a plug-in law)")
+    parser.add_argument("--duration", type=float, help="simulated seconds (default: scenario's)")
+    parser.add_argument("--seed", type=int, help="noise seed (default: scenario's)")
+    parser.add_argument("--out", type=Path,
+                        help="run (or campaign) folder to create "
+                             "(default: runs/NOISE_CONTROLLER_seedN_TIME_PID in this folder)")
+    parser.add_argument("--scenario", action="append", default=[], type=Path, metavar="FILE",
+                        help="extra ROS 2 parameter file merged over the named scenario; "
+                             "repeatable")
+    parser.add_argument("-p", "--param", action="append", default=[], metavar="NODE:NAME=VALUE",
+                        help="override one parameter, e.g. -p controller:pid.kp=[1,0.1,0.1,0.1] "
+                             "or -p /**:duration=5 (VALUE is YAML); repeatable")
+    parser.add_argument("--clock", choices=CLOCK_MODES,
+                        help="how the plant advances simulated time (default lockstep): "
+                             "lockstep, each step waits for the command stamped with it "
+                             "(deterministic); stepped, one control period per command that "
+                             "follows the state, for controllers on a /clock timer; wallclock, "
+                             "paced by the wall clock with the newest command held, for stacks "
+                             "on their own clock")
+    parser.add_argument("--real-time-factor", type=float, metavar="X",
+                        help="with --clock wallclock: simulated seconds per wall second "
+                             "(default 1; > 0, at most 10)")
+    parser.add_argument("--wait", type=float, default=60.0, metavar="S",
+                        help="with CONTROLLER external: wall-clock seconds to wait for it "
+                             "(default 60). It may use any QoS: rclpy's default (RELIABLE, "
+                             "VOLATILE), sensor data (BEST_EFFORT) or RELIABLE + TRANSIENT_LOCAL")
+    parser.add_argument("--domain-id", type=int, metavar="N",
+                        help=f"use this ROS_DOMAIN_ID ({DOMAINS}) instead of a free one, e.g. to "
+                             "connect an external controller from another terminal")
+    parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1, metavar="N",
+                        help="campaign runs at once (default: the core count)")
+    parser.add_argument("--band", type=float, default=DEFAULT_BAND_PERCENT,
+                        help=f"settling band in percent of the step for metrics "
+                             f"(default {DEFAULT_BAND_PERCENT:g})")
+    parser.add_argument("--no-metrics", action="store_true",
+                        help="do not print the metrics table after a run (campaign runs pass "
+                             "this: their report has the metrics)")
+    return parser.parse_args(argv)
+
+
+def expand(name: str, kind: str) -> list[str]:
+    """'all' to the paper's set, any other name to itself."""
+    if name != "all":
+        return [name]
+    return list(PAPER_NOISES) if kind == "noise" else list(PAPER_CONTROLLERS)
+
+
+def parse_param(text: str) -> tuple[str, str, object]:
+    """'NODE:NAME=VALUE' to (node, name, YAML-parsed value)."""
+    section, sep, rest = text.partition(":")
+    name, eq, raw = rest.partition("=")
+    if not (sep and eq and section and name):
+        raise scenarios.ScenarioError(f"--param {text!r}: expected NODE:NAME=VALUE "
+                                      f"(NODE one of {', '.join([scenarios.SHARED, *scenarios.NODE_SPECS])})")
+    try:
+        value = scenarios.parse_yaml(raw)
+    except yaml.YAMLError:
+        raise scenarios.ScenarioError(f"--param {text!r}: VALUE is not valid YAML") from None
+    return section, name, value
+
+
+def overrides(args: argparse.Namespace) -> dict:
+    out: dict = {}
+    for text in args.param:
+        section, name, value = parse_param(text)
+        out.setdefault(section, {})[name] = value
+    if args.duration is not None:
+        out.setdefault(scenarios.SHARED, {})["duration"] = args.duration
+    if args.seed is not None:
+        out.setdefault(topics.NOISE_NODE, {})["seed"] = args.seed
+    if args.clock is not None:
+        out.setdefault(scenarios.SHARED, {})["clock_mode"] = args.clock
+    if args.real_time_factor is not None:
+        if args.clock != WALLCLOCK:
+            raise scenarios.ScenarioError(f"--real-time-factor {args.real_time_factor:g}: "
+                                          f"only with --clock {WALLCLOCK}")
+        out.setdefault(topics.PLANT_NODE, {})["real_time_factor"] = args.real_time_factor
+    return out
+
+
+def default_out(args: argparse.Namespace, seed: int) -> Path:
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    kind = "campaign_" if "all" in (args.noise, args.controller) else ""
+    return Path.cwd() / "runs" / f"{kind}{args.noise}_{args.controller}_seed{seed}_{stamp}_{os.getpid()}"
+
+
+def check_out_dir(path: Path) -> None:
+    if path.exists():
+        raise scenarios.ScenarioError(f"output folder {path} exists already; choose another --out")
+    parent = path.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+        raise scenarios.ScenarioError(f"output folder {path} cannot be created: "
+                                      f"{parent} is not a writable folder")
+
+
+def print_metrics(run_dir: Path, band: float) -> None:
+    from metrics_recorder.metrics import metrics_table, run_metrics
+    from metrics_recorder.reader import load_run
+    from metrics_recorder.status import timing_line
+    run = load_run(run_dir)
+    print(f"metrics (settling band {band:g} %):")
+    print(metrics_table(run_metrics(run, band=band / 100)))
+    timing = timing_line(run.manifest.get("timing"))
+    if timing:
+        print(timing)
+
+
+def print_summary(result) -> None:
+    m = result.manifest
+    duration = m["duration_s"]
+    print(f"bag: {result.run_dir / m['bag']}")
+    print(f"manifest: {result.run_dir / 'manifest.json'}")
+    print("messages: " + ", ".join(f"{t} {n}" for t, n in sorted(m["message_counts"].items())))
+    print(f"simulated {duration:g} s in {result.wall_time:.2f} s wall "
+          f"(real-time factor {duration / result.wall_time:.1f}x end to end, "
+          f"{duration / result.stepping_time:.1f}x while stepping)")
+
+
+def main(argv: list[str] | None = None) -> int:
+    # SIGINT and SIGTERM alike: every clean-up path runs, exit 130.
+    processes.handle_interrupts()
+    if os.environ.pop("QUADSIL_DIE_WITH_PARENT", None):  # a campaign's run: end with it
+        processes.die_with_parent()
+    if os.getcwd() not in sys.path:  # plug-in laws import from here, as in the nodes (-m)
+        sys.path.insert(1, os.getcwd())
+    args = parse_args(sys.argv[1:] if argv is None else argv)
+    try:
+        plan = [(n, c, scenarios.build(n, c, overrides(args), args.scenario))
+                for n in expand(args.noise, "noise") for c in expand(args.controller, "controller")]
+        out = args.out or default_out(args, plan[0][2].value(topics.NOISE_NODE, "seed"))
+        check_out_dir(out)
+        if args.domain_id is not None and args.domain_id not in processes.DOMAIN_RANGE:
+            raise scenarios.ScenarioError(f"--domain-id {args.domain_id}: expected {DOMAINS}")
+        if args.jobs < 1:
+            raise scenarios.ScenarioError(f"--jobs {args.jobs}: expected 1 or more")
+        if not 0 < args.wait < float("inf"):
+            raise scenarios.ScenarioError(f"--wait {args.wait:g}: expected a number > 0")
+    except scenarios.ScenarioError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    if len(plan) == 1 and "all" not in (args.noise, args.controller):
+        return run_one(plan[0][2], out, args)
+    return run_campaign(plan, out, args)
+
+
+def run_one(scenario: scenarios.Scenario, run_dir: Path, args: argparse.Namespace,
+            label: str = "") -> int:
+    from quadsil.orchestrator import RunError, execute  # after validation: rclpy is slow to import
+
+    print(f"{label}running {scenario.noise} / {scenario.controller} -> {run_dir}", flush=True)
+    try:
+        result = execute(scenario, run_dir, connect_timeout=args.wait,
+                         progress=lambda text: print(text, flush=True),
+                         domain_id_wanted=args.domain_id)
+    except KeyboardInterrupt:
+        print(f"interrupted; partial run in {run_dir}", file=sys.stderr)
+        return 130
+    except RunError as err:
+        print(f"error: {err} (logs: {run_dir / 'logs'})", file=sys.stderr)
+        return 1
+    print_summary(result)
+    if not args.no_metrics:
+        print_metrics(run_dir, args.band)
+    return 0
+
+
+def run_campaign(plan: list, out: Path, args: argparse.Namespace) -> int:
+    """Each run as its own process (forked), up to --jobs at once, then the report."""
+    from quadsil.campaign import LocalPool
+
+    out.mkdir(parents=True)
+    tasks = [([noise, controller, "--out", str(out / f"{noise}_{controller}"),
+               *_forwarded_options(args)], str(out / f"{noise}_{controller}"))
+             for noise, controller, _ in plan]
+    failed = 0
+    began = time.monotonic()
+    try:
+        for done, summary in enumerate(LocalPool(args.jobs).map(tasks), 1):
+            ok = summary["status"] == "finished"
+            failed += not ok
+            noise, controller = Path(summary["run_dir"]).name.split("_", 1)
+            state = "finished" if ok else f"FAILED: {summary['error']}"
+            print(f"[{done}/{len(plan)}] {noise} / {controller}: {state} in "
+                  f"{summary['wall_s']:.1f} s; {failed} failed; elapsed "
+                  f"{time.monotonic() - began:.0f} s", flush=True)
+    except KeyboardInterrupt:
+        print(f"interrupted; partial campaign in {out}", file=sys.stderr)
+        return 130
+    from metrics_recorder.report import build_report
+    print(f"report: {build_report(out, band=args.band / 100)}")
+    return 1 if failed else 0
+
+
+def _forwarded_options(args: argparse.Namespace) -> list[str]:
+    """The options every run of a campaign gets."""
+    out = [f"--band={args.band}", f"--wait={args.wait}", "--no-metrics"]
+    out += [f"--param={p}" for p in args.param]
+    out += [f"--scenario={Path(s).resolve()}" for s in args.scenario]
+    if args.duration is not None:
+        out.append(f"--duration={args.duration}")
+    if args.clock is not None:
+        out.append(f"--clock={args.clock}")
+    if args.real_time_factor is not None:
+        out.append(f"--real-time-factor={args.real_time_factor}")
+    if args.seed is not None:
+        out.append(f"--seed={args.seed}")
+    return out
+
+
+def main_entry() -> None:
+    """The console entry point: exit with main()'s code, skipping Python's finalization."""
+    processes.exit_now(main())
