@@ -10,6 +10,9 @@ from pathlib import Path
 from rosbags.rosbag2 import Reader
 
 from metrics_recorder.bag import BAG_DIR, MANIFEST
+from metrics_recorder.metrics import DEFAULT_BAND_PERCENT
+
+BAND_HELP = f"settling band, percent of the step (default {DEFAULT_BAND_PERCENT:g})"
 
 COMMANDS = ("info", "metrics", "report", "recover", "statistics")
 
@@ -54,15 +57,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("run", type=Path, help="run folder (or its bag folder)")
     p = sub.add_parser("metrics", help="step metrics of a run")
     p.add_argument("run", type=Path)
-    p.add_argument("--band", type=float, default=2.0, help="settling band, percent (default 2)")
+    p.add_argument("--band", type=float, default=DEFAULT_BAND_PERCENT, help=BAND_HELP)
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p = sub.add_parser("report", help="campaign report from the runs below a folder")
     p.add_argument("runs", type=Path)
     p.add_argument("--out", type=Path, help="report folder (default RUNS/report)")
-    p.add_argument("--band", type=float, default=2.0, help="settling band, percent (default 2)")
+    p.add_argument("--band", type=float, default=DEFAULT_BAND_PERCENT, help=BAND_HELP)
     p = sub.add_parser("statistics", help="Monte Carlo statistics of a run_campaign.py folder")
     p.add_argument("campaign", type=Path)
-    p.add_argument("--band", type=float, default=2.0, help="settling band, percent (default 2)")
+    p.add_argument("--band", type=float, default=DEFAULT_BAND_PERCENT, help=BAND_HELP)
     p = sub.add_parser("recover", help="rebuild a readable bag after the recorder was killed")
     p.add_argument("run", type=Path)
     args = parser.parse_args(argv)

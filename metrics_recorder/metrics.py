@@ -46,6 +46,10 @@ class StepMetrics:
         return asdict(self)
 
 
+DEFAULT_BAND = 0.02  # settling band, a fraction of the step: the paper's 2 %
+DEFAULT_BAND_PERCENT = 100 * DEFAULT_BAND
+
+
 def _first_crossing(t: np.ndarray, r: np.ndarray, level: float) -> float:
     """First time the normalised response r reaches level, interpolated; NaN if never."""
     above = np.flatnonzero(r >= level)
@@ -84,7 +88,7 @@ def settling_time(t: np.ndarray, r: np.ndarray, band: float) -> float:
 
 
 def step_info(t: np.ndarray, y: np.ndarray, yinit: float, yfinal: float,
-              band: float = 0.02, rise_limits: tuple[float, float] = (0.1, 0.9)) -> dict:
+              band: float = DEFAULT_BAND, rise_limits: tuple[float, float] = (0.1, 0.9)) -> dict:
     """Rise time (s), overshoot (%) and settling time (s, from t[0]) of one step.
 
     t starts at the step; band is a fraction of the step size (0.02 for 2 %).
@@ -104,7 +108,7 @@ def step_times(reference: np.ndarray) -> list[int]:
 
 
 def axis_metrics(axis: str, t: np.ndarray, y: np.ndarray, reference: np.ndarray,
-                 command: np.ndarray, band: float = 0.02,
+                 command: np.ndarray, band: float = DEFAULT_BAND,
                  rise_limits: tuple[float, float] = (0.1, 0.9)) -> list[StepMetrics]:
     """Metrics of every step of one axis; command is that axis's channel."""
     out = []
@@ -123,7 +127,7 @@ def axis_metrics(axis: str, t: np.ndarray, y: np.ndarray, reference: np.ndarray,
     return out
 
 
-def run_metrics(run, band: float = 0.02, rise_limits: tuple[float, float] = (0.1, 0.9)
+def run_metrics(run, band: float = DEFAULT_BAND, rise_limits: tuple[float, float] = (0.1, 0.9)
                 ) -> list[StepMetrics]:
     """Metrics of every step on every axis of a loaded run (metrics_recorder.reader)."""
     out = []

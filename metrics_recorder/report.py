@@ -20,13 +20,15 @@ from typing import Callable
 import numpy as np
 
 from metrics_recorder.bag import MANIFEST, read_manifest
-from metrics_recorder.metrics import AXES, StepMetrics, fmt, run_metrics
+from metrics_recorder.metrics import AXES, DEFAULT_BAND, StepMetrics, fmt, run_metrics
 from metrics_recorder.reader import RunData, load_run
+from noise_injector.colored import COLOR_EXPONENTS
+from quad_controllers.laws import LAWS
 from quadsil import processes
 
 PAPER_TABLES = Path(__file__).with_name("paper_tables.csv")
-NOISES = ("white", "pink", "brown", "blue", "purple")
-CONTROLLERS = ("pid", "lyapunov", "backstepping")
+NOISES = tuple(COLOR_EXPONENTS)   # the paper's five colors, in its order
+CONTROLLERS = tuple(LAWS)         # the paper's three laws, in its order
 LABELS = {"pid": "PID", "lyapunov": "Lyapunov-based", "backstepping": "backstepping"}
 AXIS_LABELS = {"roll": "Roll angle", "pitch": "Pitch angle", "yaw": "Yaw angle",
                "altitude": "Altitude"}
@@ -206,7 +208,7 @@ def _map(function: Callable, jobs: list) -> list:
         return list(pool.map(function, jobs))
 
 
-def build_report(root: Path, out: Path | None = None, band: float = 0.02) -> Path:
+def build_report(root: Path, out: Path | None = None, band: float = DEFAULT_BAND) -> Path:
     """Write the report folder for the finished runs below root; returns report.md."""
     root = Path(root)
     out = Path(out) if out else root / "report"

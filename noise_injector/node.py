@@ -29,7 +29,7 @@ from quad_plant.stepping import CLOCK_MODE_PARAM, LOCKSTEP
 from quadsil import cdr, frames, topics
 from quadsil.messages import wrench_bytes, wrench_from_bytes
 from quadsil.ros import (EXECUTOR_PARAM, LOCKSTEP_QOS, READER_QOS, DeferredSubscription,
-                         Heartbeat, declare, from_time, run)
+                         Heartbeat, declare, run)
 
 
 def noisy_state(msg: Odometry, noise: np.ndarray) -> Odometry:
@@ -110,7 +110,7 @@ class NoiseInjectorNode(Node):
             self.actuator_noise.draw_ahead()
 
     def on_state(self, msg: Odometry) -> None:
-        t_ns = from_time(msg.header.stamp)
+        t_ns = cdr.stamp_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
         noise = np.zeros(4) if self.sensor_noise is None else self.sensor_noise.at(t_ns)
         self.state_noise_pub.publish(JointState(header=msg.header,
                                                 name=list(topics.SENSOR_NOISE_NAMES),

@@ -50,7 +50,7 @@ class PID:
         self.v = vehicle
         t = vehicle.max_torque
         self.low = np.array([0.0, -t, -t, -t])
-        self.high = np.array([4 * vehicle.thrust_coeff * vehicle.max_rotor_speed**2, t, t, t])
+        self.high = np.array([vehicle.max_thrust, t, t, t])
         self.integral = np.zeros(4)
         self._prev_t: float | None = None
         self._prev_error = np.zeros(4)

@@ -27,10 +27,10 @@ from rclpy.task import Future
 
 from quad_controllers import px4
 from quad_plant.model import QuadParams
-from quadsil import frames, topics
+from quadsil import cdr, frames, topics
 from quadsil.messages import wrench_msg
 from quadsil.params import EXECUTOR_PARAM, Param
-from quadsil.ros import LOCKSTEP_QOS, READER_QOS, DeferredSubscription, declare, from_time, run
+from quadsil.ros import LOCKSTEP_QOS, READER_QOS, DeferredSubscription, declare, run
 
 ODOMETRY_OUT = "/fmu/out/vehicle_odometry"
 THRUST_IN = "/fmu/in/vehicle_thrust_setpoint"
@@ -39,7 +39,7 @@ NED_FRAME, FRD_FRAME = "ned", "frd"
 
 _V = QuadParams()
 PARAMS = [
-    Param("max_thrust", 4 * _V.thrust_coeff * _V.max_rotor_speed ** 2,
+    Param("max_thrust", _V.max_thrust,
           "thrust at a normalised setpoint of -1 (all rotors at w_max)", "N", strictly_positive=True),
     Param("max_torque", [_V.max_torque] * 3, "torque at a normalised setpoint of 1, FRD x y z",
           "N m", length=3, strictly_positive=True),
@@ -108,7 +108,7 @@ class Px4AdapterNode(Node):
                                  READER_QOS)
 
     def on_setpoint(self, store: dict, msg: Vector3Stamped) -> None:
-        t_ns = from_time(msg.header.stamp)
+        t_ns = cdr.stamp_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
         store[t_ns] = msg
         if t_ns in self.thrust and t_ns in self.torque:
             thrust, torque = self.thrust.pop(t_ns).vector, self.torque.pop(t_ns).vector

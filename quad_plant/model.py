@@ -28,10 +28,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-STATE_SIZE = 12
-STATE_NAMES = (
-    "x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw", "droll", "dpitch", "dyaw",
-)
+STATE_SIZE = 12  # x, y, z, vx, vy, vz, roll, pitch, yaw and the three Euler-angle rates
 
 
 @dataclass(frozen=True)
@@ -55,9 +52,10 @@ class QuadParams:
     max_rotor_speed: float = 1000.0
     max_torque: float = 0.15
 
-    def hover_rotor_speed(self) -> float:
-        """Rotor speed (rad/s) at which four rotors carry the weight."""
-        return math.sqrt(self.mass * self.gravity / (4 * self.thrust_coeff))
+    @property
+    def max_thrust(self) -> float:
+        """N, all four rotors at max_rotor_speed (Eq. 9 summed)."""
+        return 4 * self.thrust_coeff * self.max_rotor_speed ** 2
 
 
 def rotor_speeds(u: np.ndarray, p: QuadParams) -> np.ndarray:

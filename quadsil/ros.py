@@ -9,7 +9,6 @@ import resource
 from typing import Any, Callable, Sequence
 
 import rclpy
-from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
@@ -25,7 +24,7 @@ from quadsil import processes
 from quadsil.params import EXECUTOR_PARAM, Param, ParamError
 
 __all__ = ["EXECUTOR_PARAM", "LOCKSTEP_QOS", "READER_QOS", "DeferredSubscription", "Heartbeat",
-           "declare", "from_time", "run", "to_time"]
+           "declare", "run"]
 
 # Every publisher of the contract: the strongest offer (reliable, transient-local), which
 # every reader matches, whatever it asks for: rclpy's default profile, sensor data, or this.
@@ -77,14 +76,6 @@ def declare(node: Node, specs: Sequence[Param]) -> dict[str, Any]:
         except ParamError as err:
             raise ParamError(f"{node.get_name()}: {spec.name}: {err}") from None
     return values
-
-
-def to_time(t_ns: int) -> Time:
-    return Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
-
-
-def from_time(stamp: Time) -> int:
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
 class DeferredSubscription:

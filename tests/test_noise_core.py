@@ -73,11 +73,16 @@ def test_streaming_equals_batch(color):
 @pytest.mark.parametrize("color", ["white", "brown", "purple"])
 def test_stream_does_not_repeat_over_a_million_samples(color):
     x = _stream(color, n=10**6)
+    # A stream that repeats exactly, with any period below n, repeats a value.
     assert np.unique(x).size == x.size
-    # A repeating stream would show a periodic autocorrelation spike far from lag 0.
-    first = x[:256]
-    hits = np.flatnonzero(np.isclose(x[1:], first[0], rtol=0, atol=0))
-    assert all(not np.array_equal(x[h + 1:h + 257], first) for h in hits)
+    if color == "white":
+        # Nor does it nearly repeat: a period would be a spike in the autocorrelation,
+        # which for white noise is at noise level (sd 1/sqrt(n)) at every lag but 0.
+        z = (x - x.mean()) / x.std()
+        spectrum = np.fft.rfft(z, 2 * z.size)
+        acf = np.fft.irfft(spectrum * np.conj(spectrum))[:z.size] / z.size
+        assert acf[0] == pytest.approx(1.0)
+        assert np.max(np.abs(acf[1:z.size // 2])) < 6 / np.sqrt(z.size)
 
 
 def test_same_seed_same_noise_different_seed_different_noise():

@@ -13,6 +13,7 @@ from dataclasses import fields
 import numpy as np
 import pytest
 import yaml
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message
@@ -29,12 +30,16 @@ from quad_plant.config import lockstep_counts, quad_params
 from quad_plant.references import Reference, StepSchedule
 from quadsil import frames, topics
 from quadsil.messages import wrench_msg
-from quadsil.ros import to_time
 from quadsil.scenario import NODE_SPECS
 
 pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
 
 VEHICLE = [f.name for f in fields(model.QuadParams)]
+
+
+def to_time(t_ns: int) -> Time:
+    """builtin_interfaces/Time of integer nanoseconds, as the readable replay needs it."""
+    return Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
 
 
 def parameters(run_dir):
