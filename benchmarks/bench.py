@@ -24,7 +24,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-from quadsil import processes  # noqa: E402
+from quadsil.orchestration import domains  # noqa: E402
 
 
 def python_loop_s() -> float:
@@ -41,8 +41,8 @@ def python_loop_s() -> float:
 
 def relay(executor: str, form: str, steps: int, sink: bool = False) -> float:
     """Steps per second of the bare 3-process relay (plus a 4th reading every topic)."""
-    with processes.DomainLease() as domain_id:
-        env = processes.ros_env(domain_id)
+    with domains.DomainLease() as domain_id:
+        env = domains.ros_env(domain_id)
         script = str(REPO / "benchmarks" / "relay.py")
         args = [executor, form, str(steps)]
         relays = [subprocess.Popen([sys.executable, script, role, *args], env=env)

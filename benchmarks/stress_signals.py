@@ -31,7 +31,8 @@ sys.path.insert(0, str(REPO))
 
 from metrics_recorder.bag import MANIFEST, read_manifest  # noqa: E402
 from metrics_recorder.reader import raw_messages  # noqa: E402
-from quadsil import processes, topics  # noqa: E402
+from quadsil import testing  # noqa: E402
+from quadsil.contract import topics  # noqa: E402
 
 STEP_NS = 10_000_000  # the default control period
 
@@ -84,9 +85,9 @@ def kill_orchestrator(out: Path) -> dict[str, int]:
     with started(["run_scenario.py", "white", "pid", "--duration", "120"], out) as proc:
         wait_for_line(proc, "stepping (")
         time.sleep(random.uniform(0, 0.2))
-        nodes = [pid for pid, line in processes.command_lines(str(out)).items() if " -m " in line]
+        nodes = [pid for pid, line in testing.command_lines(str(out)).items() if " -m " in line]
         proc.kill()
-    survivors = processes.kill_survivors(nodes, 15)
+    survivors = testing.kill_survivors(nodes, 15)
     status = run_status(out)
     return {"nodes alive after 15 s": len(survivors), "status not interrupted": status != "interrupted",
             "bags with a gap": status is not None and bool(topics_with_a_gap(out / "bag"))}

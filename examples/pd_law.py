@@ -5,7 +5,7 @@ Run it in the standard controller node:
 """
 import numpy as np
 
-from quadsil.params import Param
+from quadsil.contract.params import Param
 
 
 class PDLaw:

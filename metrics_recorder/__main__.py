@@ -9,5 +9,5 @@ if len(sys.argv) > 1 and sys.argv[1] in COMMANDS + ("-h", "--help"):
     sys.exit(main())
 else:
     from metrics_recorder.node import main
-    from quadsil.processes import exit_now
+    from quadsil.contract.signals import exit_now
     exit_now(main())

@@ -1,7 +1,7 @@
 """Parameter specs of the recorder node (pure, no rclpy)."""
 
-from quadsil import topics
-from quadsil.params import Param
+from quadsil.contract import topics
+from quadsil.contract.params import Param
 
 RECORDER_PARAMS = [
     Param("run_dir", "", "run folder; the bag goes to RUN_DIR/bag, the manifest beside it"),

@@ -31,10 +31,10 @@ from metrics_recorder import status
 from metrics_recorder.bag import BAG_DIR, BagRecorder, write_manifest
 from metrics_recorder.config import RECORDER_PARAMS
 from quad_plant.stepping import CLOCK_MODE_PARAM, LOCKSTEP
-from quadsil import topics
-from quadsil.cdr import message_stamp_ns
-from quadsil.params import ParamError
-from quadsil.ros import (ADOPTING_QOS, EXECUTOR_PARAM, READER_QOS, DeferredSubscription,
+from quadsil.contract import topics
+from quadsil.contract.cdr import message_stamp_ns
+from quadsil.contract.params import ParamError
+from quadsil.contract.ros import (ADOPTING_QOS, EXECUTOR_PARAM, READER_QOS, DeferredSubscription,
                          Heartbeat, declare, run)
 
 TAKE_PERIOD = 0.01  # s of wall time between takes of the queued lockstep messages

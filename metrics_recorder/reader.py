@@ -20,7 +20,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from metrics_recorder.bag import BAG_DIR, read_manifest
 from quad_plant.stepping import LOCKSTEP
-from quadsil import cdr, frames, topics
+from quadsil.contract import cdr, frames, topics
 
 _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
@@ -63,11 +63,11 @@ def _rotor_row(data: bytes) -> tuple[int, list[float]]:
 
 
 def _wrench_row(data: bytes) -> tuple[int, list[float]]:
-    sec, nanosec, _, (_, _, u1, u2, u3, u4) = cdr.decode_wrench(data)  # quadsil.messages' layout
+    sec, nanosec, _, (_, _, u1, u2, u3, u4) = cdr.decode_wrench(data)  # quadsil.contract.messages' layout
     return cdr.stamp_ns(sec, nanosec), [u1, u2, u3, u4]
 
 
-# The signals analysis reads, decoded straight from their CDR bytes (quadsil.cdr; the
+# The signals analysis reads, decoded straight from their CDR bytes (quadsil.contract.cdr; the
 # general deserializer is several times slower, and the analysis of a campaign reads
 # every message of every run).
 _ROWS = {topics.STATE: _state_row, topics.REFERENCE: _reference_row,

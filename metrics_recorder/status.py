@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from typing import Mapping
 
 from quad_plant.stepping import LOCKSTEP
-from quadsil import topics
+from quadsil.contract import topics
 
 STATUS_INTERRUPTED = "interrupted"
 STATUS_INCOMPLETE = "incomplete"

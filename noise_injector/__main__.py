@@ -21,6 +21,6 @@ if len(sys.argv) > 1 and sys.argv[1] == "psd":
     sys.exit(psd_command(sys.argv[2:]))
 
 from noise_injector.node import main  # noqa: E402
-from quadsil.processes import exit_now  # noqa: E402
+from quadsil.contract.signals import exit_now  # noqa: E402
 
 exit_now(main())

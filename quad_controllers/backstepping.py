@@ -26,8 +26,8 @@ from quad_controllers.base import Measurement, tilt_cos
 from quad_plant import model
 from quad_plant.model import QuadParams
 from quad_plant.references import Reference
-from quadsil.frames import wrap_angle
-from quadsil.params import Param
+from quadsil.contract.frames import wrap_angle
+from quadsil.contract.params import Param
 
 PARAMS = [
     Param("backstepping.roll", [8.6, 6.9], "(a1, a2) of Table 4", "1/s", length=2, low=0.0),

@@ -14,8 +14,8 @@ import numpy as np
 
 from quad_plant.model import QuadParams
 from quad_plant.references import Reference
-from quadsil import frames
-from quadsil.params import Param
+from quadsil.contract import frames
+from quadsil.contract.params import Param
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,7 @@
 """The control laws a controller node can host: built-in by name, or a plug-in by path.
 
 A plug-in is ``package.module:ClassName``: a class with the built-in laws' interface
-(quad_controllers.base.ControlLaw): a ``PARAMS`` list of quadsil.params.Param,
+(quad_controllers.base.ControlLaw): a ``PARAMS`` list of quadsil.contract.params.Param,
 ``__init__(gains, vehicle)`` and ``compute(measurement, reference) -> (U1, U2, U3, U4)``.
 """
 
@@ -13,7 +13,7 @@ import inspect
 from quad_controllers.backstepping import Backstepping
 from quad_controllers.lyapunov import Lyapunov
 from quad_controllers.pid import PID
-from quadsil.params import Param, ParamError
+from quadsil.contract.params import Param, ParamError
 
 LAWS = {"pid": PID, "lyapunov": Lyapunov, "backstepping": Backstepping}
 
@@ -54,7 +54,7 @@ def interface_problems(cls: type) -> str:
     missing = []
     params = getattr(cls, "PARAMS", None)
     if not isinstance(params, list) or not all(isinstance(p, Param) for p in params):
-        missing.append("PARAMS (a list of quadsil.params.Param)")
+        missing.append("PARAMS (a list of quadsil.contract.params.Param)")
     if not callable(getattr(cls, "compute", None)):
         missing.append("compute(measurement, reference)")
     else:

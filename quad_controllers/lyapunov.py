@@ -18,8 +18,8 @@ import numpy as np
 from quad_controllers.base import Measurement, tilt_cos
 from quad_plant.model import QuadParams
 from quad_plant.references import Reference
-from quadsil.frames import wrap_angle
-from quadsil.params import Param
+from quadsil.contract.frames import wrap_angle
+from quadsil.contract.params import Param
 
 PARAMS = [
     Param("lyapunov.kz", 2.15, "altitude damping k_z of Table 3", "N s/m", low=0.0),

@@ -27,10 +27,10 @@ from rclpy.task import Future
 
 from quad_controllers import px4
 from quad_plant.model import QuadParams
-from quadsil import cdr, frames, topics
-from quadsil.messages import wrench_msg
-from quadsil.params import EXECUTOR_PARAM, Param
-from quadsil.ros import LOCKSTEP_QOS, READER_QOS, DeferredSubscription, declare, run
+from quadsil.contract import cdr, frames, topics
+from quadsil.contract.messages import wrench_msg
+from quadsil.contract.params import EXECUTOR_PARAM, Param
+from quadsil.contract.ros import LOCKSTEP_QOS, READER_QOS, DeferredSubscription, declare, run
 
 ODOMETRY_OUT = "/fmu/out/vehicle_odometry"
 THRUST_IN = "/fmu/in/vehicle_thrust_setpoint"

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import fields
 from typing import Any
 
-from quadsil.params import Param, ParamError
+from quadsil.contract.params import Param, ParamError
 from quad_plant.model import QuadParams
 from quad_plant.stepping import STEPPING_PARAMS
 

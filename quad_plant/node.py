@@ -29,9 +29,9 @@ from quad_plant import model
 from quad_plant.config import PLANT_PARAMS, lockstep_counts, quad_params
 from quad_plant.references import StepSchedule
 from quad_plant.stepping import IGNORED, LOCKSTEP, REFUSED, STEPPED, StepRow, make_rule
-from quadsil import cdr, frames, topics
-from quadsil.messages import wrench_from_bytes
-from quadsil.ros import EXECUTOR_PARAM, LOCKSTEP_QOS, READER_QOS, Heartbeat, declare, run
+from quadsil.contract import cdr, frames, topics
+from quadsil.contract.messages import wrench_from_bytes
+from quadsil.contract.ros import EXECUTOR_PARAM, LOCKSTEP_QOS, READER_QOS, Heartbeat, declare, run
 
 SPECS = PLANT_PARAMS + [EXECUTOR_PARAM]
 STEADY = ClockType.STEADY_TIME
@@ -60,7 +60,7 @@ class PlantNode(Node):
         self.running = False
         self.started = False
 
-        # Every per-step message goes out serialized (quadsil.cdr: the same bytes rclpy
+        # Every per-step message goes out serialized (quadsil.contract.cdr: the same bytes rclpy
         # would write, in a fraction of the time).
         self._world, self._body = topics.WORLD_FRAME.encode(), topics.BODY_FRAME.encode()
         self._rotor_names = tuple(name.encode() for name in topics.ROTOR_NAMES)

@@ -1,7 +1,10 @@
 """quadsil: a ROS 2 software-in-the-loop bench for quadrotor controllers under colored noise.
 
-This package holds what every node shares: frame conversions, the parameter schema,
-the topic contract, the ROS helpers and the orchestrator behind ``run_scenario.py``.
+Two layers: ``quadsil.contract`` is what every node imports (topics, frames, parameter
+specs, wire format, ROS helpers, signals); ``quadsil.orchestration`` runs scenarios and
+campaigns on top of the node packages (quad_plant, quad_controllers, noise_injector,
+metrics_recorder). Imports point one way: nodes use the contract, the orchestration
+uses the nodes, and nothing points back (tests/test_layers.py).
 """
 
 __version__ = "0.1.0"

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from quadsil import processes
+from quadsil import testing
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -21,7 +21,7 @@ os.environ.pop("ROS_STATIC_PEERS", None)
 
 def processes_mentioning(text: str) -> list[str]:
     """Command lines of live processes that contain text (e.g. a run folder)."""
-    return [f"{pid}: {line}" for pid, line in processes.command_lines(text).items()
+    return [f"{pid}: {line}" for pid, line in testing.command_lines(text).items()
             if pid != os.getpid()]
 
 

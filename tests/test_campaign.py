@@ -14,7 +14,7 @@ from scipy import stats
 
 from conftest import REPO, processes_mentioning
 from metrics_recorder.reader import load_run
-from quadsil import campaign
+from quadsil.orchestration import campaign
 
 pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
 

@@ -10,7 +10,7 @@ from conftest import finished_run, processes_mentioning, run_cli
 from metrics_recorder.metrics import run_metrics
 from metrics_recorder.reader import load_run
 from metrics_recorder.report import first_steps
-from quadsil import topics
+from quadsil.contract import topics
 
 pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
 

@@ -11,9 +11,9 @@ from quad_controllers.lyapunov import Lyapunov
 from quad_plant import model
 from quad_plant.model import QuadParams
 from quad_plant.references import Reference, StepSchedule
-from quadsil import frames
-from quadsil.closed_loop import simulate
-from quadsil.params import resolve
+from quadsil.contract import frames
+from quadsil.orchestration.closed_loop import simulate
+from quadsil.contract.params import resolve
 
 V = QuadParams()
 STEPS = StepSchedule([0.0, 1.0], [0.0, 0.1], [0.0, 0.1], [0.0, 0.1], [0.0, 1.0])

@@ -12,9 +12,10 @@ from metrics_recorder.reader import load_run, messages, raw_messages
 from quad_controllers.laws import LAWS
 from quad_plant.config import quad_params
 from quad_plant.references import StepSchedule
-from quadsil import scenario, topics
-from quadsil.closed_loop import simulate
-from quadsil.params import resolve
+from quadsil.contract import topics
+from quadsil.orchestration import scenario
+from quadsil.orchestration.closed_loop import simulate
+from quadsil.contract.params import resolve
 
 pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
 

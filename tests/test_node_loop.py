@@ -1,4 +1,4 @@
-"""quadsil.ros.run, the loop every node runs in: a signal ends it between callbacks."""
+"""quadsil.contract.ros.run, the loop every node runs in: a signal ends it between callbacks."""
 
 import signal
 import subprocess
@@ -18,7 +18,7 @@ NODE = textwrap.dedent("""
     import os, sys
     from rclpy.node import Node
     from std_msgs.msg import String
-    from quadsil.ros import EXECUTOR_PARAM, declare, run
+    from quadsil.contract.ros import EXECUTOR_PARAM, declare, run
 
     SIG = int(sys.argv[1])
 

@@ -9,8 +9,8 @@ from quad_controllers.backstepping import Backstepping
 from quad_controllers.base import measurement_from_odometry
 from quad_plant.model import QuadParams
 from quad_plant.references import Reference
-from quadsil import topics
-from quadsil.params import resolve
+from quadsil.contract import topics
+from quadsil.contract.params import resolve
 from noise_injector.colored import HeldNoise, rms_from_power
 from noise_injector.spectrum import psd_slope
 

@@ -28,9 +28,9 @@ from quad_controllers.base import measurement_from_odometry
 from quad_plant import model
 from quad_plant.config import lockstep_counts, quad_params
 from quad_plant.references import Reference, StepSchedule
-from quadsil import frames, topics
-from quadsil.messages import wrench_msg
-from quadsil.scenario import NODE_SPECS
+from quadsil.contract import frames, topics
+from quadsil.contract.messages import wrench_msg
+from quadsil.orchestration.scenario import NODE_SPECS
 
 pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
 

@@ -1,4 +1,6 @@
-"""quadsil.processes: a forked child starts as a fresh interpreter would, and is reaped."""
+"""Forking (quadsil.orchestration.forking) and signals (quadsil.contract.signals).
+
+A forked child starts as a fresh interpreter would, and is reaped."""
 
 import os
 import signal
@@ -15,7 +17,8 @@ pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
 CHILD = textwrap.dedent("""
     import ctypes, os, signal, sys
     from pathlib import Path
-    from quadsil import processes
+    from quadsil.contract import signals
+    from quadsil.orchestration import forking
 
     def target():
         cmdline = Path("/proc/self/cmdline").read_bytes().replace(b"\\0", b" ").decode().strip()
@@ -28,10 +31,10 @@ CHILD = textwrap.dedent("""
         print("to stderr", file=sys.stderr)
         return 3
 
-    signal.signal(signal.SIGTERM, processes.on_interrupt_signal)
-    assert processes.fork_is_safe()
+    signal.signal(signal.SIGTERM, signals.on_interrupt_signal)
+    assert forking.fork_is_safe()
     with open(sys.argv[1], "wb") as out, open(sys.argv[2], "wb") as err:
-        child = processes.fork_call(target, ["python", "-m", "demo", "--x", "/a/b.yaml"], "demo",
+        child = forking.fork_call(target, ["python", "-m", "demo", "--x", "/a/b.yaml"], "demo",
                                     stdout_fd=out.fileno(), stderr_fd=err.fileno(),
                                     new_session=True)
     print(child.wait())
@@ -55,9 +58,9 @@ def test_a_forked_child_has_its_title_stdio_session_signals_and_exit_code(tmp_pa
 
 
 def test_fork_is_unsafe_once_a_python_thread_runs():
-    code = ("import threading; from quadsil import processes; e = threading.Event();"
-            "before = processes.fork_is_safe(); t = threading.Thread(target=e.wait); t.start();"
-            "print(before, processes.fork_is_safe()); e.set(); t.join()")
+    code = ("import threading; from quadsil.orchestration import forking; e = threading.Event();"
+            "before = forking.fork_is_safe(); t = threading.Thread(target=e.wait); t.start();"
+            "print(before, forking.fork_is_safe()); e.set(); t.join()")
     done = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True,
                           text=True, timeout=60)
     assert done.stdout.split() == ["True", "False"], done.stderr
@@ -66,12 +69,12 @@ def test_fork_is_unsafe_once_a_python_thread_runs():
 # Blocked in a read, as a node is in its executor's wait, while signals keep coming.
 DEFERRED = textwrap.dedent("""
     import sys
-    from quadsil import processes
-    processes.handle_interrupts()
-    with processes.interrupts_deferred():
+    from quadsil.contract import signals
+    signals.handle_interrupts()
+    with signals.interrupts_deferred():
         print("ready", flush=True)
         sys.stdin.readline()
-        print("interrupted:", processes.interrupt_requested(), flush=True)
+        print("interrupted:", signals.interrupt_requested(), flush=True)
 """)
 
 

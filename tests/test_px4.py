@@ -5,7 +5,7 @@ import math
 import pytest
 
 from quad_controllers import px4
-from quadsil import frames
+from quadsil.contract import frames
 
 
 def test_positions_and_velocities_enu_to_ned():

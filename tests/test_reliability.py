@@ -13,7 +13,8 @@ import yaml
 
 from conftest import REPO, Run, finished_run, processes_mentioning, run_cli
 from metrics_recorder.reader import load_run, raw_messages
-from quadsil import processes, topics
+from quadsil import testing
+from quadsil.contract import topics
 
 pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
 
@@ -96,7 +97,7 @@ def test_a_killed_orchestrator_takes_its_nodes_along_and_the_bag_is_closed(tmp_p
             ("quad_plant", "quad_controllers", "noise_injector", "metrics_recorder")]
     run.proc.kill()  # SIGKILL: no handler runs; the kernel's PR_SET_PDEATHSIG must act
     run.proc.communicate()
-    assert not processes.kill_survivors(pids, 30), "a node outlived its orchestrator by 30 s"
+    assert not testing.kill_survivors(pids, 30), "a node outlived its orchestrator by 30 s"
     assert manifest(run.out)["status"] == "interrupted"
     assert_clean_end(run.out)
 

@@ -1,6 +1,6 @@
 """Scenario parsing details users meet."""
 
-from quadsil.scenario import parse_yaml
+from quadsil.orchestration.scenario import parse_yaml
 
 
 def test_exponent_floats_without_a_dot_are_numbers_as_in_ros():

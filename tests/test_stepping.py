@@ -10,7 +10,8 @@ import pytest
 from metrics_recorder import status
 from quad_plant.stepping import (ACCEPTED, IGNORED, NO_COMMAND, REFUSED, Lockstep,
                                  SteppedSimTime, TimingSummary, WallPaced, make_rule, percentile)
-from quadsil import orchestrator, topics
+from quadsil.contract import topics
+from quadsil.orchestration import orchestrator
 
 P = 10_000_000  # ns, a 100 Hz control period
 U = (6.4, 0.01, 0.02, 0.03)
@@ -196,7 +197,7 @@ def test_timing_summary_and_line():
     assert status.timing_line(lockstep).startswith("timing: lockstep, 501 steps")
 
 
-# --- readiness (quadsil/orchestrator.py) -------------------------------------------
+# --- readiness (quadsil/orchestration/orchestrator.py) -------------------------------------------
 
 def test_unmatched_names_the_first_endpoint_short_of_its_peers():
     edges = [orchestrator.Edge(topics.STATE, ("quad_plant",), ("external", "metrics_recorder")),

@@ -19,9 +19,11 @@ from typing import Any, Callable
 
 from metrics_recorder.bag import read_manifest, write_manifest
 from quad_plant.stepping import LOCKSTEP, STEPPED
-from quadsil import __version__, processes, topics
-from quadsil.ros import endpoint_key
-from quadsil.scenario import EXTERNAL, Scenario
+from quadsil import __version__
+from quadsil.contract import signals, topics
+from quadsil.orchestration import children, domains, forking
+from quadsil.contract.ros import endpoint_key
+from quadsil.orchestration.scenario import EXTERNAL, Scenario
 
 NODE_MODULES = {
     topics.RECORDER_NODE: "metrics_recorder",
@@ -181,7 +183,7 @@ def execute(scenario: Scenario, run_dir: Path, connect_timeout: float = 60.0,
     With scenario.controller == "external" no controller node is started: the run waits
     up to connect_timeout s for one to connect from outside, then steps it.
     """
-    with processes.interrupts_deferred():
+    with signals.interrupts_deferred():
         return _execute(scenario, run_dir, connect_timeout, progress, domain_id_wanted)
 
 
@@ -189,26 +191,26 @@ def _execute(scenario: Scenario, run_dir: Path, connect_timeout: float,
              progress: Callable[[str], None] | None, domain_id_wanted: int | None) -> RunResult:
     began = time.monotonic()
     run_dir.mkdir(parents=True)
-    children: list[processes.Child] = []
+    node_procs: list[children.Child] = []
     try:
         (run_dir / "logs").mkdir()
-        with processes.DomainLease(domain_id_wanted) as domain_id:
+        with domains.DomainLease(domain_id_wanted) as domain_id:
             params = _write_params(scenario, run_dir, domain_id)
-            env = processes.ros_env(domain_id)
+            env = domains.ros_env(domain_id)
             extra = node_arguments(scenario)
             external = scenario.controller == EXTERNAL
             nodes = {name: module for name, module in NODE_MODULES.items()
                      if not (external and name == topics.CONTROLLER_NODE)}
-            processes.preload(nodes.values())
+            forking.preload(nodes.values())
             for name, module in nodes.items():
-                children.append(processes.Child(name, module, params, run_dir / "logs",
+                node_procs.append(children.Child(name, module, params, run_dir / "logs",
                                                 env, extra.get(name, [])))
-            processes.check_interrupt()
+            signals.check_interrupt()
             if external and progress:
                 progress(external_help(scenario, connect_timeout, domain_id))
             spawned = time.monotonic()
             # The orchestrator's own participant follows the run's network rule too.
-            with processes.ros_env_here(domain_id), Monitor(domain_id, children) as monitor:
+            with domains.ros_env_here(domain_id), Monitor(domain_id, node_procs) as monitor:
                 monitor.connect(graph(scenario), connect_timeout)
                 started = time.monotonic()
                 if progress:
@@ -218,13 +220,13 @@ def _execute(scenario: Scenario, run_dir: Path, connect_timeout: float,
                     drain_timeout=scenario.value(topics.RECORDER_NODE, "drain_timeout") + 10.0)
                 closed = time.monotonic()
                 ended = monitor.ended_at or closed
-            processes.stop(children)
+            children.stop(node_procs)
     except RuntimeError as err:
-        processes.stop(children)
+        children.stop(node_procs)
         _record_failure(run_dir, err)
         raise err if isinstance(err, RunError) else RunError(str(err)) from None
     except BaseException as err:
-        processes.stop(children)
+        children.stop(node_procs)
         _record_failure(run_dir, err)
         raise
     manifest = read_manifest(run_dir)
@@ -274,9 +276,9 @@ class Monitor:
     that never finishes.
     """
 
-    def __init__(self, domain_id: int, children: list[processes.Child]) -> None:
+    def __init__(self, domain_id: int, node_procs: list[children.Child]) -> None:
         self.domain_id = domain_id
-        self.children = children
+        self.children = node_procs
         self.last_sim_time_ns = -1
         self.last_progress = time.monotonic()
         self.ended_at: float | None = None
@@ -333,7 +335,7 @@ class Monitor:
         grace = OUTSIDE_WRITER_GRACE if any(OUTSIDE in e.publishers for e in edges) else 0.0
         ready_since = None
         while True:
-            processes.check_interrupt()
+            signals.check_interrupt()
             _fail_if_exited(self.children)
             mismatch = qos_mismatch(self.node, edges)
             if mismatch:
@@ -367,7 +369,7 @@ class Monitor:
         [recorder] = [c for c in self.children if c.name == topics.RECORDER_NODE]
         while not recorder.exited():
             self.executor.spin_once(timeout_sec=0.1)
-            processes.check_interrupt()
+            signals.check_interrupt()
             _fail_if_exited([c for c in self.children if c is not recorder])
             now = time.monotonic()
             if self.ended_at is None and now - self.last_progress > stall_timeout:
@@ -439,8 +441,8 @@ def _qos_text(qos) -> str:
     return f"{qos.reliability.name} + {qos.durability.name}"
 
 
-def _fail_if_exited(children: list[processes.Child]) -> None:
-    for child in children:
+def _fail_if_exited(node_procs: list[children.Child]) -> None:
+    for child in node_procs:
         if child.exited():
             detail = child.last_log_line()
             raise RunError(f"{child.name} exited with code {child.proc.returncode}"

@@ -24,8 +24,9 @@ import yaml
 
 from metrics_recorder.bag import BAG_DIR, read_manifest
 from metrics_recorder.metrics import DEFAULT_BAND_PERCENT
-from quadsil import processes, topics
-from quadsil import scenario as scenarios
+from quadsil.contract import signals, topics
+from quadsil.orchestration import children, forking
+from quadsil.orchestration import scenario as scenarios
 
 INJECTIONS = ("actuator", "sensor", "both")
 
@@ -65,8 +66,7 @@ class CampaignSpec:
         power = [p * run.scale ** 2 for p in base.value(topics.NOISE_NODE, "power")]
         sensor = [p * run.scale ** 2 for p in base.value(topics.NOISE_NODE, "sensor_power")]
         args = [run.noise, run.controller, "--seed", str(run.seed),
-                "--duration", repr(self.duration), "--out", str(run_dir), "--band", repr(self.band),
-                "--no-metrics",
+                "--duration", repr(self.duration), "--out", str(run_dir), "--no-metrics",
                 "-p", f"noise_injector:power={power}", "-p", f"noise_injector:sensor_power={sensor}",
                 "-p", f"noise_injector:injection={run.injection}"]
         for p in self.params:
@@ -167,10 +167,10 @@ class _LocalRun:
         self.run_dir = run_dir
         self.began = time.monotonic()
         self.stderr = tempfile.TemporaryFile()
-        if processes.fork_is_safe():
-            from quadsil import cli
+        if forking.fork_is_safe():
+            from quadsil.orchestration import cli
             with open(os.devnull, "wb") as devnull:
-                self.proc = processes.fork_call(
+                self.proc = forking.fork_call(
                     lambda: cli.main(args),
                     run_command(args), "quadsil",
                     stdout_fd=devnull.fileno(), stderr_fd=self.stderr.fileno(),
@@ -207,12 +207,12 @@ class LocalPool:
         _preload_runs()
         pending, live = list(tasks), []
         try:
-            with processes.interrupts_deferred():  # not raised inside waitpid, see there
+            with signals.interrupts_deferred():  # not raised inside waitpid, see there
                 while pending or live:
                     while pending and len(live) < self.jobs:
                         live.append(_LocalRun(*pending.pop(0)))
-                    processes.wait_any(live, 0.2)
-                    processes.check_interrupt()
+                    children.wait_any(live, 0.2)
+                    signals.check_interrupt()
                     for run in [r for r in live if r.exited()]:
                         live.remove(run)
                         yield run.summary()
@@ -226,8 +226,8 @@ class LocalPool:
 
 def _preload_runs() -> None:
     """Import the CLI, the orchestrator and the nodes' code, for forked runs."""
-    from quadsil import cli, orchestrator  # noqa: F401  (the forked run calls cli.main)
-    processes.preload(orchestrator.NODE_MODULES.values())
+    from quadsil.orchestration import cli, orchestrator  # noqa: F401  (the forked run calls cli.main)
+    forking.preload(orchestrator.NODE_MODULES.values())
 
 
 class DaskCluster:

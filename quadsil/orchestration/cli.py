@@ -20,12 +20,13 @@ from metrics_recorder.metrics import DEFAULT_BAND_PERCENT
 from noise_injector.colored import COLOR_EXPONENTS
 from quad_controllers.laws import LAWS
 from quad_plant.stepping import CLOCK_MODES, WALLCLOCK
-from quadsil import processes, topics
-from quadsil import scenario as scenarios
+from quadsil.contract import signals, topics
+from quadsil.orchestration import domains
+from quadsil.orchestration import scenario as scenarios
 
 PAPER_NOISES = tuple(COLOR_EXPONENTS)   # "all": the paper's five colors
 PAPER_CONTROLLERS = tuple(LAWS)         # "all": the paper's three laws
-DOMAINS = f"{processes.DOMAIN_RANGE.start} to {processes.DOMAIN_RANGE.stop - 1}"
+DOMAINS = f"{domains.DOMAIN_RANGE.start} to {domains.DOMAIN_RANGE.stop - 1}"
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -172,9 +173,9 @@ def print_summary(result) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     # SIGINT and SIGTERM alike: every clean-up path runs, exit 130.
-    processes.handle_interrupts()
+    signals.handle_interrupts()
     if os.environ.pop("QUADSIL_DIE_WITH_PARENT", None):  # a campaign's run: end with it
-        processes.die_with_parent()
+        signals.die_with_parent()
     if os.getcwd() not in sys.path:  # plug-in laws import from here, as in the nodes (-m)
         sys.path.insert(1, os.getcwd())
     args = parse_args(sys.argv[1:] if argv is None else argv)
@@ -183,7 +184,7 @@ def main(argv: list[str] | None = None) -> int:
                 for n in expand(args.noise, "noise") for c in expand(args.controller, "controller")]
         out = args.out or default_out(args, plan[0][2].value(topics.NOISE_NODE, "seed"))
         check_out_dir(out)
-        if args.domain_id is not None and args.domain_id not in processes.DOMAIN_RANGE:
+        if args.domain_id is not None and args.domain_id not in domains.DOMAIN_RANGE:
             raise scenarios.ScenarioError(f"--domain-id {args.domain_id}: expected {DOMAINS}")
         if args.jobs < 1:
             raise scenarios.ScenarioError(f"--jobs {args.jobs}: expected 1 or more")
@@ -199,7 +200,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def run_one(scenario: scenarios.Scenario, run_dir: Path, args: argparse.Namespace,
             label: str = "") -> int:
-    from quadsil.orchestrator import RunError, execute  # after validation: rclpy is slow to import
+    # After validation: rclpy is slow to import.
+    from quadsil.orchestration.orchestrator import RunError, execute
 
     print(f"{label}running {scenario.noise} / {scenario.controller} -> {run_dir}", flush=True)
     try:
@@ -220,7 +222,7 @@ def run_one(scenario: scenarios.Scenario, run_dir: Path, args: argparse.Namespac
 
 def run_campaign(plan: list, out: Path, args: argparse.Namespace) -> int:
     """Each run as its own process (forked), up to --jobs at once, then the report."""
-    from quadsil.campaign import LocalPool
+    from quadsil.orchestration.campaign import LocalPool
 
     out.mkdir(parents=True)
     tasks = [([noise, controller, "--out", str(out / f"{noise}_{controller}"),
@@ -247,7 +249,7 @@ def run_campaign(plan: list, out: Path, args: argparse.Namespace) -> int:
 
 def _forwarded_options(args: argparse.Namespace) -> list[str]:
     """The options every run of a campaign gets."""
-    out = [f"--band={args.band}", f"--wait={args.wait}", "--no-metrics"]
+    out = [f"--wait={args.wait}", "--no-metrics"]  # the report computes the metrics, at --band
     out += [f"--param={p}" for p in args.param]
     out += [f"--scenario={Path(s).resolve()}" for s in args.scenario]
     if args.duration is not None:
@@ -263,4 +265,4 @@ def _forwarded_options(args: argparse.Namespace) -> list[str]:
 
 def main_entry() -> None:
     """The console entry point: exit with main()'s code, skipping Python's finalization."""
-    processes.exit_now(main())
+    signals.exit_now(main())

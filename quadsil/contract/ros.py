@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import cProfile
 import importlib
 import os
 import resource
@@ -18,10 +17,10 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 
-from quadsil import topics
+from quadsil.contract import topics
 
-from quadsil import processes
-from quadsil.params import EXECUTOR_PARAM, Param, ParamError
+from quadsil.contract import signals
+from quadsil.contract.params import EXECUTOR_PARAM, Param, ParamError
 
 __all__ = ["EXECUTOR_PARAM", "LOCKSTEP_QOS", "READER_QOS", "DeferredSubscription", "Heartbeat",
            "declare", "run"]
@@ -173,9 +172,9 @@ def run(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
     whatever line runs. In the recorder that line could be the one after a take, and
     the message already taken from DDS was lost (a gap in an interrupted bag).
     """
-    processes.handle_interrupts()
+    signals.handle_interrupts()
     try:
-        with processes.interrupts_deferred():
+        with signals.interrupts_deferred():
             return _spin_until_done(make_node, args)
     except KeyboardInterrupt:  # arrived before the deferral began: nothing to clean up yet
         return 0
@@ -186,20 +185,14 @@ def _spin_until_done(make_node: Callable[[], Node], args: list[str] | None) -> i
     print(network_settings(), flush=True)
     node = None
     code = 0
-    profile_dir = os.environ.get("QUADSIL_PROFILE_DIR")  # benchmarks/: where the time goes
-    profiler = cProfile.Profile() if profile_dir else None
-    name = "node"
     try:
-        if profiler:
-            profiler.enable()
         node = make_node()
-        name = node.get_name()
         executor = _executor(node.get_parameter("executor").value)
         executor.add_node(node)
         done = getattr(node, "done", None)
         # spin_once in a loop, not spin(): this EventsExecutor build never returns from
         # spin(), while spin_once works for both executors.
-        while (rclpy.ok() and not processes.interrupt_requested()
+        while (rclpy.ok() and not signals.interrupt_requested()
                and not (done is not None and done.done())):
             executor.spin_once(timeout_sec=SIGNAL_LATENCY)
         if done is not None and done.done():
@@ -216,9 +209,6 @@ def _spin_until_done(make_node: Callable[[], Node], args: list[str] | None) -> i
                 close()
             node.destroy_node()
         rclpy.try_shutdown()
-        if profiler:
-            profiler.disable()
-            profiler.dump_stats(os.path.join(profile_dir, f"{name}.prof"))
         # For benchmarks/: the process's peak memory and CPU time, the last line of its log.
         usage = resource.getrusage(resource.RUSAGE_SELF)
         print(f"peak_rss_kib={usage.ru_maxrss} cpu_s={usage.ru_utime + usage.ru_stime:.3f}",

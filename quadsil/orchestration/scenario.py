@@ -25,10 +25,10 @@ from quad_controllers.laws import CONTROLLER_PARAMS, LAWS, LawError, all_law_par
 from quad_plant.config import PLANT_PARAMS, VEHICLE_PARAMS, lockstep_counts
 from quad_plant.references import StepSchedule
 from quad_plant.stepping import CLOCK_MODE_PARAM
-from quadsil import topics
-from quadsil.params import EXECUTOR_PARAM, Param, ParamError, by_name
+from quadsil.contract import topics
+from quadsil.contract.params import EXECUTOR_PARAM, Param, ParamError, by_name
 
-SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
+SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"  # quadsil/scenarios
 SHARED = "/**"
 _COMMON = [Param("use_sim_time", False, "follow /clock"), EXECUTOR_PARAM]
 

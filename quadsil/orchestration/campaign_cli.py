@@ -13,13 +13,14 @@ import os
 import sys
 from pathlib import Path
 
-from quadsil import campaign, processes
-from quadsil.scenario import ScenarioError
+from quadsil.contract import signals
+from quadsil.orchestration import campaign
+from quadsil.orchestration.scenario import ScenarioError
 
 
 def main(argv: list[str] | None = None) -> int:
     # SIGINT and SIGTERM alike; while runs are live, only at the pool's wake-ups (processes).
-    processes.handle_interrupts()
+    signals.handle_interrupts()
     parser = argparse.ArgumentParser(prog="run_campaign.py", description=__doc__.split("\n\n")[0])
     parser.add_argument("spec", type=Path, help="campaign file, e.g. quadsil/scenarios/campaigns/small.yaml")
     parser.add_argument("--out", type=Path, help="campaign folder (default runs/campaign_SPEC in "

@@ -1,0 +1,83 @@
+"""The node processes of a run: started in their own session, never outliving the run.
+
+Each node runs what ``python -m PACKAGE --ros-args --params-file params.yaml`` runs,
+forked from the orchestrator where it can be (``forking``), a fresh interpreter where
+not. On Linux the kernel sends SIGTERM to a child if the orchestrator dies
+(PR_SET_PDEATHSIG), so no exit path of the orchestrator, even SIGKILL, leaves nodes
+behind; ``stop()`` ends the rest: SIGINT (nodes close cleanly), then SIGKILL after a
+grace period.
+"""
+
+from __future__ import annotations
+
+import os
+import select
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from quadsil.contract import signals
+from quadsil.orchestration import forking
+
+
+class Child:
+    """One node process with its log file."""
+
+    def __init__(self, name: str, module: str, params_file: Path, log_dir: Path,
+                 env: dict[str, str], ros_args: list[str] | None = None) -> None:
+        self.name = name
+        self.log_path = log_dir / f"{name}.log"
+        argv = ["--ros-args", "--params-file", str(params_file), *(ros_args or [])]
+        log = open(self.log_path, "wb")
+        try:
+            if f"{module}.node" in sys.modules and forking.fork_is_safe():
+                self.proc = forking.fork_node(module, argv, env, log.fileno())
+            else:
+                self.proc = subprocess.Popen(
+                    [sys.executable, "-m", module, *argv],
+                    stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT, env=env,
+                    start_new_session=True, preexec_fn=signals.die_with_parent)
+        finally:
+            log.close()
+        self.pidfd = os.pidfd_open(self.proc.pid)
+
+    def exited(self) -> bool:
+        return self.proc.poll() is not None
+
+    def last_log_line(self) -> str:
+        lines = [line for line in self.log_path.read_text(errors="replace").splitlines()
+                 if line.strip()]
+        return lines[-1] if lines else ""
+
+
+def wait_any(children: list[Child], timeout: float) -> list[Child]:
+    """Block until a child exits or timeout s pass; return the children that have exited."""
+    live = [c for c in children if not c.exited()]
+    if live:
+        select.select([c.pidfd for c in live], [], [], max(timeout, 0.0))
+    return [c for c in children if c.exited()]
+
+
+def stop(children: list[Child], grace: float = 5.0) -> None:
+    """SIGINT every live child, SIGKILL what is left after grace s, reap all."""
+    for c in children:
+        if not c.exited():
+            _signal_group(c, signal.SIGINT)
+            _signal_group(c, signal.SIGCONT)  # a stopped (hung) process handles SIGINT too
+    deadline = time.monotonic() + grace
+    while any(not c.exited() for c in children) and time.monotonic() < deadline:
+        wait_any(children, deadline - time.monotonic())
+    for c in children:
+        if not c.exited():
+            _signal_group(c, signal.SIGKILL)
+        c.proc.wait()
+        os.close(c.pidfd)
+
+
+def _signal_group(child: Child, sig: int) -> None:
+    try:
+        os.killpg(child.proc.pid, sig)
+    except ProcessLookupError:
+        pass
