@@ -2,7 +2,7 @@
 
 Everything is recomputed from the bags, so `python -m metrics_recorder report DIR`
 regenerates the report of old runs at any time. The paper's published values
-(Tables 5-9, copied from ../shared/paper_tables.csv into paper_tables.csv here) are
+(Tables 5-9, transcribed from the paper into paper_tables.csv beside this file) are
 shown next to ours and never feed into our numbers.
 """
 
@@ -24,7 +24,7 @@ from metrics_recorder.metrics import AXES, DEFAULT_BAND, StepMetrics, fmt, run_m
 from metrics_recorder.reader import RunData, load_run
 from noise_injector.colored import COLOR_EXPONENTS
 from quad_controllers.laws import LAWS
-from quadsil import processes
+from quadsil.contract.threads import fork_is_safe
 
 PAPER_TABLES = Path(__file__).with_name("paper_tables.csv")
 NOISES = tuple(COLOR_EXPONENTS)   # the paper's five colors, in its order
@@ -202,7 +202,7 @@ def _noise_figure_and_cells(job: tuple[str, dict[str, Path], Path, float]
 def _map(function: Callable, jobs: list) -> list:
     """function over jobs, on every core when this process may fork (the report is CPU-bound)."""
     workers = min(len(jobs), os.cpu_count() or 1)
-    if workers < 2 or not processes.fork_is_safe():
+    if workers < 2 or not fork_is_safe():
         return [function(job) for job in jobs]
     with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as pool:
         return list(pool.map(function, jobs))

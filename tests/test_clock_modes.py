@@ -14,7 +14,7 @@ import pytest
 
 from conftest import Run, processes_mentioning, run_cli, start_in_domain, stop
 from metrics_recorder.reader import load_run, raw_messages
-from quadsil import topics
+from quadsil.contract import topics
 
 pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
 
@@ -49,26 +49,30 @@ def manifest(out):
     return json.loads((out / "manifest.json").read_text())
 
 
-def test_default_qos_node_answering_each_state_runs_in_lockstep(tmp_path):
-    out, code, err, ends, run = run_with(tmp_path, [["examples/external_controller.py"]],
-                                         "white", "external")
+def flown(tmp_path, controllers, *args):
+    """A run that must finish, every controller ending by itself, the altitude reached.
+
+    Returns the run folder, its arrays, the manifest's timing block and the CLI's output.
+    """
+    out, code, err, ends, run = run_with(tmp_path, controllers, *args)
     assert code == 0, err
-    assert ends == [0]
-    assert_altitude_reached(out)
-    timing = manifest(out)["timing"]
+    assert ends == [0] * len(controllers)
+    data = assert_altitude_reached(out)
+    return out, data, manifest(out)["timing"], run.stdout_rest
+
+
+def test_default_qos_node_answering_each_state_runs_in_lockstep(tmp_path):
+    _, _, timing, printed = flown(tmp_path, [["examples/external_controller.py"]],
+                                  "white", "external")
     assert timing == {"clock_mode": "lockstep", "steps": 601, "commands_received": 601,
                       "stale_steps": 0, "commands_refused": 0, "commands_ignored": 0}
-    assert "timing: lockstep, 601 steps" in run.stdout_rest
+    assert "timing: lockstep, 601 steps" in printed
 
 
 def test_timer_node_on_sim_time_steps_one_period_per_command(tmp_path):
-    out, code, err, ends, run = run_with(
+    out, _, timing, printed = flown(
         tmp_path, [["examples/timer_controller.py", "--ros-args", "-p", "use_sim_time:=true"]],
         "white", "external", "--clock", "stepped")
-    assert code == 0, err
-    assert ends == [0]
-    assert_altitude_reached(out)
-    timing = manifest(out)["timing"]
     # Its first tick is at /clock 0.01 s, so step 0 waits out command_wait; then one
     # command per period.
     assert timing["clock_mode"] == "stepped" and timing["steps"] == 601
@@ -76,7 +80,7 @@ def test_timer_node_on_sim_time_steps_one_period_per_command(tmp_path):
     assert timing["commands_received"] >= 601 - timing["stale_steps"]
     bag = raw_messages(out / "bag")
     assert len(bag[topics.STEP_TIMING]) == 601
-    assert "timing: stepped, 601 steps" in run.stdout_rest
+    assert "timing: stepped, 601 steps" in printed
 
 
 def test_timer_node_on_sim_time_gives_the_same_bag_twice(tmp_path):
@@ -93,17 +97,13 @@ def test_timer_node_on_sim_time_gives_the_same_bag_twice(tmp_path):
 
 
 def test_wall_clock_node_at_100_hz_runs_paced_with_its_timing_recorded(tmp_path):
-    out, code, err, ends, run = run_with(tmp_path, [["examples/timer_controller.py"]],
-                                         "white", "external", "--clock", "wallclock")
-    assert code == 0, err
-    assert ends == [0]
-    assert_altitude_reached(out)
-    timing = manifest(out)["timing"]
+    _, _, timing, printed = flown(tmp_path, [["examples/timer_controller.py"]],
+                                  "white", "external", "--clock", "wallclock")
     assert timing["clock_mode"] == "wallclock" and timing["steps"] == 601
     assert timing["stale_steps"] <= 0.5 * 601               # the default limit
     assert 0 <= timing["command_age_mean_s"] <= timing["command_age_max_s"] < 0.1
     assert timing["lateness_p50_s"] <= timing["lateness_p99_s"] <= timing["lateness_max_s"]
-    line = [ln for ln in run.stdout_rest.splitlines() if ln.startswith("timing: wallclock")]
+    line = [ln for ln in printed.splitlines() if ln.startswith("timing: wallclock")]
     assert line and "lateness p50" in line[0]
 
 
@@ -120,15 +120,12 @@ def test_slow_wall_clock_node_ends_the_run_stale_not_finished(tmp_path):
 
 @pytest.mark.parametrize("answer, clock", [("each", "lockstep"), ("timer", "wallclock")])
 def test_px4_offboard_node_behind_the_adapter_flies_its_own_setpoints(tmp_path, answer, clock):
-    out, code, err, ends, run = run_with(
+    _, data, timing, _ = flown(
         tmp_path, [["-m", "quad_controllers.px4_adapter"],
                    ["examples/px4_offboard_standin.py", "--ros-args", "-p", f"answer:={answer}"]],
         "none", "external", "--clock", clock)
-    assert code == 0, err
-    assert ends == [0, 0]
-    data = assert_altitude_reached(out)
     assert np.max(np.abs(data.euler[:, :2])) < 0.02      # level: it never read /quad/reference
-    assert manifest(out)["timing"]["clock_mode"] == clock
+    assert timing["clock_mode"] == clock
 
 
 def test_wall_clock_controller_that_stops_ends_the_run_naming_the_topic(tmp_path):
