@@ -35,12 +35,20 @@ def summarize(values: list[float]) -> dict[str, float]:
     return {"n": n, "mean": mean, "std": std, "ci95": ci}
 
 
+def coordinates(manifest: dict[str, Any], folder: str) -> tuple[float, str]:
+    """(noise scale, injection) of a campaign run: its manifest's tags; a run recorded
+    before runs were tagged has them only in its folder name, CONTROLLER_NOISE_xS_INJ_seedN."""
+    tags = manifest.get("tags") or {}
+    if "scale" in tags and "injection" in tags:
+        return float(tags["scale"]), str(tags["injection"])
+    scale, injection = folder.split("_x")[1].split("_")[:2]
+    return float(scale), injection
+
+
 def run_records(run_dir: Path, band: float) -> list[dict[str, Any]]:
     """One record per axis of a run folder: its campaign coordinates, status and metrics."""
     m = read_manifest(run_dir)
-    name = Path(run_dir).name
-    scale = float(name.split("_x")[1].split("_")[0])
-    injection = name.split("_x")[1].split("_")[1]
+    scale, injection = coordinates(m, Path(run_dir).name)
     base = {"controller": m.get("controller"), "noise": m.get("noise"), "scale": scale,
             "injection": injection, "seed": m.get("seed"), "status": m.get("status"),
             "run_dir": str(run_dir)}
@@ -112,6 +120,12 @@ def markdown(table: list[dict[str, Any]], root: Path) -> str:
     return "\n".join(lines)
 
 
+def _max_or_nan(values: list[float]) -> float:
+    """The largest value that is not NaN; NaN when there is none (every run failed)."""
+    finite = [v for v in values if not math.isnan(v)]
+    return max(finite) if finite else math.nan
+
+
 def robustness_figure(path: Path, table: list[dict[str, Any]], injection: str) -> None:
     """Overshoot (mean, worst axis) and settled fraction against scale, a panel per color."""
     import matplotlib
@@ -125,7 +139,7 @@ def robustness_figure(path: Path, table: list[dict[str, Any]], injection: str) -
         for controller in sorted({r["controller"] for r in rows}):
             sel = [r for r in rows if (r["noise"], r["controller"]) == (noise, controller)]
             scales = sorted({r["scale"] for r in sel})
-            over = [np.nanmax([r["overshoot_mean"] for r in sel if r["scale"] == s] + [np.nan])
+            over = [_max_or_nan([r["overshoot_mean"] for r in sel if r["scale"] == s])
                     for s in scales]
             settled = [np.mean([r["settled_fraction"] for r in sel if r["scale"] == s])
                        for s in scales]

@@ -1,6 +1,7 @@
 """Monte Carlo campaigns: backends agree, reruns resume, statistics match the bags."""
 
 import csv
+import json
 import math
 import os
 import signal
@@ -53,6 +54,16 @@ def test_dask_cluster_gives_the_same_statistics_as_the_local_pool(local_campaign
     assert "24 to run on 2 at once" in result.stdout
     assert statistics(out) == statistics(local_campaign)
     assert not processes_mentioning(str(out))
+
+
+def test_each_run_carries_its_campaign_coordinates_in_its_manifest(local_campaign):
+    runs = sorted((local_campaign / "runs").iterdir())
+    assert len(runs) == 24
+    for run_dir in runs:
+        m = json.loads((run_dir / "manifest.json").read_text())
+        tags = m["tags"]
+        assert run_dir.name == (f"{m['controller']}_{m['noise']}_x{tags['scale']:g}_"
+                                f"{tags['injection']}_seed{m['seed']}")
 
 
 def test_rerunning_a_finished_campaign_runs_nothing(local_campaign):
@@ -125,3 +136,17 @@ def test_bad_campaign_spec_is_one_line_and_runs_nothing(tmp_path):
     [line] = result.stderr.strip().splitlines()
     assert "did you mean 'pid'?" in line
     assert not (tmp_path / "x").exists()
+
+
+def test_a_campaign_whose_runs_all_fail_says_so_in_one_line(tmp_path):
+    spec = tmp_path / "failing.yaml"
+    spec.write_text("controllers: [tests.nan_law:NaNLaw]\nnoises: [white]\nscales: [1]\n"
+                    "injections: [actuator]\nseeds: 1\nduration: 1.0\n"
+                    "params: ['quad_plant:lockstep_timeout=1']\n")
+    result = run_campaign_cli(spec, "--out", tmp_path / "out", "--jobs", "1", timeout=120)
+    assert result.returncode == 1
+    assert result.stderr == ""                      # no traceback, no warning
+    assert "[1/1]" in result.stdout and "failed 1" in result.stdout
+    assert "report: " in result.stdout              # the report says what failed
+    [row] = [r for r in statistics(tmp_path / "out") if r["axis"] == "roll"]
+    assert (row["runs"], row["failed_fraction"], row["overshoot_n"]) == ("1", "1", "0")

@@ -68,7 +68,8 @@ class CampaignSpec:
         args = [run.noise, run.controller, "--seed", str(run.seed),
                 "--duration", repr(self.duration), "--out", str(run_dir), "--no-metrics",
                 "-p", f"noise_injector:power={power}", "-p", f"noise_injector:sensor_power={sensor}",
-                "-p", f"noise_injector:injection={run.injection}"]
+                "-p", f"noise_injector:injection={run.injection}",
+                "--tag", f"scale={run.scale!r}", "--tag", f"injection={run.injection}"]
         for p in self.params:
             args += ["-p", p]
         return args

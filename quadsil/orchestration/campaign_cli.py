@@ -50,7 +50,11 @@ def main(argv: list[str] | None = None) -> int:
         if args.scheduler:
             backend.close()
     from metrics_recorder.statistics import build_statistics_report
-    print(f"report: {build_statistics_report(out, spec.band / 100)}")
+    try:
+        print(f"report: {build_statistics_report(out, spec.band / 100)}")
+    except (FileNotFoundError, ValueError) as err:  # e.g. every run failed: nothing to report
+        print(f"error: no report: {err}", file=sys.stderr)
+        return 1
     return 1 if counts["failed"] else 0
 
 

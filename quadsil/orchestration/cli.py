@@ -9,7 +9,9 @@ report. Exit codes: 0 finished, 1 a run failed, 2 bad input, 130 interrupted.
 from __future__ import annotations
 
 import argparse
+import math
 import os
+import re
 import sys
 import time
 from pathlib import Path
@@ -80,6 +82,10 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--domain-id", type=int, metavar="N",
                         help=f"use this ROS_DOMAIN_ID ({DOMAINS}) instead of a free one, e.g. to "
                              "connect an external controller from another terminal")
+    parser.add_argument("--tag", action="append", default=[], metavar="KEY=VALUE",
+                        help="a label kept in the run's manifest under tags (VALUE is a YAML "
+                             "scalar), e.g. --tag operator=ana --tag scale=2; repeatable; "
+                             "campaigns tag each run with its coordinates")
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1, metavar="N",
                         help="campaign runs at once (default: the core count)")
     parser.add_argument("--band", type=float, default=DEFAULT_BAND_PERCENT,
@@ -129,6 +135,29 @@ def overrides(args: argparse.Namespace) -> dict:
                                           f"only with --clock {WALLCLOCK}")
         out.setdefault(topics.PLANT_NODE, {})["real_time_factor"] = args.real_time_factor
     return out
+
+
+TAG_KEY = re.compile(r"[A-Za-z_][A-Za-z0-9_]*$")
+
+
+def parse_tags(texts: list[str]) -> dict[str, object]:
+    """--tag KEY=VALUE options to {key: YAML scalar}; one line naming a bad one."""
+    tags: dict[str, object] = {}
+    for text in texts:
+        key, eq, raw = text.partition("=")
+        try:
+            value = scenarios.parse_yaml(raw) if eq else None
+        except yaml.YAMLError:
+            value = None
+        finite = not isinstance(value, float) or math.isfinite(value)
+        if not (eq and TAG_KEY.match(key) and isinstance(value, (str, int, float, bool)) and finite):
+            raise scenarios.ScenarioError(f"--tag {text!r}: expected KEY=VALUE, KEY a name "
+                                          f"(letters, digits, _), VALUE a finite number, "
+                                          f"true/false or text")
+        if key in tags:
+            raise scenarios.ScenarioError(f"--tag {key}: given twice")
+        tags[key] = value
+    return tags
 
 
 def default_out(args: argparse.Namespace, seed: int) -> Path:
@@ -186,6 +215,7 @@ def main(argv: list[str] | None = None) -> int:
         check_out_dir(out)
         if args.domain_id is not None and args.domain_id not in domains.DOMAIN_RANGE:
             raise scenarios.ScenarioError(f"--domain-id {args.domain_id}: expected {DOMAINS}")
+        tags = parse_tags(args.tag)
         if args.jobs < 1:
             raise scenarios.ScenarioError(f"--jobs {args.jobs}: expected 1 or more")
         if not 0 < args.wait < float("inf"):
@@ -194,20 +224,20 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {err}", file=sys.stderr)
         return 2
     if len(plan) == 1 and "all" not in (args.noise, args.controller):
-        return run_one(plan[0][2], out, args)
+        return run_one(plan[0][2], out, args, tags)
     return run_campaign(plan, out, args)
 
 
 def run_one(scenario: scenarios.Scenario, run_dir: Path, args: argparse.Namespace,
-            label: str = "") -> int:
+            tags: dict[str, object]) -> int:
     # After validation: rclpy is slow to import.
     from quadsil.orchestration.orchestrator import RunError, execute
 
-    print(f"{label}running {scenario.noise} / {scenario.controller} -> {run_dir}", flush=True)
+    print(f"running {scenario.noise} / {scenario.controller} -> {run_dir}", flush=True)
     try:
         result = execute(scenario, run_dir, connect_timeout=args.wait,
                          progress=lambda text: print(text, flush=True),
-                         domain_id_wanted=args.domain_id)
+                         domain_id_wanted=args.domain_id, tags=tags)
     except KeyboardInterrupt:
         print(f"interrupted; partial run in {run_dir}", file=sys.stderr)
         return 130
@@ -251,6 +281,7 @@ def _forwarded_options(args: argparse.Namespace) -> list[str]:
     """The options every run of a campaign gets."""
     out = [f"--wait={args.wait}", "--no-metrics"]  # the report computes the metrics, at --band
     out += [f"--param={p}" for p in args.param]
+    out += [f"--tag={t}" for t in args.tag]
     out += [f"--scenario={Path(s).resolve()}" for s in args.scenario]
     if args.duration is not None:
         out.append(f"--duration={args.duration}")

@@ -128,8 +128,10 @@ def versions() -> dict[str, str]:
     return out
 
 
-def run_info(scenario: Scenario, domain_id: int) -> dict[str, Any]:
+def run_info(scenario: Scenario, domain_id: int, tags: dict[str, Any] | None = None
+             ) -> dict[str, Any]:
     return {
+        "tags": dict(tags or {}),
         "noise": scenario.noise,
         "controller": scenario.controller,
         "seed": scenario.value(topics.NOISE_NODE, "seed"),
@@ -177,25 +179,27 @@ def external_help(scenario: Scenario, wait: float, domain_id: int) -> str:
 
 def execute(scenario: Scenario, run_dir: Path, connect_timeout: float = 60.0,
             progress: Callable[[str], None] | None = None,
-            domain_id_wanted: int | None = None) -> RunResult:
+            domain_id_wanted: int | None = None, tags: dict[str, Any] | None = None) -> RunResult:
     """Run the scenario into run_dir (which must not exist yet).
 
     With scenario.controller == "external" no controller node is started: the run waits
-    up to connect_timeout s for one to connect from outside, then steps it.
+    up to connect_timeout s for one to connect from outside, then steps it. tags go into
+    the manifest as they are (labels, such as a campaign's coordinates).
     """
     with signals.interrupts_deferred():
-        return _execute(scenario, run_dir, connect_timeout, progress, domain_id_wanted)
+        return _execute(scenario, run_dir, connect_timeout, progress, domain_id_wanted, tags)
 
 
 def _execute(scenario: Scenario, run_dir: Path, connect_timeout: float,
-             progress: Callable[[str], None] | None, domain_id_wanted: int | None) -> RunResult:
+             progress: Callable[[str], None] | None, domain_id_wanted: int | None,
+             tags: dict[str, Any] | None) -> RunResult:
     began = time.monotonic()
     run_dir.mkdir(parents=True)
     node_procs: list[children.Child] = []
     try:
         (run_dir / "logs").mkdir()
         with domains.DomainLease(domain_id_wanted) as domain_id:
-            params = _write_params(scenario, run_dir, domain_id)
+            params = _write_params(scenario, run_dir, domain_id, tags)
             env = domains.ros_env(domain_id)
             extra = node_arguments(scenario)
             external = scenario.controller == EXTERNAL
@@ -243,7 +247,8 @@ def _execute(scenario: Scenario, run_dir: Path, connect_timeout: float,
     return RunResult(run_dir, manifest, now - began, ended - started)
 
 
-def _write_params(scenario: Scenario, run_dir: Path, domain_id: int) -> Path:
+def _write_params(scenario: Scenario, run_dir: Path, domain_id: int,
+                  tags: dict[str, Any] | None) -> Path:
     """params.yaml of the run: the checked scenario plus what the recorder must know."""
     recorded = list(topics.BASE_TOPICS)
     if sensor_noise_on(scenario):
@@ -251,7 +256,7 @@ def _write_params(scenario: Scenario, run_dir: Path, domain_id: int) -> Path:
     if clock_mode(scenario) != LOCKSTEP:
         recorded += topics.TIMING_TOPICS
     scenario.sections.setdefault(topics.RECORDER_NODE, {}).update(
-        run_dir=str(run_dir.resolve()), run_info=json.dumps(run_info(scenario, domain_id)),
+        run_dir=str(run_dir.resolve()), run_info=json.dumps(run_info(scenario, domain_id, tags)),
         topics=recorded)
     params = run_dir / "params.yaml"
     params.write_text(scenario.to_yaml())
