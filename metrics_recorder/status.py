@@ -16,10 +16,12 @@ STATUS_INTERRUPTED = "interrupted"
 STATUS_INCOMPLETE = "incomplete"
 
 # Outside lockstep only the plant's own topics carry one message per step; the command
-# path carries what the controller sent, one injector answer per command.
+# path carries what the controller sent: every command the plant received came as one
+# injector answer (noise and applied) to one command, so the bag holds at least as many
+# of each (a controller may send more after the end).
 PER_STEP_TOPICS = (topics.CLOCK, topics.REFERENCE, topics.STATE, topics.ROTOR_SPEEDS,
                    topics.STEP_TIMING, topics.STATE_MEASURED, topics.STATE_NOISE)
-PER_COMMAND_TOPICS = (topics.WRENCH_NOISE, topics.WRENCH_APPLIED)
+PER_COMMAND_TOPICS = (topics.WRENCH_COMMAND, topics.WRENCH_NOISE, topics.WRENCH_APPLIED)
 
 
 @dataclass(frozen=True)

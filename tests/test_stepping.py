@@ -160,7 +160,8 @@ def test_held_modes_expect_per_step_topics_and_one_answer_per_command():
     expected = status.expected_counts(end, RECORDED + [topics.STEP_TIMING], "wallclock")
     assert expected[topics.STATE] == expected[topics.STEP_TIMING] == 501
     assert expected[topics.WRENCH_APPLIED] == expected[topics.WRENCH_NOISE] == 403
-    assert topics.WRENCH_COMMAND not in expected      # the controller sends what it sends
+    # The controller's last command must be in the bag too, not only its answer.
+    assert expected[topics.WRENCH_COMMAND] == 403
 
 
 @pytest.mark.parametrize("message, ok, complete, expected", [
