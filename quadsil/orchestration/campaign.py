@@ -1,8 +1,10 @@
 """Monte Carlo campaigns: a spec file, its runs, and the backends that execute them.
 
-A run is one complete `run_scenario.py` graph in its own ROS domain, run by one of two
-backends: ``LocalPool`` (this machine, runs forked from this process) or
-``DaskCluster`` (each worker starts ``run_scenario.py`` where it is, ``execute_run``).
+A run is one complete graph in its own ROS domain, described as data (``RunTask``: the
+scenario built and checked once, before any run starts) and run by one of two backends:
+``LocalPool`` (this machine, runs forked from this process) or ``DaskCluster`` (each
+worker starts a fresh interpreter for it, ``execute_run``). ``drive`` is the one loop
+that runs tasks on a backend and reports each; `run_scenario.py all all` uses it too.
 A run whose folder holds a closed bag and a manifest with status "finished" is done
 and never run again.
 """
@@ -13,7 +15,6 @@ import os
 import shutil
 import signal
 import subprocess
-import sys
 import tempfile
 import time
 from dataclasses import dataclass, field
@@ -27,6 +28,8 @@ from metrics_recorder.metrics import DEFAULT_BAND_PERCENT
 from quadsil.contract import signals, topics
 from quadsil.orchestration import children, forking
 from quadsil.orchestration import scenario as scenarios
+from quadsil.orchestration import task as tasks
+from quadsil.orchestration.task import RunTask
 
 INJECTIONS = ("actuator", "sensor", "both")
 
@@ -54,25 +57,32 @@ class CampaignSpec:
     seeds: list[int]
     duration: float
     band: float = DEFAULT_BAND_PERCENT
-    params: list[str] = field(default_factory=list)
+    params: dict[str, dict[str, Any]] = field(default_factory=dict)  # overrides, parsed once
 
     def runs(self) -> list[RunSpec]:
         return [RunSpec(c, n, s, i, seed) for c in self.controllers for n in self.noises
                 for s in self.scales for i in self.injections for seed in self.seeds]
 
-    def arguments(self, run: RunSpec, run_dir: Path) -> list[str]:
-        """run_scenario.py's arguments for one run."""
-        base = scenarios.build(run.noise, run.controller)
-        power = [p * run.scale ** 2 for p in base.value(topics.NOISE_NODE, "power")]
-        sensor = [p * run.scale ** 2 for p in base.value(topics.NOISE_NODE, "sensor_power")]
-        args = [run.noise, run.controller, "--seed", str(run.seed),
-                "--duration", repr(self.duration), "--out", str(run_dir), "--no-metrics",
-                "-p", f"noise_injector:power={power}", "-p", f"noise_injector:sensor_power={sensor}",
-                "-p", f"noise_injector:injection={run.injection}",
-                "--tag", f"scale={run.scale!r}", "--tag", f"injection={run.injection}"]
-        for p in self.params:
-            args += ["-p", p]
-        return args
+    def task(self, run: RunSpec, run_dir: Path) -> RunTask:
+        """The run as data: its scenario built and checked here, with the noise scaled."""
+        overrides = {section: dict(values) for section, values in self.params.items()}
+        overrides.setdefault(scenarios.SHARED, {})["duration"] = self.duration
+        overrides.setdefault(topics.NOISE_NODE, {}).update(seed=run.seed, injection=run.injection)
+        scenario = scenarios.build(run.noise, run.controller, overrides)
+        scale_noise(scenario, run.scale)
+        return RunTask(scenario, str(run_dir), {"scale": run.scale, "injection": run.injection})
+
+
+def scale_noise(scenario: scenarios.Scenario, scale: float) -> None:
+    """Multiply the noise RMS of every channel by scale (its power by scale squared)."""
+    section = scenario.sections.setdefault(topics.NOISE_NODE, {})
+    for name in ("power", "sensor_power"):
+        value = [p * scale ** 2 for p in scenario.value(topics.NOISE_NODE, name)]
+        try:
+            section[name] = scenarios.NODE_SPECS[topics.NOISE_NODE][name].check(value)
+        except ValueError as err:
+            raise scenarios.ScenarioError(f"scale {scale:g}: {topics.NOISE_NODE}: {name}: "
+                                          f"{err}") from None
 
 
 def _list(data: dict, key: str, path: Path, kind: type) -> list:
@@ -109,12 +119,15 @@ def load_spec(path: Path) -> CampaignSpec:
     if not isinstance(duration, (int, float)) or duration <= 0:
         raise scenarios.ScenarioError(f"{path}: duration: expected a number > 0, got {duration!r}")
     band = float(data.get("band", DEFAULT_BAND_PERCENT))
+    params: dict[str, dict[str, Any]] = {}
+    for text in data.get("params") or []:
+        section, name, value = scenarios.parse_param(str(text))
+        params.setdefault(section, {})[name] = value
     spec = CampaignSpec(path, _list(data, "controllers", path, str), _list(data, "noises", path, str),
-                        scales, injections, seeds, float(duration), band,
-                        list(data.get("params") or []))
+                        scales, injections, seeds, float(duration), band, params)
     for c in spec.controllers:
         for n in spec.noises:
-            scenarios.build(n, c)  # unknown names fail here, with a "did you mean"
+            scenarios.build(n, c, params)  # unknown names fail here, with a "did you mean"
     return spec
 
 
@@ -135,19 +148,14 @@ def attempted(run_dir: Path) -> bool:
         return False
 
 
-def run_command(args: list[str]) -> list[str]:
-    """The command line of one run: ``python -m quadsil ARGS``."""
-    return [sys.executable, "-m", "quadsil", *args]
-
-
-def execute_run(args: list[str], run_dir: str) -> dict[str, Any]:
-    """Run one graph as a fresh run_scenario.py process and summarise its folder (Dask)."""
+def execute_run(task: RunTask) -> dict[str, Any]:
+    """Run one task in a fresh interpreter and summarise its folder (a Dask worker's job)."""
     began = time.monotonic()
     env = dict(os.environ, QUADSIL_DIE_WITH_PARENT="1")
     # In the caller's folder, where plug-in laws import from, as for a single run.
-    proc = subprocess.run(run_command(args),
+    proc = subprocess.run(tasks.command(task),
                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env)
-    return summarise(run_dir, proc.returncode, proc.stderr, began)
+    return summarise(task.run_dir, proc.returncode, proc.stderr, began)
 
 
 def summarise(run_dir: str, returncode: int, stderr: str, began: float) -> dict[str, Any]:
@@ -162,23 +170,21 @@ def summarise(run_dir: str, returncode: int, stderr: str, began: float) -> dict[
 
 
 class _LocalRun:
-    """One run_scenario.py run, forked from this process when it can be (see LocalPool)."""
+    """One run, forked from this process when it can be (see LocalPool)."""
 
-    def __init__(self, args: list[str], run_dir: str) -> None:
-        self.run_dir = run_dir
+    def __init__(self, task: RunTask) -> None:
+        self.run_dir = task.run_dir
         self.began = time.monotonic()
         self.stderr = tempfile.TemporaryFile()
         if forking.fork_is_safe():
-            from quadsil.orchestration import cli
             with open(os.devnull, "wb") as devnull:
                 self.proc = forking.fork_call(
-                    lambda: cli.main(args),
-                    run_command(args), "quadsil",
+                    lambda: tasks.run(task), tasks.title(task), "quadsil",
                     stdout_fd=devnull.fileno(), stderr_fd=self.stderr.fileno(),
                     new_session=False)
         else:
             self.proc = subprocess.Popen(
-                run_command(args), stdout=subprocess.DEVNULL, stderr=self.stderr,
+                tasks.command(task), stdout=subprocess.DEVNULL, stderr=self.stderr,
                 env=dict(os.environ, QUADSIL_DIE_WITH_PARENT="1"))
         self.pidfd = os.pidfd_open(self.proc.pid)
 
@@ -204,14 +210,14 @@ class LocalPool:
     def __init__(self, jobs: int) -> None:
         self.jobs = jobs
 
-    def map(self, tasks: list[tuple[list[str], str]]) -> Iterator[dict[str, Any]]:
+    def map(self, todo: list[RunTask]) -> Iterator[dict[str, Any]]:
         _preload_runs()
-        pending, live = list(tasks), []
+        pending, live = list(todo), []
         try:
             with signals.interrupts_deferred():  # not raised inside waitpid, see there
                 while pending or live:
                     while pending and len(live) < self.jobs:
-                        live.append(_LocalRun(*pending.pop(0)))
+                        live.append(_LocalRun(pending.pop(0)))
                     children.wait_any(live, 0.2)
                     signals.check_interrupt()
                     for run in [r for r in live if r.exited()]:
@@ -227,7 +233,7 @@ class LocalPool:
 
 def _preload_runs() -> None:
     """Import the CLI, the orchestrator and the nodes' code, for forked runs."""
-    from quadsil.orchestration import cli, orchestrator  # noqa: F401  (the forked run calls cli.main)
+    from quadsil.orchestration import cli, orchestrator  # noqa: F401  (a forked task runs cli.run_one)
     forking.preload(orchestrator.NODE_MODULES.values())
 
 
@@ -239,10 +245,9 @@ class DaskCluster:
         self.client = Client(address)
         self.jobs = sum(self.client.nthreads().values())
 
-    def map(self, tasks: list[tuple[list[str], str]]) -> Iterator[dict[str, Any]]:
+    def map(self, todo: list[RunTask]) -> Iterator[dict[str, Any]]:
         from dask.distributed import as_completed as dask_completed
-        futures = [self.client.submit(execute_run, args, run_dir, pure=False)
-                   for args, run_dir in tasks]
+        futures = [self.client.submit(execute_run, task, pure=False) for task in todo]
         for future in dask_completed(futures):
             yield future.result()
 
@@ -250,12 +255,31 @@ class DaskCluster:
         self.client.close()
 
 
+def drive(todo: list[RunTask], backend, progress: Callable[[str], None] = print) -> int:
+    """Run the tasks on backend, report each as it ends; returns how many did not finish."""
+    total = len(todo)
+    done = failed = 0
+    began = time.monotonic()
+    for summary in backend.map(todo):
+        done += 1
+        failed += summary["status"] != "finished"
+        eta = (time.monotonic() - began) / done * (total - done)
+        note = f" ({summary['error']})" if summary["status"] != "finished" else ""
+        progress(f"[{done}/{total}] {Path(summary['run_dir']).name}: {summary['status']}{note} "
+                 f"in {summary['wall_s']:.1f} s; running {min(backend.jobs, total - done)}, "
+                 f"failed {failed}, ETA {eta:.0f} s")
+    return failed
+
+
 def run_campaign(spec: CampaignSpec, out: Path, backend, retry_failed: bool = False,
                  progress: Callable[[str], None] = print) -> dict[str, int]:
-    """Run what is missing; returns counts of done, skipped, failed."""
+    """Run what is missing; returns counts of done, skipped, failed.
+
+    Every run's scenario is built and checked before the first one starts.
+    """
     runs_dir = Path(out) / "runs"
     runs_dir.mkdir(parents=True, exist_ok=True)
-    tasks, skipped, kept_failed = [], 0, 0
+    todo, skipped, kept_failed = [], 0, 0
     for run in spec.runs():
         run_dir = runs_dir / run.name
         if is_done(run_dir):
@@ -266,19 +290,8 @@ def run_campaign(spec: CampaignSpec, out: Path, backend, retry_failed: bool = Fa
                 kept_failed += 1
                 continue
             shutil.rmtree(run_dir)
-        tasks.append((spec.arguments(run, run_dir), str(run_dir)))
-    total = len(tasks)
+        todo.append(spec.task(run, run_dir))
     progress(f"{len(spec.runs())} runs: {skipped} already finished, {kept_failed} failed before "
-             f"(kept; --retry-failed reruns them), {total} to run on {backend.jobs} at once")
-    done = failed = 0
-    began = time.monotonic()
-    for summary in backend.map(tasks):
-        done += 1
-        failed += summary["status"] != "finished"
-        elapsed = time.monotonic() - began
-        eta = elapsed / done * (total - done)
-        note = f" ({summary['error']})" if summary["status"] != "finished" else ""
-        progress(f"[{done}/{total}] {Path(summary['run_dir']).name}: {summary['status']}{note}; "
-                 f"running {min(backend.jobs, total - done)}, failed {failed}, "
-                 f"ETA {eta:.0f} s")
-    return {"ran": done, "skipped": skipped, "failed": failed + kept_failed}
+             f"(kept; --retry-failed reruns them), {len(todo)} to run on {backend.jobs} at once")
+    failed = drive(todo, backend, progress)
+    return {"ran": len(todo), "skipped": skipped, "failed": failed + kept_failed}

@@ -104,24 +104,10 @@ def expand(name: str, kind: str) -> list[str]:
     return list(PAPER_NOISES) if kind == "noise" else list(PAPER_CONTROLLERS)
 
 
-def parse_param(text: str) -> tuple[str, str, object]:
-    """'NODE:NAME=VALUE' to (node, name, YAML-parsed value)."""
-    section, sep, rest = text.partition(":")
-    name, eq, raw = rest.partition("=")
-    if not (sep and eq and section and name):
-        raise scenarios.ScenarioError(f"--param {text!r}: expected NODE:NAME=VALUE "
-                                      f"(NODE one of {', '.join([scenarios.SHARED, *scenarios.NODE_SPECS])})")
-    try:
-        value = scenarios.parse_yaml(raw)
-    except yaml.YAMLError:
-        raise scenarios.ScenarioError(f"--param {text!r}: VALUE is not valid YAML") from None
-    return section, name, value
-
-
 def overrides(args: argparse.Namespace) -> dict:
     out: dict = {}
     for text in args.param:
-        section, name, value = parse_param(text)
+        section, name, value = scenarios.parse_param(text)
         out.setdefault(section, {})[name] = value
     if args.duration is not None:
         out.setdefault(scenarios.SHARED, {})["duration"] = args.duration
@@ -224,20 +210,26 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {err}", file=sys.stderr)
         return 2
     if len(plan) == 1 and "all" not in (args.noise, args.controller):
-        return run_one(plan[0][2], out, args, tags)
-    return run_campaign(plan, out, args)
+        return run_one(plan[0][2], out, wait=args.wait, domain_id=args.domain_id,
+                       band=None if args.no_metrics else args.band, tags=tags)
+    return run_campaign(plan, out, args, tags)
 
 
-def run_one(scenario: scenarios.Scenario, run_dir: Path, args: argparse.Namespace,
-            tags: dict[str, object]) -> int:
+def run_one(scenario: scenarios.Scenario, run_dir: Path, *, wait: float = 60.0,
+            domain_id: int | None = None, band: float | None = None,
+            tags: dict[str, object] | None = None) -> int:
+    """One run, as the CLI reports it: 0 finished, 1 failed (why, on stderr), 130 interrupted.
+
+    band: print the metrics table at that settling band (percent); None prints none.
+    """
     # After validation: rclpy is slow to import.
     from quadsil.orchestration.orchestrator import RunError, execute
 
     print(f"running {scenario.noise} / {scenario.controller} -> {run_dir}", flush=True)
     try:
-        result = execute(scenario, run_dir, connect_timeout=args.wait,
+        result = execute(scenario, run_dir, connect_timeout=wait,
                          progress=lambda text: print(text, flush=True),
-                         domain_id_wanted=args.domain_id, tags=tags)
+                         domain_id_wanted=domain_id, tags=tags)
     except KeyboardInterrupt:
         print(f"interrupted; partial run in {run_dir}", file=sys.stderr)
         return 130
@@ -245,53 +237,28 @@ def run_one(scenario: scenarios.Scenario, run_dir: Path, args: argparse.Namespac
         print(f"error: {err} (logs: {run_dir / 'logs'})", file=sys.stderr)
         return 1
     print_summary(result)
-    if not args.no_metrics:
-        print_metrics(run_dir, args.band)
+    if band is not None:
+        print_metrics(run_dir, band)
     return 0
 
 
-def run_campaign(plan: list, out: Path, args: argparse.Namespace) -> int:
+def run_campaign(plan: list, out: Path, args: argparse.Namespace,
+                 tags: dict[str, object]) -> int:
     """Each run as its own process (forked), up to --jobs at once, then the report."""
-    from quadsil.orchestration.campaign import LocalPool
+    from quadsil.orchestration.campaign import LocalPool, drive
+    from quadsil.orchestration.task import RunTask
 
     out.mkdir(parents=True)
-    tasks = [([noise, controller, "--out", str(out / f"{noise}_{controller}"),
-               *_forwarded_options(args)], str(out / f"{noise}_{controller}"))
-             for noise, controller, _ in plan]
-    failed = 0
-    began = time.monotonic()
+    tasks = [RunTask(scenario, str(out / f"{noise}_{controller}"), tags, args.wait)
+             for noise, controller, scenario in plan]
     try:
-        for done, summary in enumerate(LocalPool(args.jobs).map(tasks), 1):
-            ok = summary["status"] == "finished"
-            failed += not ok
-            noise, controller = Path(summary["run_dir"]).name.split("_", 1)
-            state = "finished" if ok else f"FAILED: {summary['error']}"
-            print(f"[{done}/{len(plan)}] {noise} / {controller}: {state} in "
-                  f"{summary['wall_s']:.1f} s; {failed} failed; elapsed "
-                  f"{time.monotonic() - began:.0f} s", flush=True)
+        failed = drive(tasks, LocalPool(args.jobs), progress=lambda text: print(text, flush=True))
     except KeyboardInterrupt:
         print(f"interrupted; partial campaign in {out}", file=sys.stderr)
         return 130
     from metrics_recorder.report import build_report
     print(f"report: {build_report(out, band=args.band / 100)}")
     return 1 if failed else 0
-
-
-def _forwarded_options(args: argparse.Namespace) -> list[str]:
-    """The options every run of a campaign gets."""
-    out = [f"--wait={args.wait}", "--no-metrics"]  # the report computes the metrics, at --band
-    out += [f"--param={p}" for p in args.param]
-    out += [f"--tag={t}" for t in args.tag]
-    out += [f"--scenario={Path(s).resolve()}" for s in args.scenario]
-    if args.duration is not None:
-        out.append(f"--duration={args.duration}")
-    if args.clock is not None:
-        out.append(f"--clock={args.clock}")
-    if args.real_time_factor is not None:
-        out.append(f"--real-time-factor={args.real_time_factor}")
-    if args.seed is not None:
-        out.append(f"--seed={args.seed}")
-    return out
 
 
 def main_entry() -> None:

@@ -64,6 +64,21 @@ class ScenarioError(ValueError):
     """A scenario that cannot run; the message is one line naming the culprit."""
 
 
+def parse_param(text: str) -> tuple[str, str, object]:
+    """'NODE:NAME=VALUE' (a -p option, a campaign's params entry) to (node, name, value)."""
+    section, sep, rest = text.partition(":")
+    name, eq, raw = rest.partition("=")
+    if not (sep and eq and section and name):
+        raise ScenarioError(f"--param {text!r}: expected NODE:NAME=VALUE "
+                                      f"(NODE one of {', '.join([SHARED, *NODE_SPECS])})")
+    try:
+        value = parse_yaml(raw)
+    except yaml.YAMLError:
+        raise ScenarioError(f"--param {text!r}: VALUE is not valid YAML") from None
+    return section, name, value
+
+
+
 @dataclass
 class Scenario:
     """Checked parameters per section (SHARED and node names), ready to write as YAML."""
