@@ -32,7 +32,7 @@ NODE_MODULES = {
     topics.NOISE_NODE: "noise_injector",
 }
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]  # the checkout, where git_commit asks
 
 
 def sensor_noise_on(scenario: Scenario) -> bool:
