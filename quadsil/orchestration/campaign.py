@@ -258,6 +258,7 @@ class DaskCluster:
 def drive(todo: list[RunTask], backend, progress: Callable[[str], None] = print) -> int:
     """Run the tasks on backend, report each as it ends; returns how many did not finish."""
     total = len(todo)
+    names = {task.run_dir: task.name for task in todo}
     done = failed = 0
     began = time.monotonic()
     for summary in backend.map(todo):
@@ -265,7 +266,7 @@ def drive(todo: list[RunTask], backend, progress: Callable[[str], None] = print)
         failed += summary["status"] != "finished"
         eta = (time.monotonic() - began) / done * (total - done)
         note = f" ({summary['error']})" if summary["status"] != "finished" else ""
-        progress(f"[{done}/{total}] {Path(summary['run_dir']).name}: {summary['status']}{note} "
+        progress(f"[{done}/{total}] {names[summary['run_dir']]}: {summary['status']}{note} "
                  f"in {summary['wall_s']:.1f} s; running {min(backend.jobs, total - done)}, "
                  f"failed {failed}, ETA {eta:.0f} s")
     return failed

@@ -249,7 +249,8 @@ def run_campaign(plan: list, out: Path, args: argparse.Namespace,
     from quadsil.orchestration.task import RunTask
 
     out.mkdir(parents=True)
-    tasks = [RunTask(scenario, str(out / f"{noise}_{controller}"), tags, args.wait)
+    tasks = [RunTask(scenario, str(out / f"{noise}_{controller}"), tags, args.wait,
+                     label=f"{noise} / {controller}")
              for noise, controller, scenario in plan]
     try:
         failed = drive(tasks, LocalPool(args.jobs), progress=lambda text: print(text, flush=True))

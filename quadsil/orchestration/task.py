@@ -26,23 +26,25 @@ class RunTask:
     run_dir: str
     tags: dict[str, Any] = field(default_factory=dict)
     wait: float = 60.0
+    label: str = ""  # how progress lines name it; the run folder's name by default
 
     @property
     def name(self) -> str:
-        return Path(self.run_dir).name
+        return self.label or Path(self.run_dir).name
 
     def to_json(self) -> str:
         s = self.scenario
         return json.dumps({"noise": s.noise, "controller": s.controller,
                            "files": [str(f) for f in s.files], "sections": s.sections,
-                           "run_dir": self.run_dir, "tags": self.tags, "wait": self.wait})
+                           "run_dir": self.run_dir, "tags": self.tags, "wait": self.wait,
+                           "label": self.label})
 
     @classmethod
     def from_json(cls, text: str) -> "RunTask":
         data = json.loads(text)
         scenario = Scenario(data["noise"], data["controller"], [Path(f) for f in data["files"]],
                             data["sections"])
-        return cls(scenario, data["run_dir"], data["tags"], data["wait"])
+        return cls(scenario, data["run_dir"], data["tags"], data["wait"], data["label"])
 
 
 def title(task: RunTask) -> list[str]:
