@@ -111,21 +111,21 @@ class PlantNode(Node):
             return
         sec, nanosec, _, u = wrench_from_bytes(data)
         stamp_ns = cdr.stamp_ns(sec, nanosec)
-        verdict = self.rule.offer(stamp_ns, u, time.monotonic())
+        now = time.monotonic()
+        verdict = self.rule.offer(stamp_ns, u, now)
         if verdict == IGNORED:
             self.get_logger().warn(f"ignoring a command stamped {stamp_ns} ns "
                                    f"while waiting for {self.rule.k * self.period_ns} ns")
         elif verdict == REFUSED:
             self.get_logger().warn(f"refusing a command with a non-finite field: {u}",
                                    throttle_duration_sec=1.0)
-        self.step_while_due()
+        self.step_while_due(now)
 
     def on_tick(self) -> None:
         if self.running:
-            self.step_while_due()
+            self.step_while_due(time.monotonic())
 
-    def step_while_due(self) -> None:
-        now = time.monotonic()
+    def step_while_due(self, now: float) -> None:
         for _ in range(self.rule.due(now)):
             self.advance(now)
             if not self.running:
