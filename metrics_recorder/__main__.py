@@ -2,9 +2,7 @@
 
 import sys
 
-from metrics_recorder.cli import COMMANDS
-
-if len(sys.argv) > 1 and sys.argv[1] in COMMANDS + ("-h", "--help"):
+if "--ros-args" not in sys.argv:  # no subcommand, or a wrong one: the CLI says what there is
     from metrics_recorder.cli import main
     sys.exit(main())
 else:

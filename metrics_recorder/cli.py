@@ -10,11 +10,10 @@ from pathlib import Path
 from rosbags.rosbag2 import Reader
 
 from metrics_recorder.bag import BAG_DIR, MANIFEST
-from metrics_recorder.metrics import DEFAULT_BAND_PERCENT
+from metrics_recorder.metrics import DEFAULT_BAND_PERCENT, checked_band
 
 BAND_HELP = f"settling band, percent of the step (default {DEFAULT_BAND_PERCENT:g})"
 
-COMMANDS = ("info", "metrics", "report", "recover", "statistics")
 
 
 def _run_dir(path: Path) -> Path:
@@ -70,6 +69,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("run", type=Path)
     args = parser.parse_args(argv)
     try:
+        if hasattr(args, "band"):
+            checked_band(args.band)
         if args.command == "info":
             print(info(args.run))
         elif args.command == "metrics":
@@ -78,7 +79,7 @@ def main(argv: list[str] | None = None) -> int:
             run = load_run(_run_dir(args.run))
             rows = run_metrics(run, band=args.band / 100)
             if args.json:
-                print(json.dumps([r.as_dict() for r in rows], indent=2))
+                print(json.dumps([r.as_dict() for r in rows], indent=2, allow_nan=False))
             else:
                 from metrics_recorder.status import timing_line
                 note = status_note(run.manifest)

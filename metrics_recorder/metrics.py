@@ -20,6 +20,8 @@ A segment runs from a step to the next step of the same axis, or to the end.
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -43,11 +45,24 @@ class StepMetrics:
     control_effort: float     # N or N m
 
     def as_dict(self) -> dict:
-        return asdict(self)
+        """The row as JSON-ready values: a metric that does not exist (NaN) is None (null)."""
+        return {k: None if isinstance(v, float) and math.isnan(v) else v
+                for k, v in asdict(self).items()}
 
 
 DEFAULT_BAND = 0.02  # settling band, a fraction of the step: the paper's 2 %
 DEFAULT_BAND_PERCENT = 100 * DEFAULT_BAND
+MAX_BAND_PERCENT = 50.0  # wider, and "settled" no longer means near the reference
+
+
+def checked_band(percent: object, where: str = "--band") -> float:
+    """A settling band in percent, checked: a finite number in (0, 50]; ValueError naming it."""
+    ok = (isinstance(percent, (int, float)) and not isinstance(percent, bool)
+          and math.isfinite(percent) and 0 < percent <= MAX_BAND_PERCENT)
+    if not ok:
+        raise ValueError(f"{where} {percent!r}: expected a settling band in percent, a number "
+                         f"> 0 and <= {MAX_BAND_PERCENT:g} (the paper used 2 and 5)")
+    return float(percent)
 
 
 def _first_crossing(t: np.ndarray, r: np.ndarray, level: float) -> float:

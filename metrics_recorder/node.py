@@ -56,9 +56,11 @@ def message_class(msgtype: str):
 
 
 class RecorderNode(Node):
+    SPECS = RECORDER_PARAMS + [CLOCK_MODE_PARAM, EXECUTOR_PARAM]
+
     def __init__(self) -> None:
         super().__init__(topics.RECORDER_NODE)
-        cfg = declare(self, RECORDER_PARAMS + [CLOCK_MODE_PARAM, EXECUTOR_PARAM])
+        cfg = declare(self, self.SPECS)
         if not cfg["run_dir"]:
             raise ParamError("metrics_recorder: run_dir: expected a folder path, got ''")
         self.run_dir = Path(cfg["run_dir"])

@@ -45,9 +45,11 @@ def noisy_state(msg: Odometry, noise: np.ndarray) -> Odometry:
 
 
 class NoiseInjectorNode(Node):
+    SPECS = NOISE_PARAMS + [CLOCK_MODE_PARAM, EXECUTOR_PARAM]
+
     def __init__(self) -> None:
         super().__init__(topics.NOISE_NODE)
-        cfg = declare(self, NOISE_PARAMS + [CLOCK_MODE_PARAM, EXECUTOR_PARAM])
+        cfg = declare(self, self.SPECS)
         on = cfg["color"] != "none"
         where = cfg["injection"]
         self.actuator_noise = self.sensor_noise = None

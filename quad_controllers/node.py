@@ -14,7 +14,7 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
 from quad_controllers.base import measurement_from_odometry
-from quad_controllers.laws import CONTROLLER_PARAMS, load_law
+from quad_controllers.laws import CONTROLLER_PARAMS, all_law_params, load_law
 from quad_plant.config import VEHICLE_PARAMS, quad_params
 from quad_plant.references import Reference
 from quadsil.contract import cdr, frames, topics
@@ -31,6 +31,9 @@ def reference_from_pose(pose: tuple[float, ...]) -> Reference:
 
 
 class ControllerNode(Node):
+    # The built-in laws' gains are declared too, those of the law it hosts.
+    SPECS = CONTROLLER_PARAMS + VEHICLE_PARAMS + [EXECUTOR_PARAM] + all_law_params()
+
     def __init__(self) -> None:
         super().__init__(topics.CONTROLLER_NODE)
         cfg = declare(self, CONTROLLER_PARAMS + VEHICLE_PARAMS + [EXECUTOR_PARAM])

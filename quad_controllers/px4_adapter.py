@@ -68,6 +68,8 @@ def px4_odometry(state: Odometry) -> Odometry:
 
 
 class Px4AdapterNode(Node):
+    SPECS = PARAMS
+
     def __init__(self) -> None:
         super().__init__("px4_adapter")
         cfg = declare(self, PARAMS)

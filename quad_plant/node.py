@@ -38,9 +38,11 @@ STEADY = ClockType.STEADY_TIME
 
 
 class PlantNode(Node):
+    SPECS = SPECS
+
     def __init__(self) -> None:
         super().__init__(topics.PLANT_NODE)
-        cfg = declare(self, SPECS)
+        cfg = declare(self, self.SPECS)
         self.vehicle = quad_params(cfg)
         self.period_ns, self.steps, self.substeps = lockstep_counts(
             cfg["duration"], cfg["control_period"], cfg["physics_step"])

@@ -89,3 +89,15 @@ def test_axis_metrics_finds_every_step_and_measures_from_it():
     for r in rows:
         assert r.rise_time == pytest.approx(tau * math.log(9), abs=0.011)
         assert abs(r.steady_state_error) < 1e-3
+
+
+def test_a_settling_band_is_checked_and_nan_metrics_are_null():
+    import math
+
+    from metrics_recorder.metrics import StepMetrics, checked_band
+    assert checked_band(5) == 5.0
+    for bad in (0, -1.0, math.nan, math.inf, 50.5, "2", True):
+        with pytest.raises(ValueError, match="expected a settling band"):
+            checked_band(bad)
+    row = StepMetrics(*(["roll", 1.0, 0.0, 0.1, math.nan, 1.2, math.nan, 0.0, 0.01, 0.02]))
+    assert row.as_dict()["rise_time"] is None

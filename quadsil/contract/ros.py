@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib
 import os
 import resource
+import sys
 from typing import Any, Callable, Sequence
 
 import rclpy
@@ -160,8 +161,38 @@ def _executor(name: str):
     return SingleThreadedExecutor()
 
 
+HELP_FLAGS = ("-h", "--help")
+
+
+def wants_help(argv: Sequence[str]) -> bool:
+    """-h or --help among the program's own arguments (before any --ros-args)."""
+    own = list(argv)[: list(argv).index("--ros-args")] if "--ros-args" in argv else list(argv)
+    return any(flag in own for flag in HELP_FLAGS)
+
+
+def node_help(node_class: type) -> str:
+    """Usage of a node: how to start it and every parameter it declares (its SPECS)."""
+    module = node_class.__module__
+    doc = (sys.modules[module].__doc__ or "").strip().split("\n\n")[0]
+    if module == "__main__":  # python -m package.module: its own name is in its spec
+        module = getattr(sys.modules[module].__spec__, "name", module)
+    program = "python -m " + (module[: -len(".node")] if module.endswith(".node") else module)
+    lines = [f"usage: {program} [--ros-args --params-file FILE] [--ros-args -p NAME:=VALUE ...]",
+             "", doc, "", "parameters (in a --params-file, or -p NAME:=VALUE):"]
+    for spec in getattr(node_class, "SPECS", ()):
+        unit = f" [{spec.unit}]" if spec.unit else ""
+        lines.append(f"  {spec.name:24s} {spec.kind:5s} default {spec.default!r}: "
+                     f"{spec.description}{unit}")
+    lines += ["", "It joins the ROS_DOMAIN_ID of its environment (0 if unset); python -m quadsil "
+              "starts every node of a run in a domain of the run's own."]
+    return "\n".join(lines)
+
+
 def run(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
     """Create a node, spin it until it is done or SIGINT/SIGTERM, always clean up.
+
+    With -h or --help it prints the node's usage and parameters and returns 0 before
+    rclpy starts, so it joins no domain.
 
     A node may expose ``done`` (an rclpy Future) to end the spin by itself and
     ``close()`` to release what it holds (the recorder closes its bag there).
@@ -172,6 +203,9 @@ def run(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
     whatever line runs. In the recorder that line could be the one after a take, and
     the message already taken from DDS was lost (a gap in an interrupted bag).
     """
+    if wants_help(sys.argv[1:] if args is None else args):
+        print(node_help(make_node))
+        return 0
     signals.handle_interrupts()
     try:
         with signals.interrupts_deferred():

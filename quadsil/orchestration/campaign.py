@@ -24,7 +24,7 @@ from typing import Any, Callable, Iterator
 import yaml
 
 from metrics_recorder.bag import BAG_DIR, read_manifest
-from metrics_recorder.metrics import DEFAULT_BAND_PERCENT
+from metrics_recorder.metrics import DEFAULT_BAND_PERCENT, checked_band
 from quadsil.contract import signals, topics
 from quadsil.orchestration import children, forking
 from quadsil.orchestration import scenario as scenarios
@@ -118,7 +118,10 @@ def load_spec(path: Path) -> CampaignSpec:
     duration = data.get("duration", 20.0)
     if not isinstance(duration, (int, float)) or duration <= 0:
         raise scenarios.ScenarioError(f"{path}: duration: expected a number > 0, got {duration!r}")
-    band = float(data.get("band", DEFAULT_BAND_PERCENT))
+    try:
+        band = checked_band(data.get("band", DEFAULT_BAND_PERCENT), f"{path}: band")
+    except ValueError as err:
+        raise scenarios.ScenarioError(str(err)) from None
     params: dict[str, dict[str, Any]] = {}
     for text in data.get("params") or []:
         section, name, value = scenarios.parse_param(str(text))

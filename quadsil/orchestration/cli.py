@@ -18,7 +18,7 @@ from pathlib import Path
 
 import yaml
 
-from metrics_recorder.metrics import DEFAULT_BAND_PERCENT
+from metrics_recorder.metrics import DEFAULT_BAND_PERCENT, checked_band
 from noise_injector.colored import COLOR_EXPONENTS
 from quad_controllers.laws import LAWS
 from quad_plant.stepping import CLOCK_MODES, WALLCLOCK
@@ -202,6 +202,10 @@ def main(argv: list[str] | None = None) -> int:
         if args.domain_id is not None and args.domain_id not in domains.DOMAIN_RANGE:
             raise scenarios.ScenarioError(f"--domain-id {args.domain_id}: expected {DOMAINS}")
         tags = parse_tags(args.tag)
+        try:
+            checked_band(args.band)
+        except ValueError as err:
+            raise scenarios.ScenarioError(str(err)) from None
         if args.jobs < 1:
             raise scenarios.ScenarioError(f"--jobs {args.jobs}: expected 1 or more")
         if not 0 < args.wait < float("inf"):

@@ -105,12 +105,13 @@ def choices(kind: str) -> list[str]:
     return sorted(p.stem for p in (SCENARIO_DIR / kind).glob("*.yaml"))
 
 
-def pick(kind: str, label: str, name: str) -> Path:
+def pick(kind: str, label: str, name: str, also: str = "all") -> Path:
+    """The scenario file of a name; an unknown one names every valid choice (also: the rest)."""
     valid = choices(kind)
     if name not in valid:
         close = difflib.get_close_matches(name, valid, n=1)
         hint = f"; did you mean {close[0]!r}?" if close else ""
-        raise ScenarioError(f"unknown {label} {name!r}{hint} (valid: {', '.join(valid)})")
+        raise ScenarioError(f"unknown {label} {name!r}{hint} (valid: {', '.join(valid)}, {also})")
     return SCENARIO_DIR / kind / f"{name}.yaml"
 
 
@@ -221,5 +222,6 @@ def build(noise: str, controller: str, overrides: dict[str, dict[str, Any]] | No
     if ":" in controller:
         overrides.setdefault(topics.CONTROLLER_NODE, {})["law"] = controller
     elif controller != EXTERNAL:
-        files.append(pick("controllers", "controller", controller))
+        files.append(pick("controllers", "controller", controller,
+                          also="all, external, or a plug-in law package.module:ClassName"))
     return load(files + list(extra_files or []), overrides, noise, controller)

@@ -1,0 +1,69 @@
+"""Tools that behave: --help of every node, the inspector's usage, strict JSON, bad bands."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from conftest import REPO, finished_run, run_cli
+
+pytestmark = pytest.mark.graph  # starts the CLI and node modules as processes
+
+NODE_MODULES = {"quad_plant": "reference_altitude", "quad_controllers": "backstepping.a",
+                "noise_injector": "sample_time", "metrics_recorder": "drain_timeout",
+                "quad_controllers.px4_adapter": "max_thrust"}
+
+
+def python(*args, timeout=30):
+    return subprocess.run([sys.executable, *args], cwd=REPO, capture_output=True, text=True,
+                          timeout=timeout)
+
+
+@pytest.mark.parametrize("module", sorted(NODE_MODULES))
+def test_a_node_help_prints_its_parameters_and_joins_no_domain(module):
+    # metrics_recorder's bare --help is the inspector's; with --ros-args it is the node's.
+    extra = ["--ros-args"] if module == "metrics_recorder" else []
+    result = python("-m", module, "--help", *extra)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.startswith("usage: python -m ")
+    assert NODE_MODULES[module] in result.stdout
+    assert "network:" not in result.stdout      # rclpy never started: no domain joined
+
+
+def test_the_inspector_without_a_command_prints_usage_not_a_recorder_error():
+    result = python("-m", "metrics_recorder")
+    assert result.returncode == 2
+    assert "usage: python -m metrics_recorder" in result.stderr
+    assert "run_dir" not in result.stderr + result.stdout
+
+
+def test_metrics_json_is_strict_json_with_null_for_missing_metrics(runs_dir):
+    run = finished_run(runs_dir, "short_pid", "none", "pid", "--duration", "2")
+    result = python("-m", "metrics_recorder", "metrics", str(run), "--json")
+    assert result.returncode == 0, result.stderr
+
+    def refuse(constant):
+        raise ValueError(f"not JSON: {constant}")
+
+    rows = json.loads(result.stdout, parse_constant=refuse)
+    assert any(row["settling_time"] is None for row in rows)  # 2 s is too short to settle
+
+
+@pytest.mark.parametrize("band", ["0", "nan", "-5", "inf", "51"])
+def test_a_bad_band_is_one_line_exit_2_everywhere(tmp_path, band):
+    out = tmp_path / "run"
+    result = run_cli("none", "pid", "--band", band, "--out", str(out), timeout=60)
+    assert result.returncode == 2
+    [line] = result.stderr.strip().splitlines()
+    assert line.startswith(f"error: --band {float(band)!r}: expected a settling band")
+    assert not out.exists()
+    inspect = python("-m", "metrics_recorder", "report", str(tmp_path), "--band", band)
+    assert inspect.returncode == 2 and "expected a settling band" in inspect.stderr
+
+
+def test_an_unknown_controller_names_every_kind_of_choice(tmp_path):
+    result = run_cli("none", "pidd", "--out", str(tmp_path / "run"), timeout=60)
+    assert result.returncode == 2
+    assert "did you mean 'pid'" in result.stderr
+    assert "all, external, or a plug-in law package.module:ClassName" in result.stderr
