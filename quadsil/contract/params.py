@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from typing import Any, Iterable, Sequence
 
 Value = bool | int | float | str | list
+INT64_MIN, INT64_MAX = -(2 ** 63), 2 ** 63 - 1  # a ROS integer parameter
 
 
 class ParamError(ValueError):
@@ -79,6 +80,9 @@ class Param:
         if isinstance(self.default, int):
             if isinstance(value, bool) or not isinstance(value, int):
                 raise ParamError(f"expected {self.expected()}, got {value!r}")
+            if not INT64_MIN <= value <= INT64_MAX:
+                raise ParamError(f"expected {self.expected()}, got {value!r} (ROS integer "
+                                 f"parameters are 64-bit: {INT64_MIN} to {INT64_MAX})")
             self._range(value)
             return value
         return self._number(value)

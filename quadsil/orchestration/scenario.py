@@ -155,7 +155,13 @@ def _check(path: Path, section: str, name: str, value: Any,
 
 def load(files: list[Path], overrides: dict[str, dict[str, Any]] | None = None,
          noise: str = "", controller: str = "") -> Scenario:
-    """Merge parameter files (later wins) and overrides, check everything."""
+    """Merge parameter files (later wins) and overrides, check everything.
+
+    Precedence, lowest first: the files in order, then the command line. In ROS a node's
+    own section beats /**, so a command-line /** value is also written into every node
+    section from the files that sets the same name: -p /**:seed=3 means seed 3, not the
+    seed a noise file gives noise_injector.
+    """
     scenario = Scenario(noise, controller, [Path(f) for f in files])
     layers = [(Path(f), read_sections(Path(f))) for f in files]
     layers.append((Path("command line"), overrides or {}))
@@ -168,6 +174,10 @@ def load(files: list[Path], overrides: dict[str, dict[str, Any]] | None = None,
             merged = scenario.sections.setdefault(section, {})
             for name, value in values.items():
                 merged[name] = _check(path, section, name, value, node_specs)
+    for name, value in (overrides or {}).get(SHARED, {}).items():
+        for section, merged in scenario.sections.items():
+            if section != SHARED and name in merged:
+                merged[name] = _check(Path("command line"), section, name, value, node_specs)
     _check_consistency(scenario)
     return scenario
 
