@@ -131,12 +131,10 @@ class StepRule:
 
     mode = ""
 
-    def __init__(self, steps: int, period_ns: int, timeout: float) -> None:
-        self.steps = steps
+    def __init__(self, period_ns: int, timeout: float) -> None:
         self.period_ns = period_ns
         self.timeout = timeout
         self.k = 0
-        self.held: Command | None = None
         self.totals = TimingSummary()
         self.last_progress = 0.0
 
@@ -176,8 +174,9 @@ class Lockstep(StepRule):
 
     mode = LOCKSTEP
 
-    def __init__(self, steps: int, period_ns: int, timeout: float) -> None:
-        super().__init__(steps, period_ns, timeout)
+    def __init__(self, period_ns: int, timeout: float) -> None:
+        super().__init__(period_ns, timeout)
+        self.held: Command | None = None
         self.pending = False
 
     def offer(self, stamp_ns: int, u: Command, now: float) -> str:
@@ -210,8 +209,8 @@ class Lockstep(StepRule):
 class _HeldCommand(StepRule):
     """Zero-order hold of the newest valid command, with its arrival in simulated time."""
 
-    def __init__(self, steps: int, period_ns: int, timeout: float) -> None:
-        super().__init__(steps, period_ns, timeout)
+    def __init__(self, period_ns: int, timeout: float) -> None:
+        super().__init__(period_ns, timeout)
         self.newest: Command | None = None
         self.newest_arrived = math.nan   # s, simulated time at the newest command's arrival
         self.new_count = 0               # valid commands since the last latch
@@ -250,8 +249,8 @@ class SteppedSimTime(_HeldCommand):
 
     mode = STEPPED
 
-    def __init__(self, steps: int, period_ns: int, timeout: float, command_wait: float) -> None:
-        super().__init__(steps, period_ns, timeout)
+    def __init__(self, period_ns: int, timeout: float, command_wait: float) -> None:
+        super().__init__(period_ns, timeout)
         self.command_wait = command_wait
         self.state_out_at = 0.0
 
@@ -281,9 +280,8 @@ class WallPaced(_HeldCommand):
 
     mode = WALLCLOCK
 
-    def __init__(self, steps: int, period_ns: int, timeout: float,
-                 real_time_factor: float) -> None:
-        super().__init__(steps, period_ns, timeout)
+    def __init__(self, period_ns: int, timeout: float, real_time_factor: float) -> None:
+        super().__init__(period_ns, timeout)
         self.rtf = real_time_factor
         self.t0 = 0.0
         self.latched: tuple[Command | None, float, int] = (None, math.nan, 0)
@@ -314,13 +312,13 @@ class WallPaced(_HeldCommand):
         return out
 
 
-def make_rule(mode: str, steps: int, period_ns: int, timeout: float,
+def make_rule(mode: str, period_ns: int, timeout: float,
               real_time_factor: float = 1.0, command_wait: float = 0.25) -> StepRule:
     """The rule of a clock mode (one of CLOCK_MODES)."""
     if mode == LOCKSTEP:
-        return Lockstep(steps, period_ns, timeout)
+        return Lockstep(period_ns, timeout)
     if mode == STEPPED:
-        return SteppedSimTime(steps, period_ns, timeout, command_wait)
+        return SteppedSimTime(period_ns, timeout, command_wait)
     if mode == WALLCLOCK:
-        return WallPaced(steps, period_ns, timeout, real_time_factor)
+        return WallPaced(period_ns, timeout, real_time_factor)
     raise ValueError(f"unknown clock mode {mode!r} (valid: {', '.join(CLOCK_MODES)})")

@@ -19,7 +19,7 @@ V = (6.5, 0.0, 0.0, 0.0)
 
 
 def test_lockstep_accepts_only_the_current_stamp_once_and_steps_on_it():
-    rule = Lockstep(steps=3, period_ns=P, timeout=10.0)
+    rule = Lockstep(period_ns=P, timeout=10.0)
     rule.start(0.0)
     assert rule.due(0.0) == 0
     assert rule.offer(P, U, 0.1) == IGNORED           # next step's stamp
@@ -34,8 +34,8 @@ def test_lockstep_accepts_only_the_current_stamp_once_and_steps_on_it():
 
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
 def test_every_mode_refuses_and_counts_a_non_finite_command(bad):
-    for rule in (Lockstep(5, P, 10.0), SteppedSimTime(5, P, 10.0, 0.25),
-                 WallPaced(5, P, 10.0, 1.0)):
+    for rule in (Lockstep(P, 10.0), SteppedSimTime(P, 10.0, 0.25),
+                 WallPaced(P, 10.0, 1.0)):
         rule.start(0.0)
         assert rule.offer(0, (6.4, 0.0, bad, 0.0), 0.001) == REFUSED
         assert rule.totals.commands_refused == 1
@@ -44,14 +44,14 @@ def test_every_mode_refuses_and_counts_a_non_finite_command(bad):
 
 
 def test_lockstep_silence_names_the_step_after_the_timeout():
-    rule = Lockstep(steps=3, period_ns=P, timeout=2.0)
+    rule = Lockstep(period_ns=P, timeout=2.0)
     rule.start(5.0)
     assert rule.silence(7.0) == ""
     assert rule.silence(7.01) == "failed: no command for t = 0.000 s within 2 s"
 
 
 def test_stepped_steps_on_a_command_after_the_state_else_after_the_wait_holding_the_last():
-    rule = SteppedSimTime(steps=10, period_ns=P, timeout=10.0, command_wait=0.25)
+    rule = SteppedSimTime(period_ns=P, timeout=10.0, command_wait=0.25)
     rule.start(100.0)
     assert rule.due(100.2) == 0                       # waiting, within command_wait
     assert rule.due(100.25) == 1                      # waited long enough: step 0 is stale
@@ -68,7 +68,7 @@ def test_stepped_steps_on_a_command_after_the_state_else_after_the_wait_holding_
 
 
 def test_stepped_silence_counts_from_the_last_command_not_from_each_state():
-    rule = SteppedSimTime(steps=1000, period_ns=P, timeout=1.0, command_wait=0.25)
+    rule = SteppedSimTime(period_ns=P, timeout=1.0, command_wait=0.25)
     rule.start(0.0)
     rule.offer(0, U, 0.5)
     assert rule.silence(1.5) == ""
@@ -77,7 +77,7 @@ def test_stepped_silence_counts_from_the_last_command_not_from_each_state():
 
 
 def test_wallclock_schedule_latch_age_lateness_and_overruns():
-    rule = WallPaced(steps=100, period_ns=P, timeout=10.0, real_time_factor=2.0)
+    rule = WallPaced(period_ns=P, timeout=10.0, real_time_factor=2.0)
     rule.start(0.0)                                   # a step lasts 5 ms of wall time
     assert rule.period_wall == pytest.approx(0.005)
     assert rule.due(0.0049) == 0
@@ -96,7 +96,7 @@ def test_wallclock_schedule_latch_age_lateness_and_overruns():
 
 
 def test_wallclock_never_applies_a_command_before_it_arrived():
-    rule = WallPaced(steps=100, period_ns=P, timeout=10.0, real_time_factor=1.0)
+    rule = WallPaced(period_ns=P, timeout=10.0, real_time_factor=1.0)
     rule.start(0.0)
     applied = []
     for k in range(1, 6):
@@ -107,7 +107,7 @@ def test_wallclock_never_applies_a_command_before_it_arrived():
 
 
 def test_stale_fraction_verdict_and_the_summary_values():
-    rule = SteppedSimTime(steps=4, period_ns=P, timeout=10.0, command_wait=0.1)
+    rule = SteppedSimTime(period_ns=P, timeout=10.0, command_wait=0.1)
     rule.start(0.0)
     rule.offer(0, U, 0.01)
     rule.apply(0.01)
@@ -131,7 +131,7 @@ def test_percentile_is_nearest_rank():
 
 def test_make_rule_refuses_an_unknown_mode():
     with pytest.raises(ValueError, match="valid: lockstep, stepped, wallclock"):
-        make_rule("fast", 10, P, 1.0)
+        make_rule("fast", P, 1.0)
 
 
 # --- the recorder's status (metrics_recorder/status.py) -----------------------------

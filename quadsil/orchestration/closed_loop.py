@@ -37,7 +37,7 @@ def simulate(law: ControlLaw, schedule: StepSchedule, vehicle: QuadParams, durat
     Raises ValueError where the plant node would refuse a command (a non-finite one).
     """
     period_ns, steps, substeps = lockstep_counts(duration, control_period, physics_step)
-    rule = Lockstep(steps, period_ns, timeout=float("inf"))
+    rule = Lockstep(period_ns, timeout=float("inf"))
     s = np.zeros(model.STATE_SIZE) if initial_state is None else np.array(initial_state, float)
     ts, states, commands, refs = [], [], [], []
     for k in range(steps + 1):
