@@ -52,7 +52,7 @@ class PlantNode(Node):
                                      cfg["reference_altitude"])
         self.state = np.array(cfg["initial_position"] + cfg["initial_velocity"]
                               + cfg["initial_euler"] + cfg["initial_euler_rates"])
-        self.rule = make_rule(cfg["clock_mode"], self.steps, self.period_ns,
+        self.rule = make_rule(cfg["clock_mode"], self.period_ns,
                               cfg["lockstep_timeout"], cfg["real_time_factor"],
                               cfg["command_wait"])
         self.max_stale_fraction = cfg["max_stale_fraction"]
@@ -138,11 +138,10 @@ class PlantNode(Node):
         t_ns = self.rule.k * self.period_ns
         last = self.rule.k == self.steps or self.diverged
         u, row = self.rule.apply(now)
-        if self.timing_pub is not None:
-            self.publish_timing(t_ns, row)
         if last:
             # The last state is answered like any other, so the bag ends deterministically.
             self.publish_rotor_speeds(t_ns, model.rotor_speeds(u, self.vehicle))
+            self.publish_timing(t_ns, row)
             self.finish(*self.verdict(t_ns))
             return
         self.state, w = model.step(self.state, u, self.vehicle, self.physics_step, self.substeps)
@@ -151,6 +150,7 @@ class PlantNode(Node):
         self.diverged = model.divergence(self.state, *self.limits)
         self.publish_next_reference()
         self.publish_rotor_speeds(t_ns, w)
+        self.publish_timing(t_ns, row)
 
     def verdict(self, t_ns: int) -> tuple[bytes, str]:
         """(level, message) of the end report."""
@@ -198,6 +198,9 @@ class PlantNode(Node):
                                                       self._rotor_names, w))
 
     def publish_timing(self, t_ns: int, row: StepRow) -> None:
+        """Step k's timing quality (the held modes only; lockstep bags stay as they were)."""
+        if self.timing_pub is None:
+            return
         msg = JointState(name=list(topics.STEP_TIMING_NAMES),
                          position=[float(row.commands_received), row.command_age,
                                    float(row.stale), row.lateness])
