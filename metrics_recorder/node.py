@@ -26,16 +26,17 @@ from rclpy.qos import HistoryPolicy, QoSProfile
 from rclpy.serialization import deserialize_message
 from rclpy.subscription import Subscription
 from rclpy.task import Future
+from rosgraph_msgs.msg import Clock as ClockMsg
 
 from metrics_recorder import status
 from metrics_recorder.bag import BAG_DIR, BagRecorder, write_manifest
 from metrics_recorder.config import RECORDER_PARAMS
 from quad_plant.stepping import CLOCK_MODE_PARAM, LOCKSTEP
 from quadsil.contract import topics
-from quadsil.contract.cdr import message_stamp_ns
+from quadsil.contract.cdr import encode_clock, message_stamp_ns
 from quadsil.contract.params import ParamError
-from quadsil.contract.ros import (ADOPTING_QOS, EXECUTOR_PARAM, READER_QOS, DeferredSubscription,
-                         Heartbeat, declare, run)
+from quadsil.contract.ros import (ADOPTING_QOS, EXECUTOR_PARAM, LOCKSTEP_QOS, READER_QOS,
+                                  DeferredSubscription, Heartbeat, declare, run)
 
 TAKE_PERIOD = 0.01  # s of wall time between takes of the queued lockstep messages
 # A command stamped this far past the newest /clock taken is on another clock: a
@@ -89,6 +90,9 @@ class RecorderNode(Node):
 
     def _subscribe(self, recorded: dict[str, str]) -> None:
         self.heartbeat = Heartbeat(self)
+        self.recorded_pub = self.heartbeat.watch("pub", topics.RECORDED, self.create_publisher(
+            ClockMsg, topics.RECORDED, LOCKSTEP_QOS))
+        self.recorded_states = 0  # how many states the last /quad/recorded covered
         self.reader = Node(f"{topics.RECORDER_NODE}_reader")  # never spun: see the docstring
         for topic, msgtype in recorded.items():
             kind = message_class(msgtype)
@@ -141,7 +145,17 @@ class RecorderNode(Node):
         self.take_queued()
         if self.bag.counts.get(topics.STATE):
             self.heartbeat.stepping()
+            self.report_recorded()
         self.check_drained()
+
+    def report_recorded(self) -> None:
+        """Tell the plant how far the bag is (its flow control, RecorderWindow)."""
+        states = self.bag.counts[topics.STATE]
+        if states - self.recorded_states < topics.RECORDED_EVERY:
+            return
+        self.recorded_states = states
+        t_ns = min(self.bag.last_ns.get(topics.CLOCK, 0), self.bag.last_ns[topics.STATE])
+        self.recorded_pub.publish(encode_clock(*divmod(t_ns, 1_000_000_000)))
 
     def on_status(self, data: bytes) -> None:
         msg = deserialize_message(data, DiagnosticStatus)

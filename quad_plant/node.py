@@ -28,7 +28,8 @@ from std_srvs.srv import Trigger
 from quad_plant import model
 from quad_plant.config import PLANT_PARAMS, lockstep_counts, quad_params
 from quad_plant.references import StepSchedule
-from quad_plant.stepping import IGNORED, LOCKSTEP, REFUSED, STEPPED, StepRow, make_rule
+from quad_plant.stepping import (IGNORED, LOCKSTEP, REFUSED, STEPPED, WALLCLOCK, RecorderWindow,
+                                 StepRow, make_rule)
 from quadsil.contract import cdr, frames, topics
 from quadsil.contract.messages import wrench_from_bytes
 from quadsil.contract.ros import EXECUTOR_PARAM, LOCKSTEP_QOS, READER_QOS, Heartbeat, declare, run
@@ -56,6 +57,9 @@ class PlantNode(Node):
                               cfg["lockstep_timeout"], cfg["real_time_factor"],
                               cfg["command_wait"])
         self.max_stale_fraction = cfg["max_stale_fraction"]
+        # The modes that may wait keep the recorder within a window (see RecorderWindow).
+        self.window = None if self.rule.mode == WALLCLOCK else RecorderWindow(
+            topics.RECORDER_WINDOW_STEPS, self.period_ns, cfg["lockstep_timeout"])
         self.limits = (cfg["divergence_tilt"], cfg["divergence_min_altitude"])
         self.diverged = ""
         self.k = 0  # the step of the newest state published
@@ -82,6 +86,9 @@ class PlantNode(Node):
         self.reference_ahead = self.rule.mode == LOCKSTEP
         self.heartbeat.watch("sub", topics.WRENCH_APPLIED, self.create_subscription(
             WrenchStamped, topics.WRENCH_APPLIED, self.on_command, READER_QOS, raw=True))
+        if self.window is not None:
+            self.heartbeat.watch("sub", topics.RECORDED, self.create_subscription(
+                ClockMsg, topics.RECORDED, self.on_recorded, READER_QOS, raw=True))
         self.create_service(Trigger, topics.PLANT_START_SERVICE, self.on_start)
         self.create_timer(0.1, self.check_silence, clock=Clock(clock_type=STEADY))
 
@@ -123,12 +130,19 @@ class PlantNode(Node):
                                    throttle_duration_sec=1.0)
         self.step_while_due(now)
 
+    def on_recorded(self, data: bytes) -> None:
+        self.window.record(cdr.message_stamp_ns(data))
+        if self.running:
+            self.step_while_due(time.monotonic())
+
     def on_tick(self) -> None:
         if self.running:
             self.step_while_due(time.monotonic())
 
     def step_while_due(self, now: float) -> None:
         for _ in range(self.rule.due(now)):
+            if self.window is not None and not self.window.allows(self.rule.k + 1, now):
+                return  # on_recorded steps on once the recorder has caught up
             self.advance(now)
             if not self.running:
                 return
@@ -209,10 +223,18 @@ class PlantNode(Node):
         self.timing_pub.publish(msg)
 
     def check_silence(self) -> None:
-        if self.running:
-            failure = self.rule.silence(time.monotonic())
+        if not self.running:
+            return
+        now = time.monotonic()
+        if self.window is not None and self.window.blocked_since is not None:
+            # Waiting for the recorder, not for a command: say so, and name it.
+            failure = self.window.stalled(now)
             if failure:
-                self.finish(DiagnosticStatus.ERROR, failure)
+                self.finish(DiagnosticStatus.ERROR, failure, stalled_node=topics.RECORDER_NODE)
+            return
+        failure = self.rule.silence(now)
+        if failure:
+            self.finish(DiagnosticStatus.ERROR, failure)
 
     def progress_message(self) -> str:
         return "stepping" if self.running else ("ended" if self.started else "waiting")
@@ -232,9 +254,11 @@ class PlantNode(Node):
                           commands_ignored=str(totals.commands_ignored))
         return [KeyValue(key=k, value=v) for k, v in values.items()]
 
-    def finish(self, level: bytes, message: str) -> None:
+    def finish(self, level: bytes, message: str, stalled_node: str = "") -> None:
         msg = DiagnosticStatus(level=level, name=self.get_name(), message=message)
         msg.values = self.report_values()
+        if stalled_node:  # the orchestrator stops at once: that node will not close the run
+            msg.values.append(KeyValue(key="stalled_node", value=stalled_node))
         self.status_pub.publish(msg)
         self.running = False
 

@@ -312,6 +312,49 @@ class WallPaced(_HeldCommand):
         return out
 
 
+class RecorderWindow:
+    """How far the plant may run ahead of what the recorder has taken (pure).
+
+    The recorder is outside the lockstep chain: a starved recorder fell behind, the
+    writers' histories (quadsil.contract.ros.LOCKSTEP_QOS, depth 1000) dropped what it had
+    not taken yet, and the run ended incomplete (2 runs in 150 of a loaded campaign). So
+    the recorder reports on /quad/recorded the newest step it holds, at least every
+    ``RECORDED_EVERY`` steps, and the plant publishes the state of step k only while
+    k - recorded <= ``steps``: a backlog of at most ``steps`` + 1 messages per topic,
+    which every history keeps. Only the modes that may wait use it: a wallclock plant
+    keeps its schedule.
+    """
+
+    def __init__(self, steps: int, period_ns: int, timeout: float) -> None:
+        self.steps = steps
+        self.period_ns = period_ns
+        self.timeout = timeout
+        self.recorded_k = -1      # the newest step the recorder reported holding
+        self.blocked_since: float | None = None
+
+    def record(self, stamp_ns: int) -> None:
+        """The recorder holds every step up to the one stamped stamp_ns."""
+        self.recorded_k = max(self.recorded_k, stamp_ns // self.period_ns)
+
+    def allows(self, k: int, now: float) -> bool:
+        """May the state of step k go out now? Remembers since when it may not."""
+        if k - self.recorded_k <= self.steps:
+            self.blocked_since = None
+            return True
+        if self.blocked_since is None:
+            self.blocked_since = now
+        return False
+
+    def stalled(self, now: float) -> str:
+        """A failure text once the plant has waited timeout s for the recorder, else ''."""
+        if self.blocked_since is None or now - self.blocked_since <= self.timeout:
+            return ""
+        return (f"failed: metrics_recorder has recorded nothing past "
+                f"t = {max(self.recorded_k, 0) * self.period_ns * 1e-9:.3f} s for "
+                f"{self.timeout:g} s of wall time (is it stopped?); the plant waits for it "
+                f"so that no message is lost")
+
+
 def make_rule(mode: str, period_ns: int, timeout: float,
               real_time_factor: float = 1.0, command_wait: float = 0.25) -> StepRule:
     """The rule of a clock mode (one of CLOCK_MODES)."""

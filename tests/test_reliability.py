@@ -75,6 +75,46 @@ def test_a_hung_plant_is_caught_by_the_orchestrators_heartbeat_watch(tmp_path):
     assert_clean_end(run.out)
 
 
+RECORDER_STARVED_S = 2.0  # the fault's length: about 4000 steps of the chain at full speed
+
+
+def test_a_starved_recorder_loses_nothing(tmp_path):
+    """A recorder that cannot run for a while (a loaded machine): the plant waits for it.
+
+    Before the recorder's window, the writers' histories (1000 messages) overflowed while
+    it was stopped, and the run ended incomplete.
+    """
+    run = Run(tmp_path / "run", "white", "pid", "--duration", "60")
+    run.wait_for("stepping (")
+    recorder = run.pid_of("metrics_recorder")
+    os.kill(recorder, signal.SIGSTOP)
+    time.sleep(RECORDER_STARVED_S)  # not a synchronisation: how long the fault lasts
+    os.kill(recorder, signal.SIGCONT)
+    code, err = run.finish()
+    assert code == 0, err
+    m = manifest(run.out)
+    assert m["status"] == "finished"
+    counts = {t: len(seq) for t, seq in raw_messages(run.out / "bag").items()}
+    assert counts[topics.STATE] == counts[topics.CLOCK] == 6001
+    assert counts[topics.WRENCH_APPLIED] == counts[topics.WRENCH_COMMAND] == 6001
+    assert_clean_end(run.out)
+
+
+def test_a_hung_recorder_is_named_within_the_lockstep_timeout(tmp_path):
+    run = Run(tmp_path / "run", "none", "pid", *LONG, "-p", "quad_plant:lockstep_timeout=1.5")
+    run.wait_for("stepping (")
+    os.kill(run.pid_of("metrics_recorder"), signal.SIGSTOP)
+    began = time.monotonic()
+    code, err = run.finish()
+    assert code == 1
+    assert "metrics_recorder has recorded nothing past t = " in err and "for 1.5 s" in err
+    # The plant stops within its window and waits 1.5 s; the drain timeout (15 s) is not
+    # waited for, whatever the duration.
+    assert time.monotonic() - began < 10.0
+    assert manifest(run.out)["status"] == "failed"
+    assert_clean_end(run.out)
+
+
 @pytest.mark.parametrize("sig, status", [(signal.SIGINT, 130), (signal.SIGTERM, 130)])
 def test_interrupting_the_orchestrator_closes_the_bag(tmp_path, sig, status):
     run = Run(tmp_path / "run", "white", "backstepping", *LONG)

@@ -8,7 +8,7 @@ import math
 import pytest
 
 from metrics_recorder import status
-from quad_plant.stepping import (ACCEPTED, IGNORED, NO_COMMAND, REFUSED, Lockstep,
+from quad_plant.stepping import (ACCEPTED, IGNORED, NO_COMMAND, REFUSED, Lockstep, RecorderWindow,
                                  SteppedSimTime, TimingSummary, WallPaced, make_rule, percentile)
 from quadsil.contract import topics
 from quadsil.orchestration import orchestrator
@@ -222,3 +222,17 @@ def test_unmatched_names_the_first_endpoint_short_of_its_peers():
     del reports["noise_injector"]                     # no heartbeat yet: nothing is matched
     graph[("pub", topics.STATE)] = 2
     assert orchestrator.unmatched(edges, reports, peers).startswith("noise_injector's sub")
+
+
+def test_the_recorder_window_holds_the_plant_within_its_steps_and_names_a_stall():
+    window = RecorderWindow(steps=3, period_ns=P, timeout=2.0)
+    assert [window.allows(k, 0.0) for k in range(5)] == [True] * 3 + [False, False]
+    assert window.blocked_since == 0.0
+    assert window.stalled(1.9) == ""
+    assert window.stalled(2.1).startswith("failed: metrics_recorder has recorded nothing")
+    window.record(1 * P)                       # the bag holds steps 0 and 1
+    assert window.allows(4, 2.2) and window.blocked_since is None
+    assert not window.allows(5, 2.3)
+    window.record(0)                           # an older report never moves it back
+    assert window.recorded_k == 1
+    assert window.stalled(4.2) == "" and window.stalled(4.4) != ""

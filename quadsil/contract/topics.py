@@ -25,6 +25,14 @@ PLANT_START_SERVICE = "/quad_plant/start"
 # the plant's progress for the orchestrator, a few times a second. Not recorded, so the
 # bag stays free of anything that depends on wall time.
 DIAGNOSTICS = "/diagnostics"
+# The recorder's flow control (rosgraph_msgs/Clock, not recorded): the stamp of the newest
+# step of which the bag holds /clock and /quad/state. In lockstep and stepped modes the
+# plant runs at most RECORDER_WINDOW_STEPS ahead of it (quad_plant.stepping.RecorderWindow);
+# the recorder sends it at least every RECORDED_EVERY steps. The window stays well under
+# the writers' history depth (1000), so a recorder that is behind loses nothing.
+RECORDED = "/quad/recorded"
+RECORDER_WINDOW_STEPS = 200
+RECORDED_EVERY = 50
 
 TYPES = {
     CLOCK: "rosgraph_msgs/msg/Clock",

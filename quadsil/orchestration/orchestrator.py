@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from metrics_recorder.bag import read_manifest, write_manifest
-from quad_plant.stepping import LOCKSTEP, STEPPED
+from quad_plant.stepping import LOCKSTEP, STEPPED, WALLCLOCK
 from quadsil import __version__
 from quadsil.contract import signals, topics
 from quadsil.orchestration import children, domains, forking
@@ -87,6 +87,8 @@ def graph(scenario: Scenario) -> list[Edge]:
                   Edge(topics.STATE_NOISE, (noise,), (recorder,))]
     if not lockstep:
         edges.append(Edge(topics.STEP_TIMING, (plant,), (recorder,)))
+    if clock_mode(scenario) != WALLCLOCK:
+        edges.append(Edge(topics.RECORDED, (recorder,), (plant,)))
     return edges
 
 
@@ -287,6 +289,8 @@ class Monitor:
         self.last_sim_time_ns = -1
         self.last_progress = time.monotonic()
         self.ended_at: float | None = None
+        self.end_message = ""
+        self.stalled_node = ""  # the node the plant's end report says stopped the run
         self.reports: dict[str, dict[str, str]] = {}  # node name: its newest heartbeat values
 
     def __enter__(self) -> "Monitor":
@@ -324,6 +328,9 @@ class Monitor:
     def _on_status(self, msg) -> None:
         if self.ended_at is None:
             self.ended_at = time.monotonic()
+            self.end_message = msg.message
+            self.stalled_node = next((kv.value for kv in msg.values
+                                      if kv.key == "stalled_node"), "")
 
     def connect(self, edges: list[Edge], timeout: float) -> None:
         """Wait until every edge is matched from both sides, then call the plant's start.
@@ -381,6 +388,8 @@ class Monitor:
                 raise RunError(f"{topics.PLANT_NODE} stopped stepping at "
                                f"t = {max(self.last_sim_time_ns, 0) * 1e-9:.3f} s "
                                f"for {stall_timeout:g} s (no progress on {topics.DIAGNOSTICS})")
+            if self.stalled_node == topics.RECORDER_NODE:  # it will not close the bag: why wait
+                raise RunError(self.end_message)
             if self.ended_at is not None and now - self.ended_at > drain_timeout:
                 raise RunError(f"{topics.RECORDER_NODE} did not close the bag within "
                                f"{drain_timeout:g} s of the end")
