@@ -253,6 +253,19 @@ def test_a_run_from_a_shell_without_ros_settings_sends_nothing_off_loopback(tmp_
     assert _packets_sent_off_loopback() - before == 0
 
 
+def test_ros_logs_go_into_the_run_folder_not_the_home_folder(tmp_path):
+    home = tmp_path / "home"
+    home.mkdir()
+    env = {k: v for k, v in os.environ.items() if k not in ("ROS_LOG_DIR", "ROS_HOME")}
+    done = subprocess.run([sys.executable, str(REPO / "run_scenario.py"), "none", "pid",
+                           "--duration", "1", "--out", str(tmp_path / "run")],
+                          cwd=REPO, env=dict(env, HOME=str(home)), capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert list(home.rglob("*")) == []  # a 450-run campaign left 2,250 files in ~/.ros/log
+    assert len(list((tmp_path / "run" / "logs" / "ros").glob("*.log"))) >= 5
+
+
 def test_every_process_of_a_run_discovers_on_loopback_in_the_runs_domain(tmp_path):
     # A shell whose settings would break the rule: the run must override every one.
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="OFF", ROS_STATIC_PEERS="127.0.0.1",

@@ -54,13 +54,17 @@ FASTDDS_PROFILE = Path(__file__).resolve().with_name("fastdds_profile.xml")
 _PROFILE_VARIABLES = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
 
 
-def ros_env(domain_id: int, base: dict[str, str] | None = None) -> dict[str, str]:
+def ros_env(domain_id: int, base: dict[str, str] | None = None,
+            log_dir: Path | None = None) -> dict[str, str]:
     """Environment of every process of a run: its own domain, discovery on loopback only.
 
     Also the project's Fast DDS profile (faster discovery, see the file), unless the
-    user points Fast DDS at a profile of their own.
+    user points Fast DDS at a profile of their own; and ROS's own log files in log_dir
+    (the run's folder), not ~/.ros/log, where every run left five empty files.
     """
     env = dict(os.environ if base is None else base)
+    if log_dir is not None:
+        env["ROS_LOG_DIR"] = str(log_dir)
     env["ROS_DOMAIN_ID"] = str(domain_id)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env.pop("ROS_STATIC_PEERS", None)
@@ -71,14 +75,14 @@ def ros_env(domain_id: int, base: dict[str, str] | None = None) -> dict[str, str
 
 
 @contextlib.contextmanager
-def ros_env_here(domain_id: int) -> Iterator[None]:
+def ros_env_here(domain_id: int, log_dir: Path | None = None) -> Iterator[None]:
     """This process has the run's environment inside (for its own DDS participant).
 
     The orchestrator's participant is one of the run's: without this it would use the
     shell's settings, whose default discovery range (SUBNET) multicasts on the network.
     """
     saved = dict(os.environ)
-    os.environ.update(ros_env(domain_id))
+    os.environ.update(ros_env(domain_id, log_dir=log_dir))
     os.environ.pop("ROS_STATIC_PEERS", None)
     try:
         yield

@@ -202,7 +202,8 @@ def _execute(scenario: Scenario, run_dir: Path, connect_timeout: float,
         (run_dir / "logs").mkdir()
         with domains.DomainLease(domain_id_wanted) as domain_id:
             params = _write_params(scenario, run_dir, domain_id, tags)
-            env = domains.ros_env(domain_id)
+            ros_logs = run_dir / "logs" / "ros"
+            env = domains.ros_env(domain_id, log_dir=ros_logs)
             extra = node_arguments(scenario)
             external = scenario.controller == EXTERNAL
             nodes = {name: module for name, module in NODE_MODULES.items()
@@ -216,7 +217,8 @@ def _execute(scenario: Scenario, run_dir: Path, connect_timeout: float,
                 progress(external_help(scenario, connect_timeout, domain_id))
             spawned = time.monotonic()
             # The orchestrator's own participant follows the run's network rule too.
-            with domains.ros_env_here(domain_id), Monitor(domain_id, node_procs) as monitor:
+            with (domains.ros_env_here(domain_id, ros_logs),
+                  Monitor(domain_id, node_procs) as monitor):
                 monitor.connect(graph(scenario), connect_timeout)
                 started = time.monotonic()
                 if progress:
