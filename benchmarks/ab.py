@@ -23,8 +23,11 @@ PHASES = ("startup_and_discovery_s", "stepping_s", "drain_and_close_s", "total_s
 
 
 def one_run(checkout: Path, args: list[str], out: Path) -> dict[str, float]:
-    subprocess.run([sys.executable, "run_scenario.py", *args, "--no-metrics", "--out", str(out)],
-                   cwd=checkout, check=True, capture_output=True, timeout=600)
+    done = subprocess.run([sys.executable, "run_scenario.py", *args, "--no-metrics", "--out",
+                           str(out)], cwd=checkout, capture_output=True, text=True, timeout=600)
+    if done.returncode != 0:  # say why: a benchmark that hides a failing run hides a bug
+        raise SystemExit(f"{checkout}: run {out.name} exited {done.returncode}: "
+                         f"{done.stderr.strip()}")
     return json.loads((out / "timing.json").read_text())
 
 

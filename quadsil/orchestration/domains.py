@@ -1,53 +1,96 @@
 """One ROS domain per run, and the network settings every process of a run gets.
 
-A run holds its ROS_DOMAIN_ID by a file lock (freed if the holder dies) and runs every
-process with discovery on loopback only and the project's Fast DDS profile.
+A run holds its ROS_DOMAIN_ID by binding an abstract Unix socket named after it: the
+kernel frees it when the holder dies, and unlike a lock file in $TMPDIR it does not
+depend on the environment (two runs with different TMPDIRs shared a domain, and one
+absorbed the other's 1,026 messages). A domain the run picks itself must also have no
+DDS participant in it yet. Every process runs with discovery on loopback only and the
+project's Fast DDS profile.
 """
 
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import os
 import random
-import tempfile
+import socket
 from pathlib import Path
 from typing import Iterator
 
-LOCK_DIR = Path(tempfile.gettempdir()) / "quadsil-domains"
 DOMAIN_RANGE = range(1, 101)  # 0 is everyone's default; Fast DDS ports stay below the ephemeral range
+LEASE_NAME = "quadsil-ros-domain-{}"  # in the abstract socket namespace (Linux; no file)
+# RTPS well-known ports (DDSI-RTPS 2.x, section 9.6.1.1): participant i of domain d takes
+# the unicast discovery port PB + DG d + d1 + PG i. A participant in the domain holds one
+# of the first ones (Fast DDS gives each new participant the lowest free i).
+PORT_BASE, DOMAIN_GAIN, PARTICIPANT_GAIN, UNICAST_OFFSET = 7400, 250, 2, 10
+PROBED_PARTICIPANTS = 16
+
+
+def discovery_port(domain_id: int, participant: int) -> int:
+    return PORT_BASE + DOMAIN_GAIN * domain_id + UNICAST_OFFSET + PARTICIPANT_GAIN * participant
+
+
+def participant_port_in_use(domain_id: int) -> int | None:
+    """The first discovery port of domain_id a process holds (a participant is in it), or None."""
+    for participant in range(PROBED_PARTICIPANTS):
+        port = discovery_port(domain_id, participant)
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+            try:
+                probe.bind(("0.0.0.0", port))
+            except OSError:
+                return port
+    return None
+
+
+def _claim(domain_id: int) -> socket.socket | None:
+    """The run's hold on domain_id, or None when another run holds it."""
+    sock = socket.socket(socket.AF_UNIX, socket.SOCK_SEQPACKET)  # not inherited by children
+    try:
+        sock.bind("\0" + LEASE_NAME.format(domain_id))
+    except OSError:
+        sock.close()
+        return None
+    return sock
 
 
 class DomainLease:
-    """An exclusive ROS_DOMAIN_ID for one run, held by a file lock (freed if we die)."""
+    """An exclusive ROS_DOMAIN_ID for one run, held while the run lasts (freed if we die).
+
+    A wanted domain is only checked against other runs: the user chose it, maybe for a
+    controller of their own that is already in it (a foreign publisher is then caught by
+    the recorder). A picked domain is also skipped while any participant is in it.
+    """
 
     def __init__(self, wanted: int | None = None) -> None:
         self.wanted = wanted
         self.domain_id: int | None = None
-        self._fd: int | None = None
+        self._sock: socket.socket | None = None
 
     def __enter__(self) -> int:
-        LOCK_DIR.mkdir(exist_ok=True)
+        if self.wanted is not None:
+            self._sock = _claim(self.wanted)
+            if self._sock is None:
+                raise RuntimeError(f"ROS_DOMAIN_ID {self.wanted} is in use by another run")
+            self.domain_id = self.wanted
+            return self.wanted
         ids = list(DOMAIN_RANGE)
         start = random.randrange(len(ids))
-        candidates = [self.wanted] if self.wanted is not None else ids[start:] + ids[:start]
-        for domain_id in candidates:
-            fd = os.open(LOCK_DIR / f"{domain_id}.lock", os.O_CREAT | os.O_RDWR, 0o666)
-            try:
-                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                os.close(fd)
+        for domain_id in ids[start:] + ids[:start]:
+            sock = _claim(domain_id)
+            if sock is None:
                 continue
-            self.domain_id, self._fd = domain_id, fd
+            if participant_port_in_use(domain_id) is not None:
+                sock.close()
+                continue
+            self.domain_id, self._sock = domain_id, sock
             return domain_id
-        if self.wanted is not None:
-            raise RuntimeError(f"ROS_DOMAIN_ID {self.wanted} is in use by another run")
-        raise RuntimeError(f"no free ROS_DOMAIN_ID in {DOMAIN_RANGE.start}..{DOMAIN_RANGE.stop - 1}")
+        raise RuntimeError(f"no free ROS_DOMAIN_ID in {DOMAIN_RANGE.start}..{DOMAIN_RANGE.stop - 1}"
+                           " (each is held by a run or has a ROS participant in it)")
 
     def __exit__(self, *exc) -> None:
-        if self._fd is not None:
-            os.close(self._fd)  # closing releases the lock
-            self._fd = None
+        if self._sock is not None:
+            self._sock.close()  # closing releases the name
+            self._sock = None
 
 
 FASTDDS_PROFILE = Path(__file__).resolve().with_name("fastdds_profile.xml")

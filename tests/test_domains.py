@@ -1,0 +1,68 @@
+"""The domain lease (quadsil.orchestration.domains): exclusive, and blind to the environment."""
+
+import os
+import socket
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from quadsil.orchestration import domains
+
+HOLDER = textwrap.dedent("""
+    import sys
+    from quadsil.orchestration import domains
+    with domains.DomainLease(int(sys.argv[1])):
+        print("held", flush=True)
+        sys.stdin.read()  # until the test closes our stdin
+""")
+
+
+def test_a_domain_held_by_a_run_with_another_tmpdir_is_refused(tmp_path):
+    # The lock used to live in $TMPDIR: a second run with another TMPDIR shared the domain.
+    domain = 97
+    holder = subprocess.Popen([sys.executable, "-c", HOLDER, str(domain)], text=True,
+                              stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                              env=dict(os.environ, TMPDIR=str(tmp_path)))
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        with pytest.raises(RuntimeError, match="ROS_DOMAIN_ID 97 is in use by another run"):
+            with domains.DomainLease(domain):
+                pass
+    finally:
+        holder.communicate("", timeout=30)
+    with domains.DomainLease(domain) as held:  # freed once its holder is gone
+        assert held == domain
+
+
+def test_a_picked_domain_has_no_participant_in_it():
+    # A participant holds its discovery port: pretend one sits in every domain but one.
+    with domains.DomainLease() as free:
+        pass
+    held = []
+    for domain in domains.DOMAIN_RANGE:
+        if domain != free:
+            sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            try:
+                sock.bind(("0.0.0.0", domains.discovery_port(domain, 1)))
+            except OSError:  # already held by something on this machine: just as good
+                sock.close()
+                continue
+            held.append(sock)
+    try:
+        assert domains.participant_port_in_use(free) is None
+        assert all(domains.participant_port_in_use(d) is not None
+                   for d in domains.DOMAIN_RANGE if d != free)
+        for _ in range(5):
+            with domains.DomainLease() as picked:
+                assert picked == free
+    finally:
+        for sock in held:
+            sock.close()
+
+
+def test_the_discovery_port_is_the_rtps_one():
+    # Domain 0, participant 0: 7410, the port every ROS 2 user sees in a capture.
+    assert domains.discovery_port(0, 0) == 7410
+    assert domains.discovery_port(57, 0) == 21660  # checked against a live rclpy node
