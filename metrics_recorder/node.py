@@ -36,9 +36,10 @@ from quadsil.contract import topics
 from quadsil.contract.cdr import encode_clock, message_stamp_ns
 from quadsil.contract.params import ParamError
 from quadsil.contract.ros import (ADOPTING_QOS, EXECUTOR_PARAM, LOCKSTEP_QOS, READER_QOS,
-                                  DeferredSubscription, Heartbeat, declare, run)
+                                  DeferredSubscription, Heartbeat, UNKNOWN_NODE, declare, run)
 
 TAKE_PERIOD = 0.01  # s of wall time between takes of the queued lockstep messages
+GRAPH_LOOK_EVERY = 10  # takes between two looks at the publishers of the recorded topics
 # A command stamped this far past the newest /clock taken is on another clock: a
 # sim-time stamp is at most a few periods ahead of a /clock still in the queue, while a
 # wall-clock or boot-time stamp is years or hours ahead.
@@ -74,9 +75,15 @@ class RecorderNode(Node):
         recorded = {t: topics.TYPES[t] for t in cfg["topics"]}
         recorded[topics.RUN_STATUS] = topics.TYPES[topics.RUN_STATUS]
         self.recorded = list(recorded)
+        expected = {t: topics.PUBLISHER_OF[t] for t in recorded}
+        if self.run_info.get("controller") == topics.EXTERNAL_CONTROLLER:
+            expected[topics.WRENCH_COMMAND] = ""  # whichever node joins, but only one
+        self.sources = status.SourceCheck(expected)
+        self.takes = 0
         self.end: status.EndReport | None = None
         self.end_seen_at = 0.0
         self.status = status.STATUS_INTERRUPTED
+        self.contamination: list[str] = []
         self.clock_ns = 0  # the newest /clock taken: the bag time of a foreign-stamped command
         self.reader: Node | None = None
         self.readers: list[tuple[str, Subscription]] = []
@@ -125,8 +132,16 @@ class RecorderNode(Node):
             with sub.handle:
                 # What rclpy's own executor does to take one message (Executor._take_subscription).
                 while (taken := sub.handle.take_message(sub.msg_type, True)) is not None:
-                    data = taken[0]
+                    data, info = taken
                     self.bag.write(topic, self.bag_time(topic, data), data)
+                    self.sources.saw_sample(topic, info["publication_sequence_number"])
+
+    def look_at_publishers(self) -> None:
+        """Note every publisher the graph shows on each recorded topic (SourceCheck)."""
+        for topic in self.recorded:
+            self.sources.saw_publishers(topic, [
+                (bytes(e.endpoint_gid).hex(), "" if e.node_name == UNKNOWN_NODE else e.node_name)
+                for e in self.get_publishers_info_by_topic(topic)])
 
     def bag_time(self, topic: str, data: bytes) -> int:
         """A message's simulated stamp; outside lockstep a command may carry its sender's
@@ -143,6 +158,9 @@ class RecorderNode(Node):
         if self.deferred:
             self.make_deferred_readers()
         self.take_queued()
+        self.takes += 1
+        if self.takes % GRAPH_LOOK_EVERY == 0:
+            self.look_at_publishers()
         if self.bag.counts.get(topics.STATE):
             self.heartbeat.stepping()
             self.report_recorded()
@@ -172,7 +190,10 @@ class RecorderNode(Node):
         timed_out = time.monotonic() - self.end_seen_at > self.drain_timeout
         if not (is_complete or timed_out):
             return
-        self.status = status.run_status(self.end, is_complete)
+        self.look_at_publishers()
+        self.contamination = self.sources.reasons(
+            self.bag.counts, status.exact_counts(expected, self.clock_mode))
+        self.status = status.run_status(self.end, is_complete, self.contamination)
         self.close()
         self.done.set_result(0 if self.status == topics.STATUS_FINISHED else 1)
 
@@ -191,9 +212,14 @@ class RecorderNode(Node):
             "status": self.status,
             "plant_report": self.end.as_dict() if self.end else None,
             "message_counts": self.bag.counts,
-            "silent": "" if finished or self.clock_mode != LOCKSTEP else status.silent_node(
+            # Which node fell silent: for a run that ended early, not one with foreign samples.
+            "silent": "" if finished or self.contamination or self.clock_mode != LOCKSTEP
+            else status.silent_node(
                 self.bag.counts, self.bag.last_ns.get(topics.STATE)),
             "ended_at_s": self.end.sim_time_ns * 1e-9 if self.end else None,
+            "publishers": {t: sorted(set(seen.values()))
+                           for t, seen in sorted(self.sources.publishers.items())},
+            "contamination": self.contamination,
             "bag": BAG_DIR,
             "recorder_started_at": self.started_at,
             "recorder_closed_at": datetime.now(timezone.utc).isoformat(),

@@ -6,7 +6,7 @@ is in (or its drain time runs out); tests drive them with plain dicts.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Mapping
 
 from quad_plant.stepping import LOCKSTEP
@@ -59,8 +59,68 @@ def complete(counts: Mapping[str, int], expected: Mapping[str, int]) -> bool:
     return all(counts.get(t, 0) >= n for t, n in expected.items())
 
 
-def run_status(end: EndReport, is_complete: bool) -> str:
-    """finished only for a good end report with every message in the bag."""
+@dataclass
+class SourceCheck:
+    """Who published into the run, from the graph and from each sample (pure).
+
+    A run whose recorded topics had a publisher from outside the run, two publishers of
+    commands, samples from a second writer or more samples than steps is contaminated:
+    something other than the run's own nodes may have changed it. rclpy (Jazzy) does not
+    give a sample's publisher, so a sample is tied to its writer by the writer's RTPS
+    sequence number, which rises by one with each sample it sends.
+    expected: topic -> the node that must be its only publisher ('' for any one node).
+    """
+
+    expected: Mapping[str, str]
+    publishers: dict[str, dict[str, str]] = field(default_factory=dict)  # topic: {gid: node}
+    last_seq: dict[str, int] = field(default_factory=dict)
+    seq_backwards: dict[str, int] = field(default_factory=dict)
+
+    def saw_publishers(self, topic: str, endpoints: list[tuple[str, str]]) -> None:
+        """endpoints: (gid, node name) of each publisher the graph shows on topic now."""
+        seen = self.publishers.setdefault(topic, {})
+        for gid, node in endpoints:
+            if node or gid not in seen:  # a name learnt later replaces ''
+                seen[gid] = node
+
+    def saw_sample(self, topic: str, sequence_number: int) -> None:
+        last = self.last_seq.get(topic)
+        if last is not None and sequence_number <= last:
+            self.seq_backwards[topic] = self.seq_backwards.get(topic, 0) + 1
+        self.last_seq[topic] = sequence_number
+
+    def reasons(self, counts: Mapping[str, int], exact_counts: Mapping[str, int]) -> list[str]:
+        """One line per topic that was tampered with; [] for a clean run.
+
+        exact_counts: topics whose count is exact (one per step), so a surplus is foreign.
+        """
+        out = []
+        for topic, seen in sorted(self.publishers.items()):
+            want = self.expected.get(topic)
+            names = sorted({node or "an unnamed node" for node in seen.values()})
+            foreign = [n for n in names if want and n != want]
+            if foreign:
+                out.append(f"{topic} had a publisher from outside the run: {', '.join(foreign)}")
+            elif len(seen) > 1:  # e.g. the same controller started twice
+                every = sorted(node or "an unnamed node" for node in seen.values())
+                out.append(f"{topic} had {len(seen)} publishers: {', '.join(every)}")
+        for topic, n in sorted(self.seq_backwards.items()):
+            out.append(f"{topic} had samples of a second writer ({n} out of sequence)")
+        for topic, n in sorted(exact_counts.items()):
+            if counts.get(topic, 0) > n:
+                out.append(f"{topic} had {counts[topic] - n} samples more than the {n} steps")
+        return out
+
+
+def exact_counts(expected: Mapping[str, int], clock_mode: str) -> dict[str, int]:
+    """The expected counts that are exact: all in lockstep, the plant's own otherwise."""
+    return {t: n for t, n in expected.items() if clock_mode == LOCKSTEP or t in PER_STEP_TOPICS}
+
+
+def run_status(end: EndReport, is_complete: bool, contamination: list[str] | None = None) -> str:
+    """finished only for a good end report with every message in the bag and nothing foreign."""
+    if contamination:
+        return topics.STATUS_CONTAMINATED
     if end.message.startswith(topics.STATUS_DIVERGED):
         return topics.STATUS_DIVERGED
     if end.message.startswith(topics.STATUS_STALE):

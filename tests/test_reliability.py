@@ -2,6 +2,7 @@
 
 import json
 import os
+import select
 import signal
 import subprocess
 import sys
@@ -11,10 +12,11 @@ from pathlib import Path
 import pytest
 import yaml
 
-from conftest import REPO, Run, finished_run, processes_mentioning, run_cli
+from conftest import REPO, Run, finished_run, processes_mentioning, run_cli, stop
 from metrics_recorder.reader import load_run, raw_messages
 from quadsil import testing
 from quadsil.contract import topics
+from quadsil.orchestration import domains
 
 pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
 
@@ -282,3 +284,36 @@ def test_every_process_of_a_run_discovers_on_loopback_in_the_runs_domain(tmp_pat
         assert first == (f"network: ROS_DOMAIN_ID={domain} "
                          "ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_STATIC_PEERS="), node
     assert not processes_mentioning(str(out))
+
+
+@pytest.mark.parametrize("noise, topic", [("none", topics.WRENCH_COMMAND),
+                                          ("pink", topics.STATE)])
+def test_a_publisher_from_outside_the_run_makes_it_contaminated(tmp_path, noise, topic):
+    with domains.DomainLease() as domain:  # a free domain, for the intruder to sit in first
+        pass
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    intruder = subprocess.Popen([sys.executable, str(REPO / "tests" / "intruder.py"), topic],
+                                env=env, stdout=subprocess.PIPE, text=True)
+    try:
+        assert intruder.stdout.readline().strip() == "publishing"
+        out = tmp_path / "run"
+        run = Run(out, noise, "pid", "--seed", "7", "--duration", "60", "--domain-id", str(domain))
+        # The run must have it in sight: on a loaded machine discovery can take seconds,
+        # and an intruder that nobody heard from did not touch the run.
+        ready, _, _ = select.select([intruder.stdout], [], [], 60)
+        assert ready and intruder.stdout.readline().strip() == "matched"
+        code, err = run.finish()
+    finally:
+        stop(intruder)
+    assert code == 1, err
+    line = err.strip().splitlines()[-1]
+    assert line.startswith("error: run contaminated: ")
+    assert f"{topic} had a publisher from outside the run: intruder" in line
+    m = manifest(out)
+    assert m["status"] == "contaminated" and "intruder" in m["publishers"][topic]
+    shown = subprocess.run([sys.executable, "-m", "metrics_recorder", "metrics", str(out)],
+                           cwd=REPO, capture_output=True, text=True, timeout=60)
+    assert shown.stdout.startswith("note: run contaminated (") and "intruder" in shown.stdout
+    assert not processes_mentioning(str(out))
+    # The bag keeps what came in, the intruder's samples too: they are the evidence.
+    assert manifest(out)["message_counts"][topic] > 6001

@@ -236,3 +236,32 @@ def test_the_recorder_window_holds_the_plant_within_its_steps_and_names_a_stall(
     window.record(0)                           # an older report never moves it back
     assert window.recorded_k == 1
     assert window.stalled(4.2) == "" and window.stalled(4.4) != ""
+
+
+def test_source_check_names_a_foreign_publisher_a_second_writer_and_a_surplus():
+    check = status.SourceCheck({topics.STATE: topics.PLANT_NODE, topics.WRENCH_COMMAND: ""})
+    check.saw_publishers(topics.STATE, [("aa", topics.PLANT_NODE)])
+    check.saw_publishers(topics.WRENCH_COMMAND, [("bb", "")])
+    check.saw_publishers(topics.WRENCH_COMMAND, [("bb", "my_controller")])  # named later
+    for seq in (1, 2, 3):
+        check.saw_sample(topics.STATE, seq)
+    counts = {topics.STATE: 3, topics.WRENCH_COMMAND: 3}
+    assert check.reasons(counts, {topics.STATE: 3}) == []           # a clean run
+    check.saw_publishers(topics.STATE, [("aa", topics.PLANT_NODE), ("cc", "intruder")])
+    check.saw_publishers(topics.WRENCH_COMMAND, [("dd", "my_controller")])  # started twice
+    check.saw_sample(topics.STATE, 1)                               # the intruder's first
+    assert check.reasons({**counts, topics.STATE: 4}, {topics.STATE: 3}) == [
+        "/quad/state had a publisher from outside the run: intruder",
+        "/quad/wrench_command had 2 publishers: my_controller, my_controller",
+        "/quad/state had samples of a second writer (1 out of sequence)",
+        "/quad/state had 1 samples more than the 3 steps"]
+
+
+def test_a_contaminated_run_is_never_finished():
+    end = status.EndReport.from_values(True, topics.STATUS_FINISHED, {"steps": "3"})
+    assert status.run_status(end, True, []) == topics.STATUS_FINISHED
+    assert status.run_status(end, True, ["/quad/state had ..."]) == topics.STATUS_CONTAMINATED
+    assert status.exact_counts({topics.STATE: 3, topics.WRENCH_COMMAND: 2}, "stepped") == {
+        topics.STATE: 3}
+    assert status.exact_counts({topics.STATE: 3, topics.WRENCH_COMMAND: 2}, "lockstep") == {
+        topics.STATE: 3, topics.WRENCH_COMMAND: 2}

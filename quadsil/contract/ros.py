@@ -52,6 +52,7 @@ ADOPTING_QOS = QoSProfile(
     reliability=ReliabilityPolicy.BEST_AVAILABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
+UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"  # rmw's node name of an endpoint not yet matched to its node
 HEARTBEAT_PERIOD = 0.1  # s of wall time between the plant's /diagnostics reports while stepping
 CONNECT_PERIOD = 0.01   # s between every node's reports until the run steps
 
@@ -112,8 +113,11 @@ class Heartbeat:
     endpoint of the run is matched from its side, so a volatile reader misses nothing.
     ``values()`` of the owner adds its own keys (the plant: steps and simulated time).
     It reports every CONNECT_PERIOD s until ``stepping()``, so readiness is seen at once;
-    then the plant goes on every HEARTBEAT_PERIOD s (its liveness) and the others stop:
-    40 wake-ups a second of the orchestrator cost the lockstep chain 10 % of its speed.
+    then the plant goes on every HEARTBEAT_PERIOD s (its liveness) and the others report
+    only when a match count changes (looked at every HEARTBEAT_PERIOD s): 40 wake-ups a
+    second of the orchestrator cost the lockstep chain 10 % of its speed. A node calls
+    ``stepping()`` at its first sample, which may come from outside the run before it
+    starts: its later matches must still reach the orchestrator, or the run never starts.
     """
 
     def __init__(self, node: Node, values: Callable[[], dict[str, str]] | None = None,
@@ -122,19 +126,28 @@ class Heartbeat:
         self.endpoints: dict[str, object] = {}
         self._values, self._message, self._keep_alive = values, message, keep_alive
         self._pub = node.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
-        self._timer = self._every(CONNECT_PERIOD)
+        self._published: dict[str, str] = {}
+        self._listeners = 0
+        self._timer = self._every(CONNECT_PERIOD, self.publish)
+        self._slow = False
 
-    def _every(self, period: float):
-        return self.node.create_timer(period, self.publish,
+    def _every(self, period: float, callback: Callable[[], None]):
+        return self.node.create_timer(period, callback,
                                       clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def stepping(self) -> None:
-        """The run is under way: slow down (keep_alive) or stop. Safe to call again."""
-        if self._timer is not None:
+        """The run is under way: slow down (keep_alive) or report changes only. Safe to call again."""
+        if not self._slow:
+            self._slow = True
             self._timer.cancel()
             self.node.destroy_timer(self._timer)
-            self._timer = self._every(HEARTBEAT_PERIOD) if self._keep_alive else None
-            self._keep_alive = False
+            self._timer = self._every(HEARTBEAT_PERIOD, self.publish if self._keep_alive
+                                      else self.publish_if_changed)
+
+    def publish_if_changed(self) -> None:
+        """Report again when a match changed or a new listener (the orchestrator) joined."""
+        if self.matched() != self._published or self._pub.get_subscription_count() != self._listeners:
+            self.publish()
 
     def watch(self, kind: str, topic: str, endpoint: object) -> object:
         """Report endpoint (a publisher for kind 'pub', a subscription for 'sub')."""
@@ -146,7 +159,8 @@ class Heartbeat:
                          e.get_publisher_count()) for key, e in self.endpoints.items()}
 
     def publish(self) -> None:
-        values = {**self.matched(), **(self._values() if self._values else {})}
+        self._published, self._listeners = self.matched(), self._pub.get_subscription_count()
+        values = {**self._published, **(self._values() if self._values else {})}
         status = DiagnosticStatus(level=DiagnosticStatus.OK, name=self.node.get_name(),
                                   message=self._message() if self._message else "alive",
                                   values=[KeyValue(key=k, value=v) for k, v in values.items()])

@@ -62,16 +62,30 @@ SENSOR_NOISE_NAMES = ("roll", "pitch", "yaw", "z")
 
 ROTOR_NAMES = ("rotor_1", "rotor_2", "rotor_3", "rotor_4")
 
+# The controller name of a run whose controller joins from outside (no controller node).
+EXTERNAL_CONTROLLER = "external"
+
 # Node names the orchestrator starts (and scenario sections use).
 PLANT_NODE = "quad_plant"
 CONTROLLER_NODE = "controller"
 NOISE_NODE = "noise_injector"
 RECORDER_NODE = "metrics_recorder"
 
+# The one node that publishes each recorded topic; anything else on it comes from outside
+# the run. /quad/wrench_command's publisher is the controller node, or in external mode
+# whichever single node joins.
+PUBLISHER_OF = {
+    CLOCK: PLANT_NODE, STATE: PLANT_NODE, REFERENCE: PLANT_NODE, ROTOR_SPEEDS: PLANT_NODE,
+    RUN_STATUS: PLANT_NODE, STEP_TIMING: PLANT_NODE, WRENCH_COMMAND: CONTROLLER_NODE,
+    WRENCH_NOISE: NOISE_NODE, WRENCH_APPLIED: NOISE_NODE, STATE_MEASURED: NOISE_NODE,
+    STATE_NOISE: NOISE_NODE,
+}
+
 STATUS_FINISHED = "finished"
 STATUS_FAILED = "failed"
 STATUS_DIVERGED = "diverged"
 STATUS_STALE = "stale"
+STATUS_CONTAMINATED = "contaminated"
 
 # Who publishes what: the lockstep chain, in the order a step travels it.
 CHAIN = ((STATE, PLANT_NODE), (STATE_MEASURED, NOISE_NODE), (WRENCH_COMMAND, CONTROLLER_NODE),

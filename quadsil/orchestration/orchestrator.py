@@ -22,7 +22,7 @@ from quad_plant.stepping import LOCKSTEP, STEPPED, WALLCLOCK
 from quadsil import __version__
 from quadsil.contract import signals, topics
 from quadsil.orchestration import children, domains, forking
-from quadsil.contract.ros import endpoint_key
+from quadsil.contract.ros import UNKNOWN_NODE, endpoint_key
 from quadsil.orchestration.scenario import EXTERNAL, Scenario
 
 NODE_MODULES = {
@@ -270,9 +270,17 @@ def _write_params(scenario: Scenario, run_dir: Path, domain_id: int,
 def failure_text(manifest: dict[str, Any]) -> str:
     """One line: how the run ended and why, from its manifest."""
     status = manifest["status"]
-    why = (manifest.get("plant_report") or {}).get("message") or manifest.get("failure") or ""
+    why = contamination_text(manifest) or (manifest.get("plant_report") or {}).get("message") \
+        or manifest.get("failure") or ""
     text = f"run {why}" if why.startswith(status) else f"run {status}: {why or 'see the logs'}"
     return text + (f"; {manifest['silent']}" if manifest.get("silent") else "")
+
+
+def contamination_text(manifest: dict[str, Any]) -> str:
+    """The first reason a run is contaminated, and how many more there are ('' if clean)."""
+    reasons = manifest.get("contamination") or []
+    more = f" (and {len(reasons) - 1} more, see manifest.json)" if len(reasons) > 1 else ""
+    return reasons[0] + more if reasons else ""
 
 
 class Monitor:
@@ -308,8 +316,10 @@ class Monitor:
         self.node = rclpy.create_node("orchestrator", context=self.context)
         self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
+        # Deep: a node that reports only changes sends its report once, and it must not be
+        # pushed out by the others' reports before this process takes it (a loaded machine).
         self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_heartbeat,
-                                      QoSProfile(depth=10))
+                                      QoSProfile(depth=1000))
         self.node.create_subscription(DiagnosticStatus, topics.RUN_STATUS, self._on_status,
                                       QoSProfile(depth=1))
         return self
@@ -450,7 +460,6 @@ def qos_mismatch(node, edges: list[Edge]) -> str:
     return ""
 
 
-UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"  # rmw's node name of an endpoint not yet matched to its node
 
 
 def _qos_text(qos) -> str:

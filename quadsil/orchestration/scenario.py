@@ -217,7 +217,7 @@ def _check_consistency(s: Scenario) -> None:
         raise ScenarioError(f"scenario {' + '.join(str(f) for f in s.files)}: {err}") from None
 
 
-EXTERNAL = "external"
+EXTERNAL = topics.EXTERNAL_CONTROLLER
 
 
 def build(noise: str, controller: str, overrides: dict[str, dict[str, Any]] | None = None,
