@@ -31,12 +31,15 @@ class BagRecorder:
                              for topic, msgtype in topic_types.items()}
         self.counts = {topic: 0 for topic in topic_types}
         self.last_ns: dict[str, int] = {}
+        self.newest_ns: dict[str, int] = {}  # the latest stamp, whatever came in after it
         self.closed = False
 
     def write(self, topic: str, t_ns: int, data: bytes | memoryview) -> None:
         self._writer.write(self._connections[topic], t_ns, data)
         self.counts[topic] += 1
         self.last_ns[topic] = t_ns
+        if t_ns > self.newest_ns.get(topic, -1):
+            self.newest_ns[topic] = t_ns
 
     def close(self) -> None:
         """Finish the file; only a closed MCAP file is readable. Safe to call twice."""

@@ -172,7 +172,8 @@ class RecorderNode(Node):
         if states - self.recorded_states < topics.RECORDED_EVERY:
             return
         self.recorded_states = states
-        t_ns = min(self.bag.last_ns.get(topics.CLOCK, 0), self.bag.last_ns[topics.STATE])
+        # The newest stamps, not the last: a foreign sample stamped 0 must not hold the plant.
+        t_ns = min(self.bag.newest_ns.get(topics.CLOCK, 0), self.bag.newest_ns[topics.STATE])
         self.recorded_pub.publish(encode_clock(*divmod(t_ns, 1_000_000_000)))
 
     def on_status(self, data: bytes) -> None:
@@ -192,7 +193,7 @@ class RecorderNode(Node):
             return
         self.look_at_publishers()
         self.contamination = self.sources.reasons(
-            self.bag.counts, status.exact_counts(expected, self.clock_mode))
+            self.bag.counts, status.exact_counts(expected, self.clock_mode, self.end))
         self.status = status.run_status(self.end, is_complete, self.contamination)
         self.close()
         self.done.set_result(0 if self.status == topics.STATUS_FINISHED else 1)

@@ -112,9 +112,14 @@ class SourceCheck:
         return out
 
 
-def exact_counts(expected: Mapping[str, int], clock_mode: str) -> dict[str, int]:
-    """The expected counts that are exact: all in lockstep, the plant's own otherwise."""
-    return {t: n for t, n in expected.items() if clock_mode == LOCKSTEP or t in PER_STEP_TOPICS}
+def exact_counts(expected: Mapping[str, int], clock_mode: str, end: EndReport) -> dict[str, int]:
+    """The most each topic may hold, where that is exact: all topics in lockstep, the
+    plant's own otherwise. A lockstep run that failed waiting for a command had already
+    sent the next step's reference."""
+    out = {t: n for t, n in expected.items() if clock_mode == LOCKSTEP or t in PER_STEP_TOPICS}
+    if clock_mode == LOCKSTEP and not end.ok and topics.REFERENCE in out:
+        out[topics.REFERENCE] += 1
+    return out
 
 
 def run_status(end: EndReport, is_complete: bool, contamination: list[str] | None = None) -> str:

@@ -261,7 +261,8 @@ def test_a_contaminated_run_is_never_finished():
     end = status.EndReport.from_values(True, topics.STATUS_FINISHED, {"steps": "3"})
     assert status.run_status(end, True, []) == topics.STATUS_FINISHED
     assert status.run_status(end, True, ["/quad/state had ..."]) == topics.STATUS_CONTAMINATED
-    assert status.exact_counts({topics.STATE: 3, topics.WRENCH_COMMAND: 2}, "stepped") == {
-        topics.STATE: 3}
-    assert status.exact_counts({topics.STATE: 3, topics.WRENCH_COMMAND: 2}, "lockstep") == {
-        topics.STATE: 3, topics.WRENCH_COMMAND: 2}
+    expected = {topics.STATE: 3, topics.REFERENCE: 3, topics.WRENCH_COMMAND: 2}
+    assert status.exact_counts(expected, "stepped", end) == {topics.STATE: 3, topics.REFERENCE: 3}
+    assert status.exact_counts(expected, "lockstep", end) == expected
+    failed = status.EndReport.from_values(False, "failed: no command", {"steps": "3"})
+    assert status.exact_counts(expected, "lockstep", failed)[topics.REFERENCE] == 4
