@@ -6,6 +6,8 @@ their simulated header time, so the bag is the run's record in simulated time.
 
 from __future__ import annotations
 
+import errno
+import fcntl
 import json
 import os
 from pathlib import Path
@@ -14,8 +16,11 @@ from typing import Any
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
+from metrics_recorder import integrity
+
 BAG_DIR = "bag"
 MANIFEST = "manifest.json"
+RUN_LOCK = "run.lock"  # held (shared) by the orchestrator and the recorder while a run lives
 
 
 class BagRecorder:
@@ -41,20 +46,66 @@ class BagRecorder:
         if t_ns > self.newest_ns.get(topic, -1):
             self.newest_ns[topic] = t_ns
 
+    @property
+    def mcap_path(self) -> Path:
+        return self.path / f"{self.path.name}.mcap"  # rosbags' name for it
+
     def close(self) -> None:
-        """Finish the file; only a closed MCAP file is readable. Safe to call twice."""
+        """Finish the file and fill in its CRCs; only a closed MCAP file is readable.
+
+        Safe to call twice."""
         if not self.closed:
             self.closed = True
             self._writer.close()
+            integrity.seal(self.mcap_path)
 
 
-def write_manifest(run_dir: Path, manifest: dict[str, Any]) -> Path:
-    """Write manifest.json atomically (a reader never sees half a file)."""
+MANIFEST_RESERVE = 16384  # bytes the early manifest keeps, so that a full disk can still take the last one
+
+
+def write_manifest(run_dir: Path, manifest: dict[str, Any], reserve: int = 0) -> Path:
+    """Write manifest.json atomically (a reader never sees half a file).
+
+    reserve: pad the file to that many bytes (JSON allows trailing spaces). When the disk
+    is full, a manifest that fits into the file already there overwrites it in place.
+    """
     path = Path(run_dir) / MANIFEST
+    text = json.dumps(manifest, indent=2, sort_keys=True) + "\n"
+    text += " " * max(0, reserve - len(text.encode()))
     tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n")
-    os.replace(tmp, path)
+    try:
+        tmp.write_text(text)
+        os.replace(tmp, path)
+    except OSError as err:
+        tmp.unlink(missing_ok=True)
+        if err.errno != errno.ENOSPC or not path.exists() or path.stat().st_size < len(text.encode()):
+            raise
+        with open(path, "r+b") as f:  # blocks already allocated: no new space needed
+            data = text.encode()
+            f.write(data + b" " * (path.stat().st_size - len(data)))
     return path
+
+
+def hold_run(run_dir: Path) -> int:
+    """Mark the run as live for as long as the returned descriptor stays open."""
+    fd = os.open(Path(run_dir) / RUN_LOCK, os.O_CREAT | os.O_RDWR | os.O_CLOEXEC, 0o644)
+    fcntl.flock(fd, fcntl.LOCK_SH)
+    return fd
+
+
+def run_is_live(run_dir: Path) -> bool:
+    """True while a process of the run (orchestrator or recorder) holds it."""
+    try:
+        fd = os.open(Path(run_dir) / RUN_LOCK, os.O_RDWR | os.O_CLOEXEC)
+    except FileNotFoundError:
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return True
+    finally:
+        os.close(fd)
+    return False
 
 
 def read_manifest(run_dir: Path) -> dict[str, Any]:

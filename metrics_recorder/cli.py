@@ -7,8 +7,6 @@ import json
 import sys
 from pathlib import Path
 
-from rosbags.rosbag2 import Reader
-
 from metrics_recorder.bag import BAG_DIR, MANIFEST
 from metrics_recorder.metrics import DEFAULT_BAND_PERCENT, checked_band
 
@@ -25,7 +23,8 @@ def _run_dir(path: Path) -> Path:
 def info(run: Path) -> str:
     run = _run_dir(run)
     lines = []
-    with Reader(run / BAG_DIR) as reader:
+    from metrics_recorder.reader import open_bag
+    with open_bag(run / BAG_DIR) as reader:
         lines.append(f"bag: {run / BAG_DIR}")
         lines.append(f"duration: {reader.duration * 1e-9:.3f} s simulated, "
                      f"{reader.message_count} messages")

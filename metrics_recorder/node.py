@@ -29,7 +29,7 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from metrics_recorder import status
-from metrics_recorder.bag import BAG_DIR, BagRecorder, write_manifest
+from metrics_recorder.bag import BAG_DIR, BagRecorder, hold_run, write_manifest
 from metrics_recorder.config import RECORDER_PARAMS
 from quad_plant.stepping import CLOCK_MODE_PARAM, LOCKSTEP
 from quadsil.contract import topics
@@ -84,10 +84,12 @@ class RecorderNode(Node):
         self.end_seen_at = 0.0
         self.status = status.STATUS_INTERRUPTED
         self.contamination: list[str] = []
+        self.failure = ""  # why the recorder could not go on (a full disk)
         self.clock_ns = 0  # the newest /clock taken: the bag time of a foreign-stamped command
         self.reader: Node | None = None
         self.readers: list[tuple[str, Subscription]] = []
         self.deferred: list[DeferredSubscription] = []
+        self.live = hold_run(self.run_dir)  # recover refuses the run while this is open
         self.bag = BagRecorder(self.run_dir / BAG_DIR, recorded)
         try:
             self._subscribe(recorded)
@@ -157,7 +159,11 @@ class RecorderNode(Node):
     def on_take_timer(self) -> None:
         if self.deferred:
             self.make_deferred_readers()
-        self.take_queued()
+        try:
+            self.take_queued()
+        except OSError as err:  # e.g. a full disk: end the run and say where and why
+            self.fail(err)
+            return
         self.takes += 1
         if self.takes % GRAPH_LOOK_EVERY == 0:
             self.look_at_publishers()
@@ -198,13 +204,32 @@ class RecorderNode(Node):
         self.close()
         self.done.set_result(0 if self.status == topics.STATUS_FINISHED else 1)
 
+    def fail(self, err: OSError) -> None:
+        """The recorder cannot go on: close what it can, say why, end the run."""
+        self.failure = (f"{topics.RECORDER_NODE} could not write "
+                        f"{err.filename or self.bag.mcap_path}: "
+                        f"{(err.strerror or str(err)).lower()}")
+        self.status = topics.STATUS_FAILED
+        self.close()
+        print(f"error: {self.failure}", flush=True)
+        if not self.done.done():
+            self.done.set_result(1)
+
     def close(self) -> None:
         if self.bag is None or self.bag.closed:
             return
         try:
-            self.take_queued()  # what arrived since the last take still goes into the bag
+            if not self.failure:
+                self.take_queued()  # what arrived since the last take still goes into the bag
+        except OSError as err:
+            self.failure = (f"{topics.RECORDER_NODE} could not write "
+                            f"{err.filename or self.bag.mcap_path}: {err.strerror}")
+            self.status = topics.STATUS_FAILED
         finally:
-            self.bag.close()
+            try:
+                self.bag.close()
+            except OSError:
+                pass  # the complete chunks on disk stay readable for recover
             if self.reader is not None:
                 self.reader.destroy_node()
         finished = self.status == topics.STATUS_FINISHED
@@ -214,7 +239,7 @@ class RecorderNode(Node):
             "plant_report": self.end.as_dict() if self.end else None,
             "message_counts": self.bag.counts,
             # Which node fell silent: for a run that ended early, not one with foreign samples.
-            "silent": "" if finished or self.contamination or self.clock_mode != LOCKSTEP
+            "silent": "" if finished or self.contamination or self.failure or self.clock_mode != LOCKSTEP
             else status.silent_node(
                 self.bag.counts, self.bag.last_ns.get(topics.STATE)),
             "ended_at_s": self.end.sim_time_ns * 1e-9 if self.end else None,
@@ -228,7 +253,12 @@ class RecorderNode(Node):
         timing = status.timing_summary(self.end, self.clock_mode)
         if timing is not None:
             manifest["timing"] = timing
-        write_manifest(self.run_dir, manifest)
+        if self.failure:
+            manifest["failure"] = self.failure
+        try:
+            write_manifest(self.run_dir, manifest)
+        except OSError as err:  # the orchestrator's early manifest stays
+            print(f"error: {topics.RECORDER_NODE} could not write the manifest: {err}", flush=True)
 
 
 def main(args: list[str] | None = None) -> int:

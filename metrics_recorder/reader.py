@@ -10,14 +10,17 @@ wrench recorded at or before t_k (bag time, simulated), a zero-order hold.
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterator
 
 import numpy as np
 from rosbags.rosbag2 import Reader
+from rosbags.rosbag2.errors import ReaderError
 from rosbags.typesys import Stores, get_typestore
 
+from metrics_recorder import integrity
 from metrics_recorder.bag import BAG_DIR, read_manifest
 from quad_plant.stepping import LOCKSTEP
 from quadsil.contract import cdr, frames, topics
@@ -25,10 +28,27 @@ from quadsil.contract import cdr, frames, topics
 _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
 
+@contextlib.contextmanager
+def open_bag(bag_dir: Path) -> Iterator[Reader]:
+    """A rosbags Reader of a bag whose CRCs have been checked first.
+
+    Raises integrity.BagDamaged (a ValueError, one line) for a damaged, truncated or
+    unreadable bag, never a rosbags traceback.
+    """
+    bag_dir = Path(bag_dir)
+    for mcap_file in sorted(bag_dir.glob("*.mcap")):
+        integrity.verify(mcap_file)
+    try:
+        with Reader(bag_dir) as reader:
+            yield reader
+    except ReaderError as err:
+        raise integrity.BagDamaged(f"{bag_dir}: {err}") from None
+
+
 def messages(bag_dir: Path, topic_names: list[str] | None = None
              ) -> Iterator[tuple[str, int, Any]]:
     """(topic, bag time ns, deserialized message) in bag order."""
-    with Reader(bag_dir) as reader:
+    with open_bag(bag_dir) as reader:
         conns = [c for c in reader.connections if topic_names is None or c.topic in topic_names]
         for conn, t_ns, raw in reader.messages(connections=conns):
             yield conn.topic, t_ns, _TYPESTORE.deserialize_cdr(raw, conn.msgtype)
@@ -37,7 +57,7 @@ def messages(bag_dir: Path, topic_names: list[str] | None = None
 def raw_messages(bag_dir: Path) -> dict[str, list[tuple[int, bytes]]]:
     """Per topic, the (time ns, serialized bytes) sequence: the bag's payload."""
     out: dict[str, list[tuple[int, bytes]]] = {}
-    with Reader(bag_dir) as reader:
+    with open_bag(bag_dir) as reader:
         for conn, t_ns, raw in reader.messages():
             out.setdefault(conn.topic, []).append((t_ns, bytes(raw)))
     for seq in out.values():
@@ -105,7 +125,7 @@ def load_run(run_dir: Path) -> RunData:
     manifest = read_manifest(run_dir)
     held = manifest.get("clock_mode", LOCKSTEP) != LOCKSTEP
     rows: dict[str, dict[int, list[float]]] = {t: {} for t in _ROWS}
-    with Reader(run_dir / BAG_DIR) as reader:
+    with open_bag(run_dir / BAG_DIR) as reader:
         conns = [c for c in reader.connections if c.topic in _ROWS]
         for conn, bag_ns, raw in reader.messages(connections=conns):
             stamp, row = _ROWS[conn.topic](raw)

@@ -9,6 +9,7 @@ The unreadable tail (at most one chunk) is what is lost.
 
 from __future__ import annotations
 
+import os
 import shutil
 from pathlib import Path
 
@@ -16,50 +17,81 @@ from mcap.exceptions import McapError
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 
-from metrics_recorder.bag import BAG_DIR, BagRecorder, read_manifest, write_manifest
+from metrics_recorder import integrity
+from metrics_recorder.bag import (BAG_DIR, RUN_LOCK, BagRecorder, read_manifest, run_is_live,
+                                  write_manifest)
 
 PARTIAL_DIR = "bag.partial"
+BUILDING_DIR = ".recovering"  # the new bag is written here first
 
 
 def salvage(mcap_path: Path) -> tuple[dict[str, str], list[tuple[str, int, bytes]]]:
-    """Topic types and (topic, time ns, data) of every message in complete chunks."""
+    """Topic types and (topic, time ns, data) of every message in complete, intact chunks.
+
+    Chunk CRCs are checked, so a damaged chunk ends the salvage like a torn one.
+    """
     schemas: dict[int, str] = {}
     channels: dict[int, tuple[str, str]] = {}
     found: list[tuple[str, int, bytes]] = []
     with open(mcap_path, "rb") as f:
         try:
-            for record in StreamReader(f).records:
+            for record in StreamReader(f, validate_crcs=True).records:
                 if isinstance(record, Schema):
                     schemas[record.id] = record.name
                 elif isinstance(record, Channel):
                     channels[record.id] = (record.topic, schemas[record.schema_id])
                 elif isinstance(record, Message):
                     found.append((channels[record.channel_id][0], record.log_time, record.data))
-        except (McapError, EOFError, ValueError):
-            pass  # the first torn record: everything before it is intact
+        except (McapError, EOFError, ValueError, KeyError):
+            pass  # the first torn or damaged record: everything before it is intact
     return dict(channels.values()), found
 
 
 def recover(run_dir: Path) -> dict[str, int]:
-    """Replace RUN/bag by a closed bag of what survived; the original goes to bag.partial."""
+    """Replace RUN/bag by a closed bag of what survived; the original goes to bag.partial.
+
+    Refuses a run that is still live, and a bag that is closed and whole. The new bag is
+    built beside the old one first, so a failure (a full disk) leaves the run as it was.
+    """
     run_dir = Path(run_dir)
     bag_dir = run_dir / BAG_DIR
-    if (bag_dir / "metadata.yaml").exists():
-        raise ValueError(f"{bag_dir} was closed properly; nothing to recover")
+    if run_is_live(run_dir):
+        raise ValueError(f"{run_dir} is still running (its orchestrator or recorder holds "
+                         f"{RUN_LOCK}); recover a run once it has ended")
     mcaps = sorted(bag_dir.glob("*.mcap"))
     if not mcaps:
         raise FileNotFoundError(f"no .mcap file in {bag_dir}")
-    types, found = salvage(mcaps[0])
+    if (bag_dir / "metadata.yaml").exists():
+        try:
+            integrity.verify(mcaps[0])
+        except integrity.BagDamaged:
+            pass  # closed once, damaged or cut since: salvage what is intact
+        else:
+            raise ValueError(f"{bag_dir} is closed and intact; nothing to recover")
     partial = run_dir / PARTIAL_DIR
-    shutil.move(str(bag_dir), str(partial))
-    bag = BagRecorder(bag_dir, types)
+    if partial.exists():
+        raise ValueError(f"{partial} exists already (an earlier recover?); move it away first")
+    types, found = salvage(mcaps[0])
+    if not found:
+        raise ValueError(f"{mcaps[0]} holds no complete chunk; nothing to recover")
+    building = run_dir / BUILDING_DIR
+    shutil.rmtree(building, ignore_errors=True)
     try:
-        for topic, t_ns, data in found:
-            bag.write(topic, t_ns, data)
-    finally:
-        bag.close()
+        bag = BagRecorder(building / BAG_DIR, types)
+        try:
+            for topic, t_ns, data in found:
+                bag.write(topic, t_ns, data)
+        finally:
+            bag.close()
+    except OSError as err:
+        shutil.rmtree(building, ignore_errors=True)
+        raise ValueError(f"could not write the recovered bag in {building}: {err.strerror}; "
+                         f"{bag_dir} is as it was") from None
+    os.rename(bag_dir, partial)
+    os.rename(building / BAG_DIR, bag_dir)
+    building.rmdir()
     try:
-        manifest = read_manifest(run_dir)
+        manifest = read_manifest(run_dir)  # the early manifest keeps the scenario and seed
     except (OSError, ValueError):
         manifest = {}
     manifest.update(status="recovered", message_counts=bag.counts, bag=BAG_DIR,

@@ -3,6 +3,7 @@
 import json
 import os
 import select
+import shutil
 import signal
 import subprocess
 import sys
@@ -51,7 +52,8 @@ def assert_clean_end(out: Path) -> None:
 def test_a_node_killed_mid_run_ends_the_run_cleanly(tmp_path, node, module):
     run, code, err = fault(tmp_path, module, signal.SIGKILL, "brown", "pid")
     assert code == 1
-    assert err.strip().splitlines()[-1].startswith(f"error: {node} exited with code -9")
+    # Which node, and why: it was "exited with code -9: network: ROS_DOMAIN_ID=...".
+    assert err.strip().splitlines()[-1].startswith(f"error: {node} was killed by SIGKILL")
     assert manifest(run.out)["status"] == "failed"
     assert node in manifest(run.out)["failure"]
     assert_clean_end(run.out)
@@ -317,3 +319,69 @@ def test_a_publisher_from_outside_the_run_makes_it_contaminated(tmp_path, noise,
     assert not processes_mentioning(str(out))
     # The bag keeps what came in, the intruder's samples too: they are the evidence.
     assert manifest(out)["message_counts"][topic] > 6001
+
+
+def test_recover_refuses_a_run_that_is_still_running(tmp_path):
+    run = Run(tmp_path / "run", "white", "pid", *LONG)
+    run.wait_for("stepping (")
+    refused = subprocess.run([sys.executable, "-m", "metrics_recorder", "recover", str(run.out)],
+                             capture_output=True, text=True, timeout=60)
+    os.kill(run.proc.pid, signal.SIGINT)
+    code, _ = run.finish()
+    assert refused.returncode == 2
+    assert refused.stderr.strip() == (f"error: {run.out} is still running (its orchestrator or "
+                                      f"recorder holds run.lock); recover a run once it has ended")
+    # The bag was left alone: the interrupted run closed it, and it is whole.
+    assert code == 130 and not (run.out / "bag.partial").exists()
+    assert manifest(run.out)["status"] == "interrupted"
+    assert_clean_end(run.out)
+
+
+def test_a_recorder_stopped_by_sigterm_is_named_as_the_cause(tmp_path):
+    run, code, err = fault(tmp_path, "metrics_recorder", signal.SIGTERM, "white", "pid")
+    assert code == 1
+    line = err.strip().splitlines()[-1]
+    assert line.startswith("error: metrics_recorder stopped before the run ended"), line
+    assert manifest(run.out)["status"] == "failed"
+    assert_clean_end(run.out)
+
+
+@pytest.fixture
+def tiny_disk(tmp_path, request):
+    """A tmpfs of request.param bytes (needs root, as in CI here; skipped elsewhere)."""
+    mount = tmp_path / "disk"
+    mount.mkdir()
+    done = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={request.param}", "tmpfs",
+                           str(mount)], capture_output=True, text=True)
+    if done.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {done.stderr.strip()}")
+    yield mount
+    subprocess.run(["umount", "-l", str(mount)], check=True)
+
+
+@pytest.mark.parametrize("tiny_disk", ["600k", "2500k"], indirect=True)
+def test_a_full_disk_ends_the_run_with_a_manifest_and_the_reason(tiny_disk):
+    """600 KiB fills before the first 1 MiB chunk is on disk; 2500 KiB after two."""
+    out = tiny_disk / "run"
+    done = run_cli("pink", "pid", "--duration", "60", "--out", str(out))
+    assert done.returncode == 1, done.stderr
+    line = done.stderr.strip().splitlines()[-1]
+    assert "no space left on device" in line and str(out / "bag") in line, line
+    assert "silent" not in line  # the recorder failed, not a node of the chain
+    m = manifest(out)  # written at the start, so it is there with what the run was
+    assert m["status"] == "failed" and m["noise"] == "pink" and m["seed"] == 0
+    assert "no space left on device" in m["failure"]
+    assert not processes_mentioning(str(out))
+    # What reached the disk before it filled is recoverable, once there is room to write it.
+    copy = tiny_disk.parent / "copy"
+    shutil.copytree(out, copy)
+    recovered = subprocess.run([sys.executable, "-m", "metrics_recorder", "recover", str(copy)],
+                               capture_output=True, text=True, timeout=60)
+    chunks = (out / "bag" / "bag.mcap").stat().st_size // 2**20
+    if chunks == 0:
+        assert recovered.returncode == 2
+        assert recovered.stderr.strip().endswith("holds no complete chunk; nothing to recover")
+        return
+    assert recovered.returncode == 0, recovered.stderr
+    states = [t for t, _ in raw_messages(copy / "bag")[topics.STATE]]
+    assert len(states) > 500 and states == [k * 10_000_000 for k in range(len(states))]

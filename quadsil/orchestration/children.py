@@ -47,9 +47,26 @@ class Child:
         return self.proc.poll() is not None
 
     def last_log_line(self) -> str:
+        """The node's last word: its last log line but the bookkeeping ones every node writes."""
         lines = [line for line in self.log_path.read_text(errors="replace").splitlines()
-                 if line.strip()]
+                 if line.strip() and not line.startswith(BOOKKEEPING)]
         return lines[-1] if lines else ""
+
+
+BOOKKEEPING = ("network: ", "peak_rss_kib=")  # quadsil.contract.ros: first and last lines
+
+
+def exit_text(child: Child) -> str:
+    """How a node ended, in one line: killed by which signal, or its exit code and last word."""
+    code = child.proc.returncode
+    if code is not None and code < 0:
+        try:
+            name = signal.Signals(-code).name
+        except ValueError:
+            name = f"signal {-code}"
+        return f"{child.name} was killed by {name}"
+    detail = child.last_log_line()
+    return f"{child.name} exited with code {code}" + (f": {detail}" if detail else "")
 
 
 def wait_any(children: list[Child], timeout: float) -> list[Child]:

@@ -8,6 +8,7 @@ the end and every step is on disk); any other node exiting first is a failure.
 from __future__ import annotations
 
 import json
+import os
 import platform
 import subprocess
 import time
@@ -17,7 +18,8 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any, Callable
 
-from metrics_recorder.bag import read_manifest, write_manifest
+from metrics_recorder.bag import (BAG_DIR, MANIFEST_RESERVE, hold_run, read_manifest,
+                                  write_manifest)
 from quad_plant.stepping import LOCKSTEP, STEPPED, WALLCLOCK
 from quadsil import __version__
 from quadsil.contract import signals, topics
@@ -42,6 +44,8 @@ def sensor_noise_on(scenario: Scenario) -> bool:
 def clock_mode(scenario: Scenario) -> str:
     return scenario.value(topics.PLANT_NODE, "clock_mode")
 
+
+STATUS_RUNNING = "running"  # the early manifest's status, until the recorder writes its own
 
 OUTSIDE = "external"  # an endpoint of a node the run did not start
 # s of wall time a run stays ready before its first step when a node from outside
@@ -197,11 +201,17 @@ def _execute(scenario: Scenario, run_dir: Path, connect_timeout: float,
              tags: dict[str, Any] | None) -> RunResult:
     began = time.monotonic()
     run_dir.mkdir(parents=True)
+    live = hold_run(run_dir)  # until we return: recover refuses a live run
     node_procs: list[children.Child] = []
     try:
         (run_dir / "logs").mkdir()
         with domains.DomainLease(domain_id_wanted) as domain_id:
-            params = _write_params(scenario, run_dir, domain_id, tags)
+            info = run_info(scenario, domain_id, tags)
+            params = _write_params(scenario, run_dir, info)
+            # The recorder writes the full manifest at the end; this one says what the run
+            # is even if it never gets there (a full disk, a killed recorder).
+            write_manifest(run_dir, {**info, "status": STATUS_RUNNING, "bag": BAG_DIR},
+                           reserve=MANIFEST_RESERVE)
             ros_logs = run_dir / "logs" / "ros"
             env = domains.ros_env(domain_id, log_dir=ros_logs)
             extra = node_arguments(scenario)
@@ -228,15 +238,18 @@ def _execute(scenario: Scenario, run_dir: Path, connect_timeout: float,
                     drain_timeout=scenario.value(topics.RECORDER_NODE, "drain_timeout") + 10.0)
                 closed = time.monotonic()
                 ended = monitor.ended_at or closed
+            _fail_if_recorder_did_not_end_the_run(run_dir, node_procs, monitor.ended_at)
             children.stop(node_procs)
-    except RuntimeError as err:
+    except (RuntimeError, OSError) as err:
         children.stop(node_procs)
         _record_failure(run_dir, err)
-        raise err if isinstance(err, RunError) else RunError(str(err)) from None
+        raise err if isinstance(err, RunError) else RunError(_one_line(err)) from None
     except BaseException as err:
         children.stop(node_procs)
         _record_failure(run_dir, err)
         raise
+    finally:
+        os.close(live)
     manifest = read_manifest(run_dir)
     if manifest["status"] != "finished":
         raise RunError(failure_text(manifest))
@@ -251,8 +264,7 @@ def _execute(scenario: Scenario, run_dir: Path, connect_timeout: float,
     return RunResult(run_dir, manifest, now - began, ended - started)
 
 
-def _write_params(scenario: Scenario, run_dir: Path, domain_id: int,
-                  tags: dict[str, Any] | None) -> Path:
+def _write_params(scenario: Scenario, run_dir: Path, info: dict[str, Any]) -> Path:
     """params.yaml of the run: the checked scenario plus what the recorder must know."""
     recorded = list(topics.BASE_TOPICS)
     if sensor_noise_on(scenario):
@@ -260,7 +272,7 @@ def _write_params(scenario: Scenario, run_dir: Path, domain_id: int,
     if clock_mode(scenario) != LOCKSTEP:
         recorded += topics.TIMING_TOPICS
     scenario.sections.setdefault(topics.RECORDER_NODE, {}).update(
-        run_dir=str(run_dir.resolve()), run_info=json.dumps(run_info(scenario, domain_id, tags)),
+        run_dir=str(run_dir.resolve()), run_info=json.dumps(info),
         topics=recorded)
     params = run_dir / "params.yaml"
     params.write_text(scenario.to_yaml())
@@ -270,8 +282,8 @@ def _write_params(scenario: Scenario, run_dir: Path, domain_id: int,
 def failure_text(manifest: dict[str, Any]) -> str:
     """One line: how the run ended and why, from its manifest."""
     status = manifest["status"]
-    why = contamination_text(manifest) or (manifest.get("plant_report") or {}).get("message") \
-        or manifest.get("failure") or ""
+    why = contamination_text(manifest) or manifest.get("failure") \
+        or (manifest.get("plant_report") or {}).get("message") or ""
     text = f"run {why}" if why.startswith(status) else f"run {status}: {why or 'see the logs'}"
     return text + (f"; {manifest['silent']}" if manifest.get("silent") else "")
 
@@ -406,8 +418,7 @@ class Monitor:
                 raise RunError(f"{topics.RECORDER_NODE} did not close the bag within "
                                f"{drain_timeout:g} s of the end")
         if recorder.proc.returncode < 0:  # killed: the bag was never closed
-            raise RunError(f"{topics.RECORDER_NODE} was killed (signal "
-                           f"{-recorder.proc.returncode}); rebuild the bag with "
+            raise RunError(f"{children.exit_text(recorder)}; rebuild the bag with "
                            f"python -m metrics_recorder recover RUN_DIR")
 
 
@@ -469,9 +480,20 @@ def _qos_text(qos) -> str:
 def _fail_if_exited(node_procs: list[children.Child]) -> None:
     for child in node_procs:
         if child.exited():
-            detail = child.last_log_line()
-            raise RunError(f"{child.name} exited with code {child.proc.returncode}"
-                           + (f": {detail}" if detail else ""))
+            raise RunError(children.exit_text(child))
+
+
+def _fail_if_recorder_did_not_end_the_run(run_dir: Path, node_procs: list[children.Child],
+                                          ended_at: float | None) -> None:
+    """The recorder exited, but the manifest is still the early one, or the run never ended."""
+    [recorder] = [c for c in node_procs if c.name == topics.RECORDER_NODE]
+    if read_manifest(run_dir).get("status") == STATUS_RUNNING:
+        said = recorder.last_log_line()
+        raise RunError(said.removeprefix("error: ") if said.startswith("error: ")
+                       else f"{children.exit_text(recorder)} before it wrote the manifest")
+    if ended_at is None and recorder.proc.returncode == 0:
+        raise RunError(f"{topics.RECORDER_NODE} stopped before the run ended "
+                       f"(SIGINT or SIGTERM to its process?); the bag holds what came before")
 
 
 def _record_failure(run_dir: Path, err: BaseException) -> None:
@@ -482,7 +504,18 @@ def _record_failure(run_dir: Path, err: BaseException) -> None:
     except (OSError, ValueError):
         manifest = {"status": "failed", "bag": None}
     manifest["status"] = "interrupted" if interrupted else "failed"
-    manifest["failure"] = "interrupted (SIGINT or SIGTERM)" if interrupted else str(err)
-    write_manifest(run_dir, manifest)
+    manifest["failure"] = "interrupted (SIGINT or SIGTERM)" if interrupted else _one_line(err)
+    try:
+        write_manifest(run_dir, manifest)
+    except OSError:
+        pass  # e.g. the disk is full: the early manifest stays, the CLI prints why
+
+
+def _one_line(err: BaseException) -> str:
+    """An error as one line; an OSError names its path and the system's reason."""
+    if isinstance(err, OSError) and err.strerror:
+        where = f": {err.filename}" if err.filename else ""
+        return f"{err.strerror.lower()}{where}"
+    return str(err)
 
 

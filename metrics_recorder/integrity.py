@@ -1,0 +1,141 @@
+"""CRCs in a run's MCAP file, and their check before anything reads it (pure, no rclpy).
+
+MCAP has a CRC-32 for each chunk's records, one for the data section and one for the
+summary (https://mcap.dev/spec). rosbags writes zeros there ("not available"), so a byte
+flipped in the middle of a bag went unnoticed and changed the metrics. ``seal`` fills
+them in once the recorder has closed the bag; ``verify`` recomputes them and names the
+first record that disagrees. Both walk the file record by record, so a truncated or
+empty file is named too, with the offset where it ends.
+
+Record layout (little-endian): opcode uint8, length uint64, then the body. A Chunk
+body: message start and end time (uint64 each), uncompressed size (uint64),
+uncompressed CRC (uint32), compression (uint32 length + text), records (uint64 length +
+bytes). DataEnd holds the data-section CRC (uint32): all bytes from the file's start to
+the DataEnd record. Footer: summary start, summary offset start (uint64 each), summary
+CRC (uint32): the bytes from the summary start through the footer's summary offset start.
+"""
+
+from __future__ import annotations
+
+import struct
+import zlib
+from dataclasses import dataclass
+from pathlib import Path
+
+MAGIC = b"\x89MCAP0\r\n"
+CHUNK, DATA_END, FOOTER = 0x06, 0x0F, 0x02
+RECORD_HEAD = 9  # opcode + length
+CHUNK_CRC_AT = 24  # in a Chunk's body
+
+
+class BagDamaged(ValueError):
+    """A bag whose bytes are not what was written; the message is one line."""
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Where the CRCs of one MCAP file are, and what each covers."""
+
+    chunks: list[tuple[int, bytes]]   # (offset of the chunk record, its records, uncompressed)
+    data_end: int                     # offset of the DataEnd record
+    footer: int                       # offset of the Footer record
+    summary_start: int                # 0: no summary section
+
+
+def _records(data: bytes, name: str):
+    """(offset, opcode, body offset, body length) of each record after the magic."""
+    if len(data) == 0:
+        raise BagDamaged(f"{name} is empty (0 bytes)")
+    if not data.startswith(MAGIC):
+        raise BagDamaged(f"{name} is not an MCAP file (no magic at byte 0)")
+    pos = len(MAGIC)
+    while pos < len(data) - len(MAGIC):
+        if pos + RECORD_HEAD > len(data):
+            raise BagDamaged(f"{name} is truncated at byte {len(data)} (inside the record at {pos})")
+        op = data[pos]
+        (length,) = struct.unpack_from("<Q", data, pos + 1)
+        body = pos + RECORD_HEAD
+        if body + length > len(data):
+            raise BagDamaged(f"{name} is truncated at byte {len(data)} (the record at {pos} "
+                             f"needs {body + length - len(data)} more)")
+        yield pos, op, body, length
+        pos = body + length
+    if data[-len(MAGIC):] != MAGIC:
+        raise BagDamaged(f"{name} is truncated at byte {len(data)} (no closing magic: "
+                         f"the recorder did not close it; try python -m metrics_recorder recover)")
+
+
+def _chunk_records(data: bytes, body: int, offset: int, name: str) -> bytes:
+    (size,) = struct.unpack_from("<Q", data, body + 16)
+    (text_len,) = struct.unpack_from("<I", data, body + 28)
+    compression = data[body + 32: body + 32 + text_len]
+    (records_len,) = struct.unpack_from("<Q", data, body + 32 + text_len)
+    start = body + 40 + text_len
+    if compression != b"":  # the recorder never compresses (docs/performance.md)
+        raise BagDamaged(f"{name}: the chunk at byte {offset} has compression {compression!r}, "
+                         f"which this check does not read")
+    records = data[start: start + records_len]
+    if len(records) != size:
+        raise BagDamaged(f"{name}: the chunk at byte {offset} holds {len(records)} bytes of "
+                         f"records, not the {size} it declares")
+    return records
+
+
+def layout(data: bytes, name: str) -> Layout:
+    chunks, data_end, footer = [], -1, -1
+    for pos, op, body, _ in _records(data, name):
+        if op == CHUNK:
+            chunks.append((pos, _chunk_records(data, body, pos, name)))
+        elif op == DATA_END:
+            data_end = pos
+        elif op == FOOTER:
+            footer = pos
+    if data_end < 0 or footer < 0:
+        raise BagDamaged(f"{name} has no {'data end' if data_end < 0 else 'footer'} record "
+                         f"(truncated?)")
+    (summary_start,) = struct.unpack_from("<Q", data, footer + RECORD_HEAD)
+    return Layout(chunks, data_end, footer, summary_start)
+
+
+def _summary_crc(data: bytes | bytearray, where: Layout) -> int:
+    if where.summary_start == 0:
+        return 0
+    return zlib.crc32(data[where.summary_start: where.footer + RECORD_HEAD + 16])
+
+
+def seal(path: Path) -> None:
+    """Write every CRC into a closed MCAP file (in place)."""
+    data = bytearray(Path(path).read_bytes())
+    where = layout(bytes(data), Path(path).name)
+    for offset, records in where.chunks:
+        struct.pack_into("<I", data, offset + RECORD_HEAD + CHUNK_CRC_AT, zlib.crc32(records))
+    # After the chunk CRCs, which are part of the data section.
+    struct.pack_into("<I", data, where.data_end + RECORD_HEAD, zlib.crc32(data[: where.data_end]))
+    struct.pack_into("<I", data, where.footer + RECORD_HEAD + 16, _summary_crc(data, where))
+    with open(path, "r+b") as f:
+        f.write(data)
+
+
+def verify(path: Path) -> None:
+    """Raise BagDamaged naming the first CRC that disagrees, or a truncation.
+
+    A file whose CRCs are all zero (a bag recorded before they were written) passes:
+    there is nothing to check it against.
+    """
+    path = Path(path)
+    data = path.read_bytes()
+    name = str(path)
+    where = layout(data, name)
+    for offset, records in where.chunks:
+        (stored,) = struct.unpack_from("<I", data, offset + RECORD_HEAD + CHUNK_CRC_AT)
+        if stored and stored != zlib.crc32(records):
+            raise BagDamaged(f"{name}: the chunk at byte {offset} fails its CRC "
+                             f"(the bag was changed after it was written)")
+    (stored,) = struct.unpack_from("<I", data, where.data_end + RECORD_HEAD)
+    if stored and stored != zlib.crc32(data[: where.data_end]):
+        raise BagDamaged(f"{name}: the data section (bytes 0-{where.data_end}) fails its CRC "
+                         f"(the bag was changed after it was written)")
+    (stored,) = struct.unpack_from("<I", data, where.footer + RECORD_HEAD + 16)
+    if stored and stored != _summary_crc(data, where):
+        raise BagDamaged(f"{name}: the summary section (from byte {where.summary_start}) fails "
+                         f"its CRC (the bag was changed after it was written)")

@@ -1,0 +1,88 @@
+"""Bags that detect their own damage (metrics_recorder/integrity.py), without ROS."""
+
+import subprocess
+import sys
+import zlib
+
+import pytest
+
+from conftest import REPO
+from metrics_recorder import integrity, recover
+from metrics_recorder.bag import BAG_DIR, BagRecorder, write_manifest
+from metrics_recorder.reader import raw_messages
+from quadsil.contract import cdr, topics
+
+STEPS = 3000  # a few 1 MiB chunks
+
+
+def write_bag(run_dir, steps=STEPS):
+    """A closed bag of /clock and /quad/state, as the recorder writes it."""
+    bag = BagRecorder(run_dir / BAG_DIR, {topics.CLOCK: topics.TYPES[topics.CLOCK],
+                                          topics.STATE: topics.TYPES[topics.STATE]})
+    for k in range(steps):
+        sec, nanosec = divmod(k * 10_000_000, 1_000_000_000)
+        bag.write(topics.CLOCK, k * 10_000_000, cdr.encode_clock(sec, nanosec))
+        bag.write(topics.STATE, k * 10_000_000, cdr.encode_odometry(
+            sec, nanosec, b"world", b"base_link", (0.0, 0.0, k * 1e-3), (0.0, 0.0, 0.0, 1.0),
+            (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)))
+    bag.close()
+    write_manifest(run_dir, {"status": "finished", "seed": 4})
+    return next((run_dir / BAG_DIR).glob("*.mcap"))
+
+
+def test_a_closed_bag_carries_every_crc_and_the_mcap_library_agrees(tmp_path):
+    mcap_file = write_bag(tmp_path)
+    where = integrity.layout(mcap_file.read_bytes(), "bag")
+    assert len(where.chunks) >= 2
+    data = mcap_file.read_bytes()
+    for offset, records in where.chunks:
+        stored = int.from_bytes(data[offset + 33: offset + 37], "little")
+        assert stored == zlib.crc32(records) != 0
+    from mcap.stream_reader import StreamReader
+    with open(mcap_file, "rb") as f:  # an independent reader that checks every CRC
+        assert sum(1 for _ in StreamReader(f, validate_crcs=True).records) > 2 * STEPS
+    integrity.verify(mcap_file)
+
+
+@pytest.mark.parametrize("where", [0.3, 0.6, 0.97])
+def test_a_flipped_byte_anywhere_is_named(tmp_path, where):
+    mcap_file = write_bag(tmp_path)
+    data = bytearray(mcap_file.read_bytes())
+    data[int(len(data) * where)] ^= 0x01
+    mcap_file.write_bytes(bytes(data))
+    with pytest.raises(integrity.BagDamaged, match="fails its CRC|truncated|declares"):
+        integrity.verify(mcap_file)
+    with pytest.raises(ValueError):
+        raw_messages(tmp_path / BAG_DIR)
+
+
+@pytest.mark.parametrize("keep", [0, 5000, 0.5])
+def test_a_truncated_or_empty_bag_is_one_line_exit_2_and_recoverable(tmp_path, keep):
+    mcap_file = write_bag(tmp_path)
+    data = mcap_file.read_bytes()
+    mcap_file.write_bytes(data[: int(len(data) * keep) if isinstance(keep, float) else keep])
+    for command in ("info", "metrics"):
+        done = subprocess.run([sys.executable, "-m", "metrics_recorder", command, str(tmp_path)],
+                              cwd=REPO, capture_output=True, text=True, timeout=60)
+        assert done.returncode == 2
+        [line] = done.stderr.strip().splitlines()
+        assert line.startswith("error: ") and ("truncated" in line or "empty" in line)
+    if isinstance(keep, float):  # metadata.yaml is there, but the file is not whole
+        counts = recover.recover(tmp_path)
+        assert 0 < counts[topics.STATE] < STEPS
+        states = [t for t, _ in raw_messages(tmp_path / BAG_DIR)[topics.STATE]]
+        assert states == [k * 10_000_000 for k in range(len(states))]
+
+
+def test_recover_twice_neither_nests_nor_loses_the_first_result(tmp_path):
+    mcap_file = write_bag(tmp_path)
+    data = mcap_file.read_bytes()
+    mcap_file.write_bytes(data[: len(data) // 2])
+    (tmp_path / BAG_DIR / "metadata.yaml").unlink()     # as a killed recorder leaves it
+    first = recover.recover(tmp_path)
+    with pytest.raises(ValueError, match="nothing to recover"):
+        recover.recover(tmp_path)
+    assert not (tmp_path / recover.PARTIAL_DIR / BAG_DIR).exists()
+    assert {t: len(v) for t, v in raw_messages(tmp_path / BAG_DIR).items()} == first
+    manifest = (tmp_path / "manifest.json").read_text()
+    assert '"seed": 4' in manifest and '"recovered"' in manifest
