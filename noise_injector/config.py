@@ -9,19 +9,19 @@ NOISE_PARAMS = [
     Param("color", "none", "noise color added to the controller output",
           choices=NOISE_COLORS),
     Param("sample_time", 0.1, "noise sample time Ts; each value is held for Ts", "s",
-          strictly_positive=True),
+          strictly_positive=True, high=10.0),
     Param("power", [0.01, 1e-6, 1e-6, 1e-6],
           "Simulink-style noise power P per channel (thrust, roll, pitch, yaw torque); "
-          "every color gets RMS sqrt(P / Ts)", "N^2 s, (N m)^2 s", length=4, low=0.0),
+          "every color gets RMS sqrt(P / Ts)", "N^2 s, (N m)^2 s", length=4, low=0.0, high=100.0),
     Param("injection", "actuator", "where noise is added: the controller output (the "
           "paper's set-up), the state fed back to the controller, or both",
           choices=("actuator", "sensor", "both")),
     Param("sensor_power", [1.0e-6, 1.0e-6, 1.0e-6, 1.0e-5],
           "noise power P per measured channel (roll, pitch, yaw, z) with sensor injection; "
-          "RMS sqrt(P / Ts)", "rad^2 s, m^2 s", length=4, low=0.0),
+          "RMS sqrt(P / Ts)", "rad^2 s, m^2 s", length=4, low=0.0, high=1.0),
     Param("corner_frequency", DEFAULT_CORNER_HZ,
           "low-frequency corner of the 1/f^alpha colors (kernel length 1/(f Ts))", "Hz",
-          strictly_positive=True),
+          low=1e-3, high=1e3),
     Param("seed", 0, "run seed; each channel gets its own stream from it", low=0),
 ]
 

@@ -11,8 +11,11 @@ import importlib
 import inspect
 
 from quad_controllers.backstepping import Backstepping
+from quad_controllers.base import Measurement
 from quad_controllers.lyapunov import Lyapunov
 from quad_controllers.pid import PID
+from quad_plant.model import QuadParams
+from quad_plant.references import Reference
 from quadsil.contract.params import Param, ParamError
 
 LAWS = {"pid": PID, "lyapunov": Lyapunov, "backstepping": Backstepping}
@@ -37,6 +40,9 @@ def load_law(name: str) -> type:
                        "or a plug-in package.module:ClassName)")
     try:
         module = importlib.import_module(module_name)
+    except SystemExit as err:  # sys.exit() at import: it exited the run with no message
+        raise LawError(f"plug-in law {name!r}: importing {module_name!r} called "
+                       f"sys.exit({err.code!r})") from None
     except Exception as err:  # a plug-in can fail to import in any way
         raise LawError(f"plug-in law {name!r}: cannot import {module_name!r}: "
                        f"{type(err).__name__}: {err}") from None
@@ -63,6 +69,25 @@ def interface_problems(cls: type) -> str:
         except TypeError:
             missing.append("__init__(gains, vehicle)")
     return ", ".join(missing)
+
+
+def check_output(name: str, law: type, gains: dict, vehicle: QuadParams) -> None:
+    """Make the law once and ask it for one command (at rest, at the origin, reference 0).
+
+    Before any node starts: a law whose constructor or compute fails, or whose compute
+    does not return four numbers (a fifth was silently dropped), is refused here.
+    """
+    at_rest = Measurement(0.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0),
+                          (0.0, 0.0, 0.0))
+    try:
+        u = law(gains, vehicle).compute(at_rest, Reference())
+        values = [float(v) for v in u]
+    except Exception as err:
+        raise LawError(f"law {name!r}: a first command at rest raised "
+                       f"{type(err).__name__}: {err}") from None
+    if len(values) != 4:
+        raise LawError(f"law {name!r}: compute returned {len(values)} values; "
+                       f"expected 4 (U1 in N, U2-U4 in N m)")
 
 
 def all_law_params() -> list[Param]:

@@ -138,6 +138,50 @@ def test_bad_campaign_spec_is_one_line_and_runs_nothing(tmp_path):
     assert not (tmp_path / "x").exists()
 
 
+GOOD = {"controllers": "[pid]", "noises": "[white]", "scales": "[1.0]",
+        "injections": "[actuator]", "seeds": "1", "duration": "1.0"}
+
+
+@pytest.mark.parametrize("key, value, culprit", [
+    # Each gave a traceback or a campaign of failing runs before issue 16.
+    ("band", "abc", "band 'abc'"),
+    ("scales", '["a"]', "scales: expected a non-empty list of finite numbers"),
+    ("scales", "[.nan]", "scales: expected a non-empty list of finite numbers"),
+    ("duration", "1.005", "not a multiple"),
+    ("duration", ".nan", "duration: expected a number > 0"),
+    ("seeds", "-1", "seeds: expected a count >= 1"),
+    ("seeds", "true", "seeds: expected a non-empty list"),
+    ("seeds", "[1, 1]", "seeds: 1 given twice"),
+    ("controllers", "[pid, pid]", "controllers: pid given twice"),
+    ("params", '["quad_plant:mass=abc"]', "mass: expected a number"),
+    ("params", "oops", "params: expected a list of NODE:NAME=VALUE"),
+])
+def test_every_bad_spec_value_is_one_line_exit_2_and_runs_nothing(tmp_path, key, value, culprit):
+    spec = tmp_path / "bad.yaml"
+    spec.write_text("".join(f"{k}: {value if k == key else v}\n"
+                            for k, v in {**GOOD, key: value}.items()))
+    result = run_campaign_cli(spec, "--out", tmp_path / "x", timeout=60)
+    assert result.returncode == 2, result.stderr
+    [line] = result.stderr.strip().splitlines()
+    assert line.startswith(f"error: {spec}") and culprit in line, line
+    assert not (tmp_path / "x").exists()
+
+
+def test_a_spec_read_as_yaml_1_2_and_an_out_that_is_a_file(tmp_path):
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("".join(f"{k}: {v}\n" for k, v in {**GOOD, "scales": "[1e2]"}.items()))
+    assert campaign.load_spec(spec).scales == [100.0]  # PyYAML alone read 1e2 as a string
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    result = run_campaign_cli(spec, "--out", blocker, timeout=60)
+    assert result.returncode == 2
+    assert result.stderr.strip() == f"error: --out {blocker}: exists and is not a folder; choose another"
+    folder = tmp_path / "spec_dir"
+    folder.mkdir()
+    result = run_campaign_cli(folder, timeout=60)
+    assert result.returncode == 2 and "is a folder; expected a campaign file" in result.stderr
+
+
 def test_a_campaign_whose_runs_all_fail_says_so_in_one_line(tmp_path):
     spec = tmp_path / "failing.yaml"
     spec.write_text("controllers: [tests.nan_law:NaNLaw]\nnoises: [white]\nscales: [1]\n"

@@ -25,6 +25,15 @@ pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
     (["brown", "pid", "-p", "controller:pid.kq=[1,1,1,1]"], "'pid.kq'", "did you mean 'pid.kp'?"),
     (["brown", "pid", "-p", "quad_plant:mass=.nan"], "mass", "not finite"),
     (["brown", "pid", "-p", "quad_plant:mass=heavy"], "mass", "expected a number"),
+    # Each of these started the nodes, or gave a traceback, before issue 16.
+    (["white", "pid", "-p", "noise_injector:power=[1e308,1e308,1e308,1e308]"], "power",
+     "<= 100"),
+    (["none", "pid", "-p", "quad_plant:mass=1e9"], "mass", "<= 1000"),
+    (["none", "tests.plugin_laws:ClashingLaw"], "its PARAMS mass", "the controller node's own"),
+    (["none", "tests.plugin_laws:FiveValuesLaw"], "compute returned 5 values", "expected 4"),
+    (["none", "tests.plugin_laws:RaisingLaw"], "a first command at rest raised", "ZeroDivision"),
+    (["none", "tests.exiting_law:AnyLaw"], "called sys.exit(3)", "tests.exiting_law"),
+    (["none", "pid", "--wait", "nan"], "--wait nan", "> 0"),
 ])
 def test_bad_input_is_one_line_exit_2_and_leaves_nothing(tmp_path, args, culprit, hint):
     out = tmp_path / "run"
@@ -43,13 +52,18 @@ def test_bad_input_is_one_line_exit_2_and_leaves_nothing(tmp_path, args, culprit
      "did you mean 'mass'?"),
     ("controller:\n  ros__parameters:\n    law: 3\n", "law", "expected a string"),
     ("controller:\n  ros__parameters:\n    law: pidd\n", "unknown law 'pidd'", "valid: pid"),
+    ("quad_plant:\n  ros__parameters:\n    mass: 0.7\n    mass: 0.8\n", "duplicate key 'mass'",
+     "line 4"),
+    (b"\x89PNG\r\n\x1a\n\x00\x00\xff\xfe", "not a text file", "UTF-8"),
     ("noise_injector:\n  ros__parameters:\n    seed: 1.5\n", "seed", "an integer"),
     ("quad_plant:\n  ros__parameters:\n    duration: .inf\n", "duration", "not finite"),
     ("quad_plnat:\n  ros__parameters: {}\n", "unknown section 'quad_plnat'", "valid:"),
 ])
 def test_bad_scenario_file_names_the_file_and_key(tmp_path, text, culprit, hint):
     path = tmp_path / "mine.yaml"
-    if text is not None:
+    if isinstance(text, bytes):
+        path.write_bytes(text)
+    elif text is not None:
         path.write_text(text)
     out = tmp_path / "run"
     result = run_cli("brown", "pid", "--scenario", str(path), "--out", str(out), timeout=60)
@@ -57,6 +71,27 @@ def test_bad_scenario_file_names_the_file_and_key(tmp_path, text, culprit, hint)
     [line] = result.stderr.strip().splitlines()
     assert str(path) in line and culprit in line and hint in line, line
     assert not out.exists()
+
+
+def test_a_folder_given_as_scenario_is_one_line(tmp_path):
+    result = run_cli("brown", "pid", "--scenario", str(tmp_path), "--out", str(tmp_path / "r"),
+                     timeout=60)
+    assert result.returncode == 2
+    assert result.stderr.strip() == f"error: {tmp_path}: is a folder; expected a scenario file (YAML)"
+
+
+@pytest.mark.parametrize("make", ["dangling", "loop", "long"])
+def test_an_output_path_that_is_a_symlink_or_too_long_is_one_line(tmp_path, make):
+    out = tmp_path / ("x" * 300 if make == "long" else make)
+    if make == "dangling":
+        out.symlink_to(tmp_path / "nowhere")
+    elif make == "loop":
+        out.symlink_to(out)
+    result = run_cli("none", "pid", "--out", str(out), timeout=60)
+    assert result.returncode == 2
+    [line] = result.stderr.strip().splitlines()
+    assert ("longer than 255 bytes" if make == "long" else "exists already") in line, line
+    assert not (tmp_path / "nowhere").exists()
 
 
 def test_output_folder_that_cannot_be_created_is_refused(tmp_path):

@@ -11,6 +11,7 @@ and never run again.
 
 from __future__ import annotations
 
+import math
 import os
 import shutil
 import signal
@@ -21,7 +22,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
-import yaml
 
 from metrics_recorder.bag import BAG_DIR, read_manifest
 from metrics_recorder.metrics import DEFAULT_BAND_PERCENT, checked_band
@@ -85,52 +85,80 @@ def scale_noise(scenario: scenarios.Scenario, scale: float) -> None:
                                           f"{err}") from None
 
 
-def _list(data: dict, key: str, path: Path, kind: type) -> list:
+def _list(data: dict, key: str, path: Path, kind: str) -> list:
+    """A non-empty list without repeats; kind 'name' (text) or 'number' (finite, not a bool)."""
     value = data.get(key)
-    if not isinstance(value, list) or not value or not all(isinstance(v, kind) for v in value):
+
+    def fits(v: Any) -> bool:
+        if kind == "name":
+            return isinstance(v, str) and bool(v)
+        return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+    if not isinstance(value, list) or not value or not all(fits(v) for v in value):
         raise scenarios.ScenarioError(f"{path}: {key}: expected a non-empty list of "
-                                      f"{kind.__name__}, got {value!r}")
+                                      f"{'names' if kind == 'name' else 'finite numbers'}, "
+                                      f"got {value!r}")
+    repeated = sorted({str(v) for v in value if value.count(v) > 1})
+    if repeated:  # the second run of the same name was refused, and the campaign said finished
+        raise scenarios.ScenarioError(f"{path}: {key}: {', '.join(repeated)} given twice")
     return value
 
 
+def _seeds(data: dict, path: Path) -> list[int]:
+    """seeds: N (seeds 0..N-1) or a list of distinct integers >= 0."""
+    seeds = data.get("seeds")
+    if isinstance(seeds, int) and not isinstance(seeds, bool):
+        if seeds < 1:
+            raise scenarios.ScenarioError(f"{path}: seeds: expected a count >= 1 or a list of "
+                                          f"seeds, got {seeds}")
+        return list(range(seeds))
+    values = _list(data, "seeds", path, "number")
+    if not all(isinstance(v, int) and v >= 0 for v in values):
+        raise scenarios.ScenarioError(f"{path}: seeds: expected integers >= 0, got {values}")
+    return values
+
+
 def load_spec(path: Path) -> CampaignSpec:
-    """Read and check a campaign spec; every run's scenario is checked too."""
+    """Read and check a campaign spec; every run's scenario is built and checked too."""
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise scenarios.ScenarioError(f"{path}: campaign file not found") from None
-    except yaml.YAMLError:
-        raise scenarios.ScenarioError(f"{path}: not valid YAML") from None
+    # As scenario files are read: 1e2 is a number, a key given twice is an error.
+    data = scenarios.read_yaml_file(path, "campaign file")
     known = {"controllers", "noises", "scales", "injections", "seeds", "duration", "band", "params"}
     if not isinstance(data, dict) or set(data) - known:
         extra = sorted(set(data) - known) if isinstance(data, dict) else data
         raise scenarios.ScenarioError(f"{path}: unknown keys {extra} (valid: {', '.join(sorted(known))})")
-    seeds = data.get("seeds")
-    seeds = list(range(seeds)) if isinstance(seeds, int) and seeds > 0 else _list(data, "seeds", path, int)
-    scales = [float(s) for s in _list(data, "scales", path, (int, float))]
+    seeds = _seeds(data, path)
+    scales = [float(s) for s in _list(data, "scales", path, "number")]
     if any(s < 0 for s in scales):
         raise scenarios.ScenarioError(f"{path}: scales: expected numbers >= 0, got {scales}")
-    injections = _list(data, "injections", path, str)
+    injections = _list(data, "injections", path, "name")
     if set(injections) - set(INJECTIONS):
         raise scenarios.ScenarioError(f"{path}: injections: expected {', '.join(INJECTIONS)}, "
                                       f"got {injections}")
     duration = data.get("duration", 20.0)
-    if not isinstance(duration, (int, float)) or duration <= 0:
+    if (not isinstance(duration, (int, float)) or isinstance(duration, bool)
+            or not math.isfinite(duration) or duration <= 0):
         raise scenarios.ScenarioError(f"{path}: duration: expected a number > 0, got {duration!r}")
     try:
         band = checked_band(data.get("band", DEFAULT_BAND_PERCENT), f"{path}: band")
     except ValueError as err:
         raise scenarios.ScenarioError(str(err)) from None
+    texts = data.get("params") or []
+    if not isinstance(texts, list) or not all(isinstance(t, str) for t in texts):
+        raise scenarios.ScenarioError(f"{path}: params: expected a list of NODE:NAME=VALUE, "
+                                      f"got {texts!r}")
     params: dict[str, dict[str, Any]] = {}
-    for text in data.get("params") or []:
-        section, name, value = scenarios.parse_param(str(text))
+    for text in texts:
+        section, name, value = scenarios.parse_param(text)
         params.setdefault(section, {})[name] = value
-    spec = CampaignSpec(path, _list(data, "controllers", path, str), _list(data, "noises", path, str),
-                        scales, injections, seeds, float(duration), band, params)
-    for c in spec.controllers:
-        for n in spec.noises:
-            scenarios.build(n, c, params)  # unknown names fail here, with a "did you mean"
+    spec = CampaignSpec(path, _list(data, "controllers", path, "name"),
+                        _list(data, "noises", path, "name"), scales, injections, seeds,
+                        float(duration), band, params)
+    for run in spec.runs():  # each run's scenario, as it will run: duration, seed, scale
+        try:
+            spec.task(run, Path(run.name))
+        except scenarios.ScenarioError as err:
+            raise scenarios.ScenarioError(f"{path}: run {run.name}: {err}") from None
     return spec
 
 

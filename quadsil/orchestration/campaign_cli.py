@@ -35,10 +35,12 @@ def main(argv: list[str] | None = None) -> int:
         spec = campaign.load_spec(args.spec)
         if args.jobs < 1:
             raise ScenarioError(f"--jobs {args.jobs}: expected 1 or more")
+        out = args.out or Path.cwd() / "runs" / f"campaign_{args.spec.stem}"
+        if (out.exists() or out.is_symlink()) and not out.is_dir():  # an existing one resumes
+            raise ScenarioError(f"--out {out}: exists and is not a folder; choose another")
     except ScenarioError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    out = args.out or Path.cwd() / "runs" / f"campaign_{args.spec.stem}"
     backend = campaign.DaskCluster(args.scheduler) if args.scheduler else campaign.LocalPool(args.jobs)
     try:
         counts = campaign.run_campaign(spec, out, backend, args.retry_failed,

@@ -152,8 +152,16 @@ def default_out(args: argparse.Namespace, seed: int) -> Path:
     return Path.cwd() / "runs" / f"{kind}{args.noise}_{args.controller}_seed{seed}_{stamp}_{os.getpid()}"
 
 
+NAME_MAX, PATH_MAX = 255, 4095  # bytes, Linux
+
+
 def check_out_dir(path: Path) -> None:
-    if path.exists():
+    too_long = [part for part in path.parts if len(os.fsencode(part)) > NAME_MAX]
+    if too_long or len(os.fsencode(str(path.absolute()))) > PATH_MAX:
+        what = (f"its name {too_long[0][:40]}... is longer than {NAME_MAX} bytes" if too_long
+                else f"the path is longer than {PATH_MAX} bytes")
+        raise scenarios.ScenarioError(f"output folder {str(path)[:80]}... cannot be created: {what}")
+    if path.exists() or path.is_symlink():  # a dangling symlink or a loop exists too
         raise scenarios.ScenarioError(f"output folder {path} exists already; choose another --out")
     parent = path.parent
     while not parent.exists():

@@ -238,7 +238,7 @@ def _execute(scenario: Scenario, run_dir: Path, connect_timeout: float,
                     drain_timeout=scenario.value(topics.RECORDER_NODE, "drain_timeout") + 10.0)
                 closed = time.monotonic()
                 ended = monitor.ended_at or closed
-            _fail_if_recorder_did_not_end_the_run(run_dir, node_procs, monitor.ended_at)
+            _fail_if_recorder_did_not_end_the_run(run_dir, node_procs)
             children.stop(node_procs)
     except (RuntimeError, OSError) as err:
         children.stop(node_procs)
@@ -483,15 +483,15 @@ def _fail_if_exited(node_procs: list[children.Child]) -> None:
             raise RunError(children.exit_text(child))
 
 
-def _fail_if_recorder_did_not_end_the_run(run_dir: Path, node_procs: list[children.Child],
-                                          ended_at: float | None) -> None:
-    """The recorder exited, but the manifest is still the early one, or the run never ended."""
+def _fail_if_recorder_did_not_end_the_run(run_dir: Path, node_procs: list[children.Child]) -> None:
+    """The recorder exited, but the manifest is still the early one, or it was stopped."""
     [recorder] = [c for c in node_procs if c.name == topics.RECORDER_NODE]
-    if read_manifest(run_dir).get("status") == STATUS_RUNNING:
+    manifest_status = read_manifest(run_dir).get("status")
+    if manifest_status == STATUS_RUNNING:
         said = recorder.last_log_line()
         raise RunError(said.removeprefix("error: ") if said.startswith("error: ")
                        else f"{children.exit_text(recorder)} before it wrote the manifest")
-    if ended_at is None and recorder.proc.returncode == 0:
+    if manifest_status == "interrupted":  # the recorder was, not us (we would not be here)
         raise RunError(f"{topics.RECORDER_NODE} stopped before the run ended "
                        f"(SIGINT or SIGTERM to its process?); the bag holds what came before")
 

@@ -21,8 +21,9 @@ import yaml
 
 from metrics_recorder.config import RECORDER_PARAMS
 from noise_injector.config import NOISE_PARAMS
-from quad_controllers.laws import CONTROLLER_PARAMS, LAWS, LawError, all_law_params, load_law
-from quad_plant.config import PLANT_PARAMS, VEHICLE_PARAMS, lockstep_counts
+from quad_controllers.laws import (CONTROLLER_PARAMS, LAWS, LawError, all_law_params,
+                                  check_output, load_law)
+from quad_plant.config import PLANT_PARAMS, VEHICLE_PARAMS, lockstep_counts, quad_params
 from quad_plant.references import StepSchedule
 from quad_plant.stepping import CLOCK_MODE_PARAM
 from quadsil.contract import topics
@@ -32,17 +33,33 @@ SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"  # quadsil/s
 SHARED = "/**"
 _COMMON = [Param("use_sim_time", False, "follow /clock"), EXECUTOR_PARAM]
 
+# The controller node's own parameters, which a plug-in law's PARAMS must not reuse.
+CONTROLLER_NODE_PARAMS = CONTROLLER_PARAMS + VEHICLE_PARAMS + _COMMON
+
 NODE_SPECS: dict[str, dict[str, Param]] = {
     topics.PLANT_NODE: by_name(PLANT_PARAMS + _COMMON),
-    topics.CONTROLLER_NODE: by_name(CONTROLLER_PARAMS + VEHICLE_PARAMS + all_law_params()
-                                    + _COMMON),
+    topics.CONTROLLER_NODE: by_name(CONTROLLER_NODE_PARAMS + all_law_params()),
     topics.NOISE_NODE: by_name(NOISE_PARAMS + [CLOCK_MODE_PARAM] + _COMMON),
     topics.RECORDER_NODE: by_name(RECORDER_PARAMS + [CLOCK_MODE_PARAM] + _COMMON),
 }
 
 
 class _Loader(yaml.SafeLoader):
-    """Safe YAML with YAML 1.2 floats: 1e-6 is a number, as ROS's parameter parser reads it."""
+    """Safe YAML with YAML 1.2 floats: 1e-6 is a number, as ROS's parameter parser reads it.
+
+    A key given twice in one mapping is an error (YAML says keys are unique; PyYAML let
+    the last one win silently).
+    """
+
+    def construct_mapping(self, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if key in seen:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"duplicate key {key!r}", key_node.start_mark)
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
 
 
 _Loader.add_implicit_resolver(
@@ -115,16 +132,31 @@ def pick(kind: str, label: str, name: str, also: str = "all") -> Path:
     return SCENARIO_DIR / kind / f"{name}.yaml"
 
 
-def read_sections(path: Path) -> dict[str, dict[str, Any]]:
-    """Sections of one parameter file: {section: {name: value}}."""
+def read_yaml_file(path: Path, what: str = "scenario file") -> Any:
+    """A YAML file as parse_yaml reads it; every way it can fail is one ScenarioError line."""
+    path = Path(path)
     try:
-        data = parse_yaml(Path(path).read_text())
+        return parse_yaml(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
-        raise ScenarioError(f"{path}: scenario file not found") from None
+        raise ScenarioError(f"{path}: {what} not found") from None
+    except IsADirectoryError:
+        raise ScenarioError(f"{path}: is a folder; expected a {what} (YAML)") from None
+    except UnicodeDecodeError as err:
+        raise ScenarioError(f"{path}: not a text file (byte {err.start} is not UTF-8); "
+                            f"expected a {what} (YAML)") from None
+    except OSError as err:
+        raise ScenarioError(f"{path}: cannot read the {what}: {err.strerror}") from None
     except yaml.YAMLError as err:
         where = getattr(err, "problem_mark", None)
         line = f" at line {where.line + 1}" if where else ""
-        raise ScenarioError(f"{path}: not valid YAML{line}") from None
+        problem = getattr(err, "problem", None)
+        raise ScenarioError(f"{path}: not valid YAML{line}"
+                            + (f": {problem}" if problem else "")) from None
+
+
+def read_sections(path: Path) -> dict[str, dict[str, Any]]:
+    """Sections of one parameter file: {section: {name: value}}."""
+    data = read_yaml_file(path)
     if not isinstance(data, dict):
         raise ScenarioError(f"{path}: expected sections of node names, got {type(data).__name__}")
     out = {}
@@ -179,6 +211,7 @@ def load(files: list[Path], overrides: dict[str, dict[str, Any]] | None = None,
             if section != SHARED and name in merged:
                 merged[name] = _check(Path("command line"), section, name, value, node_specs)
     _check_consistency(scenario)
+    _check_law(scenario)
     return scenario
 
 
@@ -194,10 +227,32 @@ def _specs_with_plugin(layers: list[tuple[Path, dict]]) -> dict[str, dict[str, P
         plugin = load_law(law)
     except LawError as err:
         raise ScenarioError(f"{source}: {topics.CONTROLLER_NODE}: law: {err}") from None
+    clash = sorted(set(by_name(plugin.PARAMS)) & set(by_name(CONTROLLER_NODE_PARAMS)))
+    if clash:
+        raise ScenarioError(f"{source}: {topics.CONTROLLER_NODE}: law: plug-in law {law!r}: "
+                            f"its PARAMS {', '.join(clash)} are the controller node's own; "
+                            f"rename them")
     specs = dict(NODE_SPECS)
     specs[topics.CONTROLLER_NODE] = {**NODE_SPECS[topics.CONTROLLER_NODE],
                                      **by_name(plugin.PARAMS)}
     return specs
+
+
+def _check_law(s: Scenario) -> None:
+    """A plug-in law gives one command before anything starts (laws.check_output)."""
+    name = s.value(topics.CONTROLLER_NODE, "law")
+    if s.controller == EXTERNAL or name in LAWS:
+        return
+    law = load_law(name)
+    node = topics.CONTROLLER_NODE
+    gains = {p.name: next((s.sections[sec][p.name] for sec in (node, SHARED)
+                           if p.name in s.sections.get(sec, {})), p.default)
+             for p in law.PARAMS}
+    vehicle = quad_params({p.name: s.value(node, p.name) for p in VEHICLE_PARAMS})
+    try:
+        check_output(name, law, gains, vehicle)
+    except LawError as err:
+        raise ScenarioError(f"{node}: law: {err}") from None
 
 
 def _check_consistency(s: Scenario) -> None:
