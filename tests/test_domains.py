@@ -66,3 +66,27 @@ def test_the_discovery_port_is_the_rtps_one():
     # Domain 0, participant 0: 7410, the port every ROS 2 user sees in a capture.
     assert domains.discovery_port(0, 0) == 7410
     assert domains.discovery_port(57, 0) == 21660  # checked against a live rclpy node
+
+
+def test_only_new_segments_of_dead_owners_are_removed(tmp_path):
+    import fcntl
+    from quadsil.orchestration import shm
+
+    def segment(name):
+        (tmp_path / name).write_bytes(b"\0" * 64)
+        (tmp_path / (name + "_el")).write_bytes(b"")
+        return tmp_path / (name + "_el")
+
+    segment("fastrtps_00000000000000aa")                   # there before the run
+    before = shm.segments(tmp_path)
+    segment("fastrtps_00000000000000bb")                   # a killed node's
+    alive = os.open(segment("fastrtps_00000000000000cc"), os.O_RDWR)
+    fcntl.flock(alive, fcntl.LOCK_EX)                      # a live participant's
+    (tmp_path / "fastrtps_port7411").write_bytes(b"")      # a port: left alone
+    try:
+        assert shm.remove_dead(before, tmp_path) == 1
+    finally:
+        os.close(alive)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "fastrtps_00000000000000aa", "fastrtps_00000000000000aa_el",
+        "fastrtps_00000000000000cc", "fastrtps_00000000000000cc_el", "fastrtps_port7411"]

@@ -17,7 +17,7 @@ from conftest import REPO, Run, finished_run, processes_mentioning, run_cli, sto
 from metrics_recorder.reader import load_run, raw_messages
 from quadsil import testing
 from quadsil.contract import topics
-from quadsil.orchestration import domains
+from quadsil.orchestration import domains, shm
 
 pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
 
@@ -50,7 +50,11 @@ def assert_clean_end(out: Path) -> None:
     ("controller", "quad_controllers"), ("noise_injector", "noise_injector"),
     ("quad_plant", "quad_plant")])
 def test_a_node_killed_mid_run_ends_the_run_cleanly(tmp_path, node, module):
+    before = shm.segments()
     run, code, err = fault(tmp_path, module, signal.SIGKILL, "brown", "pid")
+    # The killed node's Fast DDS segments (14-18 files in /dev/shm) went with the run.
+    assert [name for name in shm.segments() - before
+            if not shm._held(shm.SHM_DIR / (name + shm.LOCK_SUFFIX))] == []
     assert code == 1
     # Which node, and why: it was "exited with code -9: network: ROS_DOMAIN_ID=...".
     assert err.strip().splitlines()[-1].startswith(f"error: {node} was killed by SIGKILL")

@@ -23,7 +23,7 @@ from metrics_recorder.bag import (BAG_DIR, MANIFEST_RESERVE, hold_run, read_mani
 from quad_plant.stepping import LOCKSTEP, STEPPED, WALLCLOCK
 from quadsil import __version__
 from quadsil.contract import signals, topics
-from quadsil.orchestration import children, domains, forking
+from quadsil.orchestration import children, domains, forking, shm
 from quadsil.contract.ros import UNKNOWN_NODE, endpoint_key
 from quadsil.orchestration.scenario import EXTERNAL, Scenario
 
@@ -202,6 +202,7 @@ def _execute(scenario: Scenario, run_dir: Path, connect_timeout: float,
     began = time.monotonic()
     run_dir.mkdir(parents=True)
     live = hold_run(run_dir)  # until we return: recover refuses a live run
+    segments_before = shm.segments()
     node_procs: list[children.Child] = []
     try:
         (run_dir / "logs").mkdir()
@@ -250,6 +251,7 @@ def _execute(scenario: Scenario, run_dir: Path, connect_timeout: float,
         raise
     finally:
         os.close(live)
+        shm.remove_dead(segments_before)  # every child has been reaped by now
     manifest = read_manifest(run_dir)
     if manifest["status"] != "finished":
         raise RunError(failure_text(manifest))
