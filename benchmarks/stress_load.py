@@ -41,7 +41,11 @@ def main(argv: list[str]) -> int:
                 hog.wait()
         statuses = collections.Counter()
         for manifest in sorted((Path(tmp) / "out" / "runs").glob("*/manifest.json")):
-            statuses[json.loads(manifest.read_text())["status"]] += 1
+            m = json.loads(manifest.read_text())
+            statuses[m["status"]] += 1
+            if m["status"] != "finished":  # say why: a count alone hides the cause
+                why = m.get("failure") or (m.get("plant_report") or {}).get("message")
+                print(f"{manifest.parent.name}: {m['status']}: {why}; {m.get('silent', '')}")
     total = sum(statuses.values())
     print(f"{total} runs of 20 s, 3 jobs on this machine with 2 CPU hogs, "
           f"{time.monotonic() - began:.0f} s: "

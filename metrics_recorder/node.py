@@ -31,7 +31,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from metrics_recorder import status
 from metrics_recorder.bag import BAG_DIR, BagRecorder, hold_run, write_manifest
 from metrics_recorder.config import RECORDER_PARAMS
-from quad_plant.stepping import CLOCK_MODE_PARAM, LOCKSTEP
+from quad_plant.stepping import CLOCK_MODE_PARAM, LOCKSTEP, recorder_report
 from quadsil.contract import topics
 from quadsil.contract.cdr import encode_clock, message_stamp_ns
 from quadsil.contract.params import ParamError
@@ -101,7 +101,9 @@ class RecorderNode(Node):
         self.heartbeat = Heartbeat(self)
         self.recorded_pub = self.heartbeat.watch("pub", topics.RECORDED, self.create_publisher(
             ClockMsg, topics.RECORDED, LOCKSTEP_QOS))
-        self.recorded_states = 0  # how many states the last /quad/recorded covered
+        self.recorded_ns = -1  # the last /quad/recorded sent
+        self.report_every_ns = topics.RECORDED_EVERY * round(
+            float(self.run_info.get("control_period_s", 0.01)) * 1e9)
         self.reader = Node(f"{topics.RECORDER_NODE}_reader")  # never spun: see the docstring
         for topic, msgtype in recorded.items():
             kind = message_class(msgtype)
@@ -174,13 +176,13 @@ class RecorderNode(Node):
 
     def report_recorded(self) -> None:
         """Tell the plant how far the bag is (its flow control, RecorderWindow)."""
-        states = self.bag.counts[topics.STATE]
-        if states - self.recorded_states < topics.RECORDED_EVERY:
-            return
-        self.recorded_states = states
         # The newest stamps, not the last: a foreign sample stamped 0 must not hold the plant.
-        t_ns = min(self.bag.newest_ns.get(topics.CLOCK, 0), self.bag.newest_ns[topics.STATE])
-        self.recorded_pub.publish(encode_clock(*divmod(t_ns, 1_000_000_000)))
+        t_ns = recorder_report(self.bag.newest_ns.get(topics.CLOCK, -1),
+                               self.bag.newest_ns[topics.STATE], self.recorded_ns,
+                               self.report_every_ns)
+        if t_ns is not None:
+            self.recorded_ns = t_ns
+            self.recorded_pub.publish(encode_clock(*divmod(t_ns, 1_000_000_000)))
 
     def on_status(self, data: bytes) -> None:
         msg = deserialize_message(data, DiagnosticStatus)

@@ -355,6 +355,19 @@ class RecorderWindow:
                 f"so that no message is lost")
 
 
+def recorder_report(clock_ns: int, state_ns: int, reported_ns: int, every_ns: int) -> int | None:
+    """What the recorder reports on /quad/recorded now, or None (its half of RecorderWindow).
+
+    clock_ns, state_ns: the newest /clock and /quad/state the bag holds; reported_ns: the
+    last report (-1 before the first). It reports once what it holds of both has moved
+    every_ns past the last report. Counting states instead deadlocked: a /clock sample
+    repaired late (one heartbeat, 0.1 s, is 200 steps) let the state count run out
+    while the reported time stayed behind, and the blocked plant sent no more states.
+    """
+    held = min(clock_ns, state_ns)
+    return held if held - reported_ns >= every_ns else None
+
+
 def make_rule(mode: str, period_ns: int, timeout: float,
               real_time_factor: float = 1.0, command_wait: float = 0.25) -> StepRule:
     """The rule of a clock mode (one of CLOCK_MODES)."""

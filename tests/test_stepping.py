@@ -9,6 +9,7 @@ import pytest
 
 from metrics_recorder import status
 from quad_plant.stepping import (ACCEPTED, IGNORED, NO_COMMAND, REFUSED, Lockstep, RecorderWindow,
+                                 recorder_report,
                                  SteppedSimTime, TimingSummary, WallPaced, make_rule, percentile)
 from quadsil.contract import topics
 from quadsil.orchestration import orchestrator
@@ -266,3 +267,21 @@ def test_a_contaminated_run_is_never_finished():
     assert status.exact_counts(expected, "lockstep", end) == expected
     failed = status.EndReport.from_values(False, "failed: no command", {"steps": "3"})
     assert status.exact_counts(expected, "lockstep", failed)[topics.REFERENCE] == 4
+
+
+def test_the_recorders_report_follows_what_it_holds_so_a_late_clock_cannot_deadlock_the_plant():
+    window = RecorderWindow(steps=200, period_ns=P, timeout=10.0)
+    every = 50 * P
+    reported = -1
+    # /clock stalls at step 100 (a sample repaired late) while states arrive up to 300,
+    # where the window stops the plant; then /clock catches up, and no state comes.
+    for k in range(301):
+        t = recorder_report(min(k, 100) * P, k * P, reported, every)
+        if t is not None:
+            reported = t
+            window.record(t)
+    assert window.recorded_k == 100 and not window.allows(301, 0.0)
+    t = recorder_report(300 * P, 300 * P, reported, every)   # the clock caught up
+    assert t == 300 * P
+    window.record(t)
+    assert window.allows(301, 0.1)
