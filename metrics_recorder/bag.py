@@ -17,6 +17,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from metrics_recorder import integrity
+from quadsil.contract import locks
 
 BAG_DIR = "bag"
 MANIFEST = "manifest.json"
@@ -95,17 +96,7 @@ def hold_run(run_dir: Path) -> int:
 
 def run_is_live(run_dir: Path) -> bool:
     """True while a process of the run (orchestrator or recorder) holds it."""
-    try:
-        fd = os.open(Path(run_dir) / RUN_LOCK, os.O_RDWR | os.O_CLOEXEC)
-    except FileNotFoundError:
-        return False
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
-        return True
-    finally:
-        os.close(fd)
-    return False
+    return locks.held(Path(run_dir) / RUN_LOCK)
 
 
 def read_manifest(run_dir: Path) -> dict[str, Any]:

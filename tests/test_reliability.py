@@ -16,7 +16,7 @@ import yaml
 from conftest import REPO, Run, finished_run, processes_mentioning, run_cli, stop
 from metrics_recorder.reader import load_run, raw_messages
 from quadsil import testing
-from quadsil.contract import topics
+from quadsil.contract import locks, topics
 from quadsil.orchestration import domains, shm
 
 pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
@@ -54,7 +54,7 @@ def test_a_node_killed_mid_run_ends_the_run_cleanly(tmp_path, node, module):
     run, code, err = fault(tmp_path, module, signal.SIGKILL, "brown", "pid")
     # The killed node's Fast DDS segments (14-18 files in /dev/shm) went with the run.
     assert [name for name in shm.segments() - before
-            if not shm._held(shm.SHM_DIR / (name + shm.LOCK_SUFFIX))] == []
+            if not locks.held(shm.SHM_DIR / (name + shm.LOCK_SUFFIX))] == []
     assert code == 1
     # Which node, and why: it was "exited with code -9: network: ROS_DOMAIN_ID=...".
     assert err.strip().splitlines()[-1].startswith(f"error: {node} was killed by SIGKILL")

@@ -12,10 +12,11 @@ are named after the domain's ports, reused by the next run in that domain, and l
 
 from __future__ import annotations
 
-import fcntl
 import os
 import re
 from pathlib import Path
+
+from quadsil.contract import locks
 
 SHM_DIR = Path("/dev/shm")
 SEGMENT = re.compile(r"^(fastrtps|fastdds)_[0-9a-f]{16}$")  # Fast DDS 2.x names, and 3.x
@@ -30,27 +31,12 @@ def segments(shm_dir: Path = SHM_DIR) -> set[str]:
         return set()
 
 
-def _held(lock: Path) -> bool:
-    """True while a live process holds the segment's lock file."""
-    try:
-        fd = os.open(lock, os.O_RDWR | os.O_CLOEXEC)
-    except FileNotFoundError:
-        return False
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
-        return True
-    finally:
-        os.close(fd)
-    return False
-
-
 def remove_dead(before: set[str], shm_dir: Path = SHM_DIR) -> int:
     """Remove segments that appeared since before and whose owner is dead; how many."""
     removed = 0
     for name in sorted(segments(shm_dir) - before):
         lock = shm_dir / (name + LOCK_SUFFIX)
-        if not lock.exists() or _held(lock):
+        if not lock.exists() or locks.held(lock):
             continue  # alive (or not a segment with a lock: not ours to judge)
         for path in (shm_dir / name, lock):
             try:
