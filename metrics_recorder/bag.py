@@ -13,6 +13,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+from rosbags.interfaces import Qos
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
@@ -24,17 +25,27 @@ MANIFEST = "manifest.json"
 RUN_LOCK = "run.lock"  # held (shared) by the orchestrator and the recorder while a run lives
 
 
-class BagRecorder:
-    """A rosbag2 bag (version 9, MCAP) with one connection per topic."""
+ROS_DISTRO = "jazzy"  # the message definitions the bag carries (Stores.ROS2_JAZZY)
 
-    def __init__(self, path: Path, topic_types: dict[str, str]) -> None:
+
+class BagRecorder:
+    """A rosbag2 bag (version 9, MCAP) with one connection per topic.
+
+    offered_qos: per topic, the QoS its publishers offered, as rosbag2 records it, so that
+    `ros2 bag play` republishes with it (a topic without one gets the player's default).
+    """
+
+    def __init__(self, path: Path, topic_types: dict[str, str],
+                 offered_qos: dict[str, Qos] | None = None) -> None:
         self.path = Path(path)
         self._writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
         self._writer.open()
         typestore = get_typestore(Stores.ROS2_JAZZY)
-        self._connections = {topic: self._writer.add_connection(topic, msgtype,
-                                                                typestore=typestore)
-                             for topic, msgtype in topic_types.items()}
+        offered = offered_qos or {}
+        self._connections = {topic: self._writer.add_connection(
+            topic, msgtype, typestore=typestore,
+            offered_qos_profiles=[offered[topic]] if topic in offered else [])
+            for topic, msgtype in topic_types.items()}
         self.counts = {topic: 0 for topic in topic_types}
         self.last_ns: dict[str, int] = {}
         self.newest_ns: dict[str, int] = {}  # the latest stamp, whatever came in after it
@@ -59,6 +70,11 @@ class BagRecorder:
             self.closed = True
             self._writer.close()
             integrity.seal(self.mcap_path)
+            # rosbags writes its own name as the distribution; the copy inside the MCAP
+            # file keeps it (changing it there would move every record after it).
+            metadata = self.path / "metadata.yaml"
+            metadata.write_text(metadata.read_text().replace(
+                "ros_distro: rosbags", f"ros_distro: {ROS_DISTRO}", 1))
 
 
 MANIFEST_RESERVE = 16384  # bytes the early manifest keeps, so that a full disk can still take the last one

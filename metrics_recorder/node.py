@@ -26,6 +26,8 @@ from rclpy.qos import HistoryPolicy, QoSProfile
 from rclpy.serialization import deserialize_message
 from rclpy.subscription import Subscription
 from rclpy.task import Future
+from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
+                                QosTime)
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from metrics_recorder import status
@@ -44,6 +46,13 @@ GRAPH_LOOK_EVERY = 10  # takes between two looks at the publishers of the record
 # sim-time stamp is at most a few periods ahead of a /clock still in the queue, while a
 # wall-clock or boot-time stamp is years or hours ahead.
 FOREIGN_STAMP_NS = 1_000_000_000
+
+
+# What every publisher of the contract offers (quadsil.contract.ros.LOCKSTEP_QOS), as
+# rosbag2 writes it into metadata.yaml; the durations are rmw's defaults (infinite).
+OFFERED_QOS = Qos(QosHistory.KEEP_LAST, LOCKSTEP_QOS.depth, QosReliability.RELIABLE,
+                  QosDurability.TRANSIENT_LOCAL, QosTime(0, 0), QosTime(0, 0),
+                  QosLiveliness.AUTOMATIC, QosTime(0, 0), False)
 
 
 def keep_all(qos: QoSProfile) -> QoSProfile:
@@ -90,7 +99,10 @@ class RecorderNode(Node):
         self.readers: list[tuple[str, Subscription]] = []
         self.deferred: list[DeferredSubscription] = []
         self.live = hold_run(self.run_dir)  # recover refuses the run while this is open
-        self.bag = BagRecorder(self.run_dir / BAG_DIR, recorded)
+        offered = {t: OFFERED_QOS for t in recorded}
+        if self.run_info.get("controller") == topics.EXTERNAL_CONTROLLER:
+            del offered[topics.WRENCH_COMMAND]  # the outside node's own, unknown here
+        self.bag = BagRecorder(self.run_dir / BAG_DIR, recorded, offered)
         try:
             self._subscribe(recorded)
         except BaseException:  # e.g. an unknown message type: run() never gets the node
@@ -205,6 +217,10 @@ class RecorderNode(Node):
         self.status = status.run_status(self.end, is_complete, self.contamination)
         self.close()
         self.done.set_result(0 if self.status == topics.STATUS_FINISHED else 1)
+
+    def outcome(self) -> str:
+        """How the run ended, for the last lines of the log."""
+        return f"run {self.status}" + (f" ({self.failure})" if self.failure else "")
 
     def fail(self, err: OSError) -> None:
         """The recorder cannot go on: close what it can, say why, end the run."""

@@ -62,6 +62,7 @@ class PlantNode(Node):
             topics.RECORDER_WINDOW_STEPS, self.period_ns, cfg["lockstep_timeout"])
         self.limits = (cfg["divergence_tilt"], cfg["divergence_min_altitude"])
         self.diverged = ""
+        self.end_message = ""
         self.k = 0  # the step of the newest state published
         self.running = False
         self.started = False
@@ -254,8 +255,14 @@ class PlantNode(Node):
                           commands_ignored=str(totals.commands_ignored))
         return [KeyValue(key=k, value=v) for k, v in values.items()]
 
+    def outcome(self) -> str:
+        """The end report's message (or why there was none), for the last lines of the log."""
+        return f"reported {self.end_message!r} after {self.k + 1} states" if self.end_message \
+            else f"no end report ({self.k + 1} states published)"
+
     def finish(self, level: bytes, message: str, stalled_node: str = "") -> None:
         msg = DiagnosticStatus(level=level, name=self.get_name(), message=message)
+        self.end_message = message
         msg.values = self.report_values()
         if stalled_node:  # the orchestrator stops at once: that node will not close the run
             msg.values.append(KeyValue(key="stalled_node", value=stalled_node))

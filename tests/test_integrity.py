@@ -86,3 +86,23 @@ def test_recover_twice_neither_nests_nor_loses_the_first_result(tmp_path):
     assert {t: len(v) for t, v in raw_messages(tmp_path / BAG_DIR).items()} == first
     manifest = (tmp_path / "manifest.json").read_text()
     assert '"seed": 4' in manifest and '"recovered"' in manifest
+
+
+def test_metadata_names_the_distribution_and_each_topics_offered_qos(tmp_path):
+    import yaml
+    from metrics_recorder.node import OFFERED_QOS
+    bag = BagRecorder(tmp_path / BAG_DIR, {topics.CLOCK: topics.TYPES[topics.CLOCK],
+                                           topics.WRENCH_COMMAND: topics.TYPES[topics.WRENCH_COMMAND]},
+                      {topics.CLOCK: OFFERED_QOS})
+    bag.write(topics.CLOCK, 0, cdr.encode_clock(0, 0))
+    bag.close()
+    info = yaml.safe_load((tmp_path / BAG_DIR / "metadata.yaml").read_text())
+    info = info["rosbag2_bagfile_information"]
+    assert info["ros_distro"] == "jazzy"  # rosbags wrote its own name
+    offered = {t["topic_metadata"]["name"]: t["topic_metadata"]["offered_qos_profiles"]
+               for t in info["topics_with_message_count"]}
+    [clock] = offered[topics.CLOCK]
+    assert (clock["reliability"], clock["durability"], clock["history"], clock["depth"]) == (
+        "reliable", "transient_local", "keep_last", 1000)
+    assert offered[topics.WRENCH_COMMAND] == []  # e.g. an external controller's: unknown
+    integrity.verify(next((tmp_path / BAG_DIR).glob("*.mcap")))

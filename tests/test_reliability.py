@@ -272,6 +272,15 @@ def test_ros_logs_go_into_the_run_folder_not_the_home_folder(tmp_path):
     assert done.returncode == 0, done.stderr
     assert list(home.rglob("*")) == []  # a 450-run campaign left 2,250 files in ~/.ros/log
     assert len(list((tmp_path / "run" / "logs" / "ros").glob("*.log"))) >= 5
+    # Each node's log says what it ran with and how it ended (it held only the network
+    # line and a memory line).
+    logs = {f.stem: f.read_text().splitlines() for f in (tmp_path / "run" / "logs").glob("*.log")}
+    plant = logs["quad_plant"]
+    assert plant[1].startswith("parameters: ") and " duration=1.0 " in plant[1]
+    assert plant[-2] == "ended: reported 'finished' after 101 states, exit code 0"
+    assert logs["metrics_recorder"][-2] == "ended: run finished, exit code 0"
+    assert all(lines[-2].startswith("ended: ") and lines[-2].endswith("exit code 0")
+               for lines in logs.values())
 
 
 def test_every_process_of_a_run_discovers_on_loopback_in_the_runs_domain(tmp_path):

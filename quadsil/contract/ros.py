@@ -235,6 +235,7 @@ def _spin_until_done(make_node: Callable[[], Node], args: list[str] | None) -> i
     code = 0
     try:
         node = make_node()
+        print(parameter_line(node), flush=True)
         executor = _executor(node.get_parameter("executor").value)
         executor.add_node(node)
         done = getattr(node, "done", None)
@@ -255,6 +256,8 @@ def _spin_until_done(make_node: Callable[[], Node], args: list[str] | None) -> i
             close = getattr(node, "close", None)
             if close is not None:
                 close()
+            outcome = getattr(node, "outcome", None)
+            print(f"ended: {outcome() + ', ' if outcome else ''}exit code {code}", flush=True)
             node.destroy_node()
         rclpy.try_shutdown()
         # For benchmarks/: the process's peak memory and CPU time, the last line of its log.
@@ -262,6 +265,18 @@ def _spin_until_done(make_node: Callable[[], Node], args: list[str] | None) -> i
         print(f"peak_rss_kib={usage.ru_maxrss} cpu_s={usage.ru_utime + usage.ru_stime:.3f}",
               flush=True)
     return code
+
+
+LONG_VALUE = 60  # characters of a parameter value a log line shows (run_info is a whole JSON)
+
+
+def parameter_line(node: Node) -> str:
+    """The second line of every node's log: each parameter it runs with (NAME=VALUE)."""
+    values = []
+    for name, param in sorted(node.get_parameters_by_prefix("").items()):
+        text = repr(param.value)
+        values.append(f"{name}={text if len(text) <= LONG_VALUE else text[:LONG_VALUE] + '...'}")
+    return f"parameters: {' '.join(values)}"
 
 
 def network_settings() -> str:

@@ -53,7 +53,8 @@ class Child:
         return lines[-1] if lines else ""
 
 
-BOOKKEEPING = ("network: ", "peak_rss_kib=")  # quadsil.contract.ros: first and last lines
+# quadsil.contract.ros: the lines every node writes at its start and end.
+BOOKKEEPING = ("network: ", "parameters: ", "ended: ", "peak_rss_kib=")
 
 
 def exit_text(child: Child) -> str:
