@@ -7,6 +7,8 @@ import textwrap
 
 import pytest
 
+from quadsil.orchestration.children import BOOKKEEPING
+
 from conftest import REPO
 
 pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
@@ -48,5 +50,5 @@ def test_a_signal_lets_the_running_callback_finish_then_closes_the_node(sig, exe
     done = subprocess.run([sys.executable, "-c", NODE, str(int(sig)), executor], cwd=REPO,
                           capture_output=True, text=True, timeout=60)
     lines = [line for line in done.stdout.splitlines()
-             if not line.startswith(("network:", "peak_rss_kib="))]
+             if not line.startswith(BOOKKEEPING)]
     assert (done.returncode, lines) == (0, ["callback finished", "closed"]), done.stderr
