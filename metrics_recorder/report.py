@@ -112,32 +112,79 @@ def comparison_table(cells: dict, paper: dict, noise: str, controllers: list[str
     return "\n".join(lines)
 
 
+CLAIMED = "backstepping"
+CLAIM_METRICS = (("overshoot", "least overshoot"), ("settling_time", "shortest settling time"))
+CLAIM_RULE = (
+    "Checked per (noise color, axis) cell on the first step of each axis, for each metric "
+    "on its own. It holds in a cell when backstepping's value exists and is strictly "
+    "smaller than every other controller's; a tie does not count for backstepping. A "
+    "controller with no value (it never settled; for overshoot, it never reached 90 % "
+    "of its step, so its 0 % overshoot is no achievement) cannot win and counts as worse. "
+    "Every cell where backstepping and another controller ran is in the count, so both "
+    "metrics have the same denominator. `none` is not a noise type and is left out.")
+
+
+def _claim_value(cell: Cell | None, key: str) -> float:
+    """The metric as the claim compares it: nan when there is none, or when it does not count."""
+    if cell is None:
+        return math.nan
+    if key == "overshoot" and not math.isfinite(cell.rise_time):
+        return math.nan  # never rose: no overshoot to be proud of
+    return getattr(cell, key)
+
+
 def winners(cells: dict, noise: str, axis: str, key: str, controllers: list[str]) -> list[str]:
-    """Controllers with the smallest metric (a missing metric loses)."""
-    values = {c: getattr(cells[(noise, c, axis)], key) for c in controllers
-              if (noise, c, axis) in cells}
-    finite = {c: v for c, v in values.items() if np.isfinite(v)}
+    """Controllers with the smallest metric; no value, or an overshoot that never rose, loses."""
+    values = {c: _claim_value(cells.get((noise, c, axis)), key) for c in controllers}
+    finite = {c: v for c, v in values.items() if math.isfinite(v)}
     if not finite:
         return []
     best = min(finite.values())
     return [c for c, v in finite.items() if v == best]
 
 
+def claim_cell(cells: dict, noise: str, axis: str, key: str, controllers: list[str]
+               ) -> str | None:
+    """'' where the claim holds, why not where it fails, None where it cannot be checked."""
+    others = [c for c in controllers if c != CLAIMED and (noise, c, axis) in cells]
+    if (noise, CLAIMED, axis) not in cells or not others:
+        return None
+    ours = _claim_value(cells[(noise, CLAIMED, axis)], key)
+    if not math.isfinite(ours):
+        return f"{axis}: backstepping has none"
+    for c in others:
+        theirs = _claim_value(cells[(noise, c, axis)], key)
+        if math.isfinite(theirs) and theirs < ours:
+            return f"{axis}: {c} {fmt(theirs)} < {fmt(ours)}"
+        if theirs == ours:
+            return f"{axis}: tie with {c} ({fmt(ours)})"
+    return ""
+
+
 def claim_check(cells: dict, noises: list[str], controllers: list[str]) -> list[str]:
-    """Where backstepping has the least overshoot and the shortest settling time."""
-    if "backstepping" not in controllers or len(controllers) < 2:
+    """Backstepping's least overshoot and shortest settling time: a verdict per color and metric."""
+    if CLAIMED not in controllers or len(controllers) < 2:
         return ["- needs backstepping and at least one other controller in the campaign"]
-    lines = []
-    for key, name in (("overshoot", "least overshoot"), ("settling_time", "shortest settling time")):
-        held, total = 0, 0
-        for noise in noises:
-            for axis in AXES:
-                w = winners(cells, noise, axis, key, controllers)
-                if w:
-                    total += 1
-                    held += "backstepping" in w
-        lines.append(f"- backstepping has the {name} in {held} of {total} (noise, axis) cells "
-                     "where any controller has a value")
+    colors = [n for n in noises if n != "none"]
+    if not colors:
+        return ["- needs a noise color (the claim is about noise types; `none` is not one)"]
+    lines = [CLAIM_RULE, "", "| noise | " + " | ".join(name for _, name in CLAIM_METRICS) + " |",
+             "|---" * (1 + len(CLAIM_METRICS)) + "|"]
+    held = {key: 0 for key, _ in CLAIM_METRICS}
+    total = {key: 0 for key, _ in CLAIM_METRICS}
+    for noise in colors:
+        verdicts = []
+        for key, _ in CLAIM_METRICS:
+            results = [r for r in (claim_cell(cells, noise, axis, key, controllers)
+                                   for axis in AXES) if r is not None]
+            fails = [r for r in results if r]
+            held[key] += len(results) - len(fails)
+            total[key] += len(results)
+            verdict = f"{len(results) - len(fails)} of {len(results)}"
+            verdicts.append(verdict + (f" (fails: {'; '.join(fails)})" if fails else ""))
+        lines.append(f"| {noise} | " + " | ".join(verdicts) + " |")
+    lines.append("")
+    lines += [f"- {name}: holds in {held[key]} of {total[key]} cells" for key, name in CLAIM_METRICS]
     return lines
 
 
