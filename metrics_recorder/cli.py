@@ -42,8 +42,8 @@ def status_note(manifest: dict) -> str:
     status = manifest.get("status")
     if status == "finished":
         return ""
-    why = "; ".join(manifest.get("contamination") or []) or \
-        (manifest.get("plant_report") or {}).get("message") or manifest.get("failure", "")
+    from metrics_recorder.status import end_reason
+    why = end_reason(manifest)
     return (f"note: run {status}" + (f" ({why})" if why else "")
             + f"; metrics cover only what was recorded, to t = {manifest.get('ended_at_s')} s")
 

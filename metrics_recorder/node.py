@@ -84,8 +84,9 @@ class RecorderNode(Node):
         recorded = {t: topics.TYPES[t] for t in cfg["topics"]}
         recorded[topics.RUN_STATUS] = topics.TYPES[topics.RUN_STATUS]
         self.recorded = list(recorded)
+        external = self.run_info.get("controller") == topics.EXTERNAL_CONTROLLER
         expected = {t: topics.PUBLISHER_OF[t] for t in recorded}
-        if self.run_info.get("controller") == topics.EXTERNAL_CONTROLLER:
+        if external:
             expected[topics.WRENCH_COMMAND] = ""  # whichever node joins, but only one
         self.sources = status.SourceCheck(expected)
         self.takes = 0
@@ -100,7 +101,7 @@ class RecorderNode(Node):
         self.deferred: list[DeferredSubscription] = []
         self.live = hold_run(self.run_dir)  # recover refuses the run while this is open
         offered = {t: OFFERED_QOS for t in recorded}
-        if self.run_info.get("controller") == topics.EXTERNAL_CONTROLLER:
+        if external:
             del offered[topics.WRENCH_COMMAND]  # the outside node's own, unknown here
         self.bag = BagRecorder(self.run_dir / BAG_DIR, recorded, offered)
         try:
@@ -222,12 +223,16 @@ class RecorderNode(Node):
         """How the run ended, for the last lines of the log."""
         return f"run {self.status}" + (f" ({self.failure})" if self.failure else "")
 
-    def fail(self, err: OSError) -> None:
-        """The recorder cannot go on: close what it can, say why, end the run."""
+    def failed_to_write(self, err: OSError) -> None:
+        """The run failed because the bag could not be written: say where and why."""
         self.failure = (f"{topics.RECORDER_NODE} could not write "
                         f"{err.filename or self.bag.mcap_path}: "
                         f"{(err.strerror or str(err)).lower()}")
         self.status = topics.STATUS_FAILED
+
+    def fail(self, err: OSError) -> None:
+        """The recorder cannot go on: close what it can, say why, end the run."""
+        self.failed_to_write(err)
         self.close()
         print(f"error: {self.failure}", flush=True)
         if not self.done.done():
@@ -240,9 +245,7 @@ class RecorderNode(Node):
             if not self.failure:
                 self.take_queued()  # what arrived since the last take still goes into the bag
         except OSError as err:
-            self.failure = (f"{topics.RECORDER_NODE} could not write "
-                            f"{err.filename or self.bag.mcap_path}: {err.strerror}")
-            self.status = topics.STATUS_FAILED
+            self.failed_to_write(err)
         finally:
             try:
                 self.bag.close()

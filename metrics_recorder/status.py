@@ -135,6 +135,19 @@ def run_status(end: EndReport, is_complete: bool, contamination: list[str] | Non
     return topics.STATUS_FINISHED if is_complete else STATUS_INCOMPLETE
 
 
+def end_reason(manifest: Mapping) -> str:
+    """Why a run ended as it did, from its manifest ('' if nothing says).
+
+    Contamination first (its first reason, and how many more), then a failure the plant
+    did not report (a killed node, a full disk), then the plant's own end report.
+    """
+    reasons = manifest.get("contamination") or []
+    if reasons:
+        more = f" (and {len(reasons) - 1} more, see manifest.json)" if len(reasons) > 1 else ""
+        return reasons[0] + more
+    return manifest.get("failure") or (manifest.get("plant_report") or {}).get("message") or ""
+
+
 def silent_node(counts: Mapping[str, int], last_state_ns: int | None) -> str:
     """Which lockstep node's answer is missing: the first link of the chain behind the state."""
     states = counts.get(topics.STATE, 0)

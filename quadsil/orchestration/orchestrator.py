@@ -20,6 +20,7 @@ from typing import Any, Callable
 
 from metrics_recorder.bag import (BAG_DIR, MANIFEST_RESERVE, hold_run, read_manifest,
                                   write_manifest)
+from metrics_recorder.status import STATUS_INTERRUPTED, end_reason
 from quad_plant.stepping import LOCKSTEP, STEPPED, WALLCLOCK
 from quadsil import __version__
 from quadsil.contract import signals, topics
@@ -284,17 +285,9 @@ def _write_params(scenario: Scenario, run_dir: Path, info: dict[str, Any]) -> Pa
 def failure_text(manifest: dict[str, Any]) -> str:
     """One line: how the run ended and why, from its manifest."""
     status = manifest["status"]
-    why = contamination_text(manifest) or manifest.get("failure") \
-        or (manifest.get("plant_report") or {}).get("message") or ""
+    why = end_reason(manifest)
     text = f"run {why}" if why.startswith(status) else f"run {status}: {why or 'see the logs'}"
     return text + (f"; {manifest['silent']}" if manifest.get("silent") else "")
-
-
-def contamination_text(manifest: dict[str, Any]) -> str:
-    """The first reason a run is contaminated, and how many more there are ('' if clean)."""
-    reasons = manifest.get("contamination") or []
-    more = f" (and {len(reasons) - 1} more, see manifest.json)" if len(reasons) > 1 else ""
-    return reasons[0] + more if reasons else ""
 
 
 class Monitor:
@@ -493,7 +486,7 @@ def _fail_if_recorder_did_not_end_the_run(run_dir: Path, node_procs: list[childr
         said = recorder.last_log_line()
         raise RunError(said.removeprefix("error: ") if said.startswith("error: ")
                        else f"{children.exit_text(recorder)} before it wrote the manifest")
-    if manifest_status == "interrupted":  # the recorder was, not us (we would not be here)
+    if manifest_status == STATUS_INTERRUPTED:  # the recorder was, not us (we would not be here)
         raise RunError(f"{topics.RECORDER_NODE} stopped before the run ended "
                        f"(SIGINT or SIGTERM to its process?); the bag holds what came before")
 

@@ -105,12 +105,13 @@ class Scenario:
     files: list[Path]
     sections: dict[str, dict[str, Any]] = field(default_factory=dict)
 
-    def value(self, node: str, name: str) -> Any:
-        """What node will read for name: its own section, else SHARED, else the default."""
+    def value(self, node: str, name: str, spec: Param | None = None) -> Any:
+        """What node will read for name: its own section, else SHARED, else the default
+        (of spec, for a parameter NODE_SPECS does not know: a plug-in law's gain)."""
         for section in (node, SHARED):
             if name in self.sections.get(section, {}):
                 return self.sections[section][name]
-        return NODE_SPECS[node][name].default
+        return (spec or NODE_SPECS[node][name]).default
 
     def to_yaml(self) -> str:
         return yaml.safe_dump({k: {"ros__parameters": v} for k, v in self.sections.items()},
@@ -245,9 +246,7 @@ def _check_law(s: Scenario) -> None:
         return
     law = load_law(name)
     node = topics.CONTROLLER_NODE
-    gains = {p.name: next((s.sections[sec][p.name] for sec in (node, SHARED)
-                           if p.name in s.sections.get(sec, {})), p.default)
-             for p in law.PARAMS}
+    gains = {p.name: s.value(node, p.name, p) for p in law.PARAMS}
     vehicle = quad_params({p.name: s.value(node, p.name) for p in VEHICLE_PARAMS})
     try:
         check_output(name, law, gains, vehicle)
