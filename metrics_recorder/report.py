@@ -4,6 +4,10 @@ Everything is recomputed from the bags, so `python -m metrics_recorder report DI
 regenerates the report of old runs at any time. The paper's published values
 (Tables 5-9, transcribed from the paper into paper_tables.csv beside this file) are
 shown next to ours and never feed into our numbers.
+
+A report covers runs of one set-up. Runs may differ in their noise color, their
+controller, their seed and their noise level (ours or the paper's as printed, each its
+own section); any other parameter that differs between them stops the report, naming it.
 """
 
 from __future__ import annotations
@@ -12,18 +16,23 @@ import csv
 import math
 import multiprocessing
 import os
+from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable
 
-import numpy as np
+import yaml
 
+from metrics_recorder import figures
 from metrics_recorder.bag import MANIFEST, read_manifest
-from metrics_recorder.metrics import AXES, DEFAULT_BAND, StepMetrics, fmt, run_metrics
-from metrics_recorder.reader import RunData, load_run
+from metrics_recorder.claim import Cell, Cells, claim_check, samples, winners
+from metrics_recorder.metrics import AXES, AXIS_UNITS, DEFAULT_BAND, StepMetrics, fmt, run_metrics
+from metrics_recorder.reader import load_run
+from metrics_recorder.statistics import interval_text, summarize
 from noise_injector.colored import COLOR_EXPONENTS
 from quad_controllers.laws import LAWS
+from quadsil.contract import topics
 from quadsil.contract.threads import fork_is_safe
 
 PAPER_TABLES = Path(__file__).with_name("paper_tables.csv")
@@ -35,15 +44,17 @@ AXIS_LABELS = {"roll": "Roll angle", "pitch": "Pitch angle", "yaw": "Yaw angle",
 METRICS = (("rise_time", "Rise time (s)"), ("overshoot", "Overshoot (%)"),
            ("settling_time", "Settling time (s)"))
 PAPER_TABLE_NUMBER = {"white": 5, "pink": 6, "brown": 7, "blue": 8, "purple": 9}
-
-
-@dataclass
-class Cell:
-    """First-step metrics of one (noise, controller, axis)."""
-
-    rise_time: float
-    overshoot: float
-    settling_time: float
+# The band each table was measured at: 2 % in Sections 5.1-5.3, 5 % in 5.4-5.5 (the
+# paper's text under Tables 5, 7, 8 and 9 says so).
+PAPER_BAND = {"white": 0.02, "pink": 0.02, "brown": 0.02, "blue": 0.05, "purple": 0.05}
+PAPER_POWER = 0.01  # "0.01 power", on every channel of the controller output
+LEVEL_TAG = topics.NOISE_LEVEL_TAG
+OURS = "ours"
+LEVELS = {OURS: "Our noise levels (docs/noise.md)",
+          "as_printed": "The paper's noise as printed: power 0.01 on every channel"}
+SUFFIX = {OURS: ""}  # file names: brown.png for ours, brown_as_printed.png for the other
+# Parameters that may differ between the runs of one report, and why.
+VARYING = {"noise_injector:seed", "noise_injector:color"}
 
 
 def paper_values() -> dict[tuple[str, str, str], Cell]:
@@ -56,14 +67,98 @@ def paper_values() -> dict[tuple[str, str, str], Cell]:
     return out
 
 
-def find_runs(root: Path) -> dict[tuple[str, str], Path]:
-    """Finished runs below root, by (noise, controller); the newest wins a tie."""
-    found: dict[tuple[str, str], Path] = {}
-    for manifest_path in sorted(Path(root).rglob(MANIFEST)):
-        m = read_manifest(manifest_path.parent)
-        if m.get("status") == "finished":
-            found[(m["noise"], m["controller"])] = manifest_path.parent
-    return found
+@dataclass(frozen=True)
+class FoundRun:
+    """A finished run the report covers."""
+
+    run_dir: Path
+    manifest: dict[str, Any]
+
+    @property
+    def key(self) -> tuple[str, str, str]:
+        """(noise level, noise, controller)."""
+        m = self.manifest
+        return str((m.get("tags") or {}).get(LEVEL_TAG, OURS)), m["noise"], m["controller"]
+
+    @property
+    def seed(self) -> int:
+        return self.manifest.get("seed")
+
+    @property
+    def diverged(self) -> bool:
+        return self.manifest.get("status") == "diverged"
+
+
+REPORTED = ("finished", "diverged")  # a diverged run is a result: its metrics do not exist
+
+
+def find_runs(root: Path) -> tuple[list[FoundRun], Counter]:
+    """The finished and diverged runs below root, one per (level, noise, controller, seed), the newest
+    (by its start time) where a seed was run twice; and the count of the others by status."""
+    newest: dict[tuple, FoundRun] = {}
+    skipped: Counter = Counter()
+    for manifest_path in Path(root).rglob(MANIFEST):
+        run = FoundRun(manifest_path.parent, read_manifest(manifest_path.parent))
+        if run.manifest.get("status") not in REPORTED:
+            skipped[run.manifest.get("status")] += 1
+            continue
+        slot = run.key + (run.seed,)
+        if slot not in newest or _started(run) > _started(newest[slot]):
+            newest[slot] = run
+    return sorted(newest.values(), key=lambda r: (r.key, r.seed)), skipped
+
+
+def _started(run: FoundRun) -> str:
+    return run.manifest.get("started_at", "")  # ISO 8601 in UTC: sorts as it reads
+
+
+def setup_of(run_dir: Path) -> dict[str, Any]:
+    """A run's parameters as NODE:NAME -> value, from its params.yaml (the recorder's own
+    bookkeeping left out)."""
+    params = yaml.safe_load((Path(run_dir) / "params.yaml").read_text()) or {}
+    return {f"{node}:{name}": value for node, section in params.items()
+            if node != "metrics_recorder"
+            for name, value in (section.get("ros__parameters") or {}).items()}
+
+
+def setup_differences(runs: list[FoundRun]) -> list[str]:
+    """NODE:NAME (with two of its values) of every parameter that differs where it must not.
+
+    The controller's parameters are compared between runs of the same controller, the
+    noise's between runs of the same level that have noise, the rest between all runs.
+    """
+    setups = {run.run_dir: setup_of(run.run_dir) for run in runs}
+
+    def group(run: FoundRun, key: str) -> tuple:
+        level, noise, controller = run.key
+        if key.startswith("controller:"):
+            return ("controller", controller)
+        if key.startswith("noise_injector:"):
+            return ("noise", level, noise == "none")
+        return ("all",)
+
+    seen: dict[tuple, tuple[Any, Path]] = {}
+    found: dict[str, str] = {}
+    for run in runs:
+        for key, value in setups[run.run_dir].items():
+            if key in VARYING or key in found:
+                continue
+            slot = (key, *group(run, key))
+            first = seen.setdefault(slot, (value, run.run_dir))
+            if first[0] != value:
+                found[key] = (f"{key} ({first[0]!r} in {first[1].name}, {value!r} in "
+                              f"{run.run_dir.name})")
+    return list(found.values())
+
+
+def check_one_setup(runs: list[FoundRun], root: Path) -> None:
+    differences = setup_differences(runs)
+    if differences:
+        raise ValueError(
+            f"the runs below {root} are not of one set-up; they differ in "
+            + "; ".join(differences[:4]) + (f" and {len(differences) - 4} more"
+                                             if len(differences) > 4 else "")
+            + ". Report each set-up from a folder of its own")
 
 
 def first_steps(rows: list[StepMetrics]) -> dict[str, Cell]:
@@ -73,177 +168,143 @@ def first_steps(rows: list[StepMetrics]) -> dict[str, Cell]:
     return out
 
 
-def _label(controller: str, axis: str) -> str:
-    return f"{AXIS_LABELS[axis]} {LABELS[controller]}"
+def label(controller: str) -> str:
+    return LABELS.get(controller, controller)  # a plug-in law or external: its own name
 
 
-def noise_table(cells: dict, noise: str, controllers: list[str]) -> str:
+def _row_label(controller: str, axis: str, note: str = "") -> str:
+    return f"{AXIS_LABELS[axis]} {label(controller)}" + (f" ({note})" if note else "")
+
+
+def cell_text(cell: Cell | list[Cell] | None, key: str) -> str:
+    """One seed: the value. Several: mean ± 95 % CI (n seeds where the metric exists)."""
+    values = [getattr(c, key) for c in samples(cell)]
+    if len(values) == 1:
+        return fmt(values[0])
+    s = summarize(values)
+    return interval_text(s, bounded_below=key == "overshoot")
+
+
+def noise_table(cells: Cells, noise: str, controllers: list[str],
+                notes: dict[tuple[str, str], str] | None = None) -> str:
     lines = ["| Controller | " + " | ".join(h for _, h in METRICS) + " |", "|---" * 4 + "|"]
     for axis in AXES:
         for c in controllers:
             cell = cells.get((noise, c, axis))
             if cell is not None:
-                lines.append(f"| {_label(c, axis)} | " + " | ".join(
-                    fmt(getattr(cell, k)) for k, _ in METRICS) + " |")
+                note = (notes or {}).get((noise, c), "")
+                lines.append(f"| {_row_label(c, axis, note)} | " + " | ".join(
+                    cell_text(cell, k) for k, _ in METRICS) + " |")
     return "\n".join(lines)
 
 
+def _mean(cell: Cell | list[Cell] | None, key: str) -> float:
+    return summarize([getattr(c, key) for c in samples(cell)])["mean"]
+
+
 def _delta(ours: float, paper: float) -> str:
-    if not (np.isfinite(ours) and np.isfinite(paper)):
-        return "" if np.isfinite(ours) == np.isfinite(paper) else "differs"
+    if not (math.isfinite(ours) and math.isfinite(paper)):
+        return "" if math.isfinite(ours) == math.isfinite(paper) else "differs"
     return f"{ours - paper:+.2f}"
 
 
-def comparison_table(cells: dict, paper: dict, noise: str, controllers: list[str]) -> str:
+def comparison_table(cells: Cells, paper: dict, noise: str, controllers: list[str],
+                     notes: dict[tuple[str, str], str] | None = None) -> str:
     head = "| Controller | " + " | ".join(f"{h} ours | paper | Δ" for _, h in METRICS) + " |"
     lines = [head, "|---" * 10 + "|"]
     for axis in AXES:
         for c in controllers:
             ours = cells.get((noise, c, axis))
-            theirs = paper.get((noise, c, axis))
             if ours is None:
                 continue
+            theirs = paper.get((noise, c, axis))
             parts = []
             for key, _ in METRICS:
-                o = getattr(ours, key)
+                o = _mean(ours, key)
                 p = getattr(theirs, key) if theirs else math.nan
-                parts.append(f"{fmt(o)} | {fmt(p)} | {_delta(o, p)}")
-            lines.append(f"| {_label(c, axis)} | " + " | ".join(parts) + " |")
+                parts.append(f"{cell_text(ours, key)} | {fmt(p)} | {_delta(o, p)}")
+            note = (notes or {}).get((noise, c), "")
+            lines.append(f"| {_row_label(c, axis, note)} | " + " | ".join(parts) + " |")
     return "\n".join(lines)
 
 
-CLAIMED = "backstepping"
-CLAIM_METRICS = (("overshoot", "least overshoot"), ("settling_time", "shortest settling time"))
-CLAIM_RULE = (
-    "Checked per (noise color, axis) cell on the first step of each axis, for each metric "
-    "on its own. It holds in a cell when backstepping's value exists and is strictly "
-    "smaller than every other controller's; a tie does not count for backstepping. A "
-    "controller with no value (it never settled; for overshoot, it never reached 90 % "
-    "of its step, so its 0 % overshoot is no achievement) cannot win and counts as worse. "
-    "Every cell where backstepping and another controller ran is in the count, so both "
-    "metrics have the same denominator. `none` is not a noise type and is left out.")
-
-
-def _claim_value(cell: Cell | None, key: str) -> float:
-    """The metric as the claim compares it: nan when there is none, or when it does not count."""
-    if cell is None:
-        return math.nan
-    if key == "overshoot" and not math.isfinite(cell.rise_time):
-        return math.nan  # never rose: no overshoot to be proud of
-    return getattr(cell, key)
-
-
-def winners(cells: dict, noise: str, axis: str, key: str, controllers: list[str]) -> list[str]:
-    """Controllers with the smallest metric; no value, or an overshoot that never rose, loses."""
-    values = {c: _claim_value(cells.get((noise, c, axis)), key) for c in controllers}
-    finite = {c: v for c, v in values.items() if math.isfinite(v)}
-    if not finite:
-        return []
-    best = min(finite.values())
-    return [c for c, v in finite.items() if v == best]
-
-
-def claim_cell(cells: dict, noise: str, axis: str, key: str, controllers: list[str]
-               ) -> str | None:
-    """'' where the claim holds, why not where it fails, None where it cannot be checked."""
-    others = [c for c in controllers if c != CLAIMED and (noise, c, axis) in cells]
-    if (noise, CLAIMED, axis) not in cells or not others:
-        return None
-    ours = _claim_value(cells[(noise, CLAIMED, axis)], key)
-    if not math.isfinite(ours):
-        return f"{axis}: backstepping has none"
-    for c in others:
-        theirs = _claim_value(cells[(noise, c, axis)], key)
-        if math.isfinite(theirs) and theirs < ours:
-            return f"{axis}: {c} {fmt(theirs)} < {fmt(ours)}"
-        if theirs == ours:
-            return f"{axis}: tie with {c} ({fmt(ours)})"
-    return ""
-
-
-def claim_check(cells: dict, noises: list[str], controllers: list[str]) -> list[str]:
-    """Backstepping's least overshoot and shortest settling time: a verdict per color and metric."""
-    if CLAIMED not in controllers or len(controllers) < 2:
-        return ["- needs backstepping and at least one other controller in the campaign"]
-    colors = [n for n in noises if n != "none"]
-    if not colors:
-        return ["- needs a noise color (the claim is about noise types; `none` is not one)"]
-    lines = [CLAIM_RULE, "", "| noise | " + " | ".join(name for _, name in CLAIM_METRICS) + " |",
-             "|---" * (1 + len(CLAIM_METRICS)) + "|"]
-    held = {key: 0 for key, _ in CLAIM_METRICS}
-    total = {key: 0 for key, _ in CLAIM_METRICS}
-    for noise in colors:
-        verdicts = []
-        for key, _ in CLAIM_METRICS:
-            results = [r for r in (claim_cell(cells, noise, axis, key, controllers)
-                                   for axis in AXES) if r is not None]
-            fails = [r for r in results if r]
-            held[key] += len(results) - len(fails)
-            total[key] += len(results)
-            verdict = f"{len(results) - len(fails)} of {len(results)}"
-            verdicts.append(verdict + (f" (fails: {'; '.join(fails)})" if fails else ""))
-        lines.append(f"| {noise} | " + " | ".join(verdicts) + " |")
-    lines.append("")
-    lines += [f"- {name}: holds in {held[key]} of {total[key]} cells" for key, name in CLAIM_METRICS]
-    return lines
-
-
-def write_csv(path: Path, cells: dict, paper: dict, noise: str, controllers: list[str]) -> None:
+def write_csv(path: Path, cells: Cells, at_paper_band: Cells, paper: dict, noise: str,
+              controllers: list[str]) -> None:
+    """Means over the seeds (one seed: its values), at the report's and the paper's band."""
     with open(path, "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["noise", "controller", "axis", "rise_time_s", "overshoot_pct",
-                    "settling_time_s", "paper_rise_time_s", "paper_overshoot_pct",
-                    "paper_settling_time_s"])
+        w.writerow(["noise", "controller", "axis", "seeds", "rise_time_s", "overshoot_pct",
+                    "settling_time_s", "settling_time_at_paper_band_s", "paper_rise_time_s",
+                    "paper_overshoot_pct", "paper_settling_time_s"])
         for axis in AXES:
             for c in controllers:
                 ours = cells.get((noise, c, axis))
                 if ours is None:
                     continue
                 theirs = paper.get((noise, c, axis), Cell(math.nan, math.nan, math.nan))
-                w.writerow([noise, c, axis] + [
-                    "" if not np.isfinite(v) else f"{v:.6g}"
-                    for v in (ours.rise_time, ours.overshoot, ours.settling_time,
-                              theirs.rise_time, theirs.overshoot, theirs.settling_time)])
+                values = [_mean(ours, k) for k, _ in METRICS] + [
+                    _mean(at_paper_band.get((noise, c, axis)), "settling_time"),
+                    theirs.rise_time, theirs.overshoot, theirs.settling_time]
+                w.writerow([noise, c, axis, len(samples(ours))] + [
+                    f"{v:.6g}" if math.isfinite(v) else "" for v in values])
 
 
-def _pyplot():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
+@dataclass(frozen=True)
+class NoiseJob:
+    """One (level, noise): its runs by controller (seed order), where to draw, at which bands."""
+
+    level: str
+    noise: str
+    runs: dict[str, list[FoundRun]]
+    out: Path
+    band: float
 
 
-def figure(path: Path, runs: dict[str, RunData], noise: str) -> None:
-    plt = _pyplot()
-    fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
-    for ax, axis, tag in zip(axes.flat, AXES, "abcd"):
-        reference_drawn = False
-        for controller, run in runs.items():
-            y, ref = run.axis(axis)
-            if not reference_drawn:
-                ax.plot(run.t, ref, "k--", lw=1, label="reference")
-                reference_drawn = True
-            ax.plot(run.t, y, lw=1.2, label=LABELS[controller])
-        ax.set_title(f"({tag}) {AXIS_LABELS[axis].lower()} under {noise} noise")
-        ax.set_ylabel("m" if axis == "altitude" else "rad")
-        ax.grid(alpha=0.3)
-    for ax in axes[1]:
-        ax.set_xlabel("time (s)")
-    axes[0, 0].legend(loc="lower right", fontsize=8)
-    # Fixed margins: tight_layout measured every label and cost half of the figure's time.
-    fig.subplots_adjust(left=0.07, right=0.985, bottom=0.075, top=0.955, wspace=0.2, hspace=0.2)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+def caption(run: FoundRun, noise: str, level: str, band: float) -> str:
+    setup = setup_of(run.run_dir)
+    power = setup.get("noise_injector:power")
+    ts = setup.get("noise_injector:sample_time")
+    noise_text = ("no noise" if noise == "none" else
+                  f"{noise} noise, power P = {power} on U1..U4 (N² s, (N m)² s), held "
+                  f"Ts = {ts} s")
+    level_text = LEVELS.get(level, level)
+    return (f"{noise_text}; {level_text[0].lower() + level_text[1:]}; seed {run.seed}; settling band "
+            f"±{band * 100:g} % of the step; {run.manifest.get('clock_mode', 'lockstep')}, "
+            f"code {str(run.manifest.get('git_commit', 'unknown'))[:12]}.")
 
 
-def _noise_figure_and_cells(job: tuple[str, dict[str, Path], Path, float]
-                            ) -> dict[tuple[str, str, str], Cell]:
-    """Load one noise's runs, draw its figure, return its first-step cells."""
-    noise, run_dirs, out, band = job
-    runs = {controller: load_run(run_dir) for controller, run_dir in run_dirs.items()}
-    figure(out / f"{noise}.png", runs, noise)
-    return {(noise, controller, axis): cell for controller, run in runs.items()
-            for axis, cell in first_steps(run_metrics(run, band=band)).items()}
+NONE = Cell(math.nan, math.nan, math.nan)
+
+
+def _draw_and_measure(job: NoiseJob) -> tuple[Cells, Cells, dict[tuple[str, str], str]]:
+    """Draw one (level, noise)'s figure (each controller's first seed); return its cells at
+    the report's band and at the paper's band for that table, and a note per controller
+    whose runs diverged (their metrics do not exist)."""
+    at_band: Cells = {}
+    at_paper: Cells = {}
+    notes = {}
+    paper_band = PAPER_BAND.get(job.noise, job.band)
+    shown = {}
+    for controller, runs in job.runs.items():
+        for run in runs:
+            data = load_run(run.run_dir)
+            shown.setdefault(label(controller) + (" (diverged)" if run.diverged else ""),
+                             (data, run))
+            for cells, band in ((at_band, job.band), (at_paper, paper_band)):
+                firsts = {} if run.diverged else first_steps(run_metrics(data, band=band))
+                for axis in AXES:
+                    cells.setdefault((job.noise, controller, axis), []).append(
+                        firsts.get(axis, NONE))
+        diverged = [r for r in runs if r.diverged]
+        if diverged:
+            notes[(job.noise, controller)] = (
+                f"diverged at t = {diverged[0].manifest.get('ended_at_s', math.nan):.2f} s"
+                if len(runs) == 1 else f"diverged in {len(diverged)} of {len(runs)} seeds")
+    first = next(iter(shown.values()))[1]
+    figures.tracking_figure(job.out / f"{job.noise}{SUFFIX.get(job.level, '_' + job.level)}",
+                            {name: data for name, (data, _) in shown.items()}, job.band,
+                            caption(first, job.noise, job.level, job.band))
+    return at_band, at_paper, notes
 
 
 def _map(function: Callable, jobs: list) -> list:
@@ -255,60 +316,136 @@ def _map(function: Callable, jobs: list) -> list:
         return list(pool.map(function, jobs))
 
 
+def _ordered(names: set[str], known: tuple[str, ...]) -> list[str]:
+    """The paper's names in its order, then any others (plug-in laws, none) sorted."""
+    return [n for n in known if n in names] + sorted(names - set(known))
+
+
+def disclosures(runs: list[FoundRun], level: str, band: float) -> list[str]:
+    """Where this set-up differs from the paper's, from the runs' own parameters."""
+    setup = setup_of(runs[0].run_dir)
+    noisy = [r for r in runs if r.key[1] != "none"]
+    power = setup_of(noisy[0].run_dir).get("noise_injector:power") if noisy else None
+    lines = ["Where this set-up differs from the paper's:", ""]
+    if power:
+        torque = max(power[1:])
+        ratio = PAPER_POWER / torque if torque else math.inf
+        lines.append(
+            f"- **Noise level:** P = {power} on U1..U4. The paper adds 0.01 on every channel; "
+            + ("that is what these runs use." if all(p == PAPER_POWER for p in power) else
+               f"our torque noise has {ratio:,.0f} times less power, because at 0.01 the "
+               "torque noise (RMS 0.32 N m) is twice the 0.15 N m the actuators can give "
+               "and every controller would sit in saturation (docs/noise.md)."))
+    times = setup.get("quad_plant:reference_times")
+    steps = ", ".join(
+        f"{axis} {_step(setup.get(f'quad_plant:reference_{axis}'))} {AXIS_UNITS[axis]}"
+        for axis in AXES)
+    lines += [
+        f"- **Steps:** at t = {times} s: {steps}, from rest. The paper does not print its "
+        "step sizes; rise and settling times of a saturating loop depend on them.",
+        f"- **Settling band:** our own tables use ±{band * 100:g} %. Each side-by-side "
+        "table uses the paper's band for that table: 2 % for Tables 5-7, 5 % for Tables 8-9.",
+        "- **PID altitude gains** are Table 2's as printed. Through Eq. 24 they give a "
+        "third-order loop that is only just stable (about 86 % overshoot and a slow "
+        "oscillation); we run them as printed and do not retune (docs/controllers.md).",
+        f"- **Duration:** {setup.get('/**:duration')} s simulated, control period "
+        f"{setup.get('/**:control_period')} s, clock {setup.get('/**:clock_mode')}.", ""]
+    return lines
+
+
+def _step(values: list | None) -> str:
+    return "?" if not values else " → ".join(f"{v:g}" for v in values)
+
+
+def level_section(level: str, runs: list[FoundRun], at_band: Cells, at_paper: Cells,
+                  notes: dict[tuple[str, str], str], out: Path, band: float, paper: dict
+                  ) -> list[str]:
+    noises = _ordered({r.key[1] for r in runs}, NOISES)
+    controllers = _ordered({r.key[2] for r in runs}, CONTROLLERS)
+    seeds = sorted({r.seed for r in runs})
+    suffix = SUFFIX.get(level, "_" + level)
+    lines = [f"## {LEVELS.get(level, level)}", "",
+             f"{len(runs)} runs; seeds {seeds}; controllers "
+             f"{', '.join(label(c) for c in controllers)}.", "", *disclosures(runs, level, band),
+             "### The paper's claim, checked on our numbers", "",
+             "\"backstepping has the least overshoot and the shortest settling time under "
+             "all noise types\", at the paper's band for each table:", "",
+             *claim_check(at_paper, noises, controllers), ""]
+    if level == OURS:
+        lines += ["The same check on the paper's own tables:", "",
+                  *claim_check({k: v for k, v in paper.items() if k[0] in noises}, noises,
+                               controllers)[2:], ""]  # [2:]: the rule is stated above
+    for noise in noises:
+        name = f"{noise}{suffix}"
+        write_csv(out / f"{name}.csv", at_band, at_paper, paper, noise, controllers)
+        table = noise_table(at_band, noise, controllers, notes)
+        (out / f"{name}.md").write_text(table + "\n")
+        number = PAPER_TABLE_NUMBER.get(noise)
+        best = [f"- {title}: " + ", ".join(
+            f"{axis}: {'/'.join(label(c) for c in winners(at_band, noise, axis, key, controllers)) or '–'}"
+            for axis in AXES) for key, title in METRICS]
+        lines += [f"### {noise} noise", "", f"![{noise}]({name}.png) ([SVG]({name}.svg))", "",
+                  f"Ours, settling band ±{band * 100:g} % ([{name}.md]({name}.md), "
+                  f"[{name}.csv]({name}.csv)):", "", table, ""]
+        if number:
+            lines += [f"Side by side with the paper's Table {number}, at its settling band "
+                      f"±{PAPER_BAND[noise] * 100:g} %:", "",
+                      comparison_table(at_paper, paper, noise, controllers, notes), ""]
+        else:
+            lines += ["(no table in the paper for this noise)", ""]
+        lines += [f"Smallest value per axis (ours, ±{band * 100:g} %):", *best, ""]
+    return lines
+
+
 def build_report(root: Path, out: Path | None = None, band: float = DEFAULT_BAND) -> Path:
-    """Write the report folder for the finished runs below root; returns report.md."""
+    """Write the report folder for the finished runs below root; returns report.md.
+
+    Raises FileNotFoundError when there is no finished run, ValueError (one line, naming
+    the parameters) when the runs are not of one set-up.
+    """
     root = Path(root)
     out = Path(out) if out else root / "report"
+    runs, skipped = find_runs(root)
+    if not runs:
+        raise FileNotFoundError(f"no finished or diverged runs below {root}")
+    check_one_setup(runs, root)
     out.mkdir(parents=True, exist_ok=True)
-    found = find_runs(root)
-    if not found:
-        raise FileNotFoundError(f"no finished runs below {root}")
     paper = paper_values()
-    noises = [n for n in NOISES if any(k[0] == n for k in found)] + sorted(
-        {k[0] for k in found} - set(NOISES))
-    controllers = [c for c in CONTROLLERS if any(k[1] == c for k in found)]
-    cells: dict[tuple[str, str, str], Cell] = {}
-    jobs = [(noise, {c: found[(noise, c)] for c in controllers if (noise, c) in found}, out,
-             band) for noise in noises]
-    _pyplot()  # imported once, before the figures are drawn in forked workers
-    for noise_cells in _map(_noise_figure_and_cells, jobs):
-        cells.update(noise_cells)
-
-    sections = []
-    for noise in noises:
-        write_csv(out / f"{noise}.csv", cells, paper, noise, controllers)
-        table = noise_table(cells, noise, controllers)
-        (out / f"{noise}.md").write_text(table + "\n")
-        number = PAPER_TABLE_NUMBER.get(noise)
-        side = (comparison_table(cells, paper, noise, controllers) if number else
-                "(no table in the paper for this noise)")
-        best = []
-        for key, name in METRICS:
-            picks = ", ".join(
-                f"{axis}: {'/'.join(LABELS[c] for c in winners(cells, noise, axis, key, controllers)) or '–'}"
-                for axis in AXES)
-            best.append(f"- {name}: {picks}")
-        sections.append("\n".join([
-            f"## {noise} noise", "", f"![{noise}]({noise}.png)", "",
-            f"Our numbers ([{noise}.md]({noise}.md), [{noise}.csv]({noise}.csv)):", "", table, "",
-            f"Side by side with the paper's Table {number}:" if number else "", "", side, "",
-            "Smallest value per axis (ours):", *best, ""]))
-    manifests = [read_manifest(d) for d in found.values()]
-    seeds = sorted({m.get("seed") for m in manifests})
-    commits = sorted({m.get("git_commit", "unknown") for m in manifests})
-    text = "\n".join([
+    levels = _ordered({r.key[0] for r in runs}, tuple(LEVELS))
+    jobs = []
+    for level in levels:
+        for noise in sorted({r.key[1] for r in runs if r.key[0] == level}):
+            here = [r for r in runs if r.key[:2] == (level, noise)]
+            by_controller = {c: [r for r in here if r.key[2] == c]
+                             for c in _ordered({r.key[2] for r in here}, CONTROLLERS)}
+            jobs.append(NoiseJob(level, noise, by_controller, out, band))
+    figures.pyplot()  # imported once, before the figures are drawn in forked workers
+    at_band: dict[str, Cells] = {level: {} for level in levels}
+    at_paper: dict[str, Cells] = {level: {} for level in levels}
+    notes: dict[str, dict[tuple[str, str], str]] = {level: {} for level in levels}
+    for job, (cells, paper_cells, job_notes) in zip(jobs, _map(_draw_and_measure, jobs)):
+        at_band[job.level].update(cells)
+        at_paper[job.level].update(paper_cells)
+        notes[job.level].update(job_notes)
+    commits = sorted({str(r.manifest.get("git_commit", "unknown")) for r in runs})
+    not_finished = ", ".join(f"{n} {status}" for status, n in sorted(skipped.items()))
+    text = [
         "# quadsil campaign report", "",
-        f"Runs: {len(found)} finished below `{root}`; seeds {seeds}; code {', '.join(commits)}.",
-        f"Metrics of the first step of each axis, stepinfo semantics; settling band "
-        f"±{band * 100:g} % of the step (the paper uses 2 % in Sections 5.1-5.3 and 5 % in "
-        "5.4-5.5). '–' means the metric does not exist (never reached 90 %, never settled).",
-        "The paper's values are its published Tables 5-9, shown for comparison only.", "",
-        "## The paper's claim, checked on our numbers", "",
-        "\"backstepping has the least overshoot and the shortest settling time under all "
-        "noise types\":", "", *claim_check(cells, noises, controllers), "",
-        "The same check on the paper's own tables:", "",
-        *claim_check({k: v for k, v in paper.items() if k[0] in noises}, noises,
-                     controllers), "",
-        *sections])
-    (out / "report.md").write_text(text + "\n")
+        f"Runs: {len(runs)} below `{root}`, {sum(r.diverged for r in runs)} of them diverged"
+        + (f"; left out as incomplete: {not_finished}" if skipped else "")
+        + f"; code {', '.join(commits)}.",
+        "Metrics of the first step of each axis, stepinfo semantics. '–' means the metric "
+        "does not exist (never reached 90 %, never settled). With several seeds a value is "
+        "the mean ± the 95 % CI of the mean (Student t) over the seeds where the metric "
+        "exists, n of them.",
+        "The paper's values are its published Tables 5-9, shown for comparison only; "
+        "nothing of ours is tuned toward them.", ""]
+    if OURS in levels and "as_printed" not in levels:
+        text += ["The paper's noise as printed (0.01 on every channel, torques included) is "
+                 "not among these runs; `python run_scenario.py all all --noise-level both` "
+                 "adds it as a second comparison.", ""]
+    for level in levels:
+        text += level_section(level, [r for r in runs if r.key[0] == level], at_band[level],
+                              at_paper[level], notes[level], out, band, paper)
+    (out / "report.md").write_text("\n".join(text) + "\n")
     return out / "report.md"

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import math
+import os
 from collections import defaultdict
 from pathlib import Path
 from typing import Any
@@ -93,69 +94,47 @@ def write_statistics(out: Path, table: list[dict[str, Any]]) -> None:
                                  "" if isinstance(v, float) else v) for k, v in row.items()})
 
 
+CROSSES_ZERO = "†"
+CROSSES_ZERO_NOTE = (f"{CROSSES_ZERO} the interval reaches below 0, where overshoot cannot be: it "
+                     "is shown as computed (Student t, which assumes a symmetric spread), so "
+                     "read it as 'between 0 and the upper end'.")
+
+
+def interval_text(summary: dict[str, float], bounded_below: bool = False) -> str:
+    """mean ± 95 % CI (n=k); n is always shown, flagged when a quantity >= 0 reaches below 0."""
+    n, mean, ci = summary["n"], summary["mean"], summary["ci95"]
+    if n == 0:
+        return "– (n=0)"
+    if n == 1:
+        return f"{fmt(mean)} (n=1)"
+    flag = f" {CROSSES_ZERO}" if bounded_below and mean - ci < 0 else ""
+    return f"{fmt(mean)} ± {fmt(ci)} (n={n}){flag}"
+
+
 def _pm(row: dict, metric: str) -> str:
-    mean, ci = row[f"{metric}_mean"], row[f"{metric}_ci95"]
-    if not np.isfinite(mean):
-        return "–"
-    return f"{fmt(mean)} ± {fmt(ci)} (n={row[f'{metric}_n']})" if np.isfinite(ci) else fmt(mean)
+    return interval_text({k: row[f"{metric}_{k}"] for k in ("n", "mean", "ci95")},
+                         bounded_below=metric == "overshoot")
 
 
-def markdown(table: list[dict[str, Any]], root: Path) -> str:
+def markdown(table: list[dict[str, Any]], out: Path) -> str:
+    """The tables, a section per (noise, scale, injection); links relative to out."""
     lines = []
     for (noise, scale, injection) in sorted({(r["noise"], r["scale"], r["injection"]) for r in table}):
         lines += [f"### {noise} noise, scale {scale:g}, {injection} injection", "",
-                  "| Controller | Rise time (s) | Overshoot (%) | Settling time (s) | settled | "
-                  "diverged | failed | worst run |", "|---" * 8 + "|"]
+                  "| Controller | Rise time (s) | Overshoot (%) | Settling time (s) | runs settled | "
+                  "diverged | failed | worst overshoot |", "|---" * 8 + "|"]
         for axis in AXES:
             for r in table:
                 if (r["noise"], r["scale"], r["injection"], r["axis"]) != (noise, scale, injection, axis):
                     continue
                 worst = r["worst_overshoot_run"]
-                link = f"[bag]({Path(worst).relative_to(root).as_posix()}/bag)" if worst else "–"
+                link = f"[bag]({Path(os.path.relpath(worst, out)).as_posix()}/bag)" if worst else "–"
                 lines.append(f"| {axis} {r['controller']} | {_pm(r, 'rise_time')} | "
                              f"{_pm(r, 'overshoot')} | {_pm(r, 'settling_time')} | "
                              f"{r['settled_fraction']:.0%} | {r['diverged_fraction']:.0%} | "
                              f"{r['failed_fraction']:.0%} | {link} |")
         lines.append("")
     return "\n".join(lines)
-
-
-def _max_or_nan(values: list[float]) -> float:
-    """The largest value that is not NaN; NaN when there is none (every run failed)."""
-    finite = [v for v in values if not math.isnan(v)]
-    return max(finite) if finite else math.nan
-
-
-def robustness_figure(path: Path, table: list[dict[str, Any]], injection: str) -> None:
-    """Overshoot (mean, worst axis) and settled fraction against scale, a panel per color."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    rows = [r for r in table if r["injection"] == injection]
-    noises = sorted({r["noise"] for r in rows})
-    fig, axes = plt.subplots(2, len(noises), figsize=(4 * len(noises), 6.5), squeeze=False)
-    for j, noise in enumerate(noises):
-        for controller in sorted({r["controller"] for r in rows}):
-            sel = [r for r in rows if (r["noise"], r["controller"]) == (noise, controller)]
-            scales = sorted({r["scale"] for r in sel})
-            over = [_max_or_nan([r["overshoot_mean"] for r in sel if r["scale"] == s])
-                    for s in scales]
-            settled = [np.mean([r["settled_fraction"] for r in sel if r["scale"] == s])
-                       for s in scales]
-            axes[0, j].plot(scales, over, "o-", label=controller)
-            axes[1, j].plot(scales, settled, "o-", label=controller)
-        axes[0, j].set_title(f"{noise} noise ({injection})")
-        axes[0, j].set_ylabel("overshoot (%), mean, worst axis")
-        axes[1, j].set_ylabel("fraction settled (all axes)")
-        axes[1, j].set_xlabel("noise scale (x default RMS)")
-        axes[1, j].set_ylim(-0.05, 1.05)
-        for ax in axes[:, j]:
-            ax.grid(alpha=0.3)
-    axes[0, 0].legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
 
 
 def build_statistics_report(root: Path, band: float) -> Path:
@@ -171,17 +150,22 @@ def build_statistics_report(root: Path, band: float) -> Path:
         raise FileNotFoundError(f"no runs below {root / 'runs'}")
     table = campaign_statistics(records)
     write_statistics(out, table)
-    figures = []
+    from metrics_recorder.figures import robustness_figure
+    drawn = []
     for injection in sorted({r["injection"] for r in table}):
-        robustness_figure(out / f"robustness_{injection}.png", table, injection)
-        figures.append(f"![robustness, {injection}](robustness_{injection}.png)")
+        rows = [r for r in table if r["injection"] == injection]
+        robustness_figure(out / f"robustness_{injection}", rows, "scale",
+                          f"noise scale (x default RMS), {injection} noise")
+        drawn.append(f"![robustness, {injection}](robustness_{injection}.png) "
+                     f"([SVG](robustness_{injection}.svg))")
     text = "\n".join([
         "# Robustness campaign", "",
         f"{len({r['run_dir'] for r in records})} runs below `{root / 'runs'}`; metrics of the "
         f"first step per axis, settling band ±{band * 100:g} %; mean ± 95 % CI of the mean over "
-        "the seeds where the metric exists (n), Student t. 'settled' counts the runs that "
-        "settled; 'worst run' opens the bag with the largest overshoot.", "",
-        *figures, "", markdown(table, root),
+        "the seeds where the metric exists (n, shown for every cell), Student t. 'runs "
+        "settled' is the fraction of the runs that settled on that axis; 'worst overshoot' "
+        "opens the bag of the run with the largest overshoot on it.", CROSSES_ZERO_NOTE, "",
+        *drawn, "", markdown(table, out),
         "All numbers: [statistics.csv](statistics.csv)."])
     (out / "statistics.md").write_text(text + "\n")
     return out / "statistics.md"

@@ -24,28 +24,22 @@ def psd_slope(x: np.ndarray, sample_rate: float, band: tuple[float, float],
     return float(np.polyfit(np.log10(f[keep]), np.log10(pxx[keep]), 1)[0])
 
 
-def plot_psds(path: Path, sample_time: float = 0.1, samples: int = 2**18, seed: int = 0,
-              corner_hz: float = DEFAULT_CORNER_HZ) -> Path:
-    """Draw the five colors' PSDs on one log-log plot into a PNG."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(8, 5))
+def psd_curves(sample_time: float = 0.1, samples: int = 2**18, seed: int = 0,
+               corner_hz: float = DEFAULT_CORNER_HZ) -> dict[str, tuple[np.ndarray, np.ndarray, float]]:
+    """color -> (f in Hz, Welch PSD in 1/Hz, alpha) of each color's unit-variance stream."""
     rate = 1.0 / sample_time
+    out = {}
     for i, (color, alpha) in enumerate(COLOR_EXPONENTS.items()):
         stream = ColoredNoise(alpha, kernel_length(alpha, sample_time, corner_hz),
                               channel_rng(seed, i), damping(sample_time, corner_hz))
         f, pxx = psd(stream.take(samples), rate)
-        ax.loglog(f[1:], pxx[1:], color=color if color != "white" else "0.5",
-                  label=f"{color} (1/f^{alpha:g})")
-    ax.axvline(corner_hz, color="k", ls=":", lw=1, label=f"corner {corner_hz:g} Hz")
-    ax.set_xlabel("frequency (Hz)")
-    ax.set_ylabel("PSD (unit variance$^2$ / Hz)")
-    ax.set_title(f"Power spectral densities, Ts = {sample_time:g} s, equal variance")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return Path(path)
+        out[color] = (f[1:], pxx[1:], alpha)  # f = 0 has no place on a log axis
+    return out
+
+
+def plot_psds(path: Path, sample_time: float = 0.1, samples: int = 2**18, seed: int = 0,
+              corner_hz: float = DEFAULT_CORNER_HZ) -> list[Path]:
+    """The paper's Fig. 1 as PATH (without its suffix) .png and .svg; returns both paths."""
+    from metrics_recorder.figures import psd_figure  # the one figure module (the style)
+    curves = psd_curves(sample_time, samples, seed, corner_hz)
+    return psd_figure(Path(path).with_suffix(""), curves, sample_time, corner_hz)

@@ -2,6 +2,7 @@
 
 import csv
 import json
+import re
 import math
 import os
 import signal
@@ -125,6 +126,27 @@ def test_statistics_match_a_direct_recomputation_from_the_bags(local_campaign):
         ci = stats.t.ppf(0.975, 2) * np.std(overshoots, ddof=1) / math.sqrt(3)
         assert float(row["overshoot_ci95"]) == pytest.approx(ci, rel=1e-5)
         assert row["runs"] == "3"
+
+
+def test_the_small_campaign_is_long_enough_for_backstepping_to_settle(local_campaign):
+    rows = list(csv.DictReader(open(local_campaign / "report" / "statistics.csv")))
+    mild = [r for r in rows if (r["controller"], r["scale"]) == ("backstepping", "0.5")]
+    assert len(mild) == 8   # 2 colors x 4 axes
+    settled = {(r["noise"], r["axis"]): float(r["settled_fraction"]) for r in mild}
+    assert settled[("white", "altitude")] == settled[("brown", "altitude")] == 1.0, settled
+    assert sum(settled.values()) / len(settled) >= 0.9, settled  # brown may drift in yaw
+
+
+def test_statistics_md_links_open_the_worst_runs_and_every_cell_has_its_n(local_campaign):
+    report = local_campaign / "report"
+    text = (report / "statistics.md").read_text()
+    links = re.findall(r"\[bag\]\(([^)]+)\)", text)
+    assert len(links) == 2 * 2 * 2 * 4   # controllers x colors x scales x axes
+    assert all((report / link / "metadata.yaml").exists() for link in links)
+    rows = [line for line in text.splitlines() if line.startswith("| roll ")]
+    assert rows and all(line.count("(n=") == 3 for line in rows)
+    svg = (report / "robustness_actuator.svg").read_text()
+    assert "mean ± 95 % CI over seeds" in svg and "fraction of runs settled" in svg
 
 
 def test_bad_campaign_spec_is_one_line_and_runs_nothing(tmp_path):

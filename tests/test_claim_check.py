@@ -2,7 +2,7 @@
 
 import math
 
-from metrics_recorder.report import Cell, claim_cell, claim_check, winners
+from metrics_recorder.claim import Cell, claim_cell, claim_check, winners
 
 NAN = math.nan
 CONTROLLERS = ["pid", "lyapunov", "backstepping"]

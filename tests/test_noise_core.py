@@ -127,6 +127,7 @@ def test_time_going_backwards_is_refused():
         noise.at(0)
 
 
-def test_psd_plot_command_writes_a_png(tmp_path):
-    path = plot_psds(tmp_path / "psd.png", samples=2**14)
-    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+def test_psd_plot_command_writes_a_png_and_an_svg(tmp_path):
+    png, svg = plot_psds(tmp_path / "psd.png", samples=2**14)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert svg.name == "psd.svg" and b"<svg" in svg.read_bytes()[:500]

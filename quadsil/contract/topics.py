@@ -87,6 +87,10 @@ STATUS_DIVERGED = "diverged"
 STATUS_STALE = "stale"
 STATUS_CONTAMINATED = "contaminated"
 
+# The manifest tag naming a run's noise level: "ours" (docs/noise.md) or "as_printed" (the
+# paper's 0.01 power on every channel); a run without it is "ours". Reports group by it.
+NOISE_LEVEL_TAG = "noise_level"
+
 # Who publishes what: the lockstep chain, in the order a step travels it.
 CHAIN = ((STATE, PLANT_NODE), (STATE_MEASURED, NOISE_NODE), (WRENCH_COMMAND, CONTROLLER_NODE),
          (WRENCH_APPLIED, NOISE_NODE))

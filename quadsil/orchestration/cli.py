@@ -27,6 +27,11 @@ from quadsil.orchestration import domains
 from quadsil.orchestration import scenario as scenarios
 
 PAPER_NOISES = tuple(COLOR_EXPONENTS)   # "all": the paper's five colors
+# --noise-level: ours (docs/noise.md) or the paper's as printed, a file merged over the noise.
+NOISE_LEVELS = {"ours": None,
+                "as_printed": scenarios.SCENARIO_DIR / "noise_levels" / "as_printed.yaml"}
+BOTH_LEVELS = "both"
+LEVEL_TAG = topics.NOISE_LEVEL_TAG
 PAPER_CONTROLLERS = tuple(LAWS)         # "all": the paper's three laws
 DOMAINS = f"{domains.DOMAIN_RANGE.start} to {domains.DOMAIN_RANGE.stop - 1}"
 
@@ -62,6 +67,11 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--scenario", action="append", default=[], type=Path, metavar="FILE",
                         help="extra ROS 2 parameter file merged over the named scenario; "
                              "repeatable")
+    parser.add_argument("--noise-level", choices=(*NOISE_LEVELS, BOTH_LEVELS), default="ours",
+                        help="ours (default: the levels of docs/noise.md), as_printed (the "
+                             "paper's 0.01 power on every channel, torques included, which "
+                             "makes most runs diverge) or both (a campaign of each; its report "
+                             "compares both with the paper)")
     parser.add_argument("-p", "--param", action="append", default=[], metavar="NODE:NAME=VALUE",
                         help="override one parameter, e.g. -p controller:pid.kp=[1,0.1,0.1,0.1] "
                              "or -p /**:duration=5 (VALUE is YAML); repeatable")
@@ -95,6 +105,16 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                         help="do not print the metrics table after a run (campaign runs pass "
                              "this: their report has the metrics)")
     return parser.parse_args(argv)
+
+
+def level_files(level: str) -> list[Path]:
+    """The scenario files that set a noise level, merged before the user's own."""
+    return [NOISE_LEVELS[level]] if NOISE_LEVELS[level] else []
+
+
+def level_suffix(level: str, sep: str = "_") -> str:
+    """How a run folder (and a progress line) names a level other than ours."""
+    return "" if level == "ours" else f"{sep}{level}"
 
 
 def expand(name: str, kind: str) -> list[str]:
@@ -203,13 +223,18 @@ def main(argv: list[str] | None = None) -> int:
         sys.path.insert(1, os.getcwd())
     args = parse_args(sys.argv[1:] if argv is None else argv)
     try:
-        plan = [(n, c, scenarios.build(n, c, overrides(args), args.scenario))
-                for n in expand(args.noise, "noise") for c in expand(args.controller, "controller")]
-        out = args.out or default_out(args, plan[0][2].value(topics.NOISE_NODE, "seed"))
+        levels = list(NOISE_LEVELS) if args.noise_level == BOTH_LEVELS else [args.noise_level]
+        plan = [(n, c, level, scenarios.build(n, c, overrides(args), level_files(level)
+                                              + args.scenario))
+                for level in levels for n in expand(args.noise, "noise")
+                for c in expand(args.controller, "controller")]
+        out = args.out or default_out(args, plan[0][3].value(topics.NOISE_NODE, "seed"))
         check_out_dir(out)
         if args.domain_id is not None and args.domain_id not in domains.DOMAIN_RANGE:
             raise scenarios.ScenarioError(f"--domain-id {args.domain_id}: expected {DOMAINS}")
         tags = parse_tags(args.tag)
+        if LEVEL_TAG in tags:
+            raise scenarios.ScenarioError(f"--tag {LEVEL_TAG}: set by --noise-level")
         try:
             checked_band(args.band)
         except ValueError as err:
@@ -222,8 +247,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {err}", file=sys.stderr)
         return 2
     if len(plan) == 1 and "all" not in (args.noise, args.controller):
-        return run_one(plan[0][2], out, wait=args.wait, domain_id=args.domain_id,
-                       band=None if args.no_metrics else args.band, tags=tags)
+        return run_one(plan[0][3], out, wait=args.wait, domain_id=args.domain_id,
+                       band=None if args.no_metrics else args.band,
+                       tags={**tags, LEVEL_TAG: plan[0][2]})
     return run_campaign(plan, out, args, tags)
 
 
@@ -261,9 +287,10 @@ def run_campaign(plan: list, out: Path, args: argparse.Namespace,
     from quadsil.orchestration.task import RunTask
 
     out.mkdir(parents=True)
-    tasks = [RunTask(scenario, str(out / f"{noise}_{controller}"), tags, args.wait,
-                     label=f"{noise} / {controller}")
-             for noise, controller, scenario in plan]
+    tasks = [RunTask(scenario, str(out / f"{noise}_{controller}{level_suffix(level)}"),
+                     {**tags, LEVEL_TAG: level}, args.wait,
+                     label=f"{noise} / {controller}{level_suffix(level, ' ')}")
+             for noise, controller, level, scenario in plan]
     try:
         failed = drive(tasks, LocalPool(args.jobs), progress=lambda text: print(text, flush=True))
     except KeyboardInterrupt:

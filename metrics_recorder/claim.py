@@ -1,0 +1,146 @@
+"""The paper's claim, checked: backstepping has the least overshoot and the shortest
+settling time under all noise types (pure, no rclpy).
+
+A cell is one (noise color, controller, axis): the first-step metrics of each seed's run,
+a list of ``Cell``. With one seed the values are compared as they are; with several, the
+means are compared through their 95 % confidence intervals (Student t), and where the
+intervals overlap the verdict is "not separable" rather than a win or a loss.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Union
+
+from metrics_recorder.metrics import AXES, fmt
+from metrics_recorder.statistics import summarize
+
+
+@dataclass(frozen=True)
+class Cell:
+    """First-step metrics of one run on one axis: s, %, s (NaN where there is none)."""
+
+    rise_time: float
+    overshoot: float
+    settling_time: float
+
+
+Cells = dict[tuple[str, str, str], Union[Cell, list[Cell]]]  # (noise, controller, axis)
+
+CLAIMED = "backstepping"
+CLAIM_METRICS = (("overshoot", "least overshoot"), ("settling_time", "shortest settling time"))
+CLAIM_RULE = (
+    "Checked per (noise color, axis) cell on the first step of each axis, for each metric "
+    "on its own. It holds in a cell when backstepping's value exists and is smaller than "
+    "every other controller's; a tie does not count for backstepping. A controller with no "
+    "value (it never settled; for overshoot, it never reached 90 % of its step, so its "
+    "0 % overshoot is no achievement) cannot win and counts as worse. With several seeds "
+    "the value is the mean over the seeds where the metric exists, with its 95 % CI "
+    "(Student t): backstepping wins only when its whole interval lies below every other "
+    "controller's, loses when another's lies wholly below its own, and is 'not separable' "
+    "when they overlap. Every cell where backstepping and another controller ran is in the "
+    "count, so both metrics have the same denominator. `none` is not a noise type and is "
+    "left out.")
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """A metric over seeds: mean, its 95 % CI half-width (0 for one seed), seeds with it."""
+
+    mean: float
+    ci: float
+    n: int
+
+    @property
+    def low(self) -> float:
+        return self.mean - self.ci
+
+    @property
+    def high(self) -> float:
+        return self.mean + self.ci
+
+    def text(self) -> str:
+        return fmt(self.mean) if self.ci == 0 else f"{fmt(self.mean)} ± {fmt(self.ci)}"
+
+
+def samples(cell: Cell | list[Cell] | None) -> list[Cell]:
+    if cell is None:
+        return []
+    return [cell] if isinstance(cell, Cell) else list(cell)
+
+
+def claim_value(cell: Cell, key: str) -> float:
+    """The metric as the claim compares it: NaN when there is none, or when it does not count."""
+    if key == "overshoot" and not math.isfinite(cell.rise_time):
+        return math.nan  # never rose: no overshoot to be proud of
+    return getattr(cell, key)
+
+
+def estimate(cell: Cell | list[Cell] | None, key: str) -> Estimate | None:
+    """The claim's value of a cell over its seeds; None when no seed has one."""
+    s = summarize([claim_value(c, key) for c in samples(cell)])
+    if s["n"] == 0:
+        return None
+    return Estimate(s["mean"], s["ci95"] if s["n"] > 1 else 0.0, s["n"])
+
+
+def winners(cells: Cells, noise: str, axis: str, key: str, controllers: list[str]) -> list[str]:
+    """Controllers with the smallest mean; no value, or an overshoot that never rose, loses."""
+    means = {c: e.mean for c in controllers
+             if (e := estimate(cells.get((noise, c, axis)), key)) is not None}
+    if not means:
+        return []
+    best = min(means.values())
+    return [c for c, v in means.items() if v == best]
+
+
+def claim_cell(cells: Cells, noise: str, axis: str, key: str, controllers: list[str]
+               ) -> str | None:
+    """'' where the claim holds, why not where it fails, None where it cannot be checked."""
+    others = [c for c in controllers if c != CLAIMED and (noise, c, axis) in cells]
+    if (noise, CLAIMED, axis) not in cells or not others:
+        return None
+    ours = estimate(cells[(noise, CLAIMED, axis)], key)
+    if ours is None:
+        return f"{axis}: backstepping has none"
+    unseparated = []
+    for c in others:
+        theirs = estimate(cells[(noise, c, axis)], key)
+        if theirs is None or ours.high < theirs.low:
+            continue
+        if theirs.high < ours.low:
+            return f"{axis}: {c} {theirs.text()} < {ours.text()}"
+        if ours.ci == theirs.ci == 0:
+            return f"{axis}: tie with {c} ({fmt(ours.mean)})"
+        unseparated.append(f"{c} {theirs.text()}")
+    if unseparated:
+        return f"{axis}: not separable, backstepping {ours.text()} vs {', '.join(unseparated)}"
+    return ""
+
+
+def claim_check(cells: Cells, noises: list[str], controllers: list[str]) -> list[str]:
+    """Backstepping's least overshoot and shortest settling time: a verdict per color and metric."""
+    if CLAIMED not in controllers or len(controllers) < 2:
+        return ["- needs backstepping and at least one other controller in the campaign"]
+    colors = [n for n in noises if n != "none"]
+    if not colors:
+        return ["- needs a noise color (the claim is about noise types; `none` is not one)"]
+    lines = [CLAIM_RULE, "", "| noise | " + " | ".join(name for _, name in CLAIM_METRICS) + " |",
+             "|---" * (1 + len(CLAIM_METRICS)) + "|"]
+    held = {key: 0 for key, _ in CLAIM_METRICS}
+    total = {key: 0 for key, _ in CLAIM_METRICS}
+    for noise in colors:
+        verdicts = []
+        for key, _ in CLAIM_METRICS:
+            results = [r for r in (claim_cell(cells, noise, axis, key, controllers)
+                                   for axis in AXES) if r is not None]
+            fails = [r for r in results if r]
+            held[key] += len(results) - len(fails)
+            total[key] += len(results)
+            verdict = f"{len(results) - len(fails)} of {len(results)}"
+            verdicts.append(verdict + (f" (fails: {'; '.join(fails)})" if fails else ""))
+        lines.append(f"| {noise} | " + " | ".join(verdicts) + " |")
+    lines.append("")
+    lines += [f"- {name}: holds in {held[key]} of {total[key]} cells" for key, name in CLAIM_METRICS]
+    return lines

@@ -1,0 +1,262 @@
+"""Every figure quadsil draws, in one style: responses, commands, noise PSDs, robustness.
+
+The report, ``python -m metrics_recorder plot`` and ``python -m noise_injector psd`` all
+draw here, so a label, a colour or a file format is changed in one place. Each figure is
+written twice, as PNG (for the Markdown report) and SVG (for a paper). Pure: matplotlib's
+Agg backend, no rclpy.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from metrics_recorder.metrics import AXES, StepMetrics, run_metrics, step_times
+
+FORMATS = ("png", "svg")
+QUANTITY = {"roll": "roll φ (rad)", "pitch": "pitch θ (rad)", "yaw": "yaw ψ (rad)",
+            "altitude": "altitude z (m)"}
+COMMANDS = ("U1 thrust (N)", "U2 roll torque (N m)", "U3 pitch torque (N m)",
+            "U4 yaw torque (N m)")
+# Okabe-Ito: told apart by colour-blind readers, and each dark enough on white.
+SERIES = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000")
+# The noise colours as the eye expects them, each dark enough to read on white paper.
+NOISE_COLORS = {"white": "#7f7f7f", "pink": "#d6589f", "brown": "#8c510a", "blue": "#2166ac",
+                "purple": "#762a83"}
+STYLE = {"font.size": 9, "axes.titlesize": 9, "axes.labelsize": 9, "legend.fontsize": 8,
+         "xtick.labelsize": 8, "ytick.labelsize": 8, "lines.linewidth": 1.2,
+         "axes.grid": True, "grid.alpha": 0.3, "svg.fonttype": "none", "savefig.dpi": 130}
+ZOOM_S = 3.0  # s after the first step in the zoomed column: long enough to see every rise
+
+
+def pyplot():
+    """matplotlib.pyplot on the file-only Agg backend, with the house style."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    plt.rcParams.update(STYLE)
+    return plt
+
+
+def save(fig: Any, stem: Path) -> list[Path]:
+    """Write fig as STEM.png and STEM.svg, close it; returns the paths."""
+    paths = [Path(f"{stem}.{ext}") for ext in FORMATS]
+    for path in paths:
+        fig.savefig(path)
+    pyplot().close(fig)
+    return paths
+
+
+def band_edges(reference: np.ndarray, band: float) -> tuple[np.ndarray, np.ndarray]:
+    """The settling band around each step's reference, reference ± band |step|.
+
+    band is a fraction of the step (0.02 for 2 %). NaN before the first step, so nothing
+    is drawn where no step has been commanded.
+    """
+    reference = np.asarray(reference, float)
+    half = np.full(reference.shape, np.nan)
+    starts = step_times(reference)
+    for n, i in enumerate(starts):
+        end = starts[n + 1] if n + 1 < len(starts) else len(reference)
+        half[i:end] = band * abs(reference[i] - reference[i - 1])
+    return reference - half, reference + half
+
+
+def legend_once(fig: Any, axes: Sequence[Any]) -> None:
+    """One legend for the figure, above the panels, with every label drawn in any panel."""
+    seen: dict[str, Any] = {}
+    for ax in axes:
+        for handle, label in zip(*ax.get_legend_handles_labels()):
+            seen.setdefault(label, handle)
+    fig.legend(list(seen.values()), list(seen), loc="upper center", ncol=min(len(seen), 6),
+               frameon=False, bbox_to_anchor=(0.5, 1.0))
+
+
+def _first_step(rows: list[StepMetrics], axis: str) -> StepMetrics | None:
+    return next((m for m in rows if m.axis == axis), None)
+
+
+def tracking_figure(stem: Path, runs: dict[str, Any], band: float, caption: str,
+                    zoom_s: float = ZOOM_S) -> list[Path]:
+    """The four responses against their references (the paper's Figs. 6-10).
+
+    runs: label -> RunData (metrics_recorder.reader). Left column the whole run, right
+    column the first zoom_s seconds after each axis's first step. The ±band (a fraction of
+    the step) is shaded around the reference; a dotted line marks each run's settling
+    time on that step. caption goes under the panels (seed, noise level, band).
+    """
+    plt = pyplot()
+    fig, grid = plt.subplots(len(AXES), 2, figsize=(10, 10), width_ratios=(2.2, 1))
+    metrics = {label: run_metrics(run, band=band) for label, run in runs.items()}
+    longest = max(runs, key=lambda name: len(runs[name].t))  # a diverged run stops early
+    first = runs[longest]
+    for row, axis in enumerate(AXES):
+        _, reference = first.axis(axis)
+        low, high = band_edges(reference, band)
+        for ax in grid[row]:
+            ax.fill_between(first.t, low, high, color="0.7", alpha=0.6, lw=0,
+                            label=f"±{band * 100:g} % band")
+            ax.plot(first.t, reference, "k--", lw=1, label="reference")
+        for (label, run), color in zip(runs.items(), SERIES):
+            y, _ = run.axis(axis)
+            step = _first_step(metrics[label], axis)
+            for ax in grid[row]:
+                ax.plot(run.t, y, color=color, label=label)
+                if step is not None and np.isfinite(step.settling_time):
+                    ax.axvline(step.step_time + step.settling_time, color=color, ls=":",
+                               lw=1, label=f"{label} settled")
+        grid[row, 0].set_ylabel(QUANTITY[axis])
+        step = _first_step(metrics[longest], axis)
+        if step is not None:
+            window = (step.step_time - 0.1 * zoom_s, step.step_time + zoom_s)
+            grid[row, 1].set_xlim(*window)
+            grid[row, 1].set_ylim(*_zoom_limits(runs, axis, step, window))
+            grid[row, 1].set_title(f"first {zoom_s:g} s after the step", loc="left")
+    for ax in grid[-1]:
+        ax.set_xlabel("time t (s)")
+    legend_once(fig, grid.flat)
+    fig.text(0.01, 0.005, caption, fontsize=8, va="bottom", wrap=True)
+    fig.subplots_adjust(left=0.08, right=0.99, bottom=0.08, top=0.92, wspace=0.18, hspace=0.3)
+    return save(fig, stem)
+
+
+def _zoom_limits(runs: dict[str, Any], axis: str, step: StepMetrics,
+                 window: tuple[float, float]) -> tuple[float, float]:
+    """y-limits that hold every response in the window, but at most 1.5 steps beyond the
+    step's ends, so a diverging run does not flatten the rise of the others."""
+    span = abs(step.final - step.initial) or 1.0
+    low, high = min(step.initial, step.final), max(step.initial, step.final)
+    for run in runs.values():
+        y, _ = run.axis(axis)
+        inside = y[(run.t >= window[0]) & (run.t <= window[1])]
+        inside = inside[np.isfinite(inside)]
+        if inside.size:
+            low, high = min(low, inside.min()), max(high, inside.max())
+    low = max(low, min(step.initial, step.final) - 1.5 * span)
+    high = min(high, max(step.initial, step.final) + 1.5 * span)
+    margin = 0.05 * (high - low)
+    return low - margin, high + margin
+
+
+def commands_figure(stem: Path, runs: dict[str, Any], caption: str) -> list[Path]:
+    """U1-U4 of each run: the controller's output and the noise added to it."""
+    plt = pyplot()
+    fig, grid = plt.subplots(4, 1, figsize=(10, 8), sharex=True)
+    for (label, run), color in zip(runs.items(), SERIES):
+        for channel, ax in enumerate(grid):
+            ax.plot(run.t, run.command[:, channel], color=color, label=f"{label} command")
+            ax.plot(run.t, run.noise[:, channel], color=color, lw=0.6, alpha=0.6,
+                    label=f"{label} noise")
+    for channel, ax in enumerate(grid):
+        ax.set_ylabel(COMMANDS[channel])
+    grid[-1].set_xlabel("time t (s)")
+    legend_once(fig, grid)
+    fig.text(0.01, 0.005, caption, fontsize=8, va="bottom", wrap=True)
+    fig.subplots_adjust(left=0.1, right=0.99, bottom=0.08, top=0.93, hspace=0.15)
+    return save(fig, stem)
+
+
+def differences_figure(stem: Path, rows: dict[str, list[StepMetrics]], caption: str
+                       ) -> list[Path]:
+    """Rise time, overshoot and settling time of each run's first step per axis, side by side."""
+    plt = pyplot()
+    keys = (("rise_time", "rise time (s)"), ("overshoot", "overshoot (%)"),
+            ("settling_time", "settling time (s)"))
+    fig, grid = plt.subplots(1, 3, figsize=(11, 3.6))
+    x = np.arange(len(AXES))
+    width = 0.8 / max(1, len(rows))
+    for k, ((label, steps), color) in enumerate(zip(rows.items(), SERIES)):
+        for ax, (key, _) in zip(grid, keys):
+            values = [getattr(_first_step(steps, a), key, np.nan) for a in AXES]
+            ax.bar(x + (k - (len(rows) - 1) / 2) * width, np.nan_to_num(values, nan=0.0),
+                   width, color=color, label=label)
+            for xi, v in zip(x, values):
+                if not np.isfinite(v):  # no such metric: say so, do not draw a zero bar
+                    ax.text(xi + (k - (len(rows) - 1) / 2) * width, 0, "–", ha="center",
+                            va="bottom", color=color)
+    for ax, (_, name) in zip(grid, keys):
+        ax.set_xticks(x, AXES)
+        ax.set_ylabel(name)
+    legend_once(fig, grid)
+    fig.text(0.01, 0.005, caption + "  '–': the metric does not exist.", fontsize=8,
+             va="bottom", wrap=True)
+    fig.subplots_adjust(left=0.07, right=0.99, bottom=0.2, top=0.85, wspace=0.3)
+    return save(fig, stem)
+
+
+def slope_label(alpha: float) -> str:
+    """How a PSD ∝ 1/f^alpha is read: 'flat', '1/f', '1/f²', 'f', 'f²'."""
+    power = {1.0: "", 2.0: "²"}.get(abs(alpha), f"^{abs(alpha):g}")
+    if alpha == 0:
+        return "flat"
+    return f"1/f{power}" if alpha > 0 else f"f{power}"
+
+
+def psd_figure(stem: Path, curves: dict[str, tuple[np.ndarray, np.ndarray, float]],
+               sample_time: float, corner_hz: float) -> list[Path]:
+    """The colors' PSDs on one log-log plot (the paper's Fig. 1).
+
+    curves: color -> (f in Hz, PSD in 1/Hz of unit-variance noise, alpha). Each curve has
+    a dashed reference line of its ideal slope; the legend sits outside the axes.
+    """
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(8.5, 4.8))
+    for color, (f, pxx, alpha) in curves.items():
+        shade = NOISE_COLORS.get(color, "k")
+        ax.loglog(f, pxx, color=shade, label=f"{color} ({slope_label(alpha)})")
+        anchor = len(f) // 4  # above the corner, below the hold's first null
+        ideal = pxx[anchor] * (f / f[anchor]) ** -alpha
+        keep = (f > corner_hz) & (f < 0.5 / sample_time)
+        ax.loglog(f[keep], ideal[keep], color=shade, ls="--", lw=0.9)
+    ax.plot([], [], "k--", lw=0.9, label="ideal slope")
+    ax.axvline(corner_hz, color="k", ls=":", lw=1, label=f"corner {corner_hz:g} Hz")
+    ax.set_xlabel("frequency f (Hz)")
+    ax.set_ylabel("PSD of unit-variance noise (1/Hz)")
+    ax.set_title(f"Power spectral densities, Ts = {sample_time:g} s, equal variance")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+    fig.subplots_adjust(left=0.09, right=0.76, bottom=0.11, top=0.93)
+    return save(fig, stem)
+
+
+def robustness_figure(stem: Path, table: list[dict[str, Any]], x_key: str, x_label: str
+                      ) -> list[Path]:
+    """Overshoot of the worst axis and the settled fraction against x_key, a panel per color.
+
+    table: rows of metrics_recorder.statistics.campaign_statistics. Error bars are the
+    95 % CI of the mean over seeds; the y-axes are shared along each row; one legend.
+    """
+    plt = pyplot()
+    noises = sorted({r["noise"] for r in table})
+    fig, grid = plt.subplots(2, len(noises), figsize=(3.6 * len(noises) + 0.6, 6.2),
+                             squeeze=False, sharey="row", sharex=True)
+    controllers = sorted({r["controller"] for r in table})
+    for j, noise in enumerate(noises):
+        for controller, color in zip(controllers, SERIES):
+            sel = [r for r in table if (r["noise"], r["controller"]) == (noise, controller)]
+            xs = sorted({r[x_key] for r in sel})
+            worst = [_worst_axis([r for r in sel if r[x_key] == x]) for x in xs]
+            grid[0, j].errorbar(xs, [w["overshoot_mean"] for w in worst],
+                                yerr=[np.nan_to_num(w["overshoot_ci95"]) for w in worst],
+                                fmt="o-", color=color, capsize=3, label=controller)
+            settled = [np.mean([r["settled_fraction"] for r in sel if r[x_key] == x]) for x in xs]
+            grid[1, j].plot(xs, settled, "o-", color=color, label=controller)
+        grid[0, j].set_title(f"{noise} noise")
+        grid[1, j].set_xlabel(x_label)
+    grid[0, 0].set_ylabel("overshoot of the worst axis (%)\nmean ± 95 % CI over seeds")
+    grid[1, 0].set_ylabel("fraction of runs settled,\nmean over the 4 axes")
+    grid[1, 0].set_ylim(-0.05, 1.05)
+    legend_once(fig, grid.flat)
+    fig.subplots_adjust(left=0.1, right=0.99, bottom=0.09, top=0.9, wspace=0.08, hspace=0.15)
+    return save(fig, stem)
+
+
+def _worst_axis(rows: list[dict[str, Any]]) -> dict[str, float]:
+    """The axis row with the largest mean overshoot (NaN when no axis has one)."""
+    finite = [r for r in rows if np.isfinite(r["overshoot_mean"])]
+    if not finite:
+        return {"overshoot_mean": np.nan, "overshoot_ci95": np.nan}
+    return max(finite, key=lambda r: r["overshoot_mean"])
+

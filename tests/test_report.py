@@ -1,0 +1,115 @@
+"""The campaign report a reviewer reads, built from real runs: seeds, plug-in laws, both
+noise levels, the paper's band per table, the disclosures and the figures."""
+
+import csv
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+from conftest import REPO, finished_run, run_cli
+from metrics_recorder.metrics import run_metrics
+from metrics_recorder.reader import load_run
+from metrics_recorder.report import first_steps
+
+pytestmark = pytest.mark.graph  # starts the CLI
+
+
+def report_cli(*args):
+    return subprocess.run([sys.executable, "-m", "metrics_recorder", "report", *map(str, args)],
+                          cwd=REPO, capture_output=True, text=True, timeout=300)
+
+
+@pytest.fixture(scope="module")
+def report_root(tmp_path_factory):
+    root = tmp_path_factory.mktemp("report_root")
+    short = ("--duration", "3", "--no-metrics")
+    for out, args in (("s0", ("white", "all", "--seed", "0")),
+                      ("s1", ("white", "all", "--seed", "1")),
+                      ("pd", ("white", "examples.pd_law:PDLaw")),
+                      ("printed", ("white", "backstepping", "--noise-level", "as_printed")),
+                      ("blue", ("blue", "backstepping"))):
+        result = run_cli(*args, *short, "--out", str(root / out), timeout=300)
+        assert result.returncode == 0, result.stderr + result.stdout
+    shutil.rmtree(root / "s0" / "report")   # each campaign's own; the test builds one of all
+    shutil.rmtree(root / "s1" / "report")
+    result = report_cli(root)
+    assert result.returncode == 0, result.stderr
+    return root
+
+
+def test_both_noise_levels_are_sections_with_their_own_disclosures(report_root):
+    text = (report_root / "report" / "report.md").read_text()
+    ours = text.index("## Our noise levels")
+    printed = text.index("## The paper's noise as printed")
+    assert ours < printed
+    assert "10,000 times less power" in text[ours:printed]
+    assert "P = [0.01, 0.01, 0.01, 0.01] on U1..U4" in text[printed:]
+    for part in (text[ours:printed], text[printed:]):
+        assert "The paper does not print its step sizes" in part
+        assert "PID altitude gains" in part
+    assert (report_root / "report" / "white_as_printed.svg").exists()
+
+
+def test_a_plug_in_law_is_in_the_tables(report_root):
+    table = (report_root / "report" / "white.md").read_text()
+    assert "| Roll angle examples.pd_law:PDLaw |" in table
+
+
+def test_several_seeds_give_means_with_n_and_the_claim_is_checked_on_them(report_root):
+    table = (report_root / "report" / "white.md").read_text()
+    pid_rows = [line for line in table.splitlines() if " PID |" in line]
+    assert len(pid_rows) == 4 and all("(n=" in line for line in pid_rows)
+    with open(report_root / "report" / "white.csv", newline="") as f:
+        rows = {(r["controller"], r["axis"]): r for r in csv.DictReader(f)}
+    assert rows[("pid", "roll")]["seeds"] == "2"
+    seeds = [first_steps(run_metrics(load_run(report_root / s / "white_pid")))["roll"]
+             for s in ("s0", "s1")]
+    mean = (seeds[0].rise_time + seeds[1].rise_time) / 2
+    assert float(rows[("pid", "roll")]["rise_time_s"]) == pytest.approx(mean, rel=1e-5)
+    text = (report_root / "report" / "report.md").read_text()
+    assert "| white | " in text and "95 % CI" in text
+
+
+def test_each_table_is_compared_at_the_paper_band_for_it(report_root):
+    text = (report_root / "report" / "report.md").read_text()
+    assert "Side by side with the paper's Table 8, at its settling band ±5 %" in text
+    assert "Side by side with the paper's Table 5, at its settling band ±2 %" in text
+    with open(report_root / "report" / "blue.csv", newline="") as f:
+        row = next(r for r in csv.DictReader(f) if r["axis"] == "roll")
+    at_5 = first_steps(run_metrics(load_run(report_root / "blue"), band=0.05))["roll"]
+    at_2 = first_steps(run_metrics(load_run(report_root / "blue"), band=0.02))["roll"]
+    assert float(row["settling_time_at_paper_band_s"]) == pytest.approx(at_5.settling_time,
+                                                                        rel=1e-5)
+    assert float(row["settling_time_s"]) == pytest.approx(at_2.settling_time, rel=1e-5)
+
+
+def test_figures_are_svg_too_with_units_band_and_seed(report_root):
+    svg = (report_root / "report" / "white.svg").read_text()
+    for text in ("roll φ (rad)", "altitude z (m)", "±2 % band", "seed 0", "first 3 s after"):
+        assert text in svg
+    assert (report_root / "report" / "white.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_runs_of_two_set_ups_are_refused_naming_the_difference(report_root, runs_dir, tmp_path):
+    mixed = tmp_path / "mixed"
+    mixed.mkdir()
+    shutil.copytree(report_root / "s0" / "white_pid", mixed / "white_pid")
+    shutil.copytree(finished_run(runs_dir, "short_pid", "none", "pid", "--duration", "2"),
+                    mixed / "short_pid")
+    result = report_cli(mixed)
+    assert result.returncode == 2
+    assert result.stderr.count("\n") == 1
+    assert "/**:duration (" in result.stderr and "not of one set-up" in result.stderr
+    assert not (mixed / "report").exists()
+
+
+@pytest.mark.parametrize("args, named", [
+    (("--noise-level", "loud"), "invalid choice: 'loud' (choose from 'ours', 'as_printed', 'both')"),
+    (("--tag", "noise_level=x"), "--tag noise_level: set by --noise-level")])
+def test_a_bad_noise_level_is_one_line_and_starts_nothing(args, named, tmp_path):
+    result = run_cli("white", "pid", *args, "--out", str(tmp_path / "run"))
+    assert result.returncode == 2
+    assert named in result.stderr and result.stderr.count("\n") == 1
+    assert not (tmp_path / "run").exists()

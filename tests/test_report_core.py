@@ -1,0 +1,122 @@
+"""The report's rules on hand-made run folders (manifest and params only), without ROS."""
+
+import json
+import math
+
+import pytest
+import yaml
+
+from metrics_recorder.claim import Cell, claim_cell
+from metrics_recorder.figures import band_edges, slope_label
+from metrics_recorder.report import check_one_setup, find_runs, setup_differences
+from metrics_recorder.statistics import CROSSES_ZERO, interval_text, summarize
+
+PARAMS = {"/**": {"ros__parameters": {"duration": 20.0, "mass": 0.65}},
+          "quad_plant": {"ros__parameters": {"reference_times": [0.0, 1.0]}},
+          "noise_injector": {"ros__parameters": {"color": "brown", "seed": 0,
+                                                 "power": [0.01, 1e-6, 1e-6, 1e-6]}},
+          "controller": {"ros__parameters": {"law": "pid", "pid.kp": [0.82, 0.12, 0.14, 0.13]}},
+          "metrics_recorder": {"ros__parameters": {"run_dir": "x"}}}
+
+
+def fake_run(folder, noise="brown", controller="pid", seed=0, started="2026-12-15T08:00:00",
+             status="finished", tags=None, **changes):
+    """A run folder as find_runs and the set-up check read it: manifest.json and params.yaml."""
+    folder.mkdir(parents=True)
+    params = json.loads(json.dumps(PARAMS))
+    params["noise_injector"]["ros__parameters"].update(color=noise, seed=seed)
+    params["controller"]["ros__parameters"]["law"] = controller
+    params["metrics_recorder"]["ros__parameters"]["run_dir"] = str(folder)
+    for key, value in changes.items():
+        node, name = key.split("__")
+        params[node.replace("shared", "/**")]["ros__parameters"][name] = value
+    (folder / "params.yaml").write_text(yaml.safe_dump(params))
+    (folder / "manifest.json").write_text(json.dumps({
+        "noise": noise, "controller": controller, "seed": seed, "status": status,
+        "started_at": started, "tags": tags or {}}))
+    return folder
+
+
+def test_the_newest_run_of_a_seed_wins_not_the_last_path(tmp_path):
+    fake_run(tmp_path / "a_newer", started="2026-12-15T09:00:00")
+    fake_run(tmp_path / "b_older", started="2026-12-15T08:00:00")
+    runs, skipped = find_runs(tmp_path)
+    assert [r.run_dir.name for r in runs] == ["a_newer"]
+
+
+def test_each_seed_is_kept_and_unfinished_runs_are_counted_not_used(tmp_path):
+    for seed in (0, 1, 2):
+        fake_run(tmp_path / f"s{seed}", seed=seed)
+    fake_run(tmp_path / "broken", seed=3, status="incomplete")
+    fake_run(tmp_path / "fell", seed=4, status="diverged")
+    runs, skipped = find_runs(tmp_path)
+    assert sorted(r.seed for r in runs) == [0, 1, 2, 4]   # diverged is a result, kept
+    assert skipped == {"incomplete": 1}
+
+
+def test_runs_of_different_set_ups_are_refused_naming_each_key(tmp_path):
+    fake_run(tmp_path / "long", seed=0)
+    fake_run(tmp_path / "short", seed=1, shared__duration=2.5,
+             noise_injector__power=[0.04, 4e-6, 4e-6, 4e-6])
+    runs, _ = find_runs(tmp_path)
+    with pytest.raises(ValueError) as err:
+        check_one_setup(runs, tmp_path)
+    text = str(err.value)
+    assert "\n" not in text
+    assert "/**:duration (20.0 in long, 2.5 in short)" in text
+    assert "noise_injector:power" in text
+
+
+def test_what_may_differ_does_not_stop_the_report(tmp_path):
+    # colors, seeds, controllers (with their own gains) and a second noise level
+    fake_run(tmp_path / "a", noise="brown", seed=0)
+    fake_run(tmp_path / "b", noise="white", seed=1)
+    fake_run(tmp_path / "c", controller="backstepping", **{"controller__pid.kp": None})
+    fake_run(tmp_path / "d", tags={"noise_level": "as_printed"},
+             noise_injector__power=[0.01] * 4)
+    runs, _ = find_runs(tmp_path)
+    assert setup_differences(runs) == []
+    # but the same controller with other gains is another set-up
+    fake_run(tmp_path / "e", seed=7, **{"controller__pid.kp": [1.0, 0.1, 0.1, 0.1]})
+    runs, _ = find_runs(tmp_path)
+    assert [d.split(" ")[0] for d in setup_differences(runs)] == ["controller:pid.kp"]
+
+
+def test_over_seeds_overlapping_intervals_are_not_separable_and_disjoint_ones_decide():
+    def seeds(*settling):
+        return [Cell(0.5, 1.0, s) for s in settling]
+    close = {("white", "backstepping", "roll"): seeds(1.0, 1.4, 1.2),
+             ("white", "pid", "roll"): seeds(1.1, 1.5, 1.3)}
+    verdict = claim_cell(close, "white", "roll", "settling_time", ["pid", "backstepping"])
+    assert verdict.startswith("roll: not separable, backstepping 1.20 ± ")
+    apart = {("white", "backstepping", "roll"): seeds(1.0, 1.1, 1.05),
+             ("white", "pid", "roll"): seeds(3.0, 3.2, 3.1)}
+    assert claim_cell(apart, "white", "roll", "settling_time", ["pid", "backstepping"]) == ""
+    worse = {("white", "backstepping", "roll"): seeds(3.0, 3.2, 3.1),
+             ("white", "pid", "roll"): seeds(1.0, 1.1, 1.05)}
+    assert claim_cell(worse, "white", "roll", "settling_time",
+                      ["pid", "backstepping"]).startswith("roll: pid 1.05 ± ")
+
+
+def test_n_is_always_shown_and_an_overshoot_interval_below_zero_is_flagged():
+    assert interval_text(summarize([2.0])) == "2.00 (n=1)"
+    assert interval_text(summarize([])) == "– (n=0)"
+    wide = summarize([0.0, 0.0, 3.0])
+    assert wide["mean"] - wide["ci95"] < 0
+    assert interval_text(wide, bounded_below=True).endswith(f"(n=3) {CROSSES_ZERO}")
+    assert CROSSES_ZERO not in interval_text(wide)             # rise time: no such bound
+    assert CROSSES_ZERO not in interval_text(summarize([5.0, 5.2, 5.1]), bounded_below=True)
+
+
+def test_the_band_follows_each_step_and_is_absent_before_the_first():
+    reference = [0.0, 0.0, 1.0, 1.0, 0.5]
+    low, high = band_edges(reference, 0.02)
+    assert math.isnan(low[0]) and math.isnan(high[1])
+    assert (low[2], high[3]) == pytest.approx((0.98, 1.02))
+    assert (low[4], high[4]) == pytest.approx((0.49, 0.51))   # 2 % of the 0.5 step down
+
+
+@pytest.mark.parametrize("alpha, text", [(0, "flat"), (1, "1/f"), (2, "1/f²"), (-1, "f"),
+                                         (-2, "f²")])
+def test_psd_slopes_read_as_written(alpha, text):
+    assert slope_label(alpha) == text
