@@ -119,14 +119,17 @@ def claim_cell(cells: Cells, noise: str, axis: str, key: str, controllers: list[
     return ""
 
 
-def claim_check(cells: Cells, noises: list[str], controllers: list[str]) -> list[str]:
-    """Backstepping's least overshoot and shortest settling time: a verdict per color and metric."""
+def claim_check(cells: Cells, noises: list[str], controllers: list[str],
+                with_rule: bool = True) -> list[str]:
+    """Backstepping's least overshoot and shortest settling time: a verdict per color and
+    metric, after CLAIM_RULE unless with_rule is False (it was stated already)."""
     if CLAIMED not in controllers or len(controllers) < 2:
         return ["- needs backstepping and at least one other controller in the campaign"]
     colors = [n for n in noises if n != "none"]
     if not colors:
         return ["- needs a noise color (the claim is about noise types; `none` is not one)"]
-    lines = [CLAIM_RULE, "", "| noise | " + " | ".join(name for _, name in CLAIM_METRICS) + " |",
+    lines = [CLAIM_RULE, ""] if with_rule else []
+    lines += ["| noise | " + " | ".join(name for _, name in CLAIM_METRICS) + " |",
              "|---" * (1 + len(CLAIM_METRICS)) + "|"]
     held = {key: 0 for key, _ in CLAIM_METRICS}
     total = {key: 0 for key, _ in CLAIM_METRICS}

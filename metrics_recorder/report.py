@@ -374,7 +374,7 @@ def level_section(level: str, runs: list[FoundRun], at_band: Cells, at_paper: Ce
     if level == OURS:
         lines += ["The same check on the paper's own tables:", "",
                   *claim_check({k: v for k, v in paper.items() if k[0] in noises}, noises,
-                               controllers)[2:], ""]  # [2:]: the rule is stated above
+                               controllers, with_rule=False), ""]
     for noise in noises:
         name = f"{noise}{suffix}"
         write_csv(out / f"{name}.csv", at_band, at_paper, paper, noise, controllers)

@@ -137,6 +137,23 @@ def markdown(table: list[dict[str, Any]], out: Path) -> str:
     return "\n".join(lines)
 
 
+def claim_sections(records: list[dict[str, Any]]) -> list[str]:
+    """The paper's claim over the seeds, per (scale, injection): means with 95 % CIs."""
+    from metrics_recorder.claim import CLAIM_RULE, Cell, claim_check  # claim uses summarize
+    lines = [CLAIM_RULE, ""]
+    for scale, injection in sorted({(r["scale"], r["injection"]) for r in records}):
+        cells: dict[tuple[str, str, str], list] = {}
+        for r in records:
+            if (r["scale"], r["injection"]) == (scale, injection):
+                cells.setdefault((r["noise"], r["controller"], r["axis"]), []).append(
+                    Cell(*(r[k] for k in METRIC_KEYS)))
+        noises = sorted({key[0] for key in cells})
+        controllers = sorted({key[1] for key in cells})
+        lines += [f"### Scale {scale:g}, {injection} injection", "",
+                  *claim_check(cells, noises, controllers, with_rule=False), ""]
+    return lines
+
+
 def build_statistics_report(root: Path, band: float) -> Path:
     """Write ROOT/report/{statistics.csv,statistics.md,robustness_*.png}; returns the .md."""
     root = Path(root)
@@ -166,6 +183,10 @@ def build_statistics_report(root: Path, band: float) -> Path:
         "settled' is the fraction of the runs that settled on that axis; 'worst overshoot' "
         "opens the bag of the run with the largest overshoot on it.", CROSSES_ZERO_NOTE, "",
         *drawn, "", markdown(table, out),
-        "All numbers: [statistics.csv](statistics.csv)."])
+        "All numbers: [statistics.csv](statistics.csv).", "",
+        "## The paper's claim over the seeds", "",
+        "\"backstepping has the least overshoot and the shortest settling time under all "
+        f"noise types\", at ±{band * 100:g} %. A run that failed or diverged has no metrics.",
+        "", *claim_sections(records)])
     (out / "statistics.md").write_text(text + "\n")
     return out / "statistics.md"

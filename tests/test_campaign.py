@@ -145,6 +145,8 @@ def test_statistics_md_links_open_the_worst_runs_and_every_cell_has_its_n(local_
     assert all((report / link / "metadata.yaml").exists() for link in links)
     rows = [line for line in text.splitlines() if line.startswith("| roll ")]
     assert rows and all(line.count("(n=") == 3 for line in rows)
+    claim = text[text.index("## The paper's claim over the seeds"):]
+    assert claim.count("| brown | ") == claim.count("| white | ") == 2   # a table per scale
     svg = (report / "robustness_actuator.svg").read_text()
     assert "mean ± 95 % CI over seeds" in svg and "fraction of runs settled" in svg
 
