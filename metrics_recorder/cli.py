@@ -1,4 +1,5 @@
-"""python -m metrics_recorder {info,metrics,report} ...: inspect bags without the run."""
+"""python -m metrics_recorder {info,metrics,plot,report,statistics,recover} ...: inspect
+bags without the run."""
 
 from __future__ import annotations
 
@@ -58,6 +59,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("run", type=Path)
     p.add_argument("--band", type=float, default=DEFAULT_BAND_PERCENT, help=BAND_HELP)
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p = sub.add_parser("plot", help="figures of one run, or several overlaid (PNG and SVG)")
+    p.add_argument("runs", type=Path, nargs="+", metavar="RUN")
+    p.add_argument("--out", type=Path, help="figure folder (default: FIRST_RUN/plots)")
+    p.add_argument("--band", type=float, default=DEFAULT_BAND_PERCENT, help=BAND_HELP)
     p = sub.add_parser("report", help="campaign report from the runs below a folder")
     p.add_argument("runs", type=Path)
     p.add_argument("--out", type=Path, help="report folder (default RUNS/report)")
@@ -89,6 +94,11 @@ def main(argv: list[str] | None = None) -> int:
         elif args.command == "statistics":
             from metrics_recorder.statistics import build_statistics_report
             print(build_statistics_report(args.campaign, args.band / 100))
+        elif args.command == "plot":
+            from metrics_recorder.plot import plot_runs
+            run_dirs = [_run_dir(r) for r in args.runs]
+            for path in plot_runs(run_dirs, args.out or run_dirs[0] / "plots", args.band / 100):
+                print(path)
         elif args.command == "recover":
             from metrics_recorder.recover import recover
             counts = recover(_run_dir(args.run))

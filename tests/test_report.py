@@ -113,3 +113,25 @@ def test_a_bad_noise_level_is_one_line_and_starts_nothing(args, named, tmp_path)
     assert result.returncode == 2
     assert named in result.stderr and result.stderr.count("\n") == 1
     assert not (tmp_path / "run").exists()
+
+
+def plot_cli(*args):
+    return subprocess.run([sys.executable, "-m", "metrics_recorder", "plot", *map(str, args)],
+                          cwd=REPO, capture_output=True, text=True, timeout=120)
+
+
+def test_plot_draws_one_run_or_overlays_several_with_their_metrics(report_root, tmp_path):
+    one = report_root / "blue"
+    result = plot_cli(one)
+    assert result.returncode == 0, result.stderr
+    assert sorted(p.name for p in (one / "plots").iterdir()) == [
+        "commands.png", "commands.svg", "responses.png", "responses.svg"]
+    pair = [report_root / "s0" / "white_pid", report_root / "s0" / "white_backstepping"]
+    result = plot_cli(*pair, "--out", tmp_path / "pair")
+    assert result.returncode == 0, result.stderr
+    assert len(result.stdout.split()) == 6
+    svg = (tmp_path / "pair" / "metrics.svg").read_text()
+    assert "pid, white, seed 0" in svg and "backstepping, white, seed 0" in svg
+    assert "U1 thrust (N)" in (tmp_path / "pair" / "commands.svg").read_text()
+    result = plot_cli(tmp_path / "nothing")
+    assert result.returncode == 2 and "not a run folder" in result.stderr
