@@ -31,6 +31,12 @@ STYLE = {"font.size": 9, "axes.titlesize": 9, "axes.labelsize": 9, "legend.fonts
 ZOOM_S = 3.0  # s after the first step in the zoomed column: long enough to see every rise
 
 
+def series_style(k: int) -> dict[str, str]:
+    """Colour and line style of the k-th series: the colours, then again dashed, dotted."""
+    return {"color": SERIES[k % len(SERIES)],
+            "linestyle": ("-", "--", "-.")[k // len(SERIES) % 3]}
+
+
 def pyplot():
     """matplotlib.pyplot on the file-only Agg backend, with the house style."""
     import matplotlib
@@ -99,11 +105,13 @@ def tracking_figure(stem: Path, runs: dict[str, Any], band: float, caption: str,
             ax.fill_between(first.t, low, high, color="0.7", alpha=0.6, lw=0,
                             label=f"±{band * 100:g} % band")
             ax.plot(first.t, reference, "k--", lw=1, label="reference")
-        for (label, run), color in zip(runs.items(), SERIES):
+        for k, (label, run) in enumerate(runs.items()):
+            style = series_style(k)
+            color = style["color"]
             y, _ = run.axis(axis)
             step = _first_step(metrics[label], axis)
             for ax in grid[row]:
-                ax.plot(run.t, y, color=color, label=label)
+                ax.plot(run.t, y, label=label, **style)
                 if step is not None and np.isfinite(step.settling_time):
                     ax.axvline(step.step_time + step.settling_time, color=color, ls=":",
                                lw=1, label=f"{label} settled")
@@ -144,9 +152,11 @@ def commands_figure(stem: Path, runs: dict[str, Any], caption: str) -> list[Path
     """U1-U4 of each run: the controller's output and the noise added to it."""
     plt = pyplot()
     fig, grid = plt.subplots(4, 1, figsize=(10, 8), sharex=True)
-    for (label, run), color in zip(runs.items(), SERIES):
+    for k, (label, run) in enumerate(runs.items()):
+        style = series_style(k)
+        color = style["color"]
         for channel, ax in enumerate(grid):
-            ax.plot(run.t, run.command[:, channel], color=color, label=f"{label} command")
+            ax.plot(run.t, run.command[:, channel], label=f"{label} command", **style)
             ax.plot(run.t, run.noise[:, channel], color=color, lw=0.6, alpha=0.6,
                     label=f"{label} noise")
     for channel, ax in enumerate(grid):
@@ -167,7 +177,8 @@ def differences_figure(stem: Path, rows: dict[str, list[StepMetrics]], caption: 
     fig, grid = plt.subplots(1, 3, figsize=(11, 3.6))
     x = np.arange(len(AXES))
     width = 0.8 / max(1, len(rows))
-    for k, ((label, steps), color) in enumerate(zip(rows.items(), SERIES)):
+    for k, (label, steps) in enumerate(rows.items()):
+        color = series_style(k)["color"]
         for ax, (key, _) in zip(grid, keys):
             values = [getattr(_first_step(steps, a), key, np.nan) for a in AXES]
             ax.bar(x + (k - (len(rows) - 1) / 2) * width, np.nan_to_num(values, nan=0.0),
@@ -221,28 +232,34 @@ def psd_figure(stem: Path, curves: dict[str, tuple[np.ndarray, np.ndarray, float
     return save(fig, stem)
 
 
-def robustness_figure(stem: Path, table: list[dict[str, Any]], x_key: str, x_label: str
-                      ) -> list[Path]:
+def robustness_figure(stem: Path, table: list[dict[str, Any]], x_key: str, x_label: str,
+                      series_keys: Sequence[str] = ()) -> list[Path]:
     """Overshoot of the worst axis and the settled fraction against x_key, a panel per color.
 
-    table: rows of metrics_recorder.statistics.campaign_statistics. Error bars are the
-    95 % CI of the mean over seeds; the y-axes are shared along each row; one legend.
+    table: rows of metrics_recorder.statistics.campaign_statistics. A line per controller
+    and per value of each of series_keys (the other coordinates that vary). Error bars
+    are the 95 % CI of the mean over seeds; the y-axes are shared along each row; one
+    legend.
     """
     plt = pyplot()
     noises = sorted({r["noise"] for r in table})
     fig, grid = plt.subplots(2, len(noises), figsize=(3.6 * len(noises) + 0.6, 6.2),
                              squeeze=False, sharey="row", sharex=True)
-    controllers = sorted({r["controller"] for r in table})
+    line_keys = ("controller", *series_keys)
+    lines = sorted({tuple(r[k] for k in line_keys) for r in table})
     for j, noise in enumerate(noises):
-        for controller, color in zip(controllers, SERIES):
-            sel = [r for r in table if (r["noise"], r["controller"]) == (noise, controller)]
+        for n, line in enumerate(lines):
+            style = series_style(n)
+            sel = [r for r in table if r["noise"] == noise
+                   and tuple(r[key] for key in line_keys) == line]
+            controller = line[0] + "".join(f", {k} = {v}" for k, v in zip(series_keys, line[1:]))
             xs = sorted({r[x_key] for r in sel})
             worst = [_worst_axis([r for r in sel if r[x_key] == x]) for x in xs]
             grid[0, j].errorbar(xs, [w["overshoot_mean"] for w in worst],
                                 yerr=[np.nan_to_num(w["overshoot_ci95"]) for w in worst],
-                                fmt="o-", color=color, capsize=3, label=controller)
+                                fmt="o", capsize=3, label=controller, **style)
             settled = [np.mean([r["settled_fraction"] for r in sel if r[x_key] == x]) for x in xs]
-            grid[1, j].plot(xs, settled, "o-", color=color, label=controller)
+            grid[1, j].plot(xs, settled, marker="o", label=controller, **style)
         grid[0, j].set_title(f"{noise} noise")
         grid[1, j].set_xlabel(x_label)
     grid[0, 0].set_ylabel("overshoot of the worst axis (%)\nmean ± 95 % CI over seeds")

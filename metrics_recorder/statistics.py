@@ -9,6 +9,7 @@ and the run with the worst overshoot, to open its bag.
 from __future__ import annotations
 
 import csv
+import json
 import math
 import os
 from collections import defaultdict
@@ -22,7 +23,8 @@ from metrics_recorder.bag import read_manifest
 from metrics_recorder.metrics import AXES, fmt, run_metrics
 from metrics_recorder.reader import load_run
 
-METRIC_KEYS = ("rise_time", "overshoot", "settling_time")
+METRIC_KEYS = ("rise_time", "overshoot", "settling_time", "steady_state_error")
+STEP_KEYS = METRIC_KEYS[:3]  # the paper's three
 GROUP = ("controller", "noise", "scale", "injection")
 
 
@@ -46,13 +48,24 @@ def coordinates(manifest: dict[str, Any], folder: str) -> tuple[float, str]:
     return float(scale), injection
 
 
+def swept_point(manifest: dict[str, Any]) -> dict[str, Any]:
+    """The swept coordinates of a campaign run (its NODE:NAME tags); a list as JSON text,
+    so that runs can be grouped by it."""
+    return {k: json.dumps(v) if isinstance(v, list) else v
+            for k, v in sorted((manifest.get("tags") or {}).items()) if ":" in k}
+
+
+def swept_keys(records: list[dict[str, Any]]) -> list[str]:
+    return sorted({k for r in records for k in r if ":" in k})
+
+
 def run_records(run_dir: Path, band: float) -> list[dict[str, Any]]:
     """One record per axis of a run folder: its campaign coordinates, status and metrics."""
     m = read_manifest(run_dir)
     scale, injection = coordinates(m, Path(run_dir).name)
     base = {"controller": m.get("controller"), "noise": m.get("noise"), "scale": scale,
-            "injection": injection, "seed": m.get("seed"), "status": m.get("status"),
-            "run_dir": str(run_dir)}
+            "injection": injection, **swept_point(m), "seed": m.get("seed"),
+            "status": m.get("status"), "run_dir": str(run_dir)}
     if m.get("status") not in ("finished", "diverged"):
         return [{**base, "axis": axis, **{k: math.nan for k in METRIC_KEYS}} for axis in AXES]
     firsts = {}
@@ -63,14 +76,16 @@ def run_records(run_dir: Path, band: float) -> list[dict[str, Any]]:
 
 
 def campaign_statistics(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """A row per (controller, noise, scale, injection, swept values..., axis)."""
+    group = GROUP + tuple(swept_keys(records))
     groups: dict[tuple, list[dict]] = defaultdict(list)
     for r in records:
-        groups[tuple(r[k] for k in GROUP) + (r["axis"],)].append(r)
+        groups[tuple(r.get(k) for k in group) + (r["axis"],)].append(r)
     out = []
-    for key in sorted(groups, key=lambda k: (k[0], k[1], k[2], k[3], AXES.index(k[4]))):
+    for key in sorted(groups, key=lambda k: (*k[:-1], AXES.index(k[-1]))):
         rows = groups[key]
         n = len(rows)
-        entry = dict(zip(GROUP + ("axis",), key))
+        entry = dict(zip(group + ("axis",), key))
         entry["runs"] = n
         for metric in METRIC_KEYS:
             for stat, value in summarize([r[metric] for r in rows]).items():
@@ -100,37 +115,53 @@ CROSSES_ZERO_NOTE = (f"{CROSSES_ZERO} the interval reaches below 0, where oversh
                      "read it as 'between 0 and the upper end'.")
 
 
-def interval_text(summary: dict[str, float], bounded_below: bool = False) -> str:
+def interval_text(summary: dict[str, float], bounded_below: bool = False, digits: int = 2
+                  ) -> str:
     """mean ± 95 % CI (n=k); n is always shown, flagged when a quantity >= 0 reaches below 0."""
     n, mean, ci = summary["n"], summary["mean"], summary["ci95"]
     if n == 0:
         return "– (n=0)"
     if n == 1:
-        return f"{fmt(mean)} (n=1)"
+        return f"{fmt(mean, digits)} (n=1)"
     flag = f" {CROSSES_ZERO}" if bounded_below and mean - ci < 0 else ""
-    return f"{fmt(mean)} ± {fmt(ci)} (n={n}){flag}"
+    return f"{fmt(mean, digits)} ± {fmt(ci, digits)} (n={n}){flag}"
 
 
-def _pm(row: dict, metric: str) -> str:
+def _pm(row: dict, metric: str, digits: int = 2) -> str:
     return interval_text({k: row[f"{metric}_{k}"] for k in ("n", "mean", "ci95")},
-                         bounded_below=metric == "overshoot")
+                         bounded_below=metric == "overshoot", digits=digits)
+
+
+def section_keys(table: list[dict[str, Any]]) -> tuple[str, ...]:
+    """What a section of statistics.md holds fixed: noise, scale, injection, swept values."""
+    return ("noise", "scale", "injection", *swept_keys(table))
+
+
+def section_title(section: dict[str, Any]) -> str:
+    swept = "".join(f", {k} = {v}" for k, v in section.items() if ":" in k)
+    return (f"{section['noise']} noise, scale {section['scale']:g}, "
+            f"{section['injection']} injection{swept}")
 
 
 def markdown(table: list[dict[str, Any]], out: Path) -> str:
-    """The tables, a section per (noise, scale, injection); links relative to out."""
+    """The tables, a section per (noise, scale, injection, swept values); links relative to out."""
     lines = []
-    for (noise, scale, injection) in sorted({(r["noise"], r["scale"], r["injection"]) for r in table}):
-        lines += [f"### {noise} noise, scale {scale:g}, {injection} injection", "",
-                  "| Controller | Rise time (s) | Overshoot (%) | Settling time (s) | runs settled | "
-                  "diverged | failed | worst overshoot |", "|---" * 8 + "|"]
+    keys = section_keys(table)
+    for values in sorted({tuple(r[k] for k in keys) for r in table}):
+        section = dict(zip(keys, values))
+        lines += [f"### {section_title(section)}", "",
+                  "| Controller | Rise time (s) | Overshoot (%) | Settling time (s) | "
+                  "Steady-state error (rad, m) | runs settled | diverged | failed | "
+                  "worst overshoot |", "|---" * 9 + "|"]
         for axis in AXES:
             for r in table:
-                if (r["noise"], r["scale"], r["injection"], r["axis"]) != (noise, scale, injection, axis):
+                if r["axis"] != axis or any(r[k] != v for k, v in section.items()):
                     continue
                 worst = r["worst_overshoot_run"]
                 link = f"[bag]({Path(os.path.relpath(worst, out)).as_posix()}/bag)" if worst else "–"
                 lines.append(f"| {axis} {r['controller']} | {_pm(r, 'rise_time')} | "
                              f"{_pm(r, 'overshoot')} | {_pm(r, 'settling_time')} | "
+                             f"{_pm(r, 'steady_state_error', digits=3)} | "
                              f"{r['settled_fraction']:.0%} | {r['diverged_fraction']:.0%} | "
                              f"{r['failed_fraction']:.0%} | {link} |")
         lines.append("")
@@ -141,17 +172,35 @@ def claim_sections(records: list[dict[str, Any]]) -> list[str]:
     """The paper's claim over the seeds, per (scale, injection): means with 95 % CIs."""
     from metrics_recorder.claim import CLAIM_RULE, Cell, claim_check  # claim uses summarize
     lines = [CLAIM_RULE, ""]
-    for scale, injection in sorted({(r["scale"], r["injection"]) for r in records}):
+    keys = ("scale", "injection", *swept_keys(records))
+    for values in sorted({tuple(r[k] for k in keys) for r in records}):
+        where = dict(zip(keys, values))
         cells: dict[tuple[str, str, str], list] = {}
         for r in records:
-            if (r["scale"], r["injection"]) == (scale, injection):
+            if all(r[k] == v for k, v in where.items()):
                 cells.setdefault((r["noise"], r["controller"], r["axis"]), []).append(
-                    Cell(*(r[k] for k in METRIC_KEYS)))
+                    Cell(*(r[k] for k in STEP_KEYS)))
         noises = sorted({key[0] for key in cells})
         controllers = sorted({key[1] for key in cells})
-        lines += [f"### Scale {scale:g}, {injection} injection", "",
+        swept = "".join(f", {k} = {v}" for k, v in where.items() if ":" in k)
+        lines += [f"### Scale {where['scale']:g}, {where['injection']} injection{swept}", "",
                   *claim_check(cells, noises, controllers, with_rule=False), ""]
     return lines
+
+
+def collect_records(root: Path, band: float) -> list[dict[str, Any]]:
+    """The records of every run in ROOT/runs; FileNotFoundError when there is none."""
+    runs = Path(root) / "runs"
+    records = []
+    for run_dir in sorted(runs.iterdir()) if runs.is_dir() else []:
+        if (run_dir / "manifest.json").exists():
+            records += run_records(run_dir, band)
+    if not records:
+        raise FileNotFoundError(f"no runs below {runs}")
+    return records
+
+
+X_LABELS = {"scale": "noise scale (x default RMS)"}
 
 
 def build_statistics_report(root: Path, band: float) -> Path:
@@ -159,22 +208,22 @@ def build_statistics_report(root: Path, band: float) -> Path:
     root = Path(root)
     out = root / "report"
     out.mkdir(parents=True, exist_ok=True)
-    records = []
-    for run_dir in sorted((root / "runs").iterdir()):
-        if (run_dir / "manifest.json").exists():
-            records += run_records(run_dir, band)
-    if not records:
-        raise FileNotFoundError(f"no runs below {root / 'runs'}")
+    records = collect_records(root, band)
     table = campaign_statistics(records)
     write_statistics(out, table)
     from metrics_recorder.figures import robustness_figure
     drawn = []
+    swept = swept_keys(table)
+    xs = [k for k in ("scale", *swept) if len({r[k] for r in table}) > 1] or ["scale"]
     for injection in sorted({r["injection"] for r in table}):
         rows = [r for r in table if r["injection"] == injection]
-        robustness_figure(out / f"robustness_{injection}", rows, "scale",
-                          f"noise scale (x default RMS), {injection} noise")
-        drawn.append(f"![robustness, {injection}](robustness_{injection}.png) "
-                     f"([SVG](robustness_{injection}.svg))")
+        for x in xs:
+            stem = f"robustness_{injection}" + ("" if x == "scale" else
+                                                "_" + x.replace(":", ".").replace("/", "_"))
+            others = [k for k in ("scale", *swept) if k != x and len({r[k] for r in rows}) > 1]
+            robustness_figure(out / stem, rows, x, f"{X_LABELS.get(x, x)}, {injection} noise",
+                              others)
+            drawn.append(f"![robustness against {x}, {injection}]({stem}.png) ([SVG]({stem}.svg))")
     text = "\n".join([
         "# Robustness campaign", "",
         f"{len({r['run_dir'] for r in records})} runs below `{root / 'runs'}`; metrics of the "

@@ -8,3 +8,14 @@ uses the nodes, and nothing points back (tests/test_layers.py).
 """
 
 __version__ = "0.1.0"
+
+# The Python API (docs/api.md), imported on first use: every node imports this package,
+# and none of them needs the orchestration behind the API.
+__all__ = ["run", "load", "campaign", "build_scenario", "Run", "Table", "RunError"]
+
+
+def __getattr__(name: str):
+    if name in __all__:
+        from quadsil import api
+        return getattr(api, name)
+    raise AttributeError(f"module 'quadsil' has no attribute {name!r}")

@@ -11,6 +11,8 @@ and never run again.
 
 from __future__ import annotations
 
+import itertools
+import json
 import math
 import os
 import shutil
@@ -34,6 +36,11 @@ from quadsil.orchestration.task import RunTask
 INJECTIONS = ("actuator", "sensor", "both")
 
 
+# What a sweep may not set: the spec's own keys set them for every run.
+SET_BY_SPEC = {f"{topics.NOISE_NODE}:seed": "seeds", f"{topics.NOISE_NODE}:injection": "injections",
+               f"{scenarios.SHARED}:duration": "duration", f"{topics.NOISE_NODE}:power": "scales"}
+
+
 @dataclass(frozen=True)
 class RunSpec:
     controller: str
@@ -41,10 +48,22 @@ class RunSpec:
     scale: float
     injection: str
     seed: int
+    point: tuple[tuple[str, Any], ...] = ()  # the swept parameters' values: (NODE:NAME, value)
 
     @property
     def name(self) -> str:
-        return f"{self.controller}_{self.noise}_x{self.scale:g}_{self.injection}_seed{self.seed}"
+        swept = "".join(f"_{coordinate_text(key, value)}" for key, value in self.point)
+        return (f"{self.controller}_{self.noise}_x{self.scale:g}_{self.injection}{swept}"
+                f"_seed{self.seed}")
+
+
+def coordinate_text(key: str, value: Any) -> str:
+    """A swept coordinate as a folder name takes it: quad_plant.mass=0.52."""
+    node, _, name = key.partition(":")
+    node = "shared" if node == scenarios.SHARED else node
+    text = json.dumps(value, separators=(",", ":")) if isinstance(value, list) else (
+        f"{value:g}" if isinstance(value, float) else str(value))
+    return f"{node}.{name}={text}".replace("/", "_")
 
 
 @dataclass
@@ -58,19 +77,31 @@ class CampaignSpec:
     duration: float
     band: float = DEFAULT_BAND_PERCENT
     params: dict[str, dict[str, Any]] = field(default_factory=dict)  # overrides, parsed once
+    sweep: dict[str, list[Any]] = field(default_factory=dict)  # NODE:NAME -> its values
+
+    @property
+    def swept(self) -> list[str]:
+        return list(self.sweep)
 
     def runs(self) -> list[RunSpec]:
-        return [RunSpec(c, n, s, i, seed) for c in self.controllers for n in self.noises
-                for s in self.scales for i in self.injections for seed in self.seeds]
+        points = [tuple(zip(self.sweep, values)) for values in
+                  itertools.product(*self.sweep.values())]
+        return [RunSpec(c, n, s, i, seed, point) for c in self.controllers for n in self.noises
+                for s in self.scales for i in self.injections for point in points
+                for seed in self.seeds]
 
     def task(self, run: RunSpec, run_dir: Path) -> RunTask:
         """The run as data: its scenario built and checked here, with the noise scaled."""
         overrides = {section: dict(values) for section, values in self.params.items()}
+        for key, value in run.point:
+            section, _, name = key.partition(":")
+            overrides.setdefault(section, {})[name] = value
         overrides.setdefault(scenarios.SHARED, {})["duration"] = self.duration
         overrides.setdefault(topics.NOISE_NODE, {}).update(seed=run.seed, injection=run.injection)
         scenario = scenarios.build(run.noise, run.controller, overrides)
         scale_noise(scenario, run.scale)
-        return RunTask(scenario, str(run_dir), {"scale": run.scale, "injection": run.injection})
+        return RunTask(scenario, str(run_dir), {"scale": run.scale, "injection": run.injection,
+                                                **dict(run.point)})
 
 
 def scale_noise(scenario: scenarios.Scenario, scale: float) -> None:
@@ -118,12 +149,58 @@ def _seeds(data: dict, path: Path) -> list[int]:
     return values
 
 
-def load_spec(path: Path) -> CampaignSpec:
-    """Read and check a campaign spec; every run's scenario is built and checked too."""
-    path = Path(path)
-    # As scenario files are read: 1e2 is a number, a key given twice is an error.
-    data = scenarios.read_yaml_file(path, "campaign file")
-    known = {"controllers", "noises", "scales", "injections", "seeds", "duration", "band", "params"}
+def _sweep(data: dict, path: Path, controllers: list[str], noise: str) -> dict[str, list[Any]]:
+    """sweep: {NODE:NAME: [values]}: each key a known parameter, each list non-empty, of one
+    type, without repeats, and every value in the parameter's range."""
+    sweep = data.get("sweep") or {}
+    if not isinstance(sweep, dict):
+        raise scenarios.ScenarioError(f"{path}: sweep: expected NODE:NAME: [values, ...], "
+                                      f"got {sweep!r}")
+    for key, values in sweep.items():
+        where = f"{path}: sweep: {key}"
+        if key in SET_BY_SPEC:
+            raise scenarios.ScenarioError(f"{where}: set by the spec's {SET_BY_SPEC[key]}: key")
+        section, sep, name = str(key).partition(":")
+        if not (sep and section and name):
+            raise scenarios.ScenarioError(f"{where}: expected NODE:NAME (NODE one of "
+                                          f"{', '.join([scenarios.SHARED, *scenarios.NODE_SPECS])})")
+        if not isinstance(values, list) or not values:
+            raise scenarios.ScenarioError(f"{where}: expected a non-empty list of values, "
+                                          f"got {values!r}")
+        kinds = {_kind(v) for v in values}
+        if len(kinds) > 1:
+            raise scenarios.ScenarioError(f"{where}: values of mixed types {values!r}; give "
+                                          f"all numbers, all lists or all names")
+        if len({json.dumps(v) for v in values}) < len(values):
+            raise scenarios.ScenarioError(f"{where}: a value is given twice in {values!r}")
+        for value, controller in itertools.product(values, controllers):
+            try:
+                scenarios.build(noise, controller, {section: {name: value}})
+            except scenarios.ScenarioError as err:
+                text = str(err).replace("command line: ", "", 1)
+                raise scenarios.ScenarioError(f"{path}: sweep: {text}") from None
+    return {str(k): list(v) for k, v in sweep.items()}
+
+
+def _kind(value: Any) -> str:
+    if isinstance(value, bool):
+        return "bool"
+    if isinstance(value, (int, float)):
+        return "number"
+    return type(value).__name__
+
+
+def load_spec(spec: Path | str | dict) -> CampaignSpec:
+    """Read and check a campaign spec (a file, or its keys as a dict); every run's
+    scenario is built and checked too."""
+    if isinstance(spec, dict):
+        path, data = Path("campaign"), spec
+    else:
+        path = Path(spec)
+        # As scenario files are read: 1e2 is a number, a key given twice is an error.
+        data = scenarios.read_yaml_file(path, "campaign file")
+    known = {"controllers", "noises", "scales", "injections", "seeds", "duration", "band",
+             "params", "sweep"}
     if not isinstance(data, dict) or set(data) - known:
         extra = sorted(set(data) - known) if isinstance(data, dict) else data
         raise scenarios.ScenarioError(f"{path}: unknown keys {extra} (valid: {', '.join(sorted(known))})")
@@ -151,9 +228,11 @@ def load_spec(path: Path) -> CampaignSpec:
     for text in texts:
         section, name, value = scenarios.parse_param(text)
         params.setdefault(section, {})[name] = value
-    spec = CampaignSpec(path, _list(data, "controllers", path, "name"),
-                        _list(data, "noises", path, "name"), scales, injections, seeds,
-                        float(duration), band, params)
+    controllers = _list(data, "controllers", path, "name")
+    noises = _list(data, "noises", path, "name")
+    sweep = _sweep(data, path, controllers, noises[0])
+    spec = CampaignSpec(path, controllers, noises, scales, injections, seeds, float(duration),
+                        band, params, sweep)
     for run in spec.runs():  # each run's scenario, as it will run: duration, seed, scale
         try:
             spec.task(run, Path(run.name))

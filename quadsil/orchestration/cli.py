@@ -9,11 +9,8 @@ report. Exit codes: 0 finished, 1 a run failed, 2 bad input, 130 interrupted.
 from __future__ import annotations
 
 import argparse
-import math
 import os
-import re
 import sys
-import time
 from pathlib import Path
 
 import yaml
@@ -21,16 +18,14 @@ import yaml
 from metrics_recorder.metrics import DEFAULT_BAND_PERCENT, checked_band
 from noise_injector.colored import COLOR_EXPONENTS
 from quad_controllers.laws import LAWS
-from quad_plant.stepping import CLOCK_MODES, WALLCLOCK
+from quad_plant.stepping import CLOCK_MODES
 from quadsil.contract import signals, topics
+from quadsil import api
 from quadsil.orchestration import domains
 from quadsil.orchestration import scenario as scenarios
 
 PAPER_NOISES = tuple(COLOR_EXPONENTS)   # "all": the paper's five colors
-# --noise-level: ours (docs/noise.md) or the paper's as printed, a file merged over the noise.
-NOISE_LEVELS = {"ours": None,
-                "as_printed": scenarios.SCENARIO_DIR / "noise_levels" / "as_printed.yaml"}
-BOTH_LEVELS = "both"
+BOTH_LEVELS = "both"  # --noise-level both: a campaign at each of api.NOISE_LEVELS
 LEVEL_TAG = topics.NOISE_LEVEL_TAG
 PAPER_CONTROLLERS = tuple(LAWS)         # "all": the paper's three laws
 DOMAINS = f"{domains.DOMAIN_RANGE.start} to {domains.DOMAIN_RANGE.stop - 1}"
@@ -67,7 +62,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--scenario", action="append", default=[], type=Path, metavar="FILE",
                         help="extra ROS 2 parameter file merged over the named scenario; "
                              "repeatable")
-    parser.add_argument("--noise-level", choices=(*NOISE_LEVELS, BOTH_LEVELS), default="ours",
+    parser.add_argument("--noise-level", choices=(*api.NOISE_LEVELS, BOTH_LEVELS), default="ours",
                         help="ours (default: the levels of docs/noise.md), as_printed (the "
                              "paper's 0.01 power on every channel, torques included, which "
                              "makes most runs diverge) or both (a campaign of each; its report "
@@ -107,11 +102,6 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     return parser.parse_args(argv)
 
 
-def level_files(level: str) -> list[Path]:
-    """The scenario files that set a noise level, merged before the user's own."""
-    return [NOISE_LEVELS[level]] if NOISE_LEVELS[level] else []
-
-
 def level_suffix(level: str, sep: str = "_") -> str:
     """How a run folder (and a progress line) names a level other than ours."""
     return "" if level == "ours" else f"{sep}{level}"
@@ -124,30 +114,8 @@ def expand(name: str, kind: str) -> list[str]:
     return list(PAPER_NOISES) if kind == "noise" else list(PAPER_CONTROLLERS)
 
 
-def overrides(args: argparse.Namespace) -> dict:
-    out: dict = {}
-    for text in args.param:
-        section, name, value = scenarios.parse_param(text)
-        out.setdefault(section, {})[name] = value
-    if args.duration is not None:
-        out.setdefault(scenarios.SHARED, {})["duration"] = args.duration
-    if args.seed is not None:
-        out.setdefault(topics.NOISE_NODE, {})["seed"] = args.seed
-    if args.clock is not None:
-        out.setdefault(scenarios.SHARED, {})["clock_mode"] = args.clock
-    if args.real_time_factor is not None:
-        if args.clock != WALLCLOCK:
-            raise scenarios.ScenarioError(f"--real-time-factor {args.real_time_factor:g}: "
-                                          f"only with --clock {WALLCLOCK}")
-        out.setdefault(topics.PLANT_NODE, {})["real_time_factor"] = args.real_time_factor
-    return out
-
-
-TAG_KEY = re.compile(r"[A-Za-z_][A-Za-z0-9_]*$")
-
-
 def parse_tags(texts: list[str]) -> dict[str, object]:
-    """--tag KEY=VALUE options to {key: YAML scalar}; one line naming a bad one."""
+    """--tag KEY=VALUE options to {key: YAML scalar}, checked as api.check_tags checks them."""
     tags: dict[str, object] = {}
     for text in texts:
         key, eq, raw = text.partition("=")
@@ -155,49 +123,20 @@ def parse_tags(texts: list[str]) -> dict[str, object]:
             value = scenarios.parse_yaml(raw) if eq else None
         except yaml.YAMLError:
             value = None
-        finite = not isinstance(value, float) or math.isfinite(value)
-        if not (eq and TAG_KEY.match(key) and isinstance(value, (str, int, float, bool)) and finite):
-            raise scenarios.ScenarioError(f"--tag {text!r}: expected KEY=VALUE, KEY a name "
-                                          f"(letters, digits, _), VALUE a finite number, "
-                                          f"true/false or text")
-        if key in tags:
-            raise scenarios.ScenarioError(f"--tag {key}: given twice")
+        if not eq or key in tags or value is None:
+            raise scenarios.ScenarioError(
+                f"--tag {key}: given twice" if key in tags and eq else
+                f"--tag {text!r}: expected KEY=VALUE, KEY a name (letters, digits, _), VALUE "
+                f"a finite number, true/false or text")
         tags[key] = value
-    return tags
+    return api.check_tags(tags)
 
 
-def default_out(args: argparse.Namespace, seed: int) -> Path:
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    kind = "campaign_" if "all" in (args.noise, args.controller) else ""
-    return Path.cwd() / "runs" / f"{kind}{args.noise}_{args.controller}_seed{seed}_{stamp}_{os.getpid()}"
-
-
-NAME_MAX, PATH_MAX = 255, 4095  # bytes, Linux
-
-
-def check_out_dir(path: Path) -> None:
-    too_long = [part for part in path.parts if len(os.fsencode(part)) > NAME_MAX]
-    if too_long or len(os.fsencode(str(path.absolute()))) > PATH_MAX:
-        what = (f"its name {too_long[0][:40]}... is longer than {NAME_MAX} bytes" if too_long
-                else f"the path is longer than {PATH_MAX} bytes")
-        raise scenarios.ScenarioError(f"output folder {str(path)[:80]}... cannot be created: {what}")
-    if path.exists() or path.is_symlink():  # a dangling symlink or a loop exists too
-        raise scenarios.ScenarioError(f"output folder {path} exists already; choose another --out")
-    parent = path.parent
-    while not parent.exists():
-        parent = parent.parent
-    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
-        raise scenarios.ScenarioError(f"output folder {path} cannot be created: "
-                                      f"{parent} is not a writable folder")
-
-
-def print_metrics(run_dir: Path, band: float) -> None:
-    from metrics_recorder.metrics import metrics_table, run_metrics
-    from metrics_recorder.reader import load_run
+def print_metrics(run: "api.Run", band: float) -> None:
+    from metrics_recorder.metrics import metrics_table
     from metrics_recorder.status import timing_line
-    run = load_run(run_dir)
     print(f"metrics (settling band {band:g} %):")
-    print(metrics_table(run_metrics(run, band=band / 100)))
+    print(metrics_table(run.metrics(band)))
     timing = timing_line(run.manifest.get("timing"))
     if timing:
         print(timing)
@@ -223,26 +162,25 @@ def main(argv: list[str] | None = None) -> int:
         sys.path.insert(1, os.getcwd())
     args = parse_args(sys.argv[1:] if argv is None else argv)
     try:
-        levels = list(NOISE_LEVELS) if args.noise_level == BOTH_LEVELS else [args.noise_level]
-        plan = [(n, c, level, scenarios.build(n, c, overrides(args), level_files(level)
-                                              + args.scenario))
+        levels = list(api.NOISE_LEVELS) if args.noise_level == BOTH_LEVELS else [args.noise_level]
+        plan = [(n, c, level, api.build_scenario(
+                    n, c, duration=args.duration, seed=args.seed, params=args.param,
+                    scenario_files=args.scenario, clock=args.clock,
+                    real_time_factor=args.real_time_factor, noise_level=level))
                 for level in levels for n in expand(args.noise, "noise")
                 for c in expand(args.controller, "controller")]
-        out = args.out or default_out(args, plan[0][3].value(topics.NOISE_NODE, "seed"))
-        check_out_dir(out)
-        if args.domain_id is not None and args.domain_id not in domains.DOMAIN_RANGE:
-            raise scenarios.ScenarioError(f"--domain-id {args.domain_id}: expected {DOMAINS}")
+        out = args.out or api.default_out(args.noise, args.controller,
+                                          plan[0][3].value(topics.NOISE_NODE, "seed"))
+        api.check_out_dir(out)
+        api.check_domain(args.domain_id)
         tags = parse_tags(args.tag)
-        if LEVEL_TAG in tags:
-            raise scenarios.ScenarioError(f"--tag {LEVEL_TAG}: set by --noise-level")
         try:
             checked_band(args.band)
         except ValueError as err:
             raise scenarios.ScenarioError(str(err)) from None
         if args.jobs < 1:
             raise scenarios.ScenarioError(f"--jobs {args.jobs}: expected 1 or more")
-        if not 0 < args.wait < float("inf"):
-            raise scenarios.ScenarioError(f"--wait {args.wait:g}: expected a number > 0")
+        api.check_wait(args.wait)
     except scenarios.ScenarioError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
@@ -260,23 +198,19 @@ def run_one(scenario: scenarios.Scenario, run_dir: Path, *, wait: float = 60.0,
 
     band: print the metrics table at that settling band (percent); None prints none.
     """
-    # After validation: rclpy is slow to import.
-    from quadsil.orchestration.orchestrator import RunError, execute
-
     print(f"running {scenario.noise} / {scenario.controller} -> {run_dir}", flush=True)
     try:
-        result = execute(scenario, run_dir, connect_timeout=wait,
-                         progress=lambda text: print(text, flush=True),
-                         domain_id_wanted=domain_id, tags=tags)
+        result = api.run_scenario(scenario, run_dir, wait=wait, domain_id=domain_id, tags=tags,
+                                  progress=lambda text: print(text, flush=True))
     except KeyboardInterrupt:
         print(f"interrupted; partial run in {run_dir}", file=sys.stderr)
         return 130
-    except RunError as err:
+    except api.RunError as err:
         print(f"error: {err} (logs: {run_dir / 'logs'})", file=sys.stderr)
         return 1
     print_summary(result)
     if band is not None:
-        print_metrics(run_dir, band)
+        print_metrics(result, band)
     return 0
 
 

@@ -1,0 +1,336 @@
+"""The researcher's Python API: run scenarios, load runs, run campaigns (docs/api.md).
+
+    import quadsil
+    run = quadsil.run("brown", "backstepping", duration=5, seed=3)
+    run.metrics()              # step metrics, as `python -m metrics_recorder metrics`
+    run.t, run.euler           # NumPy arrays, one row per control step
+    quadsil.load(run.run_dir)  # the same object, any day later
+
+``run`` starts the same multi-process graph as `run_scenario.py`; the CLI is a layer
+over these functions. Bad input raises ValueError with the line the CLI prints; a run
+that starts and does not finish raises RunError (its folder stays, for ``load``).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import time
+from functools import cached_property
+from pathlib import Path
+from typing import Any, Callable, Iterable, Mapping
+
+import numpy as np
+
+from metrics_recorder.bag import MANIFEST, read_manifest
+from metrics_recorder.metrics import DEFAULT_BAND_PERCENT, StepMetrics, checked_band
+from quadsil.contract import topics
+from quadsil.orchestration import domains
+from quadsil.orchestration import scenario as scenarios
+
+NOISE_LEVELS = {"ours": None,
+                "as_printed": scenarios.SCENARIO_DIR / "noise_levels" / "as_printed.yaml"}
+TAG_KEY = re.compile(r"[A-Za-z_][A-Za-z0-9_]*$")
+NAME_MAX, PATH_MAX = 255, 4095  # bytes, Linux
+
+
+class RunError(RuntimeError):
+    """A run that started but did not finish: the one line the CLI prints, and its folder."""
+
+    def __init__(self, message: str, run_dir: Path) -> None:
+        super().__init__(message)
+        self.run_dir = Path(run_dir)
+
+
+def build_scenario(noise: str, controller: str, *, duration: float | None = None,
+                   seed: int | None = None, params: Mapping[str, Any] | Iterable[str] = (),
+                   scenario_files: Iterable[Path | str] = (), clock: str | None = None,
+                   real_time_factor: float | None = None, noise_level: str = "ours"
+                   ) -> scenarios.Scenario:
+    """The scenario of one run, every value checked; ValueError (one line) names a bad one.
+
+    params: {"NODE:NAME": value} or ["NODE:NAME=VALUE", ...] (VALUE as YAML), e.g.
+    {"quad_plant:mass": 0.78} changes the plant's mass only (a model mismatch).
+    """
+    if noise_level not in NOISE_LEVELS:
+        raise scenarios.ScenarioError(f"noise level {noise_level!r}: expected "
+                                      f"{', '.join(NOISE_LEVELS)}")
+    overrides = parse_params(params)
+    shared = overrides.setdefault(scenarios.SHARED, {})
+    if duration is not None:
+        shared["duration"] = duration
+    if seed is not None:
+        overrides.setdefault(topics.NOISE_NODE, {})["seed"] = seed
+    if clock is not None:
+        shared["clock_mode"] = clock
+    if real_time_factor is not None:
+        if clock != "wallclock":
+            raise scenarios.ScenarioError(f"--real-time-factor {real_time_factor:g}: only with "
+                                          f"--clock wallclock")
+        overrides.setdefault(topics.PLANT_NODE, {})["real_time_factor"] = real_time_factor
+    level = [NOISE_LEVELS[noise_level]] if NOISE_LEVELS[noise_level] else []
+    return scenarios.build(noise, controller, overrides,
+                           level + [Path(f) for f in scenario_files])
+
+
+def parse_params(params: Mapping[str, Any] | Iterable[str]) -> dict[str, dict[str, Any]]:
+    """{"NODE:NAME": value} or ["NODE:NAME=VALUE"] to scenario overrides {node: {name: value}}."""
+    out: dict[str, dict[str, Any]] = {}
+    if isinstance(params, Mapping):
+        items = []
+        for key, value in params.items():
+            section, name, _ = scenarios.parse_param(f"{key}=0")  # the key's own checks
+            items.append((section, name, value))
+    else:
+        items = [scenarios.parse_param(text) for text in params]
+    for section, name, value in items:
+        out.setdefault(section, {})[name] = value
+    return out
+
+
+def check_tags(tags: Mapping[str, Any]) -> dict[str, Any]:
+    """Manifest labels: names for keys, finite numbers, booleans or text for values."""
+    for key, value in tags.items():
+        finite = not isinstance(value, float) or math.isfinite(value)
+        if not (isinstance(key, str) and TAG_KEY.match(key)
+                and isinstance(value, (str, int, float, bool)) and finite):
+            raise scenarios.ScenarioError(f"--tag {key}={value!r}: expected KEY=VALUE, KEY a "
+                                          f"name (letters, digits, _), VALUE a finite number, "
+                                          f"true/false or text")
+    if topics.NOISE_LEVEL_TAG in tags:
+        raise scenarios.ScenarioError(f"--tag {topics.NOISE_LEVEL_TAG}: set by --noise-level")
+    return dict(tags)
+
+
+def default_out(noise: str, controller: str, seed: int) -> Path:
+    """runs/NOISE_CONTROLLER_seedN_TIME_PID in the current folder."""
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    kind = "campaign_" if "all" in (noise, controller) else ""
+    return Path.cwd() / "runs" / f"{kind}{noise}_{controller}_seed{seed}_{stamp}_{os.getpid()}"
+
+
+def check_out_dir(path: Path) -> None:
+    """A folder that can be created and does not exist yet; ValueError (one line) if not."""
+    too_long = [part for part in path.parts if len(os.fsencode(part)) > NAME_MAX]
+    if too_long or len(os.fsencode(str(path.absolute()))) > PATH_MAX:
+        what = (f"its name {too_long[0][:40]}... is longer than {NAME_MAX} bytes" if too_long
+                else f"the path is longer than {PATH_MAX} bytes")
+        raise scenarios.ScenarioError(f"output folder {str(path)[:80]}... cannot be created: {what}")
+    if path.exists() or path.is_symlink():  # a dangling symlink or a loop exists too
+        raise scenarios.ScenarioError(f"output folder {path} exists already; choose another --out")
+    parent = path.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+        raise scenarios.ScenarioError(f"output folder {path} cannot be created: "
+                                      f"{parent} is not a writable folder")
+
+
+def check_domain(domain_id: int | None) -> None:
+    if domain_id is not None and domain_id not in domains.DOMAIN_RANGE:
+        raise scenarios.ScenarioError(f"--domain-id {domain_id}: expected "
+                                      f"{domains.DOMAIN_RANGE.start} to "
+                                      f"{domains.DOMAIN_RANGE.stop - 1}")
+
+
+def check_wait(wait: float) -> None:
+    if not 0 < wait < float("inf"):
+        raise scenarios.ScenarioError(f"--wait {wait:g}: expected a number > 0")
+
+
+def run(noise: str, controller: str, *, duration: float | None = None, seed: int | None = None,
+        params: Mapping[str, Any] | Iterable[str] = (), scenario_files: Iterable[Path | str] = (),
+        clock: str | None = None, real_time_factor: float | None = None,
+        noise_level: str = "ours", out: Path | str | None = None,
+        tags: Mapping[str, Any] | None = None, wait: float = 60.0,
+        domain_id: int | None = None, progress: Callable[[str], None] | None = None,
+        check: bool = True) -> "Run":
+    """Run one scenario as separate ROS 2 processes and return the run.
+
+    noise: a noise scenario (white, pink, brown, blue, purple, none); controller: pid,
+    lyapunov, backstepping, external or package.module:Class. duration in s (simulated),
+    seed of the noise, params as for build_scenario. out: the run folder to create
+    (default runs/NOISE_CONTROLLER_seedN_TIME_PID). check: raise RunError when the run
+    does not finish (diverged, failed, ...); with False the run is returned whatever its
+    status. Everything is checked before anything starts (ValueError, one line).
+    """
+    scenario = build_scenario(noise, controller, duration=duration, seed=seed, params=params,
+                              scenario_files=scenario_files, clock=clock,
+                              real_time_factor=real_time_factor, noise_level=noise_level)
+    run_dir = Path(out) if out is not None else default_out(
+        noise, controller, scenario.value(topics.NOISE_NODE, "seed"))
+    check_out_dir(run_dir)
+    check_domain(domain_id)
+    check_wait(wait)
+    labels = {**check_tags(tags or {}), topics.NOISE_LEVEL_TAG: noise_level}
+    return run_scenario(scenario, run_dir, wait=wait, domain_id=domain_id, tags=labels,
+                        progress=progress, check=check)
+
+
+def run_scenario(scenario: scenarios.Scenario, run_dir: Path, *, wait: float = 60.0,
+                 domain_id: int | None = None, tags: Mapping[str, Any] | None = None,
+                 progress: Callable[[str], None] | None = None, check: bool = True) -> "Run":
+    """Run a scenario built by build_scenario into run_dir (which must not exist)."""
+    from quadsil.orchestration import orchestrator  # after the checks: rclpy is slow to import
+
+    try:
+        result = orchestrator.execute(scenario, Path(run_dir), connect_timeout=wait,
+                                      progress=progress, domain_id_wanted=domain_id,
+                                      tags=dict(tags or {}))
+    except orchestrator.RunError as err:
+        if check or not (Path(run_dir) / MANIFEST).is_file():
+            raise RunError(str(err), run_dir) from None
+        return load(run_dir)
+    done = load(run_dir)
+    done.wall_time, done.stepping_time = result.wall_time, result.stepping_time
+    return done
+
+
+def load(run_dir: Path | str) -> "Run":
+    """The run in run_dir (a folder run_scenario.py, run or a campaign wrote)."""
+    run_dir = Path(run_dir)
+    if run_dir.name == "bag" and (run_dir.parent / MANIFEST).is_file():
+        run_dir = run_dir.parent
+    if not (run_dir / MANIFEST).is_file():
+        raise FileNotFoundError(f"{run_dir}: not a run folder (it has no {MANIFEST})")
+    return Run(run_dir)
+
+
+# Named columns of to_dataframe and to_csv: (name, RunData array, column), SI units.
+COLUMNS = (
+    [("t_s", "t", None)]
+    + [(f"{c}_m", "position", i) for i, c in enumerate("xyz")]
+    + [(f"v{c}_m_s", "velocity", i) for i, c in enumerate("xyz")]
+    + [(f"{a}_rad", "euler", i) for i, a in enumerate(("roll", "pitch", "yaw"))]
+    + [(f"reference_{a}", "reference", i)
+       for i, a in enumerate(("roll_rad", "pitch_rad", "yaw_rad", "altitude_m"))]
+    + [(f"{kind}_{u}", kind, i) for kind in ("command", "noise", "applied")
+       for i, u in enumerate(("u1_n", "u2_nm", "u3_nm", "u4_nm"))]
+    + [(f"rotor_{i + 1}_rad_s", "rotor_speeds", i) for i in range(4)])
+
+
+class Run:
+    """One run: its folder, manifest and status; time series and metrics from its bag.
+
+    The arrays (``t`` in s, ``position``, ``velocity``, ``euler``, ``reference``,
+    ``command``, ``noise``, ``applied``, ``rotor_speeds``; see
+    metrics_recorder.reader.RunData for units) are read from the bag on first use.
+    """
+
+    def __init__(self, run_dir: Path) -> None:
+        self.run_dir = Path(run_dir)
+        self.manifest: dict[str, Any] = read_manifest(self.run_dir)
+        self.wall_time: float | None = None      # s, set when this process ran it
+        self.stepping_time: float | None = None
+
+    def __repr__(self) -> str:
+        m = self.manifest
+        return (f"Run({str(self.run_dir)!r}: {m.get('noise')} / {m.get('controller')}, "
+                f"seed {m.get('seed')}, {self.status})")
+
+    @property
+    def status(self) -> str:
+        return self.manifest.get("status", "running")
+
+    @cached_property
+    def data(self):
+        """metrics_recorder.reader.RunData: every signal on the control-step time base."""
+        from metrics_recorder.reader import load_run
+        return load_run(self.run_dir)
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        if name in {"t", "position", "velocity", "euler", "reference", "command", "noise",
+                    "applied", "rotor_speeds"}:
+            return getattr(self.data, name)
+        raise AttributeError(name)
+
+    def axis(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """(response, reference) of 'roll', 'pitch', 'yaw' (rad) or 'altitude' (m)."""
+        return self.data.axis(name)
+
+    def metrics(self, band: float = DEFAULT_BAND_PERCENT) -> list[StepMetrics]:
+        """Step metrics of every step on every axis; band: settling band in percent."""
+        from metrics_recorder.metrics import run_metrics
+        return run_metrics(self.data, band=checked_band(band, "band") / 100)
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """Every signal as a named column (COLUMNS), one row per control step."""
+        out = {}
+        for name, field, index in COLUMNS:
+            values = getattr(self.data, field)
+            out[name] = values if index is None else values[:, index]
+        return out
+
+    def to_dataframe(self):
+        """The columns as a pandas DataFrame (pandas is an optional extra: pip install pandas)."""
+        try:
+            import pandas
+        except ImportError:
+            raise ImportError("Run.to_dataframe needs pandas, which quadsil does not "
+                              "require: pip install pandas (or to_csv needs nothing)") from None
+        return pandas.DataFrame(self.columns())
+
+    def to_csv(self, path: Path | str) -> Path:
+        """Write the columns as CSV (a header row, then one row per control step)."""
+        columns = self.columns()
+        table = np.column_stack(list(columns.values()))
+        np.savetxt(path, table, delimiter=",", header=",".join(columns), comments="",
+                   fmt="%.9g")
+        return Path(path)
+
+
+class Table:
+    """A campaign's statistics: one row per (controller, noise, scale, injection, axis)."""
+
+    def __init__(self, out: Path, rows: list[dict[str, Any]]) -> None:
+        self.out = Path(out)
+        self.rows = rows
+
+    def __len__(self) -> int:
+        return len(self.rows)
+
+    def __iter__(self):
+        return iter(self.rows)
+
+    def __repr__(self) -> str:
+        return f"Table({len(self.rows)} rows, {str(self.out)!r})"
+
+    def to_dataframe(self):
+        try:
+            import pandas
+        except ImportError:
+            raise ImportError("Table.to_dataframe needs pandas: pip install pandas") from None
+        return pandas.DataFrame(self.rows)
+
+
+def campaign(spec: Path | str | Mapping[str, Any], *, out: Path | str | None = None,
+             jobs: int | None = None, scheduler: str | None = None,
+             retry_failed: bool = False, progress: Callable[[str], None] | None = None
+             ) -> Table:
+    """Run a campaign (a spec file, or the same keys as a dict) and return its statistics.
+
+    Runs already finished under out are skipped. jobs: runs at once on this machine
+    (default: the core count); scheduler: a Dask scheduler address instead. The report
+    is written to OUT/report as by run_campaign.py.
+    """
+    from metrics_recorder.statistics import build_statistics_report, campaign_statistics, \
+        collect_records
+    from quadsil.orchestration import campaign as campaigns
+
+    loaded = campaigns.load_spec(spec)
+    jobs = os.cpu_count() or 1 if jobs is None else jobs
+    if jobs < 1:
+        raise scenarios.ScenarioError(f"--jobs {jobs}: expected 1 or more")
+    out = Path(out) if out is not None else Path.cwd() / "runs" / f"campaign_{loaded.path.stem}"
+    if (out.exists() or out.is_symlink()) and not out.is_dir():
+        raise scenarios.ScenarioError(f"--out {out}: exists and is not a folder; choose another")
+    backend = campaigns.DaskCluster(scheduler) if scheduler else campaigns.LocalPool(jobs)
+    try:
+        campaigns.run_campaign(loaded, out, backend, retry_failed,
+                               progress=progress or (lambda text: None))
+    finally:
+        if scheduler:
+            backend.close()
+    build_statistics_report(out, loaded.band / 100)
+    return Table(out, campaign_statistics(collect_records(out, loaded.band / 100)))

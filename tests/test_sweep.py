@@ -1,0 +1,66 @@
+"""Sweeps of any parameter in a campaign spec, checked before anything runs (no ROS)."""
+
+import json
+
+import pytest
+
+from quadsil.orchestration import campaign
+from quadsil.orchestration.scenario import ScenarioError
+
+BASE = {"controllers": ["pid", "backstepping"], "noises": ["white"], "scales": [1.0],
+        "injections": ["actuator"], "seeds": 2, "duration": 1.0}
+
+
+def test_a_sweep_multiplies_the_runs_and_each_run_carries_its_coordinates():
+    spec = campaign.load_spec({**BASE, "sweep": {"quad_plant:mass": [0.52, 0.78],
+                                                 "controller:backstepping.roll": [[10.0, 6.9]]}})
+    runs = spec.runs()
+    assert len(runs) == 2 * 2 * 1 * 2   # controllers x masses x gains x seeds
+    task = spec.task(runs[0], campaign.Path("x"))
+    assert task.tags["quad_plant:mass"] == 0.52
+    assert task.scenario.sections["quad_plant"]["mass"] == 0.52
+    # the controller's own model keeps the nominal mass: the sweep is a model mismatch
+    assert task.scenario.value("controller", "mass") == 0.65
+    assert runs[0].name == ("pid_white_x1_actuator_quad_plant.mass=0.52_"
+                            "controller.backstepping.roll=[10.0,6.9]_seed0")
+    assert len({r.name for r in runs}) == len(runs)
+
+
+@pytest.mark.parametrize("sweep, named", [
+    ({"quad_plant:masss": [1.0]}, "sweep: quad_plant: unknown key 'masss'; did you mean 'mass'?"),
+    ({"quad_plant:mass": []}, "sweep: quad_plant:mass: expected a non-empty list"),
+    ({"quad_plant:mass": 0.5}, "sweep: quad_plant:mass: expected a non-empty list"),
+    ({"quad_plant:mass": [0.5, "heavy"]}, "sweep: quad_plant:mass: values of mixed types"),
+    ({"quad_plant:mass": [0.5, True]}, "sweep: quad_plant:mass: values of mixed types"),
+    ({"quad_plant:mass": [0.5, -1.0]}, "sweep: quad_plant: mass: expected a number > 0"),
+    ({"quad_plant:mass": [0.5, 0.5]}, "sweep: quad_plant:mass: a value is given twice"),
+    ({"mass": [0.5]}, "sweep: mass: expected NODE:NAME"),
+    ({"noise_injector:seed": [1, 2]}, "sweep: noise_injector:seed: set by the spec's seeds"),
+    ({"nowhere:mass": [0.5]}, "unknown node 'nowhere'"),
+])
+def test_a_bad_sweep_is_one_line_naming_the_key(sweep, named):
+    with pytest.raises(ScenarioError) as err:
+        campaign.load_spec({**BASE, "sweep": sweep})
+    assert named in str(err.value) and "\n" not in str(err.value)
+
+
+def test_the_api_raises_the_same_value_error_before_anything_starts(tmp_path):
+    import quadsil
+    with pytest.raises(ValueError, match="sweep: quad_plant:mass: values of mixed types"):
+        quadsil.campaign({**BASE, "sweep": {"quad_plant:mass": [0.5, "x"]}}, out=tmp_path / "c")
+    assert not (tmp_path / "c").exists()
+
+
+def test_the_statistics_group_by_every_swept_coordinate():
+    from metrics_recorder.statistics import campaign_statistics, swept_point
+    point = swept_point({"tags": {"scale": 1.0, "quad_plant:mass": 0.52,
+                                  "controller:pid.kp": [1, 2]}})
+    assert point == {"controller:pid.kp": json.dumps([1, 2]), "quad_plant:mass": 0.52}
+    records = [{"controller": "pid", "noise": "white", "scale": 1.0, "injection": "actuator",
+                "quad_plant:mass": mass, "seed": seed, "status": "finished", "run_dir": "r",
+                "axis": "altitude", "rise_time": 1.0, "overshoot": 0.0, "settling_time": 2.0,
+                "steady_state_error": mass - 0.65}
+               for mass in (0.52, 0.78) for seed in (0, 1)]
+    rows = campaign_statistics(records)
+    assert [(r["quad_plant:mass"], r["runs"]) for r in rows] == [(0.52, 2), (0.78, 2)]
+    assert rows[1]["steady_state_error_mean"] == pytest.approx(0.13)
