@@ -30,7 +30,7 @@ from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, Q
                                 QosTime)
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from metrics_recorder import status
+from metrics_recorder import derived, status
 from metrics_recorder.bag import BAG_DIR, BagRecorder, hold_run, write_manifest
 from metrics_recorder.config import RECORDER_PARAMS
 from quad_plant.stepping import CLOCK_MODE_PARAM, LOCKSTEP, recorder_report
@@ -103,7 +103,9 @@ class RecorderNode(Node):
         offered = {t: OFFERED_QOS for t in recorded}
         if external:
             del offered[topics.WRENCH_COMMAND]  # the outside node's own, unknown here
-        self.bag = BagRecorder(self.run_dir / BAG_DIR, recorded, offered)
+        derived_types = {topic: msgtype for topic, (source, msgtype) in topics.DERIVED.items()
+                         if source in recorded}
+        self.bag = BagRecorder(self.run_dir / BAG_DIR, {**recorded, **derived_types}, offered)
         try:
             self._subscribe(recorded)
         except BaseException:  # e.g. an unknown message type: run() never gets the node
@@ -150,7 +152,11 @@ class RecorderNode(Node):
                 # What rclpy's own executor does to take one message (Executor._take_subscription).
                 while (taken := sub.handle.take_message(sub.msg_type, True)) is not None:
                     data, info = taken
-                    self.bag.write(topic, self.bag_time(topic, data), data)
+                    t_ns = self.bag_time(topic, data)
+                    self.bag.write(topic, t_ns, data)
+                    if topic in derived.SOURCES:
+                        self.bag.write(derived.SOURCES[topic], t_ns,
+                                       derived.euler_message(topic, data))
                     self.sources.saw_sample(topic, info["publication_sequence_number"])
 
     def look_at_publishers(self) -> None:

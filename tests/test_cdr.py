@@ -9,7 +9,7 @@ to the very same message.
 import numpy as np
 import pytest
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import PoseStamped, WrenchStamped
+from geometry_msgs.msg import PoseStamped, Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
@@ -54,6 +54,19 @@ def test_wrench_bytes_equal_rclpy(frame):
     # Decoding reads what others wrote too: force x and y are not assumed to be 0.
     msg.wrench.force.x, msg.wrench.force.y = 1.5, -2.5
     assert cdr.decode_wrench(serialize_message(msg))[3][:2] == (1.5, -2.5)
+
+
+@pytest.mark.parametrize("frame", FRAMES)
+def test_vector3_stamped_bytes_equal_rclpy(frame):
+    sec, nanosec = _stamp()
+    xyz = _values(3)
+    msg = Vector3Stamped()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+    msg.header.frame_id = frame.decode()
+    msg.vector.x, msg.vector.y, msg.vector.z = xyz
+    data = cdr.encode_vector3_stamped(sec, nanosec, frame, xyz)
+    assert_same_cdr(data, msg)
+    assert cdr.decode_vector3_stamped(data) == (sec, nanosec, frame, xyz)
 
 
 @pytest.mark.parametrize("frame", FRAMES)

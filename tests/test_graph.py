@@ -45,7 +45,8 @@ def test_bag_holds_every_contract_topic_with_its_type(clean_run):
     assert info["version"] == 9 and info["storage_identifier"] == "mcap"
     recorded = {t["topic_metadata"]["name"]: t["topic_metadata"]["type"]
                 for t in info["topics_with_message_count"]}
-    assert recorded == {t: topics.TYPES[t] for t in topics.BASE_TOPICS}
+    derived = {t: msgtype for t, (_, msgtype) in topics.DERIVED.items()}
+    assert recorded == {**{t: topics.TYPES[t] for t in topics.BASE_TOPICS}, **derived}
     assert info["duration"]["nanoseconds"] == round(DURATION * 1e9)
 
 
@@ -56,7 +57,7 @@ def test_bag_is_readable_by_a_plain_mcap_reader(clean_run):
         for _, channel, _ in make_reader(f).iter_messages():
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
     assert counts[topics.STATE] == STEPS
-    assert set(counts) == set(topics.BASE_TOPICS)
+    assert set(counts) == set(topics.BASE_TOPICS) | set(topics.DERIVED)
 
 
 def test_one_message_per_step_on_every_lockstep_topic_and_duration_matches(clean_run):

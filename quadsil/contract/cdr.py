@@ -68,6 +68,12 @@ def _pose_stamped_struct(frame: bytes) -> struct.Struct:
 
 
 @lru_cache(maxsize=None)
+def _vector3_stamped_struct(frame: bytes) -> struct.Struct:
+    code, end = _string(8, frame)
+    return struct.Struct(f"<4siI{code}{_pad(end, 8)}x3d")
+
+
+@lru_cache(maxsize=None)
 def _odometry_struct(frame: bytes, child: bytes) -> struct.Struct:
     code1, end = _string(8, frame)
     pad1 = _pad(end, 4)
@@ -126,6 +132,19 @@ def decode_pose_stamped(data: bytes) -> tuple[int, int, bytes, tuple[float, ...]
     _check(data)
     sec, nanosec, frame, offset = _body_offset(data, 1)
     return sec, nanosec, frame, struct.unpack_from("<7d", data, offset)
+
+
+def encode_vector3_stamped(sec: int, nanosec: int, frame: bytes, xyz: Sequence[float]) -> bytes:
+    """geometry_msgs/Vector3Stamped."""
+    s = _vector3_stamped_struct(frame)
+    return s.pack(ENCAPSULATION, sec, nanosec, len(frame) + 1, frame, *map(float, xyz))
+
+
+def decode_vector3_stamped(data: bytes) -> tuple[int, int, bytes, tuple[float, ...]]:
+    """(sec, nanosec, frame_id, (x, y, z)) of a Vector3Stamped."""
+    _check(data)
+    sec, nanosec, frame, offset = _body_offset(data, 1)
+    return sec, nanosec, frame, struct.unpack_from("<3d", data, offset)
 
 
 def encode_odometry(sec: int, nanosec: int, frame: bytes, child: bytes,

@@ -47,6 +47,14 @@ TYPES = {
     STATE_NOISE: "sensor_msgs/msg/JointState",
     STEP_TIMING: "sensor_msgs/msg/JointState",
 }
+# Recordings the recorder derives from recorded messages and writes into the bag with the
+# same stamp: nobody publishes them, they are not part of the lockstep chain. The Euler
+# angles (roll, pitch, yaw in rad, Z-Y-X) of the state's and the reference's quaternions,
+# for viewers that plot fields (Foxglove): a plot of a quaternion says little.
+EULER = "/quad/euler"
+REFERENCE_EULER = "/quad/reference_euler"
+DERIVED = {EULER: (STATE, "geometry_msgs/msg/Vector3Stamped"),
+           REFERENCE_EULER: (REFERENCE, "geometry_msgs/msg/Vector3Stamped")}
 SENSOR_TOPICS = (STATE_MEASURED, STATE_NOISE)
 TIMING_TOPICS = (STEP_TIMING,)
 # /quad/step_timing's JointState: one `position` entry per name, for each step.

@@ -1,0 +1,72 @@
+"""The recorder's derived Euler topics, and the Foxglove layout that plots a run's bag."""
+
+import json
+
+import numpy as np
+import pytest
+from rosbags.typesys import Stores, get_typestore
+
+from conftest import REPO, finished_run
+from metrics_recorder.derived import euler_message
+from metrics_recorder.reader import load_run, messages
+from quadsil.contract import cdr, topics
+
+pytestmark = pytest.mark.graph  # reads a run of the graph
+
+LAYOUT = REPO / "foxglove" / "quadsil_run.json"
+TYPES = get_typestore(Stores.ROS2_JAZZY)
+
+
+@pytest.fixture(scope="module")
+def run_dir(runs_dir):
+    return finished_run(runs_dir, "brown_a", "brown", "backstepping", "--duration", "3",
+                        "--seed", "4")
+
+
+def test_the_euler_topics_hold_every_step_of_the_state_and_the_reference(run_dir):
+    run = load_run(run_dir)
+    got = {t: [] for t in topics.DERIVED}
+    for topic, t_ns, msg in messages(run_dir / "bag", list(topics.DERIVED)):
+        stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+        assert stamp == t_ns
+        got[topic].append([msg.vector.x, msg.vector.y, msg.vector.z])
+    assert np.array_equal(np.array(got[topics.EULER]), run.euler)
+    assert np.array_equal(np.array(got[topics.REFERENCE_EULER]), run.reference[:, :3])
+    manifest = json.loads((run_dir / "manifest.json").read_text())
+    assert manifest["message_counts"][topics.EULER] == len(run.t)
+    assert topics.EULER not in manifest["publishers"]   # written by the recorder, never sent
+
+
+def test_the_euler_message_is_the_standard_vector3_stamped():
+    state = cdr.encode_pose_stamped(3, 500, b"world", (0.0, 0.0, 1.0), (0.0, 0.0, 0.0998, 0.995))
+    data = euler_message(topics.REFERENCE, state)
+    msg = TYPES.deserialize_cdr(data, "geometry_msgs/msg/Vector3Stamped")
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id) == (3, 500, "world")
+    assert msg.vector.z == pytest.approx(0.2, abs=1e-3) and msg.vector.x == 0.0
+
+
+def panel_paths():
+    layout = json.loads(LAYOUT.read_text())
+    return [path["value"] for panel in layout["configById"].values() for path in panel["paths"]]
+
+
+def leaves(node):
+    return [node] if isinstance(node, str) else leaves(node["first"]) + leaves(node["second"])
+
+
+def test_the_layout_places_every_panel_once():
+    layout = json.loads(LAYOUT.read_text())
+    assert sorted(leaves(layout["layout"])) == sorted(layout["configById"])
+
+
+def test_every_path_of_the_layout_is_a_number_in_a_run_bag(run_dir):
+    first = {}
+    for topic, _, msg in messages(run_dir / "bag"):
+        first.setdefault(topic, msg)
+    for path in panel_paths():
+        topic, _, fields = path.partition(".")
+        assert topic in first, path
+        value = first[topic]
+        for field in fields.split("."):
+            value = getattr(value, field)
+        assert isinstance(value, float), path
