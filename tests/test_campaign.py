@@ -8,6 +8,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -45,16 +46,99 @@ def local_campaign(tmp_path_factory):
     return out
 
 
-def test_dask_cluster_gives_the_same_statistics_as_the_local_pool(local_campaign, tmp_path):
+def recorder_run_dir(run_dir: Path) -> str:
+    """Where the run was written: the recorder's run_dir parameter in its params.yaml."""
+    import yaml
+    params = yaml.safe_load((run_dir / "params.yaml").read_text())
+    return params["metrics_recorder"]["ros__parameters"]["run_dir"]
+
+
+def test_dask_workers_without_a_shared_disk_return_their_run_folders(local_campaign, tmp_path):
     from dask.distributed import LocalCluster
-    out = tmp_path / "dask"
+    out, workers = tmp_path / "dask", tmp_path / "workers"
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None) as cluster:
+                      dashboard_address=None, local_directory=str(workers)) as cluster:
         result = run_campaign_cli(SMALL, "--out", out, "--scheduler", cluster.scheduler_address)
     assert result.returncode == 0, result.stderr + result.stdout
     assert "24 to run on 2 at once" in result.stdout
     assert statistics(out) == statistics(local_campaign)
-    assert not processes_mentioning(str(out))
+    runs = sorted((out / "runs").iterdir())
+    assert len(runs) == 24 and not [r for r in runs if r.name.startswith(".incoming")]
+    for run_dir in runs:   # each was written in a worker's own folder, then sent back whole
+        written = recorder_run_dir(run_dir)
+        assert written.startswith(str(workers)) and written.endswith("/" + run_dir.name)
+        assert (run_dir / "bag" / "metadata.yaml").is_file()
+    assert not list(workers.rglob("quadsil-run-*"))   # and removed there
+    assert not processes_mentioning(str(out)) and not processes_mentioning(str(workers))
+
+
+def test_dask_with_a_shared_out_writes_the_runs_there(local_campaign, tmp_path):
+    from dask.distributed import LocalCluster
+    out = tmp_path / "shared"
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster:
+        result = run_campaign_cli(SMALL, "--out", out, "--scheduler", cluster.scheduler_address,
+                                  "--shared-out")
+    assert result.returncode == 0, result.stderr + result.stdout
+    assert statistics(out) == statistics(local_campaign)
+    run_dir = next((out / "runs").iterdir())
+    assert recorder_run_dir(run_dir) == str(run_dir)
+
+
+def ancestors(pid: int) -> list[int]:
+    chain = []
+    while pid > 1:
+        try:
+            pid = int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[1])
+        except (OSError, IndexError, ValueError):
+            break
+        chain.append(pid)
+    return chain
+
+
+def test_a_worker_killed_mid_run_is_retried_and_the_campaign_completes(tmp_path):
+    from dask.distributed import Client, LocalCluster
+    spec = tmp_path / "four.yaml"
+    spec.write_text("controllers: [backstepping]\nnoises: [white]\nscales: [1.0]\n"
+                    "injections: [actuator]\nseeds: 4\nduration: 6.0\n")
+    out = tmp_path / "four"
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None, local_directory=str(tmp_path / "w")) as cluster:
+        with Client(cluster.scheduler_address) as client:
+            workers = set(client.run(os.getpid).values())
+        proc = subprocess.Popen([sys.executable, str(REPO / "run_campaign.py"), str(spec),
+                                 "--out", str(out), "--scheduler", cluster.scheduler_address],
+                                cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                text=True)
+        victim = None
+        deadline = time.monotonic() + 120
+        while victim is None and time.monotonic() < deadline and proc.poll() is None:
+            for run_pid in processes_running("quadsil.orchestration.task"):
+                owners = workers.intersection(ancestors(run_pid))
+                if owners:
+                    victim = owners.pop()
+                    break
+            else:
+                time.sleep(0.05)  # polling for the first run to start, not a synchronisation
+        assert victim is not None, "no run started on a worker"
+        os.kill(victim, signal.SIGKILL)
+        stdout, stderr = proc.communicate(timeout=600)
+    assert proc.returncode == 0, stderr + stdout
+    assert "[4/4]" in stdout and "failed 0" in stdout.splitlines()[-2]
+    assert len([d for d in (out / "runs").iterdir() if campaign.is_done(d)]) == 4
+    assert not processes_mentioning(str(out)) and not processes_mentioning(str(tmp_path / "w"))
+
+
+def processes_running(module: str) -> list[int]:
+    pids = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                if module in (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode():
+                    pids.append(int(entry.name))
+            except OSError:
+                pass
+    return pids
 
 
 def test_each_run_carries_its_campaign_coordinates_in_its_manifest(local_campaign):

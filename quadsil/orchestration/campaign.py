@@ -11,6 +11,8 @@ and never run again.
 
 from __future__ import annotations
 
+import dataclasses
+import io
 import itertools
 import json
 import math
@@ -18,6 +20,7 @@ import os
 import shutil
 import signal
 import subprocess
+import tarfile
 import tempfile
 import time
 from dataclasses import dataclass, field
@@ -268,6 +271,54 @@ def execute_run(task: RunTask) -> dict[str, Any]:
     return summarise(task.run_dir, proc.returncode, proc.stderr, began)
 
 
+def execute_run_and_return_it(task: RunTask) -> dict[str, Any]:
+    """Run one task in a folder of this worker's own and return the folder with the summary.
+
+    For clusters without a shared file system: the run writes into a temporary folder
+    on the worker (its Dask local directory), which is packed (tar, every byte as
+    written), removed, and sent back; the client unpacks it at task.run_dir. Dask
+    retries the task of a worker that dies mid-run; the retry starts in a new folder.
+    """
+    here = Path(tempfile.mkdtemp(prefix="quadsil-run-", dir=_worker_directory()))
+    try:
+        local = dataclasses.replace(task, run_dir=str(here / Path(task.run_dir).name))
+        summary = execute_run(local)
+        packing = time.monotonic()
+        archive = io.BytesIO()
+        with tarfile.open(fileobj=archive, mode="w") as tar:
+            tar.add(local.run_dir, arcname=".")
+        summary.update(run_dir=task.run_dir, archive=archive.getvalue(),
+                       pack_s=time.monotonic() - packing)
+        return summary
+    finally:
+        shutil.rmtree(here, ignore_errors=True)
+
+
+def _worker_directory() -> str | None:
+    try:
+        from dask.distributed import get_worker
+        return get_worker().local_directory
+    except (ImportError, ValueError):  # not on a Dask worker: the system's temp folder
+        return None
+
+
+def unpack_run(summary: dict[str, Any]) -> dict[str, Any]:
+    """Store a returned run folder at its run_dir, whole or not at all; the summary without it."""
+    summary = dict(summary)
+    archive = summary.pop("archive")
+    began = time.monotonic()
+    run_dir = Path(summary["run_dir"])
+    incoming = run_dir.with_name(f".incoming-{run_dir.name}")
+    shutil.rmtree(incoming, ignore_errors=True)
+    incoming.mkdir(parents=True)
+    with tarfile.open(fileobj=io.BytesIO(archive), mode="r") as tar:
+        tar.extractall(incoming, filter="data")
+    shutil.rmtree(run_dir, ignore_errors=True)
+    os.replace(incoming, run_dir)
+    summary["unpack_s"] = time.monotonic() - began
+    return summary
+
+
 def summarise(run_dir: str, returncode: int, stderr: str, began: float) -> dict[str, Any]:
     """What a campaign reports of one ended run."""
     try:
@@ -348,18 +399,27 @@ def _preload_runs() -> None:
 
 
 class DaskCluster:
-    """Runs as Dask tasks: each task is one complete graph on the worker that takes it."""
+    """Runs as Dask tasks: each task is one complete graph on the worker that takes it.
 
-    def __init__(self, address: str) -> None:
+    By default each worker runs in a folder of its own and returns the run folder to
+    this process, which stores it under the campaign's folder (no shared file system
+    needed). shared_out: the workers write into the campaign's folder themselves, which
+    must then be a path every worker can write and this machine can read.
+    """
+
+    def __init__(self, address: str, shared_out: bool = False) -> None:
         from dask.distributed import Client
         self.client = Client(address)
         self.jobs = sum(self.client.nthreads().values())
+        self.shared_out = shared_out
 
     def map(self, todo: list[RunTask]) -> Iterator[dict[str, Any]]:
         from dask.distributed import as_completed as dask_completed
-        futures = [self.client.submit(execute_run, task, pure=False) for task in todo]
+        job = execute_run if self.shared_out else execute_run_and_return_it
+        futures = [self.client.submit(job, task, pure=False) for task in todo]
         for future in dask_completed(futures):
-            yield future.result()
+            summary = future.result()
+            yield summary if self.shared_out else unpack_run(summary)
 
     def close(self) -> None:
         self.client.close()

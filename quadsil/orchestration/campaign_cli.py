@@ -24,11 +24,16 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="run_campaign.py", description=__doc__.split("\n\n")[0])
     parser.add_argument("spec", type=Path, help="campaign file, e.g. quadsil/scenarios/campaigns/small.yaml")
     parser.add_argument("--out", type=Path, help="campaign folder (default runs/campaign_SPEC in "
-                        "this folder); with --scheduler, a path every worker can write")
+                        "this folder); with --scheduler --shared-out, a path every worker can "
+                        "write")
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
                         help="local pool: runs at once (default: the core count)")
     parser.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                         help="run on this Dask distributed scheduler instead of locally")
+    parser.add_argument("--shared-out", action="store_true",
+                        help="with --scheduler: the workers write the run folders into --out "
+                             "themselves (a shared file system); by default each returns its "
+                             "run folders to this process, which stores them")
     parser.add_argument("--retry-failed", action="store_true", help="rerun failed runs")
     args = parser.parse_args(argv)
     try:
@@ -41,7 +46,11 @@ def main(argv: list[str] | None = None) -> int:
     except ScenarioError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    backend = campaign.DaskCluster(args.scheduler) if args.scheduler else campaign.LocalPool(args.jobs)
+    if args.shared_out and not args.scheduler:
+        print("error: --shared-out: only with --scheduler", file=sys.stderr)
+        return 2
+    backend = (campaign.DaskCluster(args.scheduler, args.shared_out) if args.scheduler
+               else campaign.LocalPool(args.jobs))
     try:
         counts = campaign.run_campaign(spec, out, backend, args.retry_failed,
                                        progress=lambda text: print(text, flush=True))
