@@ -281,11 +281,18 @@ class Run:
 
 
 class Table:
-    """A campaign's statistics: one row per (controller, noise, scale, injection, axis)."""
+    """A campaign's statistics: one row per (controller, noise, scale, injection, swept
+    values, axis); out is the campaign folder, report its statistics.md, failed the
+    count of runs that did not finish."""
 
-    def __init__(self, out: Path, rows: list[dict[str, Any]]) -> None:
+    def __init__(self, out: Path, rows: list[dict[str, Any]], failed: int = 0) -> None:
         self.out = Path(out)
         self.rows = rows
+        self.failed = failed
+
+    @property
+    def report(self) -> Path:
+        return self.out / "report" / "statistics.md"
 
     def __len__(self) -> int:
         return len(self.rows)
@@ -304,33 +311,42 @@ class Table:
         return pandas.DataFrame(self.rows)
 
 
+def campaign_out(spec: Path | str | Mapping[str, Any]) -> Path:
+    """A campaign's default folder: runs/campaign_SPEC in the current folder."""
+    name = "campaign" if isinstance(spec, Mapping) else Path(spec).stem
+    return Path.cwd() / "runs" / f"campaign_{name}"
+
+
 def campaign(spec: Path | str | Mapping[str, Any], *, out: Path | str | None = None,
-             jobs: int | None = None, scheduler: str | None = None,
+             jobs: int | None = None, scheduler: str | None = None, shared_out: bool = False,
              retry_failed: bool = False, progress: Callable[[str], None] | None = None
              ) -> Table:
     """Run a campaign (a spec file, or the same keys as a dict) and return its statistics.
 
     Runs already finished under out are skipped. jobs: runs at once on this machine
-    (default: the core count); scheduler: a Dask scheduler address instead. The report
-    is written to OUT/report as by run_campaign.py.
+    (default: the core count); scheduler: a Dask scheduler address instead, whose
+    workers return their run folders (shared_out: they write into out themselves). The
+    report is written to OUT/report as by run_campaign.py.
     """
     from metrics_recorder.statistics import build_statistics_report, campaign_statistics, \
         collect_records
     from quadsil.orchestration import campaign as campaigns
 
     loaded = campaigns.load_spec(spec)
-    jobs = os.cpu_count() or 1 if jobs is None else jobs
+    jobs = (os.cpu_count() or 1) if jobs is None else jobs
     if jobs < 1:
         raise scenarios.ScenarioError(f"--jobs {jobs}: expected 1 or more")
-    out = Path(out) if out is not None else Path.cwd() / "runs" / f"campaign_{loaded.path.stem}"
+    out = Path(out) if out is not None else campaign_out(spec)
     if (out.exists() or out.is_symlink()) and not out.is_dir():
         raise scenarios.ScenarioError(f"--out {out}: exists and is not a folder; choose another")
-    backend = campaigns.DaskCluster(scheduler) if scheduler else campaigns.LocalPool(jobs)
+    backend = (campaigns.DaskCluster(scheduler, shared_out) if scheduler
+               else campaigns.LocalPool(jobs))
     try:
-        campaigns.run_campaign(loaded, out, backend, retry_failed,
-                               progress=progress or (lambda text: None))
+        counts = campaigns.run_campaign(loaded, out, backend, retry_failed,
+                                        progress=progress or (lambda text: None))
     finally:
         if scheduler:
             backend.close()
     build_statistics_report(out, loaded.band / 100)
-    return Table(out, campaign_statistics(collect_records(out, loaded.band / 100)))
+    return Table(out, campaign_statistics(collect_records(out, loaded.band / 100)),
+                 counts["failed"])

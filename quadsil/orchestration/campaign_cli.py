@@ -14,7 +14,6 @@ import sys
 from pathlib import Path
 
 from quadsil.contract import signals
-from quadsil.orchestration import campaign
 from quadsil.orchestration.scenario import ScenarioError
 
 
@@ -36,37 +35,27 @@ def main(argv: list[str] | None = None) -> int:
                              "run folders to this process, which stores them")
     parser.add_argument("--retry-failed", action="store_true", help="rerun failed runs")
     args = parser.parse_args(argv)
-    try:
-        spec = campaign.load_spec(args.spec)
-        if args.jobs < 1:
-            raise ScenarioError(f"--jobs {args.jobs}: expected 1 or more")
-        out = args.out or Path.cwd() / "runs" / f"campaign_{args.spec.stem}"
-        if (out.exists() or out.is_symlink()) and not out.is_dir():  # an existing one resumes
-            raise ScenarioError(f"--out {out}: exists and is not a folder; choose another")
-    except ScenarioError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
+    from quadsil import api
     if args.shared_out and not args.scheduler:
         print("error: --shared-out: only with --scheduler", file=sys.stderr)
         return 2
-    backend = (campaign.DaskCluster(args.scheduler, args.shared_out) if args.scheduler
-               else campaign.LocalPool(args.jobs))
     try:
-        counts = campaign.run_campaign(spec, out, backend, args.retry_failed,
-                                       progress=lambda text: print(text, flush=True))
+        # Bad input is a ScenarioError, one line, before anything starts.
+        table = api.campaign(args.spec, out=args.out, jobs=args.jobs, scheduler=args.scheduler,
+                             shared_out=args.shared_out, retry_failed=args.retry_failed,
+                             progress=lambda text: print(text, flush=True))
+    except ScenarioError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
+        out = args.out or api.campaign_out(args.spec)
         print(f"interrupted; rerun the same command to finish {out}", file=sys.stderr)
         return 130
-    finally:
-        if args.scheduler:
-            backend.close()
-    from metrics_recorder.statistics import build_statistics_report
-    try:
-        print(f"report: {build_statistics_report(out, spec.band / 100)}")
     except (FileNotFoundError, ValueError) as err:  # e.g. every run failed: nothing to report
         print(f"error: no report: {err}", file=sys.stderr)
         return 1
-    return 1 if counts["failed"] else 0
+    print(f"report: {table.report}")
+    return 1 if table.failed else 0
 
 
 def main_entry() -> None:
