@@ -266,7 +266,9 @@ def robustness_figure(stem: Path, table: list[dict[str, Any]], x_key: str, x_lab
     grid[1, 0].set_ylabel("fraction of runs settled,\nmean over the 4 axes")
     grid[1, 0].set_ylim(-0.05, 1.05)
     legend_once(fig, grid.flat)
-    fig.subplots_adjust(left=0.1, right=0.99, bottom=0.09, top=0.9, wspace=0.08, hspace=0.15)
+    width = fig.get_size_inches()[0]
+    fig.subplots_adjust(left=min(0.3, 0.9 / width), right=0.99, bottom=0.09, top=0.9,
+                        wspace=0.08, hspace=0.15)  # the y-labels need 0.9 in whatever the width
     return save(fig, stem)
 
 
