@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 MAGIC = b"\x89MCAP0\r\n"
-CHUNK, DATA_END, FOOTER = 0x06, 0x0F, 0x02
+CHUNK, DATA_END, FOOTER, CHANNEL, MESSAGE = 0x06, 0x0F, 0x02, 0x04, 0x05
 RECORD_HEAD = 9  # opcode + length
 CHUNK_CRC_AT = 24  # in a Chunk's body
 
@@ -40,6 +40,7 @@ class Layout:
     data_end: int                     # offset of the DataEnd record
     footer: int                       # offset of the Footer record
     summary_start: int                # 0: no summary section
+    channels: dict[int, str]          # channel id -> topic, of the Channel records outside chunks
 
 
 def _records(data: bytes, name: str):
@@ -81,8 +82,14 @@ def _chunk_records(data: bytes, body: int, offset: int, name: str) -> bytes:
     return records
 
 
+def _channel(records: bytes, body: int) -> tuple[int, str]:
+    """(id, topic) of a Channel record: id uint16, schema id uint16, topic (uint32 + text)."""
+    channel, _, topic_len = struct.unpack_from("<HHI", records, body)
+    return channel, records[body + 8: body + 8 + topic_len].decode()
+
+
 def layout(data: bytes, name: str) -> Layout:
-    chunks, data_end, footer = [], -1, -1
+    chunks, data_end, footer, channels = [], -1, -1, {}
     for pos, op, body, _ in _records(data, name):
         if op == CHUNK:
             chunks.append((pos, _chunk_records(data, body, pos, name)))
@@ -90,11 +97,14 @@ def layout(data: bytes, name: str) -> Layout:
             data_end = pos
         elif op == FOOTER:
             footer = pos
+        elif op == CHANNEL:
+            channel, topic = _channel(data, body)
+            channels[channel] = topic
     if data_end < 0 or footer < 0:
         raise BagDamaged(f"{name} has no {'data end' if data_end < 0 else 'footer'} record "
                          f"(truncated?)")
     (summary_start,) = struct.unpack_from("<Q", data, footer + RECORD_HEAD)
-    return Layout(chunks, data_end, footer, summary_start)
+    return Layout(chunks, data_end, footer, summary_start, channels)
 
 
 def _summary_crc(data: bytes | bytearray, where: Layout) -> int:
@@ -116,14 +126,15 @@ def seal(path: Path) -> None:
         f.write(data)
 
 
-def verify(path: Path) -> None:
-    """Raise BagDamaged naming the first CRC that disagrees, or a truncation.
+def verify(path: Path, data: bytes | None = None) -> Layout:
+    """Raise BagDamaged naming the first CRC that disagrees, or a truncation; else the
+    file's layout (data: the file's bytes, when the caller has read them already).
 
     A file whose CRCs are all zero (a bag recorded before they were written) passes:
     there is nothing to check it against.
     """
     path = Path(path)
-    data = path.read_bytes()
+    data = path.read_bytes() if data is None else data
     name = str(path)
     where = layout(data, name)
     for offset, records in where.chunks:
@@ -139,3 +150,34 @@ def verify(path: Path) -> None:
     if stored and stored != _summary_crc(data, where):
         raise BagDamaged(f"{name}: the summary section (from byte {where.summary_start}) fails "
                          f"its CRC (the bag was changed after it was written)")
+    return where
+
+
+_MESSAGE_HEAD = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time
+
+
+def scan_messages(data: bytes, where: Layout, topics: set[str]):
+    """(topic, log time ns, payload) of every message on topics, in file order.
+
+    The fast twin of rosbags' reader for the bags quadsil writes (chunks uncompressed,
+    channels before their messages): a walk over the records layout() found. Raises
+    BagDamaged for a message whose channel was never declared.
+    """
+    channels = dict(where.channels)
+    for _, records in where.chunks:
+        pos = 0
+        while pos < len(records):
+            op = records[pos]
+            (length,) = struct.unpack_from("<Q", records, pos + 1)
+            body = pos + RECORD_HEAD
+            if op == MESSAGE:
+                channel, _, log_time, _ = _MESSAGE_HEAD.unpack_from(records, body)
+                if channel not in channels:
+                    raise BagDamaged(f"a message on channel {channel}, which no Channel "
+                                     f"record declares")
+                if channels[channel] in topics:
+                    yield channels[channel], log_time, records[body + 22: body + length]
+            elif op == CHANNEL:
+                channel, topic = _channel(records, body)
+                channels[channel] = topic
+            pos = body + length

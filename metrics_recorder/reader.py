@@ -119,17 +119,44 @@ class RunData:
         return self.euler[:, i], self.reference[:, i]
 
 
-def load_run(run_dir: Path) -> RunData:
-    """Arrays of a run folder (RUN_DIR/bag and RUN_DIR/manifest.json)."""
+def scan_bag(bag_dir: Path, topic_names: set[str]) -> Iterator[tuple[str, int, bytes]]:
+    """(topic, bag time ns, serialized message) on topic_names, CRCs checked first: the fast
+    twin of raw reading through rosbags (messages_of), for the bags quadsil writes."""
+    files = sorted(Path(bag_dir).glob("*.mcap"))
+    if not files:
+        raise integrity.BagDamaged(f"{bag_dir}: no MCAP file (the recorder never opened "
+                                   f"one, or it was removed)")
+    for mcap_file in files:
+        data = mcap_file.read_bytes()
+        where = integrity.verify(mcap_file, data)
+        try:
+            yield from integrity.scan_messages(data, where, topic_names)
+        except integrity.BagDamaged as err:
+            raise integrity.BagDamaged(f"{mcap_file}: {err}") from None
+
+
+def messages_of(bag_dir: Path, topic_names: set[str]) -> Iterator[tuple[str, int, bytes]]:
+    """The same as scan_bag, through rosbags' reader (and the bag's metadata.yaml)."""
+    with open_bag(bag_dir) as reader:
+        conns = [c for c in reader.connections if c.topic in topic_names]
+        for conn, bag_ns, raw in reader.messages(connections=conns):
+            yield conn.topic, bag_ns, bytes(raw)
+
+
+def load_run(run_dir: Path, fast: bool = True) -> RunData:
+    """Arrays of a run folder (RUN_DIR/bag and RUN_DIR/manifest.json).
+
+    fast reads the MCAP file's records directly (scan_bag, about twice as fast: rosbags
+    parses every topic's QoS from metadata.yaml); False reads through rosbags. The two
+    agree on every bag quadsil writes (tests/test_payloads.py).
+    """
     run_dir = Path(run_dir)
     manifest = read_manifest(run_dir)
     held = manifest.get("clock_mode", LOCKSTEP) != LOCKSTEP
     rows: dict[str, dict[int, list[float]]] = {t: {} for t in _ROWS}
-    with open_bag(run_dir / BAG_DIR) as reader:
-        conns = [c for c in reader.connections if c.topic in _ROWS]
-        for conn, bag_ns, raw in reader.messages(connections=conns):
-            stamp, row = _ROWS[conn.topic](raw)
-            rows[conn.topic][bag_ns if held and conn.topic in _COMMAND_PATH else stamp] = row
+    for topic, bag_ns, raw in (scan_bag if fast else messages_of)(run_dir / BAG_DIR, set(_ROWS)):
+        stamp, row = _ROWS[topic](raw)
+        rows[topic][bag_ns if held and topic in _COMMAND_PATH else stamp] = row
     stamps = sorted(rows[topics.STATE])
 
     def table(topic: str, width: int) -> np.ndarray:

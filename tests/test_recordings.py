@@ -70,3 +70,28 @@ def test_every_path_of_the_layout_is_a_number_in_a_run_bag(run_dir):
         for field in fields.split("."):
             value = getattr(value, field)
         assert isinstance(value, float), path
+
+
+@pytest.mark.parametrize("name, args", [
+    ("brown_a", ("brown", "backstepping", "--duration", "3", "--seed", "4")),
+    ("fast_twin_wallclock", ("pink", "pid", "--duration", "2", "--clock", "wallclock")),
+    ("fast_twin_sensor", ("white", "lyapunov", "--duration", "2",
+                          "-p", "noise_injector:injection=both")),
+])
+def test_the_fast_reader_agrees_with_rosbags_on_every_array(runs_dir, name, args):
+    run_dir = finished_run(runs_dir, name, *args)
+    fast, plain = load_run(run_dir), load_run(run_dir, fast=False)
+    for field in ("t", "position", "velocity", "euler", "reference", "command", "noise",
+                  "applied", "rotor_speeds"):
+        assert np.array_equal(getattr(fast, field), getattr(plain, field), equal_nan=True), field
+
+
+def test_the_fast_reader_refuses_a_bag_folder_without_its_file(runs_dir, tmp_path):
+    import shutil
+    from metrics_recorder.integrity import BagDamaged
+    copy = tmp_path / "run"
+    shutil.copytree(finished_run(runs_dir, "brown_a", "brown", "backstepping", "--duration",
+                                 "3", "--seed", "4"), copy)
+    (copy / "bag" / "bag.mcap").unlink()
+    with pytest.raises(BagDamaged, match="no MCAP file"):
+        load_run(copy)
