@@ -302,3 +302,15 @@ def test_a_campaign_whose_runs_all_fail_says_so_in_one_line(tmp_path):
     assert "report: " in result.stdout              # the report says what failed
     [row] = [r for r in statistics(tmp_path / "out") if r["axis"] == "roll"]
     assert (row["runs"], row["failed_fraction"], row["overshoot_n"]) == ("1", "1", "0")
+
+
+def test_a_bad_sweep_exits_2_naming_the_key_before_any_run(tmp_path):
+    spec = tmp_path / "sweep.yaml"
+    spec.write_text("controllers: [pid]\nnoises: [white]\nscales: [1.0]\n"
+                    "injections: [actuator]\nseeds: 1\nduration: 1.0\n"
+                    "sweep:\n  quad_plant:mass: [0.5, 2000.0]\n")
+    result = run_campaign_cli(spec, "--out", tmp_path / "x", timeout=60)
+    assert result.returncode == 2
+    [line] = result.stderr.strip().splitlines()
+    assert line.startswith(f"error: {spec}: sweep: quad_plant: mass: expected a number > 0")
+    assert not (tmp_path / "x").exists()
