@@ -13,6 +13,7 @@ own section); any other parameter that differs between them stops the report, na
 from __future__ import annotations
 
 import csv
+import json
 import math
 import multiprocessing
 import os
@@ -93,8 +94,8 @@ REPORTED = ("finished", "diverged")  # a diverged run is a result: its metrics d
 
 
 def find_runs(root: Path) -> tuple[list[FoundRun], Counter]:
-    """The finished and diverged runs below root, one per (level, noise, controller, seed), the newest
-    (by its start time) where a seed was run twice; and the count of the others by status."""
+    """The finished and diverged runs below root, the newest (by its start time) where the
+    same run was made twice; and the count of the others by status."""
     newest: dict[tuple, FoundRun] = {}
     skipped: Counter = Counter()
     for manifest_path in Path(root).rglob(MANIFEST):
@@ -102,7 +103,9 @@ def find_runs(root: Path) -> tuple[list[FoundRun], Counter]:
         if run.manifest.get("status") not in REPORTED:
             skipped[run.manifest.get("status")] += 1
             continue
-        slot = run.key + (run.seed,)
+        # The same run twice (every parameter equal): the newest counts. Runs that differ
+        # in anything are all kept, for check_one_setup to name the difference.
+        slot = run.key + (run.seed, json.dumps(setup_of(run.run_dir), sort_keys=True))
         if slot not in newest or _started(run) > _started(newest[slot]):
             newest[slot] = run
     return sorted(newest.values(), key=lambda r: (r.key, r.seed)), skipped
@@ -158,7 +161,8 @@ def check_one_setup(runs: list[FoundRun], root: Path) -> None:
             f"the runs below {root} are not of one set-up; they differ in "
             + "; ".join(differences[:4]) + (f" and {len(differences) - 4} more"
                                              if len(differences) > 4 else "")
-            + ". Report each set-up from a folder of its own")
+            + ". Report each set-up from a folder of its own (for a run_campaign.py folder: "
+            "python -m metrics_recorder statistics FOLDER)")
 
 
 def first_steps(rows: list[StepMetrics]) -> dict[str, Cell]:

@@ -44,6 +44,18 @@ def test_the_newest_run_of_a_seed_wins_not_the_last_path(tmp_path):
     assert [r.run_dir.name for r in runs] == ["a_newer"]
 
 
+def test_the_same_seed_at_two_noise_scales_is_refused_not_merged(tmp_path):
+    # a campaign's scale 0.5 and scale 2 runs of one seed: two set-ups, not one run twice
+    fake_run(tmp_path / "x0.5", started="2026-12-15T09:00:00",
+             noise_injector__power=[0.0025, 2.5e-7, 2.5e-7, 2.5e-7])
+    fake_run(tmp_path / "x2", started="2026-12-15T08:00:00",
+             noise_injector__power=[0.04, 4e-6, 4e-6, 4e-6])
+    runs, _ = find_runs(tmp_path)
+    assert len(runs) == 2
+    with pytest.raises(ValueError, match="noise_injector:power"):
+        check_one_setup(runs, tmp_path)
+
+
 def test_each_seed_is_kept_and_unfinished_runs_are_counted_not_used(tmp_path):
     for seed in (0, 1, 2):
         fake_run(tmp_path / f"s{seed}", seed=seed)
