@@ -97,25 +97,8 @@ def tracking_figure(stem: Path, runs: dict[str, Any], band: float, caption: str,
     fig, grid = plt.subplots(len(AXES), 2, figsize=(10, 10), width_ratios=(2.2, 1))
     metrics = {label: run_metrics(run, band=band) for label, run in runs.items()}
     longest = max(runs, key=lambda name: len(runs[name].t))  # a diverged run stops early
-    first = runs[longest]
     for row, axis in enumerate(AXES):
-        _, reference = first.axis(axis)
-        low, high = band_edges(reference, band)
-        for ax in grid[row]:
-            ax.fill_between(first.t, low, high, color="0.7", alpha=0.6, lw=0,
-                            label=f"±{band * 100:g} % band")
-            ax.plot(first.t, reference, "k--", lw=1, label="reference")
-        for k, (label, run) in enumerate(runs.items()):
-            style = series_style(k)
-            color = style["color"]
-            y, _ = run.axis(axis)
-            step = _first_step(metrics[label], axis)
-            for ax in grid[row]:
-                ax.plot(run.t, y, label=label, **style)
-                if step is not None and np.isfinite(step.settling_time):
-                    ax.axvline(step.step_time + step.settling_time, color=color, ls=":",
-                               lw=1, label=f"{label} settled")
-        grid[row, 0].set_ylabel(QUANTITY[axis])
+        _draw_responses(grid[row], axis, runs, metrics, runs[longest], band)
         step = _first_step(metrics[longest], axis)
         if step is not None:
             window = (step.step_time - 0.1 * zoom_s, step.step_time + zoom_s)
@@ -128,6 +111,27 @@ def tracking_figure(stem: Path, runs: dict[str, Any], band: float, caption: str,
     fig.text(0.01, 0.005, caption, fontsize=8, va="bottom", wrap=True)
     fig.subplots_adjust(left=0.08, right=0.99, bottom=0.08, top=0.92, wspace=0.18, hspace=0.3)
     return save(fig, stem)
+
+
+def _draw_responses(row: Sequence[Any], axis: str, runs: dict[str, Any],
+                    metrics: dict[str, list[StepMetrics]], longest: Any, band: float) -> None:
+    """One axis in both panels of a row: band, reference, each response, its settling."""
+    _, reference = longest.axis(axis)
+    low, high = band_edges(reference, band)
+    for ax in row:
+        ax.fill_between(longest.t, low, high, color="0.7", alpha=0.6, lw=0,
+                        label=f"±{band * 100:g} % band")
+        ax.plot(longest.t, reference, "k--", lw=1, label="reference")
+    for k, (label, run) in enumerate(runs.items()):
+        style = series_style(k)
+        y, _ = run.axis(axis)
+        step = _first_step(metrics[label], axis)
+        for ax in row:
+            ax.plot(run.t, y, label=label, **style)
+            if step is not None and np.isfinite(step.settling_time):
+                ax.axvline(step.step_time + step.settling_time, color=style["color"], ls=":",
+                           lw=1, label=f"{label} settled")
+    row[0].set_ylabel(QUANTITY[axis])
 
 
 def _zoom_limits(runs: dict[str, Any], axis: str, step: StepMetrics,
