@@ -115,5 +115,11 @@ def run_is_live(run_dir: Path) -> bool:
     return locks.held(Path(run_dir) / RUN_LOCK)
 
 
+def run_folder(path: Path) -> Path:
+    """A run folder, given the run folder or its bag folder."""
+    path = Path(path)
+    return path.parent if path.name == BAG_DIR and (path.parent / MANIFEST).is_file() else path
+
+
 def read_manifest(run_dir: Path) -> dict[str, Any]:
     return json.loads((Path(run_dir) / MANIFEST).read_text())

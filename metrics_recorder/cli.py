@@ -8,21 +8,15 @@ import json
 import sys
 from pathlib import Path
 
-from metrics_recorder.bag import BAG_DIR, MANIFEST
+from metrics_recorder.bag import BAG_DIR, MANIFEST, run_folder
 from metrics_recorder.metrics import DEFAULT_BAND_PERCENT, checked_band
 
 BAND_HELP = f"settling band, percent of the step (default {DEFAULT_BAND_PERCENT:g})"
 
 
 
-def _run_dir(path: Path) -> Path:
-    """Accept a run folder or its bag folder."""
-    path = Path(path)
-    return path.parent if (path / "metadata.yaml").exists() and path.name == BAG_DIR else path
-
-
 def info(run: Path) -> str:
-    run = _run_dir(run)
+    run = run_folder(run)
     lines = []
     from metrics_recorder.reader import open_bag
     with open_bag(run / BAG_DIR) as reader:
@@ -81,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
         elif args.command == "metrics":
             from metrics_recorder.metrics import metrics_table, run_metrics
             from metrics_recorder.reader import load_run
-            run = load_run(_run_dir(args.run))
+            run = load_run(run_folder(args.run))
             rows = run_metrics(run, band=args.band / 100)
             if args.json:
                 print(json.dumps([r.as_dict() for r in rows], indent=2, allow_nan=False))
@@ -93,16 +87,16 @@ def main(argv: list[str] | None = None) -> int:
                       + ("\n" + timing if timing else ""))
         elif args.command == "statistics":
             from metrics_recorder.statistics import build_statistics_report
-            print(build_statistics_report(args.campaign, args.band / 100))
+            print(build_statistics_report(args.campaign, args.band / 100)[0])
         elif args.command == "plot":
             from metrics_recorder.plot import plot_runs
-            run_dirs = [_run_dir(r) for r in args.runs]
+            run_dirs = [run_folder(r) for r in args.runs]
             for path in plot_runs(run_dirs, args.out or run_dirs[0] / "plots", args.band / 100):
                 print(path)
         elif args.command == "recover":
             from metrics_recorder.recover import recover
-            counts = recover(_run_dir(args.run))
-            print(f"recovered {sum(counts.values())} messages into {_run_dir(args.run) / BAG_DIR}")
+            counts = recover(run_folder(args.run))
+            print(f"recovered {sum(counts.values())} messages into {run_folder(args.run) / BAG_DIR}")
         else:
             from metrics_recorder.report import build_report
             print(build_report(args.runs, args.out, band=args.band / 100))

@@ -57,9 +57,8 @@ def messages(bag_dir: Path, topic_names: list[str] | None = None
 def raw_messages(bag_dir: Path) -> dict[str, list[tuple[int, bytes]]]:
     """Per topic, the (time ns, serialized bytes) sequence: the bag's payload."""
     out: dict[str, list[tuple[int, bytes]]] = {}
-    with open_bag(bag_dir) as reader:
-        for conn, t_ns, raw in reader.messages():
-            out.setdefault(conn.topic, []).append((t_ns, bytes(raw)))
+    for topic, t_ns, raw in messages_of(bag_dir):
+        out.setdefault(topic, []).append((t_ns, raw))
     for seq in out.values():
         seq.sort(key=lambda item: item[0])
     return out
@@ -135,10 +134,12 @@ def scan_bag(bag_dir: Path, topic_names: set[str]) -> Iterator[tuple[str, int, b
             raise integrity.BagDamaged(f"{mcap_file}: {err}") from None
 
 
-def messages_of(bag_dir: Path, topic_names: set[str]) -> Iterator[tuple[str, int, bytes]]:
-    """The same as scan_bag, through rosbags' reader (and the bag's metadata.yaml)."""
+def messages_of(bag_dir: Path, topic_names: set[str] | None = None
+                ) -> Iterator[tuple[str, int, bytes]]:
+    """The same as scan_bag, through rosbags' reader (and the bag's metadata.yaml); every
+    topic when topic_names is None."""
     with open_bag(bag_dir) as reader:
-        conns = [c for c in reader.connections if c.topic in topic_names]
+        conns = [c for c in reader.connections if topic_names is None or c.topic in topic_names]
         for conn, bag_ns, raw in reader.messages(connections=conns):
             yield conn.topic, bag_ns, bytes(raw)
 

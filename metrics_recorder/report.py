@@ -50,10 +50,9 @@ PAPER_TABLE_NUMBER = {"white": 5, "pink": 6, "brown": 7, "blue": 8, "purple": 9}
 PAPER_BAND = {"white": 0.02, "pink": 0.02, "brown": 0.02, "blue": 0.05, "purple": 0.05}
 PAPER_POWER = 0.01  # "0.01 power", on every channel of the controller output
 LEVEL_TAG = topics.NOISE_LEVEL_TAG
-OURS = "ours"
+OURS = topics.OUR_NOISE_LEVEL
 LEVELS = {OURS: "Our noise levels (docs/noise.md)",
           "as_printed": "The paper's noise as printed: power 0.01 on every channel"}
-SUFFIX = {OURS: ""}  # file names: brown.png for ours, brown_as_printed.png for the other
 # Parameters that may differ between the runs of one report, and why.
 VARYING = {"noise_injector:seed", "noise_injector:color"}
 
@@ -70,10 +69,11 @@ def paper_values() -> dict[tuple[str, str, str], Cell]:
 
 @dataclass(frozen=True)
 class FoundRun:
-    """A finished run the report covers."""
+    """A finished or diverged run the report covers, with its parameters (setup_of)."""
 
     run_dir: Path
     manifest: dict[str, Any]
+    setup: dict[str, Any]
 
     @property
     def key(self) -> tuple[str, str, str]:
@@ -99,13 +99,14 @@ def find_runs(root: Path) -> tuple[list[FoundRun], Counter]:
     newest: dict[tuple, FoundRun] = {}
     skipped: Counter = Counter()
     for manifest_path in Path(root).rglob(MANIFEST):
-        run = FoundRun(manifest_path.parent, read_manifest(manifest_path.parent))
-        if run.manifest.get("status") not in REPORTED:
-            skipped[run.manifest.get("status")] += 1
+        manifest = read_manifest(manifest_path.parent)
+        if manifest.get("status") not in REPORTED:
+            skipped[manifest.get("status")] += 1
             continue
+        run = FoundRun(manifest_path.parent, manifest, setup_of(manifest_path.parent))
         # The same run twice (every parameter equal): the newest counts. Runs that differ
         # in anything are all kept, for check_one_setup to name the difference.
-        slot = run.key + (run.seed, json.dumps(setup_of(run.run_dir), sort_keys=True))
+        slot = run.key + (run.seed, json.dumps(run.setup, sort_keys=True))
         if slot not in newest or _started(run) > _started(newest[slot]):
             newest[slot] = run
     return sorted(newest.values(), key=lambda r: (r.key, r.seed)), skipped
@@ -130,7 +131,6 @@ def setup_differences(runs: list[FoundRun]) -> list[str]:
     The controller's parameters are compared between runs of the same controller, the
     noise's between runs of the same level that have noise, the rest between all runs.
     """
-    setups = {run.run_dir: setup_of(run.run_dir) for run in runs}
 
     def group(run: FoundRun, key: str) -> tuple:
         level, noise, controller = run.key
@@ -143,7 +143,7 @@ def setup_differences(runs: list[FoundRun]) -> list[str]:
     seen: dict[tuple, tuple[Any, Path]] = {}
     found: dict[str, str] = {}
     for run in runs:
-        for key, value in setups[run.run_dir].items():
+        for key, value in run.setup.items():
             if key in VARYING or key in found:
                 continue
             slot = (key, *group(run, key))
@@ -170,6 +170,11 @@ def first_steps(rows: list[StepMetrics]) -> dict[str, Cell]:
     for m in rows:
         out.setdefault(m.axis, Cell(m.rise_time, m.overshoot, m.settling_time))
     return out
+
+
+def file_stem(noise: str, level: str) -> str:
+    """A noise's files in the report: brown.png for our level, brown_as_printed.png else."""
+    return noise if level == OURS else f"{noise}_{level}"
 
 
 def label(controller: str) -> str:
@@ -265,9 +270,8 @@ class NoiseJob:
 
 
 def caption(run: FoundRun, noise: str, level: str, band: float) -> str:
-    setup = setup_of(run.run_dir)
-    power = setup.get("noise_injector:power")
-    ts = setup.get("noise_injector:sample_time")
+    power = run.setup.get("noise_injector:power")
+    ts = run.setup.get("noise_injector:sample_time")
     noise_text = ("no noise" if noise == "none" else
                   f"{noise} noise, power P = {power} on U1..U4 (N² s, (N m)² s), held "
                   f"Ts = {ts} s")
@@ -305,7 +309,7 @@ def _draw_and_measure(job: NoiseJob) -> tuple[Cells, Cells, dict[tuple[str, str]
                 f"diverged at t = {diverged[0].manifest.get('ended_at_s', math.nan):.2f} s"
                 if len(runs) == 1 else f"diverged in {len(diverged)} of {len(runs)} seeds")
     first = next(iter(shown.values()))[1]
-    figures.tracking_figure(job.out / f"{job.noise}{SUFFIX.get(job.level, '_' + job.level)}",
+    figures.tracking_figure(job.out / file_stem(job.noise, job.level),
                             {name: data for name, (data, _) in shown.items()}, job.band,
                             caption(first, job.noise, job.level, job.band))
     return at_band, at_paper, notes
@@ -327,9 +331,9 @@ def _ordered(names: set[str], known: tuple[str, ...]) -> list[str]:
 
 def disclosures(runs: list[FoundRun], level: str, band: float) -> list[str]:
     """Where this set-up differs from the paper's, from the runs' own parameters."""
-    setup = setup_of(runs[0].run_dir)
+    setup = runs[0].setup
     noisy = [r for r in runs if r.key[1] != "none"]
-    power = setup_of(noisy[0].run_dir).get("noise_injector:power") if noisy else None
+    power = noisy[0].setup.get("noise_injector:power") if noisy else None
     lines = ["Where this set-up differs from the paper's:", ""]
     if power:
         torque = max(power[1:])
@@ -367,7 +371,6 @@ def level_section(level: str, runs: list[FoundRun], at_band: Cells, at_paper: Ce
     noises = _ordered({r.key[1] for r in runs}, NOISES)
     controllers = _ordered({r.key[2] for r in runs}, CONTROLLERS)
     seeds = sorted({r.seed for r in runs})
-    suffix = SUFFIX.get(level, "_" + level)
     lines = [f"## {LEVELS.get(level, level)}", "",
              f"{len(runs)} runs; seeds {seeds}; controllers "
              f"{', '.join(label(c) for c in controllers)}.", "", *disclosures(runs, level, band),
@@ -380,7 +383,7 @@ def level_section(level: str, runs: list[FoundRun], at_band: Cells, at_paper: Ce
                   *claim_check({k: v for k, v in paper.items() if k[0] in noises}, noises,
                                controllers, with_rule=False), ""]
     for noise in noises:
-        name = f"{noise}{suffix}"
+        name = file_stem(noise, level)
         write_csv(out / f"{name}.csv", at_band, at_paper, paper, noise, controllers)
         table = noise_table(at_band, noise, controllers, notes)
         (out / f"{name}.md").write_text(table + "\n")

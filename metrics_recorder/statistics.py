@@ -203,8 +203,9 @@ def collect_records(root: Path, band: float) -> list[dict[str, Any]]:
 X_LABELS = {"scale": "noise scale (x default RMS)"}
 
 
-def build_statistics_report(root: Path, band: float) -> Path:
-    """Write ROOT/report/{statistics.csv,statistics.md,robustness_*.png}; returns the .md."""
+def build_statistics_report(root: Path, band: float) -> tuple[Path, list[dict[str, Any]]]:
+    """Write ROOT/report/{statistics.csv,statistics.md,robustness_*.png}; returns the .md
+    and the table (campaign_statistics) it shows."""
     root = Path(root)
     out = root / "report"
     out.mkdir(parents=True, exist_ok=True)
@@ -238,4 +239,4 @@ def build_statistics_report(root: Path, band: float) -> Path:
         f"noise types\", at ±{band * 100:g} %. A run that failed or diverged has no metrics.",
         "", *claim_sections(records)])
     (out / "statistics.md").write_text(text + "\n")
-    return out / "statistics.md"
+    return out / "statistics.md", table

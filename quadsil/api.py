@@ -23,13 +23,13 @@ from typing import Any, Callable, Iterable, Mapping
 
 import numpy as np
 
-from metrics_recorder.bag import MANIFEST, read_manifest
+from metrics_recorder.bag import MANIFEST, read_manifest, run_folder
 from metrics_recorder.metrics import DEFAULT_BAND_PERCENT, StepMetrics, checked_band
 from quadsil.contract import topics
 from quadsil.orchestration import domains
 from quadsil.orchestration import scenario as scenarios
 
-NOISE_LEVELS = {"ours": None,
+NOISE_LEVELS = {topics.OUR_NOISE_LEVEL: None,
                 "as_printed": scenarios.SCENARIO_DIR / "noise_levels" / "as_printed.yaml"}
 TAG_KEY = re.compile(r"[A-Za-z_][A-Za-z0-9_]*$")
 NAME_MAX, PATH_MAX = 255, 4095  # bytes, Linux
@@ -46,7 +46,7 @@ class RunError(RuntimeError):
 def build_scenario(noise: str, controller: str, *, duration: float | None = None,
                    seed: int | None = None, params: Mapping[str, Any] | Iterable[str] = (),
                    scenario_files: Iterable[Path | str] = (), clock: str | None = None,
-                   real_time_factor: float | None = None, noise_level: str = "ours"
+                   real_time_factor: float | None = None, noise_level: str = topics.OUR_NOISE_LEVEL
                    ) -> scenarios.Scenario:
     """The scenario of one run, every value checked; ValueError (one line) names a bad one.
 
@@ -130,8 +130,7 @@ def check_out_dir(path: Path) -> None:
 def check_domain(domain_id: int | None) -> None:
     if domain_id is not None and domain_id not in domains.DOMAIN_RANGE:
         raise scenarios.ScenarioError(f"--domain-id {domain_id}: expected "
-                                      f"{domains.DOMAIN_RANGE.start} to "
-                                      f"{domains.DOMAIN_RANGE.stop - 1}")
+                                      f"{domains.DOMAIN_RANGE_TEXT}")
 
 
 def check_wait(wait: float) -> None:
@@ -142,7 +141,7 @@ def check_wait(wait: float) -> None:
 def run(noise: str, controller: str, *, duration: float | None = None, seed: int | None = None,
         params: Mapping[str, Any] | Iterable[str] = (), scenario_files: Iterable[Path | str] = (),
         clock: str | None = None, real_time_factor: float | None = None,
-        noise_level: str = "ours", out: Path | str | None = None,
+        noise_level: str = topics.OUR_NOISE_LEVEL, out: Path | str | None = None,
         tags: Mapping[str, Any] | None = None, wait: float = 60.0,
         domain_id: int | None = None, progress: Callable[[str], None] | None = None,
         check: bool = True) -> "Run":
@@ -189,14 +188,15 @@ def run_scenario(scenario: scenarios.Scenario, run_dir: Path, *, wait: float = 6
 
 def load(run_dir: Path | str) -> "Run":
     """The run in run_dir (a folder run_scenario.py, run or a campaign wrote)."""
-    run_dir = Path(run_dir)
-    if run_dir.name == "bag" and (run_dir.parent / MANIFEST).is_file():
-        run_dir = run_dir.parent
+    run_dir = run_folder(run_dir)
     if not (run_dir / MANIFEST).is_file():
         raise FileNotFoundError(f"{run_dir}: not a run folder (it has no {MANIFEST})")
     return Run(run_dir)
 
 
+# The arrays a Run hands on from its RunData.
+ARRAYS = ("t", "position", "velocity", "euler", "reference", "command", "noise", "applied",
+          "rotor_speeds")
 # Named columns of to_dataframe and to_csv: (name, RunData array, column), SI units.
 COLUMNS = (
     [("t_s", "t", None)]
@@ -240,8 +240,7 @@ class Run:
         return load_run(self.run_dir)
 
     def __getattr__(self, name: str) -> np.ndarray:
-        if name in {"t", "position", "velocity", "euler", "reference", "command", "noise",
-                    "applied", "rotor_speeds"}:
+        if name in ARRAYS:
             return getattr(self.data, name)
         raise AttributeError(name)
 
@@ -328,8 +327,7 @@ def campaign(spec: Path | str | Mapping[str, Any], *, out: Path | str | None = N
     workers return their run folders (shared_out: they write into out themselves). The
     report is written to OUT/report as by run_campaign.py.
     """
-    from metrics_recorder.statistics import build_statistics_report, campaign_statistics, \
-        collect_records
+    from metrics_recorder.statistics import build_statistics_report
     from quadsil.orchestration import campaign as campaigns
 
     loaded = campaigns.load_spec(spec)
@@ -347,6 +345,5 @@ def campaign(spec: Path | str | Mapping[str, Any], *, out: Path | str | None = N
     finally:
         if scheduler:
             backend.close()
-    build_statistics_report(out, loaded.band / 100)
-    return Table(out, campaign_statistics(collect_records(out, loaded.band / 100)),
-                 counts["failed"])
+    _, rows = build_statistics_report(out, loaded.band / 100)
+    return Table(out, rows, counts["failed"])

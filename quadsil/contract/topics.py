@@ -98,6 +98,7 @@ STATUS_CONTAMINATED = "contaminated"
 # The manifest tag naming a run's noise level: "ours" (docs/noise.md) or "as_printed" (the
 # paper's 0.01 power on every channel); a run without it is "ours". Reports group by it.
 NOISE_LEVEL_TAG = "noise_level"
+OUR_NOISE_LEVEL = "ours"
 
 # Who publishes what: the lockstep chain, in the order a step travels it.
 CHAIN = ((STATE, PLANT_NODE), (STATE_MEASURED, NOISE_NODE), (WRENCH_COMMAND, CONTROLLER_NODE),

@@ -28,7 +28,6 @@ PAPER_NOISES = tuple(COLOR_EXPONENTS)   # "all": the paper's five colors
 BOTH_LEVELS = "both"  # --noise-level both: a campaign at each of api.NOISE_LEVELS
 LEVEL_TAG = topics.NOISE_LEVEL_TAG
 PAPER_CONTROLLERS = tuple(LAWS)         # "all": the paper's three laws
-DOMAINS = f"{domains.DOMAIN_RANGE.start} to {domains.DOMAIN_RANGE.stop - 1}"
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -62,7 +61,8 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--scenario", action="append", default=[], type=Path, metavar="FILE",
                         help="extra ROS 2 parameter file merged over the named scenario; "
                              "repeatable")
-    parser.add_argument("--noise-level", choices=(*api.NOISE_LEVELS, BOTH_LEVELS), default="ours",
+    parser.add_argument("--noise-level", choices=(*api.NOISE_LEVELS, BOTH_LEVELS),
+                        default=topics.OUR_NOISE_LEVEL,
                         help="ours (default: the levels of docs/noise.md), as_printed (the "
                              "paper's 0.01 power on every channel, torques included, which "
                              "makes most runs diverge) or both (a campaign of each; its report "
@@ -85,8 +85,8 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                              "(default 60). It may use any QoS: rclpy's default (RELIABLE, "
                              "VOLATILE), sensor data (BEST_EFFORT) or RELIABLE + TRANSIENT_LOCAL")
     parser.add_argument("--domain-id", type=int, metavar="N",
-                        help=f"use this ROS_DOMAIN_ID ({DOMAINS}) instead of a free one, e.g. to "
-                             "connect an external controller from another terminal")
+                        help=f"use this ROS_DOMAIN_ID ({domains.DOMAIN_RANGE_TEXT}) instead of a free "
+                             "one, e.g. to connect an external controller from another terminal")
     parser.add_argument("--tag", action="append", default=[], metavar="KEY=VALUE",
                         help="a label kept in the run's manifest under tags (VALUE is a YAML "
                              "scalar), e.g. --tag operator=ana --tag scale=2; repeatable; "
@@ -104,7 +104,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
 
 def level_suffix(level: str, sep: str = "_") -> str:
     """How a run folder (and a progress line) names a level other than ours."""
-    return "" if level == "ours" else f"{sep}{level}"
+    return "" if level == topics.OUR_NOISE_LEVEL else f"{sep}{level}"
 
 
 def expand(name: str, kind: str) -> list[str]:

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Iterator
 
 DOMAIN_RANGE = range(1, 101)  # 0 is everyone's default; Fast DDS ports stay below the ephemeral range
+DOMAIN_RANGE_TEXT = f"{DOMAIN_RANGE.start} to {DOMAIN_RANGE.stop - 1}"
 LEASE_NAME = "quadsil-ros-domain-{}"  # in the abstract socket namespace (Linux; no file)
 # RTPS well-known ports (DDSI-RTPS 2.x, section 9.6.1.1): participant i of domain d takes
 # the unicast discovery port PB + DG d + d1 + PG i. A participant in the domain holds one
