@@ -90,6 +90,8 @@ class PlantNode(Node):
         if self.window is not None:
             self.heartbeat.watch("sub", topics.RECORDED, self.create_subscription(
                 ClockMsg, topics.RECORDED, self.on_recorded, READER_QOS, raw=True))
+        self.create_subscription(DiagnosticStatus, topics.CONTROLLER_STATUS,
+                                 self.on_controller_status, READER_QOS)
         self.create_service(Trigger, topics.PLANT_START_SERVICE, self.on_start)
         self.create_timer(0.1, self.check_silence, clock=Clock(clock_type=STEADY))
 
@@ -130,6 +132,11 @@ class PlantNode(Node):
             self.get_logger().warn(f"refusing a command with a non-finite field: {u}",
                                    throttle_duration_sec=1.0)
         self.step_while_due(now)
+
+    def on_controller_status(self, msg: DiagnosticStatus) -> None:
+        """A controller that gave up (a flight stack disarmed): the run ends diverged."""
+        if self.running and msg.level == DiagnosticStatus.ERROR and not self.diverged:
+            self.diverged = msg.message
 
     def on_recorded(self, data: bytes) -> None:
         self.window.record(cdr.message_stamp_ns(data))

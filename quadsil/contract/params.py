@@ -36,6 +36,12 @@ class Param:
     length: int | None = None
 
     @property
+    def is_text_list(self) -> bool:
+        """A list of free strings: its default is a non-empty list of str."""
+        return isinstance(self.default, list) and bool(self.default) and isinstance(
+            self.default[0], str)
+
+    @property
     def kind(self) -> str:
         return type(self.default).__name__
 
@@ -45,6 +51,8 @@ class Param:
             return "one of " + ", ".join(self.choices)
         if isinstance(self.default, list) and self.choices:
             return "a list of " + ", ".join(self.choices)
+        if self.is_text_list:
+            return "a list of strings"
         if isinstance(self.default, list):
             text = f"a list of {self.length} numbers" if self.length else "a list of numbers"
         else:
@@ -64,8 +72,9 @@ class Param:
         if isinstance(self.default, list):
             if not isinstance(value, list) or (self.length and len(value) != self.length):
                 raise ParamError(f"expected {self.expected()}, got {value!r}")
-            if self.choices:
-                if not all(isinstance(v, str) and v in self.choices for v in value):
+            if self.choices or self.is_text_list:
+                if not all(isinstance(v, str) and (not self.choices or v in self.choices)
+                           for v in value):
                     raise ParamError(f"expected {self.expected()}, got {value!r}")
                 return list(value)
             return [self._number(v) for v in value]

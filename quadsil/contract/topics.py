@@ -20,6 +20,14 @@ RUN_STATUS = "/quad/run_status"
 STATE_MEASURED = "/quad/state_measured"   # only with sensor-noise injection
 STATE_NOISE = "/quad/state_noise"         # only with sensor-noise injection
 STEP_TIMING = "/quad/step_timing"         # only in the stepped and wallclock clock modes
+# A controller that gives up (a flight stack that disarmed or failed safe) says so here,
+# level ERROR: the plant ends the run diverged with its message. Optional.
+CONTROLLER_STATUS = "/quad/controller_status"
+# What a flight stack in the controller's place saw and did (the Betaflight bridge):
+# its motor outputs (position: [0, 1], velocity: rotor speed rad/s, per OS4 rotor) and
+# the RC channels it was sent (position: us).
+FLIGHT_STACK_MOTORS = "/betaflight/motor_outputs"
+FLIGHT_STACK_RC = "/betaflight/rc_channels"
 PLANT_START_SERVICE = "/quad_plant/start"
 # Wall-clock heartbeat (diagnostic_msgs/DiagnosticArray, ROS's usual diagnostics topic):
 # the plant's progress for the orchestrator, a few times a second. Not recorded, so the
@@ -46,6 +54,9 @@ TYPES = {
     STATE_MEASURED: "nav_msgs/msg/Odometry",
     STATE_NOISE: "sensor_msgs/msg/JointState",
     STEP_TIMING: "sensor_msgs/msg/JointState",
+    CONTROLLER_STATUS: "diagnostic_msgs/msg/DiagnosticStatus",
+    FLIGHT_STACK_MOTORS: "sensor_msgs/msg/JointState",
+    FLIGHT_STACK_RC: "sensor_msgs/msg/JointState",
 }
 # Recordings the recorder derives from recorded messages and writes into the bag with the
 # same stamp: nobody publishes them, they are not part of the lockstep chain. The Euler
@@ -57,12 +68,14 @@ DERIVED = {EULER: (STATE, "geometry_msgs/msg/Vector3Stamped"),
            REFERENCE_EULER: (REFERENCE, "geometry_msgs/msg/Vector3Stamped")}
 SENSOR_TOPICS = (STATE_MEASURED, STATE_NOISE)
 TIMING_TOPICS = (STEP_TIMING,)
+FLIGHT_STACK_TOPICS = (CONTROLLER_STATUS, FLIGHT_STACK_MOTORS, FLIGHT_STACK_RC)
 # /quad/step_timing's JointState: one `position` entry per name, for each step.
 STEP_TIMING_NAMES = ("commands_received", "command_age", "stale", "lateness")
 # Topics that carry exactly one message per control step, stamped with that step's time.
 LOCKSTEP_TOPICS = (CLOCK, REFERENCE, STATE, WRENCH_COMMAND, WRENCH_NOISE, WRENCH_APPLIED,
                    ROTOR_SPEEDS)
-BASE_TOPICS = tuple(t for t in TYPES if t not in SENSOR_TOPICS + TIMING_TOPICS)
+BASE_TOPICS = tuple(t for t in TYPES
+                    if t not in SENSOR_TOPICS + TIMING_TOPICS + FLIGHT_STACK_TOPICS)
 # Topics that a node from outside the run may publish into (an external controller).
 OPEN_TOPICS = (WRENCH_COMMAND,)
 SENSOR_NOISE_NAMES = ("roll", "pitch", "yaw", "z")
@@ -72,6 +85,9 @@ ROTOR_NAMES = ("rotor_1", "rotor_2", "rotor_3", "rotor_4")
 
 # The controller name of a run whose controller joins from outside (no controller node).
 EXTERNAL_CONTROLLER = "external"
+# Controllers that are a flight stack behind a bridge: the program (package) that takes
+# the controller node's place and name, instead of quad_controllers.
+FLIGHT_STACKS = {"betaflight": "betaflight_bridge"}
 
 # Node names the orchestrator starts (and scenario sections use).
 PLANT_NODE = "quad_plant"
@@ -86,7 +102,8 @@ PUBLISHER_OF = {
     CLOCK: PLANT_NODE, STATE: PLANT_NODE, REFERENCE: PLANT_NODE, ROTOR_SPEEDS: PLANT_NODE,
     RUN_STATUS: PLANT_NODE, STEP_TIMING: PLANT_NODE, WRENCH_COMMAND: CONTROLLER_NODE,
     WRENCH_NOISE: NOISE_NODE, WRENCH_APPLIED: NOISE_NODE, STATE_MEASURED: NOISE_NODE,
-    STATE_NOISE: NOISE_NODE,
+    STATE_NOISE: NOISE_NODE, CONTROLLER_STATUS: CONTROLLER_NODE,
+    FLIGHT_STACK_MOTORS: CONTROLLER_NODE, FLIGHT_STACK_RC: CONTROLLER_NODE,
 }
 
 STATUS_FINISHED = "finished"

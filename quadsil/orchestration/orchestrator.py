@@ -220,6 +220,8 @@ def _execute(scenario: Scenario, run_dir: Path, connect_timeout: float,
             external = scenario.controller == EXTERNAL
             nodes = {name: module for name, module in NODE_MODULES.items()
                      if not (external and name == topics.CONTROLLER_NODE)}
+            if scenario.controller in topics.FLIGHT_STACKS:  # its bridge in the controller's place
+                nodes[topics.CONTROLLER_NODE] = topics.FLIGHT_STACKS[scenario.controller]
             forking.preload(nodes.values())
             for name, module in nodes.items():
                 node_procs.append(children.Child(name, module, params, run_dir / "logs",
@@ -274,6 +276,10 @@ def _write_params(scenario: Scenario, run_dir: Path, info: dict[str, Any]) -> Pa
         recorded += topics.SENSOR_TOPICS
     if clock_mode(scenario) != LOCKSTEP:
         recorded += topics.TIMING_TOPICS
+    if scenario.controller in topics.FLIGHT_STACKS:
+        recorded += topics.FLIGHT_STACK_TOPICS
+        scenario.sections.setdefault(topics.CONTROLLER_NODE, {})["betaflight.run_dir"] = str(
+            run_dir.resolve())
     scenario.sections.setdefault(topics.RECORDER_NODE, {}).update(
         run_dir=str(run_dir.resolve()), run_info=json.dumps(info),
         topics=recorded)

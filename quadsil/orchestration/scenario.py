@@ -19,6 +19,7 @@ from typing import Any
 
 import yaml
 
+from betaflight_bridge.config import BRIDGE_PARAMS
 from metrics_recorder.config import RECORDER_PARAMS
 from noise_injector.config import NOISE_PARAMS
 from quad_controllers.laws import (CONTROLLER_PARAMS, LAWS, LawError, all_law_params,
@@ -38,7 +39,7 @@ CONTROLLER_NODE_PARAMS = CONTROLLER_PARAMS + VEHICLE_PARAMS + _COMMON
 
 NODE_SPECS: dict[str, dict[str, Param]] = {
     topics.PLANT_NODE: by_name(PLANT_PARAMS + _COMMON),
-    topics.CONTROLLER_NODE: by_name(CONTROLLER_NODE_PARAMS + all_law_params()),
+    topics.CONTROLLER_NODE: by_name(CONTROLLER_NODE_PARAMS + all_law_params() + BRIDGE_PARAMS),
     topics.NOISE_NODE: by_name(NOISE_PARAMS + [CLOCK_MODE_PARAM] + _COMMON),
     topics.RECORDER_NODE: by_name(RECORDER_PARAMS + [CLOCK_MODE_PARAM] + _COMMON),
 }
@@ -213,6 +214,7 @@ def load(files: list[Path], overrides: dict[str, dict[str, Any]] | None = None,
                 merged[name] = _check(Path("command line"), section, name, value, node_specs)
     _check_consistency(scenario)
     _check_law(scenario)
+    _check_flight_stack(scenario)
     return scenario
 
 
@@ -237,6 +239,26 @@ def _specs_with_plugin(layers: list[tuple[Path, dict]]) -> dict[str, dict[str, P
     specs[topics.CONTROLLER_NODE] = {**NODE_SPECS[topics.CONTROLLER_NODE],
                                      **by_name(plugin.PARAMS)}
     return specs
+
+
+def _check_flight_stack(s: Scenario) -> None:
+    """A flight stack needs its firmware installed and the clock it runs on."""
+    if s.controller not in topics.FLIGHT_STACKS:
+        return
+    from betaflight_bridge import firmware
+
+    try:
+        firmware.resolve_binary(s.value(topics.CONTROLLER_NODE, "betaflight.binary"))
+    except firmware.FirmwareError as err:
+        raise ScenarioError(f"controller {s.controller!r}: {err}") from None
+    mode = s.value(topics.PLANT_NODE, "clock_mode")
+    if mode != "wallclock":
+        raise ScenarioError(f"controller {s.controller!r} runs on the wall clock, not "
+                            f"--clock {mode}: the firmware keeps its own time (--clock wallclock)")
+    rtf = s.value(topics.PLANT_NODE, "real_time_factor")
+    if rtf != 1.0:
+        raise ScenarioError(f"controller {s.controller!r}: --real-time-factor {rtf:g}: the "
+                            f"firmware runs at real time only (1); docs/flight_stacks.md says why")
 
 
 def _check_law(s: Scenario) -> None:

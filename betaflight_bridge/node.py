@@ -1,0 +1,340 @@
+"""Betaflight bridge node: a real flight firmware (Betaflight 4.6 SITL) in the controller's place.
+
+It takes the controller node's name and topics, so the run's graph is the usual one:
+
+  /quad/state (Odometry) -> fdm_packet, UDP 9003     (state, every sample)
+  /quad/reference (PoseStamped) -> rc_packet, UDP 9004 (the pilot's sticks, betaflight_bridge.pilot)
+  servo_packet, UDP 9002 -> rotor speeds -> Eq. 12 -> /quad/wrench_command (WrenchStamped)
+
+so the colored noise is still added to the controller's output. It records what the
+firmware saw and did: /betaflight/motor_outputs and /betaflight/rc_channels
+(sensor_msgs/JointState), and says on /quad/controller_status when the firmware
+disarms or fails safe, which ends the run diverged.
+
+Before the plant starts, the bridge starts the firmware as its own child (working folder
+RUN/betaflight, output in RUN/logs/betaflight.log), configures it through its CLI (the
+lines and ``diff all`` in RUN/betaflight/cli.txt), feeds it a vehicle at rest until it
+has calibrated, arms it and brings the throttle to hover; only then does it join the
+run, so the plant's first state meets an armed firmware. It runs with the plant's
+``wallclock`` clock mode: the firmware keeps its own time (see packets.StateClock).
+"""
+
+from __future__ import annotations
+
+import json
+import socket
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.task import Future
+from sensor_msgs.msg import JointState
+
+from betaflight_bridge import config, firmware, packets, pilot
+from quad_controllers.node import reference_from_pose
+from quad_plant.config import VEHICLE_PARAMS, quad_params
+from quad_plant.model import wrench_from_rotor_speeds
+from quadsil.contract import cdr, frames, topics
+from quadsil.contract.messages import wrench_bytes
+from quadsil.contract.ros import (EXECUTOR_PARAM, LOCKSTEP_QOS, READER_QOS, Heartbeat, declare,
+                                  run)
+
+SPECS = config.BRIDGE_PARAMS + VEHICLE_PARAMS + [EXECUTOR_PARAM]
+FEED_PERIOD = 0.001   # s: the at-rest state's rate before the plant starts (the plant's own later)
+POLL_PERIOD = 0.1     # s between two MSP status polls
+RTC_EVERY = 10        # polls between two firmware-clock samples (MSP_RTC)
+HOVER_SETTLE = 0.5    # s at hover throttle after arming, before joining the run
+BOOT_HANG = 2.0       # s after boot with no PID cycle: the firmware hung at start-up
+BOOT_ATTEMPTS = 3
+
+
+class BridgeNode(Node):
+    SPECS = SPECS
+
+    def __init__(self) -> None:
+        super().__init__(topics.CONTROLLER_NODE)
+        cfg = declare(self, self.SPECS)
+        self.cfg = cfg
+        self.vehicle = quad_params(cfg)
+        run_dir = Path(cfg[config.P + "run_dir"] or ".")
+        self.work = run_dir / "betaflight"
+        self.fw = firmware.Firmware(firmware.resolve_binary(cfg[config.P + "binary"]), self.work,
+                                    run_dir / "logs" / "betaflight.log")
+        self.pilot = pilot.Pilot(cfg[config.P + "angle_limit"], cfg[config.P + "yaw_rate_max"],
+                                 cfg[config.P + "yaw_gain"],
+                                 tuple(cfg[config.P + "altitude_gains"]),
+                                 {k: cfg[k] for k in ("mass", "gravity", "thrust_coeff",
+                                                      "max_rotor_speed")})
+        self.clock = packets.StateClock()
+        self.motor_sock = packets.bind_motor_socket()
+        self.tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.done = Future()
+        self.stop = threading.Event()
+        self.ready = threading.Event()   # armed and at hover: join the run
+        self.live = threading.Event()    # the plant's first state has come
+        self.feeding = threading.Event()  # a booted firmware takes the state at rest
+        self.failure = ""
+        self.report: dict = {"axis_loops": pilot.AXIS_LOOPS, "firmware": str(self.fw.binary)}
+        self.reference = (0.0, 0.0, 0.0, 0.0)
+        self.last_velocity: tuple[float, ...] | None = None
+        self.last_t = 0.0
+        self.stamp = (0, 0)          # the newest state's stamp: what a command answers
+        self.counts = {"state": 0, "motor": 0, "commands": 0}
+        self.flight_wall: list[float] = []   # wall time of the first and newest state
+        self.rtc: list[tuple[float, float]] = []  # (sim s, firmware s) pairs
+        self.command_pub = None
+        self.heartbeat = Heartbeat(self)
+        self._firmware_thread = threading.Thread(target=self.run_firmware, daemon=True)
+        self._motor_thread = threading.Thread(target=self.relay_motors, daemon=True)
+        self._firmware_thread.start()
+        self._motor_thread.start()
+        self._until_ready = self.create_timer(0.01, self.join_when_ready,
+                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    # --- the firmware's thread: bring-up, the vehicle at rest, then the status watch ---
+
+    def run_firmware(self) -> None:
+        try:
+            self.bring_up()
+            self.watch()
+        except (firmware.FirmwareError, OSError) as err:
+            if not self.stop.is_set():
+                self.failure = f"betaflight: {err}"
+
+    def bring_up(self) -> None:
+        lines = config.cli_lines(self.cfg)
+        self.fw.start()
+        transcript = firmware.cli_session(lines + ["diff all", "save"])
+        (self.work / "cli.txt").write_text("\n".join(["# sent:", *lines, "diff all", "save",
+                                                      "# the firmware answered:", transcript]))
+        self.fw.wait_exit(10.0)   # save reboots: SITL exits
+        for attempt in range(1, BOOT_ATTEMPTS + 1):
+            if self.boot_and_arm():
+                break
+            self.get_logger().warn(f"betaflight's PID loop did not start within {BOOT_HANG:g} s "
+                                   f"of its boot (attempt {attempt} of {BOOT_ATTEMPTS}); "
+                                   f"restarting it")
+            self.feeding.clear()
+            self.msp.close()
+            self.fw.stop()
+        else:
+            raise firmware.FirmwareError(f"its PID loop did not start in {BOOT_ATTEMPTS} boots")
+        armed_at = time.monotonic()
+        self.pilot.flying = True   # throttle to hover, still at rest
+        self.msp.ask(firmware.MSP_SET_RTC, firmware.rtc_payload(firmware.RTC_EPOCH))
+        self.report["armed_after_s"] = round(armed_at - self.fw.started_at, 3)
+        if not self.stop.wait(HOVER_SETTLE):
+            self.ready.set()
+
+    def boot_and_arm(self) -> bool:
+        """Start the configured firmware, feed it a vehicle at rest, arm it; False when it
+        hung at boot (its PID task never ran: pid_cycle_us stays 0)."""
+        self.fw.start()
+        # States from the end of its init (its serial port is bound then): one that came
+        # 0.9 s later (behind the MSP connection) left a firmware whose PID task never
+        # ran; one that came during init crashed it (SIGSEGV).
+        self.feeding.set()
+        if not getattr(self, "feeder", None):
+            self.feeder = threading.Thread(target=self.feed_at_rest, daemon=True)
+            self.feeder.start()
+        self.msp = firmware.Msp()
+        deadline = time.monotonic() + self.cfg[config.P + "arm_timeout"]
+        while not self.stop.wait(POLL_PERIOD):
+            status = firmware.parse_status_ex(self.msp.ask(firmware.MSP_STATUS_EX))
+            since_boot = time.monotonic() - self.fw.started_at
+            if status.pid_cycle_us == 0 and since_boot > BOOT_HANG:
+                return False
+            if not status.arming_disabled:
+                self.pilot.arm_switch = True
+            if status.armed:
+                return True
+            if time.monotonic() > deadline:
+                flags = ", ".join(status.arming_disabled) or "nothing"
+                raise firmware.FirmwareError(f"did not arm within "
+                                             f"{self.cfg[config.P + 'arm_timeout']:g} s "
+                                             f"(arming disabled by: {flags})")
+        return True
+
+    def feed_at_rest(self) -> None:
+        """The state at rest at FEED_PERIOD, from boot until the plant's first state."""
+        next_feed = time.monotonic()
+        while not self.live.is_set() and not self.stop.is_set():
+            if self.feeding.is_set():
+                self.send_at_rest()
+            next_feed += FEED_PERIOD
+            time.sleep(max(next_feed - time.monotonic(), 0.0))
+
+    def send_at_rest(self) -> None:
+        """The initial state at rest (the ground holds it: specific force 1 g up)."""
+        q = (0.0, 0.0, 0.0, 1.0)
+        self.send((0.0, 0.0, 0.0), (0.0, 0.0, self.vehicle.gravity), q, (0.0, 0.0, 0.0),
+                  (0.0, 0.0, 0.0), self.pilot.channels(0.0, (0.0, 0.0, 0.0, 0.0),
+                                                       (0.0, 0.0, 0.0, 0.0, 0.0)))
+
+    def watch(self) -> None:
+        """Poll the firmware's status; a disarm or failsafe in flight ends the run."""
+        polls = 0
+        while not self.stop.wait(POLL_PERIOD):
+            status = firmware.parse_status_ex(self.msp.ask(firmware.MSP_STATUS_EX))
+            polls += 1
+            if self.live.is_set() and polls % RTC_EVERY == 1:  # flight only: sim time moves
+                self.rtc.append((self.last_t, firmware.parse_rtc(self.msp.ask(firmware.MSP_RTC))))
+            if not status.armed and "disarmed" not in self.report and self.live.is_set():
+                why = ", ".join(status.arming_disabled) or "no arming-disable flag"
+                self.report["disarmed"] = f"t = {self.last_t:.3f} s ({why})"
+                self.give_up(f"betaflight disarmed in flight at t = {self.last_t:.3f} s "
+                             f"(arming disabled by: {why})")
+
+    def give_up(self, message: str) -> None:
+        msg = DiagnosticStatus(level=DiagnosticStatus.ERROR, name="betaflight", message=message)
+        self.status_pub.publish(msg)
+
+    # --- the motors' thread --------------------------------------------------------
+
+    def relay_motors(self) -> None:
+        self.motor_sock.settimeout(0.1)
+        while not self.stop.is_set():
+            try:
+                data = self.motor_sock.recv(64)
+            except TimeoutError:
+                continue
+            except OSError:
+                return
+            self.counts["motor"] += 1
+            if not self.live.is_set() or self.command_pub is None:
+                continue
+            outputs = packets.motor_outputs(data)
+            w = packets.rotor_speeds(outputs, self.vehicle.max_rotor_speed)
+            u = wrench_from_rotor_speeds(np.array(w), self.vehicle)
+            sec, nanosec = self.stamp
+            self.command_pub.publish(wrench_bytes(sec, nanosec, tuple(float(v) for v in u)))
+            self.motors_pub.publish(_motor_message(sec, nanosec, outputs, w))
+            self.counts["commands"] += 1
+
+    # --- the ROS side ----------------------------------------------------------------
+
+    def join_when_ready(self) -> None:
+        """Join the run (its contract endpoints) once the firmware is armed at hover."""
+        if self.failure:
+            self.get_logger().error(self.failure)
+            self._until_ready.cancel()
+            self.done.set_result(1)
+            return
+        if not self.ready.is_set():
+            return
+        self._until_ready.cancel()
+        hb, qos = self.heartbeat, LOCKSTEP_QOS
+        self.status_pub = self.create_publisher(DiagnosticStatus, topics.CONTROLLER_STATUS, qos)
+        self.motors_pub = self.create_publisher(JointState, topics.FLIGHT_STACK_MOTORS, qos)
+        self.rc_pub = self.create_publisher(JointState, topics.FLIGHT_STACK_RC, qos)
+        self.command_pub = hb.watch("pub", topics.WRENCH_COMMAND, self.create_publisher(
+            WrenchStamped, topics.WRENCH_COMMAND, qos))
+        hb.watch("sub", topics.STATE, self.create_subscription(
+            Odometry, topics.STATE, self.on_state, READER_QOS, raw=True))
+        hb.watch("sub", topics.REFERENCE, self.create_subscription(
+            PoseStamped, topics.REFERENCE, self.on_reference, READER_QOS, raw=True))
+        self.create_subscription(DiagnosticStatus, topics.RUN_STATUS, self.on_end, READER_QOS)
+        self.get_logger().info(f"betaflight armed at hover ({self.report['armed_after_s']} s "
+                               f"after its start); joining the run")
+
+    def on_reference(self, data: bytes) -> None:
+        _, _, _, pose = cdr.decode_pose_stamped(data)
+        r = reference_from_pose(pose)
+        self.reference = (r.roll, r.pitch, r.yaw, r.altitude)
+
+    def on_state(self, data: bytes) -> None:
+        self.heartbeat.stepping()
+        sec, nanosec, pose, twist = cdr.decode_odometry(data)
+        t = cdr.stamp_ns(sec, nanosec) * 1e-9
+        roll, pitch, yaw = frames.quaternion_to_euler(*pose[3:7])
+        velocity = frames.body_to_world(twist[0:3], roll, pitch, yaw)
+        dt = t - self.last_t
+        accel = ((0.0, 0.0, 0.0) if self.last_velocity is None or dt <= 0 else
+                 tuple((v - v0) / dt for v, v0 in zip(velocity, self.last_velocity)))
+        self.last_velocity, self.last_t, self.stamp = velocity, t, (sec, nanosec)
+        force = packets.specific_force_body(accel, roll, pitch, yaw, self.vehicle.gravity)
+        channels = self.pilot.channels(t, self.reference, (roll, pitch, yaw, pose[2], velocity[2]))
+        self.live.set()
+        self.send(twist[3:6], force, pose[3:7], velocity, pose[0:3], channels)
+        now = time.monotonic()
+        self.flight_wall[1:] = [now] if self.flight_wall else []
+        if not self.flight_wall:
+            self.flight_wall = [now]
+        self.counts["state"] += 1
+        self.rc_pub.publish(_rc_message(sec, nanosec, channels))
+
+    def send(self, rates, force, q, velocity, position, channels) -> None:
+        stamp = self.clock.next()
+        origin = self.cfg[config.P + "origin"]
+        self.tx.sendto(packets.fdm_packet(stamp, rates, force, q, velocity, position, origin),
+                       (firmware.HOST, packets.STATE_PORT))
+        self.tx.sendto(packets.rc_packet(stamp, channels), (firmware.HOST, packets.RC_PORT))
+
+    def on_end(self, msg: DiagnosticStatus) -> None:
+        """The run has ended: the firmware stops, the report is written. The node itself
+        waits to be stopped, as every node but the recorder does (one that exits first
+        fails the run)."""
+        self.finish()
+
+    def outcome(self) -> str:
+        return self.failure or (f"{self.counts['state']} states sent, {self.counts['motor']} "
+                                f"motor packets, {self.counts['commands']} commands")
+
+    def close(self) -> None:
+        self.finish()
+
+    def finish(self) -> None:
+        """Stop the threads and the firmware; write what the run's manifest keeps of it."""
+        if self.stop.is_set():
+            return
+        self.stop.set()
+        for thread in (self._firmware_thread, self._motor_thread):
+            thread.join(timeout=2.0)
+        self.fw.stop()
+        self.motor_sock.close()
+        self.report.update(flight_report(self.counts, self.flight_wall, self.rtc))
+        if self.failure:
+            self.report["failure"] = self.failure
+        try:
+            (self.work / "bridge.json").write_text(json.dumps(self.report, indent=2) + "\n")
+        except OSError:
+            pass
+
+
+def _motor_message(sec: int, nanosec: int, outputs, speeds) -> JointState:
+    msg = JointState(name=list(topics.ROTOR_NAMES), position=list(outputs),
+                     velocity=[float(w) for w in speeds])
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+    msg.header.frame_id = topics.BODY_FRAME
+    return msg
+
+
+def _rc_message(sec: int, nanosec: int, channels: list[int]) -> JointState:
+    msg = JointState(name=list(pilot.CHANNEL_NAMES), position=[float(c) for c in channels])
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+    return msg
+
+
+def flight_report(counts: dict[str, int], flight_wall: list[float],
+                  rtc: list[tuple[float, float]]) -> dict:
+    """Packet rates (per wall second of flight) and the firmware's clock against sim time."""
+    out: dict = {"state_packets": counts["state"], "motor_packets": counts["motor"],
+                 "commands": counts["commands"]}
+    if len(flight_wall) == 2 and flight_wall[1] > flight_wall[0]:
+        wall = flight_wall[1] - flight_wall[0]
+        out["state_rate_hz"] = round(counts["state"] / wall, 1)
+        out["command_rate_hz"] = round(counts["commands"] / wall, 1)
+    if len(rtc) >= 2 and rtc[-1][0] > rtc[0][0]:
+        out["firmware_time_per_sim_time"] = round((rtc[-1][1] - rtc[0][1])
+                                                  / (rtc[-1][0] - rtc[0][0]), 4)
+    return out
+
+
+def main(args: list[str] | None = None) -> int:
+    return run(BridgeNode, args)
