@@ -84,7 +84,7 @@ class BridgeNode(Node):
         self.reference = (0.0, 0.0, 0.0, 0.0)
         self.last_velocity: tuple[float, ...] | None = None
         self.last_t = 0.0
-        self.stamp = (0, 0)          # the newest state's stamp: what a command answers
+        self.outputs: tuple[float, ...] | None = None  # the newest motor packet, OS4 rotor order
         self.counts = {"state": 0, "motor": 0, "commands": 0}
         self.flight_wall: list[float] = []   # wall time of the first and newest state
         self.rtc: list[tuple[float, float]] = []  # (sim s, firmware s) pairs
@@ -108,20 +108,28 @@ class BridgeNode(Node):
                 self.failure = f"betaflight: {err}"
 
     def bring_up(self) -> None:
+        """Configure, boot and arm the firmware; a boot that hangs is tried again.
+
+        The SITL build hangs now and then as it starts (its CLI does not answer, or its
+        PID task never runs), more often on a loaded machine: each stage is retried with
+        a fresh process, BOOT_ATTEMPTS times, and every retry is logged.
+        """
         lines = config.cli_lines(self.cfg)
-        self.fw.start()
-        transcript = firmware.cli_session(lines + ["diff all", "save"])
-        (self.work / "cli.txt").write_text("\n".join(["# sent:", *lines, "diff all", "save",
-                                                      "# the firmware answered:", transcript]))
-        self.fw.wait_exit(10.0)   # save reboots: SITL exits
         for attempt in range(1, BOOT_ATTEMPTS + 1):
-            if self.boot_and_arm():
-                break
-            self.get_logger().warn(f"betaflight's PID loop did not start within {BOOT_HANG:g} s "
-                                   f"of its boot (attempt {attempt} of {BOOT_ATTEMPTS}); "
-                                   f"restarting it")
+            try:
+                self.configure(lines)
+                if self.boot_and_arm():
+                    break
+                why = f"its PID loop did not start within {BOOT_HANG:g} s of its boot"
+            except firmware.FirmwareError as err:
+                if attempt == BOOT_ATTEMPTS:
+                    raise
+                why = str(err)
+            self.get_logger().warn(f"betaflight: {why} (attempt {attempt} of "
+                                   f"{BOOT_ATTEMPTS}); starting it again")
             self.feeding.clear()
-            self.msp.close()
+            if getattr(self, "msp", None):
+                self.msp.close()
             self.fw.stop()
         else:
             raise firmware.FirmwareError(f"its PID loop did not start in {BOOT_ATTEMPTS} boots")
@@ -131,6 +139,14 @@ class BridgeNode(Node):
         self.report["armed_after_s"] = round(armed_at - self.fw.started_at, 3)
         if not self.stop.wait(HOVER_SETTLE):
             self.ready.set()
+
+    def configure(self, lines: list[str]) -> None:
+        """The CLI lines, ``diff all`` and ``save`` (which ends the process), all kept."""
+        self.fw.start()
+        transcript = firmware.cli_session(lines + ["diff all", "save"])
+        (self.work / "cli.txt").write_text("\n".join(["# sent:", *lines, "diff all", "save",
+                                                      "# the firmware answered:", transcript]))
+        self.fw.wait_exit(10.0)   # save reboots: SITL exits
 
     def boot_and_arm(self) -> bool:
         """Start the configured firmware, feed it a vehicle at rest, arm it; False when it
@@ -198,6 +214,7 @@ class BridgeNode(Node):
     # --- the motors' thread --------------------------------------------------------
 
     def relay_motors(self) -> None:
+        """Keep the newest motor packet (the firmware sends them when it likes)."""
         self.motor_sock.settimeout(0.1)
         while not self.stop.is_set():
             try:
@@ -207,15 +224,7 @@ class BridgeNode(Node):
             except OSError:
                 return
             self.counts["motor"] += 1
-            if not self.live.is_set() or self.command_pub is None:
-                continue
-            outputs = packets.motor_outputs(data)
-            w = packets.rotor_speeds(outputs, self.vehicle.max_rotor_speed)
-            u = wrench_from_rotor_speeds(np.array(w), self.vehicle)
-            sec, nanosec = self.stamp
-            self.command_pub.publish(wrench_bytes(sec, nanosec, tuple(float(v) for v in u)))
-            self.motors_pub.publish(_motor_message(sec, nanosec, outputs, w))
-            self.counts["commands"] += 1
+            self.outputs = packets.motor_outputs(data)
 
     # --- the ROS side ----------------------------------------------------------------
 
@@ -257,17 +266,31 @@ class BridgeNode(Node):
         dt = t - self.last_t
         accel = ((0.0, 0.0, 0.0) if self.last_velocity is None or dt <= 0 else
                  tuple((v - v0) / dt for v, v0 in zip(velocity, self.last_velocity)))
-        self.last_velocity, self.last_t, self.stamp = velocity, t, (sec, nanosec)
+        self.last_velocity, self.last_t = velocity, t
         force = packets.specific_force_body(accel, roll, pitch, yaw, self.vehicle.gravity)
         channels = self.pilot.channels(t, self.reference, (roll, pitch, yaw, pose[2], velocity[2]))
         self.live.set()
         self.send(twist[3:6], force, pose[3:7], velocity, pose[0:3], channels)
+        self.answer(sec, nanosec)
         now = time.monotonic()
         self.flight_wall[1:] = [now] if self.flight_wall else []
         if not self.flight_wall:
             self.flight_wall = [now]
         self.counts["state"] += 1
         self.rc_pub.publish(_rc_message(sec, nanosec, channels))
+
+    def answer(self, sec: int, nanosec: int) -> None:
+        """The command for this state: the newest motor outputs the firmware sent (an ESC
+        holds its last value). It sends at most one packet per state, fewer when it is
+        busy; how many it sent is the manifest's flight_stack.motor_packets."""
+        outputs = self.outputs
+        if outputs is None:
+            return
+        w = packets.rotor_speeds(outputs, self.vehicle.max_rotor_speed)
+        u = wrench_from_rotor_speeds(np.array(w), self.vehicle)
+        self.command_pub.publish(wrench_bytes(sec, nanosec, tuple(float(v) for v in u)))
+        self.motors_pub.publish(_motor_message(sec, nanosec, outputs, w))
+        self.counts["commands"] += 1
 
     def send(self, rates, force, q, velocity, position, channels) -> None:
         stamp = self.clock.next()

@@ -255,6 +255,7 @@ def _execute(scenario: Scenario, run_dir: Path, connect_timeout: float,
     finally:
         os.close(live)
         shm.remove_dead(segments_before)  # every child has been reaped by now
+        _merge_flight_stack_report(run_dir)
     manifest = read_manifest(run_dir)
     if manifest["status"] != "finished":
         raise RunError(failure_text(manifest))
@@ -286,6 +287,23 @@ def _write_params(scenario: Scenario, run_dir: Path, info: dict[str, Any]) -> Pa
     params = run_dir / "params.yaml"
     params.write_text(scenario.to_yaml())
     return params
+
+
+FLIGHT_STACK_REPORT = Path("betaflight") / "bridge.json"  # written by the bridge as it ends
+
+
+def _merge_flight_stack_report(run_dir: Path) -> None:
+    """The bridge's own figures (packet rates, the firmware's clock, who closes which
+    loop, a disarm) into the manifest as ``flight_stack``, once every node has ended."""
+    report = run_dir / FLIGHT_STACK_REPORT
+    if not report.is_file():
+        return
+    try:
+        manifest = read_manifest(run_dir)
+        manifest["flight_stack"] = json.loads(report.read_text())
+        write_manifest(run_dir, manifest)
+    except (OSError, ValueError):
+        pass  # the manifest says how the run ended; the report stays beside it
 
 
 def failure_text(manifest: dict[str, Any]) -> str:

@@ -26,3 +26,12 @@ controller:
     betaflight.yaw_rate_max: 200.0        # deg/s, linear
     betaflight.yaw_gain: 3.0              # 1/s, the bridge's heading loop
     betaflight.altitude_gains: [6.0, 0.5, 5.0]  # the bridge's altitude loop
+
+quad_plant:
+  ros__parameters:
+    # At 500 Hz on a 2-core machine the graph delivers the bridge's answers in bursts:
+    # 40-60 % of the 2 ms steps see no new command (each step's count is recorded in
+    # /quad/step_timing, the totals in the manifest's timing). The default 0.5 would
+    # fail every run for the machine's timing, not the firmware's; 0.8 still fails a
+    # bridge that has stopped answering (docs/flight_stacks.md, "Timing").
+    max_stale_fraction: 0.8

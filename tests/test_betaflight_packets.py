@@ -1,0 +1,190 @@
+"""The Betaflight bridge's core (no ROS, no firmware): packet layouts, frames, sticks, CLI.
+
+Each frame test states what sitl.c does with the field, so a wrong sign fails here
+before it flips a vehicle (the first bridge sent the attitude unchanged and ANGLE mode
+pushed the pitch away).
+"""
+
+import math
+import struct
+
+import pytest
+
+from betaflight_bridge import config, firmware, packets, pilot
+from quadsil.contract import frames
+
+G = 9.81
+ORIGIN = (47.0, 8.0, 400.0)
+
+
+def level_packet(**kw):
+    args = dict(timestamp=1.0, rates_flu=(0.0, 0.0, 0.0), specific_force_flu=(0.0, 0.0, G),
+                q_xyzw=(0.0, 0.0, 0.0, 1.0), velocity_enu=(0.0, 0.0, 0.0),
+                position_enu=(0.0, 0.0, 0.0), origin=ORIGIN)
+    args.update(kw)
+    return packets.unpack_fdm(packets.fdm_packet(**args))
+
+
+def test_packet_sizes_are_sitl_s_structs():
+    assert packets.FDM.size == 144          # 18 doubles
+    assert packets.RC.size == 40            # a double and 16 uint16
+    assert packets.SERVO.size == 16         # 4 floats
+    assert len(packets.rc_packet(0.0, [1500] * 4)) == 40
+
+
+def test_level_at_rest_sends_minus_one_g_on_z():
+    """sitl.c sets the accelerometer to minus each field; level it must read +1 g up."""
+    assert level_packet()["acceleration"] == pytest.approx((0.0, 0.0, -G))
+
+
+def test_rates_go_as_frd_which_sitl_turns_back_into_flu():
+    p = level_packet(rates_flu=(0.1, 0.2, 0.3))["rates"]
+    assert p == pytest.approx((0.1, -0.2, -0.3))
+    gyro = (p[0], -p[1], -p[2])             # sitl.c: x, -y, -z
+    assert gyro == pytest.approx((0.1, 0.2, 0.3))
+
+
+def firmware_euler(q_wxyz):
+    """Betaflight's Euler angles of a quaternion, with the SIMULATOR rMat (imu.c)."""
+    w, x, y, z = q_wxyz
+    r00 = 1 - 2 * (y * y + z * z)
+    r10 = -2 * (x * y + w * z)     # negated in the SIMULATOR build
+    r20 = -2 * (x * z - w * y)     # negated in the SIMULATOR build
+    r21, r22 = 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
+    roll = math.atan2(r21, r22)
+    pitch = math.pi / 2 - math.acos(-r20)
+    yaw = -math.atan2(r10, r00)
+    return roll, pitch, yaw
+
+
+@pytest.mark.parametrize("euler", [(0.1, 0.0, 0.0), (0.0, 0.1, 0.0), (0.0, 0.0, 0.1),
+                                   (0.2, -0.15, 1.0), (-0.3, 0.25, -2.0)])
+def test_the_firmware_reads_the_bench_attitude(euler):
+    q = frames.euler_to_quaternion(*euler)
+    sent = level_packet(q_xyzw=q)["quaternion"]
+    assert firmware_euler(sent) == pytest.approx(euler, abs=1e-9)
+    # The bench's quaternion unchanged would read with the pitch negated.
+    x, y, z, w = q
+    assert firmware_euler((w, x, y, z))[1] == pytest.approx(-euler[1], abs=1e-9)
+
+
+def test_specific_force_of_a_tilted_hover_and_a_climb():
+    # Rolled by phi and holding altitude: the body feels g along its own z and a side
+    # component, R^T (0, 0, g).
+    phi = 0.3
+    f = packets.specific_force_body((0.0, 0.0, 0.0), phi, 0.0, 0.0, G)
+    assert f == pytest.approx((0.0, G * math.sin(phi), G * math.cos(phi)))
+    # Level, climbing at 2 m/s^2: 2 + g on z.
+    assert packets.specific_force_body((0.0, 0.0, 2.0), 0.0, 0.0, 0.0, G)[2] == pytest.approx(G + 2)
+
+
+def test_pressure_and_position_of_the_virtual_sensors():
+    assert packets.isa_pressure(0.0) == pytest.approx(101325.0)
+    # ISA: about 12 Pa per metre near the ground, lower higher up
+    assert packets.isa_pressure(0.0) - packets.isa_pressure(1.0) == pytest.approx(12.0, abs=0.2)
+    p = level_packet(position_enu=(0.0, 111.32, 1.0))
+    lon, lat, alt = p["position"]
+    assert (lon, alt) == pytest.approx((8.0, 401.0))
+    assert lat - 47.0 == pytest.approx(0.001, rel=1e-3)   # 111 m north is 0.001 degree
+    assert p["pressure"][0] == pytest.approx(packets.isa_pressure(401.0))
+
+
+def test_motor_order_under_quadp_is_the_os4_rotor_order():
+    # servo fields: [0] motor 2 (right, OS4 rotor 2), [1] motor 3 (left, 4),
+    # [2] motor 4 (front, 3), [3] motor 1 (rear, 1)
+    data = struct.pack("<4f", 0.2, 0.4, 0.3, 0.1)
+    assert packets.motor_outputs(data) == pytest.approx((0.1, 0.2, 0.3, 0.4))
+    assert packets.motor_outputs(struct.pack("<4f", -1, 2, 0.5, 0.5)) == (0.5, 0.0, 0.5, 1.0)
+    assert packets.rotor_speeds((0.1, 0.5, 1.0, 0.0), 1000.0) == (100.0, 500.0, 1000.0, 0.0)
+
+
+def test_sticks_and_throttle_channels():
+    assert packets.stick(0.0) == 1500 and packets.stick(1.0) == 2000 and packets.stick(-2) == 1000
+    assert packets.throttle_channel(0.222) == 1222
+    channels = struct.unpack("<d16H", packets.rc_packet(3.0, [1600, 900, 2500]))[1:]
+    assert channels[:3] == (1600, 1000, 2000) and channels[3:] == (1000,) * 13
+
+
+def test_hover_throttle_matches_what_the_firmware_gave():
+    """Measured on the real firmware: stick 1200 us gave output 0.203 = 0.055 + 0.945
+    (1200 - 1050) / 950; hover output is sqrt(m g / 4 b) / w_max = 0.2258."""
+    # within 2 us of the stick: the output it reports has a resolution of 0.001 (1 us)
+    assert config.stick_for_output(0.203) == pytest.approx(0.200, abs=2e-3)
+    assert config.hover_throttle(0.65, 9.81, 3.13e-5, 1000.0) == pytest.approx(0.2216, abs=1e-3)
+
+
+def make_pilot(**kw):
+    return pilot.Pilot(60.0, 200.0, kw.get("yaw_gain", 3.0), (6.0, 0.5, 5.0),
+                       dict(mass=0.65, gravity=9.81, thrust_coeff=3.13e-5, max_rotor_speed=1000.0))
+
+
+def test_pilot_sticks_for_the_paper_s_steps():
+    p = make_pilot()
+    ch = p.channels(1.0, (0.1, 0.1, 0.0, 0.0), (0, 0, 0, 0, 0))
+    assert ch[0] == ch[1] == round(1500 + 500 * 0.1 / math.radians(60))
+    assert ch[2] == 1000 and ch[4] == 1000 and ch[5] == 2000   # disarmed, throttle low, ANGLE
+    p.arm_switch = p.flying = True
+    ch = p.channels(1.0, (0.0, 0.0, 0.1, 0.0), (0, 0, 0, 0, 0))
+    # a yaw error of +0.1 rad asks for +0.3 rad/s counter-clockwise: the stick goes left
+    assert ch[3] == round(1500 - 500 * math.degrees(0.3) / 200.0)
+    assert ch[4] == 2000
+    assert ch[2] == round(1000 + 1000 * config.hover_throttle(0.65, 9.81, 3.13e-5, 1000.0))
+
+
+def test_pilot_altitude_loop_climbs_for_a_positive_error():
+    p = make_pilot()
+    p.arm_switch = p.flying = True
+    hover = p.channels(0.0, (0, 0, 0, 0.0), (0, 0, 0, 0, 0))[2]
+    climb = p.channels(0.002, (0, 0, 0, 1.0), (0, 0, 0, 0, 0))[2]
+    sink = p.channels(0.004, (0, 0, 0, -1.0), (0, 0, 0, 0, 0))[2]
+    assert sink < hover < climb
+
+
+def test_cli_lines_set_the_mixer_modes_and_gains():
+    cfg = {p.name: p.default for p in config.BRIDGE_PARAMS}
+    cfg[config.P + "pid_roll"] = [40.0, 70.0, 25.0, 0.0]
+    cfg[config.P + "cli"] = ["set gyro_lpf1_static_hz = 200", ""]
+    lines = config.cli_lines(cfg)
+    for line in ("mixer QUADP", "set yaw_motors_reversed = ON", "aux 0 0 0 1700 2100 0 0",
+                 "aux 1 1 1 1700 2100 0 0", "set angle_limit = 60", "set p_roll = 40",
+                 "set f_roll = 0", "set roll_rc_rate = 67", "set roll_srate = 67",
+                 "set roll_expo = 0", "set yaw_srate = 20", "set gyro_lpf1_static_hz = 200"):
+        assert line in lines
+    assert "" not in lines
+
+
+def test_msp_frames_both_ways():
+    assert firmware.msp_request(150) == b"$M<\x00\x96\x96"
+    payload = firmware.rtc_payload(1_000_000_000, 250)
+    frame = firmware.msp_request(246, payload)
+    assert frame[3] == 6 and frame[-1] == (6 ^ 246 ^ payload[0] ^ payload[1] ^ payload[2]
+                                           ^ payload[3] ^ payload[4] ^ payload[5])
+    reply = b"$M>" + bytes([2, 7, 1, 2, 2 ^ 7 ^ 1 ^ 2]) + b"rest"
+    assert firmware.msp_parse(reply) == (7, b"\x01\x02", b"rest")
+    assert firmware.msp_parse(reply[:6]) is None
+    with pytest.raises(firmware.FirmwareError):
+        firmware.msp_parse(b"$M>" + bytes([2, 7, 1, 2, 0]))
+    with pytest.raises(firmware.FirmwareError):
+        firmware.msp_parse(b"$M!" + bytes([0, 7, 7]))
+
+
+def test_status_ex_and_rtc_payloads():
+    flags = (1 << 12) | (1 << 9)  # CALIB, BOOTGRACE
+    payload = (struct.pack("<HHHIBHBBB", 125, 0, 0x21, 1, 0, 10, 4, 0, 0)
+               + struct.pack("<BI", 29, flags) + b"\x00")
+    status = firmware.parse_status_ex(payload)
+    assert status.armed and status.pid_cycle_us == 125
+    assert status.arming_disabled == ["BOOTGRACE", "CALIB"]
+    rtc = struct.pack("<HBBBBBH", 2001, 9, 9, 1, 46, 40, 500)
+    assert firmware.parse_rtc(rtc) == pytest.approx(1_000_000_000.5)
+
+
+def test_state_clock_never_gives_the_firmware_a_rate_to_estimate():
+    clock = packets.StateClock()
+    stamps = [clock.next() for _ in range(3)]
+    assert min(b - a for a, b in zip(stamps, stamps[1:])) >= 0.02  # sitl.c: rate only < 20 ms
+
+
+def test_a_missing_binary_names_the_extra(tmp_path):
+    with pytest.raises(firmware.FirmwareError, match="not an executable"):
+        firmware.resolve_binary(str(tmp_path / "nope"))
