@@ -37,7 +37,6 @@ from rclpy.task import Future
 from sensor_msgs.msg import JointState
 
 from betaflight_bridge import config, firmware, packets, pilot
-from quad_controllers.node import reference_from_pose
 from quad_plant.config import VEHICLE_PARAMS, quad_params
 from quad_plant.model import wrench_from_rotor_speeds
 from quadsil.contract import cdr, frames, topics
@@ -49,6 +48,8 @@ SPECS = config.BRIDGE_PARAMS + VEHICLE_PARAMS + [EXECUTOR_PARAM]
 FEED_PERIOD = 0.001   # s: the at-rest state's rate before the plant starts (the plant's own later)
 POLL_PERIOD = 0.1     # s between two MSP status polls
 RTC_EVERY = 10        # polls between two firmware-clock samples (MSP_RTC)
+BODY, ROTORS = topics.BODY_FRAME.encode(), tuple(n.encode() for n in topics.ROTOR_NAMES)
+RC_NAMES = tuple(n.encode() for n in pilot.CHANNEL_NAMES)
 HOVER_SETTLE = 0.5    # s at hover throttle after arming, before joining the run
 BOOT_HANG = 2.0       # s after boot with no PID cycle: the firmware hung at start-up
 BOOT_ATTEMPTS = 3
@@ -62,9 +63,9 @@ class BridgeNode(Node):
         cfg = declare(self, self.SPECS)
         self.cfg = cfg
         self.vehicle = quad_params(cfg)
-        run_dir = Path(cfg[config.P + "run_dir"] or ".")
+        run_dir = Path(cfg[config.RUN_DIR] or ".")
         self.work = run_dir / "betaflight"
-        self.fw = firmware.Firmware(firmware.resolve_binary(cfg[config.P + "binary"]), self.work,
+        self.fw = firmware.Firmware(firmware.resolve_binary(cfg[config.BINARY]), self.work,
                                     run_dir / "logs" / "betaflight.log")
         self.pilot = pilot.Pilot(cfg[config.P + "angle_limit"], cfg[config.P + "yaw_rate_max"],
                                  cfg[config.P + "yaw_gain"],
@@ -86,7 +87,7 @@ class BridgeNode(Node):
         self.last_t = 0.0
         self.outputs: tuple[float, ...] | None = None  # the newest motor packet, OS4 rotor order
         self.counts = {"state": 0, "motor": 0, "commands": 0}
-        self.flight_wall: list[float] = []   # wall time of the first and newest state
+        self.first_state_wall = self.last_state_wall = 0.0  # time.monotonic() of the states
         self.rtc: list[tuple[float, float]] = []  # (sim s, firmware s) pairs
         self.command_pub = None
         self.heartbeat = Heartbeat(self)
@@ -254,8 +255,7 @@ class BridgeNode(Node):
 
     def on_reference(self, data: bytes) -> None:
         _, _, _, pose = cdr.decode_pose_stamped(data)
-        r = reference_from_pose(pose)
-        self.reference = (r.roll, r.pitch, r.yaw, r.altitude)
+        self.reference = (*frames.quaternion_to_euler(*pose[3:7]), pose[2])
 
     def on_state(self, data: bytes) -> None:
         self.heartbeat.stepping()
@@ -270,14 +270,12 @@ class BridgeNode(Node):
         force = packets.specific_force_body(accel, roll, pitch, yaw, self.vehicle.gravity)
         channels = self.pilot.channels(t, self.reference, (roll, pitch, yaw, pose[2], velocity[2]))
         self.live.set()
+        self.answer(sec, nanosec)  # first: the plant waits for it, the firmware does not
         self.send(twist[3:6], force, pose[3:7], velocity, pose[0:3], channels)
-        self.answer(sec, nanosec)
-        now = time.monotonic()
-        self.flight_wall[1:] = [now] if self.flight_wall else []
-        if not self.flight_wall:
-            self.flight_wall = [now]
+        self.last_state_wall = time.monotonic()
+        self.first_state_wall = self.first_state_wall or self.last_state_wall
         self.counts["state"] += 1
-        self.rc_pub.publish(_rc_message(sec, nanosec, channels))
+        self.rc_pub.publish(cdr.encode_joint_state(sec, nanosec, b"", RC_NAMES, (), channels))
 
     def answer(self, sec: int, nanosec: int) -> None:
         """The command for this state: the newest motor outputs the firmware sent (an ESC
@@ -289,7 +287,7 @@ class BridgeNode(Node):
         w = packets.rotor_speeds(outputs, self.vehicle.max_rotor_speed)
         u = wrench_from_rotor_speeds(np.array(w), self.vehicle)
         self.command_pub.publish(wrench_bytes(sec, nanosec, tuple(float(v) for v in u)))
-        self.motors_pub.publish(_motor_message(sec, nanosec, outputs, w))
+        self.motors_pub.publish(cdr.encode_joint_state(sec, nanosec, BODY, ROTORS, w, outputs))
         self.counts["commands"] += 1
 
     def send(self, rates, force, q, velocity, position, channels) -> None:
@@ -321,7 +319,8 @@ class BridgeNode(Node):
             thread.join(timeout=2.0)
         self.fw.stop()
         self.motor_sock.close()
-        self.report.update(flight_report(self.counts, self.flight_wall, self.rtc))
+        self.report.update(flight_report(self.counts, self.last_state_wall - self.first_state_wall,
+                                         self.rtc))
         if self.failure:
             self.report["failure"] = self.failure
         try:
@@ -330,27 +329,11 @@ class BridgeNode(Node):
             pass
 
 
-def _motor_message(sec: int, nanosec: int, outputs, speeds) -> JointState:
-    msg = JointState(name=list(topics.ROTOR_NAMES), position=list(outputs),
-                     velocity=[float(w) for w in speeds])
-    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
-    msg.header.frame_id = topics.BODY_FRAME
-    return msg
-
-
-def _rc_message(sec: int, nanosec: int, channels: list[int]) -> JointState:
-    msg = JointState(name=list(pilot.CHANNEL_NAMES), position=[float(c) for c in channels])
-    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
-    return msg
-
-
-def flight_report(counts: dict[str, int], flight_wall: list[float],
-                  rtc: list[tuple[float, float]]) -> dict:
-    """Packet rates (per wall second of flight) and the firmware's clock against sim time."""
+def flight_report(counts: dict[str, int], wall: float, rtc: list[tuple[float, float]]) -> dict:
+    """Packet rates over wall s of flight and the firmware's clock against simulated time."""
     out: dict = {"state_packets": counts["state"], "motor_packets": counts["motor"],
                  "commands": counts["commands"]}
-    if len(flight_wall) == 2 and flight_wall[1] > flight_wall[0]:
-        wall = flight_wall[1] - flight_wall[0]
+    if wall > 0:
         out["state_rate_hz"] = round(counts["state"] / wall, 1)
         out["command_rate_hz"] = round(counts["commands"] / wall, 1)
     if len(rtc) >= 2 and rtc[-1][0] > rtc[0][0]:

@@ -188,6 +188,23 @@ def test_joint_state_bytes_equal_rclpys_publish_path():
     assert published_bytes(messages) == ours
 
 
+def test_joint_state_with_positions_equals_rclpys_publish_path():
+    messages, ours = [], []
+    for frame, names, count in JOINT_CASES:
+        for positions in (0, 1, count, 4):
+            sec, nanosec = _stamp()
+            position, velocity = _values(positions), _values(count)
+            msg = JointState(name=[n.decode() for n in names], position=list(position),
+                             velocity=list(velocity))
+            msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+            msg.header.frame_id = frame.decode()
+            messages.append(msg)
+            ours.append(cdr.encode_joint_state(sec, nanosec, frame, names, velocity, position))
+            assert deserialize_message(ours[-1], JointState) == msg
+            assert cdr.decode_joint_state(ours[-1])[3:5] == (position, velocity)
+    assert published_bytes(messages) == ours
+
+
 def test_big_endian_or_unknown_encapsulation_is_refused():
     data = bytearray(cdr.encode_wrench(1, 2, b"base_link", (1.0, 2.0, 3.0, 4.0)))
     data[1] = 0x00  # CDR big endian

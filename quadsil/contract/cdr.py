@@ -166,33 +166,38 @@ def decode_odometry(data: bytes) -> tuple[int, int, tuple[float, ...], tuple[flo
 
 
 @lru_cache(maxsize=None)
-def _joint_state_struct(frame: bytes, names: tuple[bytes, ...], count: int) -> struct.Struct:
-    """JointState with these names, no positions, count velocities, no efforts."""
+def _joint_state_struct(frame: bytes, names: tuple[bytes, ...], positions: int,
+                        velocities: int) -> struct.Struct:
+    """JointState with these names, positions and velocities of these counts, no efforts."""
     code, end = _string(8, frame)
     codes = ["<4siI", code]
-    for field in ("names", *names, "position", "velocity"):
+    for field in ("names", *names):
         pad = _pad(end, 4)
         codes.append(f"{pad}x")
         end += pad
-        if field in ("names", "position", "velocity"):
+        if field == "names":
             codes.append("I")
             end += 4
         else:
             code, end = _string(end, field)
             codes.append(code)
-    pad = _pad(end, 8) if count else 0
-    end += pad + 8 * count
-    codes.append(f"{pad}x{count}d{_pad(end, 4)}xI")  # the velocities, then no efforts
+    for count in (positions, velocities):  # sequence<float64>: 4-aligned count, 8-aligned values
+        pad = _pad(end, 4)
+        end += pad + 4
+        pad8 = _pad(end, 8) if count else 0
+        end += pad8 + 8 * count
+        codes.append(f"{pad}xI{pad8}x{count}d")
+    codes.append(f"{_pad(end, 4)}xI")  # no efforts
     return struct.Struct("".join(codes))
 
 
 def encode_joint_state(sec: int, nanosec: int, frame: bytes, names: tuple[bytes, ...],
-                       velocity: Sequence[float]) -> bytes:
-    """sensor_msgs/JointState with names and velocities only (position, effort empty)."""
-    s = _joint_state_struct(frame, names, len(velocity))
+                       velocity: Sequence[float], position: Sequence[float] = ()) -> bytes:
+    """sensor_msgs/JointState with names, positions (none by default) and velocities."""
+    s = _joint_state_struct(frame, names, len(position), len(velocity))
     strings = [item for name in names for item in (len(name) + 1, name)]
     return s.pack(ENCAPSULATION, sec, nanosec, len(frame) + 1, frame, len(names), *strings,
-                  0, len(velocity), *map(float, velocity), 0)
+                  len(position), *map(float, position), len(velocity), *map(float, velocity), 0)
 
 
 def _doubles(data: bytes, offset: int) -> tuple[tuple[float, ...], int]:

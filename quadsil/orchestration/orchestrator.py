@@ -18,6 +18,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any, Callable
 
+from betaflight_bridge import config as bridge_config
 from metrics_recorder.bag import (BAG_DIR, MANIFEST_RESERVE, hold_run, read_manifest,
                                   write_manifest)
 from metrics_recorder.status import STATUS_INTERRUPTED, end_reason
@@ -279,7 +280,7 @@ def _write_params(scenario: Scenario, run_dir: Path, info: dict[str, Any]) -> Pa
         recorded += topics.TIMING_TOPICS
     if scenario.controller in topics.FLIGHT_STACKS:
         recorded += topics.FLIGHT_STACK_TOPICS
-        scenario.sections.setdefault(topics.CONTROLLER_NODE, {})["betaflight.run_dir"] = str(
+        scenario.sections.setdefault(topics.CONTROLLER_NODE, {})[bridge_config.RUN_DIR] = str(
             run_dir.resolve())
     scenario.sections.setdefault(topics.RECORDER_NODE, {}).update(
         run_dir=str(run_dir.resolve()), run_info=json.dumps(info),

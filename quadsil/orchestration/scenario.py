@@ -19,14 +19,14 @@ from typing import Any
 
 import yaml
 
-from betaflight_bridge.config import BRIDGE_PARAMS
+from betaflight_bridge.config import BINARY, BRIDGE_PARAMS
 from metrics_recorder.config import RECORDER_PARAMS
 from noise_injector.config import NOISE_PARAMS
 from quad_controllers.laws import (CONTROLLER_PARAMS, LAWS, LawError, all_law_params,
                                   check_output, load_law)
 from quad_plant.config import PLANT_PARAMS, VEHICLE_PARAMS, lockstep_counts, quad_params
 from quad_plant.references import StepSchedule
-from quad_plant.stepping import CLOCK_MODE_PARAM
+from quad_plant.stepping import CLOCK_MODE_PARAM, WALLCLOCK
 from quadsil.contract import topics
 from quadsil.contract.params import EXECUTOR_PARAM, Param, ParamError, by_name
 
@@ -248,11 +248,11 @@ def _check_flight_stack(s: Scenario) -> None:
     from betaflight_bridge import firmware
 
     try:
-        firmware.resolve_binary(s.value(topics.CONTROLLER_NODE, "betaflight.binary"))
+        firmware.resolve_binary(s.value(topics.CONTROLLER_NODE, BINARY))
     except firmware.FirmwareError as err:
         raise ScenarioError(f"controller {s.controller!r}: {err}") from None
     mode = s.value(topics.PLANT_NODE, "clock_mode")
-    if mode != "wallclock":
+    if mode != WALLCLOCK:
         raise ScenarioError(f"controller {s.controller!r} runs on the wall clock, not "
                             f"--clock {mode}: the firmware keeps its own time (--clock wallclock)")
     rtf = s.value(topics.PLANT_NODE, "real_time_factor")
