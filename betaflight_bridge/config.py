@@ -10,10 +10,11 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from quadsil.contract import topics
 from quadsil.contract.params import Param
 
 P = "betaflight."
-RUN_DIR, BINARY = P + "run_dir", P + "binary"
+RUN_DIR, BINARY = topics.FLIGHT_STACK_RUN_DIR, P + "binary"
 
 BRIDGE_PARAMS = [
     Param(RUN_DIR, "", "the run folder: the firmware works in RUN/betaflight and logs "
@@ -46,6 +47,9 @@ BRIDGE_PARAMS = [
           "= 200'); each goes into the run folder's cli.txt"),
     Param(P + "origin", [47.0, 8.0, 400.0], "virtual GPS and barometer origin: latitude, "
           "longitude (deg), altitude above sea level (m)", length=3, low=-1e4, high=1e4),
+    Param(P + "answer_timeout", 0.001, "how long the bridge waits for the firmware's motor "
+          "answer to each state before it holds the last one (the firmware answers within a "
+          "PID loop, ~125 us, when it has the CPU)", "s", strictly_positive=True, high=0.1),
     Param(P + "arm_timeout", 30.0, "wall-clock seconds for the firmware to boot, calibrate "
           "and arm", "s", strictly_positive=True, high=600.0),
 ]

@@ -51,8 +51,8 @@ RTC_EVERY = 10        # polls between two firmware-clock samples (MSP_RTC)
 BODY, ROTORS = topics.BODY_FRAME.encode(), tuple(n.encode() for n in topics.ROTOR_NAMES)
 RC_NAMES = tuple(n.encode() for n in pilot.CHANNEL_NAMES)
 HOVER_SETTLE = 0.5    # s at hover throttle after arming, before joining the run
-BOOT_HANG = 2.0       # s after boot with no PID cycle: the firmware hung at start-up
-BOOT_ATTEMPTS = 3
+BOOT_HANG = 1.5       # s after boot with no PID cycle: hung (a good boot shows one within 0.3 s)
+BOOT_ATTEMPTS = 6     # under load 1 to 3 boots in 6 hung (measured; idle: none in 12)
 
 
 class BridgeNode(Node):
@@ -86,15 +86,14 @@ class BridgeNode(Node):
         self.last_velocity: tuple[float, ...] | None = None
         self.last_t = 0.0
         self.outputs: tuple[float, ...] | None = None  # the newest motor packet, OS4 rotor order
-        self.counts = {"state": 0, "motor": 0, "commands": 0}
+        self.answer_timeout = cfg[config.P + "answer_timeout"]
+        self.counts = {"state": 0, "motor": 0, "commands": 0, "answered": 0}
         self.first_state_wall = self.last_state_wall = 0.0  # time.monotonic() of the states
         self.rtc: list[tuple[float, float]] = []  # (sim s, firmware s) pairs
         self.command_pub = None
         self.heartbeat = Heartbeat(self)
         self._firmware_thread = threading.Thread(target=self.run_firmware, daemon=True)
-        self._motor_thread = threading.Thread(target=self.relay_motors, daemon=True)
         self._firmware_thread.start()
-        self._motor_thread.start()
         self._until_ready = self.create_timer(0.01, self.join_when_ready,
                                               clock=Clock(clock_type=ClockType.STEADY_TIME))
 
@@ -184,6 +183,7 @@ class BridgeNode(Node):
         while not self.live.is_set() and not self.stop.is_set():
             if self.feeding.is_set():
                 self.send_at_rest()
+                self.take_motors(block=False)
             next_feed += FEED_PERIOD
             time.sleep(max(next_feed - time.monotonic(), 0.0))
 
@@ -211,21 +211,6 @@ class BridgeNode(Node):
     def give_up(self, message: str) -> None:
         msg = DiagnosticStatus(level=DiagnosticStatus.ERROR, name="betaflight", message=message)
         self.status_pub.publish(msg)
-
-    # --- the motors' thread --------------------------------------------------------
-
-    def relay_motors(self) -> None:
-        """Keep the newest motor packet (the firmware sends them when it likes)."""
-        self.motor_sock.settimeout(0.1)
-        while not self.stop.is_set():
-            try:
-                data = self.motor_sock.recv(64)
-            except TimeoutError:
-                continue
-            except OSError:
-                return
-            self.counts["motor"] += 1
-            self.outputs = packets.motor_outputs(data)
 
     # --- the ROS side ----------------------------------------------------------------
 
@@ -270,17 +255,39 @@ class BridgeNode(Node):
         force = packets.specific_force_body(accel, roll, pitch, yaw, self.vehicle.gravity)
         channels = self.pilot.channels(t, self.reference, (roll, pitch, yaw, pose[2], velocity[2]))
         self.live.set()
-        self.answer(sec, nanosec)  # first: the plant waits for it, the firmware does not
+        self.take_motors(block=False)   # what came before this state
         self.send(twist[3:6], force, pose[3:7], velocity, pose[0:3], channels)
+        # The firmware answers a state within a PID loop (~125 us): wait for that answer,
+        # so that the command answers this state and not the one before.
+        if self.take_motors(block=True):
+            self.counts["answered"] += 1
+        self.answer(sec, nanosec)
         self.last_state_wall = time.monotonic()
         self.first_state_wall = self.first_state_wall or self.last_state_wall
         self.counts["state"] += 1
         self.rc_pub.publish(cdr.encode_joint_state(sec, nanosec, b"", RC_NAMES, (), channels))
 
+    def take_motors(self, block: bool) -> bool:
+        """Take the motor packets that have come (block: wait answer_timeout s for one);
+        True when one came. self.outputs keeps the newest."""
+        self.motor_sock.settimeout(self.answer_timeout if block else 0.0)
+        came = False
+        try:
+            while True:
+                self.outputs = packets.motor_outputs(self.motor_sock.recv(64))
+                self.counts["motor"] += 1
+                came = True
+                self.motor_sock.settimeout(0.0)   # then only what is already there
+        except (BlockingIOError, TimeoutError):
+            pass
+        except OSError:   # closed at the end
+            pass
+        return came
+
     def answer(self, sec: int, nanosec: int) -> None:
-        """The command for this state: the newest motor outputs the firmware sent (an ESC
-        holds its last value). It sends at most one packet per state, fewer when it is
-        busy; how many it sent is the manifest's flight_stack.motor_packets."""
+        """The command for this state: the newest motor outputs the firmware sent (its
+        answer to this state, or, when none came in answer_timeout, the one before: an
+        ESC holds its last value). flight_stack.states_answered counts the first kind."""
         outputs = self.outputs
         if outputs is None:
             return
@@ -315,8 +322,7 @@ class BridgeNode(Node):
         if self.stop.is_set():
             return
         self.stop.set()
-        for thread in (self._firmware_thread, self._motor_thread):
-            thread.join(timeout=2.0)
+        self._firmware_thread.join(timeout=2.0)
         self.fw.stop()
         self.motor_sock.close()
         self.report.update(flight_report(self.counts, self.last_state_wall - self.first_state_wall,
@@ -332,7 +338,7 @@ class BridgeNode(Node):
 def flight_report(counts: dict[str, int], wall: float, rtc: list[tuple[float, float]]) -> dict:
     """Packet rates over wall s of flight and the firmware's clock against simulated time."""
     out: dict = {"state_packets": counts["state"], "motor_packets": counts["motor"],
-                 "commands": counts["commands"]}
+                 "commands": counts["commands"], "states_answered": counts["answered"]}
     if wall > 0:
         out["state_rate_hz"] = round(counts["state"] / wall, 1)
         out["command_rate_hz"] = round(counts["commands"] / wall, 1)

@@ -80,11 +80,12 @@ def main(argv: list[str] | None = None) -> int:
             if args.json:
                 print(json.dumps([r.as_dict() for r in rows], indent=2, allow_nan=False))
             else:
-                from metrics_recorder.status import timing_line
+                from metrics_recorder.status import loops_line, timing_line
                 note = status_note(run.manifest)
-                timing = timing_line(run.manifest.get("timing"))
+                after = [line for line in (timing_line(run.manifest.get("timing")),
+                                           loops_line(run.manifest)) if line]
                 print((note + "\n" if note else "") + metrics_table(rows)
-                      + ("\n" + timing if timing else ""))
+                      + "".join("\n" + line for line in after))
         elif args.command == "statistics":
             from metrics_recorder.statistics import build_statistics_report
             print(build_statistics_report(args.campaign, args.band / 100)[0])

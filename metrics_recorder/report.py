@@ -53,6 +53,8 @@ LEVEL_TAG = topics.NOISE_LEVEL_TAG
 OURS = topics.OUR_NOISE_LEVEL
 LEVELS = {OURS: "Our noise levels (docs/noise.md)",
           "as_printed": "The paper's noise as printed: power 0.01 on every channel"}
+# Parameters the orchestrator sets per run (where the run's files go), not its set-up.
+RUN_BOOKKEEPING = {f"{topics.CONTROLLER_NODE}:{topics.FLIGHT_STACK_RUN_DIR}"}
 # Parameters that may differ between the runs of one report, and why.
 VARYING = {"noise_injector:seed", "noise_injector:color"}
 
@@ -120,9 +122,9 @@ def setup_of(run_dir: Path) -> dict[str, Any]:
     """A run's parameters as NODE:NAME -> value, from its params.yaml (the recorder's own
     bookkeeping left out)."""
     params = yaml.safe_load((Path(run_dir) / "params.yaml").read_text()) or {}
-    return {f"{node}:{name}": value for node, section in params.items()
-            if node != "metrics_recorder"
-            for name, value in (section.get("ros__parameters") or {}).items()}
+    return {key: value for node, section in params.items() if node != "metrics_recorder"
+            for name, value in (section.get("ros__parameters") or {}).items()
+            if (key := f"{node}:{name}") not in RUN_BOOKKEEPING}
 
 
 def setup_differences(runs: list[FoundRun]) -> list[str]:

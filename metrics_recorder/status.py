@@ -203,3 +203,13 @@ def timing_line(timing: dict | None) -> str:
         line += (f", lateness p50 {ms('lateness_p50_s')} p99 {ms('lateness_p99_s')} max "
                  f"{ms('lateness_max_s')} ms, {timing['overruns']} overruns")
     return line + refused
+
+
+def loops_line(manifest: Mapping) -> str:
+    """Who closed each axis's loop when a flight stack flew the run ('' otherwise): the
+    bridge closes the ones its firmware has no reference for, and says so next to the
+    numbers."""
+    loops = (manifest.get("flight_stack") or {}).get("axis_loops")
+    if not loops:
+        return ""
+    return "loops: " + "; ".join(f"{axis}: {how}" for axis, how in loops.items())

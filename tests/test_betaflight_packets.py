@@ -188,3 +188,20 @@ def test_state_clock_never_gives_the_firmware_a_rate_to_estimate():
 def test_a_missing_binary_names_the_extra(tmp_path):
     with pytest.raises(firmware.FirmwareError, match="not an executable"):
         firmware.resolve_binary(str(tmp_path / "nope"))
+
+
+def test_a_betaflight_run_s_folder_is_bookkeeping_not_set_up(tmp_path):
+    from metrics_recorder.report import setup_of
+
+    (tmp_path / "params.yaml").write_text(
+        "controller:\n  ros__parameters:\n    betaflight.run_dir: /somewhere/run7\n"
+        "    betaflight.yaw_gain: 3.0\n")
+    assert setup_of(tmp_path) == {"controller:betaflight.yaw_gain": 3.0}
+
+
+def test_the_metrics_output_says_who_closed_each_loop():
+    from metrics_recorder.status import loops_line
+
+    assert loops_line({"status": "finished"}) == ""
+    line = loops_line({"flight_stack": {"axis_loops": pilot.AXIS_LOOPS}})
+    assert line.startswith("loops: roll: betaflight ANGLE") and "yaw: bridge heading" in line

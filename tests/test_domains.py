@@ -90,3 +90,28 @@ def test_only_new_segments_of_dead_owners_are_removed(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == [
         "fastrtps_00000000000000aa", "fastrtps_00000000000000aa_el",
         "fastrtps_00000000000000cc", "fastrtps_00000000000000cc_el", "fastrtps_port7411"]
+
+
+def test_a_turn_waits_for_its_holder_says_so_once_and_follows_it():
+    import threading
+
+    name = f"quadsil-test-turn-{os.getpid()}"
+    said, order = [], []
+    first = domains.claim(name)
+    assert first is not None and domains.claim(name) is None
+
+    def second():
+        with domains.turn(name, lambda: said.append("waiting"), poll=0.01):
+            order.append("second")
+
+    thread = threading.Thread(target=second)
+    thread.start()
+    while not said:  # it has found the name held
+        thread.join(0.01)
+    order.append("first ends")
+    first.close()
+    thread.join(5)
+    assert said == ["waiting"] and order == ["first ends", "second"]
+    again = domains.claim(name)  # released after the block
+    assert again is not None
+    again.close()

@@ -88,6 +88,8 @@ EXTERNAL_CONTROLLER = "external"
 # Controllers that are a flight stack behind a bridge: the program (package) that takes
 # the controller node's place and name, instead of quad_controllers.
 FLIGHT_STACKS = {"betaflight": "betaflight_bridge"}
+# The bridge's parameter that the orchestrator sets to the run folder: bookkeeping, not set-up.
+FLIGHT_STACK_RUN_DIR = "betaflight.run_dir"
 
 # Node names the orchestrator starts (and scenario sections use).
 PLANT_NODE = "quad_plant"

@@ -429,6 +429,10 @@ def drive(todo: list[RunTask], backend, progress: Callable[[str], None] = print)
     """Run the tasks on backend, report each as it ends; returns how many did not finish."""
     total = len(todo)
     names = {task.run_dir: task.name for task in todo}
+    stacks = sorted({t.scenario.controller for t in todo} & set(topics.FLIGHT_STACKS))
+    if stacks and backend.jobs > 1:
+        progress(f"{', '.join(stacks)} runs take turns on each machine: a firmware's ports "
+                 f"are fixed (UDP 9002-9004, TCP 5761), so the other jobs wait for them")
     done = failed = 0
     began = time.monotonic()
     for summary in backend.map(todo):

@@ -134,12 +134,12 @@ def parse_tags(texts: list[str]) -> dict[str, object]:
 
 def print_metrics(run: "api.Run", band: float) -> None:
     from metrics_recorder.metrics import metrics_table
-    from metrics_recorder.status import timing_line
+    from metrics_recorder.status import loops_line, timing_line
     print(f"metrics (settling band {band:g} %):")
     print(metrics_table(run.metrics(band)))
-    timing = timing_line(run.manifest.get("timing"))
-    if timing:
-        print(timing)
+    for line in (timing_line(run.manifest.get("timing")), loops_line(run.manifest)):
+        if line:
+            print(line)
 
 
 def print_summary(result) -> None:

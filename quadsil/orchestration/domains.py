@@ -14,8 +14,11 @@ import contextlib
 import os
 import random
 import socket
+import time
 from pathlib import Path
-from typing import Iterator
+from typing import Callable, Iterator
+
+from quadsil.contract import signals
 
 DOMAIN_RANGE = range(1, 101)  # 0 is everyone's default; Fast DDS ports stay below the ephemeral range
 DOMAIN_RANGE_TEXT = f"{DOMAIN_RANGE.start} to {DOMAIN_RANGE.stop - 1}"
@@ -43,11 +46,12 @@ def participant_port_in_use(domain_id: int) -> int | None:
     return None
 
 
-def _claim(domain_id: int) -> socket.socket | None:
-    """The run's hold on domain_id, or None when another run holds it."""
+def claim(name: str) -> socket.socket | None:
+    """A hold on name (an abstract Unix socket: freed when its holder dies), or None
+    while another process holds it."""
     sock = socket.socket(socket.AF_UNIX, socket.SOCK_SEQPACKET)  # not inherited by children
     try:
-        sock.bind("\0" + LEASE_NAME.format(domain_id))
+        sock.bind("\0" + name)
     except OSError:
         sock.close()
         return None
@@ -69,7 +73,7 @@ class DomainLease:
 
     def __enter__(self) -> int:
         if self.wanted is not None:
-            self._sock = _claim(self.wanted)
+            self._sock = claim(LEASE_NAME.format(self.wanted))
             if self._sock is None:
                 raise RuntimeError(f"ROS_DOMAIN_ID {self.wanted} is in use by another run")
             self.domain_id = self.wanted
@@ -77,7 +81,7 @@ class DomainLease:
         ids = list(DOMAIN_RANGE)
         start = random.randrange(len(ids))
         for domain_id in ids[start:] + ids[:start]:
-            sock = _claim(domain_id)
+            sock = claim(LEASE_NAME.format(domain_id))
             if sock is None:
                 continue
             if participant_port_in_use(domain_id) is not None:
@@ -92,6 +96,25 @@ class DomainLease:
         if self._sock is not None:
             self._sock.close()  # closing releases the name
             self._sock = None
+
+
+@contextlib.contextmanager
+def turn(name: str, on_wait: Callable[[], None] | None = None, poll: float = 0.2
+         ) -> Iterator[None]:
+    """Hold name for the block, waiting (interruptibly) while another run holds it;
+    on_wait is called once if it has to wait. For what one machine has only one of, such
+    as a flight firmware's fixed ports."""
+    sock = claim(name)
+    if sock is None and on_wait is not None:
+        on_wait()
+    while sock is None:
+        signals.check_interrupt()
+        time.sleep(poll)
+        sock = claim(name)
+    try:
+        yield
+    finally:
+        sock.close()
 
 
 FASTDDS_PROFILE = Path(__file__).resolve().with_name("fastdds_profile.xml")

@@ -7,6 +7,7 @@ the end and every step is on disk); any other node exiting first is a failure.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import platform
@@ -18,7 +19,6 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any, Callable
 
-from betaflight_bridge import config as bridge_config
 from metrics_recorder.bag import (BAG_DIR, MANIFEST_RESERVE, hold_run, read_manifest,
                                   write_manifest)
 from metrics_recorder.status import STATUS_INTERRUPTED, end_reason
@@ -194,8 +194,23 @@ def execute(scenario: Scenario, run_dir: Path, connect_timeout: float = 60.0,
     up to connect_timeout s for one to connect from outside, then steps it. tags go into
     the manifest as they are (labels, such as a campaign's coordinates).
     """
-    with signals.interrupts_deferred():
+    with signals.interrupts_deferred(), flight_stack_turn(scenario, progress):
         return _execute(scenario, run_dir, connect_timeout, progress, domain_id_wanted, tags)
+
+
+FLIGHT_STACK_LEASE = "quadsil-flight-stack-{}"  # abstract socket: one firmware per machine
+FLIGHT_STACK_WAIT = ("waiting for another {} run to end: its firmware's ports are fixed "
+                     "(UDP 9002-9004, TCP 5761), so its runs take turns on this machine")
+
+
+def flight_stack_turn(scenario: Scenario, progress: Callable[[str], None] | None):
+    """The machine's one turn at a flight stack's fixed ports, for a run that has one;
+    held from before the run folder exists until every node of the run has been reaped."""
+    stack = scenario.controller
+    if stack not in topics.FLIGHT_STACKS:
+        return contextlib.nullcontext()
+    return domains.turn(FLIGHT_STACK_LEASE.format(stack),
+                        (lambda: progress(FLIGHT_STACK_WAIT.format(stack))) if progress else None)
 
 
 def _execute(scenario: Scenario, run_dir: Path, connect_timeout: float,
@@ -280,7 +295,7 @@ def _write_params(scenario: Scenario, run_dir: Path, info: dict[str, Any]) -> Pa
         recorded += topics.TIMING_TOPICS
     if scenario.controller in topics.FLIGHT_STACKS:
         recorded += topics.FLIGHT_STACK_TOPICS
-        scenario.sections.setdefault(topics.CONTROLLER_NODE, {})[bridge_config.RUN_DIR] = str(
+        scenario.sections.setdefault(topics.CONTROLLER_NODE, {})[topics.FLIGHT_STACK_RUN_DIR] = str(
             run_dir.resolve())
     scenario.sections.setdefault(topics.RECORDER_NODE, {}).update(
         run_dir=str(run_dir.resolve()), run_info=json.dumps(info),
