@@ -47,9 +47,14 @@ BRIDGE_PARAMS = [
           "= 200'); each goes into the run folder's cli.txt"),
     Param(P + "origin", [47.0, 8.0, 400.0], "virtual GPS and barometer origin: latitude, "
           "longitude (deg), altitude above sea level (m)", length=3, low=-1e4, high=1e4),
-    Param(P + "answer_timeout", 0.001, "how long the bridge waits for the firmware's motor "
-          "answer to each state before it holds the last one (the firmware answers within a "
-          "PID loop, ~125 us, when it has the CPU)", "s", strictly_positive=True, high=0.1),
+    Param(P + "answer_delay", 0.001, "how long after each state the bridge waits for the "
+          "firmware's motor outputs, its answer (it sends them after the first PID loop that "
+          "has the new sample, ~125 us when it has the CPU); the newest that came is the "
+          "command, the one before when none did", "s", strictly_positive=True, high=0.1),
+    Param(P + "nice", 0, "the firmware's niceness relative to the bridge (negative: more "
+          "CPU when the machine is busy; needs the right to raise priority, else ignored; "
+          "-10 answered no more states here than 0)",
+          low=-20, high=19),
     Param(P + "arm_timeout", 30.0, "wall-clock seconds for the firmware to boot, calibrate "
           "and arm", "s", strictly_positive=True, high=600.0),
 ]

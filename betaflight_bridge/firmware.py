@@ -247,8 +247,9 @@ class Firmware:
     process's group, so whatever ends the bridge ends the firmware too.
     """
 
-    def __init__(self, binary: Path, workdir: Path, log_path: Path) -> None:
+    def __init__(self, binary: Path, workdir: Path, log_path: Path, nice: int = 0) -> None:
         self.binary, self.workdir, self.log_path = binary, workdir, log_path
+        self.nice = nice
         self.proc: subprocess.Popen | None = None
         self.started_at = 0.0  # time.monotonic() of the newest start
         workdir.mkdir(parents=True, exist_ok=True)
@@ -264,9 +265,17 @@ class Firmware:
         with open(self.log_path, "ab") as log:
             self.proc = subprocess.Popen(argv, cwd=self.workdir, stdin=subprocess.DEVNULL,
                                          stdout=log, stderr=subprocess.STDOUT,
-                                         preexec_fn=signals.die_with_parent)
+                                         preexec_fn=self._in_child)
         # Not a probe connection: UART1 takes one client at a time and sees a close late.
         self._wait(self._serial_ready, ready_timeout, "open its serial port")
+
+    def _in_child(self) -> None:
+        signals.die_with_parent()
+        if self.nice:
+            try:
+                os.nice(self.nice)
+            except OSError:
+                pass  # not permitted: it runs at the bridge's priority
 
     def wait_exit(self, timeout: float) -> int:
         """The exit code once the process has ended (after ``save``), or FirmwareError."""

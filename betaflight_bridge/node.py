@@ -37,6 +37,7 @@ from rclpy.task import Future
 from sensor_msgs.msg import JointState
 
 from betaflight_bridge import config, firmware, packets, pilot
+from betaflight_bridge.link import StateLink
 from quad_plant.config import VEHICLE_PARAMS, quad_params
 from quad_plant.model import wrench_from_rotor_speeds
 from quadsil.contract import cdr, frames, topics
@@ -66,13 +67,14 @@ class BridgeNode(Node):
         run_dir = Path(cfg[config.RUN_DIR] or ".")
         self.work = run_dir / "betaflight"
         self.fw = firmware.Firmware(firmware.resolve_binary(cfg[config.BINARY]), self.work,
-                                    run_dir / "logs" / "betaflight.log")
+                                    run_dir / "logs" / "betaflight.log",
+                                    nice=cfg[config.P + "nice"])
         self.pilot = pilot.Pilot(cfg[config.P + "angle_limit"], cfg[config.P + "yaw_rate_max"],
                                  cfg[config.P + "yaw_gain"],
                                  tuple(cfg[config.P + "altitude_gains"]),
                                  {k: cfg[k] for k in ("mass", "gravity", "thrust_coeff",
                                                       "max_rotor_speed")})
-        self.clock = packets.StateClock()
+        self.link = StateLink(self.pilot, cfg[config.P + "origin"], self.vehicle.gravity)
         self.motor_sock = packets.bind_motor_socket()
         self.tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.done = Future()
@@ -83,10 +85,9 @@ class BridgeNode(Node):
         self.failure = ""
         self.report: dict = {"axis_loops": pilot.AXIS_LOOPS, "firmware": str(self.fw.binary)}
         self.reference = (0.0, 0.0, 0.0, 0.0)
-        self.last_velocity: tuple[float, ...] | None = None
-        self.last_t = 0.0
+        self.last_t = 0.0   # s, the newest state's simulated time
         self.outputs: tuple[float, ...] | None = None  # the newest motor packet, OS4 rotor order
-        self.answer_timeout = cfg[config.P + "answer_timeout"]
+        self.answer_delay = cfg[config.P + "answer_delay"]
         self.counts = {"state": 0, "motor": 0, "commands": 0, "answered": 0}
         self.first_state_wall = self.last_state_wall = 0.0  # time.monotonic() of the states
         self.rtc: list[tuple[float, float]] = []  # (sim s, firmware s) pairs
@@ -183,16 +184,12 @@ class BridgeNode(Node):
         while not self.live.is_set() and not self.stop.is_set():
             if self.feeding.is_set():
                 self.send_at_rest()
-                self.take_motors(block=False)
+                self.take_motors()
             next_feed += FEED_PERIOD
             time.sleep(max(next_feed - time.monotonic(), 0.0))
 
     def send_at_rest(self) -> None:
-        """The initial state at rest (the ground holds it: specific force 1 g up)."""
-        q = (0.0, 0.0, 0.0, 1.0)
-        self.send((0.0, 0.0, 0.0), (0.0, 0.0, self.vehicle.gravity), q, (0.0, 0.0, 0.0),
-                  (0.0, 0.0, 0.0), self.pilot.channels(0.0, (0.0, 0.0, 0.0, 0.0),
-                                                       (0.0, 0.0, 0.0, 0.0, 0.0)))
+        self.send(*self.link.at_rest()[:2])
 
     def watch(self) -> None:
         """Poll the firmware's status; a disarm or failsafe in flight ends the run."""
@@ -245,21 +242,13 @@ class BridgeNode(Node):
     def on_state(self, data: bytes) -> None:
         self.heartbeat.stepping()
         sec, nanosec, pose, twist = cdr.decode_odometry(data)
-        t = cdr.stamp_ns(sec, nanosec) * 1e-9
-        roll, pitch, yaw = frames.quaternion_to_euler(*pose[3:7])
-        velocity = frames.body_to_world(twist[0:3], roll, pitch, yaw)
-        dt = t - self.last_t
-        accel = ((0.0, 0.0, 0.0) if self.last_velocity is None or dt <= 0 else
-                 tuple((v - v0) / dt for v, v0 in zip(velocity, self.last_velocity)))
-        self.last_velocity, self.last_t = velocity, t
-        force = packets.specific_force_body(accel, roll, pitch, yaw, self.vehicle.gravity)
-        channels = self.pilot.channels(t, self.reference, (roll, pitch, yaw, pose[2], velocity[2]))
+        self.last_t = cdr.stamp_ns(sec, nanosec) * 1e-9
+        state, rc, channels = self.link.sample(self.last_t, pose, twist, self.reference)
         self.live.set()
-        self.take_motors(block=False)   # what came before this state
-        self.send(twist[3:6], force, pose[3:7], velocity, pose[0:3], channels)
-        # The firmware answers a state within a PID loop (~125 us): wait for that answer,
-        # so that the command answers this state and not the one before.
-        if self.take_motors(block=True):
+        self.take_motors()   # what came before this state
+        self.send(state, rc)
+        # The answer to this state, not to the one before: a period less of delay.
+        if self.take_motors(self.answer_delay):
             self.counts["answered"] += 1
         self.answer(sec, nanosec)
         self.last_state_wall = time.monotonic()
@@ -267,26 +256,25 @@ class BridgeNode(Node):
         self.counts["state"] += 1
         self.rc_pub.publish(cdr.encode_joint_state(sec, nanosec, b"", RC_NAMES, (), channels))
 
-    def take_motors(self, block: bool) -> bool:
-        """Take the motor packets that have come (block: wait answer_timeout s for one);
+    def take_motors(self, for_s: float = 0.0) -> bool:
+        """Take the motor packets that come within for_s s (0: those already there);
         True when one came. self.outputs keeps the newest."""
-        self.motor_sock.settimeout(self.answer_timeout if block else 0.0)
+        deadline = time.monotonic() + for_s
         came = False
-        try:
-            while True:
+        while True:
+            self.motor_sock.settimeout(max(deadline - time.monotonic(), 0.0))
+            try:
                 self.outputs = packets.motor_outputs(self.motor_sock.recv(64))
-                self.counts["motor"] += 1
-                came = True
-                self.motor_sock.settimeout(0.0)   # then only what is already there
-        except (BlockingIOError, TimeoutError):
-            pass
-        except OSError:   # closed at the end
-            pass
-        return came
+            except (BlockingIOError, TimeoutError):
+                return came
+            except OSError:   # closed at the end
+                return came
+            self.counts["motor"] += 1
+            came = True
 
     def answer(self, sec: int, nanosec: int) -> None:
         """The command for this state: the newest motor outputs the firmware sent (its
-        answer to this state, or, when none came in answer_timeout, the one before: an
+        answer to this state, or, when none came within answer_delay, the one before: an
         ESC holds its last value). flight_stack.states_answered counts the first kind."""
         outputs = self.outputs
         if outputs is None:
@@ -297,12 +285,9 @@ class BridgeNode(Node):
         self.motors_pub.publish(cdr.encode_joint_state(sec, nanosec, BODY, ROTORS, w, outputs))
         self.counts["commands"] += 1
 
-    def send(self, rates, force, q, velocity, position, channels) -> None:
-        stamp = self.clock.next()
-        origin = self.cfg[config.P + "origin"]
-        self.tx.sendto(packets.fdm_packet(stamp, rates, force, q, velocity, position, origin),
-                       (firmware.HOST, packets.STATE_PORT))
-        self.tx.sendto(packets.rc_packet(stamp, channels), (firmware.HOST, packets.RC_PORT))
+    def send(self, state: bytes, rc: bytes) -> None:
+        self.tx.sendto(state, (firmware.HOST, packets.STATE_PORT))
+        self.tx.sendto(rc, (firmware.HOST, packets.RC_PORT))
 
     def on_end(self, msg: DiagnosticStatus) -> None:
         """The run has ended: the firmware stops, the report is written. The node itself

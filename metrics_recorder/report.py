@@ -39,7 +39,8 @@ from quadsil.contract.threads import fork_is_safe
 PAPER_TABLES = Path(__file__).with_name("paper_tables.csv")
 NOISES = tuple(COLOR_EXPONENTS)   # the paper's five colors, in its order
 CONTROLLERS = tuple(LAWS)         # the paper's three laws, in its order
-LABELS = {"pid": "PID", "lyapunov": "Lyapunov-based", "backstepping": "backstepping"}
+LABELS = {"pid": "PID", "lyapunov": "Lyapunov-based", "backstepping": "backstepping",
+          "betaflight": "Betaflight 4.6"}
 AXIS_LABELS = {"roll": "Roll angle", "pitch": "Pitch angle", "yaw": "Yaw angle",
                "altitude": "Altitude"}
 METRICS = (("rise_time", "Rise time (s)"), ("overshoot", "Overshoot (%)"),
@@ -359,8 +360,22 @@ def disclosures(runs: list[FoundRun], level: str, band: float) -> list[str]:
         "third-order loop that is only just stable (about 86 % overshoot and a slow "
         "oscillation); we run them as printed and do not retune (docs/controllers.md).",
         f"- **Duration:** {setup.get('/**:duration')} s simulated, control period "
-        f"{setup.get('/**:control_period')} s, clock {setup.get('/**:clock_mode')}.", ""]
-    return lines
+        f"{setup.get('/**:control_period')} s, clock {setup.get('/**:clock_mode')}."]
+    return lines + flight_stack_disclosures(runs) + [""]
+
+
+def flight_stack_disclosures(runs: list[FoundRun]) -> list[str]:
+    """What a flight stack's rows are: who closed each loop, and that its runs are on the
+    wall clock (not reproducible), from the runs' manifests."""
+    out = []
+    for controller in sorted({r.key[2] for r in runs if r.manifest.get("flight_stack")}):
+        stack = next(r.manifest["flight_stack"] for r in runs if r.key[2] == controller)
+        loops = "; ".join(f"{axis}: {how}" for axis, how in stack.get("axis_loops", {}).items())
+        out.append(f"- **{label(controller)}** is a flight firmware behind a bridge "
+                   f"(docs/flight_stacks.md). Loops: {loops}. Its runs are on the wall "
+                   f"clock and not reproducible: the same scenario gives different "
+                   f"numbers from run to run.")
+    return out
 
 
 def _step(values: list | None) -> str:

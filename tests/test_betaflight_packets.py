@@ -205,3 +205,15 @@ def test_the_metrics_output_says_who_closed_each_loop():
     assert loops_line({"status": "finished"}) == ""
     line = loops_line({"flight_stack": {"axis_loops": pilot.AXIS_LOOPS}})
     assert line.startswith("loops: roll: betaflight ANGLE") and "yaw: bridge heading" in line
+
+
+def test_the_report_says_what_a_flight_stack_s_rows_are(tmp_path):
+    from metrics_recorder.report import FoundRun, flight_stack_disclosures
+
+    manifest = {"noise": "brown", "controller": "betaflight",
+                "flight_stack": {"axis_loops": pilot.AXIS_LOOPS}}
+    law = FoundRun(tmp_path, {"noise": "brown", "controller": "pid"}, {})
+    [line] = flight_stack_disclosures([FoundRun(tmp_path, manifest, {}), law])
+    assert "Betaflight 4.6" in line and "yaw: bridge heading loop" in line
+    assert "not reproducible" in line
+    assert flight_stack_disclosures([law]) == []
