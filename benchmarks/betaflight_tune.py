@@ -171,7 +171,7 @@ GRID = [{config.P + "angle_p_gain": a, config.P + "pid_roll": [p, round(p * 80 /
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--rate", type=float, default=200.0, help="state rate, Hz")
+    parser.add_argument("--rate", type=float, default=100.0, help="state rate, Hz")
     parser.add_argument("--delay-ms", type=float, default=0.0,
                         help="command delay added to the firmware's answer, ms")
     parser.add_argument("--duration", type=float, default=8.0, help="simulated s")

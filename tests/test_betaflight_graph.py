@@ -24,10 +24,10 @@ def sitl_processes() -> list[str]:
 
 @pytest.fixture(scope="module")
 def flight(tmp_path_factory):
-    """3 s with no noise, shared: armed at hover before the plant's first state, then the
+    """4 s with no noise, shared: armed at hover before the plant's first state, then the
     paper's steps at t = 1 s."""
     out = tmp_path_factory.mktemp("bf") / "flight"
-    result = run_cli("none", "betaflight", "--duration", "3", "--out", str(out), timeout=240)
+    result = run_cli("none", "betaflight", "--duration", "4", "--out", str(out), timeout=240)
     assert result.returncode in (0, 1), result.stderr + result.stdout
     return out
 
@@ -61,7 +61,7 @@ def test_betaflight_follows_the_roll_step_or_says_it_diverged(flight):
         return
     assert manifest["status"] == "finished", manifest.get("failure")
     run = load(flight)
-    after = run.t > 2.5
+    after = run.t > 3.0
     assert run.euler[run.t > 1.0, 0].max() > 0.05, "roll did not follow its step"
     assert abs(run.euler[after, 0].mean() - 0.1) < 0.05
 

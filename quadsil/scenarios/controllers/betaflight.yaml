@@ -5,16 +5,15 @@
   ros__parameters:
     # The firmware keeps its own time: the plant paces itself by the wall clock.
     clock_mode: wallclock
-    # The state rate the firmware gets: 200 Hz, five 1 ms RK4 physics steps per state.
-    # What this 2-core machine holds on the wall clock (docs/flight_stacks.md, "Timing"):
-    # with the built-in controller 200 Hz gave 2.4 % stale steps and no overrun, 250 Hz
-    # 22 % and 62 overruns, 500 Hz 46 % and 834, and at 1 kHz the run diverged.
-    control_period: 0.005
+    # States at the runs' usual 100 Hz (common.yaml's control_period). What this 2-core
+    # machine holds on the wall clock with the firmware beside the graph: 200 Hz took 156 %
+    # of its 200 % CPU and diverged whenever the machine slowed (docs/flight_stacks.md,
+    # "Timing").
 
 controller:
   ros__parameters:
     # Found with benchmarks/betaflight_tune.py --grid (the firmware and the plant's model,
-    # no ROS, no noise, 200 Hz, docs/flight_stacks.md "How the gains were found"); not
+    # no ROS, no noise, 100 Hz, docs/flight_stacks.md "How the gains were found"); not
     # tuned toward any table of the paper.
     betaflight.angle_limit: 60.0          # deg: full-stick tilt; 0.1 rad is 9.5 % of the stick
     betaflight.angle_p_gain: 10.0         # ANGLE strength (Betaflight's default 50 overshot
@@ -24,6 +23,11 @@ controller:
     betaflight.pid_yaw: [45.0, 80.0, 0.0, 0.0]      # feedforward an impulse
     betaflight.rate_max: 670.0            # deg/s, linear
     betaflight.yaw_rate_max: 200.0        # deg/s, linear
-    betaflight.yaw_gain: 3.0              # 1/s, the bridge's heading loop
-    betaflight.altitude_gains: [6.0, 0.5, 5.0]  # the bridge's altitude loop
+    betaflight.yaw_gain: 1.5              # 1/s, the bridge's heading loop
+    betaflight.altitude_gains: [3.0, 0.2, 3.5]  # the bridge's altitude loop
+    # The firmware's newest output 6 ms after each state is the command: its PID loop
+    # has run ~50 times on the sample by then, past the D term's peak at the first loop
+    # (which, held for the 10 ms step, doubled the overshoot); the command still
+    # reaches the plant before its next step.
+    betaflight.answer_delay: 0.006
 
