@@ -15,6 +15,7 @@ from quadsil.contract.params import Param
 
 P = "betaflight."
 RUN_DIR, BINARY = topics.FLIGHT_STACK_RUN_DIR, P + "binary"
+NETWORK_NAMESPACE = P + "network_namespace"
 
 BRIDGE_PARAMS = [
     Param(RUN_DIR, "", "the run folder: the firmware works in RUN/betaflight and logs "
@@ -51,6 +52,10 @@ BRIDGE_PARAMS = [
           "firmware's motor outputs, its answer (it sends them after the first PID loop that "
           "has the new sample, ~125 us when it has the CPU); the newest that came is the "
           "command, the one before when none did", "s", strictly_positive=True, high=0.1),
+    Param(NETWORK_NAMESPACE, "auto", "auto: the firmware in a network namespace of its own "
+          "where the machine allows one (its ports are fixed), so that runs go at once; off: "
+          "on this machine's loopback, and Betaflight runs take turns",
+          choices=("auto", "off")),
     Param(P + "nice", 0, "the firmware's niceness relative to the bridge (negative: more "
           "CPU when the machine is busy; needs the right to raise priority, else ignored; "
           "-10 answered no more states here than 0)",
@@ -107,3 +112,10 @@ def stick_for_output(output: float) -> float:
     throttle = (output - MOTOR_IDLE) / (1 - MOTOR_IDLE)
     us = MIN_CHECK_US + throttle * (2000 - MIN_CHECK_US)
     return min(max((us - 1000) / 1000, 0.0), 1.0)
+
+
+def isolated(network_namespace: str) -> bool:
+    """Whether the firmware gets a network namespace of its own ('auto' where allowed)."""
+    from betaflight_bridge import netns
+
+    return network_namespace == "auto" and netns.available()

@@ -10,6 +10,7 @@ the lines, ``diff all``, ``save``, start again.
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
 import os
 import shutil
@@ -21,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Iterable
 
+from betaflight_bridge import netns, packets
 from quadsil.contract import signals
 
 HOST = "127.0.0.1"
@@ -247,9 +249,13 @@ class Firmware:
     process's group, so whatever ends the bridge ends the firmware too.
     """
 
-    def __init__(self, binary: Path, workdir: Path, log_path: Path, nice: int = 0) -> None:
+    def __init__(self, binary: Path, workdir: Path, log_path: Path, nice: int = 0,
+                 isolated: bool = False) -> None:
         self.binary, self.workdir, self.log_path = binary, workdir, log_path
         self.nice = nice
+        self.isolated = isolated   # in a network namespace of its own (betaflight_bridge.netns)
+        self.tx: socket.socket | None = None      # to its state and RC ports
+        self.motors: socket.socket | None = None  # its motor outputs come here
         self.proc: subprocess.Popen | None = None
         self.started_at = 0.0  # time.monotonic() of the newest start
         workdir.mkdir(parents=True, exist_ok=True)
@@ -260,6 +266,8 @@ class Firmware:
         stdbuf = shutil.which("stdbuf")  # its log survives a kill only line-buffered
         if stdbuf:
             argv = [stdbuf, "-oL", "-eL", *argv]
+        if self.isolated:
+            argv = netns.command(argv)
         self.started_at = time.monotonic()
         self.log_offset = self.log_path.stat().st_size if self.log_path.exists() else 0
         with open(self.log_path, "ab") as log:
@@ -268,6 +276,30 @@ class Firmware:
                                          preexec_fn=self._in_child)
         # Not a probe connection: UART1 takes one client at a time and sees a close late.
         self._wait(self._serial_ready, ready_timeout, "open its serial port")
+        self._close_sockets()
+        with self.network():   # a new process has a new namespace: new sockets
+            self.tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            self.motors = packets.bind_motor_socket()
+
+    def network(self):
+        """The firmware's network for the block: its own namespace, or this one."""
+        assert self.proc is not None
+        return netns.inside(self.proc.pid) if self.isolated else contextlib.nullcontext()
+
+    def cli(self, lines: list[str]) -> str:
+        """cli_session on this firmware."""
+        with self.network():
+            return cli_session(lines)
+
+    def msp(self) -> "Msp":
+        with self.network():
+            return Msp()
+
+    def _close_sockets(self) -> None:
+        for sock in (self.tx, self.motors):
+            if sock is not None:
+                sock.close()
+        self.tx = self.motors = None
 
     def _in_child(self) -> None:
         signals.die_with_parent()
@@ -290,6 +322,7 @@ class Firmware:
         return self.proc is not None and self.proc.poll() is None
 
     def stop(self, grace: float = 2.0) -> None:
+        self._close_sockets()
         if self.proc is None or self.proc.poll() is not None:
             return
         self.proc.terminate()

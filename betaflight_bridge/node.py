@@ -22,7 +22,6 @@ run, so the plant's first state meets an armed firmware. It runs with the plant'
 from __future__ import annotations
 
 import json
-import socket
 import threading
 import time
 from pathlib import Path
@@ -68,22 +67,22 @@ class BridgeNode(Node):
         self.work = run_dir / "betaflight"
         self.fw = firmware.Firmware(firmware.resolve_binary(cfg[config.BINARY]), self.work,
                                     run_dir / "logs" / "betaflight.log",
-                                    nice=cfg[config.P + "nice"])
+                                    nice=cfg[config.P + "nice"],
+                                    isolated=config.isolated(cfg[config.NETWORK_NAMESPACE]))
         self.pilot = pilot.Pilot(cfg[config.P + "angle_limit"], cfg[config.P + "yaw_rate_max"],
                                  cfg[config.P + "yaw_gain"],
                                  tuple(cfg[config.P + "altitude_gains"]),
                                  {k: cfg[k] for k in ("mass", "gravity", "thrust_coeff",
                                                       "max_rotor_speed")})
         self.link = StateLink(self.pilot, cfg[config.P + "origin"], self.vehicle.gravity)
-        self.motor_sock = packets.bind_motor_socket()
-        self.tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.done = Future()
         self.stop = threading.Event()
         self.ready = threading.Event()   # armed and at hover: join the run
         self.live = threading.Event()    # the plant's first state has come
         self.feeding = threading.Event()  # a booted firmware takes the state at rest
         self.failure = ""
-        self.report: dict = {"axis_loops": pilot.AXIS_LOOPS, "firmware": str(self.fw.binary)}
+        self.report: dict = {"axis_loops": pilot.AXIS_LOOPS, "firmware": str(self.fw.binary),
+                             "own_network_namespace": self.fw.isolated}
         self.reference = (0.0, 0.0, 0.0, 0.0)
         self.last_t = 0.0   # s, the newest state's simulated time
         self.outputs: tuple[float, ...] | None = None  # the newest motor packet, OS4 rotor order
@@ -144,7 +143,7 @@ class BridgeNode(Node):
     def configure(self, lines: list[str]) -> None:
         """The CLI lines, ``diff all`` and ``save`` (which ends the process), all kept."""
         self.fw.start()
-        transcript = firmware.cli_session(lines + ["diff all", "save"])
+        transcript = self.fw.cli(lines + ["diff all", "save"])
         (self.work / "cli.txt").write_text("\n".join(["# sent:", *lines, "diff all", "save",
                                                       "# the firmware answered:", transcript]))
         self.fw.wait_exit(10.0)   # save reboots: SITL exits
@@ -160,7 +159,7 @@ class BridgeNode(Node):
         if not getattr(self, "feeder", None):
             self.feeder = threading.Thread(target=self.feed_at_rest, daemon=True)
             self.feeder.start()
-        self.msp = firmware.Msp()
+        self.msp = self.fw.msp()
         deadline = time.monotonic() + self.cfg[config.P + "arm_timeout"]
         while not self.stop.wait(POLL_PERIOD):
             status = firmware.parse_status_ex(self.msp.ask(firmware.MSP_STATUS_EX))
@@ -240,6 +239,8 @@ class BridgeNode(Node):
         self.reference = (*frames.quaternion_to_euler(*pose[3:7]), pose[2])
 
     def on_state(self, data: bytes) -> None:
+        if self.stop.is_set():   # the run has ended: the firmware is gone
+            return
         self.heartbeat.stepping()
         sec, nanosec, pose, twist = cdr.decode_odometry(data)
         self.last_t = cdr.stamp_ns(sec, nanosec) * 1e-9
@@ -261,16 +262,17 @@ class BridgeNode(Node):
         True when one came. self.outputs keeps the newest."""
         deadline = time.monotonic() + for_s
         came = False
-        while True:
-            self.motor_sock.settimeout(max(deadline - time.monotonic(), 0.0))
+        while (sock := self.fw.motors) is not None:   # None while the firmware restarts
             try:
-                self.outputs = packets.motor_outputs(self.motor_sock.recv(64))
+                sock.settimeout(max(deadline - time.monotonic(), 0.0))
+                self.outputs = packets.motor_outputs(sock.recv(64))
             except (BlockingIOError, TimeoutError):
                 return came
             except OSError:   # closed at the end
                 return came
             self.counts["motor"] += 1
             came = True
+        return came
 
     def answer(self, sec: int, nanosec: int) -> None:
         """The command for this state: the newest motor outputs the firmware sent (its
@@ -286,8 +288,10 @@ class BridgeNode(Node):
         self.counts["commands"] += 1
 
     def send(self, state: bytes, rc: bytes) -> None:
-        self.tx.sendto(state, (firmware.HOST, packets.STATE_PORT))
-        self.tx.sendto(rc, (firmware.HOST, packets.RC_PORT))
+        tx = self.fw.tx
+        if tx is not None:   # None while the firmware restarts
+            tx.sendto(state, (firmware.HOST, packets.STATE_PORT))
+            tx.sendto(rc, (firmware.HOST, packets.RC_PORT))
 
     def on_end(self, msg: DiagnosticStatus) -> None:
         """The run has ended: the firmware stops, the report is written. The node itself
@@ -308,8 +312,7 @@ class BridgeNode(Node):
             return
         self.stop.set()
         self._firmware_thread.join(timeout=2.0)
-        self.fw.stop()
-        self.motor_sock.close()
+        self.fw.stop()   # its sockets too
         self.report.update(flight_report(self.counts, self.last_state_wall - self.first_state_wall,
                                          self.rtc))
         if self.failure:

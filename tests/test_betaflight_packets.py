@@ -6,11 +6,14 @@ pushed the pitch away).
 """
 
 import math
+import socket
 import struct
+import subprocess
+import sys
 
 import pytest
 
-from betaflight_bridge import config, firmware, packets, pilot
+from betaflight_bridge import config, firmware, netns, packets, pilot
 from quadsil.contract import frames
 
 G = 9.81
@@ -217,3 +220,29 @@ def test_the_report_says_what_a_flight_stack_s_rows_are(tmp_path):
     assert "Betaflight 4.6" in line and "yaw: bridge heading loop" in line
     assert "not reproducible" in line
     assert flight_stack_disclosures([law]) == []
+
+
+PROBE = """
+import socket
+motors = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+motors.bind(("127.0.0.1", 9002))          # taken outside: free in here
+tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+tx.sendto(b"x", ("127.0.0.1", 9002))      # loopback is up in here
+print(motors.recv(8).decode())
+"""
+
+
+@pytest.mark.skipif(not netns.available(), reason="no right to make network namespaces here")
+def test_a_firmware_s_namespace_has_its_own_ports_and_loopback():
+    held = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        held.bind(("127.0.0.1", 9002))      # as another run's bridge would
+    except OSError:
+        pytest.skip("UDP 9002 is in use on this machine (a Betaflight run?)")
+    try:
+        done = subprocess.run(netns.command([sys.executable, "-c", PROBE]),
+                              capture_output=True, text=True, timeout=30)
+    finally:
+        held.close()
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "x"

@@ -34,6 +34,7 @@ from quadsil.contract import signals, topics
 from quadsil.orchestration import children, forking
 from quadsil.orchestration import scenario as scenarios
 from quadsil.orchestration import task as tasks
+from quadsil.orchestration.orchestrator import takes_turns
 from quadsil.orchestration.task import RunTask
 
 INJECTIONS = ("actuator", "sensor", "both")
@@ -429,7 +430,7 @@ def drive(todo: list[RunTask], backend, progress: Callable[[str], None] = print)
     """Run the tasks on backend, report each as it ends; returns how many did not finish."""
     total = len(todo)
     names = {task.run_dir: task.name for task in todo}
-    stacks = sorted({t.scenario.controller for t in todo} & set(topics.FLIGHT_STACKS))
+    stacks = sorted({t.scenario.controller for t in todo if takes_turns(t.scenario)})
     if stacks and backend.jobs > 1:
         progress(f"{', '.join(stacks)} runs take turns on each machine: a firmware's ports "
                  f"are fixed (UDP 9002-9004, TCP 5761), so the other jobs wait for them")

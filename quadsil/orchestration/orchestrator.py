@@ -203,11 +203,22 @@ FLIGHT_STACK_WAIT = ("waiting for another {} run to end: its firmware's ports ar
                      "(UDP 9002-9004, TCP 5761), so its runs take turns on this machine")
 
 
+def takes_turns(scenario: Scenario) -> bool:
+    """A run whose flight firmware shares this machine's network (its fixed ports): not
+    when it gets a namespace of its own (betaflight_bridge.netns)."""
+    if scenario.controller not in topics.FLIGHT_STACKS:
+        return False
+    from betaflight_bridge import config as bridge_config
+
+    mode = scenario.value(topics.CONTROLLER_NODE, bridge_config.NETWORK_NAMESPACE)
+    return not bridge_config.isolated(mode)
+
+
 def flight_stack_turn(scenario: Scenario, progress: Callable[[str], None] | None):
-    """The machine's one turn at a flight stack's fixed ports, for a run that has one;
+    """The machine's one turn at a flight stack's fixed ports, for a run that needs one;
     held from before the run folder exists until every node of the run has been reaped."""
     stack = scenario.controller
-    if stack not in topics.FLIGHT_STACKS:
+    if not takes_turns(scenario):
         return contextlib.nullcontext()
     return domains.turn(FLIGHT_STACK_LEASE.format(stack),
                         (lambda: progress(FLIGHT_STACK_WAIT.format(stack))) if progress else None)
