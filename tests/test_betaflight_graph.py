@@ -9,7 +9,7 @@ import signal
 
 import pytest
 
-from betaflight_bridge import firmware
+from betaflight_bridge import firmware, netns
 from conftest import Run, processes_mentioning, run_cli
 from quadsil import load
 
@@ -88,3 +88,18 @@ def test_a_missing_firmware_is_one_line_and_nothing_starts(tmp_path):
 def test_betaflight_refuses_the_lockstep_clock(tmp_path):
     result = run_cli("brown", "betaflight", "--clock", "lockstep", "--out", str(tmp_path / "n"))
     assert result.returncode == 2 and "wall clock" in result.stderr
+
+
+@pytest.mark.skipif(not netns.available(), reason="no right to make network namespaces here")
+def test_two_betaflight_runs_at_once_each_fly_their_own_firmware(tmp_path):
+    """Each firmware in a namespace of its own: both bind their fixed ports and are
+    configured through their own CLI, so both arm (on one network the second could not)."""
+    runs = [Run(tmp_path / f"run{i}", "none", "betaflight", "--duration", "1") for i in (0, 1)]
+    for run in runs:
+        assert run.proc.wait(timeout=240) in (0, 1), run.proc.stderr.read()
+    for run in runs:
+        report = json.loads((run.out / "manifest.json").read_text())["flight_stack"]
+        assert report["own_network_namespace"] and report["armed_after_s"] > 0
+        log = (run.out / "logs" / "betaflight.log").read_text()
+        assert "bind port 5761 for UART1\n" in log and "failed" not in log
+    assert not sitl_processes()
