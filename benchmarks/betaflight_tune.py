@@ -55,11 +55,8 @@ def boot(cfg: dict, work: Path) -> tuple[firmware.Firmware, firmware.Msp, socket
     vehicle = model.QuadParams()
     fw = firmware.Firmware(firmware.resolve_binary(cfg[config.BINARY]), work, work / "bf.log")
     fw.start()
-    firmware.cli_session(config.cli_lines(cfg) + ["save"])
+    fw.cli(config.cli_lines(cfg) + ["save"])
     fw.wait_exit(10.0)
-    motors = packets.bind_motor_socket()
-    motors.setblocking(False)
-    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     p = pilot.Pilot(cfg[config.P + "angle_limit"], cfg[config.P + "yaw_rate_max"],
                     cfg[config.P + "yaw_gain"], tuple(cfg[config.P + "altitude_gains"]),
                     dict(mass=vehicle.mass, gravity=vehicle.gravity,
@@ -68,7 +65,9 @@ def boot(cfg: dict, work: Path) -> tuple[firmware.Firmware, firmware.Msp, socket
     link = StateLink(p, cfg[config.P + "origin"], vehicle.gravity)
     for _ in range(6):  # a boot may hang (docs/flight_stacks.md, "Timing")
         fw.start()
-        msp = firmware.Msp()
+        motors, tx = fw.motors, fw.tx
+        motors.setblocking(False)
+        msp = fw.msp()
         started, armed_at, next_poll = time.monotonic(), None, 0.0
         while True:
             send(tx, *link.at_rest()[:2])
@@ -146,8 +145,7 @@ def fly(cfg: dict, rate: float, delay: float, duration: float, sample: str = "la
             time.sleep(max(t0 + (k + 1) * period - time.monotonic(), 0.0))
     finally:
         msp.close()
-        fw.stop()
-        motors.close()
+        fw.stop()   # its sockets too
         shutil.rmtree(work, ignore_errors=True)
     data = np.array(rows)
     out = {"flipped_at_s": flipped, "sim_per_wall": round(data[-1, 0] / (time.monotonic() - t0), 3)}
