@@ -87,7 +87,8 @@ class BridgeNode(Node):
         self.last_t = 0.0   # s, the newest state's simulated time
         self.outputs: tuple[float, ...] | None = None  # the newest motor packet, OS4 rotor order
         self.answer_delay = cfg[config.P + "answer_delay"]
-        self.counts = {"state": 0, "motor": 0, "commands": 0, "answered": 0}
+        # motor: every motor packet; flight_motor: those while the plant steps
+        self.counts = {"state": 0, "motor": 0, "flight_motor": 0, "commands": 0, "answered": 0}
         self.first_state_wall = self.last_state_wall = 0.0  # time.monotonic() of the states
         self.rtc: list[tuple[float, float]] = []  # (sim s, firmware s) pairs
         self.command_pub = None
@@ -271,6 +272,7 @@ class BridgeNode(Node):
             except OSError:   # closed at the end
                 return came
             self.counts["motor"] += 1
+            self.counts["flight_motor"] += self.live.is_set()
             came = True
         return came
 
@@ -330,6 +332,7 @@ def flight_report(counts: dict[str, int], wall: float, rtc: list[tuple[float, fl
     if wall > 0:
         out["state_rate_hz"] = round(counts["state"] / wall, 1)
         out["command_rate_hz"] = round(counts["commands"] / wall, 1)
+        out["motor_rate_hz"] = round(counts["flight_motor"] / wall, 1)
     if len(rtc) >= 2 and rtc[-1][0] > rtc[0][0]:
         out["firmware_time_per_sim_time"] = round((rtc[-1][1] - rtc[0][1])
                                                   / (rtc[-1][0] - rtc[0][0]), 4)

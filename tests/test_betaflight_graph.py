@@ -41,6 +41,7 @@ def test_betaflight_arms_and_holds_hover_from_the_first_state(flight):
     manifest = json.loads((flight / "manifest.json").read_text())
     report = manifest["flight_stack"]
     assert report["armed_after_s"] > 0 and report["commands"] > 0
+    assert report["state_rate_hz"] > 50 and report["motor_rate_hz"] > 50
     # the firmware's clock ran with simulated time (the bridge freezes its rate estimate)
     assert 0.95 < report["firmware_time_per_sim_time"] < 1.05
     assert report["axis_loops"]["altitude"].startswith("bridge")
