@@ -3,7 +3,7 @@
 Betaflight SITL's ports are fixed (UDP 9002-9004, TCP 5761): two on one network stack
 would take each other's packets. Started under ``unshare --net`` (Linux; root, or the
 right to make namespaces), the firmware has a loopback of its own, which this module's
-``python -m betaflight_bridge.netns PROGRAM ...`` brings up before it becomes the firmware.
+``python netns.py PROGRAM ...`` brings up before it becomes the firmware.
 The bridge makes only the sockets it talks to the firmware with inside that namespace
 (``inside``, one thread at a time); its ROS traffic stays on the run's own loopback.
 Nothing leaves the machine: a new namespace has loopback and nothing else.
@@ -46,8 +46,12 @@ def available() -> bool:
 
 
 def command(argv: list[str]) -> list[str]:
-    """argv run in a new network namespace with its loopback up."""
-    return [UNSHARE, "--net", "--", sys.executable, "-m", "betaflight_bridge.netns", *argv]
+    """argv run in a new network namespace with its loopback up.
+
+    This file runs as a script, not as ``-m betaflight_bridge.netns``: the firmware starts
+    in its run folder, where the package need not be importable (a clone not installed).
+    """
+    return [UNSHARE, "--net", "--", sys.executable, os.path.abspath(__file__), *argv]
 
 
 @contextlib.contextmanager

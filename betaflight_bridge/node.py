@@ -36,6 +36,7 @@ from rclpy.task import Future
 from sensor_msgs.msg import JointState
 
 from betaflight_bridge import config, firmware, packets, pilot
+from betaflight_bridge.report import flight_report
 from betaflight_bridge.link import StateLink
 from quad_plant.config import VEHICLE_PARAMS, quad_params
 from quad_plant.model import wrench_from_rotor_speeds
@@ -47,7 +48,6 @@ from quadsil.contract.ros import (EXECUTOR_PARAM, LOCKSTEP_QOS, READER_QOS, Hear
 SPECS = config.BRIDGE_PARAMS + VEHICLE_PARAMS + [EXECUTOR_PARAM]
 FEED_PERIOD = 0.001   # s: the at-rest state's rate before the plant starts (the plant's own later)
 POLL_PERIOD = 0.1     # s between two MSP status polls
-RTC_EVERY = 10        # polls between two firmware-clock samples (MSP_RTC)
 BODY, ROTORS = topics.BODY_FRAME.encode(), tuple(n.encode() for n in topics.ROTOR_NAMES)
 RC_NAMES = tuple(n.encode() for n in pilot.CHANNEL_NAMES)
 HOVER_SETTLE = 0.5    # s at hover throttle after arming, before joining the run
@@ -90,7 +90,7 @@ class BridgeNode(Node):
         # motor: every motor packet; flight_motor: those while the plant steps
         self.counts = {"state": 0, "motor": 0, "flight_motor": 0, "commands": 0, "answered": 0}
         self.first_state_wall = self.last_state_wall = 0.0  # time.monotonic() of the states
-        self.rtc: list[tuple[float, float]] = []  # (sim s, firmware s) pairs
+        self.rtc: list[tuple[float, float, float]] = []  # (wall, sim, firmware) s, in flight
         self.command_pub = None
         self.heartbeat = Heartbeat(self)
         self._firmware_thread = threading.Thread(target=self.run_firmware, daemon=True)
@@ -193,17 +193,20 @@ class BridgeNode(Node):
 
     def watch(self) -> None:
         """Poll the firmware's status; a disarm or failsafe in flight ends the run."""
-        polls = 0
         while not self.stop.wait(POLL_PERIOD):
             status = firmware.parse_status_ex(self.msp.ask(firmware.MSP_STATUS_EX))
-            polls += 1
-            if self.live.is_set() and polls % RTC_EVERY == 1:  # flight only: sim time moves
-                self.rtc.append((self.last_t, firmware.parse_rtc(self.msp.ask(firmware.MSP_RTC))))
+            if self.live.is_set():  # flight only: sim time moves
+                self.sample_clocks()
             if not status.armed and "disarmed" not in self.report and self.live.is_set():
                 why = ", ".join(status.arming_disabled) or "no arming-disable flag"
                 self.report["disarmed"] = f"t = {self.last_t:.3f} s ({why})"
                 self.give_up(f"betaflight disarmed in flight at t = {self.last_t:.3f} s "
                              f"(arming disabled by: {why})")
+
+    def sample_clocks(self) -> None:
+        sim, asked = self.last_t, time.monotonic()
+        firmware_s = firmware.parse_rtc(self.msp.ask(firmware.MSP_RTC))
+        self.rtc.append(((asked + time.monotonic()) / 2, sim, firmware_s))
 
     def give_up(self, message: str) -> None:
         msg = DiagnosticStatus(level=DiagnosticStatus.ERROR, name="betaflight", message=message)
@@ -323,20 +326,6 @@ class BridgeNode(Node):
             (self.work / "bridge.json").write_text(json.dumps(self.report, indent=2) + "\n")
         except OSError:
             pass
-
-
-def flight_report(counts: dict[str, int], wall: float, rtc: list[tuple[float, float]]) -> dict:
-    """Packet rates over wall s of flight and the firmware's clock against simulated time."""
-    out: dict = {"state_packets": counts["state"], "motor_packets": counts["motor"],
-                 "commands": counts["commands"], "states_answered": counts["answered"]}
-    if wall > 0:
-        out["state_rate_hz"] = round(counts["state"] / wall, 1)
-        out["command_rate_hz"] = round(counts["commands"] / wall, 1)
-        out["motor_rate_hz"] = round(counts["flight_motor"] / wall, 1)
-    if len(rtc) >= 2 and rtc[-1][0] > rtc[0][0]:
-        out["firmware_time_per_sim_time"] = round((rtc[-1][1] - rtc[0][1])
-                                                  / (rtc[-1][0] - rtc[0][0]), 4)
-    return out
 
 
 def main(args: list[str] | None = None) -> int:

@@ -42,8 +42,12 @@ def test_betaflight_arms_and_holds_hover_from_the_first_state(flight):
     report = manifest["flight_stack"]
     assert report["armed_after_s"] > 0 and report["commands"] > 0
     assert report["state_rate_hz"] > 50 and report["motor_rate_hz"] > 50
-    # the firmware's clock ran with simulated time (the bridge freezes its rate estimate)
-    assert 0.95 < report["firmware_time_per_sim_time"] < 1.05
+    # The firmware's clock ran on the wall clock (the bridge freezes its rate estimate).
+    # Against simulated time it also carries the plant's lag on a busy machine, which
+    # the timing's stale and overrun counts report (CI once saw 1.097 from the endpoints).
+    assert report["clock_samples"] >= 10
+    assert 0.97 < report["firmware_time_per_wall_time"] < 1.03
+    assert report["firmware_time_per_sim_time"] > 0
     assert report["axis_loops"]["altitude"].startswith("bridge")
     # Each answer goes out as a command and its motor outputs together; the bag closes
     # once the plant's topics are complete, so the last answers may come after it.

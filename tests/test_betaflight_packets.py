@@ -6,6 +6,7 @@ pushed the pitch away).
 """
 
 import math
+import os
 import socket
 import struct
 import subprocess
@@ -13,7 +14,7 @@ import sys
 
 import pytest
 
-from betaflight_bridge import config, firmware, netns, packets, pilot
+from betaflight_bridge import config, firmware, netns, packets, pilot, report
 from quadsil.contract import frames
 
 G = 9.81
@@ -233,16 +234,49 @@ print(motors.recv(8).decode())
 
 
 @pytest.mark.skipif(not netns.available(), reason="no right to make network namespaces here")
-def test_a_firmware_s_namespace_has_its_own_ports_and_loopback():
+def test_a_firmware_s_namespace_has_its_own_ports_and_loopback(tmp_path):
     held = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
         held.bind(("127.0.0.1", 9002))      # as another run's bridge would
     except OSError:
         pytest.skip("UDP 9002 is in use on this machine (a Betaflight run?)")
     try:
-        done = subprocess.run(netns.command([sys.executable, "-c", PROBE]),
+        done = subprocess.run(netns.command([sys.executable, "-c", PROBE]), cwd=tmp_path,
                               capture_output=True, text=True, timeout=30)
     finally:
         held.close()
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "x"
+
+
+def test_the_namespace_launcher_runs_by_path_so_an_uninstalled_clone_finds_it():
+    """The firmware starts in its run folder; ``-m betaflight_bridge.netns`` found the
+    package there only when it was installed (a bare clone's run failed to boot)."""
+    argv = netns.command(["prog"])
+    assert argv[-1] == "prog" and "-m" not in argv
+    assert os.path.samefile(argv[argv.index(sys.executable) + 1], netns.__file__)
+
+
+# --- what the bridge reports of the firmware's clock ---------------------------------
+
+def test_median_slope_is_exact_on_a_line_and_ignores_one_late_sample():
+    xs = [0.1 * k for k in range(30)]
+    assert report.median_slope(xs, [2.0 * x + 5.0 for x in xs]) == pytest.approx(2.0)
+    # the last sample 0.3 s late (a 10 % endpoint error over 3 s, as CI saw: 1.0973)
+    late = xs[:-1] + [xs[-1] - 0.3]
+    assert (xs[-1] - xs[0]) / (late[-1] - late[0]) > 1.09
+    assert report.median_slope(late, xs) == pytest.approx(1.0, abs=0.01)
+    assert report.median_slope([1.0], [1.0]) is None
+    assert report.median_slope([1.0, 1.0], [1.0, 2.0]) is None
+
+
+def test_flight_report_gives_the_firmware_clock_against_wall_and_simulated_time():
+    counts = dict(state=400, motor=900, commands=398, answered=397, flight_motor=800)
+    # firmware on the wall clock; the plant falling 5 % behind it
+    samples = [(10.0 + 0.1 * k, 0.095 * k, 1e9 + 0.1 * k) for k in range(30)]
+    out = report.flight_report(counts, 4.0, samples)
+    assert out["firmware_time_per_wall_time"] == pytest.approx(1.0, abs=1e-4)
+    assert out["firmware_time_per_sim_time"] == pytest.approx(1 / 0.95, abs=1e-3)
+    assert out["state_rate_hz"] == 100.0 and out["motor_rate_hz"] == 200.0
+    assert out["clock_samples"] == 30
+    assert "firmware_time_per_wall_time" not in report.flight_report(counts, 0.0, [])
