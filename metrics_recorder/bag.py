@@ -28,6 +28,19 @@ RUN_LOCK = "run.lock"  # held (shared) by the orchestrator and the recorder whil
 ROS_DISTRO = "jazzy"  # the message definitions the bag carries (Stores.ROS2_JAZZY)
 
 
+def bag_typestore(msgtypes=()):
+    """ROS 2 Jazzy's types, and px4_msgs' (their .msg text) when a run records them."""
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    if any(t.startswith("px4_msgs/") for t in msgtypes):
+        from rosbags.typesys import get_types_from_msg
+
+        from quadsil.px4_msgs_build import message_definitions
+
+        for name, text in message_definitions().items():
+            typestore.register(get_types_from_msg(text, f"px4_msgs/msg/{name}"))
+    return typestore
+
+
 class BagRecorder:
     """A rosbag2 bag (version 9, MCAP) with one connection per topic.
 
@@ -40,7 +53,7 @@ class BagRecorder:
         self.path = Path(path)
         self._writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
         self._writer.open()
-        typestore = get_typestore(Stores.ROS2_JAZZY)
+        typestore = bag_typestore(topic_types.values())
         offered = offered_qos or {}
         self._connections = {topic: self._writer.add_connection(
             topic, msgtype, typestore=typestore,
