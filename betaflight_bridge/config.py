@@ -14,7 +14,7 @@ from quadsil.contract import topics
 from quadsil.contract.params import Param
 
 P = "betaflight."
-RUN_DIR, BINARY = topics.FLIGHT_STACK_RUN_DIR, P + "binary"
+RUN_DIR, BINARY = topics.FLIGHT_STACKS["betaflight"].run_dir_param, P + "binary"
 NETWORK_NAMESPACE = P + "network_namespace"
 
 BRIDGE_PARAMS = [

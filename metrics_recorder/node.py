@@ -100,7 +100,7 @@ class RecorderNode(Node):
         self.readers: list[tuple[str, Subscription]] = []
         self.deferred: list[DeferredSubscription] = []
         self.live = hold_run(self.run_dir)  # recover refuses the run while this is open
-        offered = {t: OFFERED_QOS for t in recorded}
+        offered = {t: OFFERED_QOS for t in recorded if t not in topics.PX4_TYPES}
         if external:
             del offered[topics.WRENCH_COMMAND]  # the outside node's own, unknown here
         derived_types = {topic: msgtype for topic, (source, msgtype) in topics.DERIVED.items()
@@ -125,7 +125,8 @@ class RecorderNode(Node):
             if topic == topics.RUN_STATUS:
                 self.heartbeat.watch("sub", topic, self.create_subscription(
                     kind, topic, self.on_status, READER_QOS, raw=True))
-            elif topic in topics.OPEN_TOPICS:
+            elif topic in topics.OPEN_TOPICS or topic in topics.PX4_TYPES:
+                # PX4's writers are BEST_EFFORT, and its inputs come from the user's node
                 self.deferred.append(DeferredSubscription(
                     self.reader, kind, topic, lambda data: None, True, keep_all(ADOPTING_QOS)))
             else:
@@ -169,6 +170,8 @@ class RecorderNode(Node):
     def bag_time(self, topic: str, data: bytes) -> int:
         """A message's simulated stamp; outside lockstep a command may carry its sender's
         own clock (wall time), and is then filed at the newest /clock taken instead."""
+        if topic in topics.PX4_TYPES:   # no header; their own clock is microseconds, any source
+            return self.clock_ns
         t_ns = message_stamp_ns(data)
         if topic == topics.CLOCK:
             self.clock_ns = t_ns

@@ -55,7 +55,8 @@ OURS = topics.OUR_NOISE_LEVEL
 LEVELS = {OURS: "Our noise levels (docs/noise.md)",
           "as_printed": "The paper's noise as printed: power 0.01 on every channel"}
 # Parameters the orchestrator sets per run (where the run's files go), not its set-up.
-RUN_BOOKKEEPING = {f"{topics.CONTROLLER_NODE}:{topics.FLIGHT_STACK_RUN_DIR}"}
+RUN_BOOKKEEPING = {f"{topics.CONTROLLER_NODE}:{stack.run_dir_param}"
+                   for stack in topics.FLIGHT_STACKS.values()}
 # Parameters that may differ between the runs of one report, and why.
 VARYING = {"noise_injector:seed", "noise_injector:color"}
 
@@ -365,11 +366,18 @@ def disclosures(runs: list[FoundRun], level: str, band: float) -> list[str]:
 
 
 def flight_stack_disclosures(runs: list[FoundRun]) -> list[str]:
-    """What a flight stack's rows are: who closed each loop, and that its runs are on the
-    wall clock (not reproducible), from the runs' manifests."""
+    """What a flight stack's rows are: a firmware and who closed each loop (on the wall
+    clock, not reproducible), or a PX4 offboard node and its mode, from the manifests."""
     out = []
     for controller in sorted({r.key[2] for r in runs if r.manifest.get("flight_stack")}):
         stack = next(r.manifest["flight_stack"] for r in runs if r.key[2] == controller)
+        if "offboard_node" in stack:
+            out.append(f"- **{label(controller)}** is a PX4 offboard node "
+                       f"({stack['offboard_node']}, mode {stack.get('offboard_mode')}) behind "
+                       f"the PX4 adapter (docs/flight_stacks.md, \"PX4\"): it follows its "
+                       f"own setpoints, not the paper's references, and there is no PX4 "
+                       f"estimator or inner loop.")
+            continue
         loops = "; ".join(f"{axis}: {how}" for axis, how in stack.get("axis_loops", {}).items())
         out.append(f"- **{label(controller)}** is a flight firmware behind a bridge "
                    f"(docs/flight_stacks.md). Loops: {loops}. Its runs are on the wall "

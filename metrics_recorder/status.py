@@ -46,8 +46,9 @@ class EndReport:
 
 def expected_counts(end: EndReport, recorded: list[str], clock_mode: str) -> dict[str, int]:
     """How many messages each recorded topic must hold for the run to be complete."""
-    if clock_mode == LOCKSTEP:
-        return {t: end.steps for t in recorded if t != topics.RUN_STATUS}
+    if clock_mode == LOCKSTEP:   # a flight stack's own topics follow its own pace
+        return {t: end.steps for t in recorded
+                if t != topics.RUN_STATUS and t not in topics.FLIGHT_STACK_TOPICS}
     answered = (int(end.values.get("commands_received", 0))
                 + int(end.values.get("commands_refused", 0)))
     out = {t: end.steps for t in recorded if t in PER_STEP_TOPICS}

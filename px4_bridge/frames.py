@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from typing import Sequence
 
+from quadsil.contract import frames
+
 Vec3 = tuple[float, float, float]
 QuatXYZW = tuple[float, float, float, float]
 
@@ -78,3 +80,34 @@ def to_microseconds(t_ns: int) -> int:
 
 def from_microseconds(t_us: int) -> int:
     return t_us * 1000
+
+
+# OS4's rotors as PX4 geometry (CA_ROTORn_PX, _PY in arm lengths, FRD; _KM sign, positive
+# for a rotor turning counter-clockwise seen from above): motor n is OS4 rotor n.
+MOTOR_GEOMETRY = ((-1.0, 0.0, 1.0), (0.0, 1.0, -1.0), (1.0, 0.0, 1.0), (0.0, -1.0, -1.0))
+
+
+def motors_to_rotor_speeds(control: Sequence[float], max_rotor_speed: float
+                           ) -> tuple[float, float, float, float]:
+    """ActuatorMotors.control[0:4] to OS4 rotor speeds (rad/s).
+
+    control is each motor's thrust over its maximum, 0 to 1, thrust linear in it (PX4's
+    THR_MDL_FAC 0), so w = w_max sqrt(control); NaN is a stopped (disarmed) motor, and
+    values outside [0, 1] are clipped, as PX4's output stage does.
+    """
+    out = []
+    for c in control[:4]:
+        c = 0.0 if c != c else min(max(float(c), 0.0), 1.0)
+        out.append(max_rotor_speed * c ** 0.5)
+    return tuple(out)  # type: ignore[return-value]
+
+
+def odometry_fields(pose: Sequence[float], twist: Sequence[float]
+                    ) -> tuple[Vec3, tuple[float, float, float, float], Vec3, Vec3]:
+    """VehicleOdometry's position (NED), q (FRD into NED, w x y z), velocity (NED) and
+    angular_velocity (FRD) from the bench's state: pose (px, py, pz, qx, qy, qz, qw, ENU
+    and FLU into ENU) and twist (body FLU velocity, body FLU rates), SI units."""
+    roll, pitch, yaw = frames.quaternion_to_euler(*pose[3:7])
+    velocity_enu = frames.body_to_world(twist[0:3], roll, pitch, yaw)
+    return (enu_to_ned(pose[0:3]), attitude_to_px4(tuple(pose[3:7])),  # type: ignore[arg-type]
+            enu_to_ned(velocity_enu), flu_to_frd(twist[3:6]))

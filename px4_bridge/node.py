@@ -1,127 +1,259 @@
-"""PX4-facing adapter node: the bench's contract in PX4's offboard conventions.
+"""PX4 adapter node: the plant behind PX4 v1.16's own ROS 2 interface (controller `px4`).
 
-px4_msgs is not a wheel here, so PX4's field layouts travel in standard messages
-(docs/interfaces.md, "PX4 adapter"); swapping in real px4_msgs changes this file only.
+It takes the controller node's name and contract topics, and speaks to a user's PX4
+offboard node (from outside the run) in px4_msgs types, on PX4's topics and QoS:
 
-  /quad/state (Odometry, ENU/FLU)  ->  /fmu/out/vehicle_odometry (Odometry, NED/FRD)
-  /fmu/in/vehicle_thrust_setpoint + /fmu/in/vehicle_torque_setpoint (Vector3Stamped,
-  normalised FRD)  ->  /quad/wrench_command (WrenchStamped, N and N m, FLU)
+  /quad/state (Odometry, ENU/FLU)  ->  /fmu/out/vehicle_odometry (VehicleOdometry, NED/FRD,
+                                       microseconds of simulated time)
+  /fmu/in/vehicle_thrust_setpoint + vehicle_torque_setpoint (offboard thrust_and_torque)
+  or /fmu/in/actuator_motors (offboard direct_actuator, through the OS4's rotors)
+                                   ->  /quad/wrench_command (WrenchStamped, N and N m, FLU)
+  /fmu/in/offboard_control_mode, /fmu/in/vehicle_command  ->  the commander
+                                       (px4_bridge.commander), which answers on
+                                       /fmu/out/vehicle_command_ack and reports on
+                                       /fmu/out/vehicle_status_v1
 
-Run with `python run_scenario.py NOISE external` and, in other terminals, this node and
-the flight stack: python -m quad_controllers.px4_adapter --ros-args -p max_thrust:=125.2
-A stack that answers each odometry with its stamp can lockstep; one on its own clock
-needs --clock wallclock. The setpoint readers take the stack's QoS (BEST_EFFORT too),
-and the node exits when the plant reports the end of the run.
+Before the run it publishes the vehicle at rest, so the node can stream its heartbeat,
+switch to offboard and arm; it joins the run once armed in offboard, so the plant's
+first state meets an armed vehicle. Disarmed, out of offboard or failed safe, it answers
+each state with zero (stopped rotors); a heartbeat lost for COM_OF_LOSS_T ends the run
+failed (/quad/controller_status). In lockstep one command answers each state, made of
+the setpoints that came after it; on the wall clock the newest setpoints go out as they come.
 """
 
 from __future__ import annotations
 
+import json
+import math
 import sys
+import time
+from pathlib import Path
 
-from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
-from diagnostic_msgs.msg import DiagnosticStatus
+from px4_msgs.msg import (ActuatorMotors, OffboardControlMode, TimesyncStatus,
+                          VehicleCommand, VehicleCommandAck, VehicleOdometry, VehicleStatus,
+                          VehicleThrustSetpoint, VehicleTorqueSetpoint)
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 
-from quad_controllers import px4
-from quad_plant.model import QuadParams
-from quadsil.contract import cdr, frames, topics
-from quadsil.contract.messages import wrench_msg
-from quadsil.contract.params import EXECUTOR_PARAM, Param
-from quadsil.contract.ros import LOCKSTEP_QOS, READER_QOS, DeferredSubscription, declare, run
+from px4_bridge import frames as px4
+from px4_bridge import commander
+from px4_bridge.config import P, PX4_PARAMS, RUN_DIR
+from quad_plant.config import VEHICLE_PARAMS, quad_params
+from quad_plant.model import wrench_from_rotor_speeds
+from quad_plant.stepping import CLOCK_MODE_PARAM, LOCKSTEP
+from quadsil.contract import cdr, topics
+from quadsil.contract.messages import wrench_bytes
+from quadsil.contract.params import EXECUTOR_PARAM
+from quadsil.contract.ros import LOCKSTEP_QOS, READER_QOS, Heartbeat, declare, run
 
-ODOMETRY_OUT = "/fmu/out/vehicle_odometry"
-THRUST_IN = "/fmu/in/vehicle_thrust_setpoint"
-TORQUE_IN = "/fmu/in/vehicle_torque_setpoint"
-NED_FRAME, FRD_FRAME = "ned", "frd"
+SPECS = PX4_PARAMS + VEHICLE_PARAMS + [CLOCK_MODE_PARAM, EXECUTOR_PARAM]
+# uxrce_dds_client's QoS: its writers BEST_EFFORT + TRANSIENT_LOCAL, its readers BEST_EFFORT.
+PX4_WRITER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                            reliability=ReliabilityPolicy.BEST_EFFORT,
+                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
+PX4_READER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                            reliability=ReliabilityPolicy.BEST_EFFORT,
+                            durability=DurabilityPolicy.VOLATILE)
+STATUS_PERIOD = 0.2      # s: vehicle_status at 5 Hz, as PX4's bridge sends it
+TIMESYNC_PERIOD = 1.0    # s
+WATCH_PERIOD = 0.02      # s between two heartbeat checks
+ZERO = (0.0, 0.0, 0.0, 0.0)
+PX4_SYSTEM_ID = 1
 
-_V = QuadParams()
-PARAMS = [
-    Param("max_thrust", _V.max_thrust,
-          "thrust at a normalised setpoint of -1 (all rotors at w_max)", "N", strictly_positive=True),
-    Param("max_torque", [_V.max_torque] * 3, "torque at a normalised setpoint of 1, FRD x y z",
-          "N m", length=3, strictly_positive=True),
-    EXECUTOR_PARAM,
-]
 
-
-def px4_odometry(state: Odometry) -> Odometry:
-    """VehicleOdometry's layout: NED position, q (FRD into NED), NED velocity, FRD rates."""
-    p, q = state.pose.pose.position, state.pose.pose.orientation
-    roll, pitch, yaw = frames.quaternion_to_euler(q.x, q.y, q.z, q.w)
-    v, w = state.twist.twist.linear, state.twist.twist.angular
-    out = Odometry()
-    out.header.stamp = state.header.stamp
-    out.header.frame_id, out.child_frame_id = NED_FRAME, FRD_FRAME
-    pos = out.pose.pose.position
-    pos.x, pos.y, pos.z = px4.enu_to_ned((p.x, p.y, p.z))
-    qw, qx, qy, qz = px4.attitude_to_px4((q.x, q.y, q.z, q.w))
-    o = out.pose.pose.orientation
-    o.x, o.y, o.z, o.w = qx, qy, qz, qw
-    vel = out.twist.twist.linear  # NED, as VehicleOdometry.velocity (velocity_frame NED)
-    vel.x, vel.y, vel.z = px4.enu_to_ned(frames.body_to_world((v.x, v.y, v.z), roll, pitch, yaw))
-    rates = out.twist.twist.angular
-    rates.x, rates.y, rates.z = px4.flu_to_frd((w.x, w.y, w.z))
-    return out
+def wall() -> float:
+    return time.monotonic()
 
 
 class Px4AdapterNode(Node):
-    SPECS = PARAMS
+    SPECS = SPECS
 
     def __init__(self) -> None:
-        super().__init__("px4_adapter")
-        cfg = declare(self, PARAMS)
-        self.max_thrust, self.max_torque = cfg["max_thrust"], cfg["max_torque"]
-        self.thrust: dict[int, Vector3Stamped] = {}
-        self.torque: dict[int, Vector3Stamped] = {}
+        super().__init__(topics.CONTROLLER_NODE)
+        cfg = declare(self, self.SPECS)
+        self.vehicle = quad_params(cfg)
+        self.max_thrust, self.max_torque = cfg[P + "max_thrust"], cfg[P + "max_torque"]
+        self.lockstep = cfg[CLOCK_MODE_PARAM.name] == LOCKSTEP
+        self.run_dir = Path(cfg[RUN_DIR]) if cfg[RUN_DIR] else None
+        self.commander = commander.Commander(cfg[P + "offboard_loss_timeout"])
         self.done = Future()
-        self.odometry_pub = self.create_publisher(Odometry, ODOMETRY_OUT, LOCKSTEP_QOS)
-        self.create_subscription(DiagnosticStatus, topics.RUN_STATUS,
-                                 lambda m: self.done.done() or self.done.set_result(0), READER_QOS)
-        # A flight stack often publishes BEST_EFFORT: each reader takes the publisher's QoS.
-        self.setpoint_readers = [
-            DeferredSubscription(self, Vector3Stamped, THRUST_IN,
-                                 lambda m: self.on_setpoint(self.thrust, m)),
-            DeferredSubscription(self, Vector3Stamped, TORQUE_IN,
-                                 lambda m: self.on_setpoint(self.torque, m))]
+        self.started = wall()
+        self.t_us = 0            # the newest state's simulated time, microseconds
+        self.stamp = (0, 0)      # its header stamp
+        self.answered = True     # the newest state has its command
+        self.thrust: VehicleThrustSetpoint | None = None   # unused since the last command
+        self.torque: VehicleTorqueSetpoint | None = None
+        self.motors: ActuatorMotors | None = None
+        self.report: dict = {"clock_of_heartbeat": "wall (the adapter's steady clock)",
+                             "commands": [], "states": 0, "answers": 0, "zero_answers": 0}
         self.command_pub = None
-        self._until_stack = self.create_timer(0.005, self.join_when_stack_matched,
-                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.heartbeat = Heartbeat(self)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.odometry_pub = self.heartbeat.watch("pub", topics.PX4_ODOMETRY, self.create_publisher(
+            VehicleOdometry, topics.PX4_ODOMETRY, PX4_WRITER_QOS))
+        self.status_pub = self.create_publisher(VehicleStatus, topics.PX4_STATUS, PX4_WRITER_QOS)
+        self.ack_pub = self.create_publisher(VehicleCommandAck, topics.PX4_COMMAND_ACK,
+                                             PX4_WRITER_QOS)
+        self.timesync_pub = self.create_publisher(TimesyncStatus, topics.PX4_TIMESYNC,
+                                                  PX4_WRITER_QOS)
+        self.controller_status_pub = self.create_publisher(
+            DiagnosticStatus, topics.CONTROLLER_STATUS, LOCKSTEP_QOS)
+        self.create_subscription(OffboardControlMode, topics.PX4_OFFBOARD_MODE,
+                                 self.on_offboard_mode, PX4_READER_QOS)
+        self.create_subscription(VehicleCommand, topics.PX4_COMMAND, self.on_command,
+                                 PX4_READER_QOS)
+        self.create_subscription(VehicleThrustSetpoint, topics.PX4_THRUST_SETPOINT,
+                                 lambda m: self.on_setpoint("thrust", m), PX4_READER_QOS)
+        self.create_subscription(VehicleTorqueSetpoint, topics.PX4_TORQUE_SETPOINT,
+                                 lambda m: self.on_setpoint("torque", m), PX4_READER_QOS)
+        self.create_subscription(ActuatorMotors, topics.PX4_ACTUATOR_MOTORS,
+                                 lambda m: self.on_setpoint("motors", m), PX4_READER_QOS)
+        self.create_timer(STATUS_PERIOD, self.publish_status, clock=steady)
+        self.create_timer(TIMESYNC_PERIOD, self.publish_timesync, clock=steady)
+        self.create_timer(WATCH_PERIOD, self.watch_heartbeat, clock=steady)
+        self._pre_run = self.create_timer(1.0 / cfg[P + "pre_run_rate"],
+                                          self.publish_at_rest, clock=steady)
 
-    def join_when_stack_matched(self) -> None:
-        """Join the bench's contract only once the flight stack's side is matched.
+    # --- PX4's side --------------------------------------------------------------------
 
-        The run starts stepping when the contract's endpoints are matched; the stack's
-        links are this node's own, so it shows itself to the run (reading /quad/state,
-        publishing /quad/wrench_command) only when they are, and nothing is lost at the start.
-        """
-        readers = [reader.poll() for reader in self.setpoint_readers]
-        if not all(readers) or any(r.get_publisher_count() < 1 for r in readers):
+    def publish_at_rest(self) -> None:
+        """The vehicle at rest, level, at t = 0, until the run starts."""
+        self.odometry_pub.publish(self.odometry((0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0),
+                                                (0.0,) * 6))
+
+    def odometry(self, pose, twist) -> VehicleOdometry:
+        position, q, velocity, rates = px4.odometry_fields(pose, twist)
+        msg = VehicleOdometry(timestamp=self.t_us, timestamp_sample=self.t_us,
+                              pose_frame=VehicleOdometry.POSE_FRAME_NED,
+                              velocity_frame=VehicleOdometry.VELOCITY_FRAME_NED)
+        msg.position, msg.q, msg.velocity, msg.angular_velocity = position, q, velocity, rates
+        msg.position_variance = msg.orientation_variance = msg.velocity_variance = [0.0] * 3
+        msg.quality = 100
+        return msg
+
+    def publish_status(self) -> None:
+        c = self.commander
+        msg = VehicleStatus(timestamp=self.t_us, arming_state=c.arming_state,
+                            nav_state=c.nav_state, nav_state_user_intention=c.nav_state,
+                            failsafe=bool(c.failsafe), pre_flight_checks_pass=True,
+                            vehicle_type=VehicleStatus.VEHICLE_TYPE_ROTARY_WING,
+                            system_type=2, system_id=PX4_SYSTEM_ID, component_id=1)
+        self.status_pub.publish(msg)
+
+    def publish_timesync(self) -> None:
+        self.timesync_pub.publish(TimesyncStatus(
+            timestamp=self.t_us, source_protocol=TimesyncStatus.SOURCE_PROTOCOL_DDS))
+
+    def on_offboard_mode(self, msg: OffboardControlMode) -> None:
+        self.commander.heartbeat(wall(), {name: getattr(msg, name)
+                                          for name in commander.OFFBOARD_FLAGS})
+        self.join_when_armed()
+
+    def on_command(self, msg: VehicleCommand) -> None:
+        if msg.target_system not in (0, PX4_SYSTEM_ID):
+            return   # for another vehicle: PX4 stays silent
+        answer = self.commander.command(wall(), msg.command, msg.param1, msg.param2)
+        self.ack_pub.publish(VehicleCommandAck(
+            timestamp=self.t_us, command=msg.command, result=answer.result,
+            target_system=msg.source_system, target_component=msg.source_component))
+        self.report["commands"].append({"command": msg.command, "result": answer.result,
+                                        "after_s": round(wall() - self.started, 3),
+                                        **({"reason": answer.reason} if answer.reason else {})})
+        if answer.reason:
+            self.get_logger().warn(f"vehicle_command {msg.command}: {answer.reason}")
+        self.join_when_armed()
+
+    def on_setpoint(self, kind: str, msg) -> None:
+        setattr(self, kind, msg)
+        self.answer_if_ready()
+
+    def watch_heartbeat(self) -> None:
+        before = self.commander.failsafe
+        reason = self.commander.check(wall())
+        if reason and not before:
+            self.report["failsafe"] = f"t = {self.t_us * 1e-6:.3f} s: {reason}"
+            self.get_logger().error(reason)
+            self.controller_status_pub.publish(DiagnosticStatus(
+                level=DiagnosticStatus.ERROR, name="px4", message=f"px4 failed safe: {reason}",
+                values=[KeyValue(key=topics.CONTROLLER_STATUS_ENDS, value=topics.STATUS_FAILED)]))
+            self.answer_if_ready()
+
+    # --- the run's side ----------------------------------------------------------------
+
+    def join_when_armed(self) -> None:
+        """Join the run (its contract endpoints) once armed in an offboard mode."""
+        if self.command_pub is not None or self.commander.applies() is None:
             return
-        if self.odometry_pub.get_subscription_count() < 1:
-            return
-        self._until_stack.cancel()
-        self.command_pub = self.create_publisher(WrenchStamped, topics.WRENCH_COMMAND,
-                                                 LOCKSTEP_QOS)
-        self.create_subscription(Odometry, topics.STATE,
-                                 lambda m: self.odometry_pub.publish(px4_odometry(m)),
-                                 READER_QOS)
+        self._pre_run.cancel()
+        self.report["armed_after_s"] = round(wall() - self.started, 3)
+        self.report["offboard_mode"] = self.commander.mode
+        self.report["offboard_node"] = self.offboard_node()
+        hb = self.heartbeat
+        self.command_pub = hb.watch("pub", topics.WRENCH_COMMAND, self.create_publisher(
+            WrenchStamped, topics.WRENCH_COMMAND, LOCKSTEP_QOS))
+        hb.watch("sub", topics.STATE, self.create_subscription(
+            Odometry, topics.STATE, self.on_state, READER_QOS, raw=True))
+        self.get_logger().info(f"armed in offboard {self.commander.mode} by "
+                               f"{self.report['offboard_node'] or 'an unnamed node'}; "
+                               f"joining the run")
 
-    def on_setpoint(self, store: dict, msg: Vector3Stamped) -> None:
-        t_ns = cdr.stamp_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
-        store[t_ns] = msg
-        if t_ns in self.thrust and t_ns in self.torque:
-            thrust, torque = self.thrust.pop(t_ns).vector, self.torque.pop(t_ns).vector
-            # A half of a pair that lost its other half (best effort) is never joined.
-            for older in (self.thrust, self.torque):
-                for stamp in [s for s in older if s < t_ns]:
-                    del older[stamp]
-            u = px4.setpoints_to_wrench((thrust.x, thrust.y, thrust.z),
-                                        (torque.x, torque.y, torque.z),
-                                        self.max_thrust, self.max_torque)
-            self.command_pub.publish(wrench_msg(msg.header.stamp, u))
+    def offboard_node(self) -> str:
+        """The node that streams the heartbeat: the controller this run is named after."""
+        names = {e.node_name for e in self.get_publishers_info_by_topic(topics.PX4_OFFBOARD_MODE)}
+        return ",".join(sorted(n for n in names if n and n != "_NODE_NAME_UNKNOWN_"))
+
+    def on_state(self, data: bytes) -> None:
+        self.heartbeat.stepping()
+        sec, nanosec, pose, twist = cdr.decode_odometry(data)
+        self.stamp, self.t_us = (sec, nanosec), px4.to_microseconds(cdr.stamp_ns(sec, nanosec))
+        self.report["states"] += 1
+        if self.lockstep:   # the answer to this state is made of setpoints that come after it
+            self.thrust = self.torque = self.motors = None
+        self.answered = False
+        self.odometry_pub.publish(self.odometry(pose, twist))
+        self.answer_if_ready()
+
+    def answer_if_ready(self) -> None:
+        """Send a command once the applied mode's setpoints are there; zero (stopped
+        rotors) when nothing is applied: disarmed, not in offboard, or failed safe."""
+        if self.command_pub is None or (self.answered and self.lockstep):
+            return
+        mode = self.commander.applies()
+        if mode is None:
+            u = ZERO
+            self.report["zero_answers"] += 1
+        elif mode == commander.THRUST_AND_TORQUE and self.thrust and self.torque:
+            u = px4.setpoints_to_wrench(self.thrust.xyz, self.torque.xyz, self.max_thrust,
+                                        self.max_torque)
+            self.thrust = self.torque = None
+        elif mode == commander.DIRECT_ACTUATOR and self.motors:
+            w = px4.motors_to_rotor_speeds(self.motors.control, self.vehicle.max_rotor_speed)
+            u = tuple(float(v) for v in wrench_from_rotor_speeds(np.array(w), self.vehicle))
+            self.motors = None
+        else:
+            return
+        if not all(math.isfinite(v) for v in u):
+            return   # the plant would refuse it; PX4 ignores a non-finite setpoint too
+        self.command_pub.publish(wrench_bytes(*self.stamp, u))
+        self.answered = True
+        self.report["answers"] += 1
+
+    def close(self) -> None:
+        """Write what the run's manifest keeps of the flight (flight_stack)."""
+        if self.run_dir is None:
+            return
+        try:
+            out = self.run_dir / "px4"
+            out.mkdir(exist_ok=True)
+            (out / "adapter.json").write_text(json.dumps(self.report, indent=2) + "\n")
+        except OSError:
+            pass
 
 
 def main(args: list[str] | None = None) -> int:

@@ -62,6 +62,7 @@ class PlantNode(Node):
             topics.RECORDER_WINDOW_STEPS, self.period_ns, cfg["lockstep_timeout"])
         self.limits = (cfg["divergence_tilt"], cfg["divergence_min_altitude"])
         self.diverged = ""
+        self.controller_failure = ""   # a controller that ended the run failed (its words)
         self.end_message = ""
         self.k = 0  # the step of the newest state published
         self.running = False
@@ -134,9 +135,18 @@ class PlantNode(Node):
         self.step_while_due(now)
 
     def on_controller_status(self, msg: DiagnosticStatus) -> None:
-        """A controller that gave up (a flight stack disarmed): the run ends diverged."""
-        if self.running and msg.level == DiagnosticStatus.ERROR and not self.diverged:
+        """A controller that gave up (a flight stack disarmed or failed safe): the run ends
+        diverged, or failed when the status says so."""
+        if not self.running or msg.level != DiagnosticStatus.ERROR or self.ending():
+            return
+        ends = {kv.key: kv.value for kv in msg.values}.get(topics.CONTROLLER_STATUS_ENDS)
+        if ends == topics.STATUS_FAILED:
+            self.controller_failure = msg.message
+        else:
             self.diverged = msg.message
+
+    def ending(self) -> str:
+        return self.diverged or self.controller_failure
 
     def on_recorded(self, data: bytes) -> None:
         self.window.record(cdr.message_stamp_ns(data))
@@ -158,7 +168,7 @@ class PlantNode(Node):
     def advance(self, now: float) -> None:
         """End step k with the rule's command: integrate it, or end the run after the last."""
         t_ns = self.rule.k * self.period_ns
-        last = self.rule.k == self.steps or self.diverged
+        last = self.rule.k == self.steps or self.ending()
         u, row = self.rule.apply(now)
         if last:
             # The last state is answered like any other, so the bag ends deterministically.
@@ -176,6 +186,9 @@ class PlantNode(Node):
 
     def verdict(self, t_ns: int) -> tuple[bytes, str]:
         """(level, message) of the end report."""
+        if self.controller_failure:
+            return DiagnosticStatus.ERROR, (f"{topics.STATUS_FAILED} at "
+                                            f"t = {t_ns * 1e-9:.3f} s: {self.controller_failure}")
         if self.diverged:
             return DiagnosticStatus.ERROR, (f"{topics.STATUS_DIVERGED} at "
                                             f"t = {t_ns * 1e-9:.3f} s: {self.diverged}")
@@ -195,7 +208,7 @@ class PlantNode(Node):
 
     def publish_next_reference(self) -> None:
         """The reference for step k + 1 (lockstep only), unless the run ends at step k."""
-        if self.reference_ahead and self.k < self.steps and not self.diverged:
+        if self.reference_ahead and self.k < self.steps and not self.ending():
             self.publish_reference((self.k + 1) * self.period_ns)
 
     def publish_reference(self, t_ns: int) -> None:

@@ -9,7 +9,6 @@ once answering each odometry and once on its own 100 Hz timer.
 import json
 import signal
 
-import numpy as np
 import pytest
 
 from conftest import Run, processes_mentioning, run_cli, start_in_domain, stop
@@ -116,16 +115,6 @@ def test_slow_wall_clock_node_ends_the_run_stale_not_finished(tmp_path):
     assert m["status"] == "stale"
     assert m["timing"]["stale_steps"] > 0.5 * 601
     assert "run stale:" in err and "limit 50 %" in err
-
-
-@pytest.mark.parametrize("answer, clock", [("each", "lockstep"), ("timer", "wallclock")])
-def test_px4_offboard_node_behind_the_adapter_flies_its_own_setpoints(tmp_path, answer, clock):
-    _, data, timing, _ = flown(
-        tmp_path, [["-m", "quad_controllers.px4_adapter"],
-                   ["examples/px4_offboard_standin.py", "--ros-args", "-p", f"answer:={answer}"]],
-        "none", "external", "--clock", clock)
-    assert np.max(np.abs(data.euler[:, :2])) < 0.02      # level: it never read /quad/reference
-    assert timing["clock_mode"] == clock
 
 
 def test_wall_clock_controller_that_stops_ends_the_run_naming_the_topic(tmp_path):

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from quad_controllers import px4
+from px4_bridge import frames as px4
 from quadsil.contract import frames
 
 
@@ -76,20 +76,11 @@ def test_timestamps_are_microseconds():
     assert px4.from_microseconds(px4.to_microseconds(10_000_000)) == 10_000_000
 
 
-def test_adapter_odometry_carries_vehicle_odometry_fields():
-    from nav_msgs.msg import Odometry
-
-    from quad_controllers.px4_adapter import px4_odometry
-    state = Odometry()
-    state.pose.pose.position.x, state.pose.pose.position.y, state.pose.pose.position.z = 1.0, 2.0, 3.0
-    q = state.pose.pose.orientation
-    q.x, q.y, q.z, q.w = frames.euler_to_quaternion(0.0, 0.0, 0.0)
-    state.twist.twist.linear.x = 0.5          # body forward = east when level, yaw 0
-    state.twist.twist.angular.z = 0.2         # yaw rate, FLU z up
-    out = px4_odometry(state)
-    p = out.pose.pose.position
-    assert (p.x, p.y, p.z) == (2.0, 1.0, -3.0)
-    v = out.twist.twist.linear
-    assert (v.x, v.y, v.z) == pytest.approx((0.0, 0.5, 0.0))  # east is NED y
-    assert out.twist.twist.angular.z == pytest.approx(-0.2)    # FRD z down
-    assert (out.header.frame_id, out.child_frame_id) == ("ned", "frd")
+def test_vehicle_odometry_fields_are_ned_frd_from_the_bench_state():
+    pose = (1.0, 2.0, 3.0, *frames.euler_to_quaternion(0.0, 0.0, 0.0))
+    twist = (0.5, 0.0, 0.0, 0.0, 0.0, 0.2)   # body forward = east when level, yaw 0; FLU rates
+    position, q, velocity, rates = px4.odometry_fields(pose, twist)
+    assert position == (2.0, 1.0, -3.0)
+    assert q == pytest.approx(px4.attitude_to_px4(pose[3:7]))
+    assert velocity == pytest.approx((0.0, 0.5, 0.0))   # east is NED y
+    assert rates == pytest.approx((0.0, 0.0, -0.2))     # FRD z down

@@ -12,7 +12,7 @@ pytestmark = pytest.mark.graph  # starts the CLI and node modules as processes
 
 NODE_MODULES = {"quad_plant": "reference_altitude", "quad_controllers": "backstepping.a",
                 "noise_injector": "sample_time", "metrics_recorder": "drain_timeout",
-                "quad_controllers.px4_adapter": "max_thrust"}
+                "px4_bridge": "px4.offboard_loss_timeout"}
 
 
 def python(*args, timeout=30):

@@ -6,6 +6,8 @@ topics and the lockstep rule can replace the built-in controller node.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 WORLD_FRAME = "world"      # REP 103, z up
 BODY_FRAME = "base_link"   # FLU
 
@@ -21,13 +23,27 @@ STATE_MEASURED = "/quad/state_measured"   # only with sensor-noise injection
 STATE_NOISE = "/quad/state_noise"         # only with sensor-noise injection
 STEP_TIMING = "/quad/step_timing"         # only in the stepped and wallclock clock modes
 # A controller that gives up (a flight stack that disarmed or failed safe) says so here,
-# level ERROR: the plant ends the run diverged with its message. Optional.
+# level ERROR: the plant ends the run with its message, diverged unless the status's
+# KeyValue CONTROLLER_STATUS_ENDS says "failed". Optional.
 CONTROLLER_STATUS = "/quad/controller_status"
+CONTROLLER_STATUS_ENDS = "ends"
 # What a flight stack in the controller's place saw and did (the Betaflight bridge):
 # its motor outputs (position: [0, 1], velocity: rotor speed rad/s, per OS4 rotor) and
 # the RC channels it was sent (position: us).
 FLIGHT_STACK_MOTORS = "/betaflight/motor_outputs"
 FLIGHT_STACK_RC = "/betaflight/rc_channels"
+# PX4 v1.16's own uXRCE-DDS topics and px4_msgs types, spoken by the PX4 adapter
+# (controller `px4`) to a user's offboard node. VehicleStatus has MESSAGE_VERSION 1,
+# hence the _v1 of its name; the others have 0.
+PX4_ODOMETRY = "/fmu/out/vehicle_odometry"
+PX4_STATUS = "/fmu/out/vehicle_status_v1"
+PX4_COMMAND_ACK = "/fmu/out/vehicle_command_ack"
+PX4_TIMESYNC = "/fmu/out/timesync_status"
+PX4_OFFBOARD_MODE = "/fmu/in/offboard_control_mode"
+PX4_THRUST_SETPOINT = "/fmu/in/vehicle_thrust_setpoint"
+PX4_TORQUE_SETPOINT = "/fmu/in/vehicle_torque_setpoint"
+PX4_ACTUATOR_MOTORS = "/fmu/in/actuator_motors"
+PX4_COMMAND = "/fmu/in/vehicle_command"
 PLANT_START_SERVICE = "/quad_plant/start"
 # Wall-clock heartbeat (diagnostic_msgs/DiagnosticArray, ROS's usual diagnostics topic):
 # the plant's progress for the orchestrator, a few times a second. Not recorded, so the
@@ -58,6 +74,22 @@ TYPES = {
     FLIGHT_STACK_MOTORS: "sensor_msgs/msg/JointState",
     FLIGHT_STACK_RC: "sensor_msgs/msg/JointState",
 }
+PX4_TYPES = {
+    PX4_ODOMETRY: "px4_msgs/msg/VehicleOdometry",
+    PX4_STATUS: "px4_msgs/msg/VehicleStatus",
+    PX4_COMMAND_ACK: "px4_msgs/msg/VehicleCommandAck",
+    PX4_TIMESYNC: "px4_msgs/msg/TimesyncStatus",
+    PX4_OFFBOARD_MODE: "px4_msgs/msg/OffboardControlMode",
+    PX4_THRUST_SETPOINT: "px4_msgs/msg/VehicleThrustSetpoint",
+    PX4_TORQUE_SETPOINT: "px4_msgs/msg/VehicleTorqueSetpoint",
+    PX4_ACTUATOR_MOTORS: "px4_msgs/msg/ActuatorMotors",
+    PX4_COMMAND: "px4_msgs/msg/VehicleCommand",
+}
+# The PX4 topics a run records: all but the wall-clock time sync.
+PX4_RECORDED = tuple(t for t in PX4_TYPES if t != PX4_TIMESYNC)
+# The PX4 topics that the user's offboard node publishes (from outside the run).
+PX4_INPUTS = tuple(t for t in PX4_TYPES if t.startswith("/fmu/in/"))
+TYPES.update({t: PX4_TYPES[t] for t in PX4_RECORDED})
 # Recordings the recorder derives from recorded messages and writes into the bag with the
 # same stamp: nobody publishes them, they are not part of the lockstep chain. The Euler
 # angles (roll, pitch, yaw in rad, Z-Y-X) of the state's and the reference's quaternions,
@@ -68,7 +100,7 @@ DERIVED = {EULER: (STATE, "geometry_msgs/msg/Vector3Stamped"),
            REFERENCE_EULER: (REFERENCE, "geometry_msgs/msg/Vector3Stamped")}
 SENSOR_TOPICS = (STATE_MEASURED, STATE_NOISE)
 TIMING_TOPICS = (STEP_TIMING,)
-FLIGHT_STACK_TOPICS = (CONTROLLER_STATUS, FLIGHT_STACK_MOTORS, FLIGHT_STACK_RC)
+FLIGHT_STACK_TOPICS = (CONTROLLER_STATUS, FLIGHT_STACK_MOTORS, FLIGHT_STACK_RC) + PX4_RECORDED
 # /quad/step_timing's JointState: one `position` entry per name, for each step.
 STEP_TIMING_NAMES = ("commands_received", "command_age", "stale", "lateness")
 # Topics that carry exactly one message per control step, stamped with that step's time.
@@ -85,11 +117,24 @@ ROTOR_NAMES = ("rotor_1", "rotor_2", "rotor_3", "rotor_4")
 
 # The controller name of a run whose controller joins from outside (no controller node).
 EXTERNAL_CONTROLLER = "external"
-# Controllers that are a flight stack behind a bridge: the program (package) that takes
-# the controller node's place and name, instead of quad_controllers.
-FLIGHT_STACKS = {"betaflight": "betaflight_bridge"}
-# The bridge's parameter that the orchestrator sets to the run folder: bookkeeping, not set-up.
-FLIGHT_STACK_RUN_DIR = "betaflight.run_dir"
+@dataclass(frozen=True)
+class FlightStack:
+    """A controller that is a flight stack behind a bridge node in the controller's place."""
+    program: str                  # the module run as the controller node (same name, topics)
+    recorded: tuple[str, ...]     # its topics the run records besides the contract's
+    report: str                   # the file (in the run folder) the bridge writes as it ends
+    run_dir_param: str            # set by the orchestrator to the run folder: bookkeeping
+    outside: str = ""             # what joins from outside the run ('' : nothing)
+    fixed_ports: bool = False     # its firmware's ports are fixed: runs take turns
+
+
+FLIGHT_STACKS = {
+    "betaflight": FlightStack("betaflight_bridge", (CONTROLLER_STATUS, FLIGHT_STACK_MOTORS,
+                                                    FLIGHT_STACK_RC),
+                              "betaflight/bridge.json", "betaflight.run_dir", fixed_ports=True),
+    "px4": FlightStack("px4_bridge", (CONTROLLER_STATUS,) + PX4_RECORDED,
+                       "px4/adapter.json", "px4.run_dir", outside="a PX4 offboard node (px4_msgs)"),
+}
 
 # Node names the orchestrator starts (and scenario sections use).
 PLANT_NODE = "quad_plant"
@@ -106,6 +151,8 @@ PUBLISHER_OF = {
     WRENCH_NOISE: NOISE_NODE, WRENCH_APPLIED: NOISE_NODE, STATE_MEASURED: NOISE_NODE,
     STATE_NOISE: NOISE_NODE, CONTROLLER_STATUS: CONTROLLER_NODE,
     FLIGHT_STACK_MOTORS: CONTROLLER_NODE, FLIGHT_STACK_RC: CONTROLLER_NODE,
+    **{t: CONTROLLER_NODE for t in PX4_RECORDED if t not in PX4_INPUTS},
+    **{t: "" for t in PX4_INPUTS},   # the user's offboard node, whichever joins
 }
 
 STATUS_FINISHED = "finished"

@@ -74,13 +74,15 @@ def graph(scenario: Scenario) -> list[Edge]:
     the recorder's only, since a flight stack may bring its own setpoints.
     """
     external = scenario.controller == EXTERNAL
+    px4 = scenario.controller == "px4"   # its offboard node has its own setpoints
     controller = OUTSIDE if external else topics.CONTROLLER_NODE
     plant, noise, recorder = topics.PLANT_NODE, topics.NOISE_NODE, topics.RECORDER_NODE
     sensor = sensor_noise_on(scenario)
     lockstep = clock_mode(scenario) == LOCKSTEP
     edges = [
         Edge(topics.STATE, (plant,), (noise, recorder) if sensor else (controller, recorder)),
-        Edge(topics.REFERENCE, (plant,), (recorder,) if external else (controller, recorder)),
+        Edge(topics.REFERENCE, (plant,),
+             (recorder,) if external or px4 else (controller, recorder)),
         Edge(topics.CLOCK, (plant,), (recorder,) if lockstep else (noise, recorder)),
         Edge(topics.WRENCH_COMMAND, (controller,), (noise, recorder)),
         Edge(topics.WRENCH_NOISE, (noise,), (recorder,)),
@@ -93,6 +95,9 @@ def graph(scenario: Scenario) -> list[Edge]:
                   Edge(topics.STATE_NOISE, (noise,), (recorder,))]
     if not lockstep:
         edges.append(Edge(topics.STEP_TIMING, (plant,), (recorder,)))
+    if px4:
+        edges += [Edge(topics.PX4_ODOMETRY, (controller,), (recorder,)),
+                  Edge(topics.PX4_OFFBOARD_MODE, (OUTSIDE,), (recorder,))]
     if clock_mode(scenario) != WALLCLOCK:
         edges.append(Edge(topics.RECORDED, (recorder,), (plant,)))
     return edges
@@ -165,6 +170,15 @@ EXTERNAL_HELP = (
     "'Which clock mode for which controller'), e.g. ROS_DOMAIN_ID={domain} "
     "ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST python {example}")
 
+PX4_HELP = (
+    "waiting up to {wait:g} s for a PX4 offboard node on ROS_DOMAIN_ID={domain} with "
+    "ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, clock mode {mode}: PX4 v1.16's topics and "
+    "px4_msgs types (/fmu/out/vehicle_odometry, /fmu/in/offboard_control_mode, "
+    "vehicle_command, vehicle_thrust_setpoint + vehicle_torque_setpoint or actuator_motors); "
+    "the run starts once it has armed in offboard (docs/flight_stacks.md, 'PX4'), e.g. "
+    "ROS_DOMAIN_ID={domain} ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST python "
+    "examples/px4_offboard_control.py")
+
 MODE_RULES = {
     LOCKSTEP: ("Lockstep: answer every state with one command carrying the state's stamp; a "
                "timer-driven node needs --clock stepped (timer on /clock) or --clock wallclock "
@@ -206,7 +220,8 @@ FLIGHT_STACK_WAIT = ("waiting for another {} run to end: its firmware's ports ar
 def takes_turns(scenario: Scenario) -> bool:
     """A run whose flight firmware shares this machine's network (its fixed ports): not
     when it gets a namespace of its own (betaflight_bridge.netns)."""
-    if scenario.controller not in topics.FLIGHT_STACKS:
+    stack = topics.FLIGHT_STACKS.get(scenario.controller)
+    if stack is None or not stack.fixed_ports:
         return False
     from betaflight_bridge import config as bridge_config
 
@@ -247,8 +262,9 @@ def _execute(scenario: Scenario, run_dir: Path, connect_timeout: float,
             external = scenario.controller == EXTERNAL
             nodes = {name: module for name, module in NODE_MODULES.items()
                      if not (external and name == topics.CONTROLLER_NODE)}
-            if scenario.controller in topics.FLIGHT_STACKS:  # its bridge in the controller's place
-                nodes[topics.CONTROLLER_NODE] = topics.FLIGHT_STACKS[scenario.controller]
+            stack = topics.FLIGHT_STACKS.get(scenario.controller)
+            if stack:  # its bridge in the controller's place
+                nodes[topics.CONTROLLER_NODE] = stack.program
             forking.preload(nodes.values())
             for name, module in nodes.items():
                 node_procs.append(children.Child(name, module, params, run_dir / "logs",
@@ -256,6 +272,9 @@ def _execute(scenario: Scenario, run_dir: Path, connect_timeout: float,
             signals.check_interrupt()
             if external and progress:
                 progress(external_help(scenario, connect_timeout, domain_id))
+            if stack and stack.outside and progress:
+                progress(PX4_HELP.format(wait=connect_timeout, domain=domain_id,
+                                         mode=clock_mode(scenario)))
             spawned = time.monotonic()
             # The orchestrator's own participant follows the run's network rule too.
             with (domains.ros_env_here(domain_id, ros_logs),
@@ -282,7 +301,7 @@ def _execute(scenario: Scenario, run_dir: Path, connect_timeout: float,
     finally:
         os.close(live)
         shm.remove_dead(segments_before)  # every child has been reaped by now
-        _merge_flight_stack_report(run_dir)
+        _merge_flight_stack_report(run_dir, scenario)
     manifest = read_manifest(run_dir)
     if manifest["status"] != "finished":
         raise RunError(failure_text(manifest))
@@ -304,9 +323,10 @@ def _write_params(scenario: Scenario, run_dir: Path, info: dict[str, Any]) -> Pa
         recorded += topics.SENSOR_TOPICS
     if clock_mode(scenario) != LOCKSTEP:
         recorded += topics.TIMING_TOPICS
-    if scenario.controller in topics.FLIGHT_STACKS:
-        recorded += topics.FLIGHT_STACK_TOPICS
-        scenario.sections.setdefault(topics.CONTROLLER_NODE, {})[topics.FLIGHT_STACK_RUN_DIR] = str(
+    stack = topics.FLIGHT_STACKS.get(scenario.controller)
+    if stack:
+        recorded += stack.recorded
+        scenario.sections.setdefault(topics.CONTROLLER_NODE, {})[stack.run_dir_param] = str(
             run_dir.resolve())
     scenario.sections.setdefault(topics.RECORDER_NODE, {}).update(
         run_dir=str(run_dir.resolve()), run_info=json.dumps(info),
@@ -316,18 +336,19 @@ def _write_params(scenario: Scenario, run_dir: Path, info: dict[str, Any]) -> Pa
     return params
 
 
-FLIGHT_STACK_REPORT = Path("betaflight") / "bridge.json"  # written by the bridge as it ends
-
-
-def _merge_flight_stack_report(run_dir: Path) -> None:
+def _merge_flight_stack_report(run_dir: Path, scenario: Scenario) -> None:
     """The bridge's own figures (packet rates, the firmware's clock, who closes which
     loop, a disarm) into the manifest as ``flight_stack``, once every node has ended."""
-    report = run_dir / FLIGHT_STACK_REPORT
-    if not report.is_file():
+    stack = topics.FLIGHT_STACKS.get(scenario.controller)
+    report = run_dir / stack.report if stack else None
+    if report is None or not report.is_file():
         return
     try:
         manifest = read_manifest(run_dir)
         manifest["flight_stack"] = json.loads(report.read_text())
+        node = manifest["flight_stack"].get("offboard_node")
+        if node:   # a PX4 run is the user's node's: its rows are named after it
+            manifest["controller"] = f"{scenario.controller}:{node}"
         write_manifest(run_dir, manifest)
     except (OSError, ValueError):
         pass  # the manifest says how the run ended; the report stays beside it

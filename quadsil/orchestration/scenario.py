@@ -20,6 +20,7 @@ from typing import Any
 import yaml
 
 from betaflight_bridge.config import BINARY, BRIDGE_PARAMS
+from px4_bridge.config import PX4_PARAMS
 from metrics_recorder.config import RECORDER_PARAMS
 from noise_injector.config import NOISE_PARAMS
 from quad_controllers.laws import (CONTROLLER_PARAMS, LAWS, LawError, all_law_params,
@@ -39,7 +40,8 @@ CONTROLLER_NODE_PARAMS = CONTROLLER_PARAMS + VEHICLE_PARAMS + _COMMON
 
 NODE_SPECS: dict[str, dict[str, Param]] = {
     topics.PLANT_NODE: by_name(PLANT_PARAMS + _COMMON),
-    topics.CONTROLLER_NODE: by_name(CONTROLLER_NODE_PARAMS + all_law_params() + BRIDGE_PARAMS),
+    topics.CONTROLLER_NODE: by_name(CONTROLLER_NODE_PARAMS + all_law_params() + BRIDGE_PARAMS
+                                     + PX4_PARAMS),
     topics.NOISE_NODE: by_name(NOISE_PARAMS + [CLOCK_MODE_PARAM] + _COMMON),
     topics.RECORDER_NODE: by_name(RECORDER_PARAMS + [CLOCK_MODE_PARAM] + _COMMON),
 }
@@ -242,8 +244,10 @@ def _specs_with_plugin(layers: list[tuple[Path, dict]]) -> dict[str, dict[str, P
 
 
 def _check_flight_stack(s: Scenario) -> None:
-    """A flight stack needs its firmware installed and the clock it runs on."""
-    if s.controller not in topics.FLIGHT_STACKS:
+    """A flight stack needs its firmware (or message types) installed and the clock it runs on."""
+    if s.controller == "px4":
+        _check_px4()
+    if s.controller != "betaflight":
         return
     from betaflight_bridge import firmware
 
@@ -259,6 +263,15 @@ def _check_flight_stack(s: Scenario) -> None:
     if rtf != 1.0:
         raise ScenarioError(f"controller {s.controller!r}: --real-time-factor {rtf:g}: the "
                             f"firmware runs at real time only (1); docs/flight_stacks.md says why")
+
+
+def _check_px4() -> None:
+    from quadsil import px4_msgs_build
+
+    if not px4_msgs_build.installed():
+        raise ScenarioError(f"controller 'px4': PX4's message types (px4_msgs "
+                            f"{px4_msgs_build.PX4_RELEASE}) are not installed here; install them "
+                            f"with {px4_msgs_build.INSTALL_HINT}")
 
 
 def _check_law(s: Scenario) -> None:

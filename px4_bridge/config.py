@@ -1,0 +1,28 @@
+"""The PX4 adapter's parameters (controller `px4`); pure, so scenarios check them first."""
+
+from __future__ import annotations
+
+from px4_bridge.commander import COM_OF_LOSS_T
+from quad_plant.model import QuadParams
+from quadsil.contract import topics
+from quadsil.contract.params import Param
+
+P = "px4."
+RUN_DIR = topics.FLIGHT_STACKS["px4"].run_dir_param
+_V = QuadParams()
+PX4_PARAMS = [
+    Param(P + "max_thrust", _V.max_thrust,
+          "thrust_and_torque: thrust at a normalised setpoint of -1 (all rotors at w_max)",
+          "N", strictly_positive=True),
+    Param(P + "max_torque", [_V.max_torque] * 3,
+          "thrust_and_torque: torque at a normalised setpoint of 1, FRD x y z", "N m",
+          length=3, strictly_positive=True),
+    Param(P + "offboard_loss_timeout", COM_OF_LOSS_T,
+          "PX4's COM_OF_LOSS_T: wall-clock seconds without OffboardControlMode before an "
+          "armed vehicle in offboard fails safe (the run ends failed)", "s",
+          strictly_positive=True),
+    Param(P + "pre_run_rate", 50.0, "VehicleOdometry of the vehicle at rest per wall second "
+          "before the run (arming and the switch to offboard come first)", "Hz",
+          strictly_positive=True),
+    Param(RUN_DIR, "", "the run folder, set by the orchestrator (px4/adapter.json goes there)"),
+]

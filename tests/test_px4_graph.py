@@ -1,0 +1,155 @@
+"""A PX4 offboard node, written against PX4's own interface, flies the plant.
+
+examples/px4_offboard_control.py imports only rclpy and px4_msgs, spins forever as PX4's
+example does, and joins a `px4` run from outside it (the run waits for it). Skipped
+where px4_msgs is not built (python -m quadsil install-px4-msgs, which the README's test
+command runs).
+"""
+
+import json
+import math
+import signal
+
+import numpy as np
+import pytest
+
+from conftest import Run, processes_mentioning, start_in_domain, stop
+from quadsil import load, px4_msgs_build
+from quadsil.contract import topics
+
+pytestmark = [pytest.mark.graph,
+              pytest.mark.skipif(not px4_msgs_build.installed(),
+                                 reason="px4_msgs not built (python -m quadsil install-px4-msgs)")]
+
+NODE = "examples/px4_offboard_control.py"
+DURATION = "3"
+
+
+def fly(out, node_args=(), *run_args, until_stepping=None):
+    """A px4 run with the example node joining from outside; (exit code, stderr)."""
+    run = Run(out, "none", "px4", "--duration", DURATION, "--wait", "60", *run_args)
+    run.wait_for("waiting up to")
+    node = start_in_domain(out, NODE, "--ros-args", *node_args)
+    try:
+        if until_stepping:
+            run.wait_for("stepping (")
+            until_stepping(node)
+        code, err = run.finish(timeout=120)
+    finally:
+        if node.poll() is None:
+            node.send_signal(signal.SIGCONT)
+        stop(node)   # it spins forever, as PX4's example does
+    assert not processes_mentioning(str(out))
+    return code, err
+
+
+def manifest(out):
+    return json.loads((out / "manifest.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def lockstep(tmp_path_factory):
+    out = tmp_path_factory.mktemp("px4") / "lockstep"
+    return out, fly(out)
+
+
+@pytest.fixture(scope="module")
+def direct_actuator(tmp_path_factory):
+    out = tmp_path_factory.mktemp("px4") / "direct"
+    return out, fly(out, ("-p", "control_mode:=direct_actuator"))
+
+
+@pytest.fixture(scope="module")
+def wallclock(tmp_path_factory):
+    out = tmp_path_factory.mktemp("px4") / "wallclock"
+    return out, fly(out, ("-p", "answer:=timer"), "--clock", "wallclock")
+
+
+def assert_flew_level_to_its_own_altitude(out):
+    """Its own setpoints: level at 1 m (it never reads /quad/reference)."""
+    data = load(out)
+    assert len(data.t) == int(float(DURATION) * 100) + 1
+    assert np.max(np.abs(data.euler[:, :2])) < 0.02
+    assert abs(data.position[-1, 2] - 1.0) < 0.15, data.position[-1, 2]
+
+
+def assert_armed_by_the_node(m, mode):
+    report = m["flight_stack"]
+    assert m["controller"] == "px4:offboard_control"    # named after the node
+    assert report["offboard_node"] == "offboard_control" and report["offboard_mode"] == mode
+    sent = [(c["command"], c["result"]) for c in report["commands"]]
+    assert sent == [(176, 0), (400, 0)]                  # offboard, then arm: both accepted
+    assert report["armed_after_s"] > 0 and "failsafe" not in report
+
+
+def test_a_thrust_and_torque_node_answering_each_odometry_runs_in_lockstep(lockstep):
+    out, (code, err) = lockstep
+    assert code == 0, err
+    m = manifest(out)
+    assert m["status"] == "finished"
+    assert m["timing"] == {"clock_mode": "lockstep", "steps": 301, "commands_received": 301,
+                           "stale_steps": 0, "commands_refused": 0, "commands_ignored": 0}
+    assert_armed_by_the_node(m, "thrust_and_torque")
+    assert m["flight_stack"]["zero_answers"] == 0
+    assert_flew_level_to_its_own_altitude(out)
+
+
+def test_the_bag_holds_px4_topics_in_px4_msgs_types_that_rosbags_reads(lockstep):
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    out, _ = lockstep
+    with AnyReader([out / "bag"], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        kinds = {c.topic: c.msgtype for c in reader.connections}
+        for topic in topics.PX4_RECORDED:
+            assert kinds[topic] == topics.PX4_TYPES[topic]
+        odometry = [reader.deserialize(raw, c.msgtype) for c, _, raw in
+                    reader.messages([c for c in reader.connections
+                                     if c.topic == topics.PX4_ODOMETRY])]
+        state = [reader.deserialize(raw, c.msgtype) for c, _, raw in
+                 reader.messages([c for c in reader.connections if c.topic == topics.STATE])]
+    last, end = odometry[-1], state[-1]
+    # microseconds of simulated time, NED: the last state's, seen from PX4's side
+    assert last.timestamp == last.timestamp_sample == 3_000_000
+    assert last.position[2] == pytest.approx(-end.pose.pose.position.z, abs=1e-6)
+    assert last.pose_frame == 1 and last.velocity_frame == 1   # NED
+    assert math.isclose(math.hypot(*last.q), 1.0, abs_tol=1e-6)
+
+
+def test_a_direct_actuator_node_flies_through_the_os4_rotors(direct_actuator):
+    out, (code, err) = direct_actuator
+    assert code == 0, err
+    m = manifest(out)
+    assert_armed_by_the_node(m, "direct_actuator")
+    assert m["message_counts"][topics.PX4_ACTUATOR_MOTORS] >= 301
+    assert m["message_counts"][topics.PX4_THRUST_SETPOINT] == 0
+    assert_flew_level_to_its_own_altitude(out)
+
+
+def test_a_node_on_its_own_timer_flies_on_the_wall_clock(wallclock):
+    out, (code, err) = wallclock
+    assert code == 0, err
+    m = manifest(out)
+    assert m["timing"]["clock_mode"] == "wallclock"
+    assert_armed_by_the_node(m, "thrust_and_torque")
+    assert_flew_level_to_its_own_altitude(out)
+
+
+def test_a_frozen_offboard_node_fails_safe_and_the_run_ends_failed(tmp_path):
+    out = tmp_path / "frozen"
+    code, err = fly(out, (), until_stepping=lambda node: node.send_signal(signal.SIGSTOP))
+    assert code == 1
+    m = manifest(out)
+    assert m["status"] == "failed"
+    assert "offboard signal lost" in m["plant_report"]["message"]
+    assert "COM_OF_LOSS_T 1 s" in m["plant_report"]["message"]
+    assert "offboard signal lost" in err
+    assert "failsafe" in m["flight_stack"]
+
+
+def test_a_px4_run_without_px4_msgs_built_is_refused_naming_the_command(monkeypatch):
+    from quadsil.orchestration import scenario as scenario_module
+
+    monkeypatch.setattr(px4_msgs_build, "installed", lambda: False)
+    with pytest.raises(scenario_module.ScenarioError, match="install-px4-msgs"):
+        scenario_module._check_px4()
