@@ -46,6 +46,25 @@ def local_campaign(tmp_path_factory):
     return out
 
 
+# The Dask back-end's cases: small.yaml's axes at one point each but scale and seed, so
+# that the statistics still have n = 2 per cell and two scales (24 runs each took 90 to
+# 110 s of the suite's time on Dask; these 4 take a fifth of it).
+DASK_SPEC = ("controllers: [backstepping]\nnoises: [brown]\nscales: [0.5, 2.0]\n"
+             "injections: [actuator]\nseeds: 2\nduration: 6.0\nband: 5.0\n"
+             "params: [\"quad_plant:reference_times=[0.0,1.0]\"]\n")
+
+
+@pytest.fixture(scope="module")
+def dask_case(tmp_path_factory):
+    """The spec the Dask tests run, and its statistics from the local pool."""
+    root = tmp_path_factory.mktemp("dask_case")
+    spec = root / "four.yaml"
+    spec.write_text(DASK_SPEC)
+    result = run_campaign_cli(spec, "--out", root / "local", "--jobs", "2")
+    assert result.returncode == 0, result.stderr + result.stdout
+    return spec, statistics(root / "local")
+
+
 def recorder_run_dir(run_dir: Path) -> str:
     """Where the run was written: the recorder's run_dir parameter in its params.yaml."""
     import yaml
@@ -53,17 +72,18 @@ def recorder_run_dir(run_dir: Path) -> str:
     return params["metrics_recorder"]["ros__parameters"]["run_dir"]
 
 
-def test_dask_workers_without_a_shared_disk_return_their_run_folders(local_campaign, tmp_path):
+def test_dask_workers_without_a_shared_disk_return_their_run_folders(dask_case, tmp_path):
     from dask.distributed import LocalCluster
+    spec, local_statistics = dask_case
     out, workers = tmp_path / "dask", tmp_path / "workers"
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
                       dashboard_address=None, local_directory=str(workers)) as cluster:
-        result = run_campaign_cli(SMALL, "--out", out, "--scheduler", cluster.scheduler_address)
+        result = run_campaign_cli(spec, "--out", out, "--scheduler", cluster.scheduler_address)
     assert result.returncode == 0, result.stderr + result.stdout
-    assert "24 to run on 2 at once" in result.stdout
-    assert statistics(out) == statistics(local_campaign)
+    assert "4 to run on 2 at once" in result.stdout
+    assert statistics(out) == local_statistics
     runs = sorted((out / "runs").iterdir())
-    assert len(runs) == 24 and not [r for r in runs if r.name.startswith(".incoming")]
+    assert len(runs) == 4 and not [r for r in runs if r.name.startswith(".incoming")]
     for run_dir in runs:   # each was written in a worker's own folder, then sent back whole
         written = recorder_run_dir(run_dir)
         assert written.startswith(str(workers)) and written.endswith("/" + run_dir.name)
@@ -72,15 +92,16 @@ def test_dask_workers_without_a_shared_disk_return_their_run_folders(local_campa
     assert not processes_mentioning(str(out)) and not processes_mentioning(str(workers))
 
 
-def test_dask_with_a_shared_out_writes_the_runs_there(local_campaign, tmp_path):
+def test_dask_with_a_shared_out_writes_the_runs_there(dask_case, tmp_path):
     from dask.distributed import LocalCluster
+    spec, local_statistics = dask_case
     out = tmp_path / "shared"
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
                       dashboard_address=None) as cluster:
-        result = run_campaign_cli(SMALL, "--out", out, "--scheduler", cluster.scheduler_address,
+        result = run_campaign_cli(spec, "--out", out, "--scheduler", cluster.scheduler_address,
                                   "--shared-out")
     assert result.returncode == 0, result.stderr + result.stdout
-    assert statistics(out) == statistics(local_campaign)
+    assert statistics(out) == local_statistics
     run_dir = next((out / "runs").iterdir())
     assert recorder_run_dir(run_dir) == str(run_dir)
 
