@@ -156,8 +156,8 @@ def verify(path: Path, data: bytes | None = None) -> Layout:
 _MESSAGE_HEAD = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time
 
 
-def scan_messages(data: bytes, where: Layout, topics: set[str]):
-    """(topic, log time ns, payload) of every message on topics, in file order.
+def scan_messages(data: bytes, where: Layout, topics: set[str] | None):
+    """(topic, log time ns, payload) of every message on topics (None: all), in file order.
 
     The fast twin of rosbags' reader for the bags quadsil writes (chunks uncompressed,
     channels before their messages): a walk over the records layout() found. Raises
@@ -175,9 +175,32 @@ def scan_messages(data: bytes, where: Layout, topics: set[str]):
                 if channel not in channels:
                     raise BagDamaged(f"a message on channel {channel}, which no Channel "
                                      f"record declares")
-                if channels[channel] in topics:
+                if topics is None or channels[channel] in topics:
                     yield channels[channel], log_time, records[body + 22: body + length]
             elif op == CHANNEL:
                 channel, topic = _channel(records, body)
                 channels[channel] = topic
             pos = body + length
+
+
+def read_back_counts(path: Path) -> dict[str, int]:
+    """Messages per topic of a closed MCAP file, after its CRCs are checked (BagDamaged
+    for a truncated or changed file): what a reader will find in it."""
+    path = Path(path)
+    data = path.read_bytes()
+    counts: dict[str, int] = {}
+    for topic, _, _ in scan_messages(data, verify(path, data), None):
+        counts[topic] = counts.get(topic, 0) + 1
+    return counts
+
+
+def read_back_problem(path: Path, written: dict[str, int]) -> str:
+    """'' when the file holds exactly what was written (per topic), else why not."""
+    try:
+        found = read_back_counts(path)
+    except (OSError, BagDamaged) as err:
+        return f"the closed bag does not read back: {err}"
+    wrong = [f"{topic} {found.get(topic, 0)} of {n}" for topic, n in sorted(written.items())
+             if found.get(topic, 0) != n]
+    return f"the closed bag holds other counts than were written: {', '.join(wrong)}" \
+        if wrong else ""

@@ -30,7 +30,7 @@ from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, Q
                                 QosTime)
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from metrics_recorder import derived, status
+from metrics_recorder import derived, integrity, status
 from metrics_recorder.bag import BAG_DIR, BagRecorder, hold_run, write_manifest
 from metrics_recorder.config import RECORDER_PARAMS
 from quad_plant.stepping import CLOCK_MODE_PARAM, LOCKSTEP, recorder_report
@@ -247,6 +247,22 @@ class RecorderNode(Node):
         if not self.done.done():
             self.done.set_result(1)
 
+    def close_and_read_back(self) -> None:
+        """Close the bag; a run is finished only if the closed file then reads back with
+        its CRCs and every message written (a full disk at the last flush, a deleted file,
+        a file-size limit: each once said finished over a broken bag)."""
+        try:
+            self.bag.close()
+        except OSError as err:   # the complete chunks on disk stay readable for recover
+            problem = (f"{topics.RECORDER_NODE} could not close {err.filename or self.bag.mcap_path}"
+                       f": {(err.strerror or str(err)).lower()}")
+        else:
+            problem = integrity.read_back_problem(self.bag.mcap_path, self.bag.counts)
+        if problem:
+            self.failure = self.failure or problem
+            if self.status == topics.STATUS_FINISHED:
+                self.status = topics.STATUS_FAILED
+
     def close(self) -> None:
         if self.bag is None or self.bag.closed:
             return
@@ -256,10 +272,7 @@ class RecorderNode(Node):
         except OSError as err:
             self.failed_to_write(err)
         finally:
-            try:
-                self.bag.close()
-            except OSError:
-                pass  # the complete chunks on disk stay readable for recover
+            self.close_and_read_back()
             if self.reader is not None:
                 self.reader.destroy_node()
         finished = self.status == topics.STATUS_FINISHED

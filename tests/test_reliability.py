@@ -398,3 +398,27 @@ def test_a_full_disk_ends_the_run_with_a_manifest_and_the_reason(tiny_disk):
     assert recovered.returncode == 0, recovered.stderr
     states = [t for t, _ in raw_messages(copy / "bag")[topics.STATE]]
     assert len(states) > 500 and states == [k * 10_000_000 for k in range(len(states))]
+
+
+@pytest.mark.parametrize("tiny_disk", ["1600k"], indirect=True)
+def test_a_disk_that_fills_at_the_last_flush_never_says_finished(tiny_disk):
+    """A 10 s run fits its chunks into 1600 KiB but not the final flush and summary: it
+    once ended finished over a bag that info refused."""
+    out = tiny_disk / "run"
+    done = run_cli("pink", "pid", "--duration", "10", "--out", str(out))
+    m = manifest(out)
+    assert m["status"] != "finished" and done.returncode == 1, (m["status"], done.stderr)
+    assert "bag" in (m.get("failure") or "") or "space" in done.stderr
+    assert not processes_mentioning(str(out))
+
+
+def test_a_bag_deleted_during_the_run_ends_it_failed_naming_the_file(tmp_path):
+    out = tmp_path / "run"
+    run = Run(out, "white", "pid", "--duration", "20")
+    run.wait_for("stepping (")
+    (out / "bag" / "bag.mcap").unlink()
+    code, err = run.finish(timeout=120)
+    m = manifest(out)
+    assert code == 1 and m["status"] == "failed", (m["status"], err)
+    assert "bag.mcap" in m["failure"] and "bag.mcap" in err.strip().splitlines()[-1]
+    assert not processes_mentioning(str(out))
