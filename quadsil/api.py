@@ -57,6 +57,9 @@ def build_scenario(noise: str, controller: str, *, duration: float | None = None
         raise scenarios.ScenarioError(f"noise level {noise_level!r}: expected "
                                       f"{', '.join(NOISE_LEVELS)}")
     overrides = parse_params(params)
+    scenarios.refuse_run_naming(overrides, "params")
+    for path in scenario_files:
+        scenarios.refuse_run_naming(scenarios.read_sections(Path(path)), str(path))
     shared = overrides.setdefault(scenarios.SHARED, {})
     if duration is not None:
         shared["duration"] = duration

@@ -284,6 +284,9 @@ GOOD = {"controllers": "[pid]", "noises": "[white]", "scales": "[1.0]",
     ("controllers", "[pid, pid]", "controllers: pid given twice"),
     ("params", '["quad_plant:mass=abc"]', "mass: expected a number"),
     ("params", "oops", "params: expected a list of NODE:NAME=VALUE"),
+    # these ran seed 7 for every seed, labelled 0 and 1 (issue 25)
+    ("params", '["/**:seed=7"]', "params: /**:seed names the run; give it as --seed"),
+    ("sweep", '{"/**:seed": [7, 8]}', "sweep: /**:seed names the run"),
 ])
 def test_every_bad_spec_value_is_one_line_exit_2_and_runs_nothing(tmp_path, key, value, culprit):
     spec = tmp_path / "bad.yaml"

@@ -173,7 +173,8 @@ def test_non_finite_commands_are_refused_counted_and_never_applied(tmp_path):
     (("--clock", "wallclock", "--real-time-factor", "0"), "real_time_factor: expected a number > 0"),
     (("--clock", "wallclock", "--real-time-factor", "-1"), "real_time_factor: expected a number > 0"),
     (("--real-time-factor", "2"), "--real-time-factor 2: only with --clock wallclock"),
-    (("-p", "quad_plant:clock_mode=stepped"), "clock_mode differs between nodes"),
+    (("-p", "quad_plant:clock_mode=stepped"), "quad_plant:clock_mode names the run; give it "
+                                              "as --clock"),
 ])
 def test_bad_clock_input_is_one_line_exit_2_and_nothing_starts(tmp_path, args, message):
     out = tmp_path / "run"

@@ -123,3 +123,16 @@ def test_same_scenario_and_seed_give_identical_bag_payloads(runs_dir):
     for topic in payload_a:
         assert payload_a[topic] == payload_b[topic], topic
     assert np.any(load_run(a).noise != 0.0)
+
+
+def test_the_manifest_s_labels_are_what_the_nodes_loaded(runs_dir):
+    """noise, controller, seed, duration and clock, from each node's own log line."""
+    from quadsil.orchestration import labels
+
+    run = finished_run(runs_dir, "brown_a", "brown", "backstepping", "--duration", "3",
+                       "--seed", "4")
+    m = json.loads((run / "manifest.json").read_text())
+    loaded = labels.loaded(run / "logs")
+    assert loaded == {"noise": "brown", "seed": 4, "duration_s": 3.0, "clock_mode": "lockstep",
+                      "controller": "backstepping"}
+    assert {k: m[k] for k in loaded} == loaded and labels.mismatch(m, loaded) == ""

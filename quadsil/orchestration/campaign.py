@@ -165,6 +165,7 @@ def _sweep(data: dict, path: Path, controllers: list[str], noise: str) -> dict[s
         if key in SET_BY_SPEC:
             raise scenarios.ScenarioError(f"{where}: set by the spec's {SET_BY_SPEC[key]}: key")
         section, sep, name = str(key).partition(":")
+        scenarios.refuse_run_naming({section: {name: None}}, f"{path}: sweep")
         if not (sep and section and name):
             raise scenarios.ScenarioError(f"{where}: expected NODE:NAME (NODE one of "
                                           f"{', '.join([scenarios.SHARED, *scenarios.NODE_SPECS])})")
@@ -232,6 +233,11 @@ def load_spec(spec: Path | str | dict) -> CampaignSpec:
     for text in texts:
         section, name, value = scenarios.parse_param(text)
         params.setdefault(section, {})[name] = value
+    scenarios.refuse_run_naming(params, f"{path}: params")
+    for section, values in params.items():
+        if "injection" in values:   # each run's own, from injections: (it was ignored)
+            raise scenarios.ScenarioError(f"{path}: params: {section}:injection is set by the "
+                                          f"spec's injections: key")
     controllers = _list(data, "controllers", path, "name")
     noises = _list(data, "noises", path, "name")
     sweep = _sweep(data, path, controllers, noises[0])

@@ -69,7 +69,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                              "compares both with the paper)")
     parser.add_argument("-p", "--param", action="append", default=[], metavar="NODE:NAME=VALUE",
                         help="override one parameter, e.g. -p controller:pid.kp=[1,0.1,0.1,0.1] "
-                             "or -p /**:duration=5 (VALUE is YAML); repeatable")
+                             "or -p /**:control_period=0.005 (VALUE is YAML); repeatable; the keys that "
+                             "name a run (noise, law, seed, duration, clock) have their own "
+                             "arguments")
     parser.add_argument("--clock", choices=CLOCK_MODES,
                         help="how the plant advances simulated time (default lockstep): "
                              "lockstep, each step waits for the command stamped with it "

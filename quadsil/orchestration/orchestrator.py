@@ -25,7 +25,7 @@ from metrics_recorder.status import STATUS_INTERRUPTED, end_reason
 from quad_plant.stepping import LOCKSTEP, STEPPED, WALLCLOCK
 from quadsil import __version__
 from quadsil.contract import signals, topics
-from quadsil.orchestration import children, domains, forking, shm
+from quadsil.orchestration import children, domains, forking, labels, shm
 from quadsil.contract.ros import UNKNOWN_NODE, endpoint_key
 from quadsil.orchestration.scenario import EXTERNAL, Scenario
 
@@ -302,7 +302,7 @@ def _execute(scenario: Scenario, run_dir: Path, connect_timeout: float,
         os.close(live)
         shm.remove_dead(segments_before)  # every child has been reaped by now
         _merge_flight_stack_report(run_dir, scenario)
-    manifest = read_manifest(run_dir)
+    manifest = _labels_checked(run_dir, read_manifest(run_dir))
     if manifest["status"] != "finished":
         raise RunError(failure_text(manifest))
     now = time.monotonic()
@@ -334,6 +334,15 @@ def _write_params(scenario: Scenario, run_dir: Path, info: dict[str, Any]) -> Pa
     params = run_dir / "params.yaml"
     params.write_text(scenario.to_yaml())
     return params
+
+
+def _labels_checked(run_dir: Path, manifest: dict[str, Any]) -> dict[str, Any]:
+    """A finished run whose labels differ from what its nodes loaded ends failed."""
+    wrong = labels.mismatch(manifest, labels.loaded(run_dir / "logs"))
+    if wrong and manifest.get("status") == "finished":
+        manifest.update(status=topics.STATUS_FAILED, failure=wrong)
+        write_manifest(run_dir, manifest)
+    return manifest
 
 
 def _merge_flight_stack_report(run_dir: Path, scenario: Scenario) -> None:

@@ -84,6 +84,28 @@ class ScenarioError(ValueError):
     """A scenario that cannot run; the message is one line naming the culprit."""
 
 
+# The parameters that name a run (the manifest's labels): each has one way in, and a
+# scenario layer of the user's (-p, --scenario, a campaign's params or sweep) that sets
+# one is refused, so that a label can never say one thing while the nodes ran another.
+RUN_NAMING = {
+    "color": "the NOISE argument (noise= in Python, noises: in a campaign)",
+    "law": "the CONTROLLER argument (controller= in Python, controllers: in a campaign)",
+    "seed": "--seed (seed= in Python, seeds: in a campaign)",
+    "duration": "--duration (duration= in Python, duration: in a campaign)",
+    "clock_mode": "--clock (clock= in Python)",
+    "real_time_factor": "--real-time-factor (real_time_factor= in Python)",
+}
+
+
+def refuse_run_naming(layer: dict[str, dict[str, Any]], where: str) -> None:
+    """ScenarioError (one line) for the first key of layer that names the run."""
+    for section, values in layer.items():
+        for name in values:
+            if name in RUN_NAMING:
+                raise ScenarioError(f"{where}: {section}:{name} names the run; give it as "
+                                    f"{RUN_NAMING[name]}")
+
+
 def parse_param(text: str) -> tuple[str, str, object]:
     """'NODE:NAME=VALUE' (a -p option, a campaign's params entry) to (node, name, value)."""
     section, sep, rest = text.partition(":")
@@ -195,8 +217,8 @@ def load(files: list[Path], overrides: dict[str, dict[str, Any]] | None = None,
 
     Precedence, lowest first: the files in order, then the command line. In ROS a node's
     own section beats /**, so a command-line /** value is also written into every node
-    section from the files that sets the same name: -p /**:seed=3 means seed 3, not the
-    seed a noise file gives noise_injector.
+    section from the files that sets the same name, so -p /**:control_period=0.005 is
+    every node's, whatever a node's section in a file says.
     """
     scenario = Scenario(noise, controller, [Path(f) for f in files])
     layers = [(Path(f), read_sections(Path(f))) for f in files]

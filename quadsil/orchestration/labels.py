@@ -1,0 +1,49 @@
+"""A run's labels against what its nodes loaded (pure): no label may say one thing while
+a node ran another.
+
+Each node logs its parameters as it starts (``parameters: NAME=VALUE ...``, values as
+Python literals, in RUN/logs/NODE.log). The manifest's noise, controller, seed,
+duration and clock come from the scenario; ``mismatch`` compares them with those lines.
+"""
+
+from __future__ import annotations
+
+import ast
+import re
+from pathlib import Path
+from typing import Any, Mapping
+
+from quadsil.contract import topics
+
+# manifest key -> (node, its parameter)
+LABELLED = {"noise": (topics.NOISE_NODE, "color"), "seed": (topics.NOISE_NODE, "seed"),
+            "duration_s": (topics.PLANT_NODE, "duration"),
+            "clock_mode": (topics.PLANT_NODE, "clock_mode"),
+            "controller": (topics.CONTROLLER_NODE, "law")}
+_VALUE = r"('[^']*'|[^ ]+)"
+
+
+def loaded(logs: Path) -> dict[str, Any]:
+    """manifest key -> the value its node logged having loaded (keys whose line is absent,
+    such as a flight stack's law, are left out)."""
+    out = {}
+    for key, (node, name) in LABELLED.items():
+        try:
+            lines = (logs / f"{node}.log").read_text(errors="replace").splitlines()
+        except OSError:
+            continue
+        line = next((ln for ln in lines if ln.startswith("parameters: ")), "")
+        found = re.search(rf"(?:^| ){re.escape(name)}={_VALUE}(?: |$)", line[len("parameters:"):])
+        if found:
+            out[key] = ast.literal_eval(found.group(1))
+    return out
+
+
+def mismatch(manifest: Mapping[str, Any], nodes: Mapping[str, Any]) -> str:
+    """'' when every label the nodes logged equals the manifest's, else the first that does not."""
+    for key, value in nodes.items():
+        label = manifest.get(key)
+        if label != value:
+            node, name = LABELLED[key]
+            return (f"the manifest's {key} is {label!r}, but {node} ran with {name}={value!r}")
+    return ""
