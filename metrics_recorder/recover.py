@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import struct
 from pathlib import Path
 
 from mcap.exceptions import McapError
@@ -42,8 +43,10 @@ def salvage(mcap_path: Path) -> tuple[dict[str, str], list[tuple[str, int, bytes
                     channels[record.id] = (record.topic, schemas[record.schema_id])
                 elif isinstance(record, Message):
                     found.append((channels[record.channel_id][0], record.log_time, record.data))
-        except (McapError, EOFError, ValueError, KeyError):
-            pass  # the first torn or damaged record: everything before it is intact
+        except (McapError, EOFError, ValueError, KeyError, struct.error):
+            # the first torn or damaged record (struct.error: cut inside a chunk's
+            # message index): everything before it is intact
+            pass
     return dict(channels.values()), found
 
 

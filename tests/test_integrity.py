@@ -106,3 +106,22 @@ def test_metadata_names_the_distribution_and_each_topics_offered_qos(tmp_path):
         "reliable", "transient_local", "keep_last", 1000)
     assert offered[topics.WRENCH_COMMAND] == []  # e.g. an external controller's: unknown
     integrity.verify(next((tmp_path / BAG_DIR).glob("*.mcap")))
+
+
+@pytest.mark.parametrize("into_index", [1, 9, 30])
+def test_a_bag_cut_inside_a_chunk_s_message_index_is_salvaged_whole(tmp_path, into_index):
+    """A cut a few bytes into the message-index records after a chunk (a full disk, 1680
+    and 1700 KiB in issue 25) raised struct.error; the chunk before it is complete."""
+    import struct
+
+    mcap_file = write_bag(tmp_path)
+    data = mcap_file.read_bytes()
+    offset, records = integrity.layout(data, "bag").chunks[0]
+    (length,) = struct.unpack_from("<Q", data, offset + 1)
+    end = offset + integrity.RECORD_HEAD + length
+    assert data[end] == 0x07   # a MessageIndex record follows the chunk
+    mcap_file.write_bytes(data[: end + into_index])
+    _, found = recover.salvage(mcap_file)
+    first_chunk = integrity.Layout([(offset, records)], 0, 0, 0, {})
+    in_chunk = len(list(integrity.scan_messages(data, first_chunk, None)))
+    assert len(found) == in_chunk > 0
