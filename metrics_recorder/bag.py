@@ -25,6 +25,11 @@ MANIFEST = "manifest.json"
 RUN_LOCK = "run.lock"  # held (shared) by the orchestrator and the recorder while a run lives
 
 
+# A chunk ends at each whole second of bag time (simulated), on /clock: what a recorder
+# that dies or a disk that fills can lose (rosbag2 promises "only the last chunk").
+CHUNK_SPAN_NS = 1_000_000_000
+CHUNK_CLOCK = "/clock"
+
 ROS_DISTRO = "jazzy"  # the message definitions the bag carries (Stores.ROS2_JAZZY)
 
 
@@ -63,13 +68,26 @@ class BagRecorder:
         self.last_ns: dict[str, int] = {}
         self.newest_ns: dict[str, int] = {}  # the latest stamp, whatever came in after it
         self.closed = False
+        self.next_cut_ns = CHUNK_SPAN_NS
 
     def write(self, topic: str, t_ns: int, data: bytes | memoryview) -> None:
+        if topic == CHUNK_CLOCK and t_ns >= self.next_cut_ns:
+            self.cut_chunk()
+            self.next_cut_ns = (t_ns // CHUNK_SPAN_NS + 1) * CHUNK_SPAN_NS
         self._writer.write(self._connections[topic], t_ns, data)
         self.counts[topic] += 1
         self.last_ns[topic] = t_ns
         if t_ns > self.newest_ns.get(topic, -1):
             self.newest_ns[topic] = t_ns
+
+    def cut_chunk(self) -> None:
+        """End the pending chunk and put it on disk: a recorder that dies or a disk that
+        fills loses at most the pending one. rosbags ends a chunk at 1 MiB only (8.5 s of a
+        default run) and offers no setting, so this calls its MCAP writer's own close_chunk."""
+        storage = self._writer.storage
+        if storage is not None and storage.chunk.bio.tell():
+            storage.close_chunk()
+            storage.bio.flush()
 
     @property
     def mcap_path(self) -> Path:

@@ -1,10 +1,9 @@
 """Rebuild a readable bag from what a killed recorder left on disk (pure, no rclpy).
 
-rosbags writes MCAP in chunks of 1 MiB (about 850 control steps of the base topics,
-8.5 s of simulated time at 100 Hz) and the index and metadata.yaml only on close. A
-recorder killed with SIGKILL leaves the complete chunks readable: this reads them
-in order, stops at the first incomplete record, and writes them into a new, closed bag.
-The unreadable tail (at most one chunk) is what is lost.
+The recorder writes MCAP in chunks of one simulated second (bag.CHUNK_SPAN_NS), and the
+index and metadata.yaml only on close. A recorder killed with SIGKILL leaves the complete
+chunks readable: this reads them in order, stops at the first incomplete record, and
+writes them into a new, closed bag. The unreadable tail (at most one chunk) is what is lost.
 """
 
 from __future__ import annotations

@@ -125,3 +125,24 @@ def test_a_bag_cut_inside_a_chunk_s_message_index_is_salvaged_whole(tmp_path, in
     first_chunk = integrity.Layout([(offset, records)], 0, 0, 0, {})
     in_chunk = len(list(integrity.scan_messages(data, first_chunk, None)))
     assert len(found) == in_chunk > 0
+
+
+def test_a_recorder_that_dies_loses_at_most_one_second_of_simulated_time(tmp_path):
+    """The bag as a SIGKILLed recorder leaves it (never closed): every whole second before
+    the newest /clock is in complete chunks on disk. 1 MiB chunks lost up to 8.5 s."""
+    bag = BagRecorder(tmp_path / BAG_DIR, {topics.CLOCK: topics.TYPES[topics.CLOCK],
+                                           topics.STATE: topics.TYPES[topics.STATE]})
+    steps = 3000   # 30 s at 100 Hz
+    for k in range(steps):
+        sec, nanosec = divmod(k * 10_000_000, 1_000_000_000)
+        bag.write(topics.CLOCK, k * 10_000_000, cdr.encode_clock(sec, nanosec))
+        bag.write(topics.STATE, k * 10_000_000, cdr.encode_odometry(
+            sec, nanosec, b"world", b"base_link", (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0),
+            (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)))
+    left = tmp_path / "left.mcap"
+    left.write_bytes(bag.mcap_path.read_bytes())   # what is on disk now
+    bag.close()
+    _, found = recover.salvage(left)
+    states = [t for topic, t, _ in found if topic == topics.STATE]
+    assert states == [k * 10_000_000 for k in range(len(states))]
+    assert len(states) >= steps - 100, len(states)

@@ -374,7 +374,7 @@ def tiny_disk(tmp_path, request):
 
 @pytest.mark.parametrize("tiny_disk", ["600k", "2500k"], indirect=True)
 def test_a_full_disk_ends_the_run_with_a_manifest_and_the_reason(tiny_disk):
-    """600 KiB fills before the first 1 MiB chunk is on disk; 2500 KiB after two."""
+    """600 KiB fills after a few of the 1 s chunks are on disk; 2500 KiB after many."""
     out = tiny_disk / "run"
     done = run_cli("pink", "pid", "--duration", "60", "--out", str(out))
     assert done.returncode == 1, done.stderr
@@ -390,14 +390,11 @@ def test_a_full_disk_ends_the_run_with_a_manifest_and_the_reason(tiny_disk):
     shutil.copytree(out, copy)
     recovered = subprocess.run([sys.executable, "-m", "metrics_recorder", "recover", str(copy)],
                                capture_output=True, text=True, timeout=60)
-    chunks = (out / "bag" / "bag.mcap").stat().st_size // 2**20
-    if chunks == 0:
-        assert recovered.returncode == 2
-        assert recovered.stderr.strip().endswith("holds no complete chunk; nothing to recover")
-        return
+    # Chunks end at each simulated second, so even 600 KiB holds whole seconds (with
+    # rosbags' 1 MiB chunks it held none: recover had nothing).
     assert recovered.returncode == 0, recovered.stderr
     states = [t for t, _ in raw_messages(copy / "bag")[topics.STATE]]
-    assert len(states) > 500 and states == [k * 10_000_000 for k in range(len(states))]
+    assert len(states) >= 100 and states == [k * 10_000_000 for k in range(len(states))]
 
 
 @pytest.mark.parametrize("tiny_disk", ["1600k"], indirect=True)
