@@ -15,8 +15,28 @@ BAND_HELP = f"settling band, percent of the step (default {DEFAULT_BAND_PERCENT:
 
 
 
+def refuse_dead_or_live_run(run: Path) -> None:
+    """A manifest that still says running is a live run or a dead one: the run lock tells
+    which (a run whose every process was SIGKILLed said running for ever)."""
+    from metrics_recorder.bag import read_manifest, run_is_live
+
+    try:
+        status = read_manifest(run).get("status")
+    except (OSError, ValueError, AttributeError):
+        return
+    if status != "running":
+        return
+    if run_is_live(run):
+        raise ValueError(f"{run} is still running (a process holds its run lock); its bag is "
+                         f"readable once it has ended")
+    raise ValueError(f"{run} says running, but no process holds its run lock: the run died "
+                     f"(killed?); python -m metrics_recorder recover {run} rebuilds its bag "
+                     f"from the complete chunks")
+
+
 def info(run: Path) -> str:
     run = run_folder(run)
+    refuse_dead_or_live_run(run)
     lines = []
     from metrics_recorder.reader import open_bag
     with open_bag(run / BAG_DIR) as reader:

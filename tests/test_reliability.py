@@ -150,6 +150,35 @@ def test_a_killed_orchestrator_takes_its_nodes_along_and_the_bag_is_closed(tmp_p
     assert_clean_end(run.out)
 
 
+def test_a_run_killed_whole_is_named_dead_by_info_and_recovered(tmp_path):
+    """SIGKILL to the orchestrator and its four nodes at once: the manifest says running
+    for ever; info tells a dead run from a live one by its run lock."""
+    run = Run(tmp_path / "run", "white", "pid", *LONG)
+    run.wait_for("stepping (")
+    [partial] = (run.out / "bag").glob("*.mcap")
+    deadline = time.monotonic() + 60
+    while partial.stat().st_size < 400_000:   # two one-second chunks on disk
+        assert time.monotonic() < deadline, "the recorder wrote no chunks"
+        time.sleep(0.05)  # polling the file's size, not a synchronisation
+    pids = [run.pid_of(m) for m in
+            ("quad_plant", "quad_controllers", "noise_injector", "metrics_recorder")]
+    for pid in [run.proc.pid, *pids]:
+        os.kill(pid, signal.SIGKILL)
+    run.proc.communicate()
+    assert not testing.kill_survivors(pids, 30)
+    assert manifest(run.out)["status"] == "running"
+    shown = subprocess.run([sys.executable, "-m", "metrics_recorder", "info", str(run.out)],
+                           capture_output=True, text=True, timeout=60)
+    assert shown.returncode == 2
+    [line] = shown.stderr.strip().splitlines()
+    assert "says running, but no process holds its run lock" in line
+    assert f"python -m metrics_recorder recover {run.out}" in line
+    recovered = subprocess.run([sys.executable, "-m", "metrics_recorder", "recover",
+                                str(run.out)], capture_output=True, text=True, timeout=60)
+    assert recovered.returncode == 0, recovered.stderr
+    assert len(raw_messages(run.out / "bag")[topics.STATE]) >= 200
+
+
 def test_a_killed_recorder_is_reported_and_its_bag_recovered(tmp_path):
     run = Run(tmp_path / "run", "white", "backstepping", *LONG)
     run.wait_for("stepping (")
