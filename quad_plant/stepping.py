@@ -178,10 +178,13 @@ class Lockstep(StepRule):
         super().__init__(period_ns, timeout)
         self.held: Command | None = None
         self.pending = False
+        self.refused: Command | None = None   # a non-finite command for the current step
 
     def offer(self, stamp_ns: int, u: Command, now: float) -> str:
         if not finite(u):
             self.totals.commands_refused += 1
+            if stamp_ns == self.k * self.period_ns and not self.pending:
+                self.refused = u
             return REFUSED
         if stamp_ns != self.k * self.period_ns or self.pending:
             self.totals.commands_ignored += 1
@@ -196,10 +199,15 @@ class Lockstep(StepRule):
     def apply(self, now: float) -> tuple[Command, StepRow]:
         self.k += 1
         self.pending = False
+        self.refused = None
         self.last_progress = now
         return self.held, StepRow(1, 0.0, False, 0.0)
 
     def silence(self, now: float) -> str:
+        if self.refused is not None:   # its one answer, refused: no other will come
+            values = ", ".join(f"{v:g}" for v in self.refused)
+            return (f"failed: the command for t = {self.k * self.period_ns * 1e-9:.3f} s was "
+                    f"refused as non-finite ({values}); lockstep takes one command per state")
         if now - self.last_progress <= self.timeout:
             return ""
         return (f"failed: no command for t = {self.k * self.period_ns * 1e-9:.3f} s "

@@ -157,11 +157,12 @@ def test_qos_that_can_never_match_is_reported_before_stepping(tmp_path):
 def test_non_finite_commands_are_refused_counted_and_never_applied(tmp_path):
     out = tmp_path / "run"
     result = run_cli("none", "tests.nan_law:NaNLaw", "--duration", "2", "--out", str(out),
-                     "-p", "quad_plant:lockstep_timeout=2", timeout=60)
+                     timeout=60)
     assert result.returncode == 1
     m = manifest(out)
     assert m["status"] == "failed" and m["timing"]["commands_refused"] >= 1
-    assert "no command for t = 0.000 s" in result.stderr
+    # said as it is, at once (it said "no command for t = 0.000 s" after the timeout)
+    assert "the command for t = 0.000 s was refused as non-finite" in result.stderr
     states = raw_messages(out / "bag")[topics.STATE]
     assert len(states) == 1                                   # the plant never stepped
 

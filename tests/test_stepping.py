@@ -44,6 +44,17 @@ def test_every_mode_refuses_and_counts_a_non_finite_command(bad):
         assert rule.newest is None if hasattr(rule, "newest") else rule.held is None
 
 
+def test_lockstep_names_a_refused_command_for_the_current_step_at_once():
+    rule = Lockstep(period_ns=P, timeout=10.0)
+    rule.start(0.0)
+    assert rule.offer(P, (math.nan, 0.0, 0.0, 0.0), 0.001) == REFUSED   # not this step's
+    assert rule.silence(0.002) == ""
+    assert rule.offer(0, (math.nan, 0.0, 0.0, 0.0), 0.003) == REFUSED
+    assert rule.silence(0.004) == ("failed: the command for t = 0.000 s was refused as "
+                                   "non-finite (nan, 0, 0, 0); lockstep takes one command per "
+                                   "state")
+
+
 def test_lockstep_silence_names_the_step_after_the_timeout():
     rule = Lockstep(period_ns=P, timeout=2.0)
     rule.start(5.0)
