@@ -13,26 +13,29 @@ _D = QuadParams()
 
 # Shared by the plant and the model-based controllers (the '/**' section of a scenario);
 # a controller section may override them to study model mismatch.
+# Bounds that keep a vehicle physical: a 1 g to 1 t craft, 1 mm to 10 m arms. Outside
+# them a run once ended finished at an altitude of 1.2e299 m (mass 1e-300) or crashed the
+# plant with a math domain error (inertia_x 1e-300).
 VEHICLE_PARAMS = [
-    Param("mass", _D.mass, "vehicle mass m", "kg", strictly_positive=True, high=1e3),
-    Param("gravity", _D.gravity, "gravitational acceleration g", "m/s^2", strictly_positive=True,
+    Param("mass", _D.mass, "vehicle mass m", "kg", low=1e-3, high=1e3),
+    Param("gravity", _D.gravity, "gravitational acceleration g", "m/s^2", low=0.1,
           high=100.0),
-    Param("arm_length", _D.arm_length, "arm length l", "m", strictly_positive=True, high=10.0),
+    Param("arm_length", _D.arm_length, "arm length l", "m", low=1e-3, high=10.0),
     Param("thrust_coeff", _D.thrust_coeff, "rotor thrust coefficient b (Table 1's 3.13 is 3.13e-5)",
-          "N s^2", strictly_positive=True, high=1.0),
-    Param("drag_coeff", _D.drag_coeff, "rotor drag coefficient d", "N m s^2", strictly_positive=True,
+          "N s^2", low=1e-12, high=1.0),
+    Param("drag_coeff", _D.drag_coeff, "rotor drag coefficient d", "N m s^2", low=1e-15,
           high=1.0),
-    Param("inertia_x", _D.inertia_x, "moment of inertia Ix", "kg m^2", strictly_positive=True,
+    Param("inertia_x", _D.inertia_x, "moment of inertia Ix", "kg m^2", low=1e-9,
           high=1e3),
-    Param("inertia_y", _D.inertia_y, "moment of inertia Iy", "kg m^2", strictly_positive=True,
+    Param("inertia_y", _D.inertia_y, "moment of inertia Iy", "kg m^2", low=1e-9,
           high=1e3),
-    Param("inertia_z", _D.inertia_z, "moment of inertia Iz", "kg m^2", strictly_positive=True,
+    Param("inertia_z", _D.inertia_z, "moment of inertia Iz", "kg m^2", low=1e-9,
           high=1e3),
     Param("rotor_inertia", _D.rotor_inertia, "rotor inertia J_R", "kg m^2", low=0.0, high=1.0),
     Param("max_rotor_speed", _D.max_rotor_speed, "rotor speed limit w_max", "rad/s",
-          strictly_positive=True, high=1e5),
+          low=1.0, high=1e5),
     Param("max_torque", _D.max_torque, "limit on each body torque U2..U4 (Table 1's t_max)", "N m",
-          strictly_positive=True, high=1e4),
+          low=1e-6, high=1e4),
 ]
 
 RUN_PARAMS = [

@@ -336,5 +336,5 @@ def test_a_bad_sweep_exits_2_naming_the_key_before_any_run(tmp_path):
     result = run_campaign_cli(spec, "--out", tmp_path / "x", timeout=60)
     assert result.returncode == 2
     [line] = result.stderr.strip().splitlines()
-    assert line.startswith(f"error: {spec}: sweep: quad_plant: mass: expected a number > 0")
+    assert line.startswith(f"error: {spec}: sweep: quad_plant: mass: expected a number >= 0.001")
     assert not (tmp_path / "x").exists()

@@ -168,3 +168,15 @@ def test_small_campaign_report_equals_metrics_recomputed_from_the_bags(tmp_path)
     report = (out / "report" / "report.md").read_text()
     assert "Side by side with the paper's Table 7" in report
     assert not processes_mentioning(str(out))
+
+
+@pytest.mark.parametrize("param, bound", [("quad_plant:mass=1e-300", ">= 0.001"),
+                                          ("quad_plant:inertia_x=1e-300", ">= 1e-09")])
+def test_a_physically_absurd_vehicle_is_refused_before_anything_starts(tmp_path, param, bound):
+    """mass 1e-300 once ended finished at 1.2e299 m; inertia_x 1e-300 crashed the plant."""
+    out = tmp_path / "run"
+    result = run_cli("none", "pid", "-p", param, "--out", str(out), timeout=60)
+    assert result.returncode == 2
+    [line] = result.stderr.strip().splitlines()
+    assert param.split(":")[1].split("=")[0] in line and bound in line
+    assert not out.exists()
