@@ -117,6 +117,10 @@ class HeldNoise:
         self._value = np.zeros(len(rms))
         self._ahead: np.ndarray | None = None
 
+    def reaches(self, t_ns: int) -> bool:
+        """Whether at(t_ns) can answer: t_ns is not before the current sample."""
+        return t_ns // self._period_ns >= self._index
+
     def at(self, t_ns: int) -> np.ndarray:
         """Noise vector at simulated time t_ns (integer nanoseconds)."""
         index = t_ns // self._period_ns

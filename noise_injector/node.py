@@ -104,6 +104,12 @@ class NoiseInjectorNode(Node):
         else:
             t_ns = self.clock_ns
             sec, nanosec = divmod(t_ns, 1_000_000_000)
+        if self.actuator_noise is not None and not self.actuator_noise.reaches(t_ns):
+            # A command for the past (another node's: a second controller, another run's)
+            # answers no state of this run; the recorder names its writer.
+            self.get_logger().warn(f"ignoring a command stamped t = {t_ns * 1e-9:.3f} s, behind "
+                                   f"the noise's current sample", throttle_duration_sec=1.0)
+            return
         noise = np.zeros(4) if self.actuator_noise is None else self.actuator_noise.at(t_ns)
         # The applied wrench first: the plant is waiting for it.
         self.applied_pub.publish(wrench_bytes(sec, nanosec, np.array(u) + noise, frame))

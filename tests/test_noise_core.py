@@ -131,3 +131,12 @@ def test_psd_plot_command_writes_a_png_and_an_svg(tmp_path):
     png, svg = plot_psds(tmp_path / "psd.png", samples=2**14)
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert svg.name == "psd.svg" and b"<svg" in svg.read_bytes()[:500]
+
+
+def test_held_noise_says_which_times_it_can_still_answer():
+    from noise_injector.colored import HeldNoise
+
+    noise = HeldNoise("brown", 0.1, [1.0], seed=0)
+    noise.at(250_000_000)                       # sample 2
+    assert noise.reaches(200_000_000) and noise.reaches(10**9)
+    assert not noise.reaches(199_999_999)       # sample 1: behind the current one

@@ -330,7 +330,9 @@ def test_every_process_of_a_run_discovers_on_loopback_in_the_runs_domain(tmp_pat
     assert not processes_mentioning(str(out))
 
 
-@pytest.mark.parametrize("noise, topic", [("none", topics.WRENCH_COMMAND),
+# brown on /quad/wrench_command: the intruder's stamp-0 commands, behind the noise's
+# current sample, crashed noise_injector and the run ended failed with nobody named.
+@pytest.mark.parametrize("noise, topic", [("brown", topics.WRENCH_COMMAND),
                                           ("pink", topics.STATE)])
 def test_a_publisher_from_outside_the_run_makes_it_contaminated(tmp_path, noise, topic):
     with domains.DomainLease() as domain:  # a free domain, for the intruder to sit in first
