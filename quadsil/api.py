@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import os
+import tempfile
 import re
 import time
 from functools import cached_property
@@ -128,6 +129,11 @@ def check_out_dir(path: Path) -> None:
     if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
         raise scenarios.ScenarioError(f"output folder {path} cannot be created: "
                                       f"{parent} is not a writable folder")
+    try:   # root passes access() where mkdir still fails (/sys, a read-only mount)
+        os.rmdir(tempfile.mkdtemp(prefix=".quadsil-probe-", dir=parent))
+    except OSError as err:
+        raise scenarios.ScenarioError(f"output folder {path} cannot be created in {parent}: "
+                                      f"{(err.strerror or str(err)).lower()}") from None
 
 
 def check_domain(domain_id: int | None) -> None:

@@ -180,3 +180,11 @@ def test_a_physically_absurd_vehicle_is_refused_before_anything_starts(tmp_path,
     [line] = result.stderr.strip().splitlines()
     assert param.split(":")[1].split("=")[0] in line and bound in line
     assert not out.exists()
+
+
+def test_an_out_where_nothing_can_be_made_is_one_line_exit_2():
+    """/sys passes access() for root, and mkdir there failed with a traceback."""
+    result = run_cli("none", "pid", "--out", "/sys/quadsil-run", timeout=60)
+    assert result.returncode == 2
+    [line] = result.stderr.strip().splitlines()
+    assert line.startswith("error: output folder /sys/quadsil-run cannot be created")

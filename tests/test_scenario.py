@@ -22,3 +22,38 @@ def test_a_command_line_shared_value_wins_over_a_node_section_from_a_file():
     assert scenario.value("noise_injector", "seed") == 3
     assert scenario.sections["noise_injector"]["seed"] == 3  # what the node reads in ROS
     assert build("white", "pid").value("noise_injector", "seed") == 0
+
+
+def hostile_files(tmp_path):
+    import os
+
+    digits = tmp_path / "digits.yaml"
+    digits.write_text("quad_plant:\n  ros__parameters:\n    mass: " + "9" * 5000 + "\n")
+    nested = tmp_path / "nested.yaml"
+    nested.write_text("a: " + "[" * 5000 + "]" * 5000 + "\n")
+    big = tmp_path / "big.yaml"
+    big.write_text("# a comment\n" * 200_000)     # 2.4 MB
+    fifo = tmp_path / "fifo.yaml"
+    os.mkfifo(fifo)
+    return [(digits, "5000 digits"), (nested, "nested too deeply"),
+            (big, "larger than 1 MiB"), (fifo, "not a regular file"),
+            ("/dev/zero", "not a regular file")]
+
+
+def test_a_hostile_scenario_file_is_one_line_and_never_hangs(tmp_path):
+    """Each gave a traceback, a hang, or read without end (issue 25)."""
+    from quadsil.orchestration.scenario import read_yaml_file
+
+    for path, says in hostile_files(tmp_path):
+        with pytest.raises(ScenarioError) as err:
+            read_yaml_file(path)
+        assert str(err.value).startswith(f"{path}: ") and says in str(err.value), err.value
+        assert "\n" not in str(err.value)
+
+
+def test_a_hostile_param_value_is_one_line():
+    from quadsil.orchestration.scenario import parse_param
+
+    for value, says in (("9" * 5000, "5000 digits"), ("[" * 5000, "nested too deeply")):
+        with pytest.raises(ScenarioError, match=says):
+            parse_param(f"quad_plant:mass={value}")

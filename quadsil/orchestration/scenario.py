@@ -117,7 +117,16 @@ def parse_param(text: str) -> tuple[str, str, object]:
         value = parse_yaml(raw)
     except yaml.YAMLError:
         raise ScenarioError(f"--param {text!r}: VALUE is not valid YAML") from None
+    except (ValueError, RecursionError) as err:   # 5000 digits, 5000 nested brackets
+        raise ScenarioError(f"--param {text[:60]!r}: VALUE cannot be read: "
+                            f"{_unreadable(err)}") from None
     return section, name, value
+
+
+def _unreadable(err: BaseException) -> str:
+    if isinstance(err, RecursionError):
+        return "nested too deeply"
+    return str(err).split(";")[0]
 
 
 
@@ -158,18 +167,36 @@ def pick(kind: str, label: str, name: str, also: str = "all") -> Path:
     return SCENARIO_DIR / kind / f"{name}.yaml"
 
 
+MAX_YAML_BYTES = 1 << 20   # a scenario or a campaign spec is a few kB
+
+
 def read_yaml_file(path: Path, what: str = "scenario file") -> Any:
-    """A YAML file as parse_yaml reads it; every way it can fail is one ScenarioError line."""
+    """A YAML file as parse_yaml reads it; every way it can fail is one ScenarioError line.
+
+    Only a regular file of at most MAX_YAML_BYTES is read: a FIFO or /dev/zero would block
+    or never end, a 30 MB file took minutes."""
     path = Path(path)
     try:
-        return parse_yaml(path.read_text(encoding="utf-8"))
+        if path.exists() and not path.is_dir() and not path.is_file():
+            raise ScenarioError(f"{path}: not a regular file (a device or a FIFO?); expected "
+                                f"a {what} (YAML)")
+        with open(path, "rb") as f:
+            data = f.read(MAX_YAML_BYTES + 1)
+        if len(data) > MAX_YAML_BYTES:
+            raise ScenarioError(f"{path}: larger than {MAX_YAML_BYTES >> 20} MiB; expected a "
+                                f"{what} (YAML) of a few kB")
+        return parse_yaml(data.decode("utf-8"))
+    except ScenarioError:
+        raise
+    except UnicodeDecodeError as err:
+        raise ScenarioError(f"{path}: not a text file (byte {err.start} is not UTF-8); "
+                            f"expected a {what} (YAML)") from None
+    except (ValueError, RecursionError) as err:
+        raise ScenarioError(f"{path}: cannot be read as a {what}: {_unreadable(err)}") from None
     except FileNotFoundError:
         raise ScenarioError(f"{path}: {what} not found") from None
     except IsADirectoryError:
         raise ScenarioError(f"{path}: is a folder; expected a {what} (YAML)") from None
-    except UnicodeDecodeError as err:
-        raise ScenarioError(f"{path}: not a text file (byte {err.start} is not UTF-8); "
-                            f"expected a {what} (YAML)") from None
     except OSError as err:
         raise ScenarioError(f"{path}: cannot read the {what}: {err.strerror}") from None
     except yaml.YAMLError as err:
