@@ -44,6 +44,49 @@ class RunError(RuntimeError):
         self.run_dir = Path(run_dir)
 
 
+class ArgumentError(scenarios.ScenarioError):
+    """An argument of the Python API of the wrong kind (a ValueError, one line, in the
+    API's own terms: the argument's name, what it takes, what it got)."""
+
+
+def _is_path(value: Any) -> bool:
+    return isinstance(value, (str, os.PathLike)) and not isinstance(value, bytes)
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _expect(name: str, value: Any, ok: bool, takes: str) -> None:
+    if not ok:
+        shown = repr(value) if len(repr(value)) <= 60 else repr(value)[:57] + "..."
+        raise ArgumentError(f"{name}: expected {takes}, got {shown} ({type(value).__name__})")
+
+
+def check_run_arguments(noise: Any, controller: Any, duration: Any, seed: Any, params: Any,
+                        scenario_files: Any, out: Any, tags: Any, wait: Any, domain_id: Any,
+                        progress: Any) -> None:
+    """The kinds of quadsil.run's arguments, before their values are checked."""
+    _expect("noise", noise, isinstance(noise, str) and bool(noise), "a noise name such as 'brown'")
+    _expect("controller", controller, isinstance(controller, str) and bool(controller),
+            "a controller name such as 'backstepping' or 'package.module:Class'")
+    _expect("duration", duration, duration is None or _is_number(duration), "seconds (a number)")
+    _expect("seed", seed, seed is None or (isinstance(seed, int) and not isinstance(seed, bool)),
+            "an integer")
+    _expect("params", params, isinstance(params, Mapping) and all(isinstance(k, str) for k in params)
+            or isinstance(params, (list, tuple)) and all(isinstance(t, str) for t in params),
+            "{'NODE:NAME': value} or a list of 'NODE:NAME=VALUE' strings")
+    _expect("scenario_files", scenario_files, isinstance(scenario_files, (list, tuple))
+            and all(_is_path(f) for f in scenario_files), "a list of file paths")
+    _expect("out", out, out is None or _is_path(out), "a folder path (str or Path)")
+    _expect("tags", tags, tags is None or isinstance(tags, Mapping), "a dict of labels")
+    _expect("wait", wait, _is_number(wait), "seconds (a number)")
+    _expect("domain_id", domain_id, domain_id is None
+            or (isinstance(domain_id, int) and not isinstance(domain_id, bool)), "an integer")
+    _expect("progress", progress, progress is None or callable(progress),
+            "a function taking one str, or None")
+
+
 def build_scenario(noise: str, controller: str, *, duration: float | None = None,
                    seed: int | None = None, params: Mapping[str, Any] | Iterable[str] = (),
                    scenario_files: Iterable[Path | str] = (), clock: str | None = None,
@@ -163,6 +206,8 @@ def run(noise: str, controller: str, *, duration: float | None = None, seed: int
     does not finish (diverged, failed, ...); with False the run is returned whatever its
     status. Everything is checked before anything starts (ValueError, one line).
     """
+    check_run_arguments(noise, controller, duration, seed, params, scenario_files, out, tags,
+                        wait, domain_id, progress)
     scenario = build_scenario(noise, controller, duration=duration, seed=seed, params=params,
                               scenario_files=scenario_files, clock=clock,
                               real_time_factor=real_time_factor, noise_level=noise_level)
@@ -197,6 +242,7 @@ def run_scenario(scenario: scenarios.Scenario, run_dir: Path, *, wait: float = 6
 
 def load(run_dir: Path | str) -> "Run":
     """The run in run_dir (a folder run_scenario.py, run or a campaign wrote)."""
+    _expect("run_dir", run_dir, _is_path(run_dir), "a run folder path (str or Path)")
     run_dir = run_folder(run_dir)
     if not (run_dir / MANIFEST).is_file():
         raise FileNotFoundError(f"{run_dir}: not a run folder (it has no {MANIFEST})")
@@ -339,6 +385,11 @@ def campaign(spec: Path | str | Mapping[str, Any], *, out: Path | str | None = N
     from metrics_recorder.statistics import build_statistics_report
     from quadsil.orchestration import campaign as campaigns
 
+    _expect("spec", spec, _is_path(spec) or isinstance(spec, Mapping),
+            "a spec file path or a dict of its keys")
+    _expect("jobs", jobs, jobs is None or (isinstance(jobs, int) and not isinstance(jobs, bool)),
+            "an integer")
+    _expect("out", out, out is None or _is_path(out), "a folder path (str or Path)")
     loaded = campaigns.load_spec(spec)
     jobs = (os.cpu_count() or 1) if jobs is None else jobs
     if jobs < 1:

@@ -1,0 +1,45 @@
+"""The Python API's arguments of the wrong kind: one ValueError line in the API's terms,
+before anything starts (core). Each gave a raw TypeError or AttributeError, or a message
+about a command-line flag (params="..." said "--param 'q'")."""
+
+import pytest
+
+import quadsil
+from quadsil.api import ArgumentError
+
+RUN_CASES = [
+    ((None, "pid"), {}, "noise: expected a noise name"),
+    (("brown", 42), {}, "controller: expected a controller name"),
+    (("brown", "pid"), {"params": [1, 2]}, "params: expected {'NODE:NAME': value}"),
+    (("brown", "pid"), {"params": "quad_plant:mass=0.7"}, "got 'quad_plant:mass=0.7' (str)"),
+    (("brown", "pid"), {"out": 123}, "out: expected a folder path"),
+    (("brown", "pid"), {"out": b"runs/x"}, "(bytes)"),
+    (("brown", "pid"), {"tags": ["a"]}, "tags: expected a dict"),
+    (("brown", "pid"), {"wait": "x"}, "wait: expected seconds"),
+    (("brown", "pid"), {"progress": "x"}, "progress: expected a function"),
+    (("brown", "pid"), {"scenario_files": "x.yaml"}, "scenario_files: expected a list"),
+    (("brown", "pid"), {"domain_id": "5"}, "domain_id: expected an integer, got '5'"),
+    (("brown", "pid"), {"seed": True}, "seed: expected an integer"),
+]
+
+
+@pytest.mark.parametrize("args, kwargs, says", RUN_CASES)
+def test_run_names_the_argument_what_it_takes_and_what_it_got(tmp_path, monkeypatch,
+                                                               args, kwargs, says):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(ArgumentError) as err:
+        quadsil.run(*args, **kwargs)
+    assert says in str(err.value) and "--" not in str(err.value).split(",")[0]
+    assert isinstance(err.value, ValueError) and not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("call, says", [
+    (lambda: quadsil.load(None), "run_dir: expected a run folder path"),
+    (lambda: quadsil.load(123), "got 123 (int)"),
+    (lambda: quadsil.campaign(123), "spec: expected a spec file path or a dict"),
+    (lambda: quadsil.campaign({"seeds": 1}, jobs="2"), "jobs: expected an integer"),
+])
+def test_load_and_campaign_name_the_argument(call, says):
+    with pytest.raises(ArgumentError, match=None) as err:
+        call()
+    assert says in str(err.value)
