@@ -114,6 +114,8 @@ class RunData:
         """(response, reference) of 'roll', 'pitch', 'yaw' or 'altitude'."""
         if name == "altitude":
             return self.position[:, 2], self.reference[:, 3]
+        if name not in ("roll", "pitch", "yaw"):
+            raise ValueError(f"axis {name!r}: expected one of roll, pitch, yaw, altitude")
         i = ("roll", "pitch", "yaw").index(name)
         return self.euler[:, i], self.reference[:, i]
 

@@ -43,3 +43,15 @@ def test_load_and_campaign_name_the_argument(call, says):
     with pytest.raises(ArgumentError, match=None) as err:
         call()
     assert says in str(err.value)
+
+
+def test_an_unknown_axis_names_the_valid_ones():
+    import numpy as np
+
+    from metrics_recorder.reader import RunData
+
+    fields = RunData.__dataclass_fields__
+    data = RunData(**{name: np.zeros((2, 4)) for name in fields if name != "manifest"},
+                   **({"manifest": {}} if "manifest" in fields else {}))
+    with pytest.raises(ValueError, match="axis 'z': expected one of roll, pitch, yaw, altitude"):
+        data.axis("z")
