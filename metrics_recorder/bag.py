@@ -153,4 +153,16 @@ def run_folder(path: Path) -> Path:
 
 
 def read_manifest(run_dir: Path) -> dict[str, Any]:
-    return json.loads((Path(run_dir) / MANIFEST).read_text())
+    """RUN/manifest.json; ValueError (one line) when it is a folder, not a regular file, not
+    JSON or not an object (FileNotFoundError when there is none)."""
+    path = Path(run_dir) / MANIFEST
+    if path.exists() and not path.is_file():
+        raise ValueError(f"{path}: not a regular file (a folder?); expected a run's manifest")
+    try:
+        manifest = json.loads(path.read_text())
+    except (UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise ValueError(f"{path}: not a run's manifest (JSON): {err}") from None
+    if not isinstance(manifest, dict):
+        raise ValueError(f"{path}: not a run's manifest: a JSON object expected, got "
+                         f"{type(manifest).__name__}")
+    return manifest

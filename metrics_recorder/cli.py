@@ -45,10 +45,10 @@ def info(run: Path) -> str:
                      f"{reader.message_count} messages")
         for c in sorted(reader.connections, key=lambda c: c.topic):
             lines.append(f"  {c.topic:24s} {c.msgtype:38s} {c.msgcount}")
-    manifest_path = run / MANIFEST
-    if manifest_path.exists():
+    if (run / MANIFEST).exists():
+        from metrics_recorder.bag import read_manifest
         lines.append("manifest:")
-        lines.append(json.dumps(json.loads(manifest_path.read_text()), indent=2))
+        lines.append(json.dumps(read_manifest(run), indent=2))
     return "\n".join(lines)
 
 
@@ -123,5 +123,9 @@ def main(argv: list[str] | None = None) -> int:
             print(build_report(args.runs, args.out, band=args.band / 100))
     except (FileNotFoundError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
+        return 2
+    except OSError as err:   # a folder where a file belongs, a symlink loop, no permission
+        where = f"{err.filename}: " if err.filename else ""
+        print(f"error: {where}{(err.strerror or str(err)).lower()}", file=sys.stderr)
         return 2
     return 0

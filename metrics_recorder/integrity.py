@@ -126,6 +126,20 @@ def seal(path: Path) -> None:
         f.write(data)
 
 
+def check_regular(path: Path) -> None:
+    """BagDamaged unless path is a regular file: a FIFO or /dev/zero would block or never
+    end, a folder is not a bag file."""
+    if not Path(path).is_file():
+        raise BagDamaged(f"{path}: not a regular file (a device, a FIFO or a folder?); "
+                         f"expected a bag's MCAP file")
+
+
+def read_mcap(path: Path) -> bytes:
+    """The bytes of an MCAP file that is a regular file (check_regular)."""
+    check_regular(path)
+    return Path(path).read_bytes()
+
+
 def verify(path: Path, data: bytes | None = None) -> Layout:
     """Raise BagDamaged naming the first CRC that disagrees, or a truncation; else the
     file's layout (data: the file's bytes, when the caller has read them already).
@@ -134,7 +148,7 @@ def verify(path: Path, data: bytes | None = None) -> Layout:
     there is nothing to check it against.
     """
     path = Path(path)
-    data = path.read_bytes() if data is None else data
+    data = read_mcap(path) if data is None else data
     name = str(path)
     where = layout(data, name)
     for offset, records in where.chunks:
@@ -187,7 +201,7 @@ def read_back_counts(path: Path) -> dict[str, int]:
     """Messages per topic of a closed MCAP file, after its CRCs are checked (BagDamaged
     for a truncated or changed file): what a reader will find in it."""
     path = Path(path)
-    data = path.read_bytes()
+    data = read_mcap(path)
     counts: dict[str, int] = {}
     for topic, _, _ in scan_messages(data, verify(path, data), None):
         counts[topic] = counts.get(topic, 0) + 1

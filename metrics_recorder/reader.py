@@ -128,7 +128,7 @@ def scan_bag(bag_dir: Path, topic_names: set[str]) -> Iterator[tuple[str, int, b
         raise integrity.BagDamaged(f"{bag_dir}: no MCAP file (the recorder never opened "
                                    f"one, or it was removed)")
     for mcap_file in files:
-        data = mcap_file.read_bytes()
+        data = integrity.read_mcap(mcap_file)
         where = integrity.verify(mcap_file, data)
         try:
             yield from integrity.scan_messages(data, where, topic_names)

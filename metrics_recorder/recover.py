@@ -33,6 +33,7 @@ def salvage(mcap_path: Path) -> tuple[dict[str, str], list[tuple[str, int, bytes
     schemas: dict[int, str] = {}
     channels: dict[int, tuple[str, str]] = {}
     found: list[tuple[str, int, bytes]] = []
+    integrity.check_regular(mcap_path)
     with open(mcap_path, "rb") as f:
         try:
             for record in StreamReader(f, validate_crcs=True).records:

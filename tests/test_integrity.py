@@ -146,3 +146,44 @@ def test_a_recorder_that_dies_loses_at_most_one_second_of_simulated_time(tmp_pat
     states = [t for topic, t, _ in found if topic == topics.STATE]
     assert states == [k * 10_000_000 for k in range(len(states))]
     assert len(states) >= steps - 100, len(states)
+
+
+def hostile_run(tmp_path, kind):
+    import os
+
+    run = tmp_path / kind
+    write_bag(run, steps=50)
+    bag, manifest_file = next((run / BAG_DIR).glob("*.mcap")), run / "manifest.json"
+    if kind == "bag_folder":
+        bag.unlink()
+        bag.mkdir()
+    elif kind == "bag_fifo":
+        bag.unlink()
+        os.mkfifo(bag)
+    elif kind == "bag_dev_zero":
+        bag.unlink()
+        bag.symlink_to("/dev/zero")
+    elif kind == "manifest_folder":
+        manifest_file.unlink()
+        manifest_file.mkdir()
+    elif kind == "manifest_list":
+        manifest_file.write_text("[1, 2, 3]")
+    return run
+
+
+@pytest.mark.parametrize("kind, says", [
+    ("bag_folder", "not a regular file"), ("bag_fifo", "not a regular file"),
+    ("bag_dev_zero", "not a regular file"), ("manifest_folder", "not a regular file"),
+    ("manifest_list", "a JSON object expected, got list")])
+@pytest.mark.parametrize("command", ["info", "metrics", "recover"])
+def test_a_hostile_run_folder_is_one_line_exit_2_and_never_hangs(tmp_path, capsys, kind, says,
+                                                                  command):
+    """Each gave IsADirectoryError or a TypeError, or blocked on the FIFO (issue 25)."""
+    from metrics_recorder.cli import main
+
+    run = hostile_run(tmp_path, kind)
+    assert main([command, str(run)]) == 2
+    [line] = capsys.readouterr().err.strip().splitlines()
+    assert line.startswith("error: ")
+    if command != "recover" or kind.startswith("bag"):   # recover reads no manifest
+        assert says in line, line
