@@ -373,14 +373,15 @@ def campaign_out(spec: Path | str | Mapping[str, Any]) -> Path:
 
 def campaign(spec: Path | str | Mapping[str, Any], *, out: Path | str | None = None,
              jobs: int | None = None, scheduler: str | None = None, shared_out: bool = False,
-             retry_failed: bool = False, progress: Callable[[str], None] | None = None
-             ) -> Table:
+             retry_failed: bool = False, progress: Callable[[str], None] | None = None,
+             max_runs: int | None = None) -> Table:
     """Run a campaign (a spec file, or the same keys as a dict) and return its statistics.
 
     Runs already finished under out are skipped. jobs: runs at once on this machine
     (default: the core count); scheduler: a Dask scheduler address instead, whose
     workers return their run folders (shared_out: they write into out themselves). The
-    report is written to OUT/report as by run_campaign.py.
+    report is written to OUT/report as by run_campaign.py. max_runs: the most runs the spec
+    may mean (default campaign.MAX_RUNS, 5000); a larger spec is refused before it starts.
     """
     from metrics_recorder.statistics import build_statistics_report
     from quadsil.orchestration import campaign as campaigns
@@ -390,7 +391,9 @@ def campaign(spec: Path | str | Mapping[str, Any], *, out: Path | str | None = N
     _expect("jobs", jobs, jobs is None or (isinstance(jobs, int) and not isinstance(jobs, bool)),
             "an integer")
     _expect("out", out, out is None or _is_path(out), "a folder path (str or Path)")
-    loaded = campaigns.load_spec(spec)
+    _expect("max_runs", max_runs, max_runs is None
+            or (isinstance(max_runs, int) and not isinstance(max_runs, bool)), "an integer")
+    loaded = campaigns.load_spec(spec, campaigns.MAX_RUNS if max_runs is None else max_runs)
     jobs = (os.cpu_count() or 1) if jobs is None else jobs
     if jobs < 1:
         raise scenarios.ScenarioError(f"--jobs {jobs}: expected 1 or more")

@@ -32,7 +32,7 @@ def test_a_sweep_multiplies_the_runs_and_each_run_carries_its_coordinates():
     ({"quad_plant:mass": 0.5}, "sweep: quad_plant:mass: expected a non-empty list"),
     ({"quad_plant:mass": [0.5, "heavy"]}, "sweep: quad_plant:mass: values of mixed types"),
     ({"quad_plant:mass": [0.5, True]}, "sweep: quad_plant:mass: values of mixed types"),
-    ({"quad_plant:mass": [0.5, -1.0]}, "sweep: quad_plant: mass: expected a number > 0"),
+    ({"quad_plant:mass": [0.5, -1.0]}, "sweep: quad_plant: mass: expected a number >= 0.001"),
     ({"quad_plant:mass": [0.5, 0.5]}, "sweep: quad_plant:mass: a value is given twice"),
     ({"mass": [0.5]}, "sweep: mass: expected NODE:NAME"),
     ({"noise_injector:seed": [1, 2]}, "sweep: noise_injector:seed: set by the spec's seeds"),
@@ -64,3 +64,25 @@ def test_the_statistics_group_by_every_swept_coordinate():
     rows = campaign_statistics(records)
     assert [(r["quad_plant:mass"], r["runs"]) for r in rows] == [(0.52, 2), (0.78, 2)]
     assert rows[1]["steady_state_error_mean"] == pytest.approx(0.13)
+
+
+@pytest.mark.parametrize("extra, says", [
+    # each ran for over a minute with no output, or raised OverflowError (issue 25)
+    ({"seeds": 10_000_000}, "20000000 runs; more than 5000 must be asked for (--max-runs"),
+    ({"sweep": {"quad_plant:mass": [0.5 + 0.001 * i for i in range(300)],
+                "quad_plant:arm_length": [0.2 + 0.001 * i for i in range(300)]}},
+     "360000 runs; more than 5000"),
+    ({"scales": [1e200]}, "scales: expected numbers from 0 to 1000"),
+    ({"controllers": ["external"]}, "external waits for a controller from outside each run"),
+    ({"controllers": ["px4"]}, "px4 waits for a controller from outside each run"),
+])
+def test_a_spec_too_large_or_unrunnable_is_refused_saying_why(extra, says):
+    with pytest.raises(ScenarioError, match=None) as err:
+        campaign.load_spec({**BASE, **extra})
+    assert says in str(err.value)
+
+
+def test_the_bound_is_the_caller_s_to_raise():
+    with pytest.raises(ScenarioError, match="14 runs; more than 13 must be asked for"):
+        campaign.load_spec({**BASE, "seeds": 7}, max_runs=13)
+    assert len(campaign.load_spec({**BASE, "seeds": 7}, max_runs=14).runs()) == 14

@@ -195,9 +195,23 @@ def _kind(value: Any) -> str:
     return type(value).__name__
 
 
-def load_spec(spec: Path | str | dict) -> CampaignSpec:
+MAX_SCALE = 1e3            # noise scales: a thousand times the scenario's rms at most
+MAX_RUNS = 5000            # a campaign beyond this needs max_runs (--max-runs) to say so
+# Controllers a campaign cannot run by itself: their controller joins from outside.
+NEEDS_OUTSIDE = (topics.EXTERNAL_CONTROLLER, "px4")
+
+
+def run_count(controllers: list, noises: list, scales: list, injections: list,
+              seeds: list, sweep: dict[str, list]) -> int:
+    """How many runs a spec means, before any is built."""
+    return math.prod(map(len, (controllers, noises, scales, injections, seeds,
+                               *sweep.values())))
+
+
+def load_spec(spec: Path | str | dict, max_runs: int = MAX_RUNS) -> CampaignSpec:
     """Read and check a campaign spec (a file, or its keys as a dict); every run's
-    scenario is built and checked too."""
+    scenario is built and checked too. A spec of more than max_runs runs is refused
+    before anything is built, saying how many it means."""
     if isinstance(spec, dict):
         path, data = Path("campaign"), spec
     else:
@@ -211,8 +225,9 @@ def load_spec(spec: Path | str | dict) -> CampaignSpec:
         raise scenarios.ScenarioError(f"{path}: unknown keys {extra} (valid: {', '.join(sorted(known))})")
     seeds = _seeds(data, path)
     scales = [float(s) for s in _list(data, "scales", path, "number")]
-    if any(s < 0 for s in scales):
-        raise scenarios.ScenarioError(f"{path}: scales: expected numbers >= 0, got {scales}")
+    if any(not 0 <= s <= MAX_SCALE for s in scales):
+        raise scenarios.ScenarioError(f"{path}: scales: expected numbers from 0 to "
+                                      f"{MAX_SCALE:g}, got {scales}")
     injections = _list(data, "injections", path, "name")
     if set(injections) - set(INJECTIONS):
         raise scenarios.ScenarioError(f"{path}: injections: expected {', '.join(INJECTIONS)}, "
@@ -239,7 +254,19 @@ def load_spec(spec: Path | str | dict) -> CampaignSpec:
             raise scenarios.ScenarioError(f"{path}: params: {section}:injection is set by the "
                                           f"spec's injections: key")
     controllers = _list(data, "controllers", path, "name")
+    outside = [c for c in controllers if c in NEEDS_OUTSIDE]
+    if outside:
+        raise scenarios.ScenarioError(f"{path}: controllers: {outside[0]} waits for a "
+                                      f"controller from outside each run, which a campaign "
+                                      f"does not bring; run it with run_scenario.py NOISE "
+                                      f"{outside[0]}")
     noises = _list(data, "noises", path, "name")
+    sweep_lists = data.get("sweep") if isinstance(data.get("sweep"), dict) else {}
+    count = run_count(controllers, noises, scales, injections, seeds,
+                      {k: v for k, v in sweep_lists.items() if isinstance(v, list)})
+    if count > max_runs:
+        raise scenarios.ScenarioError(f"{path}: {count} runs; more than {max_runs} must be "
+                                      f"asked for (--max-runs {count}, or max_runs= in Python)")
     sweep = _sweep(data, path, controllers, noises[0])
     spec = CampaignSpec(path, controllers, noises, scales, injections, seeds, float(duration),
                         band, params, sweep)

@@ -34,6 +34,8 @@ def main(argv: list[str] | None = None) -> int:
                              "themselves (a shared file system); by default each returns its "
                              "run folders to this process, which stores them")
     parser.add_argument("--retry-failed", action="store_true", help="rerun failed runs")
+    parser.add_argument("--max-runs", type=int, default=None, metavar="N",
+                        help="allow a spec of up to N runs (default 5000)")
     args = parser.parse_args(argv)
     from quadsil import api
     if args.shared_out and not args.scheduler:
@@ -43,7 +45,8 @@ def main(argv: list[str] | None = None) -> int:
         # Bad input is a ScenarioError, one line, before anything starts.
         table = api.campaign(args.spec, out=args.out, jobs=args.jobs, scheduler=args.scheduler,
                              shared_out=args.shared_out, retry_failed=args.retry_failed,
-                             progress=lambda text: print(text, flush=True))
+                             progress=lambda text: print(text, flush=True),
+                             max_runs=args.max_runs)
     except ScenarioError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
