@@ -103,11 +103,18 @@ def find_runs(root: Path) -> tuple[list[FoundRun], Counter]:
     newest: dict[tuple, FoundRun] = {}
     skipped: Counter = Counter()
     for manifest_path in Path(root).rglob(MANIFEST):
-        manifest = read_manifest(manifest_path.parent)
-        if manifest.get("status") not in REPORTED:
-            skipped[manifest.get("status")] += 1
+        try:
+            manifest = read_manifest(manifest_path.parent)
+            status = manifest.get("status")
+            setup = setup_of(manifest_path.parent) if status in REPORTED else {}
+        except (OSError, ValueError, yaml.YAMLError, AttributeError):
+            # one unreadable run (a folder for its manifest, a list in it) is named, not fatal
+            skipped[f"unreadable ({manifest_path.parent})"] += 1
             continue
-        run = FoundRun(manifest_path.parent, manifest, setup_of(manifest_path.parent))
+        if status not in REPORTED:
+            skipped[status] += 1
+            continue
+        run = FoundRun(manifest_path.parent, manifest, setup)
         # The same run twice (every parameter equal): the newest counts. Runs that differ
         # in anything are all kept, for check_one_setup to name the difference.
         slot = run.key + (run.seed, json.dumps(run.setup, sort_keys=True))
@@ -460,11 +467,12 @@ def build_report(root: Path, out: Path | None = None, band: float = DEFAULT_BAND
         at_paper[job.level].update(paper_cells)
         notes[job.level].update(job_notes)
     commits = sorted({str(r.manifest.get("git_commit", "unknown")) for r in runs})
-    not_finished = ", ".join(f"{n} {status}" for status, n in sorted(skipped.items()))
+    not_finished = ", ".join(f"{n} {status}" for status, n in
+                             sorted(skipped.items(), key=lambda item: str(item[0])))
     text = [
         "# quadsil campaign report", "",
         f"Runs: {len(runs)} below `{root}`, {sum(r.diverged for r in runs)} of them diverged"
-        + (f"; left out as incomplete: {not_finished}" if skipped else "")
+        + (f"; left out: {not_finished}" if skipped else "")
         + f"; code {', '.join(commits)}.",
         "Metrics of the first step of each axis, stepinfo semantics. '–' means the metric "
         "does not exist (never reached 90 %, never settled). With several seeds a value is "

@@ -132,3 +132,18 @@ def test_the_band_follows_each_step_and_is_absent_before_the_first():
                                          (-2, "f²")])
 def test_psd_slopes_read_as_written(alpha, text):
     assert slope_label(alpha) == text
+
+
+def test_an_unreadable_run_is_named_and_left_out_not_fatal(tmp_path):
+    """report PARENT aborted on one run whose manifest was a folder or a list (issue 25)."""
+    from metrics_recorder.report import find_runs
+
+    fake_run(tmp_path / "good")
+    bad = fake_run(tmp_path / "folder_manifest")
+    (bad / "manifest.json").unlink()
+    (bad / "manifest.json").mkdir()
+    listed = fake_run(tmp_path / "list_manifest")
+    (listed / "manifest.json").write_text("[1, 2, 3]")
+    runs, skipped = find_runs(tmp_path)
+    assert [r.run_dir.name for r in runs] == ["good"]
+    assert skipped == {f"unreadable ({bad})": 1, f"unreadable ({listed})": 1}
