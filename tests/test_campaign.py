@@ -338,3 +338,17 @@ def test_a_bad_sweep_exits_2_naming_the_key_before_any_run(tmp_path):
     [line] = result.stderr.strip().splitlines()
     assert line.startswith(f"error: {spec}: sweep: quad_plant: mass: expected a number >= 0.001")
     assert not (tmp_path / "x").exists()
+
+
+def test_a_scheduler_nobody_answers_is_one_line_within_its_timeout(tmp_path):
+    """tcp://127.0.0.1:1 gave an OSError traceback after Dask's 30 s (issue 25)."""
+    spec = tmp_path / "one.yaml"
+    spec.write_text("controllers: [pid]\nnoises: [white]\nscales: [1.0]\n"
+                    "injections: [actuator]\nseeds: 1\nduration: 1.0\n")
+    result = run_campaign_cli(spec, "--out", tmp_path / "x", "--scheduler", "tcp://127.0.0.1:1",
+                              timeout=120)
+    assert result.returncode == 2
+    [line] = result.stderr.strip().splitlines()
+    assert line == ("error: --scheduler tcp://127.0.0.1:1: no Dask scheduler answered within "
+                    f"{campaign.SCHEDULER_TIMEOUT:g} s (OSError)")
+    assert not (tmp_path / "x" / "runs").exists()

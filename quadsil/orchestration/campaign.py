@@ -195,6 +195,7 @@ def _kind(value: Any) -> str:
     return type(value).__name__
 
 
+SCHEDULER_TIMEOUT = 10.0   # s to reach a Dask scheduler (Dask's own 30 s, then a traceback)
 MAX_SCALE = 1e3            # noise scales: a thousand times the scenario's rms at most
 MAX_RUNS = 5000            # a campaign beyond this needs max_runs (--max-runs) to say so
 # Controllers a campaign cannot run by itself: their controller joins from outside.
@@ -443,7 +444,12 @@ class DaskCluster:
 
     def __init__(self, address: str, shared_out: bool = False) -> None:
         from dask.distributed import Client
-        self.client = Client(address)
+        try:
+            self.client = Client(address, timeout=SCHEDULER_TIMEOUT)
+        except (OSError, TimeoutError, ValueError) as err:
+            raise scenarios.ScenarioError(
+                f"--scheduler {address}: no Dask scheduler answered within "
+                f"{SCHEDULER_TIMEOUT:g} s ({type(err).__name__})") from None
         self.jobs = sum(self.client.nthreads().values())
         self.shared_out = shared_out
 
