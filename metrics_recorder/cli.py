@@ -3,7 +3,8 @@ bags without the run."""
 
 from __future__ import annotations
 
-import argparse
+
+from quadsil.contract.usage import OneLineParser
 import json
 import sys
 from pathlib import Path
@@ -64,7 +65,7 @@ def status_note(manifest: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m metrics_recorder",
+    parser = OneLineParser(prog="python -m metrics_recorder",
                                      description="Inspect recorded runs.")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("info", help="topics, types, counts, duration and manifest of a run")

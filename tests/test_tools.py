@@ -31,11 +31,23 @@ def test_a_node_help_prints_its_parameters_and_joins_no_domain(module):
     assert "network:" not in result.stdout      # rclpy never started: no domain joined
 
 
-def test_the_inspector_without_a_command_prints_usage_not_a_recorder_error():
+def test_the_inspector_without_a_command_says_so_not_a_recorder_error():
     result = python("-m", "metrics_recorder")
     assert result.returncode == 2
-    assert "usage: python -m metrics_recorder" in result.stderr
+    assert result.stderr == ("error: the following arguments are required: command "
+                             "(see python -m metrics_recorder --help)\n")
     assert "run_dir" not in result.stderr + result.stdout
+
+
+@pytest.mark.parametrize("argv", [
+    ["-m", "metrics_recorder", "bogus"], ["-m", "metrics_recorder", "metrics", "x", "--band"],
+    ["run_campaign.py", "x", "--jobs", "abc"], ["run_campaign.py"]])
+def test_every_usage_error_is_one_line_exit_2(argv):
+    """argparse's usage block came first, 4 to 5 lines (issue 25)."""
+    result = python(*argv)
+    assert result.returncode == 2
+    [line] = result.stderr.strip().splitlines()
+    assert line.startswith("error: ") and line.endswith("--help)")
 
 
 def test_metrics_json_is_strict_json_with_null_for_missing_metrics(runs_dir):

@@ -8,7 +8,8 @@ to DIR/report/statistics.md. Exit codes: 0 all finished, 1 some failed, 2 bad in
 
 from __future__ import annotations
 
-import argparse
+
+from quadsil.contract.usage import OneLineParser
 import os
 import sys
 from pathlib import Path
@@ -20,7 +21,7 @@ from quadsil.orchestration.scenario import ScenarioError
 def main(argv: list[str] | None = None) -> int:
     # SIGINT and SIGTERM alike; while runs are live, only at the pool's wake-ups (processes).
     signals.handle_interrupts()
-    parser = argparse.ArgumentParser(prog="run_campaign.py", description=__doc__.split("\n\n")[0])
+    parser = OneLineParser(prog="run_campaign.py", description=__doc__.split("\n\n")[0])
     parser.add_argument("spec", type=Path, help="campaign file, e.g. quadsil/scenarios/campaigns/small.yaml")
     parser.add_argument("--out", type=Path, help="campaign folder (default runs/campaign_SPEC in "
                         "this folder); with --scheduler --shared-out, a path every worker can "

@@ -19,6 +19,7 @@ from metrics_recorder.metrics import DEFAULT_BAND_PERCENT, checked_band
 from noise_injector.colored import COLOR_EXPONENTS
 from quad_controllers.laws import LAWS
 from quad_plant.stepping import CLOCK_MODES
+from quadsil.contract.usage import OneLineParser
 from quadsil.contract import signals, topics
 from quadsil import api
 from quadsil.orchestration import domains
@@ -28,13 +29,6 @@ PAPER_NOISES = tuple(COLOR_EXPONENTS)   # "all": the paper's five colors
 BOTH_LEVELS = "both"  # --noise-level both: a campaign at each of api.NOISE_LEVELS
 LEVEL_TAG = topics.NOISE_LEVEL_TAG
 PAPER_CONTROLLERS = tuple(LAWS)         # "all": the paper's three laws
-
-
-class OneLineParser(argparse.ArgumentParser):
-    """Bad arguments give one line (and exit 2), like every other bad input."""
-
-    def error(self, message: str):
-        self.exit(2, f"error: {message} (see {self.prog} --help)\n")
 
 
 def program_name() -> str:
