@@ -78,16 +78,6 @@ def test_betaflight_follows_the_roll_step_or_says_it_diverged(flight):
     assert abs(run.euler[after, 0].mean() - 0.1) < 0.05
 
 
-def test_an_interrupted_betaflight_run_leaves_nothing_running(tmp_path):
-    out = tmp_path / "interrupted"
-    run = Run(out, "none", "betaflight", "--duration", "20")
-    run.wait_for("stepping", timeout=120)
-    run.proc.send_signal(signal.SIGINT)
-    assert run.proc.wait(timeout=60) == 130
-    assert json.loads((out / "manifest.json").read_text())["status"] == "interrupted"
-    assert not sitl_processes() and not processes_mentioning(str(out))
-
-
 def test_a_missing_firmware_is_one_line_and_nothing_starts(tmp_path):
     out = tmp_path / "never"
     result = run_cli("brown", "betaflight", "-p", f"controller:betaflight.binary={tmp_path}/x",
@@ -102,16 +92,33 @@ def test_betaflight_refuses_the_lockstep_clock(tmp_path):
     assert result.returncode == 2 and "wall clock" in result.stderr
 
 
-@pytest.mark.skipif(not netns.available(), reason="no right to make network namespaces here")
-def test_two_betaflight_runs_at_once_each_fly_their_own_firmware(tmp_path):
-    """Each firmware in a namespace of its own: both bind their fixed ports and are
-    configured through their own CLI, so both arm (on one network the second could not)."""
-    runs = [Run(tmp_path / f"run{i}", "none", "betaflight", "--duration", "1") for i in (0, 1)]
-    for run in runs:
-        assert run.proc.wait(timeout=240) in (0, 1), run.proc.stderr.read()
-    for run in runs:
-        report = json.loads((run.out / "manifest.json").read_text())["flight_stack"]
-        assert report["own_network_namespace"] and report["armed_after_s"] > 0
+def test_two_betaflight_runs_at_once_each_fly_their_own_firmware_and_one_is_interrupted(tmp_path):
+    """Each firmware in a namespace of its own: the second binds the same fixed ports and
+    is configured through its own CLI while the first flies, so both arm (on one network
+    the second could not; without the right to make namespaces they take turns). The
+    first, interrupted then, leaves nothing running (one test: two firmware boots fewer).
+    The second starts once the first steps: two boots at the same moment hung one of them
+    in 1 of 3 tries here (docs/flight_stacks.md, "Known problems")."""
+    isolated = netns.available()
+    # Hover, no steps: the wall clock of 2 cores under a second firmware's boot flipped
+    # the first run on the paper's steps (2 of 3 tries), which is not what this is about.
+    hover = [arg for axis in ("roll", "pitch", "yaw", "altitude")
+             for arg in ("-p", f"quad_plant:reference_{axis}=[0.0,0.0]")]
+    first = Run(tmp_path / "run0", "none", "betaflight", "--duration", "60", *hover)
+    first.wait_for("stepping", timeout=240)
+    second = Run(tmp_path / "run1", "none", "betaflight", "--duration", "1", *hover)
+    if isolated:
+        second.wait_for("stepping", timeout=240)   # both fly at once
+    first.proc.send_signal(signal.SIGINT)
+    assert first.proc.wait(timeout=60) == 130
+    assert second.proc.wait(timeout=240) in (0, 1), second.proc.stderr.read()
+    for run, status in ((first, "interrupted"), (second, "finished")):
+        manifest = json.loads((run.out / "manifest.json").read_text())
+        report = manifest["flight_stack"]
+        assert "armed_after_s" in report, (run.out, manifest["status"], report.get("failure"))
+        assert report["own_network_namespace"] == isolated and report["armed_after_s"] > 0
+        assert manifest["status"] in ((status, "diverged") if status == "finished" else (status,))
         log = (run.out / "logs" / "betaflight.log").read_text()
         assert "bind port 5761 for UART1\n" in log and "failed" not in log
+        assert not processes_mentioning(str(run.out))
     assert not sitl_processes()

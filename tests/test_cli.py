@@ -57,13 +57,18 @@ def test_bad_input_is_one_line_exit_2_and_leaves_nothing(tmp_path, args, culprit
     ("quad_plant: {ros__parameters: {mass: [0.65\n", "not valid YAML", "line"),
     ("quad_plant:\n  ros__parameters:\n    mas: 0.7\n", "unknown key 'mas'",
      "did you mean 'mass'?"),
-    ("controller:\n  ros__parameters:\n    law: 3\n", "law", "expected a string"),
-    ("controller:\n  ros__parameters:\n    law: pidd\n", "unknown law 'pidd'", "valid: pid"),
+    ("controller:\n  ros__parameters:\n    betaflight.binary: 3\n", "betaflight.binary",
+     "expected a string"),
+    # a key that names the run (issue 25): law, seed and duration have their own arguments
+    ("controller:\n  ros__parameters:\n    law: pidd\n", "controller:law names the run",
+     "the CONTROLLER argument"),
     ("quad_plant:\n  ros__parameters:\n    mass: 0.7\n    mass: 0.8\n", "duplicate key 'mass'",
      "line 4"),
     (b"\x89PNG\r\n\x1a\n\x00\x00\xff\xfe", "not a text file", "UTF-8"),
-    ("noise_injector:\n  ros__parameters:\n    seed: 1.5\n", "seed", "an integer"),
-    ("quad_plant:\n  ros__parameters:\n    duration: .inf\n", "duration", "not finite"),
+    ("controller:\n  ros__parameters:\n    betaflight.nice: 1.5\n", "betaflight.nice",
+     "an integer"),
+    ("quad_plant:\n  ros__parameters:\n    control_period: .inf\n", "control_period",
+     "not finite"),
     ("quad_plnat:\n  ros__parameters: {}\n", "unknown section 'quad_plnat'", "valid:"),
 ])
 def test_bad_scenario_file_names_the_file_and_key(tmp_path, text, culprit, hint):
