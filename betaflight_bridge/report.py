@@ -35,8 +35,7 @@ def flight_report(counts: dict[str, int], wall: float,
         out["state_rate_hz"] = round(counts["state"] / wall, 1)
         out["command_rate_hz"] = round(counts["commands"] / wall, 1)
         out["motor_rate_hz"] = round(counts["flight_motor"] / wall, 1)
-    walls, sims, fws = (list(column) for column in zip(*clock_samples)) if clock_samples \
-        else ([], [], [])
+    walls, sims, fws = ([sample[i] for sample in clock_samples] for i in range(3))
     for key, xs in (("firmware_time_per_wall_time", walls), ("firmware_time_per_sim_time", sims)):
         slope = median_slope(xs, fws)
         if slope is not None:

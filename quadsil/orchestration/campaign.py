@@ -199,7 +199,8 @@ SCHEDULER_TIMEOUT = 10.0   # s to reach a Dask scheduler (Dask's own 30 s, then 
 MAX_SCALE = 1e3            # noise scales: a thousand times the scenario's rms at most
 MAX_RUNS = 5000            # a campaign beyond this needs max_runs (--max-runs) to say so
 # Controllers a campaign cannot run by itself: their controller joins from outside.
-NEEDS_OUTSIDE = (topics.EXTERNAL_CONTROLLER, "px4")
+NEEDS_OUTSIDE = (topics.EXTERNAL_CONTROLLER,
+                 *(name for name, stack in topics.FLIGHT_STACKS.items() if stack.outside))
 
 
 def run_count(controllers: list, noises: list, scales: list, injections: list,

@@ -23,17 +23,22 @@ LABELLED = {"noise": (topics.NOISE_NODE, "color"), "seed": (topics.NOISE_NODE, "
 _VALUE = r"('[^']*'|[^ ]+)"
 
 
+def parameter_line(logs: Path, node: str) -> str:
+    """The node's ``parameters:`` line without its prefix ('' when its log has none)."""
+    try:
+        lines = (logs / f"{node}.log").read_text(errors="replace").splitlines()
+    except OSError:
+        return ""
+    return next((ln[len("parameters:"):] for ln in lines if ln.startswith("parameters: ")), "")
+
+
 def loaded(logs: Path) -> dict[str, Any]:
     """manifest key -> the value its node logged having loaded (keys whose line is absent,
     such as a flight stack's law, are left out)."""
+    lines = {node: parameter_line(logs, node) for node, _ in LABELLED.values()}
     out = {}
     for key, (node, name) in LABELLED.items():
-        try:
-            lines = (logs / f"{node}.log").read_text(errors="replace").splitlines()
-        except OSError:
-            continue
-        line = next((ln for ln in lines if ln.startswith("parameters: ")), "")
-        found = re.search(rf"(?:^| ){re.escape(name)}={_VALUE}(?: |$)", line[len("parameters:"):])
+        found = re.search(rf"(?:^| ){re.escape(name)}={_VALUE}(?: |$)", lines[node])
         if found:
             out[key] = ast.literal_eval(found.group(1))
     return out

@@ -74,7 +74,8 @@ def graph(scenario: Scenario) -> list[Edge]:
     the recorder's only, since a flight stack may bring its own setpoints.
     """
     external = scenario.controller == EXTERNAL
-    px4 = scenario.controller == "px4"   # its offboard node has its own setpoints
+    stack = topics.FLIGHT_STACKS.get(scenario.controller)
+    joined = stack is not None and bool(stack.outside)   # an offboard node: its own setpoints
     controller = OUTSIDE if external else topics.CONTROLLER_NODE
     plant, noise, recorder = topics.PLANT_NODE, topics.NOISE_NODE, topics.RECORDER_NODE
     sensor = sensor_noise_on(scenario)
@@ -82,7 +83,7 @@ def graph(scenario: Scenario) -> list[Edge]:
     edges = [
         Edge(topics.STATE, (plant,), (noise, recorder) if sensor else (controller, recorder)),
         Edge(topics.REFERENCE, (plant,),
-             (recorder,) if external or px4 else (controller, recorder)),
+             (recorder,) if external or joined else (controller, recorder)),
         Edge(topics.CLOCK, (plant,), (recorder,) if lockstep else (noise, recorder)),
         Edge(topics.WRENCH_COMMAND, (controller,), (noise, recorder)),
         Edge(topics.WRENCH_NOISE, (noise,), (recorder,)),
@@ -95,7 +96,7 @@ def graph(scenario: Scenario) -> list[Edge]:
                   Edge(topics.STATE_NOISE, (noise,), (recorder,))]
     if not lockstep:
         edges.append(Edge(topics.STEP_TIMING, (plant,), (recorder,)))
-    if px4:
+    if joined:
         edges += [Edge(topics.PX4_ODOMETRY, (controller,), (recorder,)),
                   Edge(topics.PX4_OFFBOARD_MODE, (OUTSIDE,), (recorder,))]
     if clock_mode(scenario) != WALLCLOCK:
