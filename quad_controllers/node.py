@@ -19,7 +19,8 @@ from quad_plant.config import VEHICLE_PARAMS, quad_params
 from quad_plant.references import Reference
 from quadsil.contract import cdr, frames, topics
 from quadsil.contract.messages import wrench_bytes
-from quadsil.contract.ros import EXECUTOR_PARAM, LOCKSTEP_QOS, READER_QOS, Heartbeat, declare, run
+from quadsil.contract.ros import (EXECUTOR_PARAM, LOCKSTEP_QOS, READER_QOS, Heartbeat, NodeFailure,
+                                  declare, run)
 
 State = tuple[int, int, tuple[float, ...], tuple[float, ...]]  # cdr.decode_odometry
 
@@ -30,6 +31,15 @@ def reference_from_pose(pose: tuple[float, ...]) -> Reference:
     return Reference(roll, pitch, yaw, pose[2])
 
 
+def law_failure(law: str, t: float, err: BaseException) -> str:
+    """One line for a law whose compute raised (or exited) at simulated time t (s)."""
+    if isinstance(err, SystemExit):
+        what = f"called sys.exit({err.code!r})"
+    else:
+        what = f"raised {type(err).__name__}" + (f": {err}" if str(err) else "")
+    return f"law {law!r}: compute at t = {t:.3f} s {what}"
+
+
 class ControllerNode(Node):
     # The built-in laws' gains are declared too, those of the law it hosts.
     SPECS = CONTROLLER_PARAMS + VEHICLE_PARAMS + [EXECUTOR_PARAM] + all_law_params()
@@ -37,7 +47,8 @@ class ControllerNode(Node):
     def __init__(self) -> None:
         super().__init__(topics.CONTROLLER_NODE)
         cfg = declare(self, CONTROLLER_PARAMS + VEHICLE_PARAMS + [EXECUTOR_PARAM])
-        law = load_law(cfg["law"])
+        self.law_name = cfg["law"]
+        law = load_law(self.law_name)
         self.law = law(declare(self, law.PARAMS), quad_params(cfg))
         self.states: dict[int, State] = {}
         self.references: dict[int, Reference] = {}
@@ -70,7 +81,11 @@ class ControllerNode(Node):
         sec, nanosec, pose, twist = self.states.pop(t_ns)
         reference = self.references.pop(t_ns)
         m = measurement_from_odometry(t_ns * 1e-9, pose[0:3], pose[3:7], twist[0:3], twist[3:6])
-        self.command_pub.publish(wrench_bytes(sec, nanosec, self.law.compute(m, reference)))
+        try:
+            command = self.law.compute(m, reference)
+        except (Exception, KeyboardInterrupt, SystemExit) as err:  # the law's, named
+            raise NodeFailure(law_failure(self.law_name, m.t, err)) from None
+        self.command_pub.publish(wrench_bytes(sec, nanosec, command))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -22,3 +22,52 @@ class FiveValuesLaw(ClashingLaw):
 class RaisingLaw(FiveValuesLaw):
     def compute(self, measurement, reference):
         return (1 / 0, 0.0, 0.0, 0.0)
+
+
+# Laws that misbehave in compute (issue 25): each ran in the orchestrator and hung the run,
+# printed a traceback, ended it with exit 0 and no word, or left a process behind.
+class SleepingLaw(FiveValuesLaw):
+    def compute(self, measurement, reference):
+        import time
+        time.sleep(3600)
+
+
+class InterruptingLaw(FiveValuesLaw):
+    def compute(self, measurement, reference):
+        raise KeyboardInterrupt
+
+
+class ExitingLaw(FiveValuesLaw):
+    def compute(self, measurement, reference):
+        import sys
+        sys.exit(0)
+
+
+class HardExitingLaw(FiveValuesLaw):
+    def compute(self, measurement, reference):
+        import os
+        os._exit(0)
+
+
+class ForkingLaw(FiveValuesLaw):
+    """Leaves a sleeping grandchild in a session of its own (a daemon's double fork)."""
+
+    def compute(self, measurement, reference):
+        import os
+        import time
+        if os.fork() == 0:
+            os.setsid()
+            if os.fork() == 0:
+                time.sleep(3600)
+            os._exit(0)
+        time.sleep(0.2)  # the middle process has exited: the sleeper is an orphan
+        return (6.4, 0.0, 0.0, 0.0)
+
+
+class LateInterruptingLaw(FiveValuesLaw):
+    """Behaves at rest, raises KeyboardInterrupt in the node at t = 0.5 s."""
+
+    def compute(self, measurement, reference):
+        if measurement.t >= 0.5:
+            raise KeyboardInterrupt
+        return (6.4, 0.0, 0.0, 0.0)

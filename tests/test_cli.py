@@ -40,6 +40,11 @@ pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
     (["none", "tests.plugin_laws:FiveValuesLaw"], "compute returned 5 values", "expected 4"),
     (["none", "tests.plugin_laws:RaisingLaw"], "a first command at rest raised", "ZeroDivision"),
     (["none", "tests.exiting_law:AnyLaw"], "called sys.exit(3)", "tests.exiting_law"),
+    # tried in the orchestrator, these printed a traceback, or ended it with exit 0 (issue 25)
+    (["none", "tests.plugin_laws:InterruptingLaw"], "'tests.plugin_laws:InterruptingLaw'",
+     "raised KeyboardInterrupt"),
+    (["none", "tests.plugin_laws:HardExitingLaw"], "'tests.plugin_laws:HardExitingLaw'",
+     "ended its process (exit code 0)"),
     (["none", "pid", "--wait", "nan"], "--wait nan", "> 0"),
 ])
 def test_bad_input_is_one_line_exit_2_and_leaves_nothing(tmp_path, args, culprit, hint):
@@ -193,3 +198,18 @@ def test_an_out_where_nothing_can_be_made_is_one_line_exit_2():
     assert result.returncode == 2
     [line] = result.stderr.strip().splitlines()
     assert line.startswith("error: output folder /sys/quadsil-run cannot be created")
+
+
+def test_a_law_that_raises_mid_run_is_named_with_its_time(tmp_path):
+    # A KeyboardInterrupt out of compute ended the controller with exit code 0, and the run
+    # said "controller exited with code 0:     raise KeyboardInterrupt" (issue 25).
+    out = tmp_path / "run"
+    law = "tests.plugin_laws:LateInterruptingLaw"
+    result = run_cli("none", law, "--duration", "1", "--out", str(out), timeout=120)
+    assert result.returncode == 1
+    [line] = result.stderr.strip().splitlines()
+    assert (f"controller exited with code 1: law {law!r}: compute at t = 0.500 s raised "
+            f"KeyboardInterrupt") in line, line
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["status"] == "failed" and "t = 0.500 s" in manifest["failure"]
+    assert not processes_mentioning(str(out))

@@ -24,7 +24,12 @@ from quadsil.contract import signals
 from quadsil.contract.params import EXECUTOR_PARAM, Param, ParamError
 
 __all__ = ["EXECUTOR_PARAM", "LOCKSTEP_QOS", "READER_QOS", "DeferredSubscription", "Heartbeat",
-           "declare", "run"]
+           "NodeFailure", "declare", "run"]
+
+
+class NodeFailure(RuntimeError):
+    """A node cannot go on; run() prints the one-line message as ``error: ...`` and exits 1."""
+
 
 # Every publisher of the contract: the strongest offer (reliable, transient-local), which
 # every reader matches, whatever it asks for: rclpy's default profile, sensor data, or this.
@@ -251,6 +256,9 @@ def _spin_until_done(make_node: Callable[[], Node], args: list[str] | None) -> i
     except ParamError as err:
         print(f"error: {err}", flush=True)
         code = 2
+    except NodeFailure as err:
+        print(f"error: {err}", flush=True)
+        code = 1
     finally:
         if node is not None:
             close = getattr(node, "close", None)

@@ -66,7 +66,7 @@ def exit_text(child: Child) -> str:
         except ValueError:
             name = f"signal {-code}"
         return f"{child.name} was killed by {name}"
-    detail = child.last_log_line()
+    detail = child.last_log_line().removeprefix("error: ")
     return f"{child.name} exited with code {code}" + (f": {detail}" if detail else "")
 
 

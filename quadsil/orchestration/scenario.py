@@ -11,6 +11,7 @@ key and what was expected.
 
 from __future__ import annotations
 
+import contextlib
 import difflib
 import re
 from dataclasses import dataclass, field
@@ -23,12 +24,12 @@ from betaflight_bridge.config import BINARY, BRIDGE_PARAMS
 from px4_bridge.config import PX4_PARAMS
 from metrics_recorder.config import RECORDER_PARAMS
 from noise_injector.config import NOISE_PARAMS
-from quad_controllers.laws import (CONTROLLER_PARAMS, LAWS, LawError, all_law_params,
-                                  check_output, load_law)
-from quad_plant.config import PLANT_PARAMS, VEHICLE_PARAMS, lockstep_counts, quad_params
+from quad_controllers.laws import CONTROLLER_PARAMS, LAWS, LawError, all_law_params
+from quad_plant.config import PLANT_PARAMS, VEHICLE_PARAMS, lockstep_counts
 from quad_plant.references import StepSchedule
 from quad_plant.stepping import CLOCK_MODE_PARAM, WALLCLOCK
 from quadsil.contract import topics
+from quadsil.orchestration import law_probe
 from quadsil.contract.params import EXECUTOR_PARAM, Param, ParamError, by_name
 
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"  # quadsil/scenarios
@@ -250,45 +251,56 @@ def load(files: list[Path], overrides: dict[str, dict[str, Any]] | None = None,
     scenario = Scenario(noise, controller, [Path(f) for f in files])
     layers = [(Path(f), read_sections(Path(f))) for f in files]
     layers.append((Path("command line"), overrides or {}))
-    node_specs = _specs_with_plugin(layers)
-    for path, sections in layers:
-        for section, values in sections.items():
-            if section != SHARED and section not in NODE_SPECS:
-                raise ScenarioError(f"{path}: unknown node {section!r} "
-                                    f"(valid: {', '.join([SHARED, *NODE_SPECS])})")
-            merged = scenario.sections.setdefault(section, {})
-            for name, value in values.items():
-                merged[name] = _check(path, section, name, value, node_specs)
-    for name, value in (overrides or {}).get(SHARED, {}).items():
-        for section, merged in scenario.sections.items():
-            if section != SHARED and name in merged:
-                merged[name] = _check(Path("command line"), section, name, value, node_specs)
-    _check_consistency(scenario)
-    _check_law(scenario)
+    law, source = _plugin_law(layers)
+    with law_probe.LawProbe(law) if law else contextlib.nullcontext() as probe:
+        node_specs = _specs_with_plugin(probe, source)
+        for path, sections in layers:
+            for section, values in sections.items():
+                if section != SHARED and section not in NODE_SPECS:
+                    raise ScenarioError(f"{path}: unknown node {section!r} "
+                                        f"(valid: {', '.join([SHARED, *NODE_SPECS])})")
+                merged = scenario.sections.setdefault(section, {})
+                for name, value in values.items():
+                    merged[name] = _check(path, section, name, value, node_specs)
+        for name, value in (overrides or {}).get(SHARED, {}).items():
+            for section, merged in scenario.sections.items():
+                if section != SHARED and name in merged:
+                    merged[name] = _check(Path("command line"), section, name, value,
+                                          node_specs)
+        _check_consistency(scenario)
+        if probe and scenario.controller != EXTERNAL:
+            _check_first_command(scenario, probe)
     _check_flight_stack(scenario)
     return scenario
 
 
-def _specs_with_plugin(layers: list[tuple[Path, dict]]) -> dict[str, dict[str, Param]]:
-    """NODE_SPECS, plus the gains of a plug-in law if the scenario names one."""
+def _plugin_law(layers: list[tuple[Path, dict]]) -> tuple[str | None, Path | None]:
+    """The plug-in law the scenario names, and the file (or command line) naming it."""
     law, source = None, None
     for path, sections in layers:
         if "law" in sections.get(topics.CONTROLLER_NODE, {}):
             law, source = sections[topics.CONTROLLER_NODE]["law"], path
     if not isinstance(law, str) or law in LAWS:
+        return None, None
+    return law, source
+
+
+def _specs_with_plugin(probe: law_probe.LawProbe | None,
+                       source: Path | None) -> dict[str, dict[str, Param]]:
+    """NODE_SPECS, plus the gains of the plug-in law being probed, if any."""
+    if probe is None:
         return NODE_SPECS
     try:
-        plugin = load_law(law)
+        params = probe.params()
     except LawError as err:
         raise ScenarioError(f"{source}: {topics.CONTROLLER_NODE}: law: {err}") from None
-    clash = sorted(set(by_name(plugin.PARAMS)) & set(by_name(CONTROLLER_NODE_PARAMS)))
+    clash = sorted(set(by_name(params)) & set(by_name(CONTROLLER_NODE_PARAMS)))
     if clash:
-        raise ScenarioError(f"{source}: {topics.CONTROLLER_NODE}: law: plug-in law {law!r}: "
-                            f"its PARAMS {', '.join(clash)} are the controller node's own; "
-                            f"rename them")
+        raise ScenarioError(f"{source}: {topics.CONTROLLER_NODE}: law: plug-in law "
+                            f"{probe.law!r}: its PARAMS {', '.join(clash)} are the controller "
+                            f"node's own; rename them")
     specs = dict(NODE_SPECS)
-    specs[topics.CONTROLLER_NODE] = {**NODE_SPECS[topics.CONTROLLER_NODE],
-                                     **by_name(plugin.PARAMS)}
+    specs[topics.CONTROLLER_NODE] = {**NODE_SPECS[topics.CONTROLLER_NODE], **by_name(params)}
     return specs
 
 
@@ -323,17 +335,13 @@ def _check_px4() -> None:
                             f"with {px4_msgs_build.INSTALL_HINT}")
 
 
-def _check_law(s: Scenario) -> None:
+def _check_first_command(s: Scenario, probe: law_probe.LawProbe) -> None:
     """A plug-in law gives one command before anything starts (laws.check_output)."""
-    name = s.value(topics.CONTROLLER_NODE, "law")
-    if s.controller == EXTERNAL or name in LAWS:
-        return
-    law = load_law(name)
     node = topics.CONTROLLER_NODE
-    gains = {p.name: s.value(node, p.name, p) for p in law.PARAMS}
-    vehicle = quad_params({p.name: s.value(node, p.name) for p in VEHICLE_PARAMS})
+    gains = {p.name: s.value(node, p.name, p) for p in probe.params()}
+    vehicle = {p.name: s.value(node, p.name) for p in VEHICLE_PARAMS}
     try:
-        check_output(name, law, gains, vehicle)
+        probe.first_command(gains, vehicle)
     except LawError as err:
         raise ScenarioError(f"{node}: law: {err}") from None
 
