@@ -4,10 +4,13 @@ python -m quadsil install-px4-msgs: build PX4's message types into this Python.
 """
 import sys
 
+from quadsil.contract import signals
+
 if sys.argv[1:2] == ["install-px4-msgs"]:
     from quadsil.px4_msgs_build import main
     sys.exit(main(sys.argv[2:]))
 
+signals.record_interrupts_from_start()  # before the imports: they take 0.5 s
 from quadsil.orchestration.cli import main_entry  # noqa: E402
 
 main_entry()

@@ -450,3 +450,57 @@ def test_a_bag_deleted_during_the_run_ends_it_failed_naming_the_file(tmp_path):
     assert code == 1 and m["status"] == "failed", (m["status"], err)
     assert "bag.mcap" in m["failure"] and "bag.mcap" in err.strip().splitlines()[-1]
     assert not processes_mentioning(str(out))
+
+
+def _catches_sigterm(pid: int) -> bool:
+    """Whether process pid has a handler for SIGTERM (/proc's SigCgt mask): the CLI's
+    first statement installs one (Python's own start-up catches SIGINT, not SIGTERM)."""
+    with open(f"/proc/{pid}/status") as f:
+        caught = next(line for line in f if line.startswith("SigCgt:"))
+    return bool(int(caught.split()[1], 16) & (1 << (signal.SIGTERM - 1)))
+
+
+def _wait_until(condition, timeout: float = 30.0) -> None:
+    deadline = time.monotonic() + timeout
+    while not condition():
+        assert time.monotonic() < deadline, "the condition never held"
+        time.sleep(0.005)  # polling the condition, not a guess at how long it takes
+
+
+@pytest.mark.parametrize("inherited", [signal.SIG_DFL, signal.SIG_IGN])
+def test_a_sigint_during_start_up_ends_it_with_nothing_written(tmp_path, inherited):
+    # SIGINT while the CLI imported (0.05-0.2 s after launch) was lost when the shell had
+    # it ignored (a background job) and the run completed with exit 0, or it raised at any
+    # line, or the CLI printed "partial run in X" for an X that did not exist (issue 25).
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, str(REPO / "run_scenario.py"), "white", "pid",
+                             "--out", str(out)], cwd=REPO, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, inherited))
+    try:
+        _wait_until(lambda: _catches_sigterm(proc.pid))  # its first statement has run
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        stop(proc)
+    assert proc.returncode == 130
+    assert err.strip() == "interrupted before anything started; nothing was written"
+    assert not out.exists() and not processes_mentioning(str(out))
+
+
+def test_a_sigint_while_a_plug_in_law_is_tried_does_not_wait_for_it(tmp_path):
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, str(REPO / "run_scenario.py"), "none",
+                             "tests.plugin_laws:SleepingLaw", "--out", str(out)], cwd=REPO,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        _wait_until(lambda: testing.command_lines("law_probe"))
+        probes = list(testing.command_lines("law_probe"))
+        began = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        stop(proc)
+    assert proc.returncode == 130 and time.monotonic() - began < 5.0  # the law sleeps 10 s
+    assert err.strip() == "interrupted before anything started; nothing was written"
+    assert not out.exists() and not any(testing.command_lines("law_probe").get(p) for p in probes)

@@ -48,6 +48,24 @@ def interrupts_deferred() -> Iterator[None]:
         _flags["deferring"] = False
 
 
+def record_interrupts_from_start() -> None:
+    """An entry script's first statement: SIGINT/SIGTERM are recorded from here on.
+
+    The imports before main() take 0.5 s; a signal there was lost (SIGINT arrives ignored
+    in a background job of a non-interactive shell) or raised at any line. main() turns
+    the record into its own clean exit (interrupts_deferred checks it on entry).
+    """
+    handle_interrupts()
+    _flags["deferring"] = True
+
+
+def resume_raising() -> None:
+    """End record_interrupts_from_start's deferral: raise now if a signal came, and at once
+    from here on."""
+    _flags["deferring"] = False
+    check_interrupt()
+
+
 def handle_interrupts() -> None:
     """Route SIGINT and SIGTERM alike to on_interrupt_signal."""
     signal.signal(signal.SIGINT, on_interrupt_signal)

@@ -38,6 +38,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--max-runs", type=int, default=None, metavar="N",
                         help="allow a spec of up to N runs (default 5000)")
     args = parser.parse_args(argv)
+    try:
+        signals.resume_raising()
+    except KeyboardInterrupt:
+        print("interrupted before anything started; nothing was written", file=sys.stderr)
+        return 130
     from quadsil import api
     if args.shared_out and not args.scheduler:
         print("error: --shared-out: only with --scheduler", file=sys.stderr)

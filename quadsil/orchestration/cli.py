@@ -156,35 +156,45 @@ def main(argv: list[str] | None = None) -> int:
         signals.die_with_parent()
     if os.getcwd() not in sys.path:  # plug-in laws import from here, as in the nodes (-m)
         sys.path.insert(1, os.getcwd())
-    args = parse_args(sys.argv[1:] if argv is None else argv)
     try:
-        levels = list(api.NOISE_LEVELS) if args.noise_level == BOTH_LEVELS else [args.noise_level]
-        plan = [(n, c, level, api.build_scenario(
-                    n, c, duration=args.duration, seed=args.seed, params=args.param,
-                    scenario_files=args.scenario, clock=args.clock,
-                    real_time_factor=args.real_time_factor, noise_level=level))
-                for level in levels for n in expand(args.noise, "noise")
-                for c in expand(args.controller, "controller")]
-        out = args.out or api.default_out(args.noise, args.controller,
-                                          plan[0][3].value(topics.NOISE_NODE, "seed"))
-        api.check_out_dir(out)
-        api.check_domain(args.domain_id)
-        tags = parse_tags(args.tag)
-        try:
-            checked_band(args.band)
-        except ValueError as err:
-            raise scenarios.ScenarioError(str(err)) from None
-        if args.jobs < 1:
-            raise scenarios.ScenarioError(f"--jobs {args.jobs}: expected 1 or more")
-        api.check_wait(args.wait)
+        # A signal during the checks (a plug-in law's probe among them) ends here, once
+        # they are done: nothing has been started or written yet.
+        with signals.interrupts_deferred():
+            args = parse_args(sys.argv[1:] if argv is None else argv)
+            levels = list(api.NOISE_LEVELS) if args.noise_level == BOTH_LEVELS else [args.noise_level]
+            plan = [(n, c, level, api.build_scenario(
+                        n, c, duration=args.duration, seed=args.seed, params=args.param,
+                        scenario_files=args.scenario, clock=args.clock,
+                        real_time_factor=args.real_time_factor, noise_level=level))
+                    for level in levels for n in expand(args.noise, "noise")
+                    for c in expand(args.controller, "controller")]
+            out = args.out or api.default_out(args.noise, args.controller,
+                                              plan[0][3].value(topics.NOISE_NODE, "seed"))
+            api.check_out_dir(out)
+            api.check_domain(args.domain_id)
+            tags = parse_tags(args.tag)
+            try:
+                checked_band(args.band)
+            except ValueError as err:
+                raise scenarios.ScenarioError(str(err)) from None
+            if args.jobs < 1:
+                raise scenarios.ScenarioError(f"--jobs {args.jobs}: expected 1 or more")
+            api.check_wait(args.wait)
+            signals.check_interrupt()
     except scenarios.ScenarioError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(NOTHING_STARTED, file=sys.stderr)
+        return 130
     if len(plan) == 1 and "all" not in (args.noise, args.controller):
         return run_one(plan[0][3], out, wait=args.wait, domain_id=args.domain_id,
                        band=None if args.no_metrics else args.band,
                        tags={**tags, LEVEL_TAG: plan[0][2]})
     return run_campaign(plan, out, args, tags)
+
+
+NOTHING_STARTED = "interrupted before anything started; nothing was written"
 
 
 def run_one(scenario: scenarios.Scenario, run_dir: Path, *, wait: float = 60.0,
@@ -194,12 +204,13 @@ def run_one(scenario: scenarios.Scenario, run_dir: Path, *, wait: float = 60.0,
 
     band: print the metrics table at that settling band (percent); None prints none.
     """
-    print(f"running {scenario.noise} / {scenario.controller} -> {run_dir}", flush=True)
     try:
+        print(f"running {scenario.noise} / {scenario.controller} -> {run_dir}", flush=True)
         result = api.run_scenario(scenario, run_dir, wait=wait, domain_id=domain_id, tags=tags,
                                   progress=lambda text: print(text, flush=True))
     except KeyboardInterrupt:
-        print(f"interrupted; partial run in {run_dir}", file=sys.stderr)
+        print(f"interrupted; partial run in {run_dir}" if run_dir.exists() else NOTHING_STARTED,
+              file=sys.stderr)
         return 130
     except api.RunError as err:
         print(f"error: {err} (logs: {run_dir / 'logs'})", file=sys.stderr)

@@ -77,6 +77,7 @@ class LawProbe:
     def close(self) -> None:
         """End the probe: it kills what the law started, then exits; SIGKILL if it hangs."""
         if self.proc.poll() is None:
+            self.proc.terminate()  # the probe's handler ends the law's phase (an interrupt)
             try:
                 self.proc.stdin.close()
             except OSError:
@@ -104,10 +105,14 @@ class LawProbe:
         deadline = time.monotonic() + timeout
         while b"\n" not in self.buffer:
             left = deadline - time.monotonic()
-            if left <= 0 or not select.select([self.replies], [], [], left)[0]:
+            if left <= 0:
                 _kill_group(self.proc.pid)
                 raise LawError(f"plug-in law {self.law!r}: {doing} did not end within "
-                                 f"{timeout:g} s")
+                               f"{timeout:g} s")
+            ready = select.select([self.replies], [], [], min(left, 0.1))[0]
+            signals.check_interrupt()  # a Ctrl-C does not wait for the law's timeout
+            if not ready:
+                continue
             chunk = self.replies.read(65536)
             if not chunk:
                 raise LawError(f"plug-in law {self.law!r}: {doing} ended its process "
@@ -220,7 +225,18 @@ def _phase(doing: str, timeout: float, work: Callable[..., Any], *args: Any) -> 
 def main(argv: list[str]) -> int:
     ctypes.CDLL(None).prctl(_PR_SET_CHILD_SUBREAPER, 1)
     signal.signal(signal.SIGALRM, _on_alarm)
-    out = os.fdopen(int(argv[0]), "wb", buffering=0)
+    signal.signal(signal.SIGTERM, _on_alarm)  # LawProbe.close(): end the phase, clean up
+    try:
+        _serve(os.fdopen(int(argv[0]), "wb", buffering=0))
+    except _Deadline:
+        pass
+    finally:
+        _kill_descendants()
+    return 0
+
+
+def _serve(out) -> None:
+    """Answer each request line on stdin, until it closes."""
     name, law = "", None
     for line in sys.stdin.buffer:
         request = json.loads(line)
@@ -236,8 +252,6 @@ def main(argv: list[str]) -> int:
                            name, law, request["gains"], quad_params(request["vehicle"]))
             reply.pop("result", None)
         _answer(out, reply)
-    _kill_descendants()
-    return 0
 
 
 if __name__ == "__main__":
