@@ -281,10 +281,12 @@ class RecorderNode(Node):
             "status": self.status,
             "plant_report": self.end.as_dict() if self.end else None,
             "message_counts": self.bag.counts,
-            # Which node fell silent: for a run that ended early, not one with foreign samples.
-            "silent": "" if finished or self.contamination or self.failure or self.clock_mode != LOCKSTEP
-            else status.silent_node(
-                self.bag.counts, self.bag.last_ns.get(topics.STATE)),
+            # Which node the plant waited for when it ended the run early: not for a run with
+            # foreign samples, nor one the plant did not end (the recorder itself stopped:
+            # what it did not take is its own loss, it named the controller).
+            "silent": "" if (finished or self.contamination or self.failure or self.end is None
+                             or self.clock_mode != LOCKSTEP)
+            else status.silent_node(self.bag.counts, self.bag.last_ns.get(topics.STATE)),
             "ended_at_s": self.end.sim_time_ns * 1e-9 if self.end else None,
             "publishers": {t: sorted(set(seen.values()))
                            for t, seen in sorted(self.sources.publishers.items())},

@@ -71,3 +71,19 @@ class LateInterruptingLaw(FiveValuesLaw):
         if measurement.t >= 0.5:
             raise KeyboardInterrupt
         return (6.4, 0.0, 0.0, 0.0)
+
+
+class StoppingLaw(FiveValuesLaw):
+    """Answers every state, then has its own node stopped (SIGTERM) at the last one."""
+
+    PARAMS = [Param("stopping.at", 1.0, "s: the simulated time of the last state", "s")]
+
+    def __init__(self, gains, vehicle):
+        self.at = gains["stopping.at"]
+
+    def compute(self, measurement, reference):
+        import os
+        import signal
+        if measurement.t >= self.at - 1e-9:
+            os.kill(os.getpid(), signal.SIGTERM)  # handled once this command is out
+        return (6.4, 0.0, 0.0, 0.0)

@@ -213,3 +213,17 @@ def test_a_law_that_raises_mid_run_is_named_with_its_time(tmp_path):
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["status"] == "failed" and "t = 0.500 s" in manifest["failure"]
     assert not processes_mentioning(str(out))
+
+
+def test_a_controller_stopped_after_its_last_command_leaves_the_run_finished(tmp_path):
+    # It turned a complete run into "failed: controller exited with code 0" (issue 25).
+    out = tmp_path / "run"
+    result = run_cli("none", "tests.plugin_laws:StoppingLaw", "--duration", "1", "--no-metrics",
+                     "--out", str(out), timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert "note: controller exited with code 0 after the plant's end" in result.stdout
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["status"] == "finished"
+    assert manifest["exited_after_end"] == ["controller exited with code 0"]
+    assert manifest["message_counts"][topics.WRENCH_COMMAND] == 101
+    assert not processes_mentioning(str(out))

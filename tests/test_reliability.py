@@ -387,6 +387,7 @@ def test_a_recorder_stopped_by_sigterm_is_named_as_the_cause(tmp_path):
     line = err.strip().splitlines()[-1]
     assert line.startswith("error: metrics_recorder stopped before the run ended"), line
     assert manifest(run.out)["status"] == "failed"
+    assert manifest(run.out)["silent"] == ""  # it named the controller (issue 25)
     assert_clean_end(run.out)
 
 

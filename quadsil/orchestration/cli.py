@@ -147,6 +147,8 @@ def print_summary(result) -> None:
     print(f"simulated {duration:g} s in {result.wall_time:.2f} s wall "
           f"(real-time factor {duration / result.wall_time:.1f}x end to end, "
           f"{duration / result.stepping_time:.1f}x while stepping)")
+    for text in m.get("exited_after_end", []):
+        print(f"note: {text} after the plant's end; every message was recorded")
 
 
 def main(argv: list[str] | None = None) -> int:

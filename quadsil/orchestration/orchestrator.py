@@ -290,6 +290,7 @@ def _execute(scenario: Scenario, run_dir: Path, connect_timeout: float,
                 closed = time.monotonic()
                 ended = monitor.ended_at or closed
             _fail_if_recorder_did_not_end_the_run(run_dir, node_procs)
+            _note_exits_after_the_end(run_dir, node_procs)
             children.stop(node_procs)
     except (RuntimeError, OSError) as err:
         children.stop(node_procs)
@@ -483,7 +484,8 @@ class Monitor:
         while not recorder.exited():
             self.executor.spin_once(timeout_sec=0.1)
             signals.check_interrupt()
-            _fail_if_exited([c for c in self.children if c is not recorder])
+            if self.ended_at is None:  # after the plant's end, the recorder's count decides
+                _fail_if_exited([c for c in self.children if c is not recorder])
             now = time.monotonic()
             if self.ended_at is None and now - self.last_progress > stall_timeout:
                 raise RunError(f"{topics.PLANT_NODE} stopped stepping at "
@@ -571,6 +573,20 @@ def _fail_if_recorder_did_not_end_the_run(run_dir: Path, node_procs: list[childr
     if manifest_status == STATUS_INTERRUPTED:  # the recorder was, not us (we would not be here)
         raise RunError(f"{topics.RECORDER_NODE} stopped before the run ended "
                        f"(SIGINT or SIGTERM to its process?); the bag holds what came before")
+
+
+def _note_exits_after_the_end(run_dir: Path, node_procs: list[children.Child]) -> None:
+    """A node that left after the plant's end spoiled nothing the recorder then verified
+    (a controller stopped after its last command); the manifest still says so."""
+    left = [children.exit_text(c) for c in node_procs
+            if c.name != topics.RECORDER_NODE and c.exited()]
+    if left:
+        manifest = read_manifest(run_dir)
+        manifest[EXITED_AFTER_END] = left
+        write_manifest(run_dir, manifest)
+
+
+EXITED_AFTER_END = "exited_after_end"
 
 
 def _record_failure(run_dir: Path, err: BaseException) -> None:
