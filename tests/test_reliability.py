@@ -441,6 +441,24 @@ def test_a_disk_that_fills_at_the_last_flush_never_says_finished(tiny_disk):
     assert not processes_mentioning(str(out))
 
 
+def test_a_file_size_limit_ends_the_run_failed_naming_it(tmp_path):
+    """ulimit -f 3000 (1536000 bytes) under a 10 s run (1.7 MB of bag): it ended exit 0,
+    finished, with the bag cut at byte 1536000 (issue 25)."""
+    import resource
+
+    out = tmp_path / "run"
+    limit = 1_536_000
+    done = subprocess.run(
+        [sys.executable, str(REPO / "run_scenario.py"), "pink", "pid", "--duration", "10",
+         "--out", str(out)], cwd=REPO, capture_output=True, text=True, timeout=180,
+        preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit)))
+    m = manifest(out)
+    assert done.returncode == 1 and m["status"] == "failed", (m["status"], done.stderr)
+    assert f"could not write {out / 'bag' / 'bag.mcap'}: file too large" in m["failure"]
+    assert (out / "bag" / "bag.mcap").stat().st_size <= limit
+    assert not processes_mentioning(str(out))
+
+
 def test_a_bag_deleted_during_the_run_ends_it_failed_naming_the_file(tmp_path):
     out = tmp_path / "run"
     run = Run(out, "white", "pid", "--duration", "20")
