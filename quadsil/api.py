@@ -49,6 +49,16 @@ class ArgumentError(scenarios.ScenarioError):
     API's own terms: the argument's name, what it takes, what it got)."""
 
 
+# How each argument is spelled where it was given, so that an error speaks the caller's
+# terms: the Python API's keywords here, the command line's flags in the CLI.
+PYTHON_NAMES = {"params": "params entry ", "params_key": "params key ", "clock": "clock=",
+                "real_time_factor": "real_time_factor=", "tags": "tags: ", "out": "out=",
+                "domain_id": "domain_id=", "wait": "wait=", "jobs": "jobs="}
+CLI_NAMES = {"params": "--param ", "params_key": "--param ", "clock": "--clock ",
+             "real_time_factor": "--real-time-factor ", "tags": "--tag ", "out": "--out ",
+             "domain_id": "--domain-id ", "wait": "--wait ", "jobs": "--jobs "}
+
+
 def _is_path(value: Any) -> bool:
     return isinstance(value, (str, os.PathLike)) and not isinstance(value, bytes)
 
@@ -90,18 +100,19 @@ def check_run_arguments(noise: Any, controller: Any, duration: Any, seed: Any, p
 def build_scenario(noise: str, controller: str, *, duration: float | None = None,
                    seed: int | None = None, params: Mapping[str, Any] | Iterable[str] = (),
                    scenario_files: Iterable[Path | str] = (), clock: str | None = None,
-                   real_time_factor: float | None = None, noise_level: str = topics.OUR_NOISE_LEVEL
-                   ) -> scenarios.Scenario:
+                   real_time_factor: float | None = None, noise_level: str = topics.OUR_NOISE_LEVEL,
+                   names: Mapping[str, str] = PYTHON_NAMES) -> scenarios.Scenario:
     """The scenario of one run, every value checked; ValueError (one line) names a bad one.
 
     params: {"NODE:NAME": value} or ["NODE:NAME=VALUE", ...] (VALUE as YAML), e.g.
     {"quad_plant:mass": 0.78} changes the plant's mass only (a model mismatch).
+    names: how errors spell the arguments (PYTHON_NAMES, or the CLI's flags).
     """
     if noise_level not in NOISE_LEVELS:
         raise scenarios.ScenarioError(f"noise level {noise_level!r}: expected "
                                       f"{', '.join(NOISE_LEVELS)}")
-    overrides = parse_params(params)
-    scenarios.refuse_run_naming(overrides, "params")
+    overrides = parse_params(params, names)
+    scenarios.refuse_run_naming(overrides, names["params"].strip(" =:"))
     for path in scenario_files:
         scenarios.refuse_run_naming(scenarios.read_sections(Path(path)), str(path))
     shared = overrides.setdefault(scenarios.SHARED, {})
@@ -113,40 +124,40 @@ def build_scenario(noise: str, controller: str, *, duration: float | None = None
         shared["clock_mode"] = clock
     if real_time_factor is not None:
         if clock != "wallclock":
-            raise scenarios.ScenarioError(f"--real-time-factor {real_time_factor:g}: only with "
-                                          f"--clock wallclock")
+            raise scenarios.ScenarioError(f"{names['real_time_factor']}{real_time_factor:g}: "
+                                          f"only with {names['clock']}wallclock")
         overrides.setdefault(topics.PLANT_NODE, {})["real_time_factor"] = real_time_factor
     level = [NOISE_LEVELS[noise_level]] if NOISE_LEVELS[noise_level] else []
     return scenarios.build(noise, controller, overrides,
                            level + [Path(f) for f in scenario_files])
 
 
-def parse_params(params: Mapping[str, Any] | Iterable[str]) -> dict[str, dict[str, Any]]:
+def parse_params(params: Mapping[str, Any] | Iterable[str],
+                 names: Mapping[str, str] = PYTHON_NAMES) -> dict[str, dict[str, Any]]:
     """{"NODE:NAME": value} or ["NODE:NAME=VALUE"] to scenario overrides {node: {name: value}}."""
     out: dict[str, dict[str, Any]] = {}
     if isinstance(params, Mapping):
-        items = []
-        for key, value in params.items():
-            section, name, _ = scenarios.parse_param(f"{key}=0")  # the key's own checks
-            items.append((section, name, value))
+        items = [(*scenarios.parse_param_key(key, names["params_key"].rstrip()), value)
+                 for key, value in params.items()]
     else:
-        items = [scenarios.parse_param(text) for text in params]
+        items = [scenarios.parse_param(text, names["params"].rstrip()) for text in params]
     for section, name, value in items:
         out.setdefault(section, {})[name] = value
     return out
 
 
-def check_tags(tags: Mapping[str, Any]) -> dict[str, Any]:
+def check_tags(tags: Mapping[str, Any], names: Mapping[str, str] = PYTHON_NAMES) -> dict[str, Any]:
     """Manifest labels: names for keys, finite numbers, booleans or text for values."""
     for key, value in tags.items():
         finite = not isinstance(value, float) or math.isfinite(value)
         if not (isinstance(key, str) and TAG_KEY.match(key)
                 and isinstance(value, (str, int, float, bool)) and finite):
-            raise scenarios.ScenarioError(f"--tag {key}={value!r}: expected KEY=VALUE, KEY a "
-                                          f"name (letters, digits, _), VALUE a finite number, "
-                                          f"true/false or text")
+            raise scenarios.ScenarioError(f"{names['tags']}{key}={value!r}: expected KEY=VALUE, "
+                                          f"KEY a name (letters, digits, _), VALUE a finite "
+                                          f"number, true/false or text")
     if topics.NOISE_LEVEL_TAG in tags:
-        raise scenarios.ScenarioError(f"--tag {topics.NOISE_LEVEL_TAG}: set by --noise-level")
+        raise scenarios.ScenarioError(f"{names['tags']}{topics.NOISE_LEVEL_TAG}: set by the "
+                                      f"noise level")
     return dict(tags)
 
 
@@ -157,7 +168,7 @@ def default_out(noise: str, controller: str, seed: int) -> Path:
     return Path.cwd() / "runs" / f"{kind}{noise}_{controller}_seed{seed}_{stamp}_{os.getpid()}"
 
 
-def check_out_dir(path: Path) -> None:
+def check_out_dir(path: Path, names: Mapping[str, str] = PYTHON_NAMES) -> None:
     """A folder that can be created and does not exist yet; ValueError (one line) if not."""
     too_long = [part for part in path.parts if len(os.fsencode(part)) > NAME_MAX]
     if too_long or len(os.fsencode(str(path.absolute()))) > PATH_MAX:
@@ -165,7 +176,8 @@ def check_out_dir(path: Path) -> None:
                 else f"the path is longer than {PATH_MAX} bytes")
         raise scenarios.ScenarioError(f"output folder {str(path)[:80]}... cannot be created: {what}")
     if path.exists() or path.is_symlink():  # a dangling symlink or a loop exists too
-        raise scenarios.ScenarioError(f"output folder {path} exists already; choose another --out")
+        raise scenarios.ScenarioError(f"output folder {path} exists already; choose another "
+                                      f"{names['out'].strip()}")
     parent = path.parent
     while not parent.exists():
         parent = parent.parent
@@ -179,15 +191,15 @@ def check_out_dir(path: Path) -> None:
                                       f"{(err.strerror or str(err)).lower()}") from None
 
 
-def check_domain(domain_id: int | None) -> None:
+def check_domain(domain_id: int | None, names: Mapping[str, str] = PYTHON_NAMES) -> None:
     if domain_id is not None and domain_id not in domains.DOMAIN_RANGE:
-        raise scenarios.ScenarioError(f"--domain-id {domain_id}: expected "
+        raise scenarios.ScenarioError(f"{names['domain_id']}{domain_id}: expected "
                                       f"{domains.DOMAIN_RANGE_TEXT}")
 
 
-def check_wait(wait: float) -> None:
+def check_wait(wait: float, names: Mapping[str, str] = PYTHON_NAMES) -> None:
     if not 0 < wait < float("inf"):
-        raise scenarios.ScenarioError(f"--wait {wait:g}: expected a number > 0")
+        raise scenarios.ScenarioError(f"{names['wait']}{wait:g}: expected a number > 0")
 
 
 def run(noise: str, controller: str, *, duration: float | None = None, seed: int | None = None,
@@ -374,7 +386,7 @@ def campaign_out(spec: Path | str | Mapping[str, Any]) -> Path:
 def campaign(spec: Path | str | Mapping[str, Any], *, out: Path | str | None = None,
              jobs: int | None = None, scheduler: str | None = None, shared_out: bool = False,
              retry_failed: bool = False, progress: Callable[[str], None] | None = None,
-             max_runs: int | None = None) -> Table:
+             max_runs: int | None = None, names: Mapping[str, str] = PYTHON_NAMES) -> Table:
     """Run a campaign (a spec file, or the same keys as a dict) and return its statistics.
 
     Runs already finished under out are skipped. jobs: runs at once on this machine
@@ -382,6 +394,7 @@ def campaign(spec: Path | str | Mapping[str, Any], *, out: Path | str | None = N
     workers return their run folders (shared_out: they write into out themselves). The
     report is written to OUT/report as by run_campaign.py. max_runs: the most runs the spec
     may mean (default campaign.MAX_RUNS, 5000); a larger spec is refused before it starts.
+    names: how errors spell the arguments (PYTHON_NAMES, or the CLI's flags).
     """
     from metrics_recorder.statistics import build_statistics_report
     from quadsil.orchestration import campaign as campaigns
@@ -396,10 +409,11 @@ def campaign(spec: Path | str | Mapping[str, Any], *, out: Path | str | None = N
     loaded = campaigns.load_spec(spec, campaigns.MAX_RUNS if max_runs is None else max_runs)
     jobs = (os.cpu_count() or 1) if jobs is None else jobs
     if jobs < 1:
-        raise scenarios.ScenarioError(f"--jobs {jobs}: expected 1 or more")
+        raise scenarios.ScenarioError(f"{names['jobs']}{jobs}: expected 1 or more")
     out = Path(out) if out is not None else campaign_out(spec)
     if (out.exists() or out.is_symlink()) and not out.is_dir():
-        raise scenarios.ScenarioError(f"--out {out}: exists and is not a folder; choose another")
+        raise scenarios.ScenarioError(f"{names['out']}{out}: exists and is not a folder; "
+                                      f"choose another")
     backend = (campaigns.DaskCluster(scheduler, shared_out) if scheduler
                else campaigns.LocalPool(jobs))
     try:

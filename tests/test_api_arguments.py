@@ -33,6 +33,30 @@ def test_run_names_the_argument_what_it_takes_and_what_it_got(tmp_path, monkeypa
     assert isinstance(err.value, ValueError) and not list(tmp_path.iterdir())
 
 
+VALUE_CASES = [  # each named a command-line flag, or an invented value (issue 25)
+    ({"params": {"mass": 1.0}}, "params key 'mass': expected NODE:NAME"),
+    ({"params": ["q"]}, "params entry 'q': expected NODE:NAME=VALUE"),
+    ({"domain_id": 500}, "domain_id=500: expected"),
+    ({"wait": -1}, "wait=-1: expected a number > 0"),
+    ({"tags": {"a": float("nan")}}, "tags: a=nan: expected KEY=VALUE"),
+    ({"real_time_factor": 2.0}, "real_time_factor=2: only with clock=wallclock"),
+]
+
+
+@pytest.mark.parametrize("kwargs, says", VALUE_CASES)
+def test_a_bad_value_is_named_in_the_apis_terms(tmp_path, monkeypatch, kwargs, says):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(ValueError) as err:
+        quadsil.run("brown", "pid", **kwargs)
+    assert says in str(err.value) and "--" not in str(err.value), str(err.value)
+    assert not list(tmp_path.iterdir())
+
+
+def test_an_existing_out_is_named_as_the_argument(tmp_path):
+    with pytest.raises(ValueError, match="choose another out=$"):
+        quadsil.run("brown", "pid", out=tmp_path)
+
+
 @pytest.mark.parametrize("call, says", [
     (lambda: quadsil.load(None), "run_dir: expected a run folder path"),
     (lambda: quadsil.load(123), "got 123 (int)"),

@@ -349,6 +349,6 @@ def test_a_scheduler_nobody_answers_is_one_line_within_its_timeout(tmp_path):
                               timeout=120)
     assert result.returncode == 2
     [line] = result.stderr.strip().splitlines()
-    assert line == ("error: --scheduler tcp://127.0.0.1:1: no Dask scheduler answered within "
+    assert line == ("error: scheduler tcp://127.0.0.1:1: no Dask scheduler answered within "
                     f"{campaign.SCHEDULER_TIMEOUT:g} s (OSError)")
     assert not (tmp_path / "x" / "runs").exists()

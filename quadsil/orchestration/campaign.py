@@ -449,7 +449,7 @@ class DaskCluster:
             self.client = Client(address, timeout=SCHEDULER_TIMEOUT)
         except (OSError, TimeoutError, ValueError) as err:
             raise scenarios.ScenarioError(
-                f"--scheduler {address}: no Dask scheduler answered within "
+                f"scheduler {address}: no Dask scheduler answered within "
                 f"{SCHEDULER_TIMEOUT:g} s ({type(err).__name__})") from None
         self.jobs = sum(self.client.nthreads().values())
         self.shared_out = shared_out

@@ -52,7 +52,7 @@ def main(argv: list[str] | None = None) -> int:
         table = api.campaign(args.spec, out=args.out, jobs=args.jobs, scheduler=args.scheduler,
                              shared_out=args.shared_out, retry_failed=args.retry_failed,
                              progress=lambda text: print(text, flush=True),
-                             max_runs=args.max_runs)
+                             max_runs=args.max_runs, names=api.CLI_NAMES)
     except ScenarioError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

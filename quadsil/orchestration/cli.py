@@ -125,7 +125,7 @@ def parse_tags(texts: list[str]) -> dict[str, object]:
                 f"--tag {text!r}: expected KEY=VALUE, KEY a name (letters, digits, _), VALUE "
                 f"a finite number, true/false or text")
         tags[key] = value
-    return api.check_tags(tags)
+    return api.check_tags(tags, api.CLI_NAMES)
 
 
 def print_metrics(run: "api.Run", band: float) -> None:
@@ -167,13 +167,14 @@ def main(argv: list[str] | None = None) -> int:
             plan = [(n, c, level, api.build_scenario(
                         n, c, duration=args.duration, seed=args.seed, params=args.param,
                         scenario_files=args.scenario, clock=args.clock,
-                        real_time_factor=args.real_time_factor, noise_level=level))
+                        real_time_factor=args.real_time_factor, noise_level=level,
+                        names=api.CLI_NAMES))
                     for level in levels for n in expand(args.noise, "noise")
                     for c in expand(args.controller, "controller")]
             out = args.out or api.default_out(args.noise, args.controller,
                                               plan[0][3].value(topics.NOISE_NODE, "seed"))
-            api.check_out_dir(out)
-            api.check_domain(args.domain_id)
+            api.check_out_dir(out, api.CLI_NAMES)
+            api.check_domain(args.domain_id, api.CLI_NAMES)
             tags = parse_tags(args.tag)
             try:
                 checked_band(args.band)
@@ -181,7 +182,7 @@ def main(argv: list[str] | None = None) -> int:
                 raise scenarios.ScenarioError(str(err)) from None
             if args.jobs < 1:
                 raise scenarios.ScenarioError(f"--jobs {args.jobs}: expected 1 or more")
-            api.check_wait(args.wait)
+            api.check_wait(args.wait, api.CLI_NAMES)
             signals.check_interrupt()
     except scenarios.ScenarioError as err:
         print(f"error: {err}", file=sys.stderr)

@@ -107,19 +107,28 @@ def refuse_run_naming(layer: dict[str, dict[str, Any]], where: str) -> None:
                                     f"{RUN_NAMING[name]}")
 
 
-def parse_param(text: str) -> tuple[str, str, object]:
+def parse_param_key(key: str, where: str = "--param") -> tuple[str, str]:
+    """'NODE:NAME' to (node, name); where names the key's place in the caller's terms."""
+    section, sep, name = key.partition(":")
+    if not (sep and section and name):
+        raise ScenarioError(f"{where} {key!r}: expected NODE:NAME "
+                            f"(NODE one of {', '.join([SHARED, *NODE_SPECS])})")
+    return section, name
+
+
+def parse_param(text: str, where: str = "--param") -> tuple[str, str, object]:
     """'NODE:NAME=VALUE' (a -p option, a campaign's params entry) to (node, name, value)."""
-    section, sep, rest = text.partition(":")
-    name, eq, raw = rest.partition("=")
+    key, eq, raw = text.partition("=")
+    section, sep, name = key.partition(":")
     if not (sep and eq and section and name):
-        raise ScenarioError(f"--param {text!r}: expected NODE:NAME=VALUE "
-                                      f"(NODE one of {', '.join([SHARED, *NODE_SPECS])})")
+        raise ScenarioError(f"{where} {text!r}: expected NODE:NAME=VALUE "
+                            f"(NODE one of {', '.join([SHARED, *NODE_SPECS])})")
     try:
         value = parse_yaml(raw)
     except yaml.YAMLError:
-        raise ScenarioError(f"--param {text!r}: VALUE is not valid YAML") from None
+        raise ScenarioError(f"{where} {text!r}: VALUE is not valid YAML") from None
     except (ValueError, RecursionError) as err:   # 5000 digits, 5000 nested brackets
-        raise ScenarioError(f"--param {text[:60]!r}: VALUE cannot be read: "
+        raise ScenarioError(f"{where} {text[:60]!r}: VALUE cannot be read: "
                             f"{_unreadable(err)}") from None
     return section, name, value
 
