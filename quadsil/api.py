@@ -178,16 +178,23 @@ def check_out_dir(path: Path, names: Mapping[str, str] = PYTHON_NAMES) -> None:
     if path.exists() or path.is_symlink():  # a dangling symlink or a loop exists too
         raise scenarios.ScenarioError(f"output folder {path} exists already; choose another "
                                       f"{names['out'].strip()}")
-    parent = path.parent
+    check_writable(path)
+
+
+def check_writable(path: Path) -> None:
+    """A folder that exists and can be written in, or can be created; ValueError if not."""
+    parent = path
     while not parent.exists():
         parent = parent.parent
+    verb = "written in" if parent == path else "created"
     if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
-        raise scenarios.ScenarioError(f"output folder {path} cannot be created: "
+        raise scenarios.ScenarioError(f"output folder {path} cannot be {verb}: "
                                       f"{parent} is not a writable folder")
     try:   # root passes access() where mkdir still fails (/sys, a read-only mount)
         os.rmdir(tempfile.mkdtemp(prefix=".quadsil-probe-", dir=parent))
     except OSError as err:
-        raise scenarios.ScenarioError(f"output folder {path} cannot be created in {parent}: "
+        raise scenarios.ScenarioError(f"output folder {path} cannot be {verb}"
+                                      f"{'' if parent == path else f' in {parent}'}: "
                                       f"{(err.strerror or str(err)).lower()}") from None
 
 
@@ -414,6 +421,7 @@ def campaign(spec: Path | str | Mapping[str, Any], *, out: Path | str | None = N
     if (out.exists() or out.is_symlink()) and not out.is_dir():
         raise scenarios.ScenarioError(f"{names['out']}{out}: exists and is not a folder; "
                                       f"choose another")
+    check_writable(out)  # a read-only file system gave an OSError traceback
     backend = (campaigns.DaskCluster(scheduler, shared_out) if scheduler
                else campaigns.LocalPool(jobs))
     try:

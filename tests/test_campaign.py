@@ -352,3 +352,17 @@ def test_a_scheduler_nobody_answers_is_one_line_within_its_timeout(tmp_path):
     assert line == ("error: scheduler tcp://127.0.0.1:1: no Dask scheduler answered within "
                     f"{campaign.SCHEDULER_TIMEOUT:g} s (OSError)")
     assert not (tmp_path / "x" / "runs").exists()
+
+
+@pytest.mark.parametrize("out, says", [
+    ("/sys/quadsil-campaign", "output folder /sys/quadsil-campaign cannot be created in /sys"),
+    ("/proc", "output folder /proc cannot be written in"),
+])
+def test_a_campaign_out_where_nothing_can_be_written_is_one_line_exit_2(out, says):
+    """A read-only file system (/sys and /proc pass access() for root) gave an OSError
+    traceback once the campaign began (issue 25)."""
+    result = run_campaign_cli(REPO / "quadsil" / "scenarios" / "campaigns" / "small.yaml",
+                              "--out", out, timeout=120)
+    assert result.returncode == 2
+    [line] = result.stderr.strip().splitlines()
+    assert line.startswith(f"error: {says}"), line
