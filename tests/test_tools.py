@@ -79,3 +79,20 @@ def test_an_unknown_controller_names_every_kind_of_choice(tmp_path):
     assert result.returncode == 2
     assert "did you mean 'pid'" in result.stderr
     assert "all, external, or a plug-in law package.module:ClassName" in result.stderr
+
+
+@pytest.mark.parametrize("command, out, says", [
+    ("plot", "a_file", "file exists"),
+    ("report", "/sys/quadsil-report", "/sys/quadsil-report"),
+])
+def test_an_analysis_out_that_cannot_be_written_is_one_line_exit_2(runs_dir, tmp_path, command,
+                                                                    out, says):
+    """plot --out a file and report --out where nothing can be written gave tracebacks."""
+    run = finished_run(runs_dir, "short_pid", "none", "pid", "--duration", "2")
+    if out == "a_file":
+        out = tmp_path / out
+        out.write_text("")
+    result = python("-m", "metrics_recorder", command, str(run), "--out", str(out))
+    assert result.returncode == 2
+    [line] = result.stderr.strip().splitlines()
+    assert line.startswith("error: ") and says in line, line
