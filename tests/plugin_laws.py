@@ -87,3 +87,27 @@ class StoppingLaw(FiveValuesLaw):
         if measurement.t >= self.at - 1e-9:
             os.kill(os.getpid(), signal.SIGTERM)  # handled once this command is out
         return (6.4, 0.0, 0.0, 0.0)
+
+
+class LateForkingLaw(FiveValuesLaw):
+    """At t = 0.5 s, leaves a sleeper in a session of its own and writes its pid to a file."""
+
+    PARAMS = [Param("forking.pid_file", "", "where to write the sleeper's pid")]
+
+    def __init__(self, gains, vehicle):
+        self.pid_file = gains["forking.pid_file"]
+        self.forked = False
+
+    def compute(self, measurement, reference):
+        import os
+        import time
+        if measurement.t >= 0.5 and not self.forked and self.pid_file:
+            self.forked = True
+            if os.fork() == 0:
+                os.setsid()
+                if os.fork() == 0:
+                    with open(self.pid_file, "w") as f:
+                        f.write(str(os.getpid()))
+                    time.sleep(3600)
+                os._exit(0)
+        return (6.4, 0.0, 0.0, 0.0)

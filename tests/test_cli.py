@@ -227,3 +227,27 @@ def test_a_controller_stopped_after_its_last_command_leaves_the_run_finished(tmp
     assert manifest["exited_after_end"] == ["controller exited with code 0"]
     assert manifest["message_counts"][topics.WRENCH_COMMAND] == 101
     assert not processes_mentioning(str(out))
+
+
+def _running(pid: int) -> bool:
+    """Alive and not a zombie (an exited orphan waits for init to reap it)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] not in ("Z", "X")
+    except FileNotFoundError:
+        return False
+
+
+def test_a_process_a_law_leaves_behind_mid_run_is_killed_and_named(tmp_path):
+    # A fork in compute at t = 0.5 s, in a session of its own, outlived the run (issue 25).
+    out, pid_file = tmp_path / "run", tmp_path / "sleeper.pid"
+    result = run_cli("none", "tests.plugin_laws:LateForkingLaw", "--duration", "1",
+                     "-p", f"controller:forking.pid_file={pid_file}", "--no-metrics",
+                     "--out", str(out), timeout=120)
+    assert result.returncode == 0, result.stderr
+    sleeper = int(pid_file.read_text())
+    assert not _running(sleeper)
+    manifest = json.loads((out / "manifest.json").read_text())
+    [line] = manifest["strays_killed"]
+    assert f"--params-file {out}/params.yaml" in line
+    assert "note: killed a process the run's nodes left behind" in result.stdout

@@ -99,3 +99,45 @@ def _signal_group(child: Child, sig: int) -> None:
         os.killpg(child.proc.pid, sig)
     except ProcessLookupError:
         pass
+
+
+def strays(run_dir: Path) -> dict[int, str]:
+    """Live processes that a run's nodes left behind: pid -> command line.
+
+    A fork of a node (a plug-in law's, say) keeps the node's title, which names
+    RUN/params.yaml; a program a node started keeps the node's environment, whose
+    ROS_LOG_DIR is RUN/logs/ros. Both survive their node, even in a session of their own.
+    """
+    title = f"{run_dir}/params.yaml".encode()
+    env_entry = f"ROS_LOG_DIR={run_dir}/logs/ros".encode()
+    found = {}
+    for entry in os.scandir("/proc"):
+        if not entry.name.isdigit() or int(entry.name) == os.getpid():
+            continue
+        try:
+            with open(f"/proc/{entry.name}/cmdline", "rb") as f:
+                cmdline = f.read()
+            with open(f"/proc/{entry.name}/environ", "rb") as f:
+                environ = f.read().split(b"\0")
+        except OSError:  # gone, or not ours to read
+            continue
+        if title in cmdline or env_entry in environ:
+            found[int(entry.name)] = cmdline.replace(b"\0", b" ").decode(errors="replace").strip()
+    return found
+
+
+def end_strays(run_dir: Path, timeout: float = 2.0) -> list[str]:
+    """SIGKILL what strays(run_dir) finds, wait up to timeout s for each to go; their lines."""
+    found = strays(run_dir)
+    fds = []
+    for pid in found:
+        try:
+            fds.append(os.pidfd_open(pid))
+            os.kill(pid, signal.SIGKILL)
+        except ProcessLookupError:
+            continue
+    deadline = time.monotonic() + timeout
+    for fd in fds:
+        select.select([fd], [], [], max(deadline - time.monotonic(), 0.0))
+        os.close(fd)
+    return [found[pid] for pid in sorted(found)]

@@ -149,6 +149,8 @@ def print_summary(result) -> None:
           f"{duration / result.stepping_time:.1f}x while stepping)")
     for text in m.get("exited_after_end", []):
         print(f"note: {text} after the plant's end; every message was recorded")
+    for line in m.get("strays_killed", []):
+        print(f"note: killed a process the run's nodes left behind: {line}")
 
 
 def main(argv: list[str] | None = None) -> int:

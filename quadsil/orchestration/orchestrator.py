@@ -302,6 +302,7 @@ def _execute(scenario: Scenario, run_dir: Path, connect_timeout: float,
         raise
     finally:
         os.close(live)
+        _end_strays(run_dir)
         shm.remove_dead(segments_before)  # every child has been reaped by now
         _merge_flight_stack_report(run_dir, scenario)
     manifest = _labels_checked(run_dir, read_manifest(run_dir))
@@ -587,6 +588,20 @@ def _note_exits_after_the_end(run_dir: Path, node_procs: list[children.Child]) -
 
 
 EXITED_AFTER_END = "exited_after_end"
+STRAYS_KILLED = "strays_killed"
+
+
+def _end_strays(run_dir: Path) -> None:
+    """Kill what the run's nodes left running (a law's fork); the manifest names each."""
+    killed = children.end_strays(run_dir)
+    if not killed:
+        return
+    try:
+        manifest = read_manifest(run_dir)
+        manifest[STRAYS_KILLED] = killed
+        write_manifest(run_dir, manifest)
+    except (OSError, ValueError):
+        pass  # no manifest to tell (a full disk): they are gone all the same
 
 
 def _record_failure(run_dir: Path, err: BaseException) -> None:
