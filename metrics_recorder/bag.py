@@ -152,6 +152,21 @@ def run_folder(path: Path) -> Path:
     return path.parent if path.name == BAG_DIR and (path.parent / MANIFEST).is_file() else path
 
 
+BAG_DIGEST = "bag_sha256"  # the manifest's key: the SHA-256 of RUN/bag/bag.mcap, once closed
+
+
+def bag_digest_of(bag_dir: Path) -> str | None:
+    """The digest the run's manifest keeps for bag_dir's MCAP file; None if it keeps none
+    (no manifest beside it, a run still live, a bag recorded before digests were kept)."""
+    run_dir = Path(bag_dir).parent
+    if not (run_dir / MANIFEST).is_file():
+        return None
+    try:
+        return read_manifest(run_dir).get(BAG_DIGEST)
+    except ValueError:
+        return None  # a broken manifest is its reader's to report
+
+
 def read_manifest(run_dir: Path) -> dict[str, Any]:
     """RUN/manifest.json; ValueError (one line) when it is a folder, not a regular file, not
     JSON or not an object (FileNotFoundError when there is none)."""

@@ -17,6 +17,7 @@ CRC (uint32): the bytes from the summary start through the footer's summary offs
 
 from __future__ import annotations
 
+import hashlib
 import struct
 import zlib
 from dataclasses import dataclass
@@ -138,6 +139,20 @@ def read_mcap(path: Path) -> bytes:
     """The bytes of an MCAP file that is a regular file (check_regular)."""
     check_regular(path)
     return Path(path).read_bytes()
+
+
+def digest(data: bytes) -> str:
+    """The SHA-256 of a bag file's bytes, as the manifest keeps it (hex)."""
+    return hashlib.sha256(data).hexdigest()
+
+
+def check_bound(path: Path, data: bytes, expected: str | None) -> None:
+    """BagDamaged unless data (the bytes of path) has the digest its run's manifest keeps;
+    None (a run recorded before digests were kept) passes."""
+    if expected is not None and digest(data) != expected:
+        raise BagDamaged(f"{path}: not this run's bag: its SHA-256 {digest(data)[:12]}... "
+                         f"differs from the manifest's {expected[:12]}... (replaced, by "
+                         f"another run's bag?)")
 
 
 def verify(path: Path, data: bytes | None = None) -> Layout:

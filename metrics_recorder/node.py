@@ -31,7 +31,7 @@ from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, Q
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from metrics_recorder import derived, integrity, status
-from metrics_recorder.bag import BAG_DIR, BagRecorder, hold_run, write_manifest
+from metrics_recorder.bag import BAG_DIGEST, BAG_DIR, BagRecorder, hold_run, write_manifest
 from metrics_recorder.config import RECORDER_PARAMS
 from quad_plant.stepping import CLOCK_MODE_PARAM, LOCKSTEP, recorder_report
 from quadsil.contract import topics
@@ -80,6 +80,7 @@ class RecorderNode(Node):
         self.clock_mode = cfg["clock_mode"]
         self.done = Future()
         self.bag: BagRecorder | None = None
+        self.bag_digest: str | None = None  # of the closed bag, once it read back whole
         self.started_at = datetime.now(timezone.utc).isoformat()
         recorded = {t: topics.TYPES[t] for t in cfg["topics"]}
         recorded[topics.RUN_STATUS] = topics.TYPES[topics.RUN_STATUS]
@@ -258,6 +259,8 @@ class RecorderNode(Node):
                        f": {(err.strerror or str(err)).lower()}")
         else:
             problem = integrity.read_back_problem(self.bag.mcap_path, self.bag.counts)
+            if not problem:  # binds the bag to this run: a swapped bag.mcap is refused
+                self.bag_digest = integrity.digest(integrity.read_mcap(self.bag.mcap_path))
         if problem:
             self.failure = self.failure or problem
             if self.status == topics.STATUS_FINISHED:
@@ -292,6 +295,7 @@ class RecorderNode(Node):
                            for t, seen in sorted(self.sources.publishers.items())},
             "contamination": self.contamination,
             "bag": BAG_DIR,
+            BAG_DIGEST: self.bag_digest,
             "recorder_started_at": self.started_at,
             "recorder_closed_at": datetime.now(timezone.utc).isoformat(),
         }

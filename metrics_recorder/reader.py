@@ -21,7 +21,7 @@ from rosbags.rosbag2.errors import ReaderError
 from rosbags.typesys import Stores, get_typestore
 
 from metrics_recorder import integrity
-from metrics_recorder.bag import BAG_DIR, read_manifest
+from metrics_recorder.bag import BAG_DIR, bag_digest_of, read_manifest
 from quad_plant.stepping import LOCKSTEP
 from quadsil.contract import cdr, frames, topics
 
@@ -37,7 +37,9 @@ def open_bag(bag_dir: Path) -> Iterator[Reader]:
     """
     bag_dir = Path(bag_dir)
     for mcap_file in sorted(bag_dir.glob("*.mcap")):
-        integrity.verify(mcap_file)
+        data = integrity.read_mcap(mcap_file)
+        integrity.verify(mcap_file, data)
+        integrity.check_bound(mcap_file, data, bag_digest_of(bag_dir))
     try:
         with Reader(bag_dir) as reader:
             yield reader
@@ -130,6 +132,7 @@ def scan_bag(bag_dir: Path, topic_names: set[str]) -> Iterator[tuple[str, int, b
     for mcap_file in files:
         data = integrity.read_mcap(mcap_file)
         where = integrity.verify(mcap_file, data)
+        integrity.check_bound(mcap_file, data, bag_digest_of(bag_dir))
         try:
             yield from integrity.scan_messages(data, where, topic_names)
         except integrity.BagDamaged as err:

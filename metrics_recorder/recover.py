@@ -18,8 +18,8 @@ from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 
 from metrics_recorder import integrity
-from metrics_recorder.bag import (BAG_DIR, RUN_LOCK, BagRecorder, read_manifest, run_is_live,
-                                  write_manifest)
+from metrics_recorder.bag import (BAG_DIGEST, BAG_DIR, RUN_LOCK, BagRecorder, read_manifest,
+                                  run_is_live, write_manifest)
 
 PARTIAL_DIR = "bag.partial"
 BUILDING_DIR = ".recovering"  # the new bag is written here first
@@ -98,6 +98,7 @@ def recover(run_dir: Path) -> dict[str, int]:
     except (OSError, ValueError):
         manifest = {}
     manifest.update(status="recovered", message_counts=bag.counts, bag=BAG_DIR,
+                    **{BAG_DIGEST: integrity.digest(integrity.read_mcap(bag_dir / bag.mcap_path.name))},
                     recovered_from=PARTIAL_DIR)
     write_manifest(run_dir, manifest)
     return bag.counts

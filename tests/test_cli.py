@@ -145,6 +145,10 @@ def test_info_and_metrics_work_on_a_finished_run_without_its_processes(runs_dir)
     assert {r["axis"] for r in rows} == {"roll", "pitch", "yaw", "altitude"}
     expected = [m.as_dict() for m in run_metrics(load_run(run))]
     assert rows == expected
+    # The bag is bound to its run: the manifest keeps the closed file's SHA-256.
+    import hashlib
+    manifest = json.loads((run / "manifest.json").read_text())
+    assert manifest["bag_sha256"] == hashlib.sha256((run / "bag" / "bag.mcap").read_bytes()).hexdigest()
 
 
 def run_cli_module(*args):

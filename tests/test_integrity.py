@@ -8,15 +8,16 @@ import pytest
 
 from conftest import REPO
 from metrics_recorder import integrity, recover
-from metrics_recorder.bag import BAG_DIR, BagRecorder, write_manifest
+from metrics_recorder.bag import BAG_DIGEST, BAG_DIR, BagRecorder, write_manifest
 from metrics_recorder.reader import raw_messages
 from quadsil.contract import cdr, topics
 
 STEPS = 3000  # a few 1 MiB chunks
 
 
-def write_bag(run_dir, steps=STEPS):
-    """A closed bag of /clock and /quad/state, as the recorder writes it."""
+def write_bag(run_dir, steps=STEPS, bound=False):
+    """A closed bag of /clock and /quad/state, as the recorder writes it (bound: with its
+    digest in the manifest, as the recorder keeps it)."""
     bag = BagRecorder(run_dir / BAG_DIR, {topics.CLOCK: topics.TYPES[topics.CLOCK],
                                           topics.STATE: topics.TYPES[topics.STATE]})
     for k in range(steps):
@@ -26,8 +27,10 @@ def write_bag(run_dir, steps=STEPS):
             sec, nanosec, b"world", b"base_link", (0.0, 0.0, k * 1e-3), (0.0, 0.0, 0.0, 1.0),
             (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)))
     bag.close()
-    write_manifest(run_dir, {"status": "finished", "seed": 4})
-    return next((run_dir / BAG_DIR).glob("*.mcap"))
+    mcap_file = next((run_dir / BAG_DIR).glob("*.mcap"))
+    write_manifest(run_dir, {"status": "finished", "seed": 4, **(
+        {BAG_DIGEST: integrity.digest(mcap_file.read_bytes())} if bound else {})})
+    return mcap_file
 
 
 def test_a_closed_bag_carries_every_crc_and_the_mcap_library_agrees(tmp_path):
@@ -187,3 +190,17 @@ def test_a_hostile_run_folder_is_one_line_exit_2_and_never_hangs(tmp_path, capsy
     assert line.startswith("error: ")
     if command != "recover" or kind.startswith("bag"):   # recover reads no manifest
         assert says in line, line
+
+
+@pytest.mark.parametrize("command", ["info", "metrics"])
+def test_a_bag_swapped_for_another_runs_is_refused(tmp_path, capsys, command):
+    """info reported the metadata's counts while metrics silently used the other bag (issue 25)."""
+    from metrics_recorder.cli import main
+
+    mine, other = write_bag(tmp_path / "mine", 50, bound=True), write_bag(tmp_path / "other", 20)
+    assert main([command, str(tmp_path / "mine")]) == 0
+    capsys.readouterr()
+    mine.write_bytes(other.read_bytes())
+    assert main([command, str(tmp_path / "mine")]) == 2
+    [line] = capsys.readouterr().err.strip().splitlines()
+    assert line.startswith(f"error: {mine}: not this run's bag: its SHA-256"), line
