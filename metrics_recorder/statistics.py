@@ -44,8 +44,13 @@ def coordinates(manifest: dict[str, Any], folder: str) -> tuple[float, str]:
     tags = manifest.get("tags") or {}
     if "scale" in tags and "injection" in tags:
         return float(tags["scale"]), str(tags["injection"])
-    scale, injection = folder.split("_x")[1].split("_")[:2]
-    return float(scale), injection
+    try:
+        scale, injection = folder.split("_x")[1].split("_")[:2]
+        return float(scale), injection
+    except (IndexError, ValueError):
+        raise ValueError(f"{folder}: not a campaign's run (no scale and injection in its tags "
+                         f"or its name); statistics reads a folder that run_campaign.py "
+                         f"made") from None
 
 
 def swept_point(manifest: dict[str, Any]) -> dict[str, Any]:
@@ -62,7 +67,10 @@ def swept_keys(records: list[dict[str, Any]]) -> list[str]:
 def run_records(run_dir: Path, band: float) -> list[dict[str, Any]]:
     """One record per axis of a run folder: its campaign coordinates, status and metrics."""
     m = read_manifest(run_dir)
-    scale, injection = coordinates(m, Path(run_dir).name)
+    try:
+        scale, injection = coordinates(m, Path(run_dir).name)
+    except ValueError as err:
+        raise ValueError(f"{Path(run_dir).parent}/{err}") from None
     base = {"controller": m.get("controller"), "noise": m.get("noise"), "scale": scale,
             "injection": injection, **swept_point(m), "seed": m.get("seed"),
             "status": m.get("status"), "run_dir": str(run_dir)}
@@ -208,8 +216,8 @@ def build_statistics_report(root: Path, band: float) -> tuple[Path, list[dict[st
     and the table (campaign_statistics) it shows."""
     root = Path(root)
     out = root / "report"
+    records = collect_records(root, band)  # before anything is written: it may refuse
     out.mkdir(parents=True, exist_ok=True)
-    records = collect_records(root, band)
     table = campaign_statistics(records)
     write_statistics(out, table)
     from metrics_recorder.figures import robustness_figure

@@ -204,3 +204,16 @@ def test_a_bag_swapped_for_another_runs_is_refused(tmp_path, capsys, command):
     assert main([command, str(tmp_path / "mine")]) == 2
     [line] = capsys.readouterr().err.strip().splitlines()
     assert line.startswith(f"error: {mine}: not this run's bag: its SHA-256"), line
+
+
+def test_statistics_of_a_folder_no_campaign_made_is_one_line_and_writes_nothing(tmp_path, capsys):
+    """An IndexError traceback, after its report folder was made (issue 25)."""
+    from metrics_recorder.cli import main
+
+    write_bag(tmp_path / "runs" / "white_pid", 20, bound=True)  # no scale, no injection
+    assert main(["statistics", str(tmp_path)]) == 2
+    [line] = capsys.readouterr().err.strip().splitlines()
+    assert line == (f"error: {tmp_path}/runs/white_pid: not a campaign's run (no scale and "
+                    f"injection in its tags or its name); statistics reads a folder that "
+                    f"run_campaign.py made")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["runs"]
