@@ -3,7 +3,7 @@
 import sys
 
 try:
-    from quadsil.contract import signals
+    from quad_contract import signals
 
     signals.record_interrupts_from_start()  # before the imports: they take 0.5 s
     from quadsil.orchestration.cli import main_entry

@@ -26,7 +26,7 @@ REPO = Path(__file__).resolve().parent.parent
 ARGS = ["brown", "backstepping"]
 API_RUN = "import sys, quadsil; quadsil.run({noise!r}, {controller!r}, out=sys.argv[1])"
 LOAD = ("import time; t0 = time.perf_counter(); import sys, quadsil; "
-        "from quadsil import api; from metrics_recorder import reader, metrics; "
+        "from quadsil import api; from run_analysis import reader, metrics; "
         "t = time.perf_counter(); quadsil.load(sys.argv[1]).metrics(); "
         "print(t - t0, time.perf_counter() - t)")
 

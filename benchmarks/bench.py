@@ -83,8 +83,8 @@ def cpu_seconds(run_dir: Path) -> dict[str, float]:
 
 
 def analysis_time(run_dir: Path) -> float:
-    from metrics_recorder.metrics import run_metrics
-    from metrics_recorder.reader import load_run
+    from run_analysis.metrics import run_metrics
+    from run_analysis.reader import load_run
     best = float("inf")
     for _ in range(3):
         t0 = time.perf_counter()

@@ -32,9 +32,10 @@ sys.path.insert(0, str(REPO))
 
 from betaflight_bridge import config, firmware, packets, pilot  # noqa: E402
 from betaflight_bridge.link import StateLink  # noqa: E402
-from metrics_recorder.metrics import axis_metrics  # noqa: E402
+from run_analysis.metrics import axis_metrics  # noqa: E402
 from quad_plant import model  # noqa: E402
-from quadsil.contract import frames  # noqa: E402
+from quad_contract.vehicle import QuadParams, hover_input, wrench_from_rotor_speeds  # noqa: E402
+from quad_contract import frames  # noqa: E402
 from quadsil.orchestration.scenario import SCENARIO_DIR, parse_yaml  # noqa: E402
 
 STEP_AT = 1.0
@@ -52,7 +53,7 @@ def scenario_gains() -> dict:
 def boot(cfg: dict, work: Path) -> tuple[firmware.Firmware, firmware.Msp, socket.socket,
                                           socket.socket, StateLink]:
     """A configured, armed firmware at hover, fed at rest; as the bridge brings it up."""
-    vehicle = model.QuadParams()
+    vehicle = QuadParams()
     fw = firmware.Firmware(firmware.resolve_binary(cfg[config.BINARY]), work, work / "bf.log")
     fw.start()
     fw.cli(config.cli_lines(cfg) + ["save"])
@@ -105,12 +106,12 @@ def drain(sock: socket.socket) -> list[tuple[float, float, float, float]]:
 
 def fly(cfg: dict, rate: float, delay: float, duration: float, sample: str = "last") -> dict:
     """One flight; the step metrics per axis, the flip time (or None) and the wall pace."""
-    vehicle = model.QuadParams()
+    vehicle = QuadParams()
     period, substeps = 1.0 / rate, round(1000 / rate)
     work = Path(tempfile.mkdtemp(prefix="bftune_"))
     fw, msp, motors, tx, link = boot(cfg, work)
     s = np.zeros(model.STATE_SIZE)
-    u = model.hover_input(vehicle)
+    u = hover_input(vehicle)
     pending: deque = deque()          # (due wall time, wrench)
     rows, flipped = [], None
     t0 = time.monotonic()
@@ -134,7 +135,7 @@ def fly(cfg: dict, rate: float, delay: float, duration: float, sample: str = "la
             now = time.monotonic()
             for outputs in arrived:
                 w = packets.rotor_speeds(outputs, vehicle.max_rotor_speed)
-                pending.append((now + delay, model.wrench_from_rotor_speeds(np.array(w), vehicle)))
+                pending.append((now + delay, wrench_from_rotor_speeds(np.array(w), vehicle)))
             while pending and pending[0][0] <= now:
                 u = pending.popleft()[1]
             rows.append([t, *s[6:9], s[2], *u])

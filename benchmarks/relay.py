@@ -21,8 +21,8 @@ from geometry_msgs.msg import WrenchStamped  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 
-from quadsil.contract import cdr  # noqa: E402
-from quadsil.contract.ros import LOCKSTEP_QOS, _executor  # noqa: E402
+from quad_contract import cdr  # noqa: E402
+from quad_contract.ros import LOCKSTEP_QOS, _executor  # noqa: E402
 
 WARMUP = 100
 ZERO3, UNIT_Q = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0)

@@ -2,7 +2,7 @@
 
 Runs 3 laws x 5 colors x SEEDS seeds (default 7, i.e. 105 runs) of 20 s each with
 --jobs 3 on this machine while two CPU hogs spin, then prints how many runs ended with
-each status. Before the recorder's window (quad_plant.stepping.RecorderWindow) a
+each status. Before the recorder's window (quad_contract.stepping.RecorderWindow) a
 campaign like this ended 2 of 150 runs `incomplete`: the recorder, outside the lockstep
 chain, fell behind and the writers' histories dropped what it had not taken. Nothing is
 asserted; run outputs go to a temporary folder.

@@ -29,10 +29,10 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-from metrics_recorder.bag import MANIFEST, read_manifest  # noqa: E402
-from metrics_recorder.reader import raw_messages  # noqa: E402
+from quad_contract.runfolder import MANIFEST, read_manifest  # noqa: E402
+from run_analysis.reader import raw_messages  # noqa: E402
 from quadsil import testing  # noqa: E402
-from quadsil.contract import topics  # noqa: E402
+from quad_contract import topics  # noqa: E402
 
 STEP_NS = 10_000_000  # the default control period
 

@@ -22,8 +22,8 @@ import numpy as np
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-from metrics_recorder.reader import messages  # noqa: E402
-from quadsil.contract import topics  # noqa: E402
+from run_analysis.reader import messages  # noqa: E402
+from quad_contract import topics  # noqa: E402
 
 
 def lateness_of(run_dir: Path) -> np.ndarray:

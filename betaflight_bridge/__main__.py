@@ -1,4 +1,4 @@
 from betaflight_bridge.node import main
-from quadsil.contract.signals import exit_now
+from quad_contract.signals import exit_now
 
 exit_now(main())

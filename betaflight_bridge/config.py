@@ -10,8 +10,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from quadsil.contract import topics
-from quadsil.contract.params import Param
+from quad_contract import topics
+from quad_contract.params import Param
 
 P = "betaflight."
 RUN_DIR, BINARY = topics.FLIGHT_STACKS["betaflight"].run_dir_param, P + "binary"

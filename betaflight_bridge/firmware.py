@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Callable, Iterable
 
 from betaflight_bridge import netns, packets
-from quadsil.contract import signals
+from quad_contract import signals
 
 HOST = "127.0.0.1"
 CLI_PORT = 5761

@@ -11,7 +11,7 @@ from typing import Sequence
 
 from betaflight_bridge import packets
 from betaflight_bridge.pilot import Pilot
-from quadsil.contract import frames
+from quad_contract import frames
 
 
 class StateLink:

@@ -38,11 +38,11 @@ from sensor_msgs.msg import JointState
 from betaflight_bridge import config, firmware, packets, pilot
 from betaflight_bridge.report import flight_report
 from betaflight_bridge.link import StateLink
-from quad_plant.config import VEHICLE_PARAMS, quad_params
-from quad_plant.model import wrench_from_rotor_speeds
-from quadsil.contract import cdr, frames, topics
-from quadsil.contract.messages import wrench_bytes
-from quadsil.contract.ros import (EXECUTOR_PARAM, LOCKSTEP_QOS, READER_QOS, Heartbeat, declare,
+from quad_contract.vehicle import VEHICLE_PARAMS, quad_params
+from quad_contract.vehicle import wrench_from_rotor_speeds
+from quad_contract import cdr, frames, topics
+from quad_contract.messages import wrench_bytes
+from quad_contract.ros import (EXECUTOR_PARAM, LOCKSTEP_QOS, READER_QOS, Heartbeat, declare,
                                   run)
 
 SPECS = config.BRIDGE_PARAMS + VEHICLE_PARAMS + [EXECUTOR_PARAM]

@@ -41,7 +41,7 @@ import socket
 import struct
 from typing import Sequence
 
-from quadsil.contract import frames
+from quad_contract import frames
 
 STATE_PORT, RC_PORT, MOTOR_PORT = 9003, 9004, 9002  # fixed in sitl.c
 FDM = struct.Struct("<18d")

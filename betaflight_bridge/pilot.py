@@ -19,7 +19,7 @@ import math
 from dataclasses import dataclass, field
 
 from betaflight_bridge import config
-from quadsil.contract import frames
+from quad_contract import frames
 from betaflight_bridge.packets import RC_MAX, RC_MID, RC_MIN, stick, throttle_channel
 
 CHANNEL_NAMES = ("roll", "pitch", "throttle", "yaw", "aux1_arm", "aux2_angle")

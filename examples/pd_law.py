@@ -5,7 +5,7 @@ Run it in the standard controller node:
 """
 import numpy as np
 
-from quadsil.contract.params import Param
+from quad_contract.params import Param
 
 
 class PDLaw:

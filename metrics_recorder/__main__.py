@@ -1,4 +1,4 @@
-"""`python -m metrics_recorder CMD ...` inspects runs; with --ros-args it is the recorder node."""
+"""`python -m metrics_recorder recover RUN`; with --ros-args it is the recorder node."""
 
 import sys
 
@@ -7,5 +7,5 @@ if "--ros-args" not in sys.argv:  # no subcommand, or a wrong one: the CLI says 
     sys.exit(main())
 else:
     from metrics_recorder.node import main
-    from quadsil.contract.signals import exit_now
+    from quad_contract.signals import exit_now
     exit_now(main())

@@ -1,4 +1,4 @@
-"""Writing a run's bag and manifest (pure, no rclpy).
+"""Writing a run's bag (pure, no rclpy).
 
 Messages arrive already serialized (CDR); they are written as they are, stamped with
 their simulated header time, so the bag is the run's record in simulated time.
@@ -6,23 +6,14 @@ their simulated header time, so the bag is the run's record in simulated time.
 
 from __future__ import annotations
 
-import errno
-import fcntl
-import json
-import os
 from pathlib import Path
-from typing import Any
 
 from rosbags.interfaces import Qos
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from metrics_recorder import integrity
-from quadsil.contract import locks
+from quad_contract import integrity
 
-BAG_DIR = "bag"
-MANIFEST = "manifest.json"
-RUN_LOCK = "run.lock"  # held (shared) by the orchestrator and the recorder while a run lives
 
 
 # A chunk ends at each whole second of bag time (simulated), on /clock: what a recorder
@@ -39,7 +30,7 @@ def bag_typestore(msgtypes=()):
     if any(t.startswith("px4_msgs/") for t in msgtypes):
         from rosbags.typesys import get_types_from_msg
 
-        from quadsil.px4_msgs_build import message_definitions
+        from quad_contract.px4_types import message_definitions
 
         for name, text in message_definitions().items():
             typestore.register(get_types_from_msg(text, f"px4_msgs/msg/{name}"))
@@ -106,78 +97,3 @@ class BagRecorder:
             metadata = self.path / "metadata.yaml"
             metadata.write_text(metadata.read_text().replace(
                 "ros_distro: rosbags", f"ros_distro: {ROS_DISTRO}", 1))
-
-
-MANIFEST_RESERVE = 16384  # bytes the early manifest keeps, so that a full disk can still take the last one
-
-
-def write_manifest(run_dir: Path, manifest: dict[str, Any], reserve: int = 0) -> Path:
-    """Write manifest.json atomically (a reader never sees half a file).
-
-    reserve: pad the file to that many bytes (JSON allows trailing spaces). When the disk
-    is full, a manifest that fits into the file already there overwrites it in place.
-    """
-    path = Path(run_dir) / MANIFEST
-    text = json.dumps(manifest, indent=2, sort_keys=True) + "\n"
-    text += " " * max(0, reserve - len(text.encode()))
-    tmp = path.with_suffix(".json.tmp")
-    try:
-        tmp.write_text(text)
-        os.replace(tmp, path)
-    except OSError as err:
-        tmp.unlink(missing_ok=True)
-        if err.errno != errno.ENOSPC or not path.exists() or path.stat().st_size < len(text.encode()):
-            raise
-        with open(path, "r+b") as f:  # blocks already allocated: no new space needed
-            data = text.encode()
-            f.write(data + b" " * (path.stat().st_size - len(data)))
-    return path
-
-
-def hold_run(run_dir: Path) -> int:
-    """Mark the run as live for as long as the returned descriptor stays open."""
-    fd = os.open(Path(run_dir) / RUN_LOCK, os.O_CREAT | os.O_RDWR | os.O_CLOEXEC, 0o644)
-    fcntl.flock(fd, fcntl.LOCK_SH)
-    return fd
-
-
-def run_is_live(run_dir: Path) -> bool:
-    """True while a process of the run (orchestrator or recorder) holds it."""
-    return locks.held(Path(run_dir) / RUN_LOCK)
-
-
-def run_folder(path: Path) -> Path:
-    """A run folder, given the run folder or its bag folder."""
-    path = Path(path)
-    return path.parent if path.name == BAG_DIR and (path.parent / MANIFEST).is_file() else path
-
-
-BAG_DIGEST = "bag_sha256"  # the manifest's key: the SHA-256 of RUN/bag/bag.mcap, once closed
-
-
-def bag_digest_of(bag_dir: Path) -> str | None:
-    """The digest the run's manifest keeps for bag_dir's MCAP file; None if it keeps none
-    (no manifest beside it, a run still live, a bag recorded before digests were kept)."""
-    run_dir = Path(bag_dir).parent
-    if not (run_dir / MANIFEST).is_file():
-        return None
-    try:
-        return read_manifest(run_dir).get(BAG_DIGEST)
-    except ValueError:
-        return None  # a broken manifest is its reader's to report
-
-
-def read_manifest(run_dir: Path) -> dict[str, Any]:
-    """RUN/manifest.json; ValueError (one line) when it is a folder, not a regular file, not
-    JSON or not an object (FileNotFoundError when there is none)."""
-    path = Path(run_dir) / MANIFEST
-    if path.exists() and not path.is_file():
-        raise ValueError(f"{path}: not a regular file (a folder?); expected a run's manifest")
-    try:
-        manifest = json.loads(path.read_text())
-    except (UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise ValueError(f"{path}: not a run's manifest (JSON): {err}") from None
-    if not isinstance(manifest, dict):
-        raise ValueError(f"{path}: not a run's manifest: a JSON object expected, got "
-                         f"{type(manifest).__name__}")
-    return manifest

@@ -1,7 +1,7 @@
 """Parameter specs of the recorder node (pure, no rclpy)."""
 
-from quadsil.contract import topics
-from quadsil.contract.params import Param
+from quad_contract import topics
+from quad_contract.params import Param
 
 RECORDER_PARAMS = [
     Param("run_dir", "", "run folder; the bag goes to RUN_DIR/bag, the manifest beside it"),

@@ -9,7 +9,7 @@ quaternions themselves.
 
 from __future__ import annotations
 
-from quadsil.contract import cdr, frames, topics
+from quad_contract import cdr, frames, topics
 
 SOURCES = {source: derived for derived, (source, _) in topics.DERIVED.items()}
 

@@ -8,7 +8,7 @@ step of this process, which competes for the same cores as the lockstep chain, i
 one per TAKE_PERIOD. When the plant reports the end on /quad/run_status, the recorder
 waits until every topic holds what the report says was sent (bounded by
 drain_timeout), closes the bag, writes manifest.json and exits. SIGINT/SIGTERM close
-the bag too. How the run ended is decided in metrics_recorder/status.py.
+the bag too. How the run ended is decided in quad_contract/status.py.
 """
 
 from __future__ import annotations
@@ -30,14 +30,16 @@ from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, Q
                                 QosTime)
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from metrics_recorder import derived, integrity, status
-from metrics_recorder.bag import BAG_DIGEST, BAG_DIR, BagRecorder, hold_run, write_manifest
+from metrics_recorder import derived
+from quad_contract import integrity, status
+from metrics_recorder.bag import BagRecorder
+from quad_contract.runfolder import BAG_DIGEST, BAG_DIR, hold_run, write_manifest
 from metrics_recorder.config import RECORDER_PARAMS
-from quad_plant.stepping import CLOCK_MODE_PARAM, LOCKSTEP, recorder_report
-from quadsil.contract import topics
-from quadsil.contract.cdr import encode_clock, message_stamp_ns
-from quadsil.contract.params import ParamError
-from quadsil.contract.ros import (ADOPTING_QOS, EXECUTOR_PARAM, LOCKSTEP_QOS, READER_QOS,
+from quad_contract.stepping import CLOCK_MODE_PARAM, LOCKSTEP, recorder_report
+from quad_contract import topics
+from quad_contract.cdr import encode_clock, message_stamp_ns
+from quad_contract.params import ParamError
+from quad_contract.ros import (ADOPTING_QOS, EXECUTOR_PARAM, LOCKSTEP_QOS, READER_QOS,
                                   DeferredSubscription, Heartbeat, UNKNOWN_NODE, declare, run)
 
 TAKE_PERIOD = 0.01  # s of wall time between takes of the queued lockstep messages
@@ -48,7 +50,7 @@ GRAPH_LOOK_EVERY = 10  # takes between two looks at the publishers of the record
 FOREIGN_STAMP_NS = 1_000_000_000
 
 
-# What every publisher of the contract offers (quadsil.contract.ros.LOCKSTEP_QOS), as
+# What every publisher of the contract offers (quad_contract.ros.LOCKSTEP_QOS), as
 # rosbag2 writes it into metadata.yaml; the durations are rmw's defaults (infinite).
 OFFERED_QOS = Qos(QosHistory.KEEP_LAST, LOCKSTEP_QOS.depth, QosReliability.RELIABLE,
                   QosDurability.TRANSIENT_LOCAL, QosTime(0, 0), QosTime(0, 0),

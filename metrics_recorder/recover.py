@@ -17,9 +17,9 @@ from mcap.exceptions import McapError
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 
-from metrics_recorder import integrity
-from metrics_recorder.bag import (BAG_DIGEST, BAG_DIR, RUN_LOCK, BagRecorder, read_manifest,
-                                  run_is_live, write_manifest)
+from quad_contract import integrity
+from metrics_recorder.bag import BagRecorder
+from quad_contract.runfolder import BAG_DIGEST, BAG_DIR, RUN_LOCK, read_manifest, run_is_live, write_manifest
 
 PARTIAL_DIR = "bag.partial"
 BUILDING_DIR = ".recovering"  # the new bag is written here first

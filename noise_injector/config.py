@@ -1,7 +1,7 @@
 """Parameter specs of the noise injector (pure, no rclpy)."""
 
 from noise_injector.colored import COLOR_EXPONENTS, DEFAULT_CORNER_HZ
-from quadsil.contract.params import Param
+from quad_contract.params import Param
 
 NOISE_COLORS = ("none",) + tuple(COLOR_EXPONENTS)
 

@@ -25,10 +25,10 @@ from sensor_msgs.msg import JointState
 
 from noise_injector.colored import HeldNoise, rms_from_power
 from noise_injector.config import NOISE_PARAMS, SENSOR_CHANNEL_OFFSET
-from quad_plant.stepping import CLOCK_MODE_PARAM, LOCKSTEP
-from quadsil.contract import cdr, frames, topics
-from quadsil.contract.messages import wrench_bytes, wrench_from_bytes
-from quadsil.contract.ros import (EXECUTOR_PARAM, LOCKSTEP_QOS, READER_QOS, DeferredSubscription,
+from quad_contract.stepping import CLOCK_MODE_PARAM, LOCKSTEP
+from quad_contract import cdr, frames, topics
+from quad_contract.messages import wrench_bytes, wrench_from_bytes
+from quad_contract.ros import (EXECUTOR_PARAM, LOCKSTEP_QOS, READER_QOS, DeferredSubscription,
                          Heartbeat, declare, run)
 
 
@@ -65,7 +65,7 @@ class NoiseInjectorNode(Node):
             self.clock_ns = 0
             self.heartbeat.watch("sub", topics.CLOCK, self.create_subscription(
                 ClockMsg, topics.CLOCK, self.on_clock, READER_QOS, raw=True))
-        # Serialized in and out on the critical path (quadsil.contract.cdr: same bytes, less time).
+        # Serialized in and out on the critical path (quad_contract.cdr: same bytes, less time).
         # The command may come from outside: its reader is made once it has a publisher.
         self.command_reader = DeferredSubscription(self, WrenchStamped, topics.WRENCH_COMMAND,
                                                    self.on_command, raw=True)

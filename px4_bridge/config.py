@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 from px4_bridge.commander import COM_OF_LOSS_T
-from quad_plant.model import QuadParams
-from quadsil.contract import topics
-from quadsil.contract.params import Param
+from quad_contract.vehicle import QuadParams
+from quad_contract import topics
+from quad_contract.params import Param
 
 P = "px4."
 RUN_DIR = topics.FLIGHT_STACKS["px4"].run_dir_param

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Sequence
 
-from quadsil.contract import frames
+from quad_contract import frames
 
 Vec3 = tuple[float, float, float]
 QuatXYZW = tuple[float, float, float, float]

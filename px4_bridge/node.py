@@ -44,13 +44,13 @@ from rclpy.task import Future
 from px4_bridge import frames as px4
 from px4_bridge import commander
 from px4_bridge.config import P, PX4_PARAMS, RUN_DIR
-from quad_plant.config import VEHICLE_PARAMS, quad_params
-from quad_plant.model import wrench_from_rotor_speeds
-from quad_plant.stepping import CLOCK_MODE_PARAM, LOCKSTEP
-from quadsil.contract import cdr, topics
-from quadsil.contract.messages import wrench_bytes
-from quadsil.contract.params import EXECUTOR_PARAM
-from quadsil.contract.ros import LOCKSTEP_QOS, READER_QOS, Heartbeat, declare, run
+from quad_contract.vehicle import VEHICLE_PARAMS, quad_params
+from quad_contract.vehicle import wrench_from_rotor_speeds
+from quad_contract.stepping import CLOCK_MODE_PARAM, LOCKSTEP
+from quad_contract import cdr, topics
+from quad_contract.messages import wrench_bytes
+from quad_contract.params import EXECUTOR_PARAM
+from quad_contract.ros import LOCKSTEP_QOS, READER_QOS, Heartbeat, declare, run
 
 SPECS = PX4_PARAMS + VEHICLE_PARAMS + [CLOCK_MODE_PARAM, EXECUTOR_PARAM]
 # uxrce_dds_client's QoS: its writers BEST_EFFORT + TRANSIENT_LOCAL, its readers BEST_EFFORT.

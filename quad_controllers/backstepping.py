@@ -23,11 +23,10 @@ from typing import Any
 import numpy as np
 
 from quad_controllers.base import Measurement, tilt_cos
-from quad_plant import model
-from quad_plant.model import QuadParams
-from quad_plant.references import Reference
-from quadsil.contract.frames import wrap_angle
-from quadsil.contract.params import Param
+from quad_contract.vehicle import QuadParams, hover_input, relative_rotor_speed, rotor_speeds
+from quad_contract.references import Reference
+from quad_contract.frames import wrap_angle
+from quad_contract.params import Param
 
 PARAMS = [
     Param("backstepping.roll", [8.6, 6.9], "(a1, a2) of Table 4", "1/s", length=2, low=0.0),
@@ -49,14 +48,14 @@ class Backstepping:
         self.a7, self.a8 = gains["backstepping.altitude"]
         self.min_tilt_cos = gains["backstepping.min_tilt_cos"]
         self.v = vehicle
-        self._last = model.hover_input(vehicle)
+        self._last = hover_input(vehicle)
 
     def compute(self, m: Measurement, r: Reference) -> np.ndarray:
         v = self.v
         ix, iy, iz, jr, arm = v.inertia_x, v.inertia_y, v.inertia_z, v.rotor_inertia, v.arm_length
         roll, pitch, yaw = m.euler
         droll, dpitch, dyaw = m.euler_rates
-        w_r = model.relative_rotor_speed(model.rotor_speeds(self._last, v))
+        w_r = relative_rotor_speed(rotor_speeds(self._last, v))
 
         z1 = wrap_angle(r.roll - roll)
         z2 = droll - self.a1 * z1

@@ -12,10 +12,10 @@ from typing import Any, Protocol, Sequence
 
 import numpy as np
 
-from quad_plant.model import QuadParams
-from quad_plant.references import Reference
-from quadsil.contract import frames
-from quadsil.contract.params import Param
+from quad_contract.vehicle import QuadParams
+from quad_contract.references import Reference
+from quad_contract import frames
+from quad_contract.params import Param
 
 
 @dataclass(frozen=True)

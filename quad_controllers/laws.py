@@ -1,7 +1,7 @@
 """The control laws a controller node can host: built-in by name, or a plug-in by path.
 
 A plug-in is ``package.module:ClassName``: a class with the built-in laws' interface
-(quad_controllers.base.ControlLaw): a ``PARAMS`` list of quadsil.contract.params.Param,
+(quad_controllers.base.ControlLaw): a ``PARAMS`` list of quad_contract.params.Param,
 ``__init__(gains, vehicle)`` and ``compute(measurement, reference) -> (U1, U2, U3, U4)``.
 """
 
@@ -14,9 +14,9 @@ from quad_controllers.backstepping import Backstepping
 from quad_controllers.base import Measurement
 from quad_controllers.lyapunov import Lyapunov
 from quad_controllers.pid import PID
-from quad_plant.model import QuadParams
-from quad_plant.references import Reference
-from quadsil.contract.params import Param, ParamError
+from quad_contract.vehicle import QuadParams
+from quad_contract.references import Reference
+from quad_contract.params import Param, ParamError
 
 LAWS = {"pid": PID, "lyapunov": Lyapunov, "backstepping": Backstepping}
 
@@ -60,7 +60,7 @@ def interface_problems(cls: type) -> str:
     missing = []
     params = getattr(cls, "PARAMS", None)
     if not isinstance(params, list) or not all(isinstance(p, Param) for p in params):
-        missing.append("PARAMS (a list of quadsil.contract.params.Param)")
+        missing.append("PARAMS (a list of quad_contract.params.Param)")
     if not callable(getattr(cls, "compute", None)):
         missing.append("compute(measurement, reference)")
     else:

@@ -16,10 +16,10 @@ from typing import Any
 import numpy as np
 
 from quad_controllers.base import Measurement, tilt_cos
-from quad_plant.model import QuadParams
-from quad_plant.references import Reference
-from quadsil.contract.frames import wrap_angle
-from quadsil.contract.params import Param
+from quad_contract.vehicle import QuadParams
+from quad_contract.references import Reference
+from quad_contract.frames import wrap_angle
+from quad_contract.params import Param
 
 PARAMS = [
     Param("lyapunov.kz", 2.15, "altitude damping k_z of Table 3", "N s/m", low=0.0),

@@ -3,7 +3,7 @@
 For each /quad/state stamped t it waits for the /quad/reference stamped t (they come
 on separate topics, so either may arrive first), runs the law and publishes
 /quad/wrench_command with the same stamp: force.z = U1 (N), torque = (U2, U3, U4) (N m),
-body frame. Messages go in and out serialized (quadsil.contract.cdr), which costs less than
+body frame. Messages go in and out serialized (quad_contract.cdr), which costs less than
 rclpy's message objects on the lockstep's critical path.
 """
 
@@ -15,11 +15,11 @@ from rclpy.node import Node
 
 from quad_controllers.base import measurement_from_odometry
 from quad_controllers.laws import CONTROLLER_PARAMS, all_law_params, load_law
-from quad_plant.config import VEHICLE_PARAMS, quad_params
-from quad_plant.references import Reference
-from quadsil.contract import cdr, frames, topics
-from quadsil.contract.messages import wrench_bytes
-from quadsil.contract.ros import (EXECUTOR_PARAM, LOCKSTEP_QOS, READER_QOS, Heartbeat, NodeFailure,
+from quad_contract.vehicle import VEHICLE_PARAMS, quad_params
+from quad_contract.references import Reference
+from quad_contract import cdr, frames, topics
+from quad_contract.messages import wrench_bytes
+from quad_contract.ros import (EXECUTOR_PARAM, LOCKSTEP_QOS, READER_QOS, Heartbeat, NodeFailure,
                                   declare, run)
 
 State = tuple[int, int, tuple[float, ...], tuple[float, ...]]  # cdr.decode_odometry

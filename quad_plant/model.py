@@ -23,72 +23,14 @@ docs/controllers.md, "Errata", and tests/test_plant_model.py):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 
+from quad_contract.vehicle import (QuadParams, relative_rotor_speed, rotor_speeds,
+                                   wrench_from_rotor_speeds)
+
 STATE_SIZE = 12  # x, y, z, vx, vy, vz, roll, pitch, yaw and the three Euler-angle rates
-
-
-@dataclass(frozen=True)
-class QuadParams:
-    """Physical constants of Table 1 (SI units).
-
-    thrust_coeff is 3.13e-5 N s^2: Table 1 prints "3.13", which would put the hover
-    rotor speed sqrt(m g / 4 b) at 0.7 rad/s instead of 226 rad/s.
-    max_torque limits each of U2, U3, U4 before mixing (Table 1's t_max).
-    """
-
-    mass: float = 0.65
-    gravity: float = 9.81
-    arm_length: float = 0.23
-    thrust_coeff: float = 3.13e-5
-    drag_coeff: float = 7.5e-7
-    inertia_x: float = 7.5e-3
-    inertia_y: float = 7.5e-3
-    inertia_z: float = 1.3e-2
-    rotor_inertia: float = 6.5e-5
-    max_rotor_speed: float = 1000.0
-    max_torque: float = 0.15
-
-    @property
-    def max_thrust(self) -> float:
-        """N, all four rotors at max_rotor_speed (Eq. 9 summed)."""
-        return 4 * self.thrust_coeff * self.max_rotor_speed ** 2
-
-
-def rotor_speeds(u: np.ndarray, p: QuadParams) -> np.ndarray:
-    """Rotor speeds (rad/s, (4,)) for the input u: torque limit, Eq. 13, clip to [0, w_max]."""
-    u1 = float(u[0])
-    t = p.max_torque
-    u2, u3, u4 = (min(max(float(v), -t), t) for v in u[1:4])
-    b, d, bl = p.thrust_coeff, p.drag_coeff, p.thrust_coeff * p.arm_length
-    w_sq = (
-        u1 / (4 * b) + u3 / (2 * bl) - u4 / (4 * d),
-        u1 / (4 * b) - u2 / (2 * bl) + u4 / (4 * d),
-        u1 / (4 * b) - u3 / (2 * bl) - u4 / (4 * d),
-        u1 / (4 * b) + u2 / (2 * bl) + u4 / (4 * d),
-    )
-    w_max = p.max_rotor_speed
-    return np.array([min(math.sqrt(max(v, 0.0)), w_max) for v in w_sq])
-
-
-def wrench_from_rotor_speeds(w: np.ndarray, p: QuadParams) -> np.ndarray:
-    """Eq. 12: (U1, U2, U3, U4) produced by rotor speeds w (rad/s)."""
-    s1, s2, s3, s4 = (float(v) ** 2 for v in w)
-    b, d, bl = p.thrust_coeff, p.drag_coeff, p.thrust_coeff * p.arm_length
-    return np.array([
-        b * (s1 + s2 + s3 + s4),
-        bl * (s4 - s2),
-        bl * (s1 - s3),
-        d * (-s1 + s2 - s3 + s4),
-    ])
-
-
-def relative_rotor_speed(w: np.ndarray) -> float:
-    """Eq. 11: w_r = -w1 + w2 - w3 + w4 (rad/s)."""
-    return float(-w[0] + w[1] - w[2] + w[3])
 
 
 def _derivative(s: list[float], u: tuple[float, float, float, float], w_r: float,
@@ -236,11 +178,6 @@ def step_reference(s: np.ndarray, u: np.ndarray, p: QuadParams, dt: float, subst
         x = [a + h6 * (b1 + 2 * b2 + 2 * b3 + b4)
              for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
     return np.array(x), w
-
-
-def hover_input(p: QuadParams) -> np.ndarray:
-    """The input that holds a level vehicle in place: (m g, 0, 0, 0)."""
-    return np.array([p.mass * p.gravity, 0.0, 0.0, 0.0])
 
 
 def divergence(s: np.ndarray, max_tilt: float, min_altitude: float) -> str:

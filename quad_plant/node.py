@@ -1,7 +1,7 @@
 """Plant node: owns /clock and steps the OS4 model by the rule of its clock mode.
 
 At step k the node publishes the state and /clock for t_k = k * control_period. Its
-clock mode (quad_plant/stepping.py) decides when step k ends and which command it
+clock mode (quad_contract/stepping.py) decides when step k ends and which command it
 applies: in lockstep the /quad/wrench_applied stamped t_k, held for one control period
 (physics_step RK4 substeps); in the stepped and wallclock modes the newest command
 (zero-order hold), with each step's timing on /quad/step_timing. The reference stamped
@@ -26,13 +26,16 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from quad_plant import model
-from quad_plant.config import PLANT_PARAMS, lockstep_counts, quad_params
-from quad_plant.references import StepSchedule
-from quad_plant.stepping import (IGNORED, LOCKSTEP, REFUSED, STEPPED, WALLCLOCK, RecorderWindow,
+
+from quad_contract import vehicle
+from quad_plant.config import PLANT_PARAMS, lockstep_counts
+from quad_contract.vehicle import quad_params
+from quad_contract.references import StepSchedule
+from quad_contract.stepping import (IGNORED, LOCKSTEP, REFUSED, STEPPED, WALLCLOCK, RecorderWindow,
                                  StepRow, make_rule)
-from quadsil.contract import cdr, frames, topics
-from quadsil.contract.messages import wrench_from_bytes
-from quadsil.contract.ros import EXECUTOR_PARAM, LOCKSTEP_QOS, READER_QOS, Heartbeat, declare, run
+from quad_contract import cdr, frames, topics
+from quad_contract.messages import wrench_from_bytes
+from quad_contract.ros import EXECUTOR_PARAM, LOCKSTEP_QOS, READER_QOS, Heartbeat, declare, run
 
 SPECS = PLANT_PARAMS + [EXECUTOR_PARAM]
 STEADY = ClockType.STEADY_TIME
@@ -68,7 +71,7 @@ class PlantNode(Node):
         self.running = False
         self.started = False
 
-        # Every per-step message goes out serialized (quadsil.contract.cdr: the same bytes rclpy
+        # Every per-step message goes out serialized (quad_contract.cdr: the same bytes rclpy
         # would write, in a fraction of the time).
         self._world, self._body = topics.WORLD_FRAME.encode(), topics.BODY_FRAME.encode()
         self._rotor_names = tuple(name.encode() for name in topics.ROTOR_NAMES)
@@ -172,7 +175,7 @@ class PlantNode(Node):
         u, row = self.rule.apply(now)
         if last:
             # The last state is answered like any other, so the bag ends deterministically.
-            self.publish_rotor_speeds(t_ns, model.rotor_speeds(u, self.vehicle))
+            self.publish_rotor_speeds(t_ns, vehicle.rotor_speeds(u, self.vehicle))
             self.publish_timing(t_ns, row)
             self.finish(*self.verdict(t_ns))
             return

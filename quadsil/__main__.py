@@ -1,13 +1,17 @@
 """python -m quadsil NOISE CONTROLLER [options]: the same CLI as run_scenario.py.
 
 python -m quadsil install-px4-msgs: build PX4's message types into this Python.
+python -m quadsil psd: draw the paper's Fig. 1, the PSDs of the five noise colors.
 """
 import sys
 
-from quadsil.contract import signals
+from quad_contract import signals
 
 if sys.argv[1:2] == ["install-px4-msgs"]:
     from quadsil.px4_msgs_build import main
+    sys.exit(main(sys.argv[2:]))
+if sys.argv[1:2] == ["psd"]:
+    from quadsil.noise_figure import main
     sys.exit(main(sys.argv[2:]))
 
 signals.record_interrupts_from_start()  # before the imports: they take 0.5 s

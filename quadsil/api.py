@@ -2,7 +2,7 @@
 
     import quadsil
     run = quadsil.run("brown", "backstepping", duration=5, seed=3)
-    run.metrics()              # step metrics, as `python -m metrics_recorder metrics`
+    run.metrics()              # step metrics, as `python -m run_analysis metrics`
     run.t, run.euler           # NumPy arrays, one row per control step
     quadsil.load(run.run_dir)  # the same object, any day later
 
@@ -24,9 +24,10 @@ from typing import Any, Callable, Iterable, Mapping
 
 import numpy as np
 
-from metrics_recorder.bag import MANIFEST, read_manifest, run_folder
-from metrics_recorder.metrics import DEFAULT_BAND_PERCENT, StepMetrics, checked_band
-from quadsil.contract import topics
+from quad_contract.runfolder import MANIFEST, read_manifest, run_folder
+from run_analysis.metrics import DEFAULT_BAND_PERCENT, StepMetrics, checked_band
+from quad_contract import topics
+from quadsil.errors import RunError
 from quadsil.orchestration import domains
 from quadsil.orchestration import scenario as scenarios
 
@@ -34,14 +35,6 @@ NOISE_LEVELS = {topics.OUR_NOISE_LEVEL: None,
                 "as_printed": scenarios.SCENARIO_DIR / "noise_levels" / "as_printed.yaml"}
 TAG_KEY = re.compile(r"[A-Za-z_][A-Za-z0-9_]*$")
 NAME_MAX, PATH_MAX = 255, 4095  # bytes, Linux
-
-
-class RunError(RuntimeError):
-    """A run that started but did not finish: the one line the CLI prints, and its folder."""
-
-    def __init__(self, message: str, run_dir: Path) -> None:
-        super().__init__(message)
-        self.run_dir = Path(run_dir)
 
 
 class ArgumentError(scenarios.ScenarioError):
@@ -250,9 +243,9 @@ def run_scenario(scenario: scenarios.Scenario, run_dir: Path, *, wait: float = 6
         result = orchestrator.execute(scenario, Path(run_dir), connect_timeout=wait,
                                       progress=progress, domain_id_wanted=domain_id,
                                       tags=dict(tags or {}))
-    except orchestrator.RunError as err:
+    except RunError:
         if check or not (Path(run_dir) / MANIFEST).is_file():
-            raise RunError(str(err), run_dir) from None
+            raise
         return load(run_dir)
     done = load(run_dir)
     done.wall_time, done.stepping_time = result.wall_time, result.stepping_time
@@ -289,7 +282,7 @@ class Run:
 
     The arrays (``t`` in s, ``position``, ``velocity``, ``euler``, ``reference``,
     ``command``, ``noise``, ``applied``, ``rotor_speeds``; see
-    metrics_recorder.reader.RunData for units) are read from the bag on first use.
+    run_analysis.reader.RunData for units) are read from the bag on first use.
     """
 
     def __init__(self, run_dir: Path) -> None:
@@ -309,8 +302,8 @@ class Run:
 
     @cached_property
     def data(self):
-        """metrics_recorder.reader.RunData: every signal on the control-step time base."""
-        from metrics_recorder.reader import load_run
+        """run_analysis.reader.RunData: every signal on the control-step time base."""
+        from run_analysis.reader import load_run
         return load_run(self.run_dir)
 
     def __getattr__(self, name: str) -> np.ndarray:
@@ -324,7 +317,7 @@ class Run:
 
     def metrics(self, band: float = DEFAULT_BAND_PERCENT) -> list[StepMetrics]:
         """Step metrics of every step on every axis; band: settling band in percent."""
-        from metrics_recorder.metrics import run_metrics
+        from run_analysis.metrics import run_metrics
         return run_metrics(self.data, band=checked_band(band, "band") / 100)
 
     def columns(self) -> dict[str, np.ndarray]:
@@ -403,7 +396,7 @@ def campaign(spec: Path | str | Mapping[str, Any], *, out: Path | str | None = N
     may mean (default campaign.MAX_RUNS, 5000); a larger spec is refused before it starts.
     names: how errors spell the arguments (PYTHON_NAMES, or the CLI's flags).
     """
-    from metrics_recorder.statistics import build_statistics_report
+    from run_analysis.statistics import build_statistics_report
     from quadsil.orchestration import campaign as campaigns
 
     _expect("spec", spec, _is_path(spec) or isinstance(spec, Mapping),

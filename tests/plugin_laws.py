@@ -1,5 +1,5 @@
 """Plug-in laws that break the law interface in ways only a first call shows (test_cli.py)."""
-from quadsil.contract.params import Param
+from quad_contract.params import Param
 
 
 class ClashingLaw:

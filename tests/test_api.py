@@ -9,8 +9,8 @@ import pytest
 
 import quadsil
 from conftest import REPO, processes_mentioning, run_cli
-from metrics_recorder.metrics import run_metrics
-from metrics_recorder.reader import load_run, raw_messages
+from run_analysis.metrics import run_metrics
+from run_analysis.reader import load_run, raw_messages
 
 pytestmark = pytest.mark.graph  # starts the graph
 

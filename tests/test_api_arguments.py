@@ -72,7 +72,7 @@ def test_load_and_campaign_name_the_argument(call, says):
 def test_an_unknown_axis_names_the_valid_ones():
     import numpy as np
 
-    from metrics_recorder.reader import RunData
+    from run_analysis.reader import RunData
 
     fields = RunData.__dataclass_fields__
     data = RunData(**{name: np.zeros((2, 4)) for name in fields if name != "manifest"},

@@ -15,7 +15,7 @@ import sys
 import pytest
 
 from betaflight_bridge import config, firmware, netns, packets, pilot, report
-from quadsil.contract import frames
+from quad_contract import frames
 
 G = 9.81
 ORIGIN = (47.0, 8.0, 400.0)
@@ -195,7 +195,7 @@ def test_a_missing_binary_names_the_extra(tmp_path):
 
 
 def test_a_betaflight_run_s_folder_is_bookkeeping_not_set_up(tmp_path):
-    from metrics_recorder.report import setup_of
+    from run_analysis.report import setup_of
 
     (tmp_path / "params.yaml").write_text(
         "controller:\n  ros__parameters:\n    betaflight.run_dir: /somewhere/run7\n"
@@ -204,7 +204,7 @@ def test_a_betaflight_run_s_folder_is_bookkeeping_not_set_up(tmp_path):
 
 
 def test_the_metrics_output_says_who_closed_each_loop():
-    from metrics_recorder.status import loops_line
+    from quad_contract.status import loops_line
 
     assert loops_line({"status": "finished"}) == ""
     line = loops_line({"flight_stack": {"axis_loops": pilot.AXIS_LOOPS}})
@@ -212,7 +212,7 @@ def test_the_metrics_output_says_who_closed_each_loop():
 
 
 def test_the_report_says_what_a_flight_stack_s_rows_are(tmp_path):
-    from metrics_recorder.report import FoundRun, flight_stack_disclosures
+    from run_analysis.report import FoundRun, flight_stack_disclosures
 
     manifest = {"noise": "brown", "controller": "betaflight",
                 "flight_stack": {"axis_loops": pilot.AXIS_LOOPS}}

@@ -16,7 +16,7 @@ import pytest
 from scipy import stats
 
 from conftest import REPO, processes_mentioning
-from metrics_recorder.reader import load_run
+from run_analysis.reader import load_run
 from quadsil.orchestration import campaign
 
 pytestmark = pytest.mark.graph  # starts ROS processes or the CLI

@@ -16,7 +16,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
-from quadsil.contract import cdr
+from quad_contract import cdr
 
 # Every padding case: frame_id lengths 0..8 cover all alignments of what follows.
 FRAMES = [b"", b"w", b"ab", b"abc", b"world", b"base_link", b"odom_frame", b"x" * 17]

@@ -1,8 +1,8 @@
-"""The paper's claim, checked by hand-made cells (metrics_recorder/report.py), without ROS."""
+"""The paper's claim, checked by hand-made cells (run_analysis/report.py), without ROS."""
 
 import math
 
-from metrics_recorder.claim import Cell, claim_cell, claim_check, winners
+from run_analysis.claim import Cell, claim_cell, claim_check, winners
 
 NAN = math.nan
 CONTROLLERS = ["pid", "lyapunov", "backstepping"]

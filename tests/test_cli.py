@@ -7,10 +7,10 @@ import math
 import pytest
 
 from conftest import finished_run, processes_mentioning, run_cli
-from metrics_recorder.metrics import run_metrics
-from metrics_recorder.reader import load_run
-from metrics_recorder.report import first_steps
-from quadsil.contract import topics
+from run_analysis.metrics import run_metrics
+from run_analysis.reader import load_run
+from run_analysis.report import first_steps
+from quad_contract import topics
 
 pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
 
@@ -154,7 +154,7 @@ def test_info_and_metrics_work_on_a_finished_run_without_its_processes(runs_dir)
 def run_cli_module(*args):
     import subprocess
     import sys
-    return subprocess.run([sys.executable, "-m", "metrics_recorder", *args],
+    return subprocess.run([sys.executable, "-m", "run_analysis", *args],
                           capture_output=True, text=True, timeout=60)
 
 

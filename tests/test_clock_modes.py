@@ -12,8 +12,8 @@ import signal
 import pytest
 
 from conftest import Run, processes_mentioning, run_cli, start_in_domain, stop
-from metrics_recorder.reader import load_run, raw_messages
-from quadsil.contract import topics
+from run_analysis.reader import load_run, raw_messages
+from quad_contract import topics
 
 pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
 

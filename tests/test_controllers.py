@@ -9,11 +9,11 @@ from quad_controllers.base import measurement_from_odometry, measurement_from_st
 from quad_controllers.laws import LAWS
 from quad_controllers.lyapunov import Lyapunov
 from quad_plant import model
-from quad_plant.model import QuadParams
-from quad_plant.references import Reference, StepSchedule
-from quadsil.contract import frames
+from quad_contract.vehicle import QuadParams
+from quad_contract.references import Reference, StepSchedule
+from quad_contract import frames
 from quadsil.orchestration.closed_loop import simulate
-from quadsil.contract.params import resolve
+from quad_contract.params import resolve
 
 V = QuadParams()
 STEPS = StepSchedule([0.0, 1.0], [0.0, 0.1], [0.0, 0.1], [0.0, 0.1], [0.0, 1.0])
@@ -150,3 +150,9 @@ def test_measurement_from_odometry_inverts_the_plant_conversions():
     assert m.euler == pytest.approx(euler)
     assert m.euler_rates == pytest.approx(rates)
     assert m.velocity == pytest.approx((1.0, 2.0, 3.0))
+
+
+def test_the_built_in_laws_are_the_papers_in_its_order():
+    from quad_contract.paper import PAPER_LAWS
+
+    assert tuple(LAWS) == PAPER_LAWS

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from conftest import REPO, Run, domain_of, finished_run, processes_mentioning, run_cli
-from metrics_recorder.reader import load_run
+from run_analysis.reader import load_run
 
 pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
 

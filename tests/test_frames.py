@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from quadsil.contract import frames
+from quad_contract import frames
 
 ANGLES = [(0.0, 0.0, 0.0), (0.1, -0.2, 0.3), (-0.5, 0.4, -2.9), (1.0, 1.2, 3.0)]
 

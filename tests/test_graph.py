@@ -8,14 +8,14 @@ import yaml
 from mcap.reader import make_reader
 
 from conftest import finished_run, processes_mentioning, run_cli
-from metrics_recorder.reader import load_run, messages, raw_messages
+from run_analysis.reader import load_run, messages, raw_messages
 from quad_controllers.laws import LAWS
-from quad_plant.config import quad_params
-from quad_plant.references import StepSchedule
-from quadsil.contract import topics
+from quad_contract.vehicle import quad_params
+from quad_contract.references import StepSchedule
+from quad_contract import topics
 from quadsil.orchestration import scenario
 from quadsil.orchestration.closed_loop import simulate
-from quadsil.contract.params import resolve
+from quad_contract.params import resolve
 
 pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
 

@@ -1,4 +1,4 @@
-"""Bags that detect their own damage (metrics_recorder/integrity.py), without ROS."""
+"""Bags that detect their own damage (quad_contract/integrity.py), without ROS."""
 
 import subprocess
 import sys
@@ -7,10 +7,12 @@ import zlib
 import pytest
 
 from conftest import REPO
-from metrics_recorder import integrity, recover
-from metrics_recorder.bag import BAG_DIGEST, BAG_DIR, BagRecorder, write_manifest
-from metrics_recorder.reader import raw_messages
-from quadsil.contract import cdr, topics
+from metrics_recorder import recover
+from quad_contract import integrity
+from metrics_recorder.bag import BagRecorder
+from quad_contract.runfolder import BAG_DIGEST, BAG_DIR, write_manifest
+from run_analysis.reader import raw_messages
+from quad_contract import cdr, topics
 
 STEPS = 3000  # a few 1 MiB chunks
 
@@ -65,7 +67,7 @@ def test_a_truncated_or_empty_bag_is_one_line_exit_2_and_recoverable(tmp_path, k
     data = mcap_file.read_bytes()
     mcap_file.write_bytes(data[: int(len(data) * keep) if isinstance(keep, float) else keep])
     for command in ("info", "metrics"):
-        done = subprocess.run([sys.executable, "-m", "metrics_recorder", command, str(tmp_path)],
+        done = subprocess.run([sys.executable, "-m", "run_analysis", command, str(tmp_path)],
                               cwd=REPO, capture_output=True, text=True, timeout=60)
         assert done.returncode == 2
         [line] = done.stderr.strip().splitlines()
@@ -182,8 +184,10 @@ def hostile_run(tmp_path, kind):
 def test_a_hostile_run_folder_is_one_line_exit_2_and_never_hangs(tmp_path, capsys, kind, says,
                                                                   command):
     """Each gave IsADirectoryError or a TypeError, or blocked on the FIFO (issue 25)."""
-    from metrics_recorder.cli import main
+    from metrics_recorder.cli import main as recorder_main
+    from run_analysis.cli import main as analysis_main
 
+    main = recorder_main if command == "recover" else analysis_main
     run = hostile_run(tmp_path, kind)
     assert main([command, str(run)]) == 2
     [line] = capsys.readouterr().err.strip().splitlines()
@@ -195,7 +199,7 @@ def test_a_hostile_run_folder_is_one_line_exit_2_and_never_hangs(tmp_path, capsy
 @pytest.mark.parametrize("command", ["info", "metrics"])
 def test_a_bag_swapped_for_another_runs_is_refused(tmp_path, capsys, command):
     """info reported the metadata's counts while metrics silently used the other bag (issue 25)."""
-    from metrics_recorder.cli import main
+    from run_analysis.cli import main
 
     mine, other = write_bag(tmp_path / "mine", 50, bound=True), write_bag(tmp_path / "other", 20)
     assert main([command, str(tmp_path / "mine")]) == 0
@@ -208,7 +212,7 @@ def test_a_bag_swapped_for_another_runs_is_refused(tmp_path, capsys, command):
 
 def test_statistics_of_a_folder_no_campaign_made_is_one_line_and_writes_nothing(tmp_path, capsys):
     """An IndexError traceback, after its report folder was made (issue 25)."""
-    from metrics_recorder.cli import main
+    from run_analysis.cli import main
 
     write_bag(tmp_path / "runs" / "white_pid", 20, bound=True)  # no scale, no injection
     assert main(["statistics", str(tmp_path)]) == 2

@@ -6,7 +6,7 @@ import time
 import pytest
 
 from quad_controllers.laws import LawError
-from quad_plant.config import VEHICLE_PARAMS
+from quad_contract.vehicle import VEHICLE_PARAMS
 from quadsil.orchestration.law_probe import LawProbe, descendants
 
 pytestmark = pytest.mark.graph  # starts processes

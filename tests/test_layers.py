@@ -1,6 +1,14 @@
-"""Imports point one way: nodes use the contract, the orchestration uses the nodes.
+"""The house's floors, read from the source files (ast), lazy imports included.
 
-Read from the source files (ast), so a violation fails here before it tangles anything.
+    quad_contract                          the bottom: imports nothing of ours
+    quad_plant, quad_controllers,          the nodes: each imports the bottom only
+    noise_injector, metrics_recorder,
+    betaflight_bridge, px4_bridge
+    run_analysis                           the analysis of run folders: the bottom only
+    quadsil (orchestration, API, tools)    the top: anything below
+    run_scenario.py, run_campaign.py       entry scripts: nothing imports them
+
+and no import cycle between modules. ``python benchmarks/layers.py`` draws it.
 """
 
 import ast
@@ -10,49 +18,128 @@ import pytest
 
 from conftest import REPO
 
-CONTRACT = "quadsil.contract"
-ORCHESTRATION = "quadsil.orchestration"
-NODE_PACKAGES = ("quad_plant", "quad_controllers", "noise_injector", "metrics_recorder")
+BOTTOM = "quad_contract"
+NODES = ("quad_plant", "quad_controllers", "noise_injector", "metrics_recorder",
+         "betaflight_bridge", "px4_bridge")
+ANALYSIS = "run_analysis"
+TOP = "quadsil"
+PACKAGES = (BOTTOM, *NODES, ANALYSIS, TOP)
 SCRIPTS = ("run_scenario", "run_campaign")
 
 
-def imported_modules(path: Path) -> set[str]:
-    tree = ast.parse(path.read_text())
-    found = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            found |= {alias.name for alias in node.names}
-        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            found.add(node.module)
-            found |= {f"{node.module}.{alias.name}" for alias in node.names}
+def module_name(path: Path) -> str:
+    parts = path.relative_to(REPO).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def our_modules() -> dict[str, Path]:
+    found = {}
+    for package in PACKAGES:
+        for path in sorted((REPO / package).rglob("*.py")):
+            found[module_name(path)] = path
     return found
 
 
-def modules_of(package: str) -> list[Path]:
-    return sorted((REPO / package.replace(".", "/")).glob("*.py"))
+def imports_of(path: Path, known: set[str]) -> set[str]:
+    """Our modules that path imports, anywhere in it (a function's lazy import too)."""
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names = [alias.name for alias in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names = [f"{node.module}.{alias.name}" for alias in node.names]
+            names = [n if n in known else node.module for n in names]
+        else:
+            continue
+        for name in names:
+            while name and name not in known and name.split(".")[0] in (*PACKAGES, *SCRIPTS):
+                name = name.rpartition(".")[0]  # a name inside a module: the module
+            if name in known or name in SCRIPTS:
+                found.add(name)
+    return found
 
 
-def offending(paths: list[Path], forbidden: tuple[str, ...]) -> list[str]:
-    return [f"{p.name} imports {m}" for p in paths for m in imported_modules(p)
-            if any(m == f or m.startswith(f + ".") for f in forbidden)]
+def import_graph() -> dict[str, set[str]]:
+    modules = our_modules()
+    return {name: imports_of(path, set(modules)) for name, path in modules.items()}
 
 
-def test_the_contract_imports_no_node_package_and_no_orchestration():
-    assert offending(modules_of(CONTRACT), (ORCHESTRATION, "quadsil.testing", *NODE_PACKAGES,
-                                            *SCRIPTS)) == []
+def package_of(module: str) -> str:
+    return module.split(".")[0]
 
 
-@pytest.mark.parametrize("package", NODE_PACKAGES)
-def test_node_packages_import_no_orchestration(package):
-    assert offending(modules_of(package), (ORCHESTRATION, "quadsil.testing", *SCRIPTS)) == []
+def reaching_out(graph: dict[str, set[str]], package: str, allowed: tuple[str, ...]) -> list[str]:
+    return sorted(f"{m} imports {t}" for m, targets in graph.items() if package_of(m) == package
+                  for t in targets if package_of(t) not in (package, *allowed))
 
 
-def test_no_package_module_imports_a_top_level_script():
-    packages = ("quadsil", CONTRACT, ORCHESTRATION, *NODE_PACKAGES)
-    assert offending([p for pkg in packages for p in modules_of(pkg)], SCRIPTS) == []
+@pytest.fixture(scope="module")
+def graph():
+    return import_graph()
 
 
-def test_the_check_sees_a_violation(tmp_path):
-    bad = tmp_path / "bad.py"
-    bad.write_text("from quadsil.orchestration import scenario\nimport run_scenario\n")
-    assert len(offending([bad], (ORCHESTRATION, *SCRIPTS))) == 3
+def test_the_bottom_imports_nothing_of_ours(graph):
+    assert reaching_out(graph, BOTTOM, ()) == []
+
+
+@pytest.mark.parametrize("package", NODES)
+def test_a_node_package_imports_the_bottom_only(graph, package):
+    assert reaching_out(graph, package, (BOTTOM,)) == []
+
+
+def test_the_analysis_imports_the_bottom_only(graph):
+    assert reaching_out(graph, ANALYSIS, (BOTTOM,)) == []
+
+
+def test_nothing_imports_an_entry_script(graph):
+    assert sorted(f"{m} imports {t}" for m, ts in graph.items() for t in ts if t in SCRIPTS) == []
+
+
+def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components of more than one module (Tarjan), or self-imports."""
+    index, low, stack, on_stack, out = {}, {}, [], set(), []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in sorted(graph.get(v, ())):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1 or v in graph.get(v, ()):
+                out.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_no_import_cycle_between_modules(graph):
+    assert cycles(graph) == []
+
+
+def test_the_checks_see_a_violation_and_a_cycle():
+    bad = {"quad_contract.a": {"quad_plant.model"}, "quad_plant.model": {"quad_contract.a"},
+           "run_analysis.x": {"quadsil.api"}, "quadsil.api": {"run_analysis.x"}}
+    assert reaching_out(bad, BOTTOM, ()) == ["quad_contract.a imports quad_plant.model"]
+    assert reaching_out(bad, ANALYSIS, (BOTTOM,)) == ["run_analysis.x imports quadsil.api"]
+    assert cycles(bad) == [["quad_contract.a", "quad_plant.model"],
+                           ["quadsil.api", "run_analysis.x"]]
+
+
+def test_every_module_is_on_a_floor():
+    """A package that is on no floor would escape every check above."""
+    ours = {p.parent.name for p in REPO.glob("*/__init__.py")} - {"tests", "benchmarks", "examples"}
+    assert ours <= set(PACKAGES), ours - set(PACKAGES)

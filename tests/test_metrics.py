@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from metrics_recorder import metrics
+from run_analysis import metrics
 
 T = np.arange(0.0, 20.0, 0.001)
 
@@ -94,7 +94,7 @@ def test_axis_metrics_finds_every_step_and_measures_from_it():
 def test_a_settling_band_is_checked_and_nan_metrics_are_null():
     import math
 
-    from metrics_recorder.metrics import StepMetrics, checked_band
+    from run_analysis.metrics import StepMetrics, checked_band
     assert checked_band(5) == 5.0
     for bad in (0, -1.0, math.nan, math.inf, 50.5, "2", True):
         with pytest.raises(ValueError, match="expected a settling band"):

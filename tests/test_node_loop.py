@@ -1,4 +1,4 @@
-"""quadsil.contract.ros.run, the loop every node runs in: a signal ends it between callbacks."""
+"""quad_contract.ros.run, the loop every node runs in: a signal ends it between callbacks."""
 
 import signal
 import subprocess
@@ -20,7 +20,7 @@ NODE = textwrap.dedent("""
     import os, sys
     from rclpy.node import Node
     from std_msgs.msg import String
-    from quadsil.contract.ros import EXECUTOR_PARAM, declare, run
+    from quad_contract.ros import EXECUTOR_PARAM, declare, run
 
     SIG = int(sys.argv[1])
 

@@ -5,7 +5,8 @@ import pytest
 
 from noise_injector import colored
 from noise_injector.colored import COLOR_EXPONENTS, ColoredNoise, HeldNoise
-from noise_injector.spectrum import plot_psds, psd_slope
+from quadsil.noise_figure import plot_psds
+from run_analysis.spectrum import psd_slope
 
 TS = 0.1
 FS = 1 / TS
@@ -28,7 +29,7 @@ def test_psd_slope_is_minus_alpha(color):
 @pytest.mark.parametrize("color", sorted(COLOR_EXPONENTS))
 def test_spectrum_is_smooth_with_no_truncation_nulls(color):
     """Neighbouring PSD bins never differ by orders of magnitude (a cut kernel's nulls)."""
-    from noise_injector.spectrum import psd
+    from run_analysis.spectrum import psd
     f, pxx = psd(_stream(color), FS, segment=2**14)
     keep = (f > 0.01) & (f < 4.0)
     jumps = np.abs(np.diff(np.log10(pxx[keep])))
@@ -140,3 +141,10 @@ def test_held_noise_says_which_times_it_can_still_answer():
     noise.at(250_000_000)                       # sample 2
     assert noise.reaches(200_000_000) and noise.reaches(10**9)
     assert not noise.reaches(199_999_999)       # sample 1: behind the current one
+
+
+def test_the_noise_colors_are_the_papers_in_its_order():
+    from noise_injector.colored import COLOR_EXPONENTS
+    from quad_contract.paper import PAPER_NOISES
+
+    assert tuple(COLOR_EXPONENTS) == PAPER_NOISES

@@ -4,15 +4,15 @@ import numpy as np
 import pytest
 
 from conftest import finished_run
-from metrics_recorder.reader import load_run, messages
+from run_analysis.reader import load_run, messages
 from quad_controllers.backstepping import Backstepping
 from quad_controllers.base import measurement_from_odometry
-from quad_plant.model import QuadParams
-from quad_plant.references import Reference
-from quadsil.contract import topics
-from quadsil.contract.params import resolve
+from quad_contract.vehicle import QuadParams
+from quad_contract.references import Reference
+from quad_contract import topics
+from quad_contract.params import resolve
 from noise_injector.colored import HeldNoise, rms_from_power
-from noise_injector.spectrum import psd_slope
+from run_analysis.spectrum import psd_slope
 
 pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
 

@@ -21,20 +21,21 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from conftest import finished_run
-from metrics_recorder.reader import raw_messages
+from run_analysis.reader import raw_messages
 from noise_injector.colored import HeldNoise, rms_from_power
 from quad_controllers.backstepping import Backstepping
 from quad_controllers.base import measurement_from_odometry
 from quad_plant import model
-from quad_plant.config import lockstep_counts, quad_params
-from quad_plant.references import Reference, StepSchedule
-from quadsil.contract import frames, topics
-from quadsil.contract.messages import wrench_msg
+from quad_plant.config import lockstep_counts
+from quad_contract.vehicle import QuadParams, quad_params
+from quad_contract.references import Reference, StepSchedule
+from quad_contract import frames, topics
+from quad_contract.messages import wrench_msg
 from quadsil.orchestration.scenario import NODE_SPECS
 
 pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
 
-VEHICLE = [f.name for f in fields(model.QuadParams)]
+VEHICLE = [f.name for f in fields(QuadParams)]
 
 
 def to_time(t_ns: int) -> Time:

@@ -6,13 +6,15 @@ import numpy as np
 import pytest
 
 from quad_plant import model
-from quad_plant.model import QuadParams
+
+from quad_contract import vehicle
+from quad_contract.vehicle import QuadParams
 
 P = QuadParams()
 
 
 def test_hover_rotor_speed_is_sqrt_mg_over_4b():
-    w = model.rotor_speeds(model.hover_input(P), P)
+    w = vehicle.rotor_speeds(vehicle.hover_input(P), P)
     expected = math.sqrt(P.mass * P.gravity / (4 * P.thrust_coeff))
     assert w == pytest.approx([expected] * 4, rel=1e-12)
     assert 220 < expected < 230  # the 3.13e-5 reading of Table 1, not 3.13
@@ -21,7 +23,7 @@ def test_hover_rotor_speed_is_sqrt_mg_over_4b():
 def test_hover_is_an_equilibrium():
     s0 = np.zeros(model.STATE_SIZE)
     s0[2] = 1.0
-    s, _ = model.step(s0, model.hover_input(P), P, 1e-3, 1000)
+    s, _ = model.step(s0, vehicle.hover_input(P), P, 1e-3, 1000)
     assert np.max(np.abs(s - s0)) < 1e-9
 
 
@@ -36,10 +38,10 @@ def test_free_fall_at_zero_thrust():
 
 def test_pure_roll_torque_gives_roll_acceleration_tau_over_ix():
     tau = 0.05
-    u = model.hover_input(P) + np.array([0.0, tau, 0.0, 0.0])
-    w = model.rotor_speeds(u, P)
-    ds = model.derivative(np.zeros(model.STATE_SIZE), model.wrench_from_rotor_speeds(w, P),
-                          model.relative_rotor_speed(w), P)
+    u = vehicle.hover_input(P) + np.array([0.0, tau, 0.0, 0.0])
+    w = vehicle.rotor_speeds(u, P)
+    ds = model.derivative(np.zeros(model.STATE_SIZE), vehicle.wrench_from_rotor_speeds(w, P),
+                          vehicle.relative_rotor_speed(w), P)
     assert ds[9] == pytest.approx(tau / P.inertia_x, rel=1e-9)
     assert ds[10] == pytest.approx(0.0, abs=1e-9)
     assert ds[11] == pytest.approx(0.0, abs=1e-9)
@@ -47,26 +49,26 @@ def test_pure_roll_torque_gives_roll_acceleration_tau_over_ix():
 
 def test_mixing_inverts_eq12_inside_the_limits():
     u = np.array([7.0, 0.03, -0.02, 0.01])
-    w = model.rotor_speeds(u, P)
-    assert model.wrench_from_rotor_speeds(w, P) == pytest.approx(u, rel=1e-9)
+    w = vehicle.rotor_speeds(u, P)
+    assert vehicle.wrench_from_rotor_speeds(w, P) == pytest.approx(u, rel=1e-9)
 
 
 def test_rotor_speeds_saturate_at_zero_and_w_max():
-    assert np.all(model.rotor_speeds(np.array([-5.0, 0, 0, 0]), P) == 0.0)
+    assert np.all(vehicle.rotor_speeds(np.array([-5.0, 0, 0, 0]), P) == 0.0)
     huge = np.array([1e4, 0, 0, 0])
-    assert np.all(model.rotor_speeds(huge, P) == P.max_rotor_speed)
-    thrust = model.wrench_from_rotor_speeds(model.rotor_speeds(huge, P), P)[0]
+    assert np.all(vehicle.rotor_speeds(huge, P) == P.max_rotor_speed)
+    thrust = vehicle.wrench_from_rotor_speeds(vehicle.rotor_speeds(huge, P), P)[0]
     assert thrust == pytest.approx(4 * P.thrust_coeff * P.max_rotor_speed**2)
 
 
 def test_torque_limit_applies_before_mixing():
-    u = model.hover_input(P) + np.array([0.0, 1.0, 0.0, 0.0])
-    w = model.rotor_speeds(u, P)
-    assert model.wrench_from_rotor_speeds(w, P)[1] == pytest.approx(P.max_torque, rel=1e-9)
+    u = vehicle.hover_input(P) + np.array([0.0, 1.0, 0.0, 0.0])
+    w = vehicle.rotor_speeds(u, P)
+    assert vehicle.wrench_from_rotor_speeds(w, P)[1] == pytest.approx(P.max_torque, rel=1e-9)
 
 
 def test_gyroscopic_rotor_speed_uses_eq11():
-    assert model.relative_rotor_speed(np.array([1.0, 2.0, 3.0, 5.0])) == pytest.approx(3.0)
+    assert vehicle.relative_rotor_speed(np.array([1.0, 2.0, 3.0, 5.0])) == pytest.approx(3.0)
 
 
 def _rotational_energy(s):
@@ -108,7 +110,7 @@ def test_torque_free_energy_stays_constant_over_a_long_integration():
 def test_tilt_drives_horizontal_drift_along_eq17():
     s0 = np.zeros(model.STATE_SIZE)
     s0[7] = 0.1  # pitch forward, FLU: +x acceleration
-    ds = model.derivative(s0, model.hover_input(P), 0.0, P)
+    ds = model.derivative(s0, vehicle.hover_input(P), 0.0, P)
     assert ds[3] == pytest.approx(P.gravity * math.sin(0.1))
     assert ds[4] == pytest.approx(0.0, abs=1e-12)
 
@@ -119,7 +121,7 @@ def test_the_fast_step_equals_the_reference_step_bit_for_bit():
     for _ in range(500):
         s = rng.normal(size=model.STATE_SIZE) * rng.choice([1e-3, 0.3, 3.0])
         # Around hover, and far outside the rotor and torque limits (clipping paths).
-        u = model.hover_input(P) + rng.normal(size=4) * rng.choice([0.1, 10.0]) * [10, 0.1, 0.1, 0.1]
+        u = vehicle.hover_input(P) + rng.normal(size=4) * rng.choice([0.1, 10.0]) * [10, 0.1, 0.1, 0.1]
         substeps = int(rng.integers(1, 12))
         fast, w_fast = model.step(s, u, P, 1e-3, substeps)
         slow, w_slow = model.step_reference(s, u, P, 1e-3, substeps)

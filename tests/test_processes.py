@@ -1,4 +1,4 @@
-"""Forking (quadsil.orchestration.forking) and signals (quadsil.contract.signals).
+"""Forking (quadsil.orchestration.forking) and signals (quad_contract.signals).
 
 A forked child starts as a fresh interpreter would, and is reaped."""
 
@@ -17,7 +17,7 @@ pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
 CHILD = textwrap.dedent("""
     import ctypes, os, signal, sys
     from pathlib import Path
-    from quadsil.contract import signals
+    from quad_contract import signals
     from quadsil.orchestration import forking
 
     def target():
@@ -69,7 +69,7 @@ def test_fork_is_unsafe_once_a_python_thread_runs():
 # Blocked in a read, as a node is in its executor's wait, while signals keep coming.
 DEFERRED = textwrap.dedent("""
     import sys
-    from quadsil.contract import signals
+    from quad_contract import signals
     signals.handle_interrupts()
     with signals.interrupts_deferred():
         print("ready", flush=True)

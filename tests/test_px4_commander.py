@@ -6,7 +6,7 @@ import pytest
 
 from px4_bridge import frames as px4
 from px4_bridge import commander as pc
-from quad_plant.model import QuadParams, wrench_from_rotor_speeds
+from quad_contract.vehicle import QuadParams, wrench_from_rotor_speeds
 
 TT = {"thrust_and_torque": True}
 
@@ -111,7 +111,7 @@ def test_motor_geometry_says_where_each_rotor_is_and_which_way_it_turns(motor):
 
 
 def test_the_report_says_a_px4_row_is_the_user_s_node_on_its_own_setpoints(tmp_path):
-    from metrics_recorder.report import FoundRun, flight_stack_disclosures
+    from run_analysis.report import FoundRun, flight_stack_disclosures
 
     manifest = {"noise": "brown", "controller": "px4:offboard_control",
                 "flight_stack": {"offboard_node": "offboard_control",

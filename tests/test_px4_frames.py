@@ -5,7 +5,7 @@ import math
 import pytest
 
 from px4_bridge import frames as px4
-from quadsil.contract import frames
+from quad_contract import frames
 
 
 def test_positions_and_velocities_enu_to_ned():

@@ -15,7 +15,7 @@ import pytest
 
 from conftest import Run, processes_mentioning, start_in_domain, stop
 from quadsil import load, px4_msgs_build
-from quadsil.contract import topics
+from quad_contract import topics
 
 pytestmark = [pytest.mark.graph,
               pytest.mark.skipif(not px4_msgs_build.installed(),

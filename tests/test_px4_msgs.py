@@ -6,6 +6,7 @@ import sys
 
 import pytest
 
+from quad_contract import px4_types
 from quadsil import px4_msgs_build as build
 
 HAS_ROSIDL = all(importlib.util.find_spec(m) for m in
@@ -14,10 +15,10 @@ HAS_ROSIDL = all(importlib.util.find_spec(m) for m in
 
 @pytest.mark.skipif(not HAS_ROSIDL, reason="rosidl generators not installed (the px4 extra)")
 def test_each_message_definition_hashes_to_px4_v1_16_s_own():
-    msgs = sorted((build.source_dir() / "msg").glob("*.msg"))
-    assert [p.stem for p in msgs] == sorted(build.PX4_TYPE_HASHES)
+    msgs = sorted((px4_types.source_dir() / "msg").glob("*.msg"))
+    assert [p.stem for p in msgs] == sorted(px4_types.PX4_TYPE_HASHES)
     for path in msgs:
-        assert build.definition_hash(path) == build.PX4_TYPE_HASHES[path.stem], path.stem
+        assert build.definition_hash(path) == px4_types.PX4_TYPE_HASHES[path.stem], path.stem
 
 
 @pytest.mark.skipif(not HAS_ROSIDL, reason="rosidl generators not installed (the px4 extra)")
@@ -25,14 +26,14 @@ def test_a_renamed_field_changes_the_hash(tmp_path):
     """The hash covers field names: the check above can fail."""
     msg = tmp_path / "px4_msgs" / "msg" / "VehicleThrustSetpoint.msg"
     msg.parent.mkdir(parents=True)
-    text = (build.source_dir() / "msg" / "VehicleThrustSetpoint.msg").read_text()
+    text = (px4_types.source_dir() / "msg" / "VehicleThrustSetpoint.msg").read_text()
     msg.write_text(text.replace("xyz", "xyz_body"))
-    assert build.definition_hash(msg) != build.PX4_TYPE_HASHES["VehicleThrustSetpoint"]
+    assert build.definition_hash(msg) != px4_types.PX4_TYPE_HASHES["VehicleThrustSetpoint"]
 
 
 @pytest.mark.skipif(not build.installed(), reason="px4_msgs not built (install-px4-msgs)")
 def test_the_built_types_carry_px4_s_hashes_and_import_from_python():
-    assert build.installed_hashes() == build.PX4_TYPE_HASHES
+    assert build.installed_hashes() == px4_types.PX4_TYPE_HASHES
     from px4_msgs.msg import VehicleCommand, VehicleStatus
     assert VehicleCommand.VEHICLE_CMD_DO_SET_MODE == 176
     assert VehicleStatus.NAVIGATION_STATE_OFFBOARD == 14
@@ -42,7 +43,7 @@ def test_the_bag_typestore_knows_every_px4_type_from_the_same_text():
     from metrics_recorder.bag import bag_typestore
 
     store = bag_typestore(["px4_msgs/msg/VehicleOdometry"])
-    for name in build.PX4_TYPE_HASHES:
+    for name in px4_types.PX4_TYPE_HASHES:
         assert f"px4_msgs/msg/{name}" in store.fielddefs
     fields = [f[0] for f in store.fielddefs["px4_msgs/msg/VehicleOdometry"][1]]
     assert fields[:4] == ["timestamp", "timestamp_sample", "pose_frame", "position"]

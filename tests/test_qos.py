@@ -8,7 +8,7 @@ import pytest
 from rclpy.qos import (QoSCompatibility, QoSProfile, ReliabilityPolicy, qos_check_compatible,
                        qos_profile_sensor_data, qos_profile_system_default)
 
-from quadsil.contract.ros import ADOPTING_QOS, LOCKSTEP_QOS, READER_QOS
+from quad_contract.ros import ADOPTING_QOS, LOCKSTEP_QOS, READER_QOS
 
 DEFAULT = QoSProfile(depth=10)  # create_publisher(..., 10): rclpy's default profile
 TRANSIENT = QoSProfile(depth=10, durability=LOCKSTEP_QOS.durability)

@@ -8,8 +8,8 @@ from rosbags.typesys import Stores, get_typestore
 
 from conftest import REPO, finished_run
 from metrics_recorder.derived import euler_message
-from metrics_recorder.reader import load_run, messages
-from quadsil.contract import cdr, topics
+from run_analysis.reader import load_run, messages
+from quad_contract import cdr, topics
 
 pytestmark = pytest.mark.graph  # reads a run of the graph
 
@@ -88,7 +88,7 @@ def test_the_fast_reader_agrees_with_rosbags_on_every_array(runs_dir, name, args
 
 def test_the_fast_reader_refuses_a_bag_folder_without_its_file(runs_dir, tmp_path):
     import shutil
-    from metrics_recorder.integrity import BagDamaged
+    from quad_contract.integrity import BagDamaged
     copy = tmp_path / "run"
     shutil.copytree(finished_run(runs_dir, "brown_a", "brown", "backstepping", "--duration",
                                  "3", "--seed", "4"), copy)

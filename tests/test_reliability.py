@@ -14,9 +14,9 @@ import pytest
 import yaml
 
 from conftest import REPO, Run, finished_run, processes_mentioning, run_cli, stop
-from metrics_recorder.reader import load_run, raw_messages
+from run_analysis.reader import load_run, raw_messages
 from quadsil import testing
-from quadsil.contract import locks, topics
+from quad_contract import locks, topics
 from quadsil.orchestration import domains, shm
 
 pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
@@ -167,7 +167,7 @@ def test_a_run_killed_whole_is_named_dead_by_info_and_recovered(tmp_path):
     run.proc.communicate()
     assert not testing.kill_survivors(pids, 30)
     assert manifest(run.out)["status"] == "running"
-    shown = subprocess.run([sys.executable, "-m", "metrics_recorder", "info", str(run.out)],
+    shown = subprocess.run([sys.executable, "-m", "run_analysis", "info", str(run.out)],
                            capture_output=True, text=True, timeout=60)
     assert shown.returncode == 2
     [line] = shown.stderr.strip().splitlines()
@@ -213,7 +213,7 @@ def test_divergence_ends_the_run_early_and_says_when(tmp_path):
     run = load_run(out)
     assert run.t[-1] == pytest.approx(m["ended_at_s"])
     assert run.position[-1, 2] < -50 < run.position[-2, 2]
-    metrics = subprocess.run([sys.executable, "-m", "metrics_recorder", "metrics", str(out)],
+    metrics = subprocess.run([sys.executable, "-m", "run_analysis", "metrics", str(out)],
                              capture_output=True, text=True, timeout=60)
     assert metrics.returncode == 0 and "diverged at t = " in metrics.stdout
     assert not processes_mentioning(str(out))
@@ -357,7 +357,7 @@ def test_a_publisher_from_outside_the_run_makes_it_contaminated(tmp_path, noise,
     assert f"{topic} had a publisher from outside the run: intruder" in line
     m = manifest(out)
     assert m["status"] == "contaminated" and "intruder" in m["publishers"][topic]
-    shown = subprocess.run([sys.executable, "-m", "metrics_recorder", "metrics", str(out)],
+    shown = subprocess.run([sys.executable, "-m", "run_analysis", "metrics", str(out)],
                            cwd=REPO, capture_output=True, text=True, timeout=60)
     assert shown.stdout.startswith("note: run contaminated (") and "intruder" in shown.stdout
     assert not processes_mentioning(str(out))

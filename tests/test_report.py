@@ -9,15 +9,15 @@ import sys
 import pytest
 
 from conftest import REPO, finished_run, run_cli
-from metrics_recorder.metrics import run_metrics
-from metrics_recorder.reader import load_run
-from metrics_recorder.report import first_steps
+from run_analysis.metrics import run_metrics
+from run_analysis.reader import load_run
+from run_analysis.report import first_steps
 
 pytestmark = pytest.mark.graph  # starts the CLI
 
 
 def report_cli(*args):
-    return subprocess.run([sys.executable, "-m", "metrics_recorder", "report", *map(str, args)],
+    return subprocess.run([sys.executable, "-m", "run_analysis", "report", *map(str, args)],
                           cwd=REPO, capture_output=True, text=True, timeout=300)
 
 
@@ -116,7 +116,7 @@ def test_a_bad_noise_level_is_one_line_and_starts_nothing(args, named, tmp_path)
 
 
 def plot_cli(*args):
-    return subprocess.run([sys.executable, "-m", "metrics_recorder", "plot", *map(str, args)],
+    return subprocess.run([sys.executable, "-m", "run_analysis", "plot", *map(str, args)],
                           cwd=REPO, capture_output=True, text=True, timeout=120)
 
 

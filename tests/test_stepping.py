@@ -7,11 +7,11 @@ import math
 
 import pytest
 
-from metrics_recorder import status
-from quad_plant.stepping import (ACCEPTED, IGNORED, NO_COMMAND, REFUSED, Lockstep, RecorderWindow,
+from quad_contract import status
+from quad_contract.stepping import (ACCEPTED, IGNORED, NO_COMMAND, REFUSED, Lockstep, RecorderWindow,
                                  recorder_report,
                                  SteppedSimTime, TimingSummary, WallPaced, make_rule, percentile)
-from quadsil.contract import topics
+from quad_contract import topics
 from quadsil.orchestration import orchestrator
 
 P = 10_000_000  # ns, a 100 Hz control period
@@ -146,7 +146,7 @@ def test_make_rule_refuses_an_unknown_mode():
         make_rule("fast", P, 1.0)
 
 
-# --- the recorder's status (metrics_recorder/status.py) -----------------------------
+# --- the recorder's status (quad_contract/status.py) -----------------------------
 
 RECORDED = [topics.CLOCK, topics.STATE, topics.REFERENCE, topics.WRENCH_COMMAND,
             topics.WRENCH_NOISE, topics.WRENCH_APPLIED, topics.ROTOR_SPEEDS, topics.RUN_STATUS]

@@ -52,7 +52,7 @@ def test_the_api_raises_the_same_value_error_before_anything_starts(tmp_path):
 
 
 def test_the_statistics_group_by_every_swept_coordinate():
-    from metrics_recorder.statistics import campaign_statistics, swept_point
+    from run_analysis.statistics import campaign_statistics, swept_point
     point = swept_point({"tags": {"scale": 1.0, "quad_plant:mass": 0.52,
                                   "controller:pid.kp": [1, 2]}})
     assert point == {"controller:pid.kp": json.dumps([1, 2]), "quad_plant:mass": 0.52}

@@ -2,7 +2,7 @@
 
 import pytest
 
-from metrics_recorder.statistics import coordinates
+from run_analysis.statistics import coordinates
 from quadsil.orchestration.cli import parse_tags
 from quadsil.orchestration.scenario import ScenarioError
 

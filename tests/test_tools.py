@@ -31,16 +31,23 @@ def test_a_node_help_prints_its_parameters_and_joins_no_domain(module):
     assert "network:" not in result.stdout      # rclpy never started: no domain joined
 
 
-def test_the_inspector_without_a_command_says_so_not_a_recorder_error():
-    result = python("-m", "metrics_recorder")
+@pytest.mark.parametrize("package", ["run_analysis", "metrics_recorder"])
+def test_the_inspector_without_a_command_says_so_not_a_recorder_error(package):
+    result = python("-m", package)
     assert result.returncode == 2
     assert result.stderr == ("error: the following arguments are required: command "
-                             "(see python -m metrics_recorder --help)\n")
+                             f"(see python -m {package} --help)\n")
     assert "run_dir" not in result.stderr + result.stdout
 
 
+def test_the_recorders_tools_send_an_analysis_command_to_the_analysis():
+    result = python("-m", "metrics_recorder", "metrics", "RUN")
+    assert result.returncode == 2
+    assert result.stderr == "error: metrics is the analysis's: python -m run_analysis metrics RUN\n"
+
+
 @pytest.mark.parametrize("argv", [
-    ["-m", "metrics_recorder", "bogus"], ["-m", "metrics_recorder", "metrics", "x", "--band"],
+    ["-m", "metrics_recorder", "bogus"], ["-m", "run_analysis", "metrics", "x", "--band"],
     ["run_campaign.py", "x", "--jobs", "abc"], ["run_campaign.py"]])
 def test_every_usage_error_is_one_line_exit_2(argv):
     """argparse's usage block came first, 4 to 5 lines (issue 25)."""
@@ -52,7 +59,7 @@ def test_every_usage_error_is_one_line_exit_2(argv):
 
 def test_metrics_json_is_strict_json_with_null_for_missing_metrics(runs_dir):
     run = finished_run(runs_dir, "short_pid", "none", "pid", "--duration", "2")
-    result = python("-m", "metrics_recorder", "metrics", str(run), "--json")
+    result = python("-m", "run_analysis", "metrics", str(run), "--json")
     assert result.returncode == 0, result.stderr
 
     def refuse(constant):
@@ -70,7 +77,7 @@ def test_a_bad_band_is_one_line_exit_2_everywhere(tmp_path, band):
     [line] = result.stderr.strip().splitlines()
     assert line.startswith(f"error: --band {float(band)!r}: expected a settling band")
     assert not out.exists()
-    inspect = python("-m", "metrics_recorder", "report", str(tmp_path), "--band", band)
+    inspect = python("-m", "run_analysis", "report", str(tmp_path), "--band", band)
     assert inspect.returncode == 2 and "expected a settling band" in inspect.stderr
 
 

@@ -2,7 +2,7 @@
 
 Loaded by Python at start-up when this folder is on PYTHONPATH and QUADSIL_PROFILE_DIR
 is set; the orchestrator loads it, and every node forked from it inherits the wrapped
-``quadsil.contract.ros.run``. Each node writes QUADSIL_PROFILE_DIR/NODE_PID.prof (read
+``quad_contract.ros.run``. Each node writes QUADSIL_PROFILE_DIR/NODE_PID.prof (read
 it with ``python -m pstats``):
 
     PYTHONPATH=benchmarks/profile QUADSIL_PROFILE_DIR=/tmp/prof \\
@@ -17,7 +17,7 @@ if _DIR:
     import cProfile
     import sys
 
-    from quadsil.contract import ros
+    from quad_contract import ros
 
     _run = ros.run
 

@@ -40,7 +40,7 @@ if _DIR:
         with open(os.path.join(_DIR, f"{os.getpid()}.json"), "w") as f:
             json.dump({"argv": sys.argv, "events": _events}, f)
 
-    def exit_after_dump(code):  # the nodes end with os._exit (quadsil.contract.signals.exit_now)
+    def exit_after_dump(code):  # the nodes end with os._exit (quad_contract.signals.exit_now)
         dump()
         _exit(code)
 

@@ -28,9 +28,9 @@ from pathlib import Path
 from typing import Any, Callable, Iterator
 
 
-from metrics_recorder.bag import BAG_DIR, read_manifest
-from metrics_recorder.metrics import DEFAULT_BAND_PERCENT, checked_band
-from quadsil.contract import signals, topics
+from quad_contract.runfolder import BAG_DIR, read_manifest
+from run_analysis.metrics import DEFAULT_BAND_PERCENT, checked_band
+from quad_contract import signals, topics
 from quadsil.orchestration import children, forking
 from quadsil.orchestration import scenario as scenarios
 from quadsil.orchestration import task as tasks
@@ -430,7 +430,7 @@ class LocalPool:
 
 def _preload_runs() -> None:
     """Import the CLI, the orchestrator and the nodes' code, for forked runs."""
-    from quadsil.orchestration import cli, orchestrator  # noqa: F401  (a forked task runs cli.run_one)
+    from quadsil.orchestration import orchestrator  # noqa: F401  (a forked task runs it)
     forking.preload(orchestrator.NODE_MODULES.values())
 
 

@@ -9,12 +9,12 @@ to DIR/report/statistics.md. Exit codes: 0 all finished, 1 some failed, 2 bad in
 from __future__ import annotations
 
 
-from quadsil.contract.usage import OneLineParser
+from quad_contract.usage import OneLineParser
 import os
 import sys
 from pathlib import Path
 
-from quadsil.contract import signals
+from quad_contract import signals
 from quadsil.orchestration.scenario import ScenarioError
 
 

@@ -18,7 +18,7 @@ import sys
 import time
 from pathlib import Path
 
-from quadsil.contract import signals
+from quad_contract import signals
 from quadsil.orchestration import forking
 
 
@@ -53,7 +53,7 @@ class Child:
         return lines[-1] if lines else ""
 
 
-# quadsil.contract.ros: the lines every node writes at its start and end.
+# quad_contract.ros: the lines every node writes at its start and end.
 BOOKKEEPING = ("network: ", "parameters: ", "ended: ", "peak_rss_kib=")
 
 

@@ -15,20 +15,17 @@ from pathlib import Path
 
 import yaml
 
-from metrics_recorder.metrics import DEFAULT_BAND_PERCENT, checked_band
-from noise_injector.colored import COLOR_EXPONENTS
-from quad_controllers.laws import LAWS
-from quad_plant.stepping import CLOCK_MODES
-from quadsil.contract.usage import OneLineParser
-from quadsil.contract import signals, topics
+from run_analysis.metrics import DEFAULT_BAND_PERCENT, checked_band
+from quad_contract.stepping import CLOCK_MODES
+from quad_contract.usage import OneLineParser
+from quad_contract import signals, topics
+from quad_contract.paper import PAPER_LAWS, PAPER_NOISES
 from quadsil import api
-from quadsil.orchestration import domains
+from quadsil.orchestration import domains, task
 from quadsil.orchestration import scenario as scenarios
 
-PAPER_NOISES = tuple(COLOR_EXPONENTS)   # "all": the paper's five colors
 BOTH_LEVELS = "both"  # --noise-level both: a campaign at each of api.NOISE_LEVELS
 LEVEL_TAG = topics.NOISE_LEVEL_TAG
-PAPER_CONTROLLERS = tuple(LAWS)         # "all": the paper's three laws
 
 
 def program_name() -> str:
@@ -107,7 +104,7 @@ def expand(name: str, kind: str) -> list[str]:
     """'all' to the paper's set, any other name to itself."""
     if name != "all":
         return [name]
-    return list(PAPER_NOISES) if kind == "noise" else list(PAPER_CONTROLLERS)
+    return list(PAPER_NOISES) if kind == "noise" else list(PAPER_LAWS)
 
 
 def parse_tags(texts: list[str]) -> dict[str, object]:
@@ -126,31 +123,6 @@ def parse_tags(texts: list[str]) -> dict[str, object]:
                 f"a finite number, true/false or text")
         tags[key] = value
     return api.check_tags(tags, api.CLI_NAMES)
-
-
-def print_metrics(run: "api.Run", band: float) -> None:
-    from metrics_recorder.metrics import metrics_table
-    from metrics_recorder.status import loops_line, timing_line
-    print(f"metrics (settling band {band:g} %):")
-    print(metrics_table(run.metrics(band)))
-    for line in (timing_line(run.manifest.get("timing")), loops_line(run.manifest)):
-        if line:
-            print(line)
-
-
-def print_summary(result) -> None:
-    m = result.manifest
-    duration = m["duration_s"]
-    print(f"bag: {result.run_dir / m['bag']}")
-    print(f"manifest: {result.run_dir / 'manifest.json'}")
-    print("messages: " + ", ".join(f"{t} {n}" for t, n in sorted(m["message_counts"].items())))
-    print(f"simulated {duration:g} s in {result.wall_time:.2f} s wall "
-          f"(real-time factor {duration / result.wall_time:.1f}x end to end, "
-          f"{duration / result.stepping_time:.1f}x while stepping)")
-    for text in m.get("exited_after_end", []):
-        print(f"note: {text} after the plant's end; every message was recorded")
-    for line in m.get("strays_killed", []):
-        print(f"note: killed a process the run's nodes left behind: {line}")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -190,50 +162,22 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print(NOTHING_STARTED, file=sys.stderr)
+        print(task.NOTHING_STARTED, file=sys.stderr)
         return 130
     if len(plan) == 1 and "all" not in (args.noise, args.controller):
-        return run_one(plan[0][3], out, wait=args.wait, domain_id=args.domain_id,
+        return task.run_one(plan[0][3], out, wait=args.wait, domain_id=args.domain_id,
                        band=None if args.no_metrics else args.band,
                        tags={**tags, LEVEL_TAG: plan[0][2]})
     return run_campaign(plan, out, args, tags)
-
-
-NOTHING_STARTED = "interrupted before anything started; nothing was written"
-
-
-def run_one(scenario: scenarios.Scenario, run_dir: Path, *, wait: float = 60.0,
-            domain_id: int | None = None, band: float | None = None,
-            tags: dict[str, object] | None = None) -> int:
-    """One run, as the CLI reports it: 0 finished, 1 failed (why, on stderr), 130 interrupted.
-
-    band: print the metrics table at that settling band (percent); None prints none.
-    """
-    try:
-        print(f"running {scenario.noise} / {scenario.controller} -> {run_dir}", flush=True)
-        result = api.run_scenario(scenario, run_dir, wait=wait, domain_id=domain_id, tags=tags,
-                                  progress=lambda text: print(text, flush=True))
-    except KeyboardInterrupt:
-        print(f"interrupted; partial run in {run_dir}" if run_dir.exists() else NOTHING_STARTED,
-              file=sys.stderr)
-        return 130
-    except api.RunError as err:
-        print(f"error: {err} (logs: {run_dir / 'logs'})", file=sys.stderr)
-        return 1
-    print_summary(result)
-    if band is not None:
-        print_metrics(result, band)
-    return 0
 
 
 def run_campaign(plan: list, out: Path, args: argparse.Namespace,
                  tags: dict[str, object]) -> int:
     """Each run as its own process (forked), up to --jobs at once, then the report."""
     from quadsil.orchestration.campaign import LocalPool, drive
-    from quadsil.orchestration.task import RunTask
 
     out.mkdir(parents=True)
-    tasks = [RunTask(scenario, str(out / f"{noise}_{controller}{level_suffix(level)}"),
+    tasks = [task.RunTask(scenario, str(out / f"{noise}_{controller}{level_suffix(level)}"),
                      {**tags, LEVEL_TAG: level}, args.wait,
                      label=f"{noise} / {controller}{level_suffix(level, ' ')}")
              for noise, controller, level, scenario in plan]
@@ -242,7 +186,7 @@ def run_campaign(plan: list, out: Path, args: argparse.Namespace,
     except KeyboardInterrupt:
         print(f"interrupted; partial campaign in {out}", file=sys.stderr)
         return 130
-    from metrics_recorder.report import build_report
+    from run_analysis.report import build_report
     print(f"report: {build_report(out, band=args.band / 100)}")
     return 1 if failed else 0
 

@@ -1,6 +1,6 @@
 """The lockstep loop without ROS: plant core, a law and the step references (pure).
 
-Same sequence as the ROS graph, through the same rule (quad_plant.stepping.Lockstep:
+Same sequence as the ROS graph, through the same rule (quad_contract.stepping.Lockstep:
 state at t_k, command stamped t_k, hold it for one control period), so a noise-free
 graph run reproduces it exactly.
 """
@@ -15,9 +15,9 @@ import numpy as np
 from quad_controllers.base import ControlLaw, measurement_from_state
 from quad_plant import model
 from quad_plant.config import lockstep_counts
-from quad_plant.model import QuadParams
-from quad_plant.references import Reference, StepSchedule
-from quad_plant.stepping import ACCEPTED, Lockstep
+from quad_contract.vehicle import QuadParams
+from quad_contract.references import Reference, StepSchedule
+from quad_contract.stepping import ACCEPTED, Lockstep
 
 
 @dataclass

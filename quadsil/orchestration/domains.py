@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 from typing import Callable, Iterator
 
-from quadsil.contract import signals
+from quad_contract import signals
 
 DOMAIN_RANGE = range(1, 101)  # 0 is everyone's default; Fast DDS ports stay below the ephemeral range
 DOMAIN_RANGE_TEXT = f"{DOMAIN_RANGE.start} to {DOMAIN_RANGE.stop - 1}"

@@ -18,8 +18,8 @@ import sys
 import traceback
 from typing import Callable, Iterable
 
-from quadsil.contract import signals
-from quadsil.contract.threads import fork_is_safe  # noqa: F401  (where it is safe to fork)
+from quad_contract import signals
+from quad_contract.threads import fork_is_safe  # noqa: F401  (where it is safe to fork)
 
 
 def preload(modules: Iterable[str]) -> None:

@@ -13,7 +13,7 @@ import re
 from pathlib import Path
 from typing import Any, Mapping
 
-from quadsil.contract import topics
+from quad_contract import topics
 
 # manifest key -> (node, its parameter)
 LABELLED = {"noise": (topics.NOISE_NODE, "color"), "seed": (topics.NOISE_NODE, "seed"),

@@ -27,9 +27,9 @@ import time
 from typing import Any, Callable
 
 from quad_controllers.laws import LawError, check_output, load_law
-from quad_plant.config import quad_params
-from quadsil.contract import signals
-from quadsil.contract.params import Param, ParamError
+from quad_contract.vehicle import quad_params
+from quad_contract import signals
+from quad_contract.params import Param, ParamError
 
 IMPORT_TIMEOUT = 60.0  # s of wall time for the module's import (heavy frameworks are slow)
 COMMAND_TIMEOUT = 10.0  # s of wall time for the law's construction and first command

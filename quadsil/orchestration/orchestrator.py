@@ -19,14 +19,14 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any, Callable
 
-from metrics_recorder.bag import (BAG_DIR, MANIFEST_RESERVE, hold_run, read_manifest,
-                                  write_manifest)
-from metrics_recorder.status import STATUS_INTERRUPTED, end_reason
-from quad_plant.stepping import LOCKSTEP, STEPPED, WALLCLOCK
-from quadsil import __version__
-from quadsil.contract import signals, topics
+from quad_contract.runfolder import BAG_DIR, MANIFEST_RESERVE, hold_run, read_manifest, write_manifest
+from quad_contract.status import STATUS_INTERRUPTED, end_reason
+from quad_contract.stepping import LOCKSTEP, STEPPED, WALLCLOCK
+from quadsil.errors import RunError
+from quadsil.version import __version__
+from quad_contract import signals, topics
 from quadsil.orchestration import children, domains, forking, labels, shm
-from quadsil.contract.ros import UNKNOWN_NODE, endpoint_key
+from quad_contract.ros import UNKNOWN_NODE, endpoint_key
 from quadsil.orchestration.scenario import EXTERNAL, Scenario
 
 NODE_MODULES = {
@@ -109,10 +109,6 @@ def node_arguments(scenario: Scenario) -> dict[str, list[str]]:
     if sensor_noise_on(scenario):
         return {topics.CONTROLLER_NODE: ["-r", f"{topics.STATE}:={topics.STATE_MEASURED}"]}
     return {}
-
-
-class RunError(RuntimeError):
-    """A run that started but did not finish; the message is one line."""
 
 
 @dataclass
@@ -210,7 +206,11 @@ def execute(scenario: Scenario, run_dir: Path, connect_timeout: float = 60.0,
     the manifest as they are (labels, such as a campaign's coordinates).
     """
     with signals.interrupts_deferred(), flight_stack_turn(scenario, progress):
-        return _execute(scenario, run_dir, connect_timeout, progress, domain_id_wanted, tags)
+        try:
+            return _execute(scenario, run_dir, connect_timeout, progress, domain_id_wanted, tags)
+        except RunError as err:
+            err.run_dir = Path(run_dir)
+            raise
 
 
 FLIGHT_STACK_LEASE = "quadsil-flight-stack-{}"  # abstract socket: one firmware per machine

@@ -25,12 +25,13 @@ from px4_bridge.config import PX4_PARAMS
 from metrics_recorder.config import RECORDER_PARAMS
 from noise_injector.config import NOISE_PARAMS
 from quad_controllers.laws import CONTROLLER_PARAMS, LAWS, LawError, all_law_params
-from quad_plant.config import PLANT_PARAMS, VEHICLE_PARAMS, lockstep_counts
-from quad_plant.references import StepSchedule
-from quad_plant.stepping import CLOCK_MODE_PARAM, WALLCLOCK
-from quadsil.contract import topics
+from quad_plant.config import PLANT_PARAMS, lockstep_counts
+from quad_contract.vehicle import VEHICLE_PARAMS
+from quad_contract.references import StepSchedule
+from quad_contract.stepping import CLOCK_MODE_PARAM, WALLCLOCK
+from quad_contract import topics
 from quadsil.orchestration import law_probe
-from quadsil.contract.params import EXECUTOR_PARAM, Param, ParamError, by_name
+from quad_contract.params import EXECUTOR_PARAM, Param, ParamError, by_name
 
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"  # quadsil/scenarios
 SHARED = "/**"
@@ -336,11 +337,12 @@ def _check_flight_stack(s: Scenario) -> None:
 
 
 def _check_px4() -> None:
+    from quad_contract import px4_types
     from quadsil import px4_msgs_build
 
     if not px4_msgs_build.installed():
         raise ScenarioError(f"controller 'px4': PX4's message types (px4_msgs "
-                            f"{px4_msgs_build.PX4_RELEASE}) are not installed here; install them "
+                            f"{px4_types.PX4_RELEASE}) are not installed here; install them "
                             f"with {px4_msgs_build.INSTALL_HINT}")
 
 

@@ -16,7 +16,7 @@ import os
 import re
 from pathlib import Path
 
-from quadsil.contract import locks
+from quad_contract import locks
 
 SHM_DIR = Path("/dev/shm")
 SEGMENT = re.compile(r"^(fastrtps|fastdds)_[0-9a-f]{16}$")  # Fast DDS 2.x names, and 3.x

@@ -16,7 +16,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from quadsil.contract import signals
+from quad_contract import signals
+from quadsil.errors import RunError
 from quadsil.orchestration.scenario import Scenario
 
 
@@ -60,10 +61,67 @@ def command(task: RunTask) -> list[str]:
 
 def run(task: RunTask) -> int:
     """Run the task here; the exit code of the CLI (0, 1, 130), its messages on stderr."""
-    from quadsil.orchestration.cli import run_one
-
     signals.handle_interrupts()
     return run_one(task.scenario, Path(task.run_dir), wait=task.wait, tags=task.tags)
+
+
+NOTHING_STARTED = "interrupted before anything started; nothing was written"
+
+
+def run_one(scenario: Scenario, run_dir: Path, *, wait: float = 60.0,
+            domain_id: int | None = None, band: float | None = None,
+            tags: dict[str, object] | None = None) -> int:
+    """One run, as the CLI reports it: 0 finished, 1 failed (why, on stderr), 130 interrupted.
+
+    band: print the metrics table at that settling band (percent); None prints none.
+    """
+    from quadsil.orchestration import orchestrator  # rclpy's import is slow: not for --help
+
+    try:
+        print(f"running {scenario.noise} / {scenario.controller} -> {run_dir}", flush=True)
+        result = orchestrator.execute(scenario, run_dir, connect_timeout=wait,
+                                      progress=lambda text: print(text, flush=True),
+                                      domain_id_wanted=domain_id, tags=dict(tags or {}))
+    except KeyboardInterrupt:
+        print(f"interrupted; partial run in {run_dir}" if run_dir.exists() else NOTHING_STARTED,
+              file=sys.stderr)
+        return 130
+    except RunError as err:
+        print(f"error: {err} (logs: {run_dir / 'logs'})", file=sys.stderr)
+        return 1
+    print_summary(result)
+    if band is not None:
+        print_metrics(result.run_dir, result.manifest, band)
+    return 0
+
+
+def print_summary(result) -> None:
+    """What the run wrote and how fast it ran (result: orchestrator.RunResult)."""
+    m = result.manifest
+    duration = m["duration_s"]
+    print(f"bag: {result.run_dir / m['bag']}")
+    print(f"manifest: {result.run_dir / 'manifest.json'}")
+    print("messages: " + ", ".join(f"{t} {n}" for t, n in sorted(m["message_counts"].items())))
+    print(f"simulated {duration:g} s in {result.wall_time:.2f} s wall "
+          f"(real-time factor {duration / result.wall_time:.1f}x end to end, "
+          f"{duration / result.stepping_time:.1f}x while stepping)")
+    for text in m.get("exited_after_end", []):
+        print(f"note: {text} after the plant's end; every message was recorded")
+    for line in m.get("strays_killed", []):
+        print(f"note: killed a process the run's nodes left behind: {line}")
+
+
+def print_metrics(run_dir: Path, manifest: dict[str, Any], band: float) -> None:
+    """The run's step metrics at a settling band of band percent, and how it kept time."""
+    from quad_contract.status import loops_line, timing_line
+    from run_analysis.metrics import metrics_table, run_metrics
+    from run_analysis.reader import load_run
+
+    print(f"metrics (settling band {band:g} %):")
+    print(metrics_table(run_metrics(load_run(run_dir), band=band / 100)))
+    for line in (timing_line(manifest.get("timing")), loops_line(manifest)):
+        if line:
+            print(line)
 
 
 def main() -> int:

@@ -18,10 +18,10 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 
-from quadsil.contract import topics
+from quad_contract import topics
 
-from quadsil.contract import signals
-from quadsil.contract.params import EXECUTOR_PARAM, Param, ParamError
+from quad_contract import signals
+from quad_contract.params import EXECUTOR_PARAM, Param, ParamError
 
 __all__ = ["EXECUTOR_PARAM", "LOCKSTEP_QOS", "READER_QOS", "DeferredSubscription", "Heartbeat",
            "NodeFailure", "declare", "run"]

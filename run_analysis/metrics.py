@@ -144,7 +144,7 @@ def axis_metrics(axis: str, t: np.ndarray, y: np.ndarray, reference: np.ndarray,
 
 def run_metrics(run, band: float = DEFAULT_BAND, rise_limits: tuple[float, float] = (0.1, 0.9)
                 ) -> list[StepMetrics]:
-    """Metrics of every step on every axis of a loaded run (metrics_recorder.reader)."""
+    """Metrics of every step on every axis of a loaded run (run_analysis.reader)."""
     out = []
     for axis in AXES:
         y, reference = run.axis(axis)

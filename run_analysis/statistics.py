@@ -17,25 +17,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy import stats
 
-from metrics_recorder.bag import read_manifest
-from metrics_recorder.metrics import AXES, fmt, run_metrics
-from metrics_recorder.reader import load_run
+from quad_contract.runfolder import read_manifest
+from run_analysis.metrics import AXES, run_metrics
+from run_analysis.reader import load_run
+from run_analysis.summary import CROSSES_ZERO_NOTE, interval_text, summarize
 
 METRIC_KEYS = ("rise_time", "overshoot", "settling_time", "steady_state_error")
 STEP_KEYS = METRIC_KEYS[:3]  # the paper's three
 GROUP = ("controller", "noise", "scale", "injection")
-
-
-def summarize(values: list[float]) -> dict[str, float]:
-    """n, mean, std and 95 % CI half-width of the finite values (NaN where undefined)."""
-    x = np.array([v for v in values if v is not None and np.isfinite(v)], dtype=float)
-    n = int(x.size)
-    mean = float(np.mean(x)) if n else math.nan
-    std = float(np.std(x, ddof=1)) if n > 1 else math.nan
-    ci = float(stats.t.ppf(0.975, n - 1) * std / math.sqrt(n)) if n > 1 else math.nan
-    return {"n": n, "mean": mean, "std": std, "ci95": ci}
 
 
 def coordinates(manifest: dict[str, Any], folder: str) -> tuple[float, str]:
@@ -117,24 +107,6 @@ def write_statistics(out: Path, table: list[dict[str, Any]]) -> None:
                                  "" if isinstance(v, float) else v) for k, v in row.items()})
 
 
-CROSSES_ZERO = "†"
-CROSSES_ZERO_NOTE = (f"{CROSSES_ZERO} the interval reaches below 0, where overshoot cannot be: it "
-                     "is shown as computed (Student t, which assumes a symmetric spread), so "
-                     "read it as 'between 0 and the upper end'.")
-
-
-def interval_text(summary: dict[str, float], bounded_below: bool = False, digits: int = 2
-                  ) -> str:
-    """mean ± 95 % CI (n=k); n is always shown, flagged when a quantity >= 0 reaches below 0."""
-    n, mean, ci = summary["n"], summary["mean"], summary["ci95"]
-    if n == 0:
-        return "– (n=0)"
-    if n == 1:
-        return f"{fmt(mean, digits)} (n=1)"
-    flag = f" {CROSSES_ZERO}" if bounded_below and mean - ci < 0 else ""
-    return f"{fmt(mean, digits)} ± {fmt(ci, digits)} (n={n}){flag}"
-
-
 def _pm(row: dict, metric: str, digits: int = 2) -> str:
     return interval_text({k: row[f"{metric}_{k}"] for k in ("n", "mean", "ci95")},
                          bounded_below=metric == "overshoot", digits=digits)
@@ -178,7 +150,7 @@ def markdown(table: list[dict[str, Any]], out: Path) -> str:
 
 def claim_sections(records: list[dict[str, Any]]) -> list[str]:
     """The paper's claim over the seeds, per (scale, injection): means with 95 % CIs."""
-    from metrics_recorder.claim import CLAIM_RULE, Cell, claim_check  # claim uses summarize
+    from run_analysis.claim import CLAIM_RULE, Cell, claim_check
     lines = [CLAIM_RULE, ""]
     keys = ("scale", "injection", *swept_keys(records))
     for values in sorted({tuple(r[k] for k in keys) for r in records}):
@@ -220,7 +192,7 @@ def build_statistics_report(root: Path, band: float) -> tuple[Path, list[dict[st
     out.mkdir(parents=True, exist_ok=True)
     table = campaign_statistics(records)
     write_statistics(out, table)
-    from metrics_recorder.figures import robustness_figure
+    from run_analysis.figures import robustness_figure
     drawn = []
     swept = swept_keys(table)
     xs = [k for k in ("scale", *swept) if len({r[k] for r in table}) > 1] or ["scale"]

@@ -1,6 +1,6 @@
-"""`python -m metrics_recorder plot RUN [RUN ...]`: look at one run, or overlay several.
+"""`python -m run_analysis plot RUN [RUN ...]`: look at one run, or overlay several.
 
-Draws, with the report's figure code (metrics_recorder.figures): the four responses
+Draws, with the report's figure code (run_analysis.figures): the four responses
 against their references, U1-U4 with the noise added to them, and with several runs
 their first-step metrics side by side. Each figure as PNG and SVG.
 """
@@ -9,10 +9,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from metrics_recorder import figures
-from metrics_recorder.bag import MANIFEST
-from metrics_recorder.metrics import DEFAULT_BAND, run_metrics
-from metrics_recorder.reader import RunData, load_run
+from run_analysis import figures
+from quad_contract.runfolder import MANIFEST
+from run_analysis.metrics import DEFAULT_BAND, run_metrics
+from run_analysis.reader import RunData, load_run
 
 
 def run_label(run: RunData) -> str:

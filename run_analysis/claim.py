@@ -13,8 +13,8 @@ import math
 from dataclasses import dataclass
 from typing import Union
 
-from metrics_recorder.metrics import AXES, fmt
-from metrics_recorder.statistics import summarize
+from run_analysis.metrics import AXES, fmt
+from run_analysis.summary import summarize
 
 
 @dataclass(frozen=True)

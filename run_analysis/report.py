@@ -1,6 +1,6 @@
 """Campaign report from run folders alone: tables, paper comparison, claim check, figures.
 
-Everything is recomputed from the bags, so `python -m metrics_recorder report DIR`
+Everything is recomputed from the bags, so `python -m run_analysis report DIR`
 regenerates the report of old runs at any time. The paper's published values
 (Tables 5-9, transcribed from the paper into paper_tables.csv beside this file) are
 shown next to ours and never feed into our numbers.
@@ -25,20 +25,17 @@ from typing import Any, Callable
 
 import yaml
 
-from metrics_recorder import figures
-from metrics_recorder.bag import MANIFEST, read_manifest
-from metrics_recorder.claim import Cell, Cells, claim_check, samples, winners
-from metrics_recorder.metrics import AXES, AXIS_UNITS, DEFAULT_BAND, StepMetrics, fmt, run_metrics
-from metrics_recorder.reader import load_run
-from metrics_recorder.statistics import interval_text, summarize
-from noise_injector.colored import COLOR_EXPONENTS
-from quad_controllers.laws import LAWS
-from quadsil.contract import topics
-from quadsil.contract.threads import fork_is_safe
+from run_analysis import figures
+from quad_contract.runfolder import MANIFEST, read_manifest
+from run_analysis.claim import Cell, Cells, claim_check, samples, winners
+from run_analysis.metrics import AXES, AXIS_UNITS, DEFAULT_BAND, StepMetrics, fmt, run_metrics
+from run_analysis.reader import load_run
+from run_analysis.summary import interval_text, summarize
+from quad_contract import topics
+from quad_contract.paper import PAPER_LAWS, PAPER_NOISES
+from quad_contract.threads import fork_is_safe
 
 PAPER_TABLES = Path(__file__).with_name("paper_tables.csv")
-NOISES = tuple(COLOR_EXPONENTS)   # the paper's five colors, in its order
-CONTROLLERS = tuple(LAWS)         # the paper's three laws, in its order
 LABELS = {"pid": "PID", "lyapunov": "Lyapunov-based", "backstepping": "backstepping",
           "betaflight": "Betaflight 4.6"}
 AXIS_LABELS = {"roll": "Roll angle", "pitch": "Pitch angle", "yaw": "Yaw angle",
@@ -173,7 +170,7 @@ def check_one_setup(runs: list[FoundRun], root: Path) -> None:
             + "; ".join(differences[:4]) + (f" and {len(differences) - 4} more"
                                              if len(differences) > 4 else "")
             + ". Report each set-up from a folder of its own (for a run_campaign.py folder: "
-            "python -m metrics_recorder statistics FOLDER)")
+            "python -m run_analysis statistics FOLDER)")
 
 
 def first_steps(rows: list[StepMetrics]) -> dict[str, Cell]:
@@ -400,8 +397,8 @@ def _step(values: list | None) -> str:
 def level_section(level: str, runs: list[FoundRun], at_band: Cells, at_paper: Cells,
                   notes: dict[tuple[str, str], str], out: Path, band: float, paper: dict
                   ) -> list[str]:
-    noises = _ordered({r.key[1] for r in runs}, NOISES)
-    controllers = _ordered({r.key[2] for r in runs}, CONTROLLERS)
+    noises = _ordered({r.key[1] for r in runs}, PAPER_NOISES)
+    controllers = _ordered({r.key[2] for r in runs}, PAPER_LAWS)
     seeds = sorted({r.seed for r in runs})
     lines = [f"## {LEVELS.get(level, level)}", "",
              f"{len(runs)} runs; seeds {seeds}; controllers "
@@ -456,7 +453,7 @@ def build_report(root: Path, out: Path | None = None, band: float = DEFAULT_BAND
         for noise in sorted({r.key[1] for r in runs if r.key[0] == level}):
             here = [r for r in runs if r.key[:2] == (level, noise)]
             by_controller = {c: [r for r in here if r.key[2] == c]
-                             for c in _ordered({r.key[2] for r in here}, CONTROLLERS)}
+                             for c in _ordered({r.key[2] for r in here}, PAPER_LAWS)}
             jobs.append(NoiseJob(level, noise, by_controller, out, band))
     figures.pyplot()  # imported once, before the figures are drawn in forked workers
     at_band: dict[str, Cells] = {level: {} for level in levels}

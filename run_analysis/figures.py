@@ -1,6 +1,6 @@
 """Every figure quadsil draws, in one style: responses, commands, noise PSDs, robustness.
 
-The report, ``python -m metrics_recorder plot`` and ``python -m noise_injector psd`` all
+The report, ``python -m run_analysis plot`` and ``python -m noise_injector psd`` all
 draw here, so a label, a colour or a file format is changed in one place. Each figure is
 written twice, as PNG (for the Markdown report) and SVG (for a paper). Pure: matplotlib's
 Agg backend, no rclpy.
@@ -13,7 +13,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from metrics_recorder.metrics import AXES, StepMetrics, run_metrics, step_times
+from run_analysis.metrics import AXES, StepMetrics, run_metrics, step_times
 
 FORMATS = ("png", "svg")
 QUANTITY = {"roll": "roll φ (rad)", "pitch": "pitch θ (rad)", "yaw": "yaw ψ (rad)",
@@ -88,7 +88,7 @@ def tracking_figure(stem: Path, runs: dict[str, Any], band: float, caption: str,
                     zoom_s: float = ZOOM_S) -> list[Path]:
     """The four responses against their references (the paper's Figs. 6-10).
 
-    runs: label -> RunData (metrics_recorder.reader). Left column the whole run, right
+    runs: label -> RunData (run_analysis.reader). Left column the whole run, right
     column the first zoom_s seconds after each axis's first step. The ±band (a fraction of
     the step) is shaded around the reference; a dotted line marks each run's settling
     time on that step. caption goes under the panels (seed, noise level, band).
@@ -240,7 +240,7 @@ def robustness_figure(stem: Path, table: list[dict[str, Any]], x_key: str, x_lab
                       series_keys: Sequence[str] = ()) -> list[Path]:
     """Overshoot of the worst axis and the settled fraction against x_key, a panel per color.
 
-    table: rows of metrics_recorder.statistics.campaign_statistics. A line per controller
+    table: rows of run_analysis.statistics.campaign_statistics. A line per controller
     and per value of each of series_keys (the other coordinates that vary). Error bars
     are the 95 % CI of the mean over seeds; the y-axes are shared along each row; one
     legend.

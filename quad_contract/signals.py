@@ -1,6 +1,6 @@
 """SIGINT/SIGTERM as a flag, and how a process of the run ends (pure Python, no rclpy).
 
-Every process of a run uses these: the nodes (``quadsil.contract.ros.run``) and the
+Every process of a run uses these: the nodes (``quad_contract.ros.run``) and the
 orchestrator alike. A handler only records the signal where an exception raised at an
 arbitrary point could be lost or leave a lock held; the loops check the flag.
 """

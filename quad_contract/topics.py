@@ -51,7 +51,7 @@ PLANT_START_SERVICE = "/quad_plant/start"
 DIAGNOSTICS = "/diagnostics"
 # The recorder's flow control (rosgraph_msgs/Clock, not recorded): the stamp of the newest
 # step of which the bag holds /clock and /quad/state. In lockstep and stepped modes the
-# plant runs at most RECORDER_WINDOW_STEPS ahead of it (quad_plant.stepping.RecorderWindow);
+# plant runs at most RECORDER_WINDOW_STEPS ahead of it (quad_contract.stepping.RecorderWindow);
 # the recorder sends it at least every RECORDED_EVERY steps. The window stays well under
 # the writers' history depth (1000), so a recorder that is behind loses nothing.
 RECORDED = "/quad/recorded"

@@ -20,10 +20,10 @@ from rosbags.rosbag2 import Reader
 from rosbags.rosbag2.errors import ReaderError
 from rosbags.typesys import Stores, get_typestore
 
-from metrics_recorder import integrity
-from metrics_recorder.bag import BAG_DIR, bag_digest_of, read_manifest
-from quad_plant.stepping import LOCKSTEP
-from quadsil.contract import cdr, frames, topics
+from quad_contract import integrity
+from quad_contract.runfolder import BAG_DIR, bag_digest_of, read_manifest
+from quad_contract.stepping import LOCKSTEP
+from quad_contract import cdr, frames, topics
 
 _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
@@ -84,11 +84,11 @@ def _rotor_row(data: bytes) -> tuple[int, list[float]]:
 
 
 def _wrench_row(data: bytes) -> tuple[int, list[float]]:
-    sec, nanosec, _, (_, _, u1, u2, u3, u4) = cdr.decode_wrench(data)  # quadsil.contract.messages' layout
+    sec, nanosec, _, (_, _, u1, u2, u3, u4) = cdr.decode_wrench(data)  # quad_contract.messages' layout
     return cdr.stamp_ns(sec, nanosec), [u1, u2, u3, u4]
 
 
-# The signals analysis reads, decoded straight from their CDR bytes (quadsil.contract.cdr; the
+# The signals analysis reads, decoded straight from their CDR bytes (quad_contract.cdr; the
 # general deserializer is several times slower, and the analysis of a campaign reads
 # every message of every run).
 _ROWS = {topics.STATE: _state_row, topics.REFERENCE: _reference_row,

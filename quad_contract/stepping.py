@@ -25,7 +25,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Sequence
 
-from quadsil.contract.params import Param
+from quad_contract.params import Param
 
 LOCKSTEP, STEPPED, WALLCLOCK = "lockstep", "stepped", "wallclock"
 CLOCK_MODES = (LOCKSTEP, STEPPED, WALLCLOCK)
@@ -324,7 +324,7 @@ class RecorderWindow:
     """How far the plant may run ahead of what the recorder has taken (pure).
 
     The recorder is outside the lockstep chain: a starved recorder fell behind, the
-    writers' histories (quadsil.contract.ros.LOCKSTEP_QOS, depth 1000) dropped what it had
+    writers' histories (quad_contract.ros.LOCKSTEP_QOS, depth 1000) dropped what it had
     not taken yet, and the run ended incomplete (2 runs in 150 of a loaded campaign). So
     the recorder reports on /quad/recorded the newest step it holds, at least every
     ``RECORDED_EVERY`` steps, and the plant publishes the state of step k only while

@@ -1,7 +1,7 @@
 """The contract's wrench message, built and read in one place (U1..U4 <-> WrenchStamped).
 
 force.z = U1 (N), torque = (U2, U3, U4) (N m), body frame. The lockstep nodes use the
-serialized form (quadsil.contract.cdr); a node that works with message objects uses wrench_msg.
+serialized form (quad_contract.cdr); a node that works with message objects uses wrench_msg.
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from typing import Sequence
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import WrenchStamped
 
-from quadsil.contract import cdr, topics
+from quad_contract import cdr, topics
 
 BODY_FRAME = topics.BODY_FRAME.encode()
 

@@ -9,8 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Mapping
 
-from quad_plant.stepping import LOCKSTEP
-from quadsil.contract import topics
+from quad_contract.stepping import LOCKSTEP
+from quad_contract import topics
 
 STATUS_INTERRUPTED = "interrupted"
 STATUS_INCOMPLETE = "incomplete"

@@ -1,0 +1,125 @@
+"""python -m run_analysis {info,metrics,plot,report,statistics} ...: inspect runs without
+their processes, on any later day."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from quad_contract.runfolder import BAG_DIR, MANIFEST, run_folder
+from quad_contract.usage import OneLineParser
+from run_analysis.metrics import DEFAULT_BAND_PERCENT, checked_band
+
+BAND_HELP = f"settling band, percent of the step (default {DEFAULT_BAND_PERCENT:g})"
+
+
+
+def refuse_dead_or_live_run(run: Path) -> None:
+    """A manifest that still says running is a live run or a dead one: the run lock tells
+    which (a run whose every process was SIGKILLed said running for ever)."""
+    from quad_contract.runfolder import read_manifest, run_is_live
+
+    try:
+        status = read_manifest(run).get("status")
+    except (OSError, ValueError, AttributeError):
+        return
+    if status != "running":
+        return
+    if run_is_live(run):
+        raise ValueError(f"{run} is still running (a process holds its run lock); its bag is "
+                         f"readable once it has ended")
+    raise ValueError(f"{run} says running, but no process holds its run lock: the run died "
+                     f"(killed?); python -m metrics_recorder recover {run} rebuilds its bag "
+                     f"from the complete chunks")
+
+
+def info(run: Path) -> str:
+    run = run_folder(run)
+    refuse_dead_or_live_run(run)
+    lines = []
+    from run_analysis.reader import open_bag
+    with open_bag(run / BAG_DIR) as reader:
+        lines.append(f"bag: {run / BAG_DIR}")
+        lines.append(f"duration: {reader.duration * 1e-9:.3f} s simulated, "
+                     f"{reader.message_count} messages")
+        for c in sorted(reader.connections, key=lambda c: c.topic):
+            lines.append(f"  {c.topic:24s} {c.msgtype:38s} {c.msgcount}")
+    if (run / MANIFEST).exists():
+        from quad_contract.runfolder import read_manifest
+        lines.append("manifest:")
+        lines.append(json.dumps(read_manifest(run), indent=2))
+    return "\n".join(lines)
+
+
+def status_note(manifest: dict) -> str:
+    """A line for runs that did not finish, so nobody mistakes their metrics for a full run."""
+    status = manifest.get("status")
+    if status == "finished":
+        return ""
+    from quad_contract.status import end_reason
+    why = end_reason(manifest)
+    return (f"note: run {status}" + (f" ({why})" if why else "")
+            + f"; metrics cover only what was recorded, to t = {manifest.get('ended_at_s')} s")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = OneLineParser(prog="python -m run_analysis",
+                                     description="Inspect recorded runs.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("info", help="topics, types, counts, duration and manifest of a run")
+    p.add_argument("run", type=Path, help="run folder (or its bag folder)")
+    p = sub.add_parser("metrics", help="step metrics of a run")
+    p.add_argument("run", type=Path)
+    p.add_argument("--band", type=float, default=DEFAULT_BAND_PERCENT, help=BAND_HELP)
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p = sub.add_parser("plot", help="figures of one run, or several overlaid (PNG and SVG)")
+    p.add_argument("runs", type=Path, nargs="+", metavar="RUN")
+    p.add_argument("--out", type=Path, help="figure folder (default: FIRST_RUN/plots)")
+    p.add_argument("--band", type=float, default=DEFAULT_BAND_PERCENT, help=BAND_HELP)
+    p = sub.add_parser("report", help="campaign report from the runs below a folder")
+    p.add_argument("runs", type=Path)
+    p.add_argument("--out", type=Path, help="report folder (default RUNS/report)")
+    p.add_argument("--band", type=float, default=DEFAULT_BAND_PERCENT, help=BAND_HELP)
+    p = sub.add_parser("statistics", help="Monte Carlo statistics of a run_campaign.py folder")
+    p.add_argument("campaign", type=Path)
+    p.add_argument("--band", type=float, default=DEFAULT_BAND_PERCENT, help=BAND_HELP)
+    args = parser.parse_args(argv)
+    try:
+        if hasattr(args, "band"):
+            checked_band(args.band)
+        if args.command == "info":
+            print(info(args.run))
+        elif args.command == "metrics":
+            from run_analysis.metrics import metrics_table, run_metrics
+            from run_analysis.reader import load_run
+            run = load_run(run_folder(args.run))
+            rows = run_metrics(run, band=args.band / 100)
+            if args.json:
+                print(json.dumps([r.as_dict() for r in rows], indent=2, allow_nan=False))
+            else:
+                from quad_contract.status import loops_line, timing_line
+                note = status_note(run.manifest)
+                after = [line for line in (timing_line(run.manifest.get("timing")),
+                                           loops_line(run.manifest)) if line]
+                print((note + "\n" if note else "") + metrics_table(rows)
+                      + "".join("\n" + line for line in after))
+        elif args.command == "statistics":
+            from run_analysis.statistics import build_statistics_report
+            print(build_statistics_report(args.campaign, args.band / 100)[0])
+        elif args.command == "plot":
+            from run_analysis.plot import plot_runs
+            run_dirs = [run_folder(r) for r in args.runs]
+            for path in plot_runs(run_dirs, args.out or run_dirs[0] / "plots", args.band / 100):
+                print(path)
+        else:
+            from run_analysis.report import build_report
+            print(build_report(args.runs, args.out, band=args.band / 100))
+    except (FileNotFoundError, ValueError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    except OSError as err:   # a folder where a file belongs, a symlink loop, no permission
+        where = f"{err.filename}: " if err.filename else ""
+        print(f"error: {where}{(err.strerror or str(err)).lower()}", file=sys.stderr)
+        return 2
+    return 0

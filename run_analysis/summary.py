@@ -1,0 +1,39 @@
+"""A metric over seeds in one line: n, mean, standard deviation and the 95 % confidence
+interval of the mean (Student t), and how tables print it (pure)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import stats
+
+from run_analysis.metrics import fmt
+
+
+def summarize(values: list[float]) -> dict[str, float]:
+    """n, mean, std and 95 % CI half-width of the finite values (NaN where undefined)."""
+    x = np.array([v for v in values if v is not None and np.isfinite(v)], dtype=float)
+    n = int(x.size)
+    mean = float(np.mean(x)) if n else math.nan
+    std = float(np.std(x, ddof=1)) if n > 1 else math.nan
+    ci = float(stats.t.ppf(0.975, n - 1) * std / math.sqrt(n)) if n > 1 else math.nan
+    return {"n": n, "mean": mean, "std": std, "ci95": ci}
+
+
+CROSSES_ZERO = "†"
+CROSSES_ZERO_NOTE = (f"{CROSSES_ZERO} the interval reaches below 0, where overshoot cannot be: it "
+                     "is shown as computed (Student t, which assumes a symmetric spread), so "
+                     "read it as 'between 0 and the upper end'.")
+
+
+def interval_text(summary: dict[str, float], bounded_below: bool = False, digits: int = 2
+                  ) -> str:
+    """mean ± 95 % CI (n=k); n is always shown, flagged when a quantity >= 0 reaches below 0."""
+    n, mean, ci = summary["n"], summary["mean"], summary["ci95"]
+    if n == 0:
+        return "– (n=0)"
+    if n == 1:
+        return f"{fmt(mean, digits)} (n=1)"
+    flag = f" {CROSSES_ZERO}" if bounded_below and mean - ci < 0 else ""
+    return f"{fmt(mean, digits)} ± {fmt(ci, digits)} (n={n}){flag}"
