@@ -1,7 +1,7 @@
 """Parameters of the Betaflight bridge (pure), and the CLI lines they become.
 
 They live in the ``controller`` section of a scenario (the bridge takes the controller
-node's place and name), prefixed ``betaflight.``; quadsil/scenarios/controllers/
+node's place and name), prefixed ``betaflight.``; scenarios/controllers/
 betaflight.yaml holds the tuned values and says how they were found (docs/flight_stacks.md).
 """
 

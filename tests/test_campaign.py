@@ -21,7 +21,7 @@ from quadsil.orchestration import campaign
 
 pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
 
-SMALL = REPO / "quadsil" / "scenarios" / "campaigns" / "small.yaml"
+SMALL = REPO / "scenarios" / "campaigns" / "small.yaml"
 
 
 def run_campaign_cli(*args, timeout=900):
@@ -361,7 +361,7 @@ def test_a_scheduler_nobody_answers_is_one_line_within_its_timeout(tmp_path):
 def test_a_campaign_out_where_nothing_can_be_written_is_one_line_exit_2(out, says):
     """A read-only file system (/sys and /proc pass access() for root) gave an OSError
     traceback once the campaign began (issue 25)."""
-    result = run_campaign_cli(REPO / "quadsil" / "scenarios" / "campaigns" / "small.yaml",
+    result = run_campaign_cli(REPO / "scenarios" / "campaigns" / "small.yaml",
                               "--out", out, timeout=120)
     assert result.returncode == 2
     [line] = result.stderr.strip().splitlines()

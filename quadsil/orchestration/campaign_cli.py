@@ -1,6 +1,6 @@
 """Run a Monte Carlo campaign: python run_campaign.py SPEC [--out DIR] [--scheduler ADDR].
 
-SPEC is a campaign file (quadsil/scenarios/campaigns/*.yaml): controllers x noise colors x noise
+SPEC is a campaign file (scenarios/campaigns/*.yaml): controllers x noise colors x noise
 scales x injection points x seeds. Runs already finished are skipped, so a rerun (or a
 rerun after Ctrl-C) completes only what is missing. Then the statistics report is written
 to DIR/report/statistics.md. Exit codes: 0 all finished, 1 some failed, 2 bad input.
@@ -22,7 +22,7 @@ def main(argv: list[str] | None = None) -> int:
     # SIGINT and SIGTERM alike; while runs are live, only at the pool's wake-ups (processes).
     signals.handle_interrupts()
     parser = OneLineParser(prog="run_campaign.py", description=__doc__.split("\n\n")[0])
-    parser.add_argument("spec", type=Path, help="campaign file, e.g. quadsil/scenarios/campaigns/small.yaml")
+    parser.add_argument("spec", type=Path, help="campaign file, e.g. scenarios/campaigns/small.yaml")
     parser.add_argument("--out", type=Path, help="campaign folder (default runs/campaign_SPEC in "
                         "this folder); with --scheduler --shared-out, a path every worker can "
                         "write")

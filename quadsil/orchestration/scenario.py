@@ -1,8 +1,8 @@
 """Scenario files: find, merge and check them before any process starts (pure, no rclpy).
 
 A scenario is ROS 2 parameter YAML, the format nodes load with --params-file:
-``quadsil/scenarios/common.yaml`` (shared set-up), ``quadsil/scenarios/noise/NOISE.yaml``
-and ``quadsil/scenarios/controllers/CONTROLLER.yaml``, merged in that order (package data,
+``scenarios/common.yaml`` (shared set-up), ``scenarios/noise/NOISE.yaml``
+and ``scenarios/controllers/CONTROLLER.yaml``, merged in that order (package data,
 so an installed quadsil finds them as a checkout does). Sections are node
 names, plus ``/**`` for values every node may read. Every value is checked against the
 spec of the node that reads it, so a bad file fails with one line naming the file, the
@@ -33,7 +33,15 @@ from quad_contract import topics
 from quadsil.orchestration import law_probe
 from quad_contract.params import EXECUTOR_PARAM, Param, ParamError, by_name
 
-SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"  # quadsil/scenarios
+def _scenario_dir() -> Path:
+    """scenarios/ of a checkout (the one source), or quadsil/scenarios/ where pip installed it
+    (package data mapped from scenarios/, pyproject.toml)."""
+    here = Path(__file__).resolve().parent.parent
+    installed, checkout = here / "scenarios", here.parent / "scenarios"
+    return installed if installed.is_dir() else checkout
+
+
+SCENARIO_DIR = _scenario_dir()
 SHARED = "/**"
 _COMMON = [Param("use_sim_time", False, "follow /clock"), EXECUTOR_PARAM]
 
