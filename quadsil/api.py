@@ -25,7 +25,7 @@ from typing import Any, Callable, Iterable, Mapping
 import numpy as np
 
 from quad_contract.runfolder import MANIFEST, read_manifest, run_folder
-from run_analysis.metrics import DEFAULT_BAND_PERCENT, StepMetrics, checked_band
+from run_analysis.metrics import StepMetrics, band_from_percent
 from quad_contract import topics
 from quadsil.errors import RunError
 from quadsil.orchestration import domains
@@ -315,10 +315,10 @@ class Run:
         """(response, reference) of 'roll', 'pitch', 'yaw' (rad) or 'altitude' (m)."""
         return self.data.axis(name)
 
-    def metrics(self, band: float = DEFAULT_BAND_PERCENT) -> list[StepMetrics]:
+    def metrics(self, band: float | None = None) -> list[StepMetrics]:
         """Step metrics of every step on every axis; band: settling band in percent."""
         from run_analysis.metrics import run_metrics
-        return run_metrics(self.data, band=checked_band(band, "band") / 100)
+        return run_metrics(self.data, band=band_from_percent(band, "band"))
 
     def columns(self) -> dict[str, np.ndarray]:
         """Every signal as a named column (COLUMNS), one row per control step."""
@@ -423,5 +423,5 @@ def campaign(spec: Path | str | Mapping[str, Any], *, out: Path | str | None = N
     finally:
         if scheduler:
             backend.close()
-    _, rows = build_statistics_report(out, loaded.band / 100)
+    _, rows = build_statistics_report(out, loaded.band)
     return Table(out, rows, counts["failed"])

@@ -9,9 +9,15 @@ from pathlib import Path
 
 from quad_contract.runfolder import BAG_DIR, MANIFEST, run_folder
 from quad_contract.usage import OneLineParser
-from run_analysis.metrics import DEFAULT_BAND_PERCENT, checked_band
+from run_analysis.metrics import DEFAULT_BAND, band_from_percent, percent_text
 
-BAND_HELP = f"settling band, percent of the step (default {DEFAULT_BAND_PERCENT:g})"
+
+
+def add_band_option(parser) -> None:
+    """The one --band: in percent of the step, as people give it (band_from_percent)."""
+    parser.add_argument("--band", type=float, default=None, metavar="PERCENT",
+                        help=f"settling band in percent of the step (default "
+                             f"{percent_text(DEFAULT_BAND)})")
 
 
 
@@ -71,30 +77,29 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("run", type=Path, help="run folder (or its bag folder)")
     p = sub.add_parser("metrics", help="step metrics of a run")
     p.add_argument("run", type=Path)
-    p.add_argument("--band", type=float, default=DEFAULT_BAND_PERCENT, help=BAND_HELP)
+    add_band_option(p)
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p = sub.add_parser("plot", help="figures of one run, or several overlaid (PNG and SVG)")
     p.add_argument("runs", type=Path, nargs="+", metavar="RUN")
     p.add_argument("--out", type=Path, help="figure folder (default: FIRST_RUN/plots)")
-    p.add_argument("--band", type=float, default=DEFAULT_BAND_PERCENT, help=BAND_HELP)
+    add_band_option(p)
     p = sub.add_parser("report", help="campaign report from the runs below a folder")
     p.add_argument("runs", type=Path)
     p.add_argument("--out", type=Path, help="report folder (default RUNS/report)")
-    p.add_argument("--band", type=float, default=DEFAULT_BAND_PERCENT, help=BAND_HELP)
+    add_band_option(p)
     p = sub.add_parser("statistics", help="Monte Carlo statistics of a run_campaign.py folder")
     p.add_argument("campaign", type=Path)
-    p.add_argument("--band", type=float, default=DEFAULT_BAND_PERCENT, help=BAND_HELP)
+    add_band_option(p)
     args = parser.parse_args(argv)
     try:
-        if hasattr(args, "band"):
-            checked_band(args.band)
+        band = band_from_percent(args.band) if hasattr(args, "band") else DEFAULT_BAND
         if args.command == "info":
             print(info(args.run))
         elif args.command == "metrics":
             from run_analysis.metrics import metrics_table, run_metrics
             from run_analysis.reader import load_run
             run = load_run(run_folder(args.run))
-            rows = run_metrics(run, band=args.band / 100)
+            rows = run_metrics(run, band=band)
             if args.json:
                 print(json.dumps([r.as_dict() for r in rows], indent=2, allow_nan=False))
             else:
@@ -106,15 +111,15 @@ def main(argv: list[str] | None = None) -> int:
                       + "".join("\n" + line for line in after))
         elif args.command == "statistics":
             from run_analysis.statistics import build_statistics_report
-            print(build_statistics_report(args.campaign, args.band / 100)[0])
+            print(build_statistics_report(args.campaign, band)[0])
         elif args.command == "plot":
             from run_analysis.plot import plot_runs
             run_dirs = [run_folder(r) for r in args.runs]
-            for path in plot_runs(run_dirs, args.out or run_dirs[0] / "plots", args.band / 100):
+            for path in plot_runs(run_dirs, args.out or run_dirs[0] / "plots", band):
                 print(path)
         else:
             from run_analysis.report import build_report
-            print(build_report(args.runs, args.out, band=args.band / 100))
+            print(build_report(args.runs, args.out, band=band))
     except (FileNotFoundError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

@@ -50,19 +50,38 @@ class StepMetrics:
                 for k, v in asdict(self).items()}
 
 
-DEFAULT_BAND = 0.02  # settling band, a fraction of the step: the paper's 2 %
-DEFAULT_BAND_PERCENT = 100 * DEFAULT_BAND
-MAX_BAND_PERCENT = 50.0  # wider, and "settled" no longer means near the reference
+# The settling band is a fraction of the step everywhere inside (python-control's
+# SettlingTimeThreshold too); people give it in percent, and band_from_percent converts
+# at the edge: the CLIs' --band, the API's band=, a campaign spec's band:.
+DEFAULT_BAND = 0.02  # the paper's 2 %
+MAX_BAND = 0.5  # wider, and "settled" no longer means near the reference
+MIN_BAND_PERCENT = 0.5  # below, a value is a fraction given where percent belongs (0.05)
 
 
-def checked_band(percent: object, where: str = "--band") -> float:
-    """A settling band in percent, checked: a finite number in (0, 50]; ValueError naming it."""
+def band_from_percent(percent: object, where: str = "--band") -> float:
+    """The settling band as a fraction of the step, from percent (None: DEFAULT_BAND).
+
+    percent must be a finite number in [0.5, 50]: a smaller one is a fraction given where
+    percent belongs (band=0.05 made every settling time NaN). ValueError (one line, naming
+    where) if not.
+    """
+    if percent is None:
+        return DEFAULT_BAND
     ok = (isinstance(percent, (int, float)) and not isinstance(percent, bool)
-          and math.isfinite(percent) and 0 < percent <= MAX_BAND_PERCENT)
+          and math.isfinite(percent) and 0 < percent <= 100 * MAX_BAND)
     if not ok:
         raise ValueError(f"{where} {percent!r}: expected a settling band in percent, a number "
-                         f"> 0 and <= {MAX_BAND_PERCENT:g} (the paper used 2 and 5)")
-    return float(percent)
+                         f"> 0 and <= {100 * MAX_BAND:g} (the paper used 2 and 5)")
+    if percent < MIN_BAND_PERCENT:
+        raise ValueError(f"{where} {percent!r}: a settling band in percent, so this is "
+                         f"{percent:g} %; for {100 * percent:g} % give {100 * percent:g} "
+                         f"(bands of at least {MIN_BAND_PERCENT:g} % are taken)")
+    return percent / 100
+
+
+def percent_text(band: float) -> str:
+    """A band (fraction) as people read it: '2 %'."""
+    return f"{100 * band:g} %"
 
 
 def _first_crossing(t: np.ndarray, r: np.ndarray, level: float) -> float:

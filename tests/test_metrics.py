@@ -94,10 +94,14 @@ def test_axis_metrics_finds_every_step_and_measures_from_it():
 def test_a_settling_band_is_checked_and_nan_metrics_are_null():
     import math
 
-    from run_analysis.metrics import StepMetrics, checked_band
-    assert checked_band(5) == 5.0
+    from run_analysis.metrics import DEFAULT_BAND, StepMetrics, band_from_percent
+    assert band_from_percent(5) == 0.05 and band_from_percent(None) == DEFAULT_BAND == 0.02
     for bad in (0, -1.0, math.nan, math.inf, 50.5, "2", True):
         with pytest.raises(ValueError, match="expected a settling band"):
-            checked_band(bad)
+            band_from_percent(bad)
+    # A fraction where percent belongs made every settling time NaN, silently (issue 26).
+    with pytest.raises(ValueError, match=r"band 0.05: a settling band in percent, so this is "
+                                         r"0.05 %; for 5 % give 5"):
+        band_from_percent(0.05, "band")
     row = StepMetrics(*(["roll", 1.0, 0.0, 0.1, math.nan, 1.2, math.nan, 0.0, 0.01, 0.02]))
     assert row.as_dict()["rise_time"] is None

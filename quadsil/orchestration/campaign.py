@@ -29,7 +29,7 @@ from typing import Any, Callable, Iterator
 
 
 from quad_contract.runfolder import BAG_DIR, read_manifest
-from run_analysis.metrics import DEFAULT_BAND_PERCENT, checked_band
+from run_analysis.metrics import DEFAULT_BAND, band_from_percent
 from quad_contract import signals, topics
 from quadsil.orchestration import children, forking
 from quadsil.orchestration import scenario as scenarios
@@ -79,7 +79,7 @@ class CampaignSpec:
     injections: list[str]
     seeds: list[int]
     duration: float
-    band: float = DEFAULT_BAND_PERCENT
+    band: float = DEFAULT_BAND  # a fraction; the spec's band: is in percent
     params: dict[str, dict[str, Any]] = field(default_factory=dict)  # overrides, parsed once
     sweep: dict[str, list[Any]] = field(default_factory=dict)  # NODE:NAME -> its values
 
@@ -239,7 +239,7 @@ def load_spec(spec: Path | str | dict, max_runs: int = MAX_RUNS) -> CampaignSpec
             or not math.isfinite(duration) or duration <= 0):
         raise scenarios.ScenarioError(f"{path}: duration: expected a number > 0, got {duration!r}")
     try:
-        band = checked_band(data.get("band", DEFAULT_BAND_PERCENT), f"{path}: band")
+        band = band_from_percent(data.get("band"), f"{path}: band")
     except ValueError as err:
         raise scenarios.ScenarioError(str(err)) from None
     texts = data.get("params") or []

@@ -15,7 +15,8 @@ from pathlib import Path
 
 import yaml
 
-from run_analysis.metrics import DEFAULT_BAND_PERCENT, checked_band
+from run_analysis.cli import add_band_option
+from run_analysis.metrics import band_from_percent
 from quad_contract.stepping import CLOCK_MODES
 from quad_contract.usage import OneLineParser
 from quad_contract import signals, topics
@@ -86,9 +87,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                              "campaigns tag each run with its coordinates")
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1, metavar="N",
                         help="campaign runs at once (default: the core count)")
-    parser.add_argument("--band", type=float, default=DEFAULT_BAND_PERCENT,
-                        help=f"settling band in percent of the step for metrics "
-                             f"(default {DEFAULT_BAND_PERCENT:g})")
+    add_band_option(parser)
     parser.add_argument("--no-metrics", action="store_true",
                         help="do not print the metrics table after a run (campaign runs pass "
                              "this: their report has the metrics)")
@@ -151,7 +150,7 @@ def main(argv: list[str] | None = None) -> int:
             api.check_domain(args.domain_id, api.CLI_NAMES)
             tags = parse_tags(args.tag)
             try:
-                checked_band(args.band)
+                band = band_from_percent(args.band)
             except ValueError as err:
                 raise scenarios.ScenarioError(str(err)) from None
             if args.jobs < 1:
@@ -166,7 +165,7 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     if len(plan) == 1 and "all" not in (args.noise, args.controller):
         return task.run_one(plan[0][3], out, wait=args.wait, domain_id=args.domain_id,
-                       band=None if args.no_metrics else args.band,
+                       band=None if args.no_metrics else band,
                        tags={**tags, LEVEL_TAG: plan[0][2]})
     return run_campaign(plan, out, args, tags)
 
@@ -187,7 +186,7 @@ def run_campaign(plan: list, out: Path, args: argparse.Namespace,
         print(f"interrupted; partial campaign in {out}", file=sys.stderr)
         return 130
     from run_analysis.report import build_report
-    print(f"report: {build_report(out, band=args.band / 100)}")
+    print(f"report: {build_report(out, band=band_from_percent(args.band))}")
     return 1 if failed else 0
 
 

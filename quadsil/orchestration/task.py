@@ -73,7 +73,7 @@ def run_one(scenario: Scenario, run_dir: Path, *, wait: float = 60.0,
             tags: dict[str, object] | None = None) -> int:
     """One run, as the CLI reports it: 0 finished, 1 failed (why, on stderr), 130 interrupted.
 
-    band: print the metrics table at that settling band (percent); None prints none.
+    band: print the metrics table at that settling band (a fraction); None prints none.
     """
     from quadsil.orchestration import orchestrator  # rclpy's import is slow: not for --help
 
@@ -112,13 +112,13 @@ def print_summary(result) -> None:
 
 
 def print_metrics(run_dir: Path, manifest: dict[str, Any], band: float) -> None:
-    """The run's step metrics at a settling band of band percent, and how it kept time."""
+    """The run's step metrics at a settling band of band (a fraction), and how it kept time."""
     from quad_contract.status import loops_line, timing_line
-    from run_analysis.metrics import metrics_table, run_metrics
+    from run_analysis.metrics import metrics_table, percent_text, run_metrics
     from run_analysis.reader import load_run
 
-    print(f"metrics (settling band {band:g} %):")
-    print(metrics_table(run_metrics(load_run(run_dir), band=band / 100)))
+    print(f"metrics (settling band {percent_text(band)}):")
+    print(metrics_table(run_metrics(load_run(run_dir), band=band)))
     for line in (timing_line(manifest.get("timing")), loops_line(manifest)):
         if line:
             print(line)
