@@ -29,7 +29,9 @@ from run_analysis.metrics import StepMetrics, band_from_percent
 from quad_contract import topics
 from quadsil.errors import RunError
 from quadsil.orchestration import domains
+from quadsil.orchestration import run_keys
 from quadsil.orchestration import scenario as scenarios
+from quad_contract.stepping import WALLCLOCK
 
 NOISE_LEVELS = {topics.OUR_NOISE_LEVEL: None,
                 "as_printed": scenarios.SCENARIO_DIR / "noise_levels" / "as_printed.yaml"}
@@ -108,21 +110,14 @@ def build_scenario(noise: str, controller: str, *, duration: float | None = None
     scenarios.refuse_run_naming(overrides, names["params"].strip(" =:"))
     for path in scenario_files:
         scenarios.refuse_run_naming(scenarios.read_sections(Path(path)), str(path))
-    shared = overrides.setdefault(scenarios.SHARED, {})
-    if duration is not None:
-        shared["duration"] = duration
-    if seed is not None:
-        overrides.setdefault(topics.NOISE_NODE, {})["seed"] = seed
-    if clock is not None:
-        shared["clock_mode"] = clock
-    if real_time_factor is not None:
-        if clock != "wallclock":
-            raise scenarios.ScenarioError(f"{names['real_time_factor']}{real_time_factor:g}: "
-                                          f"only with {names['clock']}wallclock")
-        overrides.setdefault(topics.PLANT_NODE, {})["real_time_factor"] = real_time_factor
+    if real_time_factor is not None and clock != WALLCLOCK:
+        raise scenarios.ScenarioError(f"{names['real_time_factor']}{real_time_factor:g}: "
+                                      f"only with {names['clock']}{WALLCLOCK}")
     level = [NOISE_LEVELS[noise_level]] if NOISE_LEVELS[noise_level] else []
-    return scenarios.build(noise, controller, overrides,
-                           level + [Path(f) for f in scenario_files])
+    return scenarios.build(noise, controller, overrides, level + [Path(f) for f in scenario_files],
+                           named={run_keys.DURATION: duration, run_keys.SEED: seed,
+                                  run_keys.CLOCK_MODE: clock,
+                                  run_keys.REAL_TIME_FACTOR: real_time_factor})
 
 
 def parse_params(params: Mapping[str, Any] | Iterable[str],
@@ -224,7 +219,7 @@ def run(noise: str, controller: str, *, duration: float | None = None, seed: int
                               scenario_files=scenario_files, clock=clock,
                               real_time_factor=real_time_factor, noise_level=noise_level)
     run_dir = Path(out) if out is not None else default_out(
-        noise, controller, scenario.value(topics.NOISE_NODE, "seed"))
+        noise, controller, scenario.named(run_keys.SEED))
     check_out_dir(run_dir)
     check_domain(domain_id)
     check_wait(wait)

@@ -57,3 +57,39 @@ def test_a_hostile_param_value_is_one_line():
     for value, says in (("9" * 5000, "5000 digits"), ("[" * 5000, "nested too deeply")):
         with pytest.raises(ScenarioError, match=says):
             parse_param(f"quad_plant:mass={value}")
+
+
+def test_nothing_changes_a_scenario_or_overrides_it_was_given(tmp_path):
+    """_write_params added the recorder's bookkeeping to the scenario it was given, and the
+    campaign scaled its noise in place (issue 27)."""
+    import copy
+
+    from quad_contract import topics
+    from quadsil.orchestration import orchestrator, run_keys
+    from quadsil.orchestration.campaign import scaled_noise
+
+    overrides = {topics.PLANT_NODE: {"mass": 0.7}}
+    named = {run_keys.SEED: 3, run_keys.DURATION: 2.0}
+    before = copy.deepcopy((overrides, named))
+    scenario = build("brown", "pid", overrides, named=named)
+    assert (overrides, named) == before
+    assert scenario.named(run_keys.SEED) == 3 and scenario.named(run_keys.DURATION) == 2.0
+    sections = copy.deepcopy(scenario.sections)
+    orchestrator._write_params(scenario, tmp_path, {"noise": "brown"})
+    louder = scaled_noise(scenario, 2.0)
+    assert scenario.sections == sections
+    noise = topics.NOISE_NODE
+    assert louder.value(noise, "power") == [4 * p for p in scenario.value(noise, "power")]
+    assert "run_dir" in (tmp_path / "params.yaml").read_text()
+
+
+def test_the_manifest_labels_and_the_run_naming_refusal_come_from_one_list():
+    from quadsil.orchestration import labels, run_keys
+    from quadsil.orchestration.scenario import RUN_NAMING
+
+    assert set(RUN_NAMING) == {key.name for key in run_keys.RUN_KEYS}
+    assert labels.LABELLED == {"noise": ("noise_injector", "color"),
+                               "controller": ("controller", "law"),
+                               "seed": ("noise_injector", "seed"),
+                               "duration_s": ("quad_plant", "duration"),
+                               "clock_mode": ("quad_plant", "clock_mode")}

@@ -31,7 +31,7 @@ from typing import Any, Callable, Iterator
 from quad_contract.runfolder import BAG_DIR, read_manifest
 from run_analysis.metrics import DEFAULT_BAND, band_from_percent
 from quad_contract import signals, topics
-from quadsil.orchestration import children, forking
+from quadsil.orchestration import children, forking, run_keys
 from quadsil.orchestration import scenario as scenarios
 from quadsil.orchestration import task as tasks
 from quadsil.orchestration.orchestrator import takes_turns
@@ -100,17 +100,17 @@ class CampaignSpec:
         for key, value in run.point:
             section, _, name = key.partition(":")
             overrides.setdefault(section, {})[name] = value
-        overrides.setdefault(scenarios.SHARED, {})["duration"] = self.duration
-        overrides.setdefault(topics.NOISE_NODE, {}).update(seed=run.seed, injection=run.injection)
-        scenario = scenarios.build(run.noise, run.controller, overrides)
-        scale_noise(scenario, run.scale)
-        return RunTask(scenario, str(run_dir), {"scale": run.scale, "injection": run.injection,
-                                                **dict(run.point)})
+        overrides.setdefault(topics.NOISE_NODE, {})["injection"] = run.injection
+        scenario = scenarios.build(run.noise, run.controller, overrides,
+                                   named={run_keys.DURATION: self.duration, run_keys.SEED: run.seed})
+        return RunTask(scaled_noise(scenario, run.scale), str(run_dir),
+                       {"scale": run.scale, "injection": run.injection, **dict(run.point)})
 
 
-def scale_noise(scenario: scenarios.Scenario, scale: float) -> None:
-    """Multiply the noise RMS of every channel by scale (its power by scale squared)."""
-    section = scenario.sections.setdefault(topics.NOISE_NODE, {})
+def scaled_noise(scenario: scenarios.Scenario, scale: float) -> scenarios.Scenario:
+    """A copy of scenario with the noise RMS of every channel times scale (power: scale^2)."""
+    sections = {name: dict(values) for name, values in scenario.sections.items()}
+    section = sections.setdefault(topics.NOISE_NODE, {})
     for name in ("power", "sensor_power"):
         value = [p * scale ** 2 for p in scenario.value(topics.NOISE_NODE, name)]
         try:
@@ -118,6 +118,7 @@ def scale_noise(scenario: scenarios.Scenario, scale: float) -> None:
         except ValueError as err:
             raise scenarios.ScenarioError(f"scale {scale:g}: {topics.NOISE_NODE}: {name}: "
                                           f"{err}") from None
+    return dataclasses.replace(scenario, sections=sections)
 
 
 def _list(data: dict, key: str, path: Path, kind: str) -> list:

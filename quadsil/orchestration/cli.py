@@ -22,7 +22,7 @@ from quad_contract.usage import OneLineParser
 from quad_contract import signals, topics
 from quad_contract.paper import PAPER_LAWS, PAPER_NOISES
 from quadsil import api
-from quadsil.orchestration import domains, task
+from quadsil.orchestration import domains, run_keys, task
 from quadsil.orchestration import scenario as scenarios
 
 BOTH_LEVELS = "both"  # --noise-level both: a campaign at each of api.NOISE_LEVELS
@@ -145,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
                     for level in levels for n in expand(args.noise, "noise")
                     for c in expand(args.controller, "controller")]
             out = args.out or api.default_out(args.noise, args.controller,
-                                              plan[0][3].value(topics.NOISE_NODE, "seed"))
+                                              plan[0][3].named(run_keys.SEED))
             api.check_out_dir(out, api.CLI_NAMES)
             api.check_domain(args.domain_id, api.CLI_NAMES)
             tags = parse_tags(args.tag)

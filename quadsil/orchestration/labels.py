@@ -13,13 +13,10 @@ import re
 from pathlib import Path
 from typing import Any, Mapping
 
-from quad_contract import topics
+from quadsil.orchestration.run_keys import RUN_KEYS
 
 # manifest key -> (node, its parameter)
-LABELLED = {"noise": (topics.NOISE_NODE, "color"), "seed": (topics.NOISE_NODE, "seed"),
-            "duration_s": (topics.PLANT_NODE, "duration"),
-            "clock_mode": (topics.PLANT_NODE, "clock_mode"),
-            "controller": (topics.CONTROLLER_NODE, "law")}
+LABELLED = {key.label: (key.node, key.name) for key in RUN_KEYS if key.label}
 _VALUE = r"('[^']*'|[^ ]+)"
 
 

@@ -13,7 +13,7 @@ import os
 import platform
 import subprocess
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from datetime import datetime, timezone
 from importlib import metadata
 from pathlib import Path
@@ -25,7 +25,7 @@ from quad_contract.stepping import LOCKSTEP, STEPPED, WALLCLOCK
 from quadsil.errors import RunError
 from quadsil.version import __version__
 from quad_contract import signals, topics
-from quadsil.orchestration import children, domains, forking, labels, shm
+from quadsil.orchestration import children, domains, forking, labels, run_keys, shm
 from quad_contract.ros import UNKNOWN_NODE, endpoint_key
 from quadsil.orchestration.scenario import EXTERNAL, Scenario
 
@@ -44,7 +44,7 @@ def sensor_noise_on(scenario: Scenario) -> bool:
 
 
 def clock_mode(scenario: Scenario) -> str:
-    return scenario.value(topics.PLANT_NODE, "clock_mode")
+    return scenario.named(run_keys.CLOCK_MODE)
 
 
 STATUS_RUNNING = "running"  # the early manifest's status, until the recorder writes its own
@@ -142,11 +142,11 @@ def run_info(scenario: Scenario, domain_id: int, tags: dict[str, Any] | None = N
              ) -> dict[str, Any]:
     return {
         "tags": dict(tags or {}),
-        "noise": scenario.noise,
-        "controller": scenario.controller,
-        "seed": scenario.value(topics.NOISE_NODE, "seed"),
-        "duration_s": scenario.value(topics.PLANT_NODE, "duration"),
-        "clock_mode": clock_mode(scenario),
+        run_keys.COLOR.label: scenario.noise,
+        run_keys.LAW.label: scenario.controller,
+        run_keys.SEED.label: scenario.named(run_keys.SEED),
+        run_keys.DURATION.label: scenario.named(run_keys.DURATION),
+        run_keys.CLOCK_MODE.label: clock_mode(scenario),
         "control_period_s": scenario.value(topics.PLANT_NODE, "control_period"),
         "scenario_files": [str(f) for f in scenario.files],
         "params_file": "params.yaml",
@@ -191,7 +191,7 @@ MODE_RULES = {
 def external_help(scenario: Scenario, wait: float, domain_id: int) -> str:
     mode = clock_mode(scenario)
     rule, example = MODE_RULES[mode]
-    rule = rule.format(rtf=scenario.value(topics.PLANT_NODE, "real_time_factor"))
+    rule = rule.format(rtf=scenario.named(run_keys.REAL_TIME_FACTOR))
     return EXTERNAL_HELP.format(wait=wait, domain=domain_id, mode=mode, rule=rule,
                                 example=example)
 
@@ -326,16 +326,16 @@ def _write_params(scenario: Scenario, run_dir: Path, info: dict[str, Any]) -> Pa
         recorded += topics.SENSOR_TOPICS
     if clock_mode(scenario) != LOCKSTEP:
         recorded += topics.TIMING_TOPICS
+    sections = {name: dict(values) for name, values in scenario.sections.items()}
     stack = topics.FLIGHT_STACKS.get(scenario.controller)
     if stack:
         recorded += stack.recorded
-        scenario.sections.setdefault(topics.CONTROLLER_NODE, {})[stack.run_dir_param] = str(
+        sections.setdefault(topics.CONTROLLER_NODE, {})[stack.run_dir_param] = str(
             run_dir.resolve())
-    scenario.sections.setdefault(topics.RECORDER_NODE, {}).update(
-        run_dir=str(run_dir.resolve()), run_info=json.dumps(info),
-        topics=recorded)
+    sections.setdefault(topics.RECORDER_NODE, {}).update(
+        run_dir=str(run_dir.resolve()), run_info=json.dumps(info), topics=recorded)
     params = run_dir / "params.yaml"
-    params.write_text(scenario.to_yaml())
+    params.write_text(replace(scenario, sections=sections).to_yaml())
     return params
 
 

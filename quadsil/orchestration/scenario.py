@@ -30,7 +30,7 @@ from quad_contract.vehicle import VEHICLE_PARAMS
 from quad_contract.references import StepSchedule
 from quad_contract.stepping import CLOCK_MODE_PARAM, WALLCLOCK
 from quad_contract import topics
-from quadsil.orchestration import law_probe
+from quadsil.orchestration import law_probe, run_keys
 from quad_contract.params import EXECUTOR_PARAM, Param, ParamError, by_name
 
 def _scenario_dir() -> Path:
@@ -42,7 +42,7 @@ def _scenario_dir() -> Path:
 
 
 SCENARIO_DIR = _scenario_dir()
-SHARED = "/**"
+SHARED = run_keys.SHARED
 _COMMON = [Param("use_sim_time", False, "follow /clock"), EXECUTOR_PARAM]
 
 # The controller node's own parameters, which a plug-in law's PARAMS must not reuse.
@@ -97,14 +97,7 @@ class ScenarioError(ValueError):
 # The parameters that name a run (the manifest's labels): each has one way in, and a
 # scenario layer of the user's (-p, --scenario, a campaign's params or sweep) that sets
 # one is refused, so that a label can never say one thing while the nodes ran another.
-RUN_NAMING = {
-    "color": "the NOISE argument (noise= in Python, noises: in a campaign)",
-    "law": "the CONTROLLER argument (controller= in Python, controllers: in a campaign)",
-    "seed": "--seed (seed= in Python, seeds: in a campaign)",
-    "duration": "--duration (duration= in Python, duration: in a campaign)",
-    "clock_mode": "--clock (clock= in Python)",
-    "real_time_factor": "--real-time-factor (real_time_factor= in Python)",
-}
+RUN_NAMING = {key.name: key.way_in for key in run_keys.RUN_KEYS}
 
 
 def refuse_run_naming(layer: dict[str, dict[str, Any]], where: str) -> None:
@@ -157,6 +150,10 @@ class Scenario:
     controller: str
     files: list[Path]
     sections: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+    def named(self, key: run_keys.RunKey) -> Any:
+        """The value of a parameter that names the run (run_keys), as its node reads it."""
+        return self.value(key.node, key.name)
 
     def value(self, node: str, name: str, spec: Param | None = None) -> Any:
         """What node will read for name: its own section, else SHARED, else the default
@@ -296,8 +293,8 @@ def _plugin_law(layers: list[tuple[Path, dict]]) -> tuple[str | None, Path | Non
     """The plug-in law the scenario names, and the file (or command line) naming it."""
     law, source = None, None
     for path, sections in layers:
-        if "law" in sections.get(topics.CONTROLLER_NODE, {}):
-            law, source = sections[topics.CONTROLLER_NODE]["law"], path
+        if run_keys.LAW.name in sections.get(run_keys.LAW.section, {}):
+            law, source = sections[run_keys.LAW.section][run_keys.LAW.name], path
     if not isinstance(law, str) or law in LAWS:
         return None, None
     return law, source
@@ -334,11 +331,11 @@ def _check_flight_stack(s: Scenario) -> None:
         firmware.resolve_binary(s.value(topics.CONTROLLER_NODE, BINARY))
     except firmware.FirmwareError as err:
         raise ScenarioError(f"controller {s.controller!r}: {err}") from None
-    mode = s.value(topics.PLANT_NODE, "clock_mode")
+    mode = s.named(run_keys.CLOCK_MODE)
     if mode != WALLCLOCK:
         raise ScenarioError(f"controller {s.controller!r} runs on the wall clock, not "
                             f"--clock {mode}: the firmware keeps its own time (--clock wallclock)")
-    rtf = s.value(topics.PLANT_NODE, "real_time_factor")
+    rtf = s.named(run_keys.REAL_TIME_FACTOR)
     if rtf != 1.0:
         raise ScenarioError(f"controller {s.controller!r}: --real-time-factor {rtf:g}: the "
                             f"firmware runs at real time only (1); docs/flight_stacks.md says why")
@@ -367,14 +364,14 @@ def _check_first_command(s: Scenario, probe: law_probe.LawProbe) -> None:
 
 def _check_consistency(s: Scenario) -> None:
     plant = topics.PLANT_NODE
-    modes = {node: s.value(node, "clock_mode")
+    modes = {node: s.value(node, run_keys.CLOCK_MODE.name)
              for node in (plant, topics.NOISE_NODE, topics.RECORDER_NODE)}
     if len(set(modes.values())) > 1:
         each = ", ".join(f"{node}: {mode}" for node, mode in modes.items())
         raise ScenarioError(f"clock_mode differs between nodes ({each}); "
                             f"set it once under {SHARED} or with --clock")
     try:
-        lockstep_counts(s.value(plant, "duration"), s.value(plant, "control_period"),
+        lockstep_counts(s.named(run_keys.DURATION), s.value(plant, "control_period"),
                         s.value(plant, "physics_step"))
         StepSchedule(*(s.value(plant, f"reference_{n}")
                        for n in ("times", "roll", "pitch", "yaw", "altitude")))
@@ -386,16 +383,23 @@ EXTERNAL = topics.EXTERNAL_CONTROLLER
 
 
 def build(noise: str, controller: str, overrides: dict[str, dict[str, Any]] | None = None,
-          extra_files: list[Path] | None = None) -> Scenario:
-    """The scenario `run_scenario.py NOISE CONTROLLER` runs; extra files go on top.
+          extra_files: list[Path] | None = None,
+          named: dict[run_keys.RunKey, Any] | None = None) -> Scenario:
+    """The scenario `run_scenario.py NOISE CONTROLLER` runs: the one way to build one (the
+    CLI, the API and campaigns). Extra files go on top; overrides and named are not changed.
 
     CONTROLLER is a scenario name, "external" (no controller node: one is brought in
     from outside), or a plug-in law package.module:ClassName hosted by the controller node.
+    named: the values of the keys that name the run (run_keys: seed, duration, clock...),
+    each set in its section; None leaves the scenario's own.
     """
     files = [SCENARIO_DIR / "common.yaml", pick("noise", "noise", noise)]
     overrides = {k: dict(v) for k, v in (overrides or {}).items()}
+    for key, value in (named or {}).items():
+        if value is not None:
+            overrides.setdefault(key.section, {})[key.name] = value
     if ":" in controller:
-        overrides.setdefault(topics.CONTROLLER_NODE, {})["law"] = controller
+        overrides.setdefault(run_keys.LAW.section, {})[run_keys.LAW.name] = controller
     elif controller != EXTERNAL:
         files.append(pick("controllers", "controller", controller,
                           also="all, external, or a plug-in law package.module:ClassName"))
