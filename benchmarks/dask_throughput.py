@@ -21,11 +21,11 @@ from pathlib import Path
 
 from dask.distributed import LocalCluster
 
-from quadsil.orchestration import campaign
+from quadsil.orchestration import backends, campaign_spec
 
 
 def one_campaign(workers: int, shared: bool, runs: int, duration: float, out: Path) -> dict:
-    spec = campaign.load_spec({"controllers": ["backstepping"], "noises": ["brown"],
+    spec = campaign_spec.load_spec({"controllers": ["backstepping"], "noises": ["brown"],
                                "scales": [1.0], "injections": ["actuator"], "seeds": runs,
                                "duration": duration})
     (out / "runs").mkdir(parents=True)
@@ -33,7 +33,7 @@ def one_campaign(workers: int, shared: bool, runs: int, duration: float, out: Pa
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                       host="127.0.0.1", dashboard_address=None,
                       local_directory=str(out / "workers")) as cluster:
-        backend = campaign.DaskCluster(cluster.scheduler_address, shared_out=shared)
+        backend = backends.DaskCluster(cluster.scheduler_address, shared_out=shared)
         began = time.monotonic()
         summaries = list(backend.map(tasks))
         wall = time.monotonic() - began

@@ -388,10 +388,11 @@ def campaign(spec: Path | str | Mapping[str, Any], *, out: Path | str | None = N
     (default: the core count); scheduler: a Dask scheduler address instead, whose
     workers return their run folders (shared_out: they write into out themselves). The
     report is written to OUT/report as by run_campaign.py. max_runs: the most runs the spec
-    may mean (default campaign.MAX_RUNS, 5000); a larger spec is refused before it starts.
+    may mean (default campaign_spec.MAX_RUNS, 5000); a larger spec is refused before it starts.
     names: how errors spell the arguments (PYTHON_NAMES, or the CLI's flags).
     """
     from run_analysis.statistics import build_statistics_report
+    from quadsil.orchestration import backends, campaign_spec
     from quadsil.orchestration import campaign as campaigns
 
     _expect("spec", spec, _is_path(spec) or isinstance(spec, Mapping),
@@ -401,7 +402,7 @@ def campaign(spec: Path | str | Mapping[str, Any], *, out: Path | str | None = N
     _expect("out", out, out is None or _is_path(out), "a folder path (str or Path)")
     _expect("max_runs", max_runs, max_runs is None
             or (isinstance(max_runs, int) and not isinstance(max_runs, bool)), "an integer")
-    loaded = campaigns.load_spec(spec, campaigns.MAX_RUNS if max_runs is None else max_runs)
+    loaded = campaign_spec.load_spec(spec, campaign_spec.MAX_RUNS if max_runs is None else max_runs)
     jobs = (os.cpu_count() or 1) if jobs is None else jobs
     if jobs < 1:
         raise scenarios.ScenarioError(f"{names['jobs']}{jobs}: expected 1 or more")
@@ -410,8 +411,8 @@ def campaign(spec: Path | str | Mapping[str, Any], *, out: Path | str | None = N
         raise scenarios.ScenarioError(f"{names['out']}{out}: exists and is not a folder; "
                                       f"choose another")
     check_writable(out)  # a read-only file system gave an OSError traceback
-    backend = (campaigns.DaskCluster(scheduler, shared_out) if scheduler
-               else campaigns.LocalPool(jobs))
+    backend = (backends.DaskCluster(scheduler, shared_out) if scheduler
+               else backends.LocalPool(jobs))
     try:
         counts = campaigns.run_campaign(loaded, out, backend, retry_failed,
                                         progress=progress or (lambda text: None))

@@ -17,7 +17,7 @@ from scipy import stats
 
 from conftest import REPO, processes_mentioning
 from run_analysis.reader import load_run
-from quadsil.orchestration import campaign
+from quadsil.orchestration import backends, campaign, campaign_spec
 
 pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
 
@@ -302,7 +302,7 @@ def test_every_bad_spec_value_is_one_line_exit_2_and_runs_nothing(tmp_path, key,
 def test_a_spec_read_as_yaml_1_2_and_an_out_that_is_a_file(tmp_path):
     spec = tmp_path / "spec.yaml"
     spec.write_text("".join(f"{k}: {v}\n" for k, v in {**GOOD, "scales": "[1e2]"}.items()))
-    assert campaign.load_spec(spec).scales == [100.0]  # PyYAML alone read 1e2 as a string
+    assert campaign_spec.load_spec(spec).scales == [100.0]  # PyYAML alone read 1e2 as a string
     blocker = tmp_path / "a_file"
     blocker.write_text("")
     result = run_campaign_cli(spec, "--out", blocker, timeout=60)
@@ -350,7 +350,7 @@ def test_a_scheduler_nobody_answers_is_one_line_within_its_timeout(tmp_path):
     assert result.returncode == 2
     [line] = result.stderr.strip().splitlines()
     assert line == ("error: scheduler tcp://127.0.0.1:1: no Dask scheduler answered within "
-                    f"{campaign.SCHEDULER_TIMEOUT:g} s (OSError)")
+                    f"{backends.SCHEDULER_TIMEOUT:g} s (OSError)")
     assert not (tmp_path / "x" / "runs").exists()
 
 

@@ -66,7 +66,7 @@ def test_nothing_changes_a_scenario_or_overrides_it_was_given(tmp_path):
 
     from quad_contract import topics
     from quadsil.orchestration import orchestrator, run_keys
-    from quadsil.orchestration.campaign import scaled_noise
+    from quadsil.orchestration.campaign_spec import scaled_noise
 
     overrides = {topics.PLANT_NODE: {"mass": 0.7}}
     named = {run_keys.SEED: 3, run_keys.DURATION: 2.0}

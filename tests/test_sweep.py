@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from quadsil.orchestration import campaign
+from quadsil.orchestration import campaign_spec
 from quadsil.orchestration.scenario import ScenarioError
 
 BASE = {"controllers": ["pid", "backstepping"], "noises": ["white"], "scales": [1.0],
@@ -12,11 +12,11 @@ BASE = {"controllers": ["pid", "backstepping"], "noises": ["white"], "scales": [
 
 
 def test_a_sweep_multiplies_the_runs_and_each_run_carries_its_coordinates():
-    spec = campaign.load_spec({**BASE, "sweep": {"quad_plant:mass": [0.52, 0.78],
+    spec = campaign_spec.load_spec({**BASE, "sweep": {"quad_plant:mass": [0.52, 0.78],
                                                  "controller:backstepping.roll": [[10.0, 6.9]]}})
     runs = spec.runs()
     assert len(runs) == 2 * 2 * 1 * 2   # controllers x masses x gains x seeds
-    task = spec.task(runs[0], campaign.Path("x"))
+    task = spec.task(runs[0], campaign_spec.Path("x"))
     assert task.tags["quad_plant:mass"] == 0.52
     assert task.scenario.sections["quad_plant"]["mass"] == 0.52
     # the controller's own model keeps the nominal mass: the sweep is a model mismatch
@@ -40,7 +40,7 @@ def test_a_sweep_multiplies_the_runs_and_each_run_carries_its_coordinates():
 ])
 def test_a_bad_sweep_is_one_line_naming_the_key(sweep, named):
     with pytest.raises(ScenarioError) as err:
-        campaign.load_spec({**BASE, "sweep": sweep})
+        campaign_spec.load_spec({**BASE, "sweep": sweep})
     assert named in str(err.value) and "\n" not in str(err.value)
 
 
@@ -78,11 +78,11 @@ def test_the_statistics_group_by_every_swept_coordinate():
 ])
 def test_a_spec_too_large_or_unrunnable_is_refused_saying_why(extra, says):
     with pytest.raises(ScenarioError, match=None) as err:
-        campaign.load_spec({**BASE, **extra})
+        campaign_spec.load_spec({**BASE, **extra})
     assert says in str(err.value)
 
 
 def test_the_bound_is_the_caller_s_to_raise():
     with pytest.raises(ScenarioError, match="14 runs; more than 13 must be asked for"):
-        campaign.load_spec({**BASE, "seeds": 7}, max_runs=13)
-    assert len(campaign.load_spec({**BASE, "seeds": 7}, max_runs=14).runs()) == 14
+        campaign_spec.load_spec({**BASE, "seeds": 7}, max_runs=13)
+    assert len(campaign_spec.load_spec({**BASE, "seeds": 7}, max_runs=14).runs()) == 14

@@ -173,7 +173,8 @@ def main(argv: list[str] | None = None) -> int:
 def run_campaign(plan: list, out: Path, args: argparse.Namespace,
                  tags: dict[str, object]) -> int:
     """Each run as its own process (forked), up to --jobs at once, then the report."""
-    from quadsil.orchestration.campaign import LocalPool, drive
+    from quadsil.orchestration.backends import LocalPool
+    from quadsil.orchestration.campaign import drive
 
     out.mkdir(parents=True)
     tasks = [task.RunTask(scenario, str(out / f"{noise}_{controller}{level_suffix(level)}"),

@@ -1,0 +1,196 @@
+"""Where a campaign's runs execute: ``LocalPool`` (this machine, each run forked from
+this process, or a fresh interpreter where forking is not safe) or ``DaskCluster``
+(each worker starts a fresh interpreter for a run, ``execute_run``, and returns its
+folder, or writes it into a shared ``out``)."""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import os
+import shutil
+import signal
+import subprocess
+import tarfile
+import tempfile
+import time
+from pathlib import Path
+from typing import Any, Iterator
+from quad_contract.runfolder import read_manifest
+from quad_contract import signals
+from quadsil.orchestration import children, forking
+from quadsil.orchestration import scenario as scenarios
+from quadsil.orchestration import task as tasks
+from quadsil.orchestration.task import RunTask
+
+
+SCHEDULER_TIMEOUT = 10.0   # s to reach a Dask scheduler (Dask's own 30 s, then a traceback)
+
+
+def execute_run(task: RunTask) -> dict[str, Any]:
+    """Run one task in a fresh interpreter and summarise its folder (a Dask worker's job)."""
+    began = time.monotonic()
+    env = dict(os.environ, QUADSIL_DIE_WITH_PARENT="1")
+    # In the caller's folder, where plug-in laws import from, as for a single run.
+    proc = subprocess.run(tasks.command(task),
+                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env)
+    return summarise(task.run_dir, proc.returncode, proc.stderr, began)
+
+
+def execute_run_and_return_it(task: RunTask) -> dict[str, Any]:
+    """Run one task in a folder of this worker's own and return the folder with the summary.
+
+    For clusters without a shared file system: the run writes into a temporary folder
+    on the worker (its Dask local directory), which is packed (tar, every byte as
+    written), removed, and sent back; the client unpacks it at task.run_dir. Dask
+    retries the task of a worker that dies mid-run; the retry starts in a new folder.
+    """
+    here = Path(tempfile.mkdtemp(prefix="quadsil-run-", dir=_worker_directory()))
+    try:
+        local = dataclasses.replace(task, run_dir=str(here / Path(task.run_dir).name))
+        summary = execute_run(local)
+        packing = time.monotonic()
+        archive = io.BytesIO()
+        with tarfile.open(fileobj=archive, mode="w") as tar:
+            tar.add(local.run_dir, arcname=".")
+        summary.update(run_dir=task.run_dir, archive=archive.getvalue(),
+                       pack_s=time.monotonic() - packing)
+        return summary
+    finally:
+        shutil.rmtree(here, ignore_errors=True)
+
+
+def _worker_directory() -> str | None:
+    try:
+        from dask.distributed import get_worker
+        return get_worker().local_directory
+    except (ImportError, ValueError):  # not on a Dask worker: the system's temp folder
+        return None
+
+
+def unpack_run(summary: dict[str, Any]) -> dict[str, Any]:
+    """Store a returned run folder at its run_dir, whole or not at all; the summary without it."""
+    summary = dict(summary)
+    archive = summary.pop("archive")
+    began = time.monotonic()
+    run_dir = Path(summary["run_dir"])
+    incoming = run_dir.with_name(f".incoming-{run_dir.name}")
+    shutil.rmtree(incoming, ignore_errors=True)
+    incoming.mkdir(parents=True)
+    with tarfile.open(fileobj=io.BytesIO(archive), mode="r") as tar:
+        tar.extractall(incoming, filter="data")
+    shutil.rmtree(run_dir, ignore_errors=True)
+    os.replace(incoming, run_dir)
+    summary["unpack_s"] = time.monotonic() - began
+    return summary
+
+
+def summarise(run_dir: str, returncode: int, stderr: str, began: float) -> dict[str, Any]:
+    """What a campaign reports of one ended run."""
+    try:
+        status = read_manifest(Path(run_dir)).get("status", "failed")
+    except (OSError, ValueError):
+        status = "failed"
+    last = stderr.strip().splitlines()[-1:] or [""]
+    return {"run_dir": run_dir, "status": status, "returncode": returncode,
+            "error": last[0] if returncode else "", "wall_s": time.monotonic() - began}
+
+
+class _LocalRun:
+    """One run, forked from this process when it can be (see LocalPool)."""
+
+    def __init__(self, task: RunTask) -> None:
+        self.run_dir = task.run_dir
+        self.began = time.monotonic()
+        self.stderr = tempfile.TemporaryFile()
+        if forking.fork_is_safe():
+            with open(os.devnull, "wb") as devnull:
+                self.proc = forking.fork_call(
+                    lambda: tasks.run(task), tasks.title(task), "quadsil",
+                    stdout_fd=devnull.fileno(), stderr_fd=self.stderr.fileno(),
+                    new_session=False)
+        else:
+            self.proc = subprocess.Popen(
+                tasks.command(task), stdout=subprocess.DEVNULL, stderr=self.stderr,
+                env=dict(os.environ, QUADSIL_DIE_WITH_PARENT="1"))
+        self.pidfd = os.pidfd_open(self.proc.pid)
+
+    def exited(self) -> bool:
+        return self.proc.poll() is not None
+
+    def summary(self) -> dict[str, Any]:
+        os.close(self.pidfd)
+        self.stderr.seek(0)
+        err = self.stderr.read().decode(errors="replace")
+        self.stderr.close()
+        return summarise(self.run_dir, self.proc.wait(), err, self.began)
+
+
+class LocalPool:
+    """Runs in parallel on this machine, up to jobs at once.
+
+    This process imports what a run needs once and forks every run from that image
+    (each run then forks its nodes), which saves each run the start of five fresh
+    interpreters; results are the same as for a run started by hand.
+    """
+
+    def __init__(self, jobs: int) -> None:
+        self.jobs = jobs
+
+    def map(self, todo: list[RunTask]) -> Iterator[dict[str, Any]]:
+        _preload_runs()
+        pending, live = list(todo), []
+        try:
+            with signals.interrupts_deferred():  # not raised inside waitpid, see there
+                while pending or live:
+                    while pending and len(live) < self.jobs:
+                        live.append(_LocalRun(pending.pop(0)))
+                    children.wait_any(live, 0.2)
+                    signals.check_interrupt()
+                    for run in [r for r in live if r.exited()]:
+                        live.remove(run)
+                        yield run.summary()
+        except BaseException:
+            for run in live:  # each closes its bag and stops its nodes
+                run.proc.send_signal(signal.SIGINT)
+            for run in live:
+                run.proc.wait()
+            raise
+
+
+def _preload_runs() -> None:
+    """Import the CLI, the orchestrator and the nodes' code, for forked runs."""
+    from quadsil.orchestration import orchestrator  # noqa: F401  (a forked task runs it)
+    forking.preload(orchestrator.NODE_MODULES.values())
+
+
+class DaskCluster:
+    """Runs as Dask tasks: each task is one complete graph on the worker that takes it.
+
+    By default each worker runs in a folder of its own and returns the run folder to
+    this process, which stores it under the campaign's folder (no shared file system
+    needed). shared_out: the workers write into the campaign's folder themselves, which
+    must then be a path every worker can write and this machine can read.
+    """
+
+    def __init__(self, address: str, shared_out: bool = False) -> None:
+        from dask.distributed import Client
+        try:
+            self.client = Client(address, timeout=SCHEDULER_TIMEOUT)
+        except (OSError, TimeoutError, ValueError) as err:
+            raise scenarios.ScenarioError(
+                f"scheduler {address}: no Dask scheduler answered within "
+                f"{SCHEDULER_TIMEOUT:g} s ({type(err).__name__})") from None
+        self.jobs = sum(self.client.nthreads().values())
+        self.shared_out = shared_out
+
+    def map(self, todo: list[RunTask]) -> Iterator[dict[str, Any]]:
+        from dask.distributed import as_completed as dask_completed
+        job = execute_run if self.shared_out else execute_run_and_return_it
+        futures = [self.client.submit(job, task, pure=False) for task in todo]
+        for future in dask_completed(futures):
+            summary = future.result()
+            yield summary if self.shared_out else unpack_run(summary)
+
+    def close(self) -> None:
+        self.client.close()

@@ -1,0 +1,265 @@
+"""A campaign spec: its file read and checked, before any run starts, and the runs it
+means (controllers x noises x scales x injections x sweep points x seeds), each built
+as data (a RunTask)."""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+from run_analysis.metrics import DEFAULT_BAND, band_from_percent
+from quad_contract import topics
+from quadsil.orchestration import run_keys
+from quadsil.orchestration import scenario as scenarios
+from quadsil.orchestration.task import RunTask
+
+
+INJECTIONS = ("actuator", "sensor", "both")
+
+
+# What a sweep may not set: the spec's own keys set them for every run.
+SET_BY_SPEC = {f"{topics.NOISE_NODE}:seed": "seeds", f"{topics.NOISE_NODE}:injection": "injections",
+               f"{scenarios.SHARED}:duration": "duration", f"{topics.NOISE_NODE}:power": "scales"}
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    controller: str
+    noise: str
+    scale: float
+    injection: str
+    seed: int
+    point: tuple[tuple[str, Any], ...] = ()  # the swept parameters' values: (NODE:NAME, value)
+
+    @property
+    def name(self) -> str:
+        swept = "".join(f"_{coordinate_text(key, value)}" for key, value in self.point)
+        return (f"{self.controller}_{self.noise}_x{self.scale:g}_{self.injection}{swept}"
+                f"_seed{self.seed}")
+
+
+def coordinate_text(key: str, value: Any) -> str:
+    """A swept coordinate as a folder name takes it: quad_plant.mass=0.52."""
+    node, _, name = key.partition(":")
+    node = "shared" if node == scenarios.SHARED else node
+    text = json.dumps(value, separators=(",", ":")) if isinstance(value, list) else (
+        f"{value:g}" if isinstance(value, float) else str(value))
+    return f"{node}.{name}={text}".replace("/", "_")
+
+
+@dataclass
+class CampaignSpec:
+    path: Path
+    controllers: list[str]
+    noises: list[str]
+    scales: list[float]
+    injections: list[str]
+    seeds: list[int]
+    duration: float
+    band: float = DEFAULT_BAND  # a fraction; the spec's band: is in percent
+    params: dict[str, dict[str, Any]] = field(default_factory=dict)  # overrides, parsed once
+    sweep: dict[str, list[Any]] = field(default_factory=dict)  # NODE:NAME -> its values
+
+    @property
+    def swept(self) -> list[str]:
+        return list(self.sweep)
+
+    def runs(self) -> list[RunSpec]:
+        points = [tuple(zip(self.sweep, values)) for values in
+                  itertools.product(*self.sweep.values())]
+        return [RunSpec(c, n, s, i, seed, point) for c in self.controllers for n in self.noises
+                for s in self.scales for i in self.injections for point in points
+                for seed in self.seeds]
+
+    def task(self, run: RunSpec, run_dir: Path) -> RunTask:
+        """The run as data: its scenario built and checked here, with the noise scaled."""
+        overrides = {section: dict(values) for section, values in self.params.items()}
+        for key, value in run.point:
+            section, _, name = key.partition(":")
+            overrides.setdefault(section, {})[name] = value
+        overrides.setdefault(topics.NOISE_NODE, {})["injection"] = run.injection
+        scenario = scenarios.build(run.noise, run.controller, overrides,
+                                   named={run_keys.DURATION: self.duration, run_keys.SEED: run.seed})
+        return RunTask(scaled_noise(scenario, run.scale), str(run_dir),
+                       {"scale": run.scale, "injection": run.injection, **dict(run.point)})
+
+
+def scaled_noise(scenario: scenarios.Scenario, scale: float) -> scenarios.Scenario:
+    """A copy of scenario with the noise RMS of every channel times scale (power: scale^2)."""
+    sections = {name: dict(values) for name, values in scenario.sections.items()}
+    section = sections.setdefault(topics.NOISE_NODE, {})
+    for name in ("power", "sensor_power"):
+        value = [p * scale ** 2 for p in scenario.value(topics.NOISE_NODE, name)]
+        try:
+            section[name] = scenarios.NODE_SPECS[topics.NOISE_NODE][name].check(value)
+        except ValueError as err:
+            raise scenarios.ScenarioError(f"scale {scale:g}: {topics.NOISE_NODE}: {name}: "
+                                          f"{err}") from None
+    return dataclasses.replace(scenario, sections=sections)
+
+
+def _list(data: dict, key: str, path: Path, kind: str) -> list:
+    """A non-empty list without repeats; kind 'name' (text) or 'number' (finite, not a bool)."""
+    value = data.get(key)
+
+    def fits(v: Any) -> bool:
+        if kind == "name":
+            return isinstance(v, str) and bool(v)
+        return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+    if not isinstance(value, list) or not value or not all(fits(v) for v in value):
+        raise scenarios.ScenarioError(f"{path}: {key}: expected a non-empty list of "
+                                      f"{'names' if kind == 'name' else 'finite numbers'}, "
+                                      f"got {value!r}")
+    repeated = sorted({str(v) for v in value if value.count(v) > 1})
+    if repeated:  # the second run of the same name was refused, and the campaign said finished
+        raise scenarios.ScenarioError(f"{path}: {key}: {', '.join(repeated)} given twice")
+    return value
+
+
+def _seeds(data: dict, path: Path) -> list[int]:
+    """seeds: N (seeds 0..N-1) or a list of distinct integers >= 0."""
+    seeds = data.get("seeds")
+    if isinstance(seeds, int) and not isinstance(seeds, bool):
+        if seeds < 1:
+            raise scenarios.ScenarioError(f"{path}: seeds: expected a count >= 1 or a list of "
+                                          f"seeds, got {seeds}")
+        return list(range(seeds))
+    values = _list(data, "seeds", path, "number")
+    if not all(isinstance(v, int) and v >= 0 for v in values):
+        raise scenarios.ScenarioError(f"{path}: seeds: expected integers >= 0, got {values}")
+    return values
+
+
+def _sweep(data: dict, path: Path, controllers: list[str], noise: str) -> dict[str, list[Any]]:
+    """sweep: {NODE:NAME: [values]}: each key a known parameter, each list non-empty, of one
+    type, without repeats, and every value in the parameter's range."""
+    sweep = data.get("sweep") or {}
+    if not isinstance(sweep, dict):
+        raise scenarios.ScenarioError(f"{path}: sweep: expected NODE:NAME: [values, ...], "
+                                      f"got {sweep!r}")
+    for key, values in sweep.items():
+        where = f"{path}: sweep: {key}"
+        if key in SET_BY_SPEC:
+            raise scenarios.ScenarioError(f"{where}: set by the spec's {SET_BY_SPEC[key]}: key")
+        section, sep, name = str(key).partition(":")
+        scenarios.refuse_run_naming({section: {name: None}}, f"{path}: sweep")
+        if not (sep and section and name):
+            raise scenarios.ScenarioError(f"{where}: expected NODE:NAME (NODE one of "
+                                          f"{', '.join([scenarios.SHARED, *scenarios.NODE_SPECS])})")
+        if not isinstance(values, list) or not values:
+            raise scenarios.ScenarioError(f"{where}: expected a non-empty list of values, "
+                                          f"got {values!r}")
+        kinds = {_kind(v) for v in values}
+        if len(kinds) > 1:
+            raise scenarios.ScenarioError(f"{where}: values of mixed types {values!r}; give "
+                                          f"all numbers, all lists or all names")
+        if len({json.dumps(v) for v in values}) < len(values):
+            raise scenarios.ScenarioError(f"{where}: a value is given twice in {values!r}")
+        for value, controller in itertools.product(values, controllers):
+            try:
+                scenarios.build(noise, controller, {section: {name: value}})
+            except scenarios.ScenarioError as err:
+                text = str(err).replace("command line: ", "", 1)
+                raise scenarios.ScenarioError(f"{path}: sweep: {text}") from None
+    return {str(k): list(v) for k, v in sweep.items()}
+
+
+def _kind(value: Any) -> str:
+    if isinstance(value, bool):
+        return "bool"
+    if isinstance(value, (int, float)):
+        return "number"
+    return type(value).__name__
+
+
+MAX_SCALE = 1e3            # noise scales: a thousand times the scenario's rms at most
+
+
+MAX_RUNS = 5000            # a campaign beyond this needs max_runs (--max-runs) to say so
+
+
+# Controllers a campaign cannot run by itself: their controller joins from outside.
+NEEDS_OUTSIDE = (topics.EXTERNAL_CONTROLLER,
+                 *(name for name, stack in topics.FLIGHT_STACKS.items() if stack.outside))
+
+
+def run_count(controllers: list, noises: list, scales: list, injections: list,
+              seeds: list, sweep: dict[str, list]) -> int:
+    """How many runs a spec means, before any is built."""
+    return math.prod(map(len, (controllers, noises, scales, injections, seeds,
+                               *sweep.values())))
+
+
+def load_spec(spec: Path | str | dict, max_runs: int = MAX_RUNS) -> CampaignSpec:
+    """Read and check a campaign spec (a file, or its keys as a dict); every run's
+    scenario is built and checked too. A spec of more than max_runs runs is refused
+    before anything is built, saying how many it means."""
+    if isinstance(spec, dict):
+        path, data = Path("campaign"), spec
+    else:
+        path = Path(spec)
+        # As scenario files are read: 1e2 is a number, a key given twice is an error.
+        data = scenarios.read_yaml_file(path, "campaign file")
+    known = {"controllers", "noises", "scales", "injections", "seeds", "duration", "band",
+             "params", "sweep"}
+    if not isinstance(data, dict) or set(data) - known:
+        extra = sorted(set(data) - known) if isinstance(data, dict) else data
+        raise scenarios.ScenarioError(f"{path}: unknown keys {extra} (valid: {', '.join(sorted(known))})")
+    seeds = _seeds(data, path)
+    scales = [float(s) for s in _list(data, "scales", path, "number")]
+    if any(not 0 <= s <= MAX_SCALE for s in scales):
+        raise scenarios.ScenarioError(f"{path}: scales: expected numbers from 0 to "
+                                      f"{MAX_SCALE:g}, got {scales}")
+    injections = _list(data, "injections", path, "name")
+    if set(injections) - set(INJECTIONS):
+        raise scenarios.ScenarioError(f"{path}: injections: expected {', '.join(INJECTIONS)}, "
+                                      f"got {injections}")
+    duration = data.get("duration", 20.0)
+    if (not isinstance(duration, (int, float)) or isinstance(duration, bool)
+            or not math.isfinite(duration) or duration <= 0):
+        raise scenarios.ScenarioError(f"{path}: duration: expected a number > 0, got {duration!r}")
+    try:
+        band = band_from_percent(data.get("band"), f"{path}: band")
+    except ValueError as err:
+        raise scenarios.ScenarioError(str(err)) from None
+    texts = data.get("params") or []
+    if not isinstance(texts, list) or not all(isinstance(t, str) for t in texts):
+        raise scenarios.ScenarioError(f"{path}: params: expected a list of NODE:NAME=VALUE, "
+                                      f"got {texts!r}")
+    params: dict[str, dict[str, Any]] = {}
+    for text in texts:
+        section, name, value = scenarios.parse_param(text)
+        params.setdefault(section, {})[name] = value
+    scenarios.refuse_run_naming(params, f"{path}: params")
+    for section, values in params.items():
+        if "injection" in values:   # each run's own, from injections: (it was ignored)
+            raise scenarios.ScenarioError(f"{path}: params: {section}:injection is set by the "
+                                          f"spec's injections: key")
+    controllers = _list(data, "controllers", path, "name")
+    outside = [c for c in controllers if c in NEEDS_OUTSIDE]
+    if outside:
+        raise scenarios.ScenarioError(f"{path}: controllers: {outside[0]} waits for a "
+                                      f"controller from outside each run, which a campaign "
+                                      f"does not bring; run it with run_scenario.py NOISE "
+                                      f"{outside[0]}")
+    noises = _list(data, "noises", path, "name")
+    sweep_lists = data.get("sweep") if isinstance(data.get("sweep"), dict) else {}
+    count = run_count(controllers, noises, scales, injections, seeds,
+                      {k: v for k, v in sweep_lists.items() if isinstance(v, list)})
+    if count > max_runs:
+        raise scenarios.ScenarioError(f"{path}: {count} runs; more than {max_runs} must be "
+                                      f"asked for (--max-runs {count}, or max_runs= in Python)")
+    sweep = _sweep(data, path, controllers, noises[0])
+    spec = CampaignSpec(path, controllers, noises, scales, injections, seeds, float(duration),
+                        band, params, sweep)
+    for run in spec.runs():  # each run's scenario, as it will run: duration, seed, scale
+        try:
+            spec.task(run, Path(run.name))
+        except scenarios.ScenarioError as err:
+            raise scenarios.ScenarioError(f"{path}: run {run.name}: {err}") from None
+    return spec
