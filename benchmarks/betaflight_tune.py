@@ -134,7 +134,7 @@ def fly(cfg: dict, rate: float, delay: float, duration: float, sample: str = "la
                 motors.setblocking(False)
             now = time.monotonic()
             for outputs in arrived:
-                w = packets.rotor_speeds(outputs, vehicle.max_rotor_speed)
+                w = packets.outputs_to_rotor_speeds(outputs, vehicle.max_rotor_speed)
                 pending.append((now + delay, wrench_from_rotor_speeds(np.array(w), vehicle)))
             while pending and pending[0][0] <= now:
                 u = pending.popleft()[1]

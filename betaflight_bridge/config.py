@@ -102,7 +102,7 @@ def cli_lines(cfg: dict[str, Any]) -> list[str]:
 def hover_throttle(mass: float, gravity: float, thrust_coeff: float,
                    max_rotor_speed: float) -> float:
     """The throttle stick fraction (0 to 1) at which four rotors carry m g: output
-    sqrt(m g / 4 b) / w_max (packets.rotor_speeds), through Betaflight's throttle map."""
+    sqrt(m g / 4 b) / w_max (packets.outputs_to_rotor_speeds), through Betaflight's throttle map."""
     output = math.sqrt(mass * gravity / (4 * thrust_coeff)) / max_rotor_speed
     return stick_for_output(output)
 

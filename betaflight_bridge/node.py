@@ -42,8 +42,8 @@ from quad_contract.vehicle import VEHICLE_PARAMS, quad_params
 from quad_contract.vehicle import wrench_from_rotor_speeds
 from quad_contract import cdr, frames, topics
 from quad_contract.messages import wrench_bytes
-from quad_contract.ros import (EXECUTOR_PARAM, LOCKSTEP_QOS, READER_QOS, Heartbeat, declare,
-                                  run)
+from quad_contract.params import EXECUTOR_PARAM
+from quad_contract.ros import LOCKSTEP_QOS, READER_QOS, Heartbeat, declare, run
 
 SPECS = config.BRIDGE_PARAMS + VEHICLE_PARAMS + [EXECUTOR_PARAM]
 FEED_PERIOD = 0.001   # s: the at-rest state's rate before the plant starts (the plant's own later)
@@ -286,7 +286,7 @@ class BridgeNode(Node):
         outputs = self.outputs
         if outputs is None:
             return
-        w = packets.rotor_speeds(outputs, self.vehicle.max_rotor_speed)
+        w = packets.outputs_to_rotor_speeds(outputs, self.vehicle.max_rotor_speed)
         u = wrench_from_rotor_speeds(np.array(w), self.vehicle)
         self.command_pub.publish(wrench_bytes(sec, nanosec, tuple(float(v) for v in u)))
         self.motors_pub.publish(cdr.encode_joint_state(sec, nanosec, BODY, ROTORS, w, outputs))

@@ -42,6 +42,7 @@ import struct
 from typing import Sequence
 
 from quad_contract import frames
+from quad_contract.frames import flu_to_frd
 
 STATE_PORT, RC_PORT, MOTOR_PORT = 9003, 9004, 9002  # fixed in sitl.c
 FDM = struct.Struct("<18d")
@@ -59,10 +60,6 @@ SEA_LEVEL_PA = 101325.0
 EARTH_RADIUS_M = 6_378_137.0  # WGS-84 equatorial, for the virtual GPS's local tangent plane
 
 Vec3 = tuple[float, float, float]
-
-
-def flu_to_frd(v: Sequence[float]) -> Vec3:
-    return (v[0], -v[1], -v[2])
 
 
 def specific_force_body(accel_world: Sequence[float], roll: float, pitch: float, yaw: float,
@@ -125,7 +122,7 @@ def motor_outputs(data: bytes) -> tuple[float, float, float, float]:
     return tuple(min(max(fields[i], 0.0), 1.0) for i in SERVO_FIELD_OF_ROTOR)  # type: ignore
 
 
-def rotor_speeds(outputs: Sequence[float], max_rotor_speed: float) -> tuple[float, ...]:
+def outputs_to_rotor_speeds(outputs: Sequence[float], max_rotor_speed: float) -> tuple[float, ...]:
     """rad/s of each rotor for motor outputs in [0, 1]: an ESC that holds speed in
     proportion to its command (w = output * w_max), so thrust goes as output squared."""
     return tuple(u * max_rotor_speed for u in outputs)

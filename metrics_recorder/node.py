@@ -38,9 +38,9 @@ from metrics_recorder.config import RECORDER_PARAMS
 from quad_contract.stepping import CLOCK_MODE_PARAM, LOCKSTEP, recorder_report
 from quad_contract import topics
 from quad_contract.cdr import encode_clock, message_stamp_ns
-from quad_contract.params import ParamError
-from quad_contract.ros import (ADOPTING_QOS, EXECUTOR_PARAM, LOCKSTEP_QOS, READER_QOS,
-                                  DeferredSubscription, Heartbeat, UNKNOWN_NODE, declare, run)
+from quad_contract.params import EXECUTOR_PARAM, ParamError
+from quad_contract.ros import (ADOPTING_QOS, LOCKSTEP_QOS, READER_QOS, UNKNOWN_NODE,
+                               DeferredSubscription, Heartbeat, declare, run)
 
 TAKE_PERIOD = 0.01  # s of wall time between takes of the queued lockstep messages
 GRAPH_LOOK_EVERY = 10  # takes between two looks at the publishers of the recorded topics

@@ -28,8 +28,8 @@ from noise_injector.config import NOISE_PARAMS, SENSOR_CHANNEL_OFFSET
 from quad_contract.stepping import CLOCK_MODE_PARAM, LOCKSTEP
 from quad_contract import cdr, frames, topics
 from quad_contract.messages import wrench_bytes, wrench_from_bytes
-from quad_contract.ros import (EXECUTOR_PARAM, LOCKSTEP_QOS, READER_QOS, DeferredSubscription,
-                         Heartbeat, declare, run)
+from quad_contract.params import EXECUTOR_PARAM
+from quad_contract.ros import (LOCKSTEP_QOS, READER_QOS, DeferredSubscription, Heartbeat, declare, run)
 
 
 def noisy_state(msg: Odometry, noise: np.ndarray) -> Odometry:

@@ -11,6 +11,7 @@ from __future__ import annotations
 from typing import Sequence
 
 from quad_contract import frames
+from quad_contract.frames import flu_to_frd, frd_to_flu
 
 Vec3 = tuple[float, float, float]
 QuatXYZW = tuple[float, float, float, float]
@@ -25,13 +26,6 @@ def enu_to_ned(v: Sequence[float]) -> Vec3:
 
 
 ned_to_enu = enu_to_ned  # the swap is its own inverse
-
-
-def flu_to_frd(v: Sequence[float]) -> Vec3:
-    return (v[0], -v[1], -v[2])
-
-
-frd_to_flu = flu_to_frd
 
 
 def quat_multiply(a: QuatXYZW, b: QuatXYZW) -> QuatXYZW:

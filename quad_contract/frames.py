@@ -98,3 +98,12 @@ def euler_rates_to_body_rates(
 def wrap_angle(angle: float) -> float:
     """Wrap an angle (rad) to [-pi, pi)."""
     return (angle + math.pi) % (2 * math.pi) - math.pi
+
+
+def flu_to_frd(v: Sequence[float]) -> Vec3:
+    """A body vector from REP 103's FLU (forward, left, up) to aerospace FRD (forward,
+    right, down), as flight stacks use it; its own inverse."""
+    return (v[0], -v[1], -v[2])
+
+
+frd_to_flu = flu_to_frd

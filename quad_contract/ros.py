@@ -21,9 +21,9 @@ from rclpy.subscription import Subscription
 from quad_contract import topics
 
 from quad_contract import signals
-from quad_contract.params import EXECUTOR_PARAM, Param, ParamError
+from quad_contract.params import Param, ParamError
 
-__all__ = ["EXECUTOR_PARAM", "LOCKSTEP_QOS", "READER_QOS", "DeferredSubscription", "Heartbeat",
+__all__ = ["LOCKSTEP_QOS", "READER_QOS", "DeferredSubscription", "Heartbeat",
            "NodeFailure", "declare", "run"]
 
 

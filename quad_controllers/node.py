@@ -19,8 +19,8 @@ from quad_contract.vehicle import VEHICLE_PARAMS, quad_params
 from quad_contract.references import Reference
 from quad_contract import cdr, frames, topics
 from quad_contract.messages import wrench_bytes
-from quad_contract.ros import (EXECUTOR_PARAM, LOCKSTEP_QOS, READER_QOS, Heartbeat, NodeFailure,
-                                  declare, run)
+from quad_contract.params import EXECUTOR_PARAM
+from quad_contract.ros import LOCKSTEP_QOS, READER_QOS, Heartbeat, NodeFailure, declare, run
 
 State = tuple[int, int, tuple[float, ...], tuple[float, ...]]  # cdr.decode_odometry
 

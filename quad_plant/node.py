@@ -35,7 +35,8 @@ from quad_contract.stepping import (IGNORED, LOCKSTEP, REFUSED, STEPPED, WALLCLO
                                  StepRow, make_rule)
 from quad_contract import cdr, frames, topics
 from quad_contract.messages import wrench_from_bytes
-from quad_contract.ros import EXECUTOR_PARAM, LOCKSTEP_QOS, READER_QOS, Heartbeat, declare, run
+from quad_contract.params import EXECUTOR_PARAM
+from quad_contract.ros import LOCKSTEP_QOS, READER_QOS, Heartbeat, declare, run
 
 SPECS = PLANT_PARAMS + [EXECUTOR_PARAM]
 STEADY = ClockType.STEADY_TIME

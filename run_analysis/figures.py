@@ -23,7 +23,7 @@ COMMANDS = ("U1 thrust (N)", "U2 roll torque (N m)", "U3 pitch torque (N m)",
 # Okabe-Ito: told apart by colour-blind readers, and each dark enough on white.
 SERIES = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000")
 # The noise colours as the eye expects them, each dark enough to read on white paper.
-NOISE_COLORS = {"white": "#7f7f7f", "pink": "#d6589f", "brown": "#8c510a", "blue": "#2166ac",
+NOISE_LINE_COLORS = {"white": "#7f7f7f", "pink": "#d6589f", "brown": "#8c510a", "blue": "#2166ac",
                 "purple": "#762a83"}
 STYLE = {"font.size": 9, "axes.titlesize": 9, "axes.labelsize": 9, "legend.fontsize": 8,
          "xtick.labelsize": 8, "ytick.labelsize": 8, "lines.linewidth": 1.2,
@@ -219,7 +219,7 @@ def psd_figure(stem: Path, curves: dict[str, tuple[np.ndarray, np.ndarray, float
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(8.5, 4.8))
     for color, (f, pxx, alpha) in curves.items():
-        shade = NOISE_COLORS.get(color, "k")
+        shade = NOISE_LINE_COLORS.get(color, "k")
         ax.loglog(f, pxx, color=shade, label=f"{color} ({slope_label(alpha)})")
         anchor = len(f) // 4  # above the corner, below the hold's first null
         ideal = pxx[anchor] * (f / f[anchor]) ** -alpha

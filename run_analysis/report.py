@@ -47,7 +47,6 @@ PAPER_TABLE_NUMBER = {"white": 5, "pink": 6, "brown": 7, "blue": 8, "purple": 9}
 # paper's text under Tables 5, 7, 8 and 9 says so).
 PAPER_BAND = {"white": 0.02, "pink": 0.02, "brown": 0.02, "blue": 0.05, "purple": 0.05}
 PAPER_POWER = 0.01  # "0.01 power", on every channel of the controller output
-LEVEL_TAG = topics.NOISE_LEVEL_TAG
 OURS = topics.OUR_NOISE_LEVEL
 LEVELS = {OURS: "Our noise levels (docs/noise.md)",
           "as_printed": "The paper's noise as printed: power 0.01 on every channel"}
@@ -80,7 +79,7 @@ class FoundRun:
     def key(self) -> tuple[str, str, str]:
         """(noise level, noise, controller)."""
         m = self.manifest
-        return str((m.get("tags") or {}).get(LEVEL_TAG, OURS)), m["noise"], m["controller"]
+        return str((m.get("tags") or {}).get(topics.NOISE_LEVEL_TAG, OURS)), m["noise"], m["controller"]
 
     @property
     def seed(self) -> int:

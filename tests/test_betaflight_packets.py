@@ -99,7 +99,7 @@ def test_motor_order_under_quadp_is_the_os4_rotor_order():
     data = struct.pack("<4f", 0.2, 0.4, 0.3, 0.1)
     assert packets.motor_outputs(data) == pytest.approx((0.1, 0.2, 0.3, 0.4))
     assert packets.motor_outputs(struct.pack("<4f", -1, 2, 0.5, 0.5)) == (0.5, 0.0, 0.5, 1.0)
-    assert packets.rotor_speeds((0.1, 0.5, 1.0, 0.0), 1000.0) == (100.0, 500.0, 1000.0, 0.0)
+    assert packets.outputs_to_rotor_speeds((0.1, 0.5, 1.0, 0.0), 1000.0) == (100.0, 500.0, 1000.0, 0.0)
 
 
 def test_sticks_and_throttle_channels():

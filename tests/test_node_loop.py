@@ -20,7 +20,8 @@ NODE = textwrap.dedent("""
     import os, sys
     from rclpy.node import Node
     from std_msgs.msg import String
-    from quad_contract.ros import EXECUTOR_PARAM, declare, run
+    from quad_contract.params import EXECUTOR_PARAM
+    from quad_contract.ros import declare, run
 
     SIG = int(sys.argv[1])
 

@@ -26,7 +26,6 @@ from quadsil.orchestration import domains, run_keys, task
 from quadsil.orchestration import scenario as scenarios
 
 BOTH_LEVELS = "both"  # --noise-level both: a campaign at each of api.NOISE_LEVELS
-LEVEL_TAG = topics.NOISE_LEVEL_TAG
 
 
 def program_name() -> str:
@@ -166,11 +165,11 @@ def main(argv: list[str] | None = None) -> int:
     if len(plan) == 1 and "all" not in (args.noise, args.controller):
         return task.run_one(plan[0][3], out, wait=args.wait, domain_id=args.domain_id,
                        band=None if args.no_metrics else band,
-                       tags={**tags, LEVEL_TAG: plan[0][2]})
-    return run_campaign(plan, out, args, tags)
+                       tags={**tags, topics.NOISE_LEVEL_TAG: plan[0][2]})
+    return run_all(plan, out, args, tags)
 
 
-def run_campaign(plan: list, out: Path, args: argparse.Namespace,
+def run_all(plan: list, out: Path, args: argparse.Namespace,
                  tags: dict[str, object]) -> int:
     """Each run as its own process (forked), up to --jobs at once, then the report."""
     from quadsil.orchestration.backends import LocalPool
@@ -178,7 +177,7 @@ def run_campaign(plan: list, out: Path, args: argparse.Namespace,
 
     out.mkdir(parents=True)
     tasks = [task.RunTask(scenario, str(out / f"{noise}_{controller}{level_suffix(level)}"),
-                     {**tags, LEVEL_TAG: level}, args.wait,
+                     {**tags, topics.NOISE_LEVEL_TAG: level}, args.wait,
                      label=f"{noise} / {controller}{level_suffix(level, ' ')}")
              for noise, controller, level, scenario in plan]
     try:

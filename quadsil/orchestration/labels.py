@@ -20,7 +20,7 @@ LABELLED = {key.label: (key.node, key.name) for key in RUN_KEYS if key.label}
 _VALUE = r"('[^']*'|[^ ]+)"
 
 
-def parameter_line(logs: Path, node: str) -> str:
+def logged_parameters(logs: Path, node: str) -> str:
     """The node's ``parameters:`` line without its prefix ('' when its log has none)."""
     try:
         lines = (logs / f"{node}.log").read_text(errors="replace").splitlines()
@@ -32,7 +32,7 @@ def parameter_line(logs: Path, node: str) -> str:
 def loaded(logs: Path) -> dict[str, Any]:
     """manifest key -> the value its node logged having loaded (keys whose line is absent,
     such as a flight stack's law, are left out)."""
-    lines = {node: parameter_line(logs, node) for node, _ in LABELLED.values()}
+    lines = {node: logged_parameters(logs, node) for node, _ in LABELLED.values()}
     out = {}
     for key, (node, name) in LABELLED.items():
         found = re.search(rf"(?:^| ){re.escape(name)}={_VALUE}(?: |$)", lines[node])

@@ -31,6 +31,7 @@ from quad_contract.references import StepSchedule
 from quad_contract.stepping import CLOCK_MODE_PARAM, WALLCLOCK
 from quad_contract import topics
 from quadsil.orchestration import law_probe, run_keys
+from quadsil.orchestration.run_keys import SHARED
 from quad_contract.params import EXECUTOR_PARAM, Param, ParamError, by_name
 
 def _scenario_dir() -> Path:
@@ -42,7 +43,6 @@ def _scenario_dir() -> Path:
 
 
 SCENARIO_DIR = _scenario_dir()
-SHARED = run_keys.SHARED
 _COMMON = [Param("use_sim_time", False, "follow /clock"), EXECUTOR_PARAM]
 
 # The controller node's own parameters, which a plug-in law's PARAMS must not reuse.
