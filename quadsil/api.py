@@ -48,10 +48,12 @@ class ArgumentError(scenarios.ScenarioError):
 # terms: the Python API's keywords here, the command line's flags in the CLI.
 PYTHON_NAMES = {"params": "params entry ", "params_key": "params key ", "clock": "clock=",
                 "real_time_factor": "real_time_factor=", "tags": "tags: ", "out": "out=",
-                "domain_id": "domain_id=", "wait": "wait=", "jobs": "jobs="}
+                "domain_id": "domain_id=", "wait": "wait=", "jobs": "jobs=",
+                "noise_level": "noise_level="}
 CLI_NAMES = {"params": "--param ", "params_key": "--param ", "clock": "--clock ",
              "real_time_factor": "--real-time-factor ", "tags": "--tag ", "out": "--out ",
-             "domain_id": "--domain-id ", "wait": "--wait ", "jobs": "--jobs "}
+             "domain_id": "--domain-id ", "wait": "--wait ", "jobs": "--jobs ",
+             "noise_level": "--noise-level "}
 
 
 def _is_path(value: Any) -> bool:
@@ -144,8 +146,8 @@ def check_tags(tags: Mapping[str, Any], names: Mapping[str, str] = PYTHON_NAMES)
                                           f"KEY a name (letters, digits, _), VALUE a finite "
                                           f"number, true/false or text")
     if topics.NOISE_LEVEL_TAG in tags:
-        raise scenarios.ScenarioError(f"{names['tags']}{topics.NOISE_LEVEL_TAG}: set by the "
-                                      f"noise level")
+        raise scenarios.ScenarioError(f"{names['tags']}{topics.NOISE_LEVEL_TAG}: set by "
+                                      f"{names['noise_level'].strip()}")
     return dict(tags)
 
 
