@@ -1,14 +1,20 @@
 """Step-response metrics of recorded runs (pure, no rclpy).
 
-``step_info`` follows MATLAB's stepinfo with yinit and yfinal given: yinit is the
-response when the step is commanded, yfinal the commanded reference (not the noisy
-last sample), S = yfinal - yinit.
+``step_info`` follows MATLAB's stepinfo (and python-control's step_info) with yinit and
+yfinal given: yinit is the response when the step is commanded, yfinal the commanded
+reference (not the noisy last sample), S = yfinal - yinit.
 
 * rise time: from the first crossing of yinit + 0.1 S to the first crossing of
   yinit + 0.9 S after it (limits configurable), linearly interpolated between samples;
-* overshoot: 100 * (peak beyond yfinal) / |S|, 0 if the response never crosses yfinal;
+* overshoot: 100 * (peak beyond yfinal) / |S|, 0 if the response never crosses yfinal,
+  and none (NaN) if it never rose: a response that never reached 90 % has no overshoot;
+* undershoot: 100 * (the largest excursion from yinit away from yfinal) / |S|;
+* peak, peak time: the largest |y - yinit| (axis units) and when (s after the step);
+* settling min, settling max: the least and largest y once the response has risen;
 * settling time: from the step to the moment after which |y - yfinal| <= band * |S|
-  until the end of the segment, interpolated at the band edge;
+  until the end of the segment, interpolated at the band edge, provided it stays in the
+  band at least ``hold`` s (DEFAULT_HOLD) before the segment ends: a response that
+  enters the band in the segment's last moments has not shown that it settled;
 * steady-state error: mean of yfinal - y over the last 10 % of the segment;
 * RMS tracking error: over the segment, against the reference;
 * control effort: RMS of the axis's command channel over the segment (U1 in N for
@@ -43,6 +49,11 @@ class StepMetrics:
     steady_state_error: float  # axis units
     rms_error: float          # axis units
     control_effort: float     # N or N m
+    undershoot: float = math.nan    # percent of |S|
+    peak: float = math.nan          # axis units, the largest |y - yinit|
+    peak_time: float = math.nan     # s after the step
+    settling_min: float = math.nan  # axis units, once risen
+    settling_max: float = math.nan  # axis units, once risen
 
     def as_dict(self) -> dict:
         """The row as JSON-ready values: a metric that does not exist (NaN) is None (null)."""
@@ -56,6 +67,7 @@ class StepMetrics:
 DEFAULT_BAND = 0.02  # the paper's 2 %
 MAX_BAND = 0.5  # wider, and "settled" no longer means near the reference
 MIN_BAND_PERCENT = 0.5  # below, a value is a fraction given where percent belongs (0.05)
+DEFAULT_HOLD = 0.5  # s a response must stay in its band, at the least, to count as settled
 
 
 def band_from_percent(percent: object, where: str = "--band") -> float:
@@ -96,6 +108,10 @@ def _first_crossing(t: np.ndarray, r: np.ndarray, level: float) -> float:
 
 
 def rise_time(t: np.ndarray, r: np.ndarray, limits: tuple[float, float] = (0.1, 0.9)) -> float:
+    """Time from the first crossing of limits[0] to the next of limits[1] (s); NaN if never.
+
+    r is the response normalised to the step, (y - yinit) / (yfinal - yinit).
+    """
     low = _first_crossing(t, r, limits[0])
     if np.isnan(low):
         return float("nan")
@@ -105,11 +121,13 @@ def rise_time(t: np.ndarray, r: np.ndarray, limits: tuple[float, float] = (0.1, 
 
 
 def overshoot(r: np.ndarray) -> float:
+    """Percent of the step by which the normalised response r passes 1 (0 if it does not)."""
     return float(max(0.0, np.max(r) - 1.0) * 100.0)
 
 
-def settling_time(t: np.ndarray, r: np.ndarray, band: float) -> float:
-    """Time from t[0] after which |r - 1| stays <= band; NaN if it is outside at the end."""
+def settling_time(t: np.ndarray, r: np.ndarray, band: float, hold: float = 0.0) -> float:
+    """Time from t[0] after which |r - 1| stays <= band (a fraction) to the end, if it stays
+    there at least hold s before t[-1]; NaN otherwise."""
     error = np.abs(r - 1.0)
     outside = np.flatnonzero(error > band)
     if outside.size == 0:
@@ -117,23 +135,71 @@ def settling_time(t: np.ndarray, r: np.ndarray, band: float) -> float:
     i = int(outside[-1])
     if i == len(r) - 1:
         return float("nan")
-    crossing = np.interp(band, [error[i + 1], error[i]], [t[i + 1], t[i]])
-    return float(crossing - t[0])
+    crossing = float(np.interp(band, [error[i + 1], error[i]], [t[i + 1], t[i]]))
+    if t[-1] - crossing < hold:
+        return float("nan")
+    return crossing - float(t[0])
+
+
+STEP_INFO_KEYS = ("rise_time", "settling_time", "settling_min", "settling_max", "overshoot",
+                  "undershoot", "peak", "peak_time")
 
 
 def step_info(t: np.ndarray, y: np.ndarray, yinit: float, yfinal: float,
-              band: float = DEFAULT_BAND, rise_limits: tuple[float, float] = (0.1, 0.9)) -> dict:
-    """Rise time (s), overshoot (%) and settling time (s, from t[0]) of one step.
+              band: float = DEFAULT_BAND, rise_limits: tuple[float, float] = (0.1, 0.9),
+              hold: float = DEFAULT_HOLD) -> dict[str, float]:
+    """The step-response characteristics of one step, from any arrays.
 
-    t starts at the step; band is a fraction of the step size (0.02 for 2 %).
+    Parameters
+    ----------
+    t : array_like
+        Times of the samples, s, increasing; t[0] is the instant of the step.
+    y : array_like
+        The response at those times, in the axis's units (rad, m, ...).
+    yinit : float
+        The response when the step is commanded.
+    yfinal : float
+        The commanded value (the reference after the step), not the last sample.
+    band : float, optional
+        Settling band, a fraction of the step size |yfinal - yinit| (0.02 for 2 %).
+    rise_limits : (float, float), optional
+        Fractions of the step between which the rise time is measured (0.1, 0.9).
+    hold : float, optional
+        s the response must stay in the band, at the least, before t[-1] to count as
+        settled (DEFAULT_HOLD); 0 accepts an entry at the last sample.
+
+    Returns
+    -------
+    dict
+        ``rise_time`` (s), ``settling_time`` (s after t[0]), ``settling_min`` and
+        ``settling_max`` (axis units, once risen), ``overshoot`` and ``undershoot``
+        (percent of the step), ``peak`` (the largest |y - yinit|, axis units) and
+        ``peak_time`` (s after t[0]). A characteristic that does not exist (never rose,
+        never settled, a zero step, a non-finite response) is NaN.
+
+    Examples
+    --------
+    >>> t = np.linspace(0.0, 10.0, 10001)
+    >>> info = step_info(t, 1.0 - np.exp(-t), 0.0, 1.0)
+    >>> round(info["rise_time"], 3), round(info["settling_time"], 3)
+    (2.197, 3.912)
     """
+    t, y = np.asarray(t, float), np.asarray(y, float)
     size = yfinal - yinit
-    if size == 0 or not np.all(np.isfinite(y)):
-        return {"rise_time": float("nan"), "overshoot": float("nan"),
-                "settling_time": float("nan")}
-    r = (np.asarray(y) - yinit) / size
-    return {"rise_time": rise_time(t, r, rise_limits), "overshoot": overshoot(r),
-            "settling_time": settling_time(t, r, band)}
+    if size == 0 or not np.all(np.isfinite(y)) or y.size == 0:
+        return dict.fromkeys(STEP_INFO_KEYS, float("nan"))
+    r = (y - yinit) / size
+    rise = rise_time(t, r, rise_limits)
+    k = int(np.argmax(np.abs(y - yinit)))
+    risen = t >= _first_crossing(t, r, rise_limits[1]) if np.isfinite(rise) else None
+    return {"rise_time": rise,
+            "settling_time": settling_time(t, r, band, hold),
+            "settling_min": float(np.min(y[risen])) if risen is not None else float("nan"),
+            "settling_max": float(np.max(y[risen])) if risen is not None else float("nan"),
+            "overshoot": overshoot(r) if np.isfinite(rise) else float("nan"),
+            "undershoot": float(max(0.0, -np.min(r)) * 100.0),
+            "peak": float(abs(y[k] - yinit)),
+            "peak_time": float(t[k] - t[0])}
 
 
 def step_times(reference: np.ndarray) -> list[int]:

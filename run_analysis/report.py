@@ -28,7 +28,8 @@ import yaml
 from run_analysis import figures
 from quad_contract.runfolder import MANIFEST, read_manifest
 from run_analysis.claim import Cell, Cells, claim_check, samples, winners
-from run_analysis.metrics import AXES, AXIS_UNITS, DEFAULT_BAND, StepMetrics, fmt, run_metrics
+from run_analysis.metrics import (AXES, AXIS_UNITS, DEFAULT_BAND, DEFAULT_HOLD, StepMetrics, fmt,
+                                  run_metrics)
 from run_analysis.reader import load_run
 from run_analysis.summary import interval_text, summarize
 from quad_contract import topics
@@ -471,7 +472,9 @@ def build_report(root: Path, out: Path | None = None, band: float = DEFAULT_BAND
         + (f"; left out: {not_finished}" if skipped else "")
         + f"; code {', '.join(commits)}.",
         "Metrics of the first step of each axis, stepinfo semantics. '–' means the metric "
-        "does not exist (never reached 90 %, never settled). With several seeds a value is "
+        "does not exist (never reached 90 %: no rise time and no overshoot; never settled: "
+        f"settled means inside the band to the end, at least {DEFAULT_HOLD:g} s of it). With "
+        "several seeds a value is "
         "the mean ± the 95 % CI of the mean (Student t) over the seeds where the metric "
         "exists, n of them.",
         "The paper's values are its published Tables 5-9, shown for comparison only; "

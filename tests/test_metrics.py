@@ -105,3 +105,42 @@ def test_a_settling_band_is_checked_and_nan_metrics_are_null():
         band_from_percent(0.05, "band")
     row = StepMetrics(*(["roll", 1.0, 0.0, 0.1, math.nan, 1.2, math.nan, 0.0, 0.01, 0.02]))
     assert row.as_dict()["rise_time"] is None
+
+
+def test_the_full_stepinfo_of_a_second_order_response():
+    """python-control's and MATLAB's step_info: peak, peak time, settling min and max."""
+    zeta, wn = 0.5, 3.0
+    y = _second_order(zeta, wn, T)
+    info = metrics.step_info(T, y, 0.0, 1.0)
+    overshoot = math.exp(-zeta * math.pi / math.sqrt(1 - zeta**2))
+    assert info["peak"] == pytest.approx(1 + overshoot, rel=1e-6)
+    assert info["peak_time"] == pytest.approx(math.pi / (wn * math.sqrt(1 - zeta**2)), abs=2e-3)
+    assert info["settling_max"] == pytest.approx(1 + overshoot, rel=1e-6)
+    first_trough = 1 - overshoot**2  # the second extremum, after the rise
+    assert info["settling_min"] == pytest.approx(min(first_trough, 0.9), abs=2e-3)
+    assert info["undershoot"] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_undershoot_of_a_response_that_first_goes_the_wrong_way():
+    y = 1 - np.exp(-T) - 2 * T * np.exp(-2 * T)  # a zero in the right half plane: dips first
+    info = metrics.step_info(T, y, 0.0, 1.0)
+    assert info["undershoot"] == pytest.approx(-100 * y.min(), rel=1e-6) and y.min() < 0
+
+
+def test_a_response_that_never_rose_has_no_overshoot():
+    """It showed 0.00 in every table, where the header says such a metric is '–' (issue 26)."""
+    info = metrics.step_info(T, 0.5 * (1 - np.exp(-T)), 0.0, 1.0)
+    assert math.isnan(info["overshoot"]) and metrics.fmt(info["overshoot"]) == "–"
+    assert math.isnan(info["settling_min"]) and math.isnan(info["settling_max"])
+
+
+def test_a_response_that_enters_the_band_at_the_very_end_has_not_settled():
+    """It counted as settled at 18.9 s of a 20 s run (issue 26): now it must stay in the
+    band DEFAULT_HOLD s before the segment ends."""
+    t = np.arange(0.0, 19.0, 0.001)
+    y = np.where(t < 18.9, 0.5, 1.0)
+    assert math.isnan(metrics.step_info(t, y, 0.0, 1.0)["settling_time"])
+    assert metrics.step_info(t, y, 0.0, 1.0, hold=0.0)["settling_time"] == pytest.approx(
+        18.9, abs=2e-3)
+    early = np.where(t < 10.0, 0.5, 1.0)
+    assert metrics.step_info(t, early, 0.0, 1.0)["settling_time"] == pytest.approx(10.0, abs=2e-3)

@@ -114,10 +114,11 @@ def print_summary(result) -> None:
 def print_metrics(run_dir: Path, manifest: dict[str, Any], band: float) -> None:
     """The run's step metrics at a settling band of band (a fraction), and how it kept time."""
     from quad_contract.status import loops_line, timing_line
-    from run_analysis.metrics import metrics_table, percent_text, run_metrics
+    from run_analysis.metrics import DEFAULT_HOLD, metrics_table, percent_text, run_metrics
     from run_analysis.reader import load_run
 
-    print(f"metrics (settling band {percent_text(band)}):")
+    print(f"metrics (settling band {percent_text(band)}, held at least {DEFAULT_HOLD:g} s to "
+          f"the end of the step):")
     print(metrics_table(run_metrics(load_run(run_dir), band=band)))
     for line in (timing_line(manifest.get("timing")), loops_line(manifest)):
         if line:
