@@ -9,9 +9,14 @@ uses the nodes, and nothing points back (tests/test_layers.py).
 
 from quadsil.version import __version__  # noqa: F401
 
-# The Python API (docs/api.md), imported on first use: every node imports this package,
-# and none of them needs the orchestration behind the API.
-__all__ = ["run", "load", "campaign", "build_scenario", "Run", "Table", "RunError"]
+# The Python API (docs/api.md), imported on first use: the CLIs and the tools import this
+# package, and most of them need neither the orchestration nor rclpy behind the API.
+__all__ = ["run", "simulate", "load", "campaign", "build_scenario", "Run", "Simulation", "Table",
+           "RunError"]
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})
 
 
 def __getattr__(name: str):

@@ -249,6 +249,42 @@ def run_scenario(scenario: scenarios.Scenario, run_dir: Path, *, wait: float = 6
     return done
 
 
+def simulate(noise: str, controller: str, *, duration: float | None = None,
+             seed: int | None = None, params: Mapping[str, Any] | Iterable[str] = (),
+             scenario_files: Iterable[Path | str] = (),
+             noise_level: str = topics.OUR_NOISE_LEVEL) -> Simulation:
+    """The same closed loop as ``run``, computed in this process: no ROS, no bag, no folder.
+
+    Parameters
+    ----------
+    noise, controller, duration, seed, params, scenario_files, noise_level
+        As for ``run``: duration in s of simulated time, params ``{"NODE:NAME": value}``.
+
+    Returns
+    -------
+    Simulation
+        The arrays, ``metrics()``, ``columns()``, ``to_dataframe()`` of a ``Run``.
+
+    Notes
+    -----
+    The plant core, the law and the noise stream are the graph's, through the same
+    lockstep rule: a lockstep run of the graph gives the same arrays to 1e-9 (the state
+    goes through a quaternion on the wire; tests/test_simulate.py). It runs the lockstep
+    clock and actuator noise only; an external controller, a flight stack, another
+    clock or sensor noise raise ValueError: those are the graph's (``run``).
+    """
+    from quadsil.orchestration.closed_loop import simulate_scenario
+
+    check_run_arguments(noise, controller, duration, seed, params, scenario_files, None, None,
+                        60.0, None, None)
+    scenario = build_scenario(noise, controller, duration=duration, seed=seed, params=params,
+                              scenario_files=scenario_files, noise_level=noise_level)
+    began = time.perf_counter()
+    data = simulate_scenario(scenario)
+    data.manifest["tags"] = {topics.NOISE_LEVEL_TAG: noise_level}
+    return Simulation(data, time.perf_counter() - began)
+
+
 def load(run_dir: Path | str) -> "Run":
     """The run in run_dir (a folder run_scenario.py, run or a campaign wrote)."""
     _expect("run_dir", run_dir, _is_path(run_dir), "a run folder path (str or Path)")
@@ -274,46 +310,49 @@ COLUMNS = (
     + [(f"rotor_{i + 1}_rad_s", "rotor_speeds", i) for i in range(4)])
 
 
-class Run:
-    """One run: its folder, manifest and status; time series and metrics from its bag.
+class Signals:
+    """What a run and a simulation share: the arrays, the axes, the metrics and the tables.
 
     The arrays (``t`` in s, ``position``, ``velocity``, ``euler``, ``reference``,
     ``command``, ``noise``, ``applied``, ``rotor_speeds``; see
-    run_analysis.reader.RunData for units) are read from the bag on first use.
+    run_analysis.reader.RunData for units) come from ``data``.
     """
 
-    def __init__(self, run_dir: Path) -> None:
-        self.run_dir = Path(run_dir)
-        self.manifest: dict[str, Any] = read_manifest(self.run_dir)
-        self.wall_time: float | None = None      # s, set when this process ran it
-        self.stepping_time: float | None = None
+    manifest: dict[str, Any]
 
-    def __repr__(self) -> str:
-        m = self.manifest
-        return (f"Run({str(self.run_dir)!r}: {m.get('noise')} / {m.get('controller')}, "
-                f"seed {m.get('seed')}, {self.status})")
+    @property
+    def data(self):
+        raise NotImplementedError
 
     @property
     def status(self) -> str:
         return self.manifest.get("status", "running")
-
-    @cached_property
-    def data(self):
-        """run_analysis.reader.RunData: every signal on the control-step time base."""
-        from run_analysis.reader import load_run
-        return load_run(self.run_dir)
 
     def __getattr__(self, name: str) -> np.ndarray:
         if name in ARRAYS:
             return getattr(self.data, name)
         raise AttributeError(name)
 
+    def __dir__(self) -> list[str]:
+        return sorted({*super().__dir__(), *ARRAYS})
+
     def axis(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         """(response, reference) of 'roll', 'pitch', 'yaw' (rad) or 'altitude' (m)."""
         return self.data.axis(name)
 
     def metrics(self, band: float | None = None) -> list[StepMetrics]:
-        """Step metrics of every step on every axis; band: settling band in percent."""
+        """Step metrics of every step on every axis.
+
+        Parameters
+        ----------
+        band : float, optional
+            Settling band in percent of the step, 0.5 to 50 (default 2, the paper's).
+
+        Returns
+        -------
+        list of run_analysis.metrics.StepMetrics
+            One per step per axis, in seconds, percent and the axis's units.
+        """
         from run_analysis.metrics import run_metrics
         return run_metrics(self.data, band=band_from_percent(band, "band"))
 
@@ -330,7 +369,7 @@ class Run:
         try:
             import pandas
         except ImportError:
-            raise ImportError("Run.to_dataframe needs pandas, which quadsil does not "
+            raise ImportError("to_dataframe needs pandas, which quadsil does not "
                               "require: pip install pandas (or to_csv needs nothing)") from None
         return pandas.DataFrame(self.columns())
 
@@ -341,6 +380,51 @@ class Run:
         np.savetxt(path, table, delimiter=",", header=",".join(columns), comments="",
                    fmt="%.9g")
         return Path(path)
+
+
+class Run(Signals):
+    """One run of the graph: its folder, manifest and status; its arrays read from the bag
+    on first use."""
+
+    def __init__(self, run_dir: Path) -> None:
+        self.run_dir = Path(run_dir)
+        self.manifest: dict[str, Any] = read_manifest(self.run_dir)
+        self.wall_time: float | None = None      # s, set when this process ran it
+        self.stepping_time: float | None = None
+
+    def __repr__(self) -> str:
+        m = self.manifest
+        return (f"Run({str(self.run_dir)!r}: {m.get('noise')} / {m.get('controller')}, "
+                f"seed {m.get('seed')}, {self.status})")
+
+    @cached_property
+    def data(self):
+        """run_analysis.reader.RunData: every signal on the control-step time base."""
+        from run_analysis.reader import load_run
+        return load_run(self.run_dir)
+
+
+class Simulation(Signals):
+    """A closed loop computed in this process (``quadsil.simulate``): no folder, no bag.
+
+    ``manifest`` says what it was (``engine: simulate``, noise, controller, seed,
+    duration, status: finished or diverged); ``wall_time`` is the s it took.
+    """
+
+    def __init__(self, data, wall_time: float) -> None:
+        self._data = data
+        self.manifest: dict[str, Any] = data.manifest
+        self.wall_time = wall_time
+
+    def __repr__(self) -> str:
+        m = self.manifest
+        return (f"Simulation({m.get('noise')} / {m.get('controller')}, seed {m.get('seed')}, "
+                f"{self.status})")
+
+    @property
+    def data(self):
+        """run_analysis.reader.RunData: every signal on the control-step time base."""
+        return self._data
 
 
 class Table:

@@ -1,59 +1,160 @@
-"""The lockstep loop without ROS: plant core, a law and the step references (pure).
+"""The lockstep loop without ROS: plant core, a law, the noise and the step references (pure).
 
 Same sequence as the ROS graph, through the same rule (quad_contract.stepping.Lockstep:
-state at t_k, command stamped t_k, hold it for one control period), so a noise-free
-graph run reproduces it exactly.
+state at t_k, command stamped t_k, the noise of t_k added, hold it for one control
+period), so a graph run in lockstep reproduces it (tests/test_simulate.py says how close).
+``simulate_scenario`` is what ``quadsil.simulate`` runs: a scenario's plant, law and noise
+stream, in this process.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 
+from noise_injector.colored import HeldNoise, rms_from_power
+from quad_contract import topics
+from quad_contract.params import resolve
+from quad_contract.references import Reference, StepSchedule
+from quad_contract.stepping import ACCEPTED, LOCKSTEP, Lockstep
+from quad_contract.vehicle import VEHICLE_PARAMS, QuadParams, quad_params, rotor_speeds
 from quad_controllers.base import ControlLaw, measurement_from_state
+from quad_controllers.laws import load_law
 from quad_plant import model
 from quad_plant.config import lockstep_counts
-from quad_contract.vehicle import QuadParams
-from quad_contract.references import Reference, StepSchedule
-from quad_contract.stepping import ACCEPTED, Lockstep
+from quadsil.orchestration import run_keys
+from quadsil.orchestration.scenario import Scenario, ScenarioError
+from run_analysis.reader import RunData
 
 
 @dataclass
 class Trajectory:
-    t: np.ndarray          # (K+1,) s
-    states: np.ndarray     # (K+1, 12), see quad_plant.model
-    commands: np.ndarray   # (K+1, 4) law output at each state
+    t: np.ndarray             # (K+1,) s
+    states: np.ndarray        # (K+1, 12), see quad_plant.model
+    commands: np.ndarray      # (K+1, 4) law output at each state
     references: list[Reference]
+    disturbance: np.ndarray   # (K+1, 4) what was added to each command (the noise)
+    applied: np.ndarray       # (K+1, 4) command + disturbance, what the plant applied
+    rotor_speeds: np.ndarray  # (K+1, 4) rad/s of the applied command
+    diverged: str = ""        # why the loop stopped early ('' if it ran to the end)
 
 
 def simulate(law: ControlLaw, schedule: StepSchedule, vehicle: QuadParams, duration: float,
              control_period: float = 0.01, physics_step: float = 0.001,
              initial_state: np.ndarray | None = None,
-             disturbance: Callable[[int], np.ndarray] | None = None) -> Trajectory:
+             disturbance: Callable[[int], np.ndarray] | None = None,
+             limits: tuple[float, float] | None = None) -> Trajectory:
     """Run the loop for duration s; disturbance(t_ns) is added to each command if given.
 
-    Raises ValueError where the plant node would refuse a command (a non-finite one).
+    limits: (tilt in rad, least altitude in m) beyond which the run ends diverged after
+    answering the diverged state, as the plant node does. Raises ValueError where the
+    plant node would refuse a command (a non-finite one).
     """
     period_ns, steps, substeps = lockstep_counts(duration, control_period, physics_step)
     rule = Lockstep(period_ns, timeout=float("inf"))
     s = np.zeros(model.STATE_SIZE) if initial_state is None else np.array(initial_state, float)
-    ts, states, commands, refs = [], [], [], []
+    rows: dict[str, list] = {"t": [], "states": [], "commands": [], "references": [],
+                             "disturbance": [], "applied": [], "rotor_speeds": []}
+    diverged = ""
     for k in range(steps + 1):
         t_ns = k * period_ns
         ref = schedule.at(t_ns)
-        u = law.compute(measurement_from_state(t_ns * 1e-9, s), ref)
-        ts.append(t_ns * 1e-9)
-        states.append(s)
-        commands.append(u)
-        refs.append(ref)
-        applied = u if disturbance is None else u + disturbance(t_ns)
+        u = np.asarray(law.compute(measurement_from_state(t_ns * 1e-9, s), ref), float)
+        added = np.zeros(4) if disturbance is None else disturbance(t_ns)
+        applied = u + added
         verdict = rule.offer(t_ns, applied, 0.0)
         if verdict != ACCEPTED:
             raise ValueError(f"the plant would have {verdict} the command for t = {t_ns * 1e-9:.3f} s: "
                              f"{applied}")
         held, _ = rule.apply(0.0)
-        if k < steps:
-            s, _ = model.step(s, held, vehicle, physics_step, substeps)
-    return Trajectory(np.array(ts), np.array(states), np.array(commands), refs)
+        for name, value in (("t", t_ns * 1e-9), ("states", s), ("commands", u),
+                            ("references", ref), ("disturbance", added), ("applied", applied),
+                            ("rotor_speeds", rotor_speeds(held, vehicle))):
+            rows[name].append(value)
+        if k == steps or diverged:
+            break
+        s, _ = model.step(s, held, vehicle, physics_step, substeps)
+        if limits is not None:
+            diverged = model.divergence(s, *limits)
+            diverged = diverged and f"at t = {(k + 1) * period_ns * 1e-9:.3f} s: {diverged}"
+    return Trajectory(np.array(rows["t"]), np.array(rows["states"]), np.array(rows["commands"]),
+                      rows["references"], np.array(rows["disturbance"]), np.array(rows["applied"]),
+                      np.array(rows["rotor_speeds"]), diverged)
+
+
+# What simulate_scenario runs as the graph does; the rest is the graph's only.
+SIMULATED_INJECTIONS = ("actuator",)
+
+
+def simulate_scenario(scenario: Scenario) -> RunData:
+    """A scenario's closed loop in this process: the plant's vehicle and initial state, the
+    controller's law (with its own model of the vehicle), the noise injector's stream.
+
+    ScenarioError (one line) for what only the graph runs: an external controller or a
+    flight stack, a clock mode other than lockstep, sensor noise.
+    """
+    _check_simulable(scenario)
+    plant, ctrl = topics.PLANT_NODE, topics.CONTROLLER_NODE
+    law_class = load_law(scenario.named(run_keys.LAW))
+    gains = resolve(law_class.PARAMS, {p.name: scenario.value(ctrl, p.name, p)
+                                       for p in law_class.PARAMS})
+    law = law_class(gains, quad_params({p.name: scenario.value(ctrl, p.name)
+                                        for p in VEHICLE_PARAMS}))
+    vehicle = quad_params({p.name: scenario.value(plant, p.name) for p in VEHICLE_PARAMS})
+    schedule = StepSchedule(*(scenario.value(plant, f"reference_{n}")
+                              for n in ("times", "roll", "pitch", "yaw", "altitude")))
+    initial = np.array([v for n in ("position", "velocity", "euler", "euler_rates")
+                        for v in scenario.value(plant, f"initial_{n}")])
+    stream = _noise_stream(scenario)
+    trajectory = simulate(
+        law, schedule, vehicle, scenario.named(run_keys.DURATION),
+        scenario.value(plant, "control_period"), scenario.value(plant, "physics_step"),
+        initial, None if stream is None else stream.at,
+        (scenario.value(plant, "divergence_tilt"), scenario.value(plant, "divergence_min_altitude")))
+    return _run_data(trajectory, scenario)
+
+
+def _check_simulable(scenario: Scenario) -> None:
+    controller = scenario.controller
+    if controller == topics.EXTERNAL_CONTROLLER or controller in topics.FLIGHT_STACKS:
+        raise ScenarioError(f"controller {controller!r} joins a graph of processes; simulate "
+                            f"runs a law in this process: use quadsil.run")
+    mode = scenario.named(run_keys.CLOCK_MODE)
+    if mode != LOCKSTEP:
+        raise ScenarioError(f"clock {mode!r}: simulate runs the lockstep loop only; the other "
+                            f"clocks depend on the machine's timing: use quadsil.run")
+    injection = scenario.value(topics.NOISE_NODE, "injection")
+    if scenario.named(run_keys.COLOR) != "none" and injection not in SIMULATED_INJECTIONS:
+        raise ScenarioError(f"injection {injection!r}: simulate adds noise to the command "
+                            f"only ({', '.join(SIMULATED_INJECTIONS)}): use quadsil.run")
+
+
+def _noise_stream(scenario: Scenario) -> HeldNoise | None:
+    """The noise injector's actuator stream for the scenario (noise_injector.node's)."""
+    noise = topics.NOISE_NODE
+    color = scenario.named(run_keys.COLOR)
+    if color == "none":
+        return None
+    sample_time = scenario.value(noise, "sample_time")
+    rms = [rms_from_power(p, sample_time) for p in scenario.value(noise, "power")]
+    return HeldNoise(color, sample_time, rms, scenario.named(run_keys.SEED),
+                     scenario.value(noise, "corner_frequency"), 0)
+
+
+def _run_data(tr: Trajectory, scenario: Scenario) -> RunData:
+    references = np.array([[r.roll, r.pitch, r.yaw, r.altitude] for r in tr.references])
+    status = topics.STATUS_DIVERGED if tr.diverged else topics.STATUS_FINISHED
+    manifest: dict[str, Any] = {
+        "engine": "simulate", "status": status,
+        run_keys.COLOR.label: scenario.noise, run_keys.LAW.label: scenario.controller,
+        run_keys.SEED.label: scenario.named(run_keys.SEED),
+        run_keys.DURATION.label: scenario.named(run_keys.DURATION),
+        run_keys.CLOCK_MODE.label: LOCKSTEP, "ended_at_s": float(tr.t[-1]),
+        "plant_report": {"ok": not tr.diverged, "steps": len(tr.t),
+                         "message": f"{status} {tr.diverged}".strip()}}
+    return RunData(t=tr.t, position=tr.states[:, 0:3], velocity=tr.states[:, 3:6],
+                   euler=tr.states[:, 6:9], reference=references, command=tr.commands,
+                   noise=tr.disturbance, applied=tr.applied,
+                   rotor_speeds=tr.rotor_speeds, manifest=manifest)
