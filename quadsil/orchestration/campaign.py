@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Callable
 
 from quad_contract.runfolder import BAG_DIR, read_manifest
+from quad_contract.topics import STATUS_DIVERGED, STATUS_FINISHED
 from quadsil.orchestration.orchestrator import takes_turns
 from quadsil.orchestration.campaign_spec import CampaignSpec
 from quadsil.orchestration.task import RunTask
@@ -45,17 +46,19 @@ def drive(todo: list[RunTask], backend, progress: Callable[[str], None] = print)
     if stacks and backend.jobs > 1:
         progress(f"{', '.join(stacks)} runs take turns on each machine: a firmware's ports "
                  f"are fixed (UDP 9002-9004, TCP 5761), so the other jobs wait for them")
-    done = failed = 0
+    done = failed = diverged = 0
     began = time.monotonic()
     for summary in backend.map(todo):
         done += 1
-        failed += summary["status"] != "finished"
+        # A diverged run is a result (the controller lost the vehicle), not a failure.
+        diverged += summary["status"] == STATUS_DIVERGED
+        failed += summary["status"] not in (STATUS_FINISHED, STATUS_DIVERGED)
         eta = (time.monotonic() - began) / done * (total - done)
-        note = f" ({summary['error']})" if summary["status"] != "finished" else ""
+        note = f" ({summary['error']})" if summary["status"] != STATUS_FINISHED else ""
         progress(f"[{done}/{total}] {names[summary['run_dir']]}: {summary['status']}{note} "
                  f"in {summary['wall_s']:.1f} s; running {min(backend.jobs, total - done)}, "
-                 f"failed {failed}, ETA {eta:.0f} s")
-    return failed
+                 f"failed {failed}, diverged {diverged}, ETA {eta:.0f} s")
+    return failed + diverged
 
 
 def run_campaign(spec: CampaignSpec, out: Path, backend, retry_failed: bool = False,
