@@ -356,6 +356,16 @@ class Signals:
         from run_analysis.metrics import run_metrics
         return run_metrics(self.data, band=band_from_percent(band, "band"))
 
+    def metrics_frame(self, band: float | None = None):
+        """The step metrics as a tidy pandas DataFrame (run_analysis.tidy): one row per step
+        of each degree of freedom (column ``dof``), every metric a column with its unit
+        in the name, and the run's labels (controller, noise, noise_level, seed, engine).
+
+        band: settling band in percent, as for ``metrics``.
+        """
+        from run_analysis.tidy import metric_records, run_labels
+        return _pandas().DataFrame(metric_records(self.metrics(band), run_labels(self.manifest)))
+
     def columns(self) -> dict[str, np.ndarray]:
         """Every signal as a named column (COLUMNS), one row per control step."""
         out = {}
@@ -366,12 +376,7 @@ class Signals:
 
     def to_dataframe(self):
         """The columns as a pandas DataFrame (pandas is an optional extra: pip install pandas)."""
-        try:
-            import pandas
-        except ImportError:
-            raise ImportError("to_dataframe needs pandas, which quadsil does not "
-                              "require: pip install pandas (or to_csv needs nothing)") from None
-        return pandas.DataFrame(self.columns())
+        return _pandas().DataFrame(self.columns())
 
     def to_csv(self, path: Path | str) -> Path:
         """Write the columns as CSV (a header row, then one row per control step)."""
@@ -451,11 +456,34 @@ class Table:
         return f"Table({len(self.rows)} rows, {str(self.out)!r})"
 
     def to_dataframe(self):
-        try:
-            import pandas
-        except ImportError:
-            raise ImportError("Table.to_dataframe needs pandas: pip install pandas") from None
-        return pandas.DataFrame(self.rows)
+        """The statistics rows as a pandas DataFrame (its columns: statistics.csv's)."""
+        return _pandas().DataFrame(self.rows)
+
+    def runs_frame(self, band: float | None = None):
+        """Every run's step metrics, not only their statistics: the rows of each run's
+        ``metrics_frame`` (with its scale, injection and swept values), one DataFrame.
+
+        band: settling band in percent, as for ``Run.metrics`` (default 2).
+        """
+        from run_analysis.tidy import metric_records, run_labels
+        records = []
+        for run_dir in sorted((self.out / "runs").iterdir()):
+            if (run_dir / MANIFEST).is_file():
+                run = Run(run_dir)
+                metrics = run.metrics(band) if run.status in ("finished", "diverged") else []
+                records += metric_records(metrics, {**run_labels(run.manifest),
+                                                    "run_dir": str(run_dir)})
+        return _pandas().DataFrame(records)
+
+
+def _pandas():
+    """pandas, an optional extra: quadsil does not require it (to_csv needs nothing)."""
+    try:
+        import pandas
+    except ImportError:
+        raise ImportError("this needs pandas, which quadsil does not require: "
+                          "pip install pandas") from None
+    return pandas
 
 
 def campaign_out(spec: Path | str | Mapping[str, Any]) -> Path:

@@ -105,6 +105,26 @@ def test_a_campaign_returns_its_statistics(tmp_path):
     assert len(table) == 4 and {r["axis"] for r in table} == {"roll", "pitch", "yaw", "altitude"}
     assert all(r["runs"] == 2 for r in table)
     assert (tmp_path / "c" / "report" / "statistics.md").exists()
+    pytest.importorskip("pandas")
+    runs = table.runs_frame()   # every run's metrics, not only the statistics (issue 26)
+    assert len(runs) == 8 and sorted(set(runs["seed"])) == [0, 1]
+    assert set(runs["scale"]) == {1.0} and set(runs["injection"]) == {"actuator"}
+    assert {"rms_error", "control_effort", "effort_unit", "engine"} <= set(runs.columns)
+    per_dof = runs.groupby("dof").agg(n=("seed", "count"), rms=("rms_error", "mean"))
+    assert list(per_dof["n"]) == [2, 2, 2, 2]
+
+
+def test_the_study_in_docs_api_md_runs_as_written(tmp_path, monkeypatch):
+    pytest.importorskip("pandas")
+    text = (REPO / "docs" / "api.md").read_text()
+    code = text.split("A study in ten lines", 1)[1].split("```python\n", 1)[1].split("```", 1)[0]
+    assert len(code.strip().splitlines()) <= 12
+    monkeypatch.chdir(tmp_path)
+    scope = {}
+    exec(compile(code, "docs/api.md", "exec"), scope)
+    table, check = scope["table"], scope["check"]
+    assert check.status == "finished" and len(table) == 12   # 3 laws x 4 degrees of freedom
+    assert table.loc[("backstepping", "roll"), "overshoot"] >= 0
 
 
 def test_the_example_in_docs_api_md_runs_as_written(tmp_path, monkeypatch, capsys):

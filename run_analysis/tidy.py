@@ -1,0 +1,49 @@
+"""Step metrics as tidy records: one row per step of one degree of freedom of one run, every
+metric a column whose name carries its unit, and the run's labels beside them (pure).
+
+The degree of freedom is the column ``dof`` (roll, pitch, yaw, altitude), not ``axis``:
+pandas reads ``agg(axis=...)`` as its own keyword, so a named aggregation of an ``axis``
+column failed. Units: ``_s`` seconds, ``_pct`` percent of the step; the columns without
+a suffix are in the dof's own unit, named in ``unit`` (rad or m), and the control effort
+in ``effort_unit`` (N for altitude's U1, N m for the torques).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Iterable, Mapping
+
+from run_analysis.metrics import AXIS_UNITS, StepMetrics
+
+# StepMetrics field -> tidy column
+COLUMNS = {"step_time": "step_time_s", "initial": "initial", "final": "final",
+           "rise_time": "rise_time_s", "overshoot": "overshoot_pct",
+           "undershoot": "undershoot_pct", "settling_time": "settling_time_s",
+           "settling_min": "settling_min", "settling_max": "settling_max", "peak": "peak",
+           "peak_time": "peak_time_s", "steady_state_error": "steady_state_error",
+           "rms_error": "rms_error", "control_effort": "control_effort"}
+
+
+def run_labels(manifest: Mapping[str, Any]) -> dict[str, Any]:
+    """What names a run in a table: controller, noise, its level, seed, engine (graph or
+    simulate), and a campaign's coordinates (scale, injection, each swept NODE:NAME)."""
+    tags = manifest.get("tags") or {}
+    labels = {"controller": manifest.get("controller"), "noise": manifest.get("noise"),
+              "noise_level": tags.get("noise_level", "ours"), "seed": manifest.get("seed"),
+              "engine": manifest.get("engine", "graph"), "status": manifest.get("status")}
+    labels.update({k: tags[k] for k in ("scale", "injection") if k in tags})
+    labels.update({k: v for k, v in sorted(tags.items()) if ":" in k})
+    return labels
+
+
+def metric_records(metrics: Iterable[StepMetrics], labels: Mapping[str, Any]
+                   ) -> list[dict[str, Any]]:
+    """One record per step: the labels, ``dof``, every metric (NaN where it does not
+    exist), ``unit`` and ``effort_unit``."""
+    out = []
+    for m in metrics:
+        row = {**labels, "dof": m.axis}
+        row.update({column: getattr(m, field) for field, column in COLUMNS.items()})
+        row["unit"] = AXIS_UNITS[m.axis]
+        row["effort_unit"] = "N" if m.axis == "altitude" else "N m"
+        out.append(row)
+    return out
