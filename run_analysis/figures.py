@@ -31,9 +31,18 @@ STYLE = {"font.size": 9, "axes.titlesize": 9, "axes.labelsize": 9, "legend.fonts
 ZOOM_S = 3.0  # s after the first step in the zoomed column: long enough to see every rise
 
 
-def series_style(k: int) -> dict[str, str]:
-    """Colour and line style of the k-th series: the colours, then again dashed, dotted."""
-    return {"color": SERIES[k % len(SERIES)],
+# One colour per built-in controller in every figure and report, whichever others are
+# drawn beside it (it was the k-th series' colour: green in one report, orange in another).
+CONTROLLER_COLORS = {"pid": SERIES[0], "lyapunov": SERIES[1], "backstepping": SERIES[2]}
+
+
+def series_style(k: int, label: str = "") -> dict[str, str]:
+    """Colour and line style of the k-th series labelled label: a built-in controller's own
+    colour when the label names one (as its first word), else the k-th colour; then again
+    dashed, dotted."""
+    words = label.replace("/", " ").replace(",", " ").split()
+    fixed = next((CONTROLLER_COLORS[w] for w in words if w in CONTROLLER_COLORS), None)
+    return {"color": fixed or SERIES[k % len(SERIES)],
             "linestyle": ("-", "--", "-.")[k // len(SERIES) % 3]}
 
 
@@ -123,7 +132,7 @@ def _draw_responses(row: Sequence[Any], axis: str, runs: dict[str, Any],
                         label=f"±{band * 100:g} % band")
         ax.plot(longest.t, reference, "k--", lw=1, label="reference")
     for k, (label, run) in enumerate(runs.items()):
-        style = series_style(k)
+        style = series_style(k, label)
         y, _ = run.axis(axis)
         step = _first_step(metrics[label], axis)
         for ax in row:
@@ -157,7 +166,7 @@ def commands_figure(stem: Path, runs: dict[str, Any], caption: str) -> list[Path
     plt = pyplot()
     fig, grid = plt.subplots(4, 1, figsize=(10, 8), sharex=True)
     for k, (label, run) in enumerate(runs.items()):
-        style = series_style(k)
+        style = series_style(k, label)
         color = style["color"]
         for channel, ax in enumerate(grid):
             ax.plot(run.t, run.command[:, channel], label=f"{label} command", **style)
@@ -182,7 +191,7 @@ def differences_figure(stem: Path, rows: dict[str, list[StepMetrics]], caption: 
     x = np.arange(len(AXES))
     width = 0.8 / max(1, len(rows))
     for k, (label, steps) in enumerate(rows.items()):
-        color = series_style(k)["color"]
+        color = series_style(k, label)["color"]
         for ax, (key, _) in zip(grid, keys):
             values = [getattr(_first_step(steps, a), key, np.nan) for a in AXES]
             ax.bar(x + (k - (len(rows) - 1) / 2) * width, np.nan_to_num(values, nan=0.0),
@@ -253,7 +262,7 @@ def robustness_figure(stem: Path, table: list[dict[str, Any]], x_key: str, x_lab
     lines = sorted({tuple(r[k] for k in line_keys) for r in table})
     for j, noise in enumerate(noises):
         for n, line in enumerate(lines):
-            style = series_style(n)
+            style = series_style(n, str(line[0]))
             sel = [r for r in table if r["noise"] == noise
                    and tuple(r[key] for key in line_keys) == line]
             controller = line[0] + "".join(f", {k} = {v}" for k, v in zip(series_keys, line[1:]))
