@@ -59,7 +59,7 @@ def save(fig: Any, stem: Path) -> list[Path]:
     """Write fig as STEM.png and STEM.svg, close it; returns the paths."""
     paths = [Path(f"{stem}.{ext}") for ext in FORMATS]
     for path in paths:
-        fig.savefig(path)
+        fig.savefig(path, bbox_inches="tight")  # nothing outside the figure is cut off
     pyplot().close(fig)
     return paths
 
@@ -79,14 +79,27 @@ def band_edges(reference: np.ndarray, band: float) -> tuple[np.ndarray, np.ndarr
     return reference - half, reference + half
 
 
-def legend_once(fig: Any, axes: Sequence[Any]) -> None:
-    """One legend for the figure, above the panels, with every label drawn in any panel."""
+MAX_LEGEND_COLUMNS = 6
+
+
+def legend_once(fig: Any, axes: Sequence[Any]) -> Any:
+    """One legend for the figure, above the panels, with every label drawn in any panel.
+
+    As many columns as fit the figure's width (at most MAX_LEGEND_COLUMNS): with four
+    overlaid runs, six columns ran past both edges and were cut off. Returns the legend.
+    """
     seen: dict[str, Any] = {}
     for ax in axes:
         for handle, label in zip(*ax.get_legend_handles_labels()):
             seen.setdefault(label, handle)
-    fig.legend(list(seen.values()), list(seen), loc="upper center", ncol=min(len(seen), 6),
-               frameon=False, bbox_to_anchor=(0.5, 1.0))
+    renderer = fig.canvas.get_renderer()
+    for ncol in range(min(len(seen), MAX_LEGEND_COLUMNS), 0, -1):
+        legend = fig.legend(list(seen.values()), list(seen), loc="upper center", ncol=ncol,
+                            frameon=False, bbox_to_anchor=(0.5, 1.0))
+        if ncol == 1 or legend.get_window_extent(renderer).width <= 0.98 * fig.bbox.width:
+            return legend
+        legend.remove()
+    return None
 
 
 def _first_step(rows: list[StepMetrics], axis: str) -> StepMetrics | None:

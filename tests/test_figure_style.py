@@ -15,3 +15,20 @@ def test_a_controller_has_its_colour_in_any_company():
     assert series_style(5, "white / backstepping, seed 2")["color"] == CONTROLLER_COLORS[
         "backstepping"]
     assert series_style(0, "mylaw")["color"] == series_style(0)["color"]
+
+
+def test_a_legend_of_many_runs_lies_inside_the_figure(tmp_path, monkeypatch):
+    """With four overlaid runs the legend ran past both edges of responses.png (issue 26)."""
+    import quadsil
+    from run_analysis import figures
+
+    drawn = []
+    monkeypatch.setattr(figures, "save", lambda fig, stem: drawn.append(fig) or [])
+    sim = quadsil.simulate("none", "pid", duration=1.5)
+    runs = {f"white / backstepping, a long label {k}": sim.data for k in range(6)}
+    figures.tracking_figure(tmp_path / "responses", runs, 0.02, "caption")
+    [fig] = drawn
+    renderer = fig.canvas.get_renderer()
+    [legend] = fig.legends
+    box = legend.get_window_extent(renderer)
+    assert fig.bbox.x0 <= box.x0 and box.x1 <= fig.bbox.x1, (box, fig.bbox)
