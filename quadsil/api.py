@@ -99,11 +99,27 @@ def build_scenario(noise: str, controller: str, *, duration: float | None = None
                    scenario_files: Iterable[Path | str] = (), clock: str | None = None,
                    real_time_factor: float | None = None, noise_level: str = topics.OUR_NOISE_LEVEL,
                    names: Mapping[str, str] = PYTHON_NAMES) -> scenarios.Scenario:
-    """The scenario of one run, every value checked; ValueError (one line) names a bad one.
+    """The scenario of one run, every value checked, without running it.
 
-    params: {"NODE:NAME": value} or ["NODE:NAME=VALUE", ...] (VALUE as YAML), e.g.
-    {"quad_plant:mass": 0.78} changes the plant's mass only (a model mismatch).
-    names: how errors spell the arguments (PYTHON_NAMES, or the CLI's flags).
+    Parameters
+    ----------
+    noise, controller, duration, seed, scenario_files, clock, real_time_factor, noise_level
+        As for ``run``.
+    params : dict or list of str, optional
+        {"NODE:NAME": value} or ["NODE:NAME=VALUE", ...] (VALUE as YAML); e.g.
+        {"quad_plant:mass": 0.78} changes the plant's mass only (a model mismatch).
+    names : dict, optional
+        How errors spell the arguments (PYTHON_NAMES, or the CLI's flags).
+
+    Returns
+    -------
+    quadsil.orchestration.scenario.Scenario
+        Every node's parameters, as its params.yaml will hold them.
+
+    Raises
+    ------
+    ValueError
+        One line naming the bad value and what it takes.
     """
     if noise_level not in NOISE_LEVELS:
         raise scenarios.ScenarioError(f"noise level {noise_level!r}: expected "
@@ -208,12 +224,51 @@ def run(noise: str, controller: str, *, duration: float | None = None, seed: int
         check: bool = True) -> "Run":
     """Run one scenario as separate ROS 2 processes and return the run.
 
-    noise: a noise scenario (white, pink, brown, blue, purple, none); controller: pid,
-    lyapunov, backstepping, external or package.module:Class. duration in s (simulated),
-    seed of the noise, params as for build_scenario. out: the run folder to create
-    (default runs/NOISE_CONTROLLER_seedN_TIME_PID). check: raise RunError when the run
-    does not finish (diverged, failed, ...); with False the run is returned whatever its
-    status. Everything is checked before anything starts (ValueError, one line).
+    Parameters
+    ----------
+    noise : str
+        A noise scenario: white, pink, brown, blue, purple or none.
+    controller : str
+        pid, lyapunov, backstepping, external (a node of yours joins), px4, betaflight, or
+        a plug-in law package.module:Class.
+    duration : float, optional
+        Simulated s of the run (default the scenario's, 20).
+    seed : int, optional
+        The noise's seed (default 0).
+    params : dict or list of str, optional
+        {"NODE:NAME": value} or ["NODE:NAME=VALUE", ...], as ``-p``.
+    scenario_files : list of path, optional
+        Parameter files of yours, on top of the scenario's.
+    clock : str, optional
+        lockstep (default), stepped or wallclock.
+    real_time_factor : float, optional
+        Wallclock only: simulated s per wall s (1 by default, at most 10).
+    noise_level : str, optional
+        ours (default) or as_printed (docs/noise.md).
+    out : path, optional
+        The run folder to create (default runs/NOISE_CONTROLLER_seedN_TIME_PID).
+    tags : dict, optional
+        Labels kept in the manifest.
+    wait : float, optional
+        s to wait for a controller from outside (external, px4).
+    domain_id : int, optional
+        The ROS_DOMAIN_ID to use (default: a free one, leased).
+    progress : callable, optional
+        Gets each progress line (``print`` shows them).
+    check : bool, optional
+        Raise RunError when the run does not finish (default); False returns it anyway.
+
+    Returns
+    -------
+    Run
+        The ended run, its folder and bag.
+
+    Raises
+    ------
+    ValueError
+        Bad input, one line, before anything starts (ArgumentError for a wrong kind).
+    RunError
+        The run started and did not finish (with ``check``); ``err.run_dir`` is its folder.
     """
     check_run_arguments(noise, controller, duration, seed, params, scenario_files, out, tags,
                         wait, domain_id, progress)
@@ -286,7 +341,23 @@ def simulate(noise: str, controller: str, *, duration: float | None = None,
 
 
 def load(run_dir: Path | str) -> "Run":
-    """The run in run_dir (a folder run_scenario.py, run or a campaign wrote)."""
+    """The run in a folder that run_scenario.py, ``run`` or a campaign wrote.
+
+    Parameters
+    ----------
+    run_dir : path
+        The run folder, or its bag folder.
+
+    Returns
+    -------
+    Run
+        Its manifest now, its arrays read from the bag on first use.
+
+    Raises
+    ------
+    FileNotFoundError
+        run_dir holds no manifest.json.
+    """
     _expect("run_dir", run_dir, _is_path(run_dir), "a run folder path (str or Path)")
     run_dir = run_folder(run_dir)
     if not (run_dir / MANIFEST).is_file():
@@ -496,14 +567,35 @@ def campaign(spec: Path | str | Mapping[str, Any], *, out: Path | str | None = N
              jobs: int | None = None, scheduler: str | None = None, shared_out: bool = False,
              retry_failed: bool = False, progress: Callable[[str], None] | None = None,
              max_runs: int | None = None, names: Mapping[str, str] = PYTHON_NAMES) -> Table:
-    """Run a campaign (a spec file, or the same keys as a dict) and return its statistics.
+    """Run a campaign and return its statistics.
 
-    Runs already finished under out are skipped. jobs: runs at once on this machine
-    (default: the core count); scheduler: a Dask scheduler address instead, whose
-    workers return their run folders (shared_out: they write into out themselves). The
-    report is written to OUT/report as by run_campaign.py. max_runs: the most runs the spec
-    may mean (default campaign_spec.MAX_RUNS, 5000); a larger spec is refused before it starts.
-    names: how errors spell the arguments (PYTHON_NAMES, or the CLI's flags).
+    Parameters
+    ----------
+    spec : path or dict
+        A campaign file (docs/campaigns.md), or the same keys as a dict.
+    out : path, optional
+        The campaign folder (default runs/campaign_SPEC); runs finished there are skipped.
+    jobs : int, optional
+        Runs at once on this machine (default: the core count).
+    scheduler : str, optional
+        A Dask scheduler's address (tcp://HOST:PORT) instead of this machine.
+    shared_out : bool, optional
+        With scheduler: the workers write into out themselves (a shared file system);
+        by default each returns its run folders.
+    retry_failed : bool, optional
+        Rerun the runs that failed before.
+    progress : callable, optional
+        Gets each progress line.
+    max_runs : int, optional
+        The most runs the spec may mean (default 5000); a larger one is refused.
+    names : dict, optional
+        How errors spell the arguments (PYTHON_NAMES, or the CLI's flags).
+
+    Returns
+    -------
+    Table
+        The statistics (one row per controller, noise, scale, injection, swept values and
+        axis); ``runs_frame()`` has every run's metrics. The report is in OUT/report.
     """
     from run_analysis.statistics import build_statistics_report
     from quadsil.orchestration import backends, campaign_spec

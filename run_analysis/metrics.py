@@ -210,7 +210,28 @@ def step_times(reference: np.ndarray) -> list[int]:
 def axis_metrics(axis: str, t: np.ndarray, y: np.ndarray, reference: np.ndarray,
                  command: np.ndarray, band: float = DEFAULT_BAND,
                  rise_limits: tuple[float, float] = (0.1, 0.9)) -> list[StepMetrics]:
-    """Metrics of every step of one axis; command is that axis's channel."""
+    """Metrics of every step of one degree of freedom.
+
+    Parameters
+    ----------
+    axis : str
+        roll, pitch, yaw or altitude (names the rows).
+    t : array_like
+        s, one per control step.
+    y, reference : array_like
+        The response and its piecewise-constant reference (rad or m).
+    command : array_like
+        That axis's command channel (N for altitude's U1, N m for the torques).
+    band : float, optional
+        Settling band, a fraction of each step (0.02).
+    rise_limits : (float, float), optional
+        Fractions of the step between which the rise time is measured.
+
+    Returns
+    -------
+    list of StepMetrics
+        One per step, each measured from its step to the next step or the end.
+    """
     out = []
     starts = step_times(reference)
     for n, i in enumerate(starts):
@@ -229,7 +250,22 @@ def axis_metrics(axis: str, t: np.ndarray, y: np.ndarray, reference: np.ndarray,
 
 def run_metrics(run, band: float = DEFAULT_BAND, rise_limits: tuple[float, float] = (0.1, 0.9)
                 ) -> list[StepMetrics]:
-    """Metrics of every step on every axis of a loaded run (run_analysis.reader)."""
+    """Metrics of every step on every degree of freedom of a loaded run.
+
+    Parameters
+    ----------
+    run : RunData
+        A run's signals (run_analysis.reader.load_run, or a Simulation's data).
+    band : float, optional
+        Settling band, a fraction of each step (0.02).
+    rise_limits : (float, float), optional
+        Fractions of the step between which the rise time is measured.
+
+    Returns
+    -------
+    list of StepMetrics
+        Roll, pitch, yaw, then altitude; in s, percent and the axis's units.
+    """
     out = []
     for axis in AXES:
         y, reference = run.axis(axis)

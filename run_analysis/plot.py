@@ -32,7 +32,22 @@ def labelled(run_dirs: list[Path]) -> dict[str, RunData]:
 
 
 def plot_runs(run_dirs: list[Path], out: Path, band: float = DEFAULT_BAND) -> list[Path]:
-    """Write the figures of run_dirs into out (created); returns the files written."""
+    """Draw one run, or overlay several: responses, commands and, for several, metrics.
+
+    Parameters
+    ----------
+    run_dirs : list of path
+        Run folders; labelled by what differs between them.
+    out : path
+        The figure folder (created).
+    band : float, optional
+        Settling band, a fraction of each step (0.02).
+
+    Returns
+    -------
+    list of path
+        The PNG and SVG files written.
+    """
     runs = labelled(run_dirs)
     out.mkdir(parents=True, exist_ok=True)
     first = next(iter(runs.values())).manifest

@@ -150,11 +150,27 @@ def messages_of(bag_dir: Path, topic_names: set[str] | None = None
 
 
 def load_run(run_dir: Path, fast: bool = True) -> RunData:
-    """Arrays of a run folder (RUN_DIR/bag and RUN_DIR/manifest.json).
+    """The signals of a run folder (RUN_DIR/bag and RUN_DIR/manifest.json), as arrays.
 
-    fast reads the MCAP file's records directly (scan_bag, about twice as fast: rosbags
-    parses every topic's QoS from metadata.yaml); False reads through rosbags. The two
-    agree on every bag quadsil writes (tests/test_payloads.py).
+    Parameters
+    ----------
+    run_dir : path
+        The run folder.
+    fast : bool, optional
+        Read the MCAP file's records directly (scan_bag, about twice as fast: rosbags
+        parses every topic's QoS from metadata.yaml); False reads through rosbags. The
+        two agree on every bag quadsil writes (tests/test_payloads.py).
+
+    Returns
+    -------
+    RunData
+        One row per control step: t (s), position (m), velocity (m/s), euler (rad),
+        reference (rad, m), command, noise, applied (N, N m), rotor_speeds (rad/s).
+
+    Raises
+    ------
+    integrity.BagDamaged
+        A damaged, truncated or foreign bag (a ValueError, one line).
     """
     run_dir = Path(run_dir)
     manifest = read_manifest(run_dir)

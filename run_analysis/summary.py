@@ -12,7 +12,19 @@ from run_analysis.metrics import fmt
 
 
 def summarize(values: list[float]) -> dict[str, float]:
-    """n, mean, std and 95 % CI half-width of the finite values (NaN where undefined)."""
+    """n, mean, standard deviation and 95 % confidence half-width of the finite values.
+
+    Parameters
+    ----------
+    values : list of float
+        One metric over seeds; None and NaN (a metric that does not exist) are left out.
+
+    Returns
+    -------
+    dict
+        ``n`` (how many exist), ``mean``, ``std`` (n - 1), ``ci95`` (Student t half-width
+        of the mean), in the values' units; NaN where undefined (std and ci95 for n < 2).
+    """
     x = np.array([v for v in values if v is not None and np.isfinite(v)], dtype=float)
     n = int(x.size)
     mean = float(np.mean(x)) if n else math.nan
