@@ -13,6 +13,7 @@ that starts and does not finish raises RunError (its folder stays, for ``load``)
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import tempfile
@@ -292,16 +293,13 @@ def run_scenario(scenario: scenarios.Scenario, run_dir: Path, *, wait: float = 6
     from quadsil.orchestration import orchestrator  # after the checks: rclpy is slow to import
 
     try:
-        result = orchestrator.execute(scenario, Path(run_dir), connect_timeout=wait,
-                                      progress=progress, domain_id_wanted=domain_id,
-                                      tags=dict(tags or {}))
+        orchestrator.execute(scenario, Path(run_dir), connect_timeout=wait, progress=progress,
+                             domain_id_wanted=domain_id, tags=dict(tags or {}))
     except RunError:
         if check or not (Path(run_dir) / MANIFEST).is_file():
             raise
         return load(run_dir)
-    done = load(run_dir)
-    done.wall_time, done.stepping_time = result.wall_time, result.stepping_time
-    return done
+    return load(run_dir)
 
 
 def simulate(noise: str, controller: str, *, duration: float | None = None,
@@ -465,8 +463,11 @@ class Run(Signals):
     def __init__(self, run_dir: Path) -> None:
         self.run_dir = Path(run_dir)
         self.manifest: dict[str, Any] = read_manifest(self.run_dir)
-        self.wall_time: float | None = None      # s, set when this process ran it
-        self.stepping_time: float | None = None
+        # s of wall time, command to closed bag and first step to the plant's end, from
+        # the run's timing.json (None for a run that did not finish: it writes none).
+        timing = _timing(self.run_dir)
+        self.wall_time: float | None = timing.get("total_s")
+        self.stepping_time: float | None = timing.get("stepping_s")
 
     def __repr__(self) -> str:
         m = self.manifest
@@ -478,6 +479,14 @@ class Run(Signals):
         """run_analysis.reader.RunData: every signal on the control-step time base."""
         from run_analysis.reader import load_run
         return load_run(self.run_dir)
+
+
+def _timing(run_dir: Path) -> dict[str, Any]:
+    try:
+        timing = json.loads((run_dir / "timing.json").read_text())
+    except (OSError, ValueError):
+        return {}
+    return timing if isinstance(timing, dict) else {}
 
 
 class Simulation(Signals):

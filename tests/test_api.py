@@ -23,7 +23,7 @@ def api_run(tmp_path_factory):
     return run
 
 
-def test_a_run_from_python_is_the_cli_run_bit_for_bit(api_run, tmp_path):
+def test_a_run_from_python_is_the_cli_run_payload_for_payload(api_run, tmp_path):
     result = run_cli("brown", "backstepping", "--duration", "2", "--seed", "5",
                      "--out", str(tmp_path / "cli"))
     assert result.returncode == 0, result.stderr
@@ -35,6 +35,8 @@ def test_load_gives_the_same_run_with_its_arrays_and_metrics(api_run):
     run = quadsil.load(api_run.run_dir / "bag")   # the bag folder is accepted too
     data = load_run(api_run.run_dir)
     assert run.run_dir == api_run.run_dir and run.manifest["seed"] == 5
+    # a loaded run has its times too, from timing.json (they were None, issue 26)
+    assert run.wall_time == api_run.wall_time > run.stepping_time > 0
     assert run.t.shape == (201,) and np.array_equal(run.euler, data.euler)
     assert [m.as_dict() for m in run.metrics(band=5.0)] == [
         m.as_dict() for m in run_metrics(data, band=0.05)]
