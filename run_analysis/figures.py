@@ -281,14 +281,26 @@ def robustness_figure(stem: Path, table: list[dict[str, Any]], x_key: str, x_lab
             controller = line[0] + "".join(f", {k} = {v}" for k, v in zip(series_keys, line[1:]))
             xs = sorted({r[x_key] for r in sel})
             worst = [_worst_axis([r for r in sel if r[x_key] == x]) for x in xs]
-            grid[0, j].errorbar(xs, [w["overshoot_mean"] for w in worst],
-                                yerr=[np.nan_to_num(w["overshoot_ci95"]) for w in worst],
-                                fmt="o", capsize=3, label=controller, **style)
+            means = [w["overshoot_mean"] for w in worst]
+            cis = [float(np.nan_to_num(w["overshoot_ci95"])) for w in worst]
+            # Overshoot cannot be below 0: the interval is drawn down to 0 and flagged †
+            # (it reached -400 % unflagged, Student t assuming a symmetric spread).
+            below = [min(ci, m) if np.isfinite(m) else 0.0 for m, ci in zip(means, cis)]
+            grid[0, j].errorbar(xs, means, yerr=[below, cis], fmt="o", capsize=3,
+                                label=controller, **style)
+            for x, m, ci in zip(xs, means, cis):
+                if np.isfinite(m) and m - ci < 0:
+                    grid[0, j].annotate("†", (x, 0.0), ha="center", va="top",
+                                        color=style["color"])
             settled = [np.mean([r["settled_fraction"] for r in sel if r[x_key] == x]) for x in xs]
             grid[1, j].plot(xs, settled, marker="o", label=controller, **style)
         grid[0, j].set_title(f"{noise} noise")
         grid[1, j].set_xlabel(x_label)
-    grid[0, 0].set_ylabel("overshoot of the worst axis (%)\nmean ± 95 % CI over seeds")
+        values = sorted({r[x_key] for r in table}, key=str)
+        if all(isinstance(v, (int, float)) for v in values):
+            grid[1, j].set_xticks(sorted(values))  # at the swept values
+    grid[0, 0].set_ylabel("overshoot of the worst axis (%)\nmean ± 95 % CI over seeds "
+                          "(†: cut at 0)")
     grid[1, 0].set_ylabel("fraction of runs settled,\nmean over the 4 axes")
     grid[1, 0].set_ylim(-0.05, 1.05)
     legend_once(fig, grid.flat)

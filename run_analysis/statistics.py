@@ -183,6 +183,21 @@ def collect_records(root: Path, band: float) -> list[dict[str, Any]]:
 X_LABELS = {"scale": "noise scale (x default RMS)"}
 
 
+def x_label(key: str, root: Path) -> str:
+    """The x axis of a robustness figure: the scale, or a swept NODE:NAME with its unit
+    (the manifest's tag_units, from the node's parameter spec)."""
+    if key in X_LABELS:
+        return X_LABELS[key]
+    for run_dir in sorted((Path(root) / "runs").iterdir()):
+        try:
+            unit = (read_manifest(run_dir).get("tag_units") or {}).get(key)
+        except (OSError, ValueError):
+            continue
+        if unit:
+            return f"{key} ({unit})"
+    return key
+
+
 def build_statistics_report(root: Path, band: float) -> tuple[Path, list[dict[str, Any]]]:
     """Write ROOT/report/{statistics.csv,statistics.md,robustness_*.png}; returns the .md
     and the table (campaign_statistics) it shows."""
@@ -202,7 +217,7 @@ def build_statistics_report(root: Path, band: float) -> tuple[Path, list[dict[st
             stem = f"robustness_{injection}" + ("" if x == "scale" else
                                                 "_" + x.replace(":", ".").replace("/", "_"))
             others = [k for k in ("scale", *swept) if k != x and len({r[k] for r in rows}) > 1]
-            robustness_figure(out / stem, rows, x, f"{X_LABELS.get(x, x)}, {injection} noise",
+            robustness_figure(out / stem, rows, x, f"{x_label(x, root)}, {injection} noise",
                               others)
             drawn.append(f"![robustness against {x}, {injection}]({stem}.png) ([SVG]({stem}.svg))")
     text = "\n".join([

@@ -32,3 +32,38 @@ def test_a_legend_of_many_runs_lies_inside_the_figure(tmp_path, monkeypatch):
     [legend] = fig.legends
     box = legend.get_window_extent(renderer)
     assert fig.bbox.x0 <= box.x0 and box.x1 <= fig.bbox.x1, (box, fig.bbox)
+
+
+def test_a_sweep_figure_cuts_overshoot_at_0_flags_it_and_ticks_the_swept_values(tmp_path,
+                                                                                  monkeypatch):
+    """Its error bars ran down to -400 % unflagged, its ticks were not at the swept values
+    (issue 26)."""
+    import numpy as np
+
+    from run_analysis import figures
+    from run_analysis.statistics import campaign_statistics
+
+    records = [{"controller": "pid", "noise": "white", "scale": 1.0, "injection": "actuator",
+                "quad_plant:mass": mass, "seed": seed, "status": "finished", "run_dir": "r",
+                "axis": "roll", "rise_time": 1.0, "overshoot": over, "settling_time": 2.0,
+                "steady_state_error": 0.0}
+               for mass, overs in ((0.52, (0.0, 8.0)), (0.78, (3.0, 3.5)))
+               for seed, over in enumerate(overs)]
+    drawn = []
+    monkeypatch.setattr(figures, "save", lambda fig, stem: drawn.append(fig) or [])
+    figures.robustness_figure(tmp_path / "r", campaign_statistics(records), "quad_plant:mass",
+                              "quad_plant:mass (kg)")
+    [fig] = drawn
+    top, bottom = fig.axes[0], fig.axes[1]
+    assert list(bottom.get_xticks()) == [0.52, 0.78]
+    lows = [seg[:, 1].min() for coll in top.collections for seg in coll.get_segments()]
+    assert min(lows) == 0.0   # the first mass's interval, 4 +- 50.8, is cut at 0
+    assert [t.get_text() for t in top.texts] == ["†"]
+    assert np.isclose(top.get_ylim()[0], min(top.get_ylim()[0], 0.0))
+
+
+def test_a_swept_parameter_s_unit_comes_from_its_spec():
+    from quadsil.orchestration.describe import tag_units
+
+    assert tag_units({"quad_plant:mass": 0.7, "scale": 2.0, "controller:nothing": 1}) == {
+        "quad_plant:mass": "kg"}

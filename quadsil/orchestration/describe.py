@@ -14,7 +14,7 @@ from quad_contract.stepping import LOCKSTEP, STEPPED
 from quadsil.version import __version__
 from quad_contract import topics
 from quadsil.orchestration import run_keys
-from quadsil.orchestration.scenario import Scenario
+from quadsil.orchestration.scenario import NODE_SPECS, Scenario
 from quadsil.orchestration.graph import clock_mode
 
 
@@ -43,10 +43,23 @@ def versions() -> dict[str, str]:
     return out
 
 
+def tag_units(tags: dict[str, Any]) -> dict[str, str]:
+    """The unit of each tag that is a parameter (NODE:NAME, a campaign's swept value), as
+    its node's spec gives it: the analysis labels its axes with them."""
+    out = {}
+    for key in tags:
+        node, _, name = key.partition(":")
+        spec = NODE_SPECS.get(node, {}).get(name)
+        if spec is not None and spec.unit:
+            out[key] = spec.unit
+    return out
+
+
 def run_info(scenario: Scenario, domain_id: int, tags: dict[str, Any] | None = None
              ) -> dict[str, Any]:
     return {
         "tags": dict(tags or {}),
+        "tag_units": tag_units(dict(tags or {})),
         run_keys.COLOR.label: scenario.noise,
         run_keys.LAW.label: scenario.controller,
         run_keys.SEED.label: scenario.named(run_keys.SEED),
