@@ -99,7 +99,7 @@ def test_an_analysis_out_that_cannot_be_written_is_one_line_exit_2(runs_dir, tmp
     if out == "a_file":
         out = tmp_path / out
         out.write_text("")
-    result = python("-m", "metrics_recorder", command, str(run), "--out", str(out))
+    result = python("-m", "run_analysis", command, str(run), "--out", str(out))
     assert result.returncode == 2
     [line] = result.stderr.strip().splitlines()
     assert line.startswith("error: ") and says in line, line
