@@ -33,7 +33,7 @@ def run_in(checkout: Path, args: list[str], out: Path) -> None:
 def bags(out: Path) -> dict[str, Path]:
     """Run name -> bag folder: the run itself, or each run of a campaign folder."""
     if (out / "bag").is_dir():
-        return {out.name: out / "bag"}
+        return {"run": out / "bag"}
     return {p.parent.name: p for p in sorted(out.glob("*/bag"))}
 
 
