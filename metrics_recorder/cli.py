@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from quad_contract.runfolder import BAG_DIR, run_folder
-from quad_contract.usage import OneLineParser
+from quad_contract.usage import OneLineParser, error_text
 
 ANALYSIS_COMMANDS = ("info", "metrics", "plot", "report", "statistics")
 
@@ -28,12 +28,8 @@ def main(argv: list[str] | None = None) -> int:
     from metrics_recorder.recover import recover
     try:
         counts = recover(run_folder(args.run))
-    except (FileNotFoundError, ValueError) as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
-    except OSError as err:   # a folder where a file belongs, a symlink loop, no permission
-        where = f"{err.filename}: " if err.filename else ""
-        print(f"error: {where}{(err.strerror or str(err)).lower()}", file=sys.stderr)
+    except (OSError, ValueError) as err:
+        print(f"error: {error_text(err)}", file=sys.stderr)
         return 2
     print(f"recovered {sum(counts.values())} messages into {run_folder(args.run) / BAG_DIR}")
     return 0

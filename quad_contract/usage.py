@@ -12,3 +12,12 @@ class OneLineParser(argparse.ArgumentParser):
 
     def error(self, message: str):
         self.exit(2, f"error: {message} (see {self.prog} --help)\n")
+
+
+def error_text(err: BaseException) -> str:
+    """A CLI's one line for an error: an OSError (a folder where a file belongs, a symlink
+    loop, no permission) names its file and the system's reason; the rest say themselves."""
+    if isinstance(err, OSError) and not isinstance(err, FileNotFoundError) and err.strerror:
+        where = f"{err.filename}: " if err.filename else ""
+        return f"{where}{err.strerror.lower()}"
+    return str(err)

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from quad_contract.runfolder import BAG_DIR, MANIFEST, run_folder
-from quad_contract.usage import OneLineParser
+from quad_contract.usage import OneLineParser, error_text
 from run_analysis.metrics import DEFAULT_BAND, band_from_percent, percent_text
 
 
@@ -120,11 +120,7 @@ def main(argv: list[str] | None = None) -> int:
         else:
             from run_analysis.report import build_report
             print(build_report(args.runs, args.out, band=band))
-    except (FileNotFoundError, ValueError) as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
-    except OSError as err:   # a folder where a file belongs, a symlink loop, no permission
-        where = f"{err.filename}: " if err.filename else ""
-        print(f"error: {where}{(err.strerror or str(err)).lower()}", file=sys.stderr)
+    except (OSError, ValueError) as err:
+        print(f"error: {error_text(err)}", file=sys.stderr)
         return 2
     return 0
