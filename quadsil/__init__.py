@@ -1,10 +1,10 @@
 """quadsil: a ROS 2 software-in-the-loop bench for quadrotor controllers under colored noise.
 
-Two layers: ``quad_contract`` is what every node imports (topics, frames, parameter
-specs, wire format, ROS helpers, signals); ``quadsil.orchestration`` runs scenarios and
-campaigns on top of the node packages (quad_plant, quad_controllers, noise_injector,
-metrics_recorder). Imports point one way: nodes use the contract, the orchestration
-uses the nodes, and nothing points back (tests/test_layers.py).
+The top floor of three: ``quadsil.orchestration`` runs scenarios and campaigns, and
+``quadsil.api`` is the Python API, on top of the node packages (quad_plant,
+quad_controllers, noise_injector, metrics_recorder, the flight-stack bridges) and the
+analysis (run_analysis), which import only the bottom, ``quad_contract``. Imports point
+down, with no cycle (tests/test_layers.py; README, "Layout").
 """
 
 from quadsil.version import __version__  # noqa: F401
