@@ -72,8 +72,8 @@ def _expect(name: str, value: Any, ok: bool, takes: str) -> None:
 
 
 def check_run_arguments(noise: Any, controller: Any, duration: Any, seed: Any, params: Any,
-                        scenario_files: Any, out: Any, tags: Any, wait: Any, domain_id: Any,
-                        progress: Any) -> None:
+                        scenario_files: Any, *, out: Any = None, tags: Any = None,
+                        wait: Any = 60.0, domain_id: Any = None, progress: Any = None) -> None:
     """The kinds of quadsil.run's arguments, before their values are checked."""
     _expect("noise", noise, isinstance(noise, str) and bool(noise), "a noise name such as 'brown'")
     _expect("controller", controller, isinstance(controller, str) and bool(controller),
@@ -271,8 +271,8 @@ def run(noise: str, controller: str, *, duration: float | None = None, seed: int
     RunError
         The run started and did not finish (with ``check``); ``err.run_dir`` is its folder.
     """
-    check_run_arguments(noise, controller, duration, seed, params, scenario_files, out, tags,
-                        wait, domain_id, progress)
+    check_run_arguments(noise, controller, duration, seed, params, scenario_files, out=out,
+                        tags=tags, wait=wait, domain_id=domain_id, progress=progress)
     scenario = build_scenario(noise, controller, duration=duration, seed=seed, params=params,
                               scenario_files=scenario_files, clock=clock,
                               real_time_factor=real_time_factor, noise_level=noise_level)
@@ -328,8 +328,7 @@ def simulate(noise: str, controller: str, *, duration: float | None = None,
     """
     from quadsil.orchestration.closed_loop import simulate_scenario
 
-    check_run_arguments(noise, controller, duration, seed, params, scenario_files, None, None,
-                        60.0, None, None)
+    check_run_arguments(noise, controller, duration, seed, params, scenario_files)
     scenario = build_scenario(noise, controller, duration=duration, seed=seed, params=params,
                               scenario_files=scenario_files, noise_level=noise_level)
     began = time.perf_counter()
@@ -396,6 +395,11 @@ class Signals:
     @property
     def status(self) -> str:
         return self.manifest.get("status", "running")
+
+    def __repr__(self) -> str:
+        m, run_dir = self.manifest, getattr(self, "run_dir", None)
+        return (f"{type(self).__name__}({f'{str(run_dir)!r}: ' if run_dir else ''}"
+                f"{m.get('noise')} / {m.get('controller')}, seed {m.get('seed')}, {self.status})")
 
     def __getattr__(self, name: str) -> np.ndarray:
         if name in ARRAYS:
@@ -469,11 +473,6 @@ class Run(Signals):
         self.wall_time: float | None = timing.get("total_s")
         self.stepping_time: float | None = timing.get("stepping_s")
 
-    def __repr__(self) -> str:
-        m = self.manifest
-        return (f"Run({str(self.run_dir)!r}: {m.get('noise')} / {m.get('controller')}, "
-                f"seed {m.get('seed')}, {self.status})")
-
     @cached_property
     def data(self):
         """run_analysis.reader.RunData: every signal on the control-step time base."""
@@ -500,11 +499,6 @@ class Simulation(Signals):
         self._data = data
         self.manifest: dict[str, Any] = data.manifest
         self.wall_time = wall_time
-
-    def __repr__(self) -> str:
-        m = self.manifest
-        return (f"Simulation({m.get('noise')} / {m.get('controller')}, seed {m.get('seed')}, "
-                f"{self.status})")
 
     @property
     def data(self):

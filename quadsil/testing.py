@@ -6,22 +6,19 @@ import os
 import select
 import signal
 import time
-from pathlib import Path
 from typing import Iterable
+
+from quadsil.orchestration import children
 
 
 def command_lines(text: str) -> dict[int, str]:
-    """Live processes whose command line contains text (e.g. a run folder): pid -> line."""
+    """Other live processes whose command line contains text (e.g. a run folder): pid -> line."""
     found = {}
-    for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit():
-            continue
-        try:
-            cmdline = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode()
-        except OSError:
-            continue
+    for pid in children.other_pids():
+        cmdline = (children.proc_file(pid, "cmdline") or b"").replace(b"\0", b" ").decode(
+            errors="replace")
         if text in cmdline:
-            found[int(entry.name)] = cmdline
+            found[pid] = cmdline
     return found
 
 

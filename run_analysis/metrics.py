@@ -256,10 +256,8 @@ def run_metrics(run, band: float = DEFAULT_BAND, rise_limits: tuple[float, float
     ----------
     run : RunData
         A run's signals (run_analysis.reader.load_run, or a Simulation's data).
-    band : float, optional
-        Settling band, a fraction of each step (0.02).
-    rise_limits : (float, float), optional
-        Fractions of the step between which the rise time is measured.
+    band, rise_limits
+        As for ``axis_metrics``.
 
     Returns
     -------

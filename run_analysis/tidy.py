@@ -13,6 +13,7 @@ from __future__ import annotations
 from typing import Any, Iterable, Mapping
 
 from run_analysis.metrics import AXIS_UNITS, StepMetrics
+from run_analysis.statistics import swept_point
 
 # StepMetrics field -> tidy column
 COLUMNS = {"step_time": "step_time_s", "initial": "initial", "final": "final",
@@ -31,8 +32,7 @@ def run_labels(manifest: Mapping[str, Any]) -> dict[str, Any]:
               "noise_level": tags.get("noise_level", "ours"), "seed": manifest.get("seed"),
               "engine": manifest.get("engine", "graph"), "status": manifest.get("status")}
     labels.update({k: tags[k] for k in ("scale", "injection") if k in tags})
-    labels.update({k: v for k, v in sorted(tags.items()) if ":" in k})
-    return labels
+    return {**labels, **swept_point(manifest)}
 
 
 def metric_records(metrics: Iterable[StepMetrics], labels: Mapping[str, Any]

@@ -4,7 +4,6 @@ as data (a RunTask)."""
 
 from __future__ import annotations
 
-import dataclasses
 import itertools
 import json
 import math
@@ -90,16 +89,15 @@ class CampaignSpec:
 
 def scaled_noise(scenario: scenarios.Scenario, scale: float) -> scenarios.Scenario:
     """A copy of scenario with the noise RMS of every channel times scale (power: scale^2)."""
-    sections = {name: dict(values) for name, values in scenario.sections.items()}
-    section = sections.setdefault(topics.NOISE_NODE, {})
+    louder = {}
     for name in ("power", "sensor_power"):
         value = [p * scale ** 2 for p in scenario.value(topics.NOISE_NODE, name)]
         try:
-            section[name] = scenarios.NODE_SPECS[topics.NOISE_NODE][name].check(value)
+            louder[name] = scenarios.NODE_SPECS[topics.NOISE_NODE][name].check(value)
         except ValueError as err:
             raise scenarios.ScenarioError(f"scale {scale:g}: {topics.NOISE_NODE}: {name}: "
                                           f"{err}") from None
-    return dataclasses.replace(scenario, sections=sections)
+    return scenario.updated({topics.NOISE_NODE: louder})
 
 
 def _list(data: dict, key: str, path: Path, kind: str) -> list:

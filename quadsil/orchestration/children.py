@@ -111,19 +111,28 @@ def strays(run_dir: Path) -> dict[int, str]:
     title = f"{run_dir}/params.yaml".encode()
     env_entry = f"ROS_LOG_DIR={run_dir}/logs/ros".encode()
     found = {}
-    for entry in os.scandir("/proc"):
-        if not entry.name.isdigit() or int(entry.name) == os.getpid():
+    for pid in other_pids():
+        cmdline, environ = proc_file(pid, "cmdline"), proc_file(pid, "environ")
+        if cmdline is None or environ is None:
             continue
-        try:
-            with open(f"/proc/{entry.name}/cmdline", "rb") as f:
-                cmdline = f.read()
-            with open(f"/proc/{entry.name}/environ", "rb") as f:
-                environ = f.read().split(b"\0")
-        except OSError:  # gone, or not ours to read
-            continue
-        if title in cmdline or env_entry in environ:
-            found[int(entry.name)] = cmdline.replace(b"\0", b" ").decode(errors="replace").strip()
+        if title in cmdline or env_entry in environ.split(b"\0"):
+            found[pid] = cmdline.replace(b"\0", b" ").decode(errors="replace").strip()
     return found
+
+
+def other_pids() -> list[int]:
+    """Every live process but this one (Linux /proc)."""
+    return [int(e.name) for e in os.scandir("/proc") if e.name.isdigit()
+            and int(e.name) != os.getpid()]
+
+
+def proc_file(pid: int, name: str) -> bytes | None:
+    """/proc/PID/NAME (cmdline, environ, ...); None when the process is gone or not ours."""
+    try:
+        with open(f"/proc/{pid}/{name}", "rb") as f:
+            return f.read()
+    except OSError:
+        return None
 
 
 def end_strays(run_dir: Path, timeout: float = 2.0) -> list[str]:

@@ -11,7 +11,7 @@ import contextlib
 import json
 import os
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
@@ -173,16 +173,15 @@ def _write_params(scenario: Scenario, run_dir: Path, info: dict[str, Any]) -> Pa
         recorded += topics.SENSOR_TOPICS
     if clock_mode(scenario) != LOCKSTEP:
         recorded += topics.TIMING_TOPICS
-    sections = {name: dict(values) for name, values in scenario.sections.items()}
     stack = topics.FLIGHT_STACKS.get(scenario.controller)
+    extra: dict[str, dict[str, Any]] = {}
     if stack:
         recorded += stack.recorded
-        sections.setdefault(topics.CONTROLLER_NODE, {})[stack.run_dir_param] = str(
-            run_dir.resolve())
-    sections.setdefault(topics.RECORDER_NODE, {}).update(
-        run_dir=str(run_dir.resolve()), run_info=json.dumps(info), topics=recorded)
+        extra[topics.CONTROLLER_NODE] = {stack.run_dir_param: str(run_dir.resolve())}
+    extra[topics.RECORDER_NODE] = {"run_dir": str(run_dir.resolve()),
+                                   "run_info": json.dumps(info), "topics": recorded}
     params = run_dir / "params.yaml"
-    params.write_text(replace(scenario, sections=sections).to_yaml())
+    params.write_text(scenario.updated(extra).to_yaml())
     return params
 
 
@@ -203,14 +202,13 @@ def _merge_flight_stack_report(run_dir: Path, scenario: Scenario) -> None:
     if report is None or not report.is_file():
         return
     try:
-        manifest = read_manifest(run_dir)
-        manifest["flight_stack"] = json.loads(report.read_text())
-        node = manifest["flight_stack"].get("offboard_node")
-        if node:   # a PX4 run is the user's node's: its rows are named after it
-            manifest["controller"] = f"{scenario.controller}:{node}"
-        write_manifest(run_dir, manifest)
+        figures = json.loads(report.read_text())
     except (OSError, ValueError):
-        pass  # the manifest says how the run ended; the report stays beside it
+        return  # the manifest says how the run ended; the report stays beside it
+    node = figures.get("offboard_node")
+    # A PX4 run is the user's node's: its rows are named after it.
+    _add_to_manifest(run_dir, flight_stack=figures,
+                     **({"controller": f"{scenario.controller}:{node}"} if node else {}))
 
 
 def _fail_if_recorder_did_not_end_the_run(run_dir: Path, node_procs: list[children.Child]) -> None:
@@ -232,9 +230,7 @@ def _note_exits_after_the_end(run_dir: Path, node_procs: list[children.Child]) -
     left = [children.exit_text(c) for c in node_procs
             if c.name != topics.RECORDER_NODE and c.exited()]
     if left:
-        manifest = read_manifest(run_dir)
-        manifest[EXITED_AFTER_END] = left
-        write_manifest(run_dir, manifest)
+        _add_to_manifest(run_dir, **{EXITED_AFTER_END: left})
 
 
 EXITED_AFTER_END = "exited_after_end"
@@ -244,14 +240,19 @@ STRAYS_KILLED = "strays_killed"
 def _end_strays(run_dir: Path) -> None:
     """Kill what the run's nodes left running (a law's fork); the manifest names each."""
     killed = children.end_strays(run_dir)
-    if not killed:
-        return
+    if killed:
+        _add_to_manifest(run_dir, **{STRAYS_KILLED: killed})
+
+
+def _add_to_manifest(run_dir: Path, **fields: Any) -> None:
+    """What the orchestrator learns once the recorder has written the manifest; a manifest
+    that cannot be read or written (a full disk) keeps what the recorder said."""
     try:
         manifest = read_manifest(run_dir)
-        manifest[STRAYS_KILLED] = killed
+        manifest.update(fields)
         write_manifest(run_dir, manifest)
     except (OSError, ValueError):
-        pass  # no manifest to tell (a full disk): they are gone all the same
+        pass
 
 
 def _record_failure(run_dir: Path, err: BaseException) -> None:

@@ -14,7 +14,7 @@ from __future__ import annotations
 import contextlib
 import difflib
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -150,6 +150,13 @@ class Scenario:
     controller: str
     files: list[Path]
     sections: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+    def updated(self, values: dict[str, dict[str, Any]]) -> "Scenario":
+        """A copy with values ({section: {name: value}}) set on top; this one is not changed."""
+        sections = {name: dict(section) for name, section in self.sections.items()}
+        for name, section in values.items():
+            sections.setdefault(name, {}).update(section)
+        return replace(self, sections=sections)
 
     def named(self, key: run_keys.RunKey) -> Any:
         """The value of a parameter that names the run (run_keys), as its node reads it."""
