@@ -18,6 +18,18 @@ from quad_contract import locks
 
 BAG_DIR = "bag"
 MANIFEST = "manifest.json"
+SIGNALS_FILE = "signals.npz"  # a simulated run's arrays, in place of a bag (engine simulate)
+
+# What made a run: the graph of ROS processes (a bag, the reference), or the same closed
+# loop computed in one process (quadsil.simulate: arrays, no ROS).
+ENGINE_GRAPH = "graph"
+ENGINE_SIMULATE = "simulate"
+ENGINES = (ENGINE_GRAPH, ENGINE_SIMULATE)
+
+
+def engine_of(manifest: dict[str, Any]) -> str:
+    """The engine a manifest names; a manifest without one is the graph's."""
+    return str(manifest.get("engine", ENGINE_GRAPH))
 RUN_LOCK = "run.lock"  # held (shared) by the orchestrator and the recorder while a run lives
 
 

@@ -25,7 +25,7 @@ from typing import Any, Callable, Iterable, Mapping
 
 import numpy as np
 
-from quad_contract.runfolder import MANIFEST, read_manifest, run_folder
+from quad_contract.runfolder import ENGINE_GRAPH, ENGINES, MANIFEST, read_manifest, run_folder
 from run_analysis.metrics import StepMetrics, band_from_percent
 from quad_contract import topics
 from quadsil.errors import RunError
@@ -50,11 +50,11 @@ class ArgumentError(scenarios.ScenarioError):
 PYTHON_NAMES = {"params": "params entry ", "params_key": "params key ", "clock": "clock=",
                 "real_time_factor": "real_time_factor=", "tags": "tags: ", "out": "out=",
                 "domain_id": "domain_id=", "wait": "wait=", "jobs": "jobs=",
-                "noise_level": "noise_level="}
+                "noise_level": "noise_level=", "engine": "engine="}
 CLI_NAMES = {"params": "--param ", "params_key": "--param ", "clock": "--clock ",
              "real_time_factor": "--real-time-factor ", "tags": "--tag ", "out": "--out ",
              "domain_id": "--domain-id ", "wait": "--wait ", "jobs": "--jobs ",
-             "noise_level": "--noise-level "}
+             "noise_level": "--noise-level ", "engine": "--engine "}
 
 
 def _is_path(value: Any) -> bool:
@@ -569,7 +569,8 @@ def campaign_out(spec: Path | str | Mapping[str, Any]) -> Path:
 def campaign(spec: Path | str | Mapping[str, Any], *, out: Path | str | None = None,
              jobs: int | None = None, scheduler: str | None = None, shared_out: bool = False,
              retry_failed: bool = False, progress: Callable[[str], None] | None = None,
-             max_runs: int | None = None, names: Mapping[str, str] = PYTHON_NAMES) -> Table:
+             max_runs: int | None = None, engine: str = ENGINE_GRAPH,
+             names: Mapping[str, str] = PYTHON_NAMES) -> Table:
     """Run a campaign and return its statistics.
 
     Parameters
@@ -591,6 +592,11 @@ def campaign(spec: Path | str | Mapping[str, Any], *, out: Path | str | None = N
         Gets each progress line.
     max_runs : int, optional
         The most runs the spec may mean (default 5000); a larger one is refused.
+    engine : {"graph", "simulate"}, optional
+        What runs each run: "graph" (default), the ROS 2 graph with a bag per run, the
+        reference for a report; or "simulate", the same closed loop in one process
+        (``simulate``: lockstep, actuator noise, no ROS, about 50x faster), for exploratory
+        sweeps. A campaign folder holds the runs of one engine.
     names : dict, optional
         How errors spell the arguments (PYTHON_NAMES, or the CLI's flags).
 
@@ -611,7 +617,11 @@ def campaign(spec: Path | str | Mapping[str, Any], *, out: Path | str | None = N
     _expect("out", out, out is None or _is_path(out), "a folder path (str or Path)")
     _expect("max_runs", max_runs, max_runs is None
             or (isinstance(max_runs, int) and not isinstance(max_runs, bool)), "an integer")
-    loaded = campaign_spec.load_spec(spec, campaign_spec.MAX_RUNS if max_runs is None else max_runs)
+    if engine not in ENGINES:
+        raise scenarios.ScenarioError(f"{names['engine']}{engine!r}: expected one of "
+                                      f"{', '.join(ENGINES)}")
+    loaded = campaign_spec.load_spec(spec, campaign_spec.MAX_RUNS if max_runs is None else max_runs,
+                                     engine)
     jobs = (os.cpu_count() or 1) if jobs is None else jobs
     if jobs < 1:
         raise scenarios.ScenarioError(f"{names['jobs']}{jobs}: expected 1 or more")

@@ -11,7 +11,7 @@ wrench recorded at or before t_k (bag time, simulated), a zero-order hold.
 from __future__ import annotations
 
 import contextlib
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, Iterator
 
@@ -21,7 +21,8 @@ from rosbags.rosbag2.errors import ReaderError
 from rosbags.typesys import Stores, get_typestore
 
 from quad_contract import integrity
-from quad_contract.runfolder import BAG_DIR, bag_digest_of, read_manifest
+from quad_contract.runfolder import (BAG_DIR, ENGINE_SIMULATE, SIGNALS_FILE, bag_digest_of, engine_of,
+                                     read_manifest)
 from quad_contract.stepping import LOCKSTEP
 from quad_contract import cdr, frames, topics
 
@@ -174,6 +175,8 @@ def load_run(run_dir: Path, fast: bool = True) -> RunData:
     """
     run_dir = Path(run_dir)
     manifest = read_manifest(run_dir)
+    if engine_of(manifest) == ENGINE_SIMULATE:
+        return read_signals(run_dir, manifest)
     held = manifest.get("clock_mode", LOCKSTEP) != LOCKSTEP
     rows: dict[str, dict[int, list[float]]] = {t: {} for t in _ROWS}
     for topic, bag_ns, raw in (scan_bag if fast else messages_of)(run_dir / BAG_DIR, set(_ROWS)):
@@ -193,6 +196,32 @@ def load_run(run_dir: Path, fast: bool = True) -> RunData:
         command=table(topics.WRENCH_COMMAND, 4), noise=table(topics.WRENCH_NOISE, 4),
         applied=table(topics.WRENCH_APPLIED, 4), rotor_speeds=table(topics.ROTOR_SPEEDS, 4),
         manifest=manifest)
+
+
+# RunData's arrays, as a simulated run's signals.npz holds them
+SIGNALS = tuple(f.name for f in fields(RunData) if f.name != "manifest")
+
+
+def write_signals(run_dir: Path, data: RunData) -> Path:
+    """RUN_DIR/signals.npz: a simulated run's arrays (what a bag holds for the graph's)."""
+    path = Path(run_dir) / SIGNALS_FILE
+    tmp = path.with_name(f".{SIGNALS_FILE}.tmp")
+    with open(tmp, "wb") as f:
+        np.savez(f, **{name: getattr(data, name) for name in SIGNALS})
+    tmp.replace(path)
+    return path
+
+
+def read_signals(run_dir: Path, manifest: dict[str, Any]) -> RunData:
+    """The arrays write_signals stored; ValueError (one line) when the file is missing or
+    not one of ours."""
+    path = Path(run_dir) / SIGNALS_FILE
+    try:
+        with np.load(path, allow_pickle=False) as arrays:
+            return RunData(**{name: arrays[name] for name in SIGNALS}, manifest=manifest)
+    except (OSError, KeyError, ValueError) as err:
+        raise ValueError(f"{path}: a simulated run's signals are missing or damaged "
+                         f"({type(err).__name__}: {err})") from None
 
 
 def _held(rows: dict[int, list[float]], stamps: list[int], width: int) -> np.ndarray:

@@ -26,12 +26,12 @@ from typing import Any, Callable
 import yaml
 
 from run_analysis import figures
-from quad_contract.runfolder import MANIFEST, read_manifest
+from quad_contract.runfolder import MANIFEST, engine_of, read_manifest
 from run_analysis.claim import Cell, Cells, claim_check, samples, winners
 from run_analysis.metrics import (AXES, AXIS_UNITS, DEFAULT_BAND, DEFAULT_HOLD, StepMetrics, fmt,
                                   run_metrics)
 from run_analysis.reader import load_run
-from run_analysis.summary import interval_text, summarize
+from run_analysis.summary import ENGINE_NOTES, interval_text, one_engine, summarize
 from quad_contract import topics
 from quad_contract.paper import PAPER_LAWS, PAPER_NOISES
 from quad_contract.threads import fork_is_safe
@@ -444,6 +444,7 @@ def build_report(root: Path, out: Path | None = None, band: float = DEFAULT_BAND
     runs, skipped = find_runs(root)
     if not runs:
         raise FileNotFoundError(f"no finished or diverged runs below {root}")
+    engine = one_engine((engine_of(r.manifest) for r in runs), root)
     check_one_setup(runs, root)
     out.mkdir(parents=True, exist_ok=True)
     paper = paper_values()
@@ -470,7 +471,7 @@ def build_report(root: Path, out: Path | None = None, band: float = DEFAULT_BAND
         "# quadsil campaign report", "",
         f"Runs: {len(runs)} below `{root}`, {sum(r.diverged for r in runs)} of them diverged"
         + (f"; left out: {not_finished}" if skipped else "")
-        + f"; code {', '.join(commits)}.",
+        + f"; code {', '.join(commits)}.", ENGINE_NOTES[engine],
         "Metrics of the first step of each axis, stepinfo semantics. '–' means the metric "
         "does not exist (never reached 90 %: no rise time and no overshoot; never settled: "
         f"settled means inside the band to the end, at least {DEFAULT_HOLD:g} s of it). With "

@@ -18,10 +18,10 @@ from typing import Any
 
 import numpy as np
 
-from quad_contract.runfolder import read_manifest
+from quad_contract.runfolder import BAG_DIR, ENGINE_GRAPH, MANIFEST, engine_of, read_manifest
 from run_analysis.metrics import AXES, run_metrics
 from run_analysis.reader import load_run
-from run_analysis.summary import CROSSES_ZERO_NOTE, interval_text, summarize
+from run_analysis.summary import CROSSES_ZERO_NOTE, ENGINE_NOTES, interval_text, one_engine, summarize
 
 METRIC_KEYS = ("rise_time", "overshoot", "settling_time", "steady_state_error")
 STEP_KEYS = METRIC_KEYS[:3]  # the paper's three
@@ -63,7 +63,7 @@ def run_records(run_dir: Path, band: float) -> list[dict[str, Any]]:
         raise ValueError(f"{Path(run_dir).parent}/{err}") from None
     base = {"controller": m.get("controller"), "noise": m.get("noise"), "scale": scale,
             "injection": injection, **swept_point(m), "seed": m.get("seed"),
-            "status": m.get("status"), "run_dir": str(run_dir)}
+            "status": m.get("status"), "engine": engine_of(m), "run_dir": str(run_dir)}
     if m.get("status") not in ("finished", "diverged"):
         return [{**base, "axis": axis, **{k: math.nan for k in METRIC_KEYS}} for axis in AXES]
     firsts = {}
@@ -85,6 +85,7 @@ def campaign_statistics(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
         n = len(rows)
         entry = dict(zip(group + ("axis",), key))
         entry["runs"] = n
+        entry["engine"] = rows[0]["engine"]  # one per table: collect_records refuses a mix
         for metric in METRIC_KEYS:
             for stat, value in summarize([r[metric] for r in rows]).items():
                 entry[f"{metric}_{stat}"] = value
@@ -110,6 +111,14 @@ def write_statistics(out: Path, table: list[dict[str, Any]]) -> None:
 def _pm(row: dict, metric: str, digits: int = 2) -> str:
     return interval_text({k: row[f"{metric}_{k}"] for k in ("n", "mean", "ci95")},
                          bounded_below=metric == "overshoot", digits=digits)
+
+
+def _run_link(run_dir: str, engine: str, out: Path) -> str:
+    """A link to a run's bag (its folder, for a simulated run, which has none)."""
+    if not run_dir:
+        return "–"
+    folder = Path(os.path.relpath(run_dir, out)).as_posix()
+    return f"[bag]({folder}/{BAG_DIR})" if engine == ENGINE_GRAPH else f"[run]({folder})"
 
 
 def section_keys(table: list[dict[str, Any]]) -> tuple[str, ...]:
@@ -138,7 +147,7 @@ def markdown(table: list[dict[str, Any]], out: Path) -> str:
                 if r["axis"] != axis or any(r[k] != v for k, v in section.items()):
                     continue
                 worst = r["worst_overshoot_run"]
-                link = f"[bag]({Path(os.path.relpath(worst, out)).as_posix()}/bag)" if worst else "–"
+                link = _run_link(worst, r["engine"], out)
                 lines.append(f"| {axis} {r['controller']} | {_pm(r, 'rise_time')} | "
                              f"{_pm(r, 'overshoot')} | {_pm(r, 'settling_time')} | "
                              f"{_pm(r, 'steady_state_error', digits=3)} | "
@@ -171,13 +180,11 @@ def claim_sections(records: list[dict[str, Any]]) -> list[str]:
 def collect_records(root: Path, band: float) -> list[dict[str, Any]]:
     """The records of every run in ROOT/runs; FileNotFoundError when there is none."""
     runs = Path(root) / "runs"
-    records = []
-    for run_dir in sorted(runs.iterdir()) if runs.is_dir() else []:
-        if (run_dir / "manifest.json").exists():
-            records += run_records(run_dir, band)
-    if not records:
+    folders = [d for d in sorted(runs.iterdir()) if (d / MANIFEST).exists()] if runs.is_dir() else []
+    if not folders:
         raise FileNotFoundError(f"no runs below {runs}")
-    return records
+    one_engine((engine_of(read_manifest(d)) for d in folders), runs)  # before any is read
+    return [record for run_dir in folders for record in run_records(run_dir, band)]
 
 
 X_LABELS = {"scale": "noise scale (x default RMS)"}
@@ -204,6 +211,7 @@ def build_statistics_report(root: Path, band: float) -> tuple[Path, list[dict[st
     root = Path(root)
     out = root / "report"
     records = collect_records(root, band)  # before anything is written: it may refuse
+    engine = records[0]["engine"]  # the one engine: collect_records refuses a mix
     out.mkdir(parents=True, exist_ok=True)
     table = campaign_statistics(records)
     write_statistics(out, table)
@@ -222,11 +230,13 @@ def build_statistics_report(root: Path, band: float) -> tuple[Path, list[dict[st
             drawn.append(f"![robustness against {x}, {injection}]({stem}.png) ([SVG]({stem}.svg))")
     text = "\n".join([
         "# Robustness campaign", "",
+        ENGINE_NOTES[engine], "",
         f"{len({r['run_dir'] for r in records})} runs below `{root / 'runs'}`; metrics of the "
         f"first step per axis, settling band ±{band * 100:g} %; mean ± 95 % CI of the mean over "
         "the seeds where the metric exists (n, shown for every cell), Student t. 'runs "
         "settled' is the fraction of the runs that settled on that axis; 'worst overshoot' "
-        "opens the bag of the run with the largest overshoot on it.", CROSSES_ZERO_NOTE, "",
+        f"opens the {'bag' if engine == ENGINE_GRAPH else 'folder'} of the run with the largest "
+        "overshoot on it.", CROSSES_ZERO_NOTE, "",
         *drawn, "", markdown(table, out),
         "All numbers: [statistics.csv](statistics.csv).", "",
         "## The paper's claim over the seeds", "",

@@ -1,13 +1,18 @@
 """A metric over seeds in one line: n, mean, standard deviation and the 95 % confidence
-interval of the mean (Student t), and how tables print it (pure)."""
+interval of the mean (Student t), and how tables print it; which engine a report's runs
+come from (pure)."""
 
 from __future__ import annotations
 
 import math
+from collections import Counter
+from pathlib import Path
+from typing import Iterable
 
 import numpy as np
 from scipy import stats
 
+from quad_contract.runfolder import ENGINE_GRAPH, ENGINE_SIMULATE
 from run_analysis.metrics import fmt
 
 
@@ -49,3 +54,23 @@ def interval_text(summary: dict[str, float], bounded_below: bool = False, digits
         return f"{fmt(mean, digits)} (n=1)"
     flag = f" {CROSSES_ZERO}" if bounded_below and mean - ci < 0 else ""
     return f"{fmt(mean, digits)} ± {fmt(ci, digits)} (n={n}){flag}"
+
+
+ENGINE_NOTES = {
+    ENGINE_GRAPH: "Engine: graph, each run the ROS 2 graph of processes with a bag (the reference).",
+    ENGINE_SIMULATE: ("Engine: simulate, each run the same closed loop computed in one process "
+                      "(quadsil.simulate: the graph's arrays to 1e-9 in lockstep; no ROS, no "
+                      "bag). Exploratory: a result that ends in a paper is the graph's "
+                      "(run_campaign.py --engine graph)."),
+}
+
+
+def one_engine(engines: Iterable[str], where: Path) -> str:
+    """The one engine of a report's runs; ValueError (one line) for a mix: a report
+    compares like with like, and the graph is the reference."""
+    counts = Counter(engines)
+    if len(counts) > 1:
+        held = ", ".join(f"{n} of engine {name}" for name, n in sorted(counts.items()))
+        raise ValueError(f"{where}: holds runs {held}; a report is of one engine's runs: "
+                         f"report each from a folder of its own")
+    return next(iter(counts), ENGINE_GRAPH)

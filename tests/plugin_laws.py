@@ -111,3 +111,12 @@ class LateForkingLaw(FiveValuesLaw):
                     time.sleep(3600)
                 os._exit(0)
         return (6.4, 0.0, 0.0, 0.0)
+
+
+class LateRaisingLaw(FiveValuesLaw):
+    """Behaves at rest, raises ZeroDivisionError at t = 0.5 s."""
+
+    def compute(self, measurement, reference):
+        if measurement.t >= 0.5:
+            return (1 / 0, 0.0, 0.0, 0.0)
+        return (6.4, 0.0, 0.0, 0.0)

@@ -233,6 +233,22 @@ def test_statistics_match_a_direct_recomputation_from_the_bags(local_campaign):
         assert row["runs"] == "3"
 
 
+def test_the_simulate_engine_gives_the_graph_s_statistics(local_campaign, tmp_path):
+    # The same 24 runs computed in-process (--engine simulate): every statistic equal to
+    # the graph's to the arrays' 1e-9 (a quaternion on the wire), the engine named.
+    import quadsil
+    quadsil.campaign(SMALL, out=tmp_path / "simulated", jobs=2, engine="simulate")
+    graph, simulated = statistics(local_campaign), statistics(tmp_path / "simulated")
+    assert len(graph) == len(simulated) == 32
+    assert {r["engine"] for r in graph} == {"graph"} and {r["engine"] for r in simulated} == {"simulate"}
+    for ours, theirs in zip(graph, simulated):
+        for key, value in ours.items():
+            if key.endswith(("_mean", "_std", "_ci95")) and value:
+                assert float(theirs[key]) == pytest.approx(float(value), rel=1e-6, abs=1e-8), key
+            elif key != "engine":  # the rest as text: n, fractions, the worst run, '' for none
+                assert theirs[key] == value, key
+
+
 def test_the_small_campaign_is_long_enough_for_backstepping_to_settle(local_campaign):
     rows = list(csv.DictReader(open(local_campaign / "report" / "statistics.csv")))
     mild = [r for r in rows if (r["controller"], r["scale"]) == ("backstepping", "0.5")]

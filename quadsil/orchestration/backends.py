@@ -16,7 +16,7 @@ import tempfile
 import time
 from pathlib import Path
 from typing import Any, Iterator
-from quad_contract.runfolder import read_manifest
+from quad_contract.runfolder import ENGINE_SIMULATE, read_manifest
 from quad_contract import signals
 from quadsil.orchestration import children, forking
 from quadsil.orchestration import scenario as scenarios
@@ -28,8 +28,14 @@ SCHEDULER_TIMEOUT = 10.0   # s to reach a Dask scheduler (Dask's own 30 s, then 
 
 
 def execute_run(task: RunTask) -> dict[str, Any]:
-    """Run one task in a fresh interpreter and summarise its folder (a Dask worker's job)."""
+    """Run one task in a fresh interpreter and summarise its folder (a Dask worker's job).
+
+    A simulated run is computed in the worker itself: it starts no process, and a fresh
+    interpreter would take ten times as long as the run."""
     began = time.monotonic()
+    if task.engine == ENGINE_SIMULATE:
+        error = tasks.simulate_run(task)
+        return summarise(task.run_dir, 1 if error else 0, error, began)
     env = dict(os.environ, QUADSIL_DIE_WITH_PARENT="1")
     # In the caller's folder, where plug-in laws import from, as for a single run.
     proc = subprocess.run(tasks.command(task),
@@ -138,7 +144,7 @@ class LocalPool:
         self.jobs = jobs
 
     def map(self, todo: list[RunTask]) -> Iterator[dict[str, Any]]:
-        _preload_runs()
+        _preload_runs(todo)
         pending, live = list(todo), []
         try:
             with signals.interrupts_deferred():  # not raised inside waitpid, see there
@@ -158,10 +164,15 @@ class LocalPool:
             raise
 
 
-def _preload_runs() -> None:
-    """Import the CLI, the orchestrator and the nodes' code, for forked runs."""
-    from quadsil.orchestration import orchestrator  # noqa: F401  (a forked task runs it)
-    forking.preload(orchestrator.NODE_MODULES.values())
+def _preload_runs(todo: list[RunTask]) -> None:
+    """Import what a forked run runs: the orchestrator and the nodes' code, or the closed
+    loop of a simulated run."""
+    if any(task.engine == ENGINE_SIMULATE for task in todo):
+        from quadsil.orchestration import closed_loop  # noqa: F401
+        from run_analysis import reader  # noqa: F401
+    if any(task.engine != ENGINE_SIMULATE for task in todo):
+        from quadsil.orchestration import orchestrator  # (a forked task runs it)
+        forking.preload(orchestrator.NODE_MODULES.values())
 
 
 class DaskCluster:

@@ -1,33 +1,58 @@
 """Monte Carlo campaigns: running a spec's runs on a backend, and resuming.
 
-A run is one complete graph in its own ROS domain, described as data (``RunTask``: the
+A run is one complete graph in its own ROS domain (or, with engine simulate, the same
+closed loop computed in one process), described as data (``RunTask``: the
 scenario built and checked once, before any run starts, ``campaign_spec``) and run by a
 backend (``backends``: this machine, or Dask). ``drive`` is the one loop that runs tasks
 on a backend and reports each; `run_scenario.py all all` uses it too. A run whose folder
-holds a closed bag and a manifest with status "finished" is done and never run again.
+holds a closed bag (or its arrays) and a manifest with status "finished" is done and
+never run again.
 """
 
 from __future__ import annotations
 
 import shutil
 import time
+from collections import Counter
 from pathlib import Path
 from typing import Callable
 
-from quad_contract.runfolder import BAG_DIR, read_manifest
+from quad_contract.runfolder import BAG_DIR, ENGINE_GRAPH, MANIFEST, SIGNALS_FILE, engine_of, read_manifest
 from quad_contract.topics import STATUS_DIVERGED, STATUS_FINISHED
 from quadsil.orchestration.orchestrator import takes_turns
 from quadsil.orchestration.campaign_spec import CampaignSpec
+from quadsil.orchestration.scenario import ScenarioError
 from quadsil.orchestration.task import RunTask
 
 
-def is_done(run_dir: Path) -> bool:
-    """A closed bag and a manifest that says finished."""
+def is_done(run_dir: Path, engine: str = ENGINE_GRAPH) -> bool:
+    """A manifest of engine that says finished, and its data: a closed bag (the graph's)
+    or the arrays (simulate's)."""
+    data = BAG_DIR + "/metadata.yaml" if engine == ENGINE_GRAPH else SIGNALS_FILE
     try:
-        return (read_manifest(run_dir).get("status") == "finished"
-                and (Path(run_dir) / BAG_DIR / "metadata.yaml").is_file())
+        manifest = read_manifest(run_dir)
     except (OSError, ValueError):
         return False
+    return (manifest.get("status") == "finished" and engine_of(manifest) == engine
+            and (Path(run_dir) / data).is_file())
+
+
+def refuse_other_engines(runs_dir: Path, engine: str) -> None:
+    """ScenarioError (one line) when runs_dir holds runs of another engine than engine: a
+    campaign folder, and so its report, holds one engine's runs."""
+    others: Counter = Counter()
+    for manifest in Path(runs_dir).glob(f"*/{MANIFEST}"):
+        try:
+            other = engine_of(read_manifest(manifest.parent))
+        except (OSError, ValueError):
+            continue
+        if other != engine:
+            others[other] += 1
+    if others:
+        held = ", ".join(f"{n} of engine {name}" for name, n in sorted(others.items()))
+        raise ScenarioError(f"{Path(runs_dir).parent}: holds runs {held}; a campaign folder "
+                            f"holds one engine's runs, so that its report compares like "
+                            f"with like: give engine {engine} a folder of its own")
 
 
 def attempted(run_dir: Path) -> bool:
@@ -68,11 +93,12 @@ def run_campaign(spec: CampaignSpec, out: Path, backend, retry_failed: bool = Fa
     Every run's scenario is built and checked before the first one starts.
     """
     runs_dir = Path(out) / "runs"
+    refuse_other_engines(runs_dir, spec.engine)
     runs_dir.mkdir(parents=True, exist_ok=True)
     todo, skipped, kept_failed = [], 0, 0
     for run in spec.runs():
         run_dir = runs_dir / run.name
-        if is_done(run_dir):
+        if is_done(run_dir, spec.engine):
             skipped += 1
             continue
         if run_dir.exists():

@@ -8,13 +8,13 @@ to DIR/report/statistics.md. Exit codes: 0 all finished, 1 some failed, 2 bad in
 
 from __future__ import annotations
 
-
-from quad_contract.usage import OneLineParser
 import os
 import sys
 from pathlib import Path
 
 from quad_contract import signals
+from quad_contract.usage import OneLineParser
+from quad_contract.runfolder import ENGINE_GRAPH, ENGINES
 from quadsil.orchestration.scenario import ScenarioError
 
 
@@ -34,6 +34,10 @@ def main(argv: list[str] | None = None) -> int:
                         help="with --scheduler: the workers write the run folders into --out "
                              "themselves (a shared file system); by default each returns its "
                              "run folders to this process, which stores them")
+    parser.add_argument("--engine", choices=ENGINES, default=ENGINE_GRAPH,
+                        help="graph (default): each run the ROS 2 graph, a bag each, the "
+                             "reference for a report; simulate: the same closed loop in this "
+                             "process (lockstep, actuator noise, no ROS), for quick sweeps")
     parser.add_argument("--retry-failed", action="store_true", help="rerun failed runs")
     parser.add_argument("--max-runs", type=int, default=None, metavar="N",
                         help="allow a spec of up to N runs (default 5000)")
@@ -52,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
         table = api.campaign(args.spec, out=args.out, jobs=args.jobs, scheduler=args.scheduler,
                              shared_out=args.shared_out, retry_failed=args.retry_failed,
                              progress=lambda text: print(text, flush=True),
-                             max_runs=args.max_runs, names=api.CLI_NAMES)
+                             max_runs=args.max_runs, engine=args.engine, names=api.CLI_NAMES)
     except ScenarioError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 from run_analysis.metrics import DEFAULT_BAND, band_from_percent
 from quad_contract import topics
+from quad_contract.runfolder import ENGINE_GRAPH, ENGINE_SIMULATE, ENGINES
 from quadsil.orchestration import run_keys
 from quadsil.orchestration import scenario as scenarios
 from quadsil.orchestration.task import RunTask
@@ -62,6 +63,7 @@ class CampaignSpec:
     band: float = DEFAULT_BAND  # a fraction; the spec's band: is in percent
     params: dict[str, dict[str, Any]] = field(default_factory=dict)  # overrides, parsed once
     sweep: dict[str, list[Any]] = field(default_factory=dict)  # NODE:NAME -> its values
+    engine: str = ENGINE_GRAPH  # what runs each run: the graph, or simulate (in-process)
 
     @property
     def swept(self) -> list[str]:
@@ -83,8 +85,13 @@ class CampaignSpec:
         overrides.setdefault(topics.NOISE_NODE, {})["injection"] = run.injection
         scenario = scenarios.build(run.noise, run.controller, overrides,
                                    named={run_keys.DURATION: self.duration, run_keys.SEED: run.seed})
-        return RunTask(scaled_noise(scenario, run.scale), str(run_dir),
-                       {"scale": run.scale, "injection": run.injection, **dict(run.point)})
+        scenario = scaled_noise(scenario, run.scale)
+        if self.engine == ENGINE_SIMULATE:
+            from quadsil.orchestration.closed_loop import check_simulable
+            check_simulable(scenario)
+        return RunTask(scenario, str(run_dir),
+                       {"scale": run.scale, "injection": run.injection, **dict(run.point)},
+                       engine=self.engine)
 
 
 def scaled_noise(scenario: scenarios.Scenario, scale: float) -> scenarios.Scenario:
@@ -193,10 +200,13 @@ def run_count(controllers: list, noises: list, scales: list, injections: list,
                                *sweep.values())))
 
 
-def load_spec(spec: Path | str | dict, max_runs: int = MAX_RUNS) -> CampaignSpec:
+def load_spec(spec: Path | str | dict, max_runs: int = MAX_RUNS,
+              engine: str = ENGINE_GRAPH) -> CampaignSpec:
     """Read and check a campaign spec (a file, or its keys as a dict); every run's
-    scenario is built and checked too. A spec of more than max_runs runs is refused
-    before anything is built, saying how many it means."""
+    scenario is built and checked too, as engine runs it. A spec of more than max_runs
+    runs is refused before anything is built, saying how many it means."""
+    if engine not in ENGINES:
+        raise scenarios.ScenarioError(f"engine {engine!r}: expected one of {', '.join(ENGINES)}")
     if isinstance(spec, dict):
         path, data = Path("campaign"), spec
     else:
@@ -254,7 +264,7 @@ def load_spec(spec: Path | str | dict, max_runs: int = MAX_RUNS) -> CampaignSpec
                                       f"asked for (--max-runs {count}, or max_runs= in Python)")
     sweep = _sweep(data, path, controllers, noises[0])
     spec = CampaignSpec(path, controllers, noises, scales, injections, seeds, float(duration),
-                        band, params, sweep)
+                        band, params, sweep, engine)
     for run in spec.runs():  # each run's scenario, as it will run: duration, seed, scale
         try:
             spec.task(run, Path(run.name))

@@ -17,6 +17,7 @@ import numpy as np
 from noise_injector.colored import HeldNoise, rms_from_power
 from quad_contract import topics
 from quad_contract.params import resolve
+from quad_contract.runfolder import ENGINE_SIMULATE
 from quad_contract.references import Reference, StepSchedule
 from quad_contract.stepping import ACCEPTED, LOCKSTEP, Lockstep
 from quad_contract.vehicle import VEHICLE_PARAMS, QuadParams, quad_params, rotor_speeds
@@ -95,7 +96,7 @@ def simulate_scenario(scenario: Scenario) -> RunData:
     ScenarioError (one line) for what only the graph runs: an external controller or a
     flight stack, a clock mode other than lockstep, sensor noise.
     """
-    _check_simulable(scenario)
+    check_simulable(scenario)
     plant, ctrl = topics.PLANT_NODE, topics.CONTROLLER_NODE
     law_class = load_law(scenario.named(run_keys.LAW))
     gains = resolve(law_class.PARAMS, {p.name: scenario.value(ctrl, p.name, p)
@@ -116,19 +117,23 @@ def simulate_scenario(scenario: Scenario) -> RunData:
     return _run_data(trajectory, scenario)
 
 
-def _check_simulable(scenario: Scenario) -> None:
+GRAPH_RUNS_IT = "the graph runs it (quadsil.run; a campaign's --engine graph)"
+
+
+def check_simulable(scenario: Scenario) -> None:
+    """ScenarioError (one line) for a scenario that only the graph runs."""
     controller = scenario.controller
     if controller == topics.EXTERNAL_CONTROLLER or controller in topics.FLIGHT_STACKS:
         raise ScenarioError(f"controller {controller!r} joins a graph of processes; simulate "
-                            f"runs a law in this process: use quadsil.run")
+                            f"runs a law in this process: {GRAPH_RUNS_IT}")
     mode = scenario.named(run_keys.CLOCK_MODE)
     if mode != LOCKSTEP:
         raise ScenarioError(f"clock {mode!r}: simulate runs the lockstep loop only; the other "
-                            f"clocks depend on the machine's timing: use quadsil.run")
+                            f"clocks depend on the machine's timing: {GRAPH_RUNS_IT}")
     injection = scenario.value(topics.NOISE_NODE, "injection")
     if scenario.named(run_keys.COLOR) != "none" and injection not in SIMULATED_INJECTIONS:
         raise ScenarioError(f"injection {injection!r}: simulate adds noise to the command "
-                            f"only ({', '.join(SIMULATED_INJECTIONS)}): use quadsil.run")
+                            f"only ({', '.join(SIMULATED_INJECTIONS)}): {GRAPH_RUNS_IT}")
 
 
 def _noise_stream(scenario: Scenario) -> HeldNoise | None:
@@ -143,15 +148,20 @@ def _noise_stream(scenario: Scenario) -> HeldNoise | None:
                      scenario.value(noise, "corner_frequency"), 0)
 
 
+def run_labels(scenario: Scenario) -> dict[str, Any]:
+    """What names a simulated run in its manifest, as the graph's does."""
+    return {"engine": ENGINE_SIMULATE, run_keys.COLOR.label: scenario.noise,
+            run_keys.LAW.label: scenario.controller,
+            run_keys.SEED.label: scenario.named(run_keys.SEED),
+            run_keys.DURATION.label: scenario.named(run_keys.DURATION),
+            run_keys.CLOCK_MODE.label: LOCKSTEP}
+
+
 def _run_data(tr: Trajectory, scenario: Scenario) -> RunData:
     references = np.array([[r.roll, r.pitch, r.yaw, r.altitude] for r in tr.references])
     status = topics.STATUS_DIVERGED if tr.diverged else topics.STATUS_FINISHED
     manifest: dict[str, Any] = {
-        "engine": "simulate", "status": status,
-        run_keys.COLOR.label: scenario.noise, run_keys.LAW.label: scenario.controller,
-        run_keys.SEED.label: scenario.named(run_keys.SEED),
-        run_keys.DURATION.label: scenario.named(run_keys.DURATION),
-        run_keys.CLOCK_MODE.label: LOCKSTEP, "ended_at_s": float(tr.t[-1]),
+        **run_labels(scenario), "status": status, "ended_at_s": float(tr.t[-1]),
         "plant_report": {"ok": not tr.diverged, "steps": len(tr.t),
                          "message": f"{status} {tr.diverged}".strip()}}
     return RunData(t=tr.t, position=tr.states[:, 0:3], velocity=tr.states[:, 3:6],

@@ -9,6 +9,7 @@ from datetime import datetime, timezone
 from importlib import metadata
 from pathlib import Path
 from typing import Any
+from quad_contract.runfolder import ENGINE_GRAPH
 from quad_contract.status import end_reason
 from quad_contract.stepping import LOCKSTEP, STEPPED
 from quadsil.version import __version__
@@ -58,6 +59,7 @@ def tag_units(tags: dict[str, Any]) -> dict[str, str]:
 def run_info(scenario: Scenario, domain_id: int, tags: dict[str, Any] | None = None
              ) -> dict[str, Any]:
     return {
+        "engine": ENGINE_GRAPH,
         "tags": dict(tags or {}),
         "tag_units": tag_units(dict(tags or {})),
         run_keys.COLOR.label: scenario.noise,

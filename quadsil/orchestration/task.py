@@ -2,7 +2,9 @@
 
 A ``RunTask`` holds the scenario already built and checked (once, before any run of the
 campaign starts), the run folder, its tags and how long to wait for an external
-controller. ``run`` runs it in this process; ``command`` is the fresh interpreter that
+controller, and its engine: the graph of ROS processes (a bag), or ``simulate``, the
+same closed loop computed in one process (``simulate_run``: RUN/signals.npz, no ROS).
+``run`` runs it in this process; ``command`` is the fresh interpreter that
 does the same (``python -m quadsil.orchestration.task TASK_JSON``, for Dask workers);
 ``title`` is what ``ps`` shows for it.
 """
@@ -12,11 +14,14 @@ from __future__ import annotations
 import json
 import os
 import sys
+import time
+from datetime import datetime, timezone
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from quad_contract import signals
+from quad_contract import signals, topics
+from quad_contract.runfolder import ENGINE_GRAPH, ENGINE_SIMULATE, write_manifest
 from quadsil.errors import RunError
 from quadsil.orchestration.scenario import Scenario
 
@@ -28,6 +33,7 @@ class RunTask:
     tags: dict[str, Any] = field(default_factory=dict)
     wait: float = 60.0
     label: str = ""  # how progress lines name it; the run folder's name by default
+    engine: str = ENGINE_GRAPH  # or ENGINE_SIMULATE
 
     @property
     def name(self) -> str:
@@ -38,14 +44,15 @@ class RunTask:
         return json.dumps({"noise": s.noise, "controller": s.controller,
                            "files": [str(f) for f in s.files], "sections": s.sections,
                            "run_dir": self.run_dir, "tags": self.tags, "wait": self.wait,
-                           "label": self.label})
+                           "label": self.label, "engine": self.engine})
 
     @classmethod
     def from_json(cls, text: str) -> "RunTask":
         data = json.loads(text)
         scenario = Scenario(data["noise"], data["controller"], [Path(f) for f in data["files"]],
                             data["sections"])
-        return cls(scenario, data["run_dir"], data["tags"], data["wait"], data["label"])
+        return cls(scenario, data["run_dir"], data["tags"], data["wait"], data["label"],
+                   data["engine"])
 
 
 def title(task: RunTask) -> list[str]:
@@ -62,7 +69,40 @@ def command(task: RunTask) -> list[str]:
 def run(task: RunTask) -> int:
     """Run the task here; the exit code of the CLI (0, 1, 130), its messages on stderr."""
     signals.handle_interrupts()
+    if task.engine == ENGINE_SIMULATE:
+        error = simulate_run(task)
+        if error:
+            print(f"error: {error}", file=sys.stderr)
+        return 1 if error else 0
     return run_one(task.scenario, Path(task.run_dir), wait=task.wait, tags=task.tags)
+
+
+def simulate_run(task: RunTask) -> str:
+    """The task's closed loop computed here (quadsil.simulate's), written as a run folder:
+    params.yaml, signals.npz, then manifest.json (last: a folder without it is no run).
+    Returns "" when the run finished or diverged, else why it failed (the manifest says
+    so too)."""
+    from quadsil.orchestration.closed_loop import run_labels, simulate_scenario
+    from quadsil.orchestration.describe import git_commit, tag_units, versions
+    from run_analysis.reader import write_signals
+
+    run_dir = Path(task.run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / "params.yaml").write_text(task.scenario.to_yaml())
+    began = time.perf_counter()
+    labels = {**run_labels(task.scenario), "tags": dict(task.tags), "tag_units": tag_units(dict(task.tags)),
+              "params_file": "params.yaml", "git_commit": git_commit(), "versions": versions(),
+              "started_at": datetime.now(timezone.utc).isoformat()}
+    try:
+        data = simulate_scenario(task.scenario)
+    except Exception as err:  # a plug-in law that raises: this run failed, not the campaign
+        error = f"{task.scenario.controller}: {type(err).__name__}: {err}"
+        write_manifest(run_dir, {**labels, "status": topics.STATUS_FAILED, "error": error})
+        return error
+    write_signals(run_dir, data)
+    write_manifest(run_dir, {**data.manifest, **labels,
+                             "wall_time_s": time.perf_counter() - began})
+    return ""
 
 
 NOTHING_STARTED = "interrupted before anything started; nothing was written"

@@ -1,0 +1,137 @@
+"""A campaign's engine: simulate's runs are quadsil.simulate's, its statistics say so, and
+no folder or report mixes engines (issue 26). The graph's side is in test_campaign.py."""
+
+import json
+import shutil
+import subprocess
+import sys
+from dataclasses import astuple
+
+import numpy as np
+import pytest
+
+import quadsil
+from conftest import REPO
+from quad_contract.runfolder import SIGNALS_FILE
+from quadsil.orchestration import campaign_spec
+from quadsil.orchestration.scenario import ScenarioError
+from run_analysis.report import build_report
+from run_analysis.statistics import build_statistics_report
+
+SPEC = {"controllers": ["backstepping"], "noises": ["brown"], "scales": [1.0],
+        "injections": ["actuator"], "seeds": 2, "duration": 2.0, "band": 5.0,
+        "params": ["quad_plant:reference_times=[0.0,0.5]"]}
+
+
+@pytest.fixture(scope="module")
+def simulated(tmp_path_factory):
+    out = tmp_path_factory.mktemp("engines") / "simulated"
+    lines = []
+    table = quadsil.campaign(SPEC, out=out, jobs=2, engine="simulate", progress=lines.append)
+    return out, table, lines
+
+
+def test_a_simulated_run_is_quadsil_simulate_s_run_stored(simulated):
+    out, table, _ = simulated
+    run_dir = out / "runs" / "backstepping_brown_x1_actuator_seed1"
+    assert (run_dir / SIGNALS_FILE).is_file() and not (run_dir / "bag").exists()
+    stored = quadsil.load(run_dir)
+    direct = quadsil.simulate("brown", "backstepping", duration=2.0, seed=1,
+                              params=["quad_plant:reference_times=[0.0,0.5]"])
+    assert stored.manifest["engine"] == "simulate" and stored.status == "finished"
+    assert stored.manifest["tags"] == {"scale": 1.0, "injection": "actuator"}
+    for name in ("t", "euler", "position", "command", "noise", "applied", "rotor_speeds"):
+        np.testing.assert_array_equal(getattr(stored, name), getattr(direct, name))
+    np.testing.assert_equal([astuple(m) for m in stored.metrics(5.0)],  # NaN equals NaN
+                            [astuple(m) for m in direct.metrics(5.0)])
+
+
+def test_simulated_statistics_name_their_engine_and_come_from_every_seed(simulated):
+    out, table, lines = simulated
+    assert {row["engine"] for row in table} == {"simulate"} and len(table) == 4
+    assert all(row["runs"] == 2 for row in table)
+    text = table.report.read_text()
+    assert "Engine: simulate" in text and "[run](../runs/backstepping_brown" in text
+    assert "[bag]" not in text
+    assert lines[-1].startswith("[2/2]") and "failed 0, diverged 0" in lines[-1]
+    frame = table.runs_frame(5.0)
+    assert set(frame["engine"]) == {"simulate"} and len(frame) == 8  # 2 seeds x 4 axes
+
+
+def test_a_rerun_of_a_simulated_campaign_runs_nothing(simulated):
+    out, _, _ = simulated
+    lines = []
+    quadsil.campaign(SPEC, out=out, jobs=2, engine="simulate", progress=lines.append)
+    assert lines[0].startswith("2 runs: 2 already finished") and "0 to run" in lines[0]
+
+
+def test_a_folder_of_one_engine_refuses_the_other_before_anything_runs(simulated, tmp_path):
+    out, _, _ = simulated
+    before = sorted(p.name for p in (out / "runs").iterdir())
+    with pytest.raises(ScenarioError, match=r"holds runs 2 of engine simulate; a campaign "
+                                            r"folder holds one engine's runs"):
+        quadsil.campaign(SPEC, out=out, jobs=1)  # the graph's
+    assert sorted(p.name for p in (out / "runs").iterdir()) == before
+
+
+def test_a_report_refuses_a_mix_of_engines(simulated, tmp_path):
+    out, _, _ = simulated
+    mixed = tmp_path / "mixed"
+    shutil.copytree(out / "runs", mixed / "runs")
+    manifest = mixed / "runs" / "backstepping_brown_x1_actuator_seed0" / "manifest.json"
+    manifest.write_text(json.dumps({**json.loads(manifest.read_text()), "engine": "graph"}))
+    for build in (build_statistics_report, build_report):
+        with pytest.raises(ValueError, match=r"holds runs 1 of engine graph, 1 of engine "
+                                             r"simulate; a report is of one engine's runs"):
+            build(mixed, band=0.05)
+        assert not (mixed / "report").exists()
+
+
+def test_the_paper_report_of_simulated_runs_says_its_engine(simulated, tmp_path):
+    out, _, _ = simulated
+    shutil.copytree(out / "runs", tmp_path / "runs")
+    text = build_report(tmp_path, band=0.05).read_text()
+    assert "Runs: 2 below" in text and "Engine: simulate" in text
+
+
+@pytest.mark.parametrize("change, culprit", [
+    ({"injections": ["sensor"]}, "injection 'sensor': simulate adds noise to the command only"),
+    ({"controllers": ["px4"]}, "px4 waits for a controller from outside each run"),
+    ({"controllers": ["betaflight"]}, "controller 'betaflight' joins a graph of processes"),
+])
+def test_what_only_the_graph_runs_is_refused_for_simulate_before_any_run(change, culprit):
+    with pytest.raises(ScenarioError, match=culprit):
+        campaign_spec.load_spec({**SPEC, **change}, engine="simulate")
+
+
+def test_an_unknown_engine_is_one_line_naming_the_choices(tmp_path):
+    with pytest.raises(ScenarioError, match=r"^engine='warp': expected one of graph, simulate$"):
+        quadsil.campaign(SPEC, out=tmp_path / "x", engine="warp")
+    assert not (tmp_path / "x").exists()
+
+
+def test_a_simulated_law_that_raises_fails_its_run_and_says_why(tmp_path):
+    spec = {**SPEC, "controllers": ["tests.plugin_laws:LateRaisingLaw"], "noises": ["none"],
+            "seeds": 1}
+    lines = []
+    table = quadsil.campaign(spec, out=tmp_path / "out", jobs=1, engine="simulate",
+                             progress=lines.append)
+    assert table.failed == 1 and {row["failed_fraction"] for row in table} == {1.0}
+    [run_dir] = (tmp_path / "out" / "runs").iterdir()
+    manifest = json.loads((run_dir / "manifest.json").read_text())
+    assert manifest["status"] == "failed" and "ZeroDivisionError" in manifest["error"]
+    assert "failed (error: tests.plugin_laws:LateRaisingLaw: ZeroDivisionError" in lines[-1]
+
+
+@pytest.mark.graph  # the CLI
+def test_the_cli_takes_engine_and_refuses_an_unknown_one_in_one_line(tmp_path):
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(json.dumps(SPEC))
+    bad = subprocess.run([sys.executable, str(REPO / "run_campaign.py"), str(spec), "--engine",
+                          "warp", "--out", str(tmp_path / "x")], capture_output=True, text=True)
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
+    assert "--engine: invalid choice: 'warp' (choose from 'graph', 'simulate')" in bad.stderr
+    good = subprocess.run([sys.executable, str(REPO / "run_campaign.py"), str(spec), "--engine",
+                           "simulate", "--out", str(tmp_path / "y")], capture_output=True, text=True)
+    assert good.returncode == 0, good.stderr
+    assert "Engine: simulate" in (tmp_path / "y" / "report" / "statistics.md").read_text()
