@@ -8,6 +8,8 @@ Agg backend, no rclpy.
 
 from __future__ import annotations
 
+import dataclasses
+import warnings
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -110,22 +112,40 @@ def tracking_figure(stem: Path, runs: dict[str, Any], band: float, caption: str,
                     zoom_s: float = ZOOM_S) -> list[Path]:
     """The four responses against their references (the paper's Figs. 6-10).
 
-    runs: label -> RunData (run_analysis.reader). Left column the whole run, right
-    column the first zoom_s seconds after each axis's first step. The ±band (a fraction of
-    the step) is shaded around the reference; a dotted line marks each run's settling
-    time on that step. caption goes under the panels (seed, noise level, band).
+    Parameters
+    ----------
+    stem : path
+        Written as STEM.png and STEM.svg.
+    runs : dict
+        label -> RunData (run_analysis.reader), or label -> a list of RunData: the seeds
+        of one controller, drawn each faint, with their mean bold in the same colour.
+    band : float
+        The settling band, a fraction of the step (0.02 for 2 %), shaded around the
+        reference; a dotted line marks a single run's settling time on each step.
+    caption : str
+        Goes under the panels (seed, noise level, band).
+    zoom_s : float, optional
+        s after each axis's first step in the right column (the left: the whole run).
+
+    Returns
+    -------
+    list of Path
+        The files written.
     """
     plt = pyplot()
     fig, grid = plt.subplots(len(AXES), 2, figsize=(10, 10), width_ratios=(2.2, 1))
-    metrics = {label: run_metrics(run, band=band) for label, run in runs.items()}
-    longest = max(runs, key=lambda name: len(runs[name].t))  # a diverged run stops early
+    seeds = {label: run if isinstance(run, list) else [run] for label, run in runs.items()}
+    shown = {label: mean_run(each) for label, each in seeds.items()}
+    every = {(label, n): run for label, each in seeds.items() for n, run in enumerate(each)}
+    metrics = {label: run_metrics(run, band=band) for label, run in shown.items()}
+    longest = max(shown, key=lambda name: len(shown[name].t))  # a diverged run stops early
     for row, axis in enumerate(AXES):
-        _draw_responses(grid[row], axis, runs, metrics, runs[longest], band)
+        _draw_responses(grid[row], axis, seeds, shown, metrics, shown[longest], band)
         step = _first_step(metrics[longest], axis)
         if step is not None:
             window = (step.step_time - 0.1 * zoom_s, step.step_time + zoom_s)
             grid[row, 1].set_xlim(*window)
-            grid[row, 1].set_ylim(*_zoom_limits(runs, axis, step, window))
+            grid[row, 1].set_ylim(*_zoom_limits(every, axis, step, window))
             grid[row, 1].set_title(f"first {zoom_s:g} s after the step", loc="left")
     for ax in grid[-1]:
         ax.set_xlabel("time t (s)")
@@ -135,22 +155,50 @@ def tracking_figure(stem: Path, runs: dict[str, Any], band: float, caption: str,
     return save(fig, stem)
 
 
-def _draw_responses(row: Sequence[Any], axis: str, runs: dict[str, Any],
-                    metrics: dict[str, list[StepMetrics]], longest: Any, band: float) -> None:
-    """One axis in both panels of a row: band, reference, each response, its settling."""
+def mean_run(runs: list[Any]) -> Any:
+    """The seeds' mean, as a RunData on the longest seed's time base; one run is itself.
+
+    A seed that diverged counts for as long as it lasted (NaN after, left out of the mean).
+    """
+    if len(runs) == 1:
+        return runs[0]
+    longest = max(runs, key=lambda run: len(run.t))
+
+    def mean_of(name: str) -> np.ndarray:
+        padded = np.full((len(runs), *getattr(longest, name).shape), np.nan)
+        for k, run in enumerate(runs):
+            padded[k, :len(run.t)] = getattr(run, name)
+        with np.errstate(invalid="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # a step where every seed ended
+            return np.nanmean(padded, axis=0)
+
+    return dataclasses.replace(longest, position=mean_of("position"), euler=mean_of("euler"))
+
+
+def _draw_responses(row: Sequence[Any], axis: str, seeds: dict[str, list[Any]],
+                    shown: dict[str, Any], metrics: dict[str, list[StepMetrics]],
+                    longest: Any, band: float) -> None:
+    """One axis in both panels of a row: band, reference, each response (and its seeds,
+    faint), a single run's settling time."""
     _, reference = longest.axis(axis)
     low, high = band_edges(reference, band)
     for ax in row:
         ax.fill_between(longest.t, low, high, color="0.7", alpha=0.6, lw=0,
                         label=f"±{band * 100:g} % band")
         ax.plot(longest.t, reference, "k--", lw=1, label="reference")
-    for k, (label, run) in enumerate(runs.items()):
+    for k, (label, run) in enumerate(shown.items()):
         style = series_style(k, label)
+        several = len(seeds[label]) > 1
+        for n, seed in enumerate(seeds[label] if several else []):
+            for ax in row:
+                ax.plot(seed.t, seed.axis(axis)[0], color=style["color"], lw=0.5, alpha=0.35,
+                        label=f"{label}, each seed" if n == 0 else None)
         y, _ = run.axis(axis)
         step = _first_step(metrics[label], axis)
+        name = f"{label}, mean of {len(seeds[label])} seeds" if several else label
         for ax in row:
-            ax.plot(run.t, y, label=label, **style)
-            if step is not None and np.isfinite(step.settling_time):
+            ax.plot(run.t, y, label=name, **style)
+            if not several and step is not None and np.isfinite(step.settling_time):
                 ax.axvline(step.step_time + step.settling_time, color=style["color"], ls=":",
                            lw=1, label=f"{label} settled")
     row[0].set_ylabel(QUANTITY[axis])

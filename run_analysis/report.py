@@ -277,14 +277,19 @@ class NoiseJob:
     band: float
 
 
-def caption(run: FoundRun, noise: str, level: str, band: float) -> str:
+def caption(runs: list[FoundRun], noise: str, level: str, band: float) -> str:
+    """Under a figure of runs: the noise, its level, the seeds, the band, clock and code."""
+    run = runs[0]
     power = run.setup.get("noise_injector:power")
     ts = run.setup.get("noise_injector:sample_time")
     noise_text = ("no noise" if noise == "none" else
                   f"{noise} noise, power P = {power} on U1..U4 (N² s, (N m)² s), held "
                   f"Ts = {ts} s")
     level_text = LEVELS.get(level, level)
-    return (f"{noise_text}; {level_text[0].lower() + level_text[1:]}; seed {run.seed}; settling band "
+    seeds = sorted({r.seed for r in runs})
+    seed_text = (f"seed {seeds[0]}" if len(seeds) == 1 else
+                 f"seeds {', '.join(map(str, seeds))}: each faint, their mean bold")
+    return (f"{noise_text}; {level_text[0].lower() + level_text[1:]}; {seed_text}; settling band "
             f"±{band * 100:g} % of the step; {run.manifest.get('clock_mode', 'lockstep')}, "
             f"code {str(run.manifest.get('git_commit', 'unknown'))[:12]}.")
 
@@ -300,26 +305,26 @@ def _draw_and_measure(job: NoiseJob) -> tuple[Cells, Cells, dict[tuple[str, str]
     at_paper: Cells = {}
     notes = {}
     paper_band = PAPER_BAND.get(job.noise, job.band)
-    shown = {}
+    shown = {}  # label -> every seed's RunData: the figure draws each, and their mean
     for controller, runs in job.runs.items():
+        diverged = [r for r in runs if r.diverged]
+        name = label(controller) + ("" if not diverged else " (diverged)" if len(runs) == 1
+                                    else f" ({len(diverged)} of {len(runs)} seeds diverged)")
         for run in runs:
             data = load_run(run.run_dir)
-            shown.setdefault(label(controller) + (" (diverged)" if run.diverged else ""),
-                             (data, run))
+            shown.setdefault(name, []).append(data)
             for cells, band in ((at_band, job.band), (at_paper, paper_band)):
                 firsts = {} if run.diverged else first_steps(run_metrics(data, band=band))
                 for axis in AXES:
                     cells.setdefault((job.noise, controller, axis), []).append(
                         firsts.get(axis, NONE))
-        diverged = [r for r in runs if r.diverged]
         if diverged:
             notes[(job.noise, controller)] = (
                 f"diverged at t = {diverged[0].manifest.get('ended_at_s', math.nan):.2f} s"
                 if len(runs) == 1 else f"diverged in {len(diverged)} of {len(runs)} seeds")
-    first = next(iter(shown.values()))[1]
-    figures.tracking_figure(job.out / file_stem(job.noise, job.level),
-                            {name: data for name, (data, _) in shown.items()}, job.band,
-                            caption(first, job.noise, job.level, job.band))
+    every = [run for runs in job.runs.values() for run in runs]
+    figures.tracking_figure(job.out / file_stem(job.noise, job.level), shown, job.band,
+                            caption(every, job.noise, job.level, job.band))
     return at_band, at_paper, notes
 
 

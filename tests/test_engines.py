@@ -135,3 +135,17 @@ def test_the_cli_takes_engine_and_refuses_an_unknown_one_in_one_line(tmp_path):
                            "simulate", "--out", str(tmp_path / "y")], capture_output=True, text=True)
     assert good.returncode == 0, good.stderr
     assert "Engine: simulate" in (tmp_path / "y" / "report" / "statistics.md").read_text()
+
+
+def test_a_multi_seed_report_draws_every_seed_and_names_them(simulated, tmp_path, monkeypatch):
+    from run_analysis import figures
+
+    out, _, _ = simulated
+    shutil.copytree(out / "runs", tmp_path / "runs")
+    drawn = []
+    monkeypatch.setattr(figures, "save", lambda fig, stem: drawn.append(fig) or [])
+    build_report(tmp_path, band=0.05)  # one noise: drawn in this process
+    [fig] = drawn
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert "backstepping, mean of 2 seeds" in labels and "backstepping, each seed" in labels
+    assert "seeds 0, 1: each faint, their mean bold" in fig.texts[0].get_text()

@@ -44,7 +44,7 @@ def test_a_sweep_figure_cuts_overshoot_at_0_flags_it_and_ticks_the_swept_values(
     from run_analysis.statistics import campaign_statistics
 
     records = [{"controller": "pid", "noise": "white", "scale": 1.0, "injection": "actuator",
-                "quad_plant:mass": mass, "seed": seed, "status": "finished", "run_dir": "r",
+                "quad_plant:mass": mass, "seed": seed, "status": "finished", "engine": "graph", "run_dir": "r",
                 "axis": "roll", "rise_time": 1.0, "overshoot": over, "settling_time": 2.0,
                 "steady_state_error": 0.0}
                for mass, overs in ((0.52, (0.0, 8.0)), (0.78, (3.0, 3.5)))
@@ -67,3 +67,42 @@ def test_a_swept_parameter_s_unit_comes_from_its_spec():
 
     assert tag_units({"quad_plant:mass": 0.7, "scale": 2.0, "controller:nothing": 1}) == {
         "quad_plant:mass": "kg"}
+
+
+def test_several_seeds_are_drawn_each_faint_with_their_mean_bold(tmp_path, monkeypatch):
+    """A multi-seed report drew one seed (issue 26)."""
+    import numpy as np
+
+    import quadsil
+    from run_analysis import figures
+
+    drawn = []
+    monkeypatch.setattr(figures, "save", lambda fig, stem: drawn.append(fig) or [])
+    seeds = [quadsil.simulate("brown", "pid", duration=1.5, seed=s).data for s in range(3)]
+    figures.tracking_figure(tmp_path / "responses", {"pid": seeds}, 0.02, "caption")
+    [fig] = drawn
+    roll = fig.axes[0]
+    color = CONTROLLER_COLORS["pid"]
+    faint = [line for line in roll.lines if line.get_alpha() == 0.35]
+    assert len(faint) == 3 and all(line.get_color() == color for line in faint)
+    [mean] = [line for line in roll.lines if line.get_label() == "pid, mean of 3 seeds"]
+    assert mean.get_color() == color and mean.get_alpha() is None
+    np.testing.assert_allclose(mean.get_ydata(), np.mean([d.euler[:, 0] for d in seeds], axis=0))
+    assert not any(line.get_label().endswith("settled") for line in roll.lines)
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert "pid, each seed" in labels and "pid, mean of 3 seeds" in labels
+
+
+def test_the_mean_of_seeds_keeps_a_diverged_seed_while_it_lasted():
+    import numpy as np
+
+    import quadsil
+    from run_analysis.figures import mean_run
+
+    full = quadsil.simulate("none", "pid", duration=1.0).data
+    short = quadsil.simulate("brown", "pid", duration=0.5).data
+    mean = mean_run([full, short])
+    k = len(short.t)
+    np.testing.assert_allclose(mean.euler[:k], (full.euler[:k] + short.euler) / 2)
+    np.testing.assert_array_equal(mean.euler[k:], full.euler[k:])
+    assert mean_run([full]) is full
