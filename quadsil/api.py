@@ -26,6 +26,7 @@ from typing import Any, Callable, Iterable, Mapping
 import numpy as np
 
 from quad_contract.runfolder import ENGINE_GRAPH, ENGINES, MANIFEST, read_manifest, run_folder
+from run_analysis.columns import columns
 from run_analysis.metrics import StepMetrics, band_from_percent
 from quad_contract import topics
 from quadsil.errors import RunError
@@ -365,17 +366,6 @@ def load(run_dir: Path | str) -> "Run":
 # The arrays a Run hands on from its RunData.
 ARRAYS = ("t", "position", "velocity", "euler", "reference", "command", "noise", "applied",
           "rotor_speeds")
-# Named columns of to_dataframe and to_csv: (name, RunData array, column), SI units.
-COLUMNS = (
-    [("t_s", "t", None)]
-    + [(f"{c}_m", "position", i) for i, c in enumerate("xyz")]
-    + [(f"v{c}_m_s", "velocity", i) for i, c in enumerate("xyz")]
-    + [(f"{a}_rad", "euler", i) for i, a in enumerate(("roll", "pitch", "yaw"))]
-    + [(f"reference_{a}", "reference", i)
-       for i, a in enumerate(("roll_rad", "pitch_rad", "yaw_rad", "altitude_m"))]
-    + [(f"{kind}_{u}", kind, i) for kind in ("command", "noise", "applied")
-       for i, u in enumerate(("u1_n", "u2_nm", "u3_nm", "u4_nm"))]
-    + [(f"rotor_{i + 1}_rad_s", "rotor_speeds", i) for i in range(4)])
 
 
 class Signals:
@@ -440,12 +430,8 @@ class Signals:
         return _pandas().DataFrame(metric_records(self.metrics(band), run_labels(self.manifest)))
 
     def columns(self) -> dict[str, np.ndarray]:
-        """Every signal as a named column (COLUMNS), one row per control step."""
-        out = {}
-        for name, field, index in COLUMNS:
-            values = getattr(self.data, field)
-            out[name] = values if index is None else values[:, index]
-        return out
+        """Every signal as a named column (run_analysis.columns), one row per control step."""
+        return columns(self.data)
 
     def to_dataframe(self):
         """The columns as a pandas DataFrame (pandas is an optional extra: pip install pandas)."""

@@ -82,6 +82,10 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("plot", help="figures of one run, or several overlaid (PNG and SVG)")
     p.add_argument("runs", type=Path, nargs="+", metavar="RUN")
     p.add_argument("--out", type=Path, help="figure folder (default: FIRST_RUN/plots)")
+    p.add_argument("--psd", nargs="+", default=[], metavar="SIGNAL",
+                   help="also draw the power spectral density of these recorded signals "
+                        "(e.g. noise_u2_nm roll_rad rotor_1_rad_s; the names of "
+                        "Run.to_dataframe's columns)")
     add_band_option(p)
     p = sub.add_parser("report", help="campaign report from the runs below a folder")
     p.add_argument("runs", type=Path)
@@ -115,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
         elif args.command == "plot":
             from run_analysis.plot import plot_runs
             run_dirs = [run_folder(r) for r in args.runs]
-            for path in plot_runs(run_dirs, args.out or run_dirs[0] / "plots", band):
+            for path in plot_runs(run_dirs, args.out or run_dirs[0] / "plots", band, args.psd):
                 print(path)
         else:
             from run_analysis.report import build_report

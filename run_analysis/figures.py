@@ -222,23 +222,135 @@ def _zoom_limits(runs: dict[str, Any], axis: str, step: StepMetrics,
     return low - margin, high + margin
 
 
-def commands_figure(stem: Path, runs: dict[str, Any], caption: str) -> list[Path]:
-    """U1-U4 of each run: the controller's output and the noise added to it."""
+def commands_figure(stem: Path, runs: dict[str, Any], caption: str,
+                    vehicles: dict[str, Any] | None = None) -> list[Path]:
+    """U1-U4 of each run: what the controller commanded, what reached the plant (with the
+    noise) and what its rotors delivered, against the torque limits.
+
+    Parameters
+    ----------
+    stem : path
+        Written as STEM.png and STEM.svg.
+    runs : dict
+        label -> RunData.
+    caption : str
+        Goes under the panels.
+    vehicles : dict, optional
+        label -> the plant's QuadParams (run_analysis.actuators.vehicle_of): draws what
+        the rotors delivered (Eq. 12 of the recorded rotor speeds) and ±max_torque on
+        U2..U4. Without it, command and applied only.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
+    from run_analysis.actuators import delivered_wrench
+
     plt = pyplot()
     fig, grid = plt.subplots(4, 1, figsize=(10, 8), sharex=True)
+    vehicles = vehicles or {}
     for k, (label, run) in enumerate(runs.items()):
         style = series_style(k, label)
-        color = style["color"]
+        vehicle = vehicles.get(label)
+        delivered = None if vehicle is None else delivered_wrench(run.rotor_speeds, vehicle)
         for channel, ax in enumerate(grid):
             ax.plot(run.t, run.command[:, channel], label=f"{label} command", **style)
-            ax.plot(run.t, run.noise[:, channel], color=color, lw=0.6, alpha=0.6,
-                    label=f"{label} noise")
+            ax.plot(run.t, run.applied[:, channel], color=style["color"], lw=0.6, alpha=0.5,
+                    label=f"{label} applied (command + noise)")
+            if delivered is not None:
+                ax.plot(run.t, delivered[:, channel], color=style["color"], lw=0.9, ls=":",
+                        label=f"{label} delivered by the rotors")
+    limits = sorted({v.max_torque for v in vehicles.values()})
     for channel, ax in enumerate(grid):
         ax.set_ylabel(COMMANDS[channel])
+        for limit in limits if channel else []:
+            for sign in (1, -1):
+                ax.axhline(sign * limit, color="#B00000", lw=0.8, ls="--",
+                           label=f"limit ±{limit:g} N m")
     grid[-1].set_xlabel("time t (s)")
     legend_once(fig, grid)
     fig.text(0.01, 0.005, caption, fontsize=8, va="bottom", wrap=True)
-    fig.subplots_adjust(left=0.1, right=0.99, bottom=0.08, top=0.93, hspace=0.15)
+    fig.subplots_adjust(left=0.1, right=0.99, bottom=0.08, top=0.9, hspace=0.15)
+    return save(fig, stem)
+
+
+def rotors_figure(stem: Path, runs: dict[str, Any], vehicles: dict[str, Any],
+                  caption: str) -> list[Path]:
+    """Each rotor's speed (rad/s) in a panel of its own, with 0 and max_rotor_speed.
+
+    runs: label -> RunData; vehicles: label -> its plant's QuadParams. Returns the files.
+    """
+    plt = pyplot()
+    fig, grid = plt.subplots(4, 1, figsize=(10, 8), sharex=True)
+    for k, (label, run) in enumerate(runs.items()):
+        for i, ax in enumerate(grid):
+            ax.plot(run.t, run.rotor_speeds[:, i], label=label, **series_style(k, label))
+    for i, ax in enumerate(grid):
+        ax.set_ylabel(f"rotor {i + 1} ω{i + 1} (rad/s)")
+        for limit in sorted({v.max_rotor_speed for v in vehicles.values()}):
+            ax.axhline(limit, color="#B00000", lw=0.8, ls="--", label=f"limit {limit:g} rad/s")
+        ax.axhline(0.0, color="#B00000", lw=0.8, ls=":", label="0 rad/s (a rotor cannot reverse)")
+    grid[-1].set_xlabel("time t (s)")
+    legend_once(fig, grid)
+    fig.text(0.01, 0.005, caption, fontsize=8, va="bottom", wrap=True)
+    fig.subplots_adjust(left=0.1, right=0.99, bottom=0.08, top=0.9, hspace=0.15)
+    return save(fig, stem)
+
+
+SATURATION_NAMES = {"rotor_1": "rotor 1", "rotor_2": "rotor 2", "rotor_3": "rotor 3",
+                    "rotor_4": "rotor 4", "u2": "U2 roll", "u3": "U3 pitch", "u4": "U4 yaw"}
+
+
+def saturation_figure(stem: Path, fractions: dict[str, dict[str, float]], caption: str
+                      ) -> list[Path]:
+    """The percentage of the run each rotor sat at a limit and each torque was beyond its
+    own, a group of bars per limit and a bar per run, each with its value.
+
+    fractions: label -> run_analysis.actuators.saturation_fractions. Returns the files.
+    """
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(10, 4))
+    keys = list(SATURATION_NAMES)
+    x = np.arange(len(keys))
+    width = 0.8 / max(len(fractions), 1)
+    for k, (label, values) in enumerate(fractions.items()):
+        offset = x + (k - (len(fractions) - 1) / 2) * width
+        percent = [100 * values.get(key, np.nan) for key in keys]
+        ax.bar(offset, np.nan_to_num(percent, nan=0.0), width, label=label,
+               color=series_style(k, label)["color"])
+        for xi, value in zip(offset, percent):
+            ax.text(xi, np.nan_to_num(value, nan=0.0), "–" if np.isnan(value) else f"{value:.1f}",
+                    ha="center", va="bottom", fontsize=7)
+    ax.set_xticks(x, [SATURATION_NAMES[key] for key in keys])
+    ax.set_ylabel("time at the limit (%)")
+    highest = max((100 * v for values in fractions.values() for v in values.values()
+                   if np.isfinite(v)), default=0.0)
+    ax.set_ylim(0, min(100.0, max(highest, 1.0)) * 1.15)  # a short saturation stays visible
+    legend_once(fig, [ax])
+    fig.text(0.01, 0.005, caption + " Rotors: at 0 or at max_rotor_speed; torques: beyond "
+             "±max_torque before the plant's limit.", fontsize=8, va="bottom", wrap=True)
+    fig.subplots_adjust(left=0.08, right=0.99, bottom=0.22, top=0.82)
+    return save(fig, stem)
+
+
+def signals_psd_figure(stem: Path, curves: dict[str, tuple[np.ndarray, np.ndarray]],
+                       caption: str) -> list[Path]:
+    """The Welch PSD of named signals on one log-log plot.
+
+    curves: label -> (f in Hz, PSD in unit²/Hz), a label per run and signal (its unit in
+    its name: roll_rad, noise_u2_nm). Returns the files written.
+    """
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(10, 4.8))
+    for k, (label, (f, pxx)) in enumerate(curves.items()):
+        keep = f > 0  # log axes: the mean's bin is left out
+        ax.loglog(f[keep], pxx[keep], label=label, **series_style(k, label))
+    ax.set_xlabel("frequency f (Hz)")
+    ax.set_ylabel("power spectral density (unit² / Hz)")
+    legend_once(fig, [ax])
+    fig.text(0.01, 0.005, caption, fontsize=8, va="bottom", wrap=True)
+    fig.subplots_adjust(left=0.09, right=0.99, bottom=0.18, top=0.85)
     return save(fig, stem)
 
 

@@ -1,18 +1,27 @@
 """`python -m run_analysis plot RUN [RUN ...]`: look at one run, or overlay several.
 
-Draws, with the report's figure code (run_analysis.figures): the four responses
-against their references, U1-U4 with the noise added to them, and with several runs
-their first-step metrics side by side. Each figure as PNG and SVG.
+Draws, with the report's figure code (run_analysis.figures), the views a flight log
+viewer gives: the four responses against their references; U1-U4 as commanded, as
+applied (with the noise) and as the rotors delivered them, against the torque limits;
+the rotor speeds against theirs; the share of the run each rotor and torque sat at its
+limit; with several runs their first-step metrics side by side; and with ``--psd NAME``
+the spectrum of any recorded signal (run_analysis.columns). Each figure as PNG and SVG.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from run_analysis import figures
+from typing import Iterable
+
+import numpy as np
+
 from quad_contract.runfolder import MANIFEST
+from run_analysis import actuators, columns, figures, spectrum
 from run_analysis.metrics import DEFAULT_BAND, run_metrics
 from run_analysis.reader import RunData, load_run
+
+PSD_SEGMENT = 512  # control steps per Welch segment: 5.12 s at 100 Hz, 0.2 Hz apart
 
 
 def run_label(run: RunData) -> str:
@@ -20,19 +29,34 @@ def run_label(run: RunData) -> str:
     return f"{m.get('controller')}, {m.get('noise')}, seed {m.get('seed')}"
 
 
-def labelled(run_dirs: list[Path]) -> dict[str, RunData]:
-    """label -> run; a label two runs share gets each run's folder name added."""
+def labelled(run_dirs: list[Path]) -> dict[str, tuple[Path, RunData]]:
+    """label -> (folder, run); a label two runs share gets each run's folder name added."""
     for d in run_dirs:
         if not (Path(d) / MANIFEST).is_file():
             raise FileNotFoundError(f"{d}: not a run folder (it has no {MANIFEST})")
     runs = [(Path(d), load_run(d)) for d in run_dirs]
     labels = [run_label(run) for _, run in runs]
-    return {(f"{text} ({folder.name})" if labels.count(text) > 1 else text): run
+    return {(f"{text} ({folder.name})" if labels.count(text) > 1 else text): (folder, run)
             for text, (folder, run) in zip(labels, runs)}
 
 
-def plot_runs(run_dirs: list[Path], out: Path, band: float = DEFAULT_BAND) -> list[Path]:
-    """Draw one run, or overlay several: responses, commands and, for several, metrics.
+def signal_psds(runs: dict[str, RunData], names: Iterable[str]) -> dict[str, tuple]:
+    """label -> Welch PSD (f in Hz, unit²/Hz) of each named signal of each run, the
+    samples one control period apart (steps with no value left out)."""
+    curves = {}
+    for label, run in runs.items():
+        rate = 1.0 / float(run.t[1] - run.t[0])
+        for name in names:
+            x = columns.column(run, name)
+            curves[f"{label}: {name}" if len(runs) > 1 else name] = spectrum.psd(
+                x[np.isfinite(x)], rate, PSD_SEGMENT)
+    return curves
+
+
+def plot_runs(run_dirs: list[Path], out: Path, band: float = DEFAULT_BAND,
+              psd: Iterable[str] = ()) -> list[Path]:
+    """Draw one run, or overlay several: responses, commands, rotors, saturation, and for
+    several, metrics; with psd, the spectra of those signals.
 
     Parameters
     ----------
@@ -42,20 +66,40 @@ def plot_runs(run_dirs: list[Path], out: Path, band: float = DEFAULT_BAND) -> li
         The figure folder (created).
     band : float, optional
         Settling band, a fraction of each step (0.02).
+    psd : iterable of str, optional
+        Names of signals (run_analysis.columns.NAMES, e.g. ``noise_u2_nm``, ``roll_rad``)
+        whose power spectral density to draw in psd.png.
 
     Returns
     -------
     list of path
         The PNG and SVG files written.
+
+    Raises
+    ------
+    ValueError
+        An unknown signal name (before anything is written), a damaged bag.
     """
-    runs = labelled(run_dirs)
+    psd = list(psd)
+    for name in psd:
+        columns.check_name(name)
+    found = labelled(run_dirs)
+    runs = {label: run for label, (_, run) in found.items()}
+    vehicles = {label: actuators.vehicle_of(folder) for label, (folder, _) in found.items()}
     out.mkdir(parents=True, exist_ok=True)
     first = next(iter(runs.values())).manifest
     caption = (f"{len(runs)} run(s): {'; '.join(runs)}. Settling band ±{band * 100:g} % of "
                f"the step; clock {first.get('clock_mode', 'lockstep')}.")
     written = figures.tracking_figure(out / "responses", runs, band, caption)
-    written += figures.commands_figure(out / "commands", runs, caption)
+    written += figures.commands_figure(out / "commands", runs, caption, vehicles)
+    written += figures.rotors_figure(out / "rotors", runs, vehicles, caption)
+    fractions = {label: actuators.saturation_fractions(run.applied, run.rotor_speeds,
+                                                       vehicles[label])
+                 for label, run in runs.items()}
+    written += figures.saturation_figure(out / "saturation", fractions, caption)
     if len(runs) > 1:
         rows = {label: run_metrics(run, band=band) for label, run in runs.items()}
         written += figures.differences_figure(out / "metrics", rows, caption)
+    if psd:
+        written += figures.signals_psd_figure(out / "psd", signal_psds(runs, psd), caption)
     return written

@@ -44,7 +44,8 @@ def test_a_sweep_figure_cuts_overshoot_at_0_flags_it_and_ticks_the_swept_values(
     from run_analysis.statistics import campaign_statistics
 
     records = [{"controller": "pid", "noise": "white", "scale": 1.0, "injection": "actuator",
-                "quad_plant:mass": mass, "seed": seed, "status": "finished", "engine": "graph", "run_dir": "r",
+                "quad_plant:mass": mass, "seed": seed, "status": "finished", "engine": "graph",
+                "run_dir": "r",
                 "axis": "roll", "rise_time": 1.0, "overshoot": over, "settling_time": 2.0,
                 "steady_state_error": 0.0}
                for mass, overs in ((0.52, (0.0, 8.0)), (0.78, (3.0, 3.5)))

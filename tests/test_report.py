@@ -125,11 +125,12 @@ def test_plot_draws_one_run_or_overlays_several_with_their_metrics(report_root, 
     result = plot_cli(one)
     assert result.returncode == 0, result.stderr
     assert sorted(p.name for p in (one / "plots").iterdir()) == [
-        "commands.png", "commands.svg", "responses.png", "responses.svg"]
+        "commands.png", "commands.svg", "responses.png", "responses.svg", "rotors.png",
+        "rotors.svg", "saturation.png", "saturation.svg"]
     pair = [report_root / "s0" / "white_pid", report_root / "s0" / "white_backstepping"]
     result = plot_cli(*pair, "--out", tmp_path / "pair")
     assert result.returncode == 0, result.stderr
-    assert len(result.stdout.split()) == 6
+    assert len(result.stdout.split()) == 10  # and the metrics side by side
     svg = (tmp_path / "pair" / "metrics.svg").read_text()
     assert "pid, white, seed 0" in svg and "backstepping, white, seed 0" in svg
     assert "U1 thrust (N)" in (tmp_path / "pair" / "commands.svg").read_text()

@@ -57,7 +57,8 @@ def test_the_statistics_group_by_every_swept_coordinate():
                                   "controller:pid.kp": [1, 2]}})
     assert point == {"controller:pid.kp": json.dumps([1, 2]), "quad_plant:mass": 0.52}
     records = [{"controller": "pid", "noise": "white", "scale": 1.0, "injection": "actuator",
-                "quad_plant:mass": mass, "seed": seed, "status": "finished", "engine": "graph", "run_dir": "r",
+                "quad_plant:mass": mass, "seed": seed, "status": "finished", "engine": "graph",
+                "run_dir": "r",
                 "axis": "altitude", "rise_time": 1.0, "overshoot": 0.0, "settling_time": 2.0,
                 "steady_state_error": mass - 0.65}
                for mass in (0.52, 0.78) for seed in (0, 1)]

@@ -1,0 +1,41 @@
+"""A run's signals by name, in SI units: the columns of ``Run.to_dataframe`` and the names
+``python -m run_analysis plot --psd`` takes (pure)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+WRENCH_UNITS = ("u1_n", "u2_nm", "u3_nm", "u4_nm")
+# (name, RunData array, column; None for a 1-D array), SI units in the name.
+COLUMNS = (
+    [("t_s", "t", None)]
+    + [(f"{c}_m", "position", i) for i, c in enumerate("xyz")]
+    + [(f"v{c}_m_s", "velocity", i) for i, c in enumerate("xyz")]
+    + [(f"{a}_rad", "euler", i) for i, a in enumerate(("roll", "pitch", "yaw"))]
+    + [(f"reference_{a}", "reference", i)
+       for i, a in enumerate(("roll_rad", "pitch_rad", "yaw_rad", "altitude_m"))]
+    + [(f"{kind}_{u}", kind, i) for kind in ("command", "noise", "applied")
+       for i, u in enumerate(WRENCH_UNITS)]
+    + [(f"rotor_{i + 1}_rad_s", "rotor_speeds", i) for i in range(4)])
+NAMES = tuple(name for name, _, _ in COLUMNS)
+
+
+def columns(data: Any) -> dict[str, np.ndarray]:
+    """Every signal of data (a RunData) as a named column, one row per control step."""
+    return {name: column(data, name) for name in NAMES}
+
+
+def column(data: Any, name: str) -> np.ndarray:
+    """One named signal of data (a RunData); ValueError naming the valid names."""
+    check_name(name)
+    _, field, index = next(c for c in COLUMNS if c[0] == name)
+    values = getattr(data, field)
+    return values if index is None else values[:, index]
+
+
+def check_name(name: str) -> None:
+    """ValueError (one line, naming the valid names) unless name is a signal's."""
+    if name not in NAMES:
+        raise ValueError(f"signal {name!r}: expected one of {', '.join(NAMES)}")
