@@ -151,7 +151,7 @@ def tracking_figure(stem: Path, runs: dict[str, Any], band: float, caption: str,
         ax.set_xlabel("time t (s)")
     legend_once(fig, grid.flat)
     fig.text(0.01, 0.005, caption, fontsize=8, va="bottom", wrap=True)
-    fig.subplots_adjust(left=0.08, right=0.99, bottom=0.08, top=0.92, wspace=0.18, hspace=0.3)
+    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.08, top=0.92, wspace=0.24, hspace=0.3)
     return save(fig, stem)
 
 
@@ -183,8 +183,12 @@ def _draw_responses(row: Sequence[Any], axis: str, seeds: dict[str, list[Any]],
     _, reference = longest.axis(axis)
     low, high = band_edges(reference, band)
     for ax in row:
-        ax.fill_between(longest.t, low, high, color="0.7", alpha=0.6, lw=0,
+        # The band is 4 % of the step at 2 %: filled, and edged, so that it shows at full
+        # scale too (a fill alone was a hairline there).
+        ax.fill_between(longest.t, low, high, color="0.75", alpha=0.8, lw=0,
                         label=f"±{band * 100:g} % band")
+        for edge in (low, high):
+            ax.plot(longest.t, edge, color="0.35", lw=0.7, gid="band edge")
         ax.plot(longest.t, reference, "k--", lw=1, label="reference")
     for k, (label, run) in enumerate(shown.items()):
         style = series_style(k, label)
@@ -201,7 +205,8 @@ def _draw_responses(row: Sequence[Any], axis: str, seeds: dict[str, list[Any]],
             if not several and step is not None and np.isfinite(step.settling_time):
                 ax.axvline(step.step_time + step.settling_time, color=style["color"], ls=":",
                            lw=1, label=f"{label} settled")
-    row[0].set_ylabel(QUANTITY[axis])
+    for ax in row:
+        ax.set_ylabel(QUANTITY[axis])
 
 
 def _zoom_limits(runs: dict[str, Any], axis: str, step: StepMetrics,
@@ -354,32 +359,71 @@ def signals_psd_figure(stem: Path, curves: dict[str, tuple[np.ndarray, np.ndarra
     return save(fig, stem)
 
 
-def differences_figure(stem: Path, rows: dict[str, list[StepMetrics]], caption: str
-                       ) -> list[Path]:
-    """Rise time, overshoot and settling time of each run's first step per axis, side by side."""
+def differences_figure(stem: Path, rows: dict[str, list[StepMetrics] | list[list[StepMetrics]]],
+                       caption: str) -> list[Path]:
+    """Rise time, overshoot and settling time of each first step per axis, side by side,
+    each bar with its value.
+
+    Parameters
+    ----------
+    stem : path
+        Written as STEM.png and STEM.svg.
+    rows : dict
+        label -> one run's metrics (run_metrics), or a list of them (its seeds): the bar is
+        then the mean over the seeds where the metric exists, with its 95 % CI (Student t)
+        as an error bar, and n under the value.
+    caption : str
+        Goes under the panels.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
+    from run_analysis.summary import summarize
+
     plt = pyplot()
     keys = (("rise_time", "rise time (s)"), ("overshoot", "overshoot (%)"),
             ("settling_time", "settling time (s)"))
-    fig, grid = plt.subplots(1, 3, figsize=(11, 3.6))
+    fig, grid = plt.subplots(1, 3, figsize=(11, 3.8))
     x = np.arange(len(AXES))
     width = 0.8 / max(1, len(rows))
     for k, (label, steps) in enumerate(rows.items()):
+        seeds = steps if steps and isinstance(steps[0], list) else [steps]
         color = series_style(k, label)["color"]
+        where = x + (k - (len(rows) - 1) / 2) * width
         for ax, (key, _) in zip(grid, keys):
-            values = [getattr(_first_step(steps, a), key, np.nan) for a in AXES]
-            ax.bar(x + (k - (len(rows) - 1) / 2) * width, np.nan_to_num(values, nan=0.0),
-                   width, color=color, label=label)
-            for xi, v in zip(x, values):
-                if not np.isfinite(v):  # no such metric: say so, do not draw a zero bar
-                    ax.text(xi + (k - (len(rows) - 1) / 2) * width, 0, "–", ha="center",
-                            va="bottom", color=color)
+            cells = [summarize([getattr(_first_step(s, a), key, np.nan) for s in seeds])
+                     for a in AXES]
+            means = np.array([c["mean"] for c in cells])
+            errors = np.array([c["ci95"] if c["n"] > 1 else 0.0 for c in cells])
+            errors = np.nan_to_num(errors)
+            below = np.minimum(errors, np.nan_to_num(means))  # cut at 0: none is negative
+            ax.bar(where, np.nan_to_num(means, nan=0.0), width, color=color, label=label,
+                   yerr=np.vstack([below, errors]) if len(seeds) > 1 else None, capsize=2,
+                   error_kw={"lw": 0.8})
+            for xi, mean, error, cell in zip(where, means, errors, cells):
+                # The value on every bar, above its error bar; a metric that does not exist
+                # is a '–' big enough to see, not a zero bar.
+                if not np.isfinite(mean):
+                    ax.text(xi, 0, "–", ha="center", va="bottom", fontsize=14,
+                            fontweight="bold", gid="bar value")
+                    continue
+                text = f"{mean:.3g}" + (f" (n={cell['n']})" if len(seeds) > 1 else "")
+                ax.annotate(text, (xi, mean + error), xytext=(0, 3), textcoords="offset points",
+                            rotation=90, rotation_mode="anchor", ha="left", va="center",
+                            fontsize=7, color=color, gid="bar value")
     for ax, (_, name) in zip(grid, keys):
         ax.set_xticks(x, AXES)
         ax.set_ylabel(name)
+        ax.set_ylim(0, max(ax.get_ylim()[1], 1e-9) * 1.45)  # room for the values above the bars
     legend_once(fig, grid)
-    fig.text(0.01, 0.005, caption + "  '–': the metric does not exist.", fontsize=8,
-             va="bottom", wrap=True)
-    fig.subplots_adjust(left=0.07, right=0.99, bottom=0.2, top=0.85, wspace=0.3)
+    several = any(steps and isinstance(steps[0], list) for steps in rows.values())
+    fig.text(0.01, 0.005, caption + "  '–': the metric does not exist."
+             + (" Bars of several seeds: their mean over the seeds where it exists (n), "
+                "with its 95 % CI (Student t), cut at 0."
+                if several else ""), fontsize=8, va="bottom", wrap=True)
+    fig.subplots_adjust(left=0.07, right=0.99, bottom=0.2, top=0.83, wspace=0.3)
     return save(fig, stem)
 
 

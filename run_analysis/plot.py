@@ -4,14 +4,15 @@ Draws, with the report's figure code (run_analysis.figures), the views a flight 
 viewer gives: the four responses against their references; U1-U4 as commanded, as
 applied (with the noise) and as the rotors delivered them, against the torque limits;
 the rotor speeds against theirs; the share of the run each rotor and torque sat at its
-limit; with several runs their first-step metrics side by side; and with ``--psd NAME``
+limit; with several runs their first-step metrics side by side (runs that differ in
+their seed only as one: each seed faint and their mean; bars of mean and 95 % CI); and with ``--psd NAME``
 the spectrum of any recorded signal (run_analysis.columns). Each figure as PNG and SVG.
 """
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
-
 from typing import Iterable
 
 import numpy as np
@@ -20,7 +21,9 @@ from quad_contract.runfolder import MANIFEST
 from run_analysis import actuators, columns, figures, spectrum
 from run_analysis.metrics import DEFAULT_BAND, run_metrics
 from run_analysis.reader import RunData, load_run
+from run_analysis.report import setup_of
 
+SEED_PARAM = "noise_injector:seed"  # the one parameter a group of seeds differs in
 PSD_SEGMENT = 512  # control steps per Welch segment: 5.12 s at 100 Hz, 0.2 Hz apart
 
 
@@ -38,6 +41,26 @@ def labelled(run_dirs: list[Path]) -> dict[str, tuple[Path, RunData]]:
     labels = [run_label(run) for _, run in runs]
     return {(f"{text} ({folder.name})" if labels.count(text) > 1 else text): (folder, run)
             for text, (folder, run) in zip(labels, runs)}
+
+
+def seed_groups(found: dict[str, tuple[Path, RunData]]) -> dict[str, RunData | list[RunData]]:
+    """Runs that differ in their seed only, as one entry, 'CONTROLLER, NOISE, N seeds' -> their
+    runs; every other run alone, under its label."""
+    keyed: dict[tuple, list[tuple[str, RunData]]] = {}
+    for label, (folder, run) in found.items():
+        setup = {k: v for k, v in setup_of(folder).items() if k != SEED_PARAM}
+        key = (run.manifest.get("controller"), run.manifest.get("noise"),
+               json.dumps(setup, sort_keys=True, default=str))
+        keyed.setdefault(key, []).append((label, run))
+    out: dict[str, RunData | list[RunData]] = {}
+    for (controller, noise, _), members in keyed.items():
+        seeds = {run.manifest.get("seed") for _, run in members}
+        if len(members) > 1 and len(seeds) == len(members):
+            name = f"{controller}, {noise}, {len(members)} seeds"
+            out[name if name not in out else f"{name} ({len(out) + 1})"] = [r for _, r in members]
+        else:
+            out.update(dict(members))
+    return out
 
 
 def signal_psds(runs: dict[str, RunData], names: Iterable[str]) -> dict[str, tuple]:
@@ -90,7 +113,8 @@ def plot_runs(run_dirs: list[Path], out: Path, band: float = DEFAULT_BAND,
     first = next(iter(runs.values())).manifest
     caption = (f"{len(runs)} run(s): {'; '.join(runs)}. Settling band ±{band * 100:g} % of "
                f"the step; clock {first.get('clock_mode', 'lockstep')}.")
-    written = figures.tracking_figure(out / "responses", runs, band, caption)
+    groups = seed_groups(found)
+    written = figures.tracking_figure(out / "responses", groups, band, caption)
     written += figures.commands_figure(out / "commands", runs, caption, vehicles)
     written += figures.rotors_figure(out / "rotors", runs, vehicles, caption)
     fractions = {label: actuators.saturation_fractions(run.applied, run.rotor_speeds,
@@ -98,7 +122,8 @@ def plot_runs(run_dirs: list[Path], out: Path, band: float = DEFAULT_BAND,
                  for label, run in runs.items()}
     written += figures.saturation_figure(out / "saturation", fractions, caption)
     if len(runs) > 1:
-        rows = {label: run_metrics(run, band=band) for label, run in runs.items()}
+        rows = {label: ([run_metrics(r, band=band) for r in group] if isinstance(group, list)
+                        else run_metrics(group, band=band)) for label, group in groups.items()}
         written += figures.differences_figure(out / "metrics", rows, caption)
     if psd:
         written += figures.signals_psd_figure(out / "psd", signal_psds(runs, psd), caption)

@@ -2,6 +2,7 @@
 rotor speeds and limits, the PSD of any signal (issue 26; core)."""
 
 import dataclasses
+import shutil
 
 import numpy as np
 import pytest
@@ -10,7 +11,7 @@ import quadsil
 from quad_contract.vehicle import QuadParams
 from run_analysis import actuators, columns, figures
 from run_analysis.cli import main as analysis_main
-from run_analysis.plot import plot_runs, signal_psds
+from run_analysis.plot import labelled, plot_runs, seed_groups, signal_psds
 
 VEHICLE = QuadParams()
 
@@ -102,9 +103,9 @@ def test_the_psd_of_a_signal_peaks_at_its_frequency(saturating):
 def test_plot_writes_every_view_and_refuses_an_unknown_signal_first(tmp_path, capsys):
     out = tmp_path / "runs"
     quadsil.campaign({"controllers": ["pid"], "noises": ["brown"], "scales": [1.0],
-                      "injections": ["actuator"], "seeds": 1, "duration": 1.0},
+                      "injections": ["actuator"], "seeds": 2, "duration": 1.0},
                      out=out, jobs=1, engine="simulate")
-    [run_dir] = (out / "runs").iterdir()
+    run_dir, other_seed = sorted((out / "runs").iterdir())
     assert analysis_main(["plot", str(run_dir), "--psd", "roll", "--out", str(tmp_path / "no")]) == 2
     [line] = capsys.readouterr().err.strip().splitlines()
     assert line.startswith("error: signal 'roll': expected one of t_s, x_m") and "roll_rad" in line
@@ -112,3 +113,7 @@ def test_plot_writes_every_view_and_refuses_an_unknown_signal_first(tmp_path, ca
     written = plot_runs([run_dir], tmp_path / "plots", psd=["noise_u2_nm"])
     assert {p.stem for p in written} == {"responses", "commands", "rotors", "saturation", "psd"}
     assert set(columns.NAMES) == set(quadsil.load(run_dir).columns())
+    groups = seed_groups(labelled([run_dir, other_seed]))
+    assert list(groups) == ["pid, brown, 2 seeds"] and len(groups["pid, brown, 2 seeds"]) == 2
+    copy = shutil.copytree(run_dir, run_dir.with_name("copy"))
+    assert len(seed_groups(labelled([run_dir, copy]))) == 2  # one seed twice: not a group

@@ -1,5 +1,7 @@
 """Figures: one colour per controller, whichever others are drawn beside it (core)."""
 
+import pytest
+
 from run_analysis.figures import CONTROLLER_COLORS, series_style
 
 
@@ -107,3 +109,59 @@ def test_the_mean_of_seeds_keeps_a_diverged_seed_while_it_lasted():
     np.testing.assert_allclose(mean.euler[:k], (full.euler[:k] + short.euler) / 2)
     np.testing.assert_array_equal(mean.euler[k:], full.euler[k:])
     assert mean_run([full]) is full
+
+
+def test_the_band_is_edged_and_every_zoom_is_labelled_with_nothing_overlapping(tmp_path,
+                                                                              monkeypatch):
+    """The band was a hairline, the zooms had no y-labels (issue 26)."""
+    import quadsil
+    from run_analysis import figures
+
+    drawn = []
+    monkeypatch.setattr(figures, "save", lambda fig, stem: drawn.append(fig) or [])
+    runs = {"pid": quadsil.simulate("none", "pid", duration=2.0).data}
+    figures.tracking_figure(tmp_path / "responses", runs, 0.02, "caption")
+    [fig] = drawn
+    renderer = fig.canvas.get_renderer()
+    for k, ax in enumerate(fig.axes):
+        assert ax.get_ylabel() == figures.QUANTITY[figures.AXES[k // 2]]
+        assert len([line for line in ax.lines if line.get_gid() == "band edge"]) == 2
+        others = [other.get_window_extent(renderer) for other in fig.axes if other is not ax]
+        for label in ax.get_xticklabels() + ax.get_yticklabels():
+            if label.get_visible() and label.get_text():
+                box = label.get_window_extent(renderer)
+                assert not any(box.overlaps(o) for o in others), (k, label.get_text())
+
+
+def test_metric_bars_carry_their_values_and_the_seeds_ci_cut_at_0(tmp_path, monkeypatch):
+    """metrics.png had no values, no error bars, and a '–' too small to see (issue 26)."""
+    import math
+
+    import numpy as np
+
+    from run_analysis import figures
+    from run_analysis.metrics import StepMetrics
+    from run_analysis.summary import summarize
+
+    def step(axis, rise, settling):
+        return StepMetrics(axis, 1.0, 0.0, 0.1, rise, 5.0, settling, 0.0, 0.0, 0.0)
+
+    seeds = [[step(a, rise, math.nan) for a in figures.AXES] for rise in (0.5, 0.7, 1.9)]
+    one = [step(a, 0.6, 2.0) for a in figures.AXES]
+    drawn = []
+    monkeypatch.setattr(figures, "save", lambda fig, stem: drawn.append(fig) or [])
+    figures.differences_figure(tmp_path / "m", {"pid, 3 seeds": seeds, "backstepping": one}, "c")
+    [fig] = drawn
+    rise, _, settling = fig.axes
+    spread = summarize([0.5, 0.7, 1.9])
+    bars = rise.patches[:4]
+    assert [b.get_height() for b in bars] == pytest.approx([spread["mean"]] * 4)
+    [caps] = [c for c in rise.collections if len(c.get_segments()) == 4][:1]
+    low, high = caps.get_segments()[0][:, 1]
+    assert low == 0.0 and high == pytest.approx(spread["mean"] + spread["ci95"])  # cut at 0
+    values = [t.get_text() for t in rise.texts]
+    assert f"{spread['mean']:.3g} (n=3)" in values and "0.6" in values
+    dashes = [t for t in settling.texts if t.get_text() == "–"]
+    assert len(dashes) == 4 and all(t.get_fontsize() >= 12 for t in dashes)
+    assert "2 (n" not in " ".join(t.get_text() for t in settling.texts)
+    assert np.isfinite(settling.get_ylim()[1])
