@@ -68,8 +68,19 @@ def test_every_path_of_the_layout_is_a_number_in_a_run_bag(run_dir):
         assert topic in first, path
         value = first[topic]
         for field in fields.split("."):
-            value = getattr(value, field)
+            name, _, index = field.partition("[")  # velocity[2]: an array's element
+            value = getattr(value, name)
+            value = value[int(index.rstrip("]"))] if index else value
         assert isinstance(value, float), path
+
+
+def test_the_layout_shows_the_rotor_speeds_and_the_torque_noise():
+    """Its panels had no rotor speeds and no torque noise (issue 26)."""
+    paths = panel_paths()
+    assert [p for p in paths if p.startswith(topics.ROTOR_SPEEDS)] == [
+        f"{topics.ROTOR_SPEEDS}.velocity[{i}]" for i in range(4)]
+    assert [p for p in paths if p.startswith(f"{topics.WRENCH_NOISE}.wrench.torque")] == [
+        f"{topics.WRENCH_NOISE}.wrench.torque.{a}" for a in "xyz"]
 
 
 @pytest.mark.parametrize("name, args", [
