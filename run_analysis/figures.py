@@ -38,14 +38,36 @@ ZOOM_S = 3.0  # s after the first step in the zoomed column: long enough to see 
 CONTROLLER_COLORS = {"pid": SERIES[0], "lyapunov": SERIES[1], "backstepping": SERIES[2]}
 
 
+LINE_STYLES = ("-", "--", "-.", ":")
+HATCHES = {"-": "", "--": "//", "-.": "..", ":": "xx"}  # a bar's twin of each line style
+
+
 def series_style(k: int, label: str = "") -> dict[str, str]:
-    """Colour and line style of the k-th series labelled label: a built-in controller's own
-    colour when the label names one (as its first word), else the k-th colour; then again
-    dashed, dotted."""
+    """Colour and line style of the k-th series labelled label, alone: a built-in
+    controller's own colour when the label names one (as a word), else the k-th colour;
+    then again dashed, dash-dotted. For several series, ``series_styles``."""
+    return {"color": _color(k, label), "linestyle": LINE_STYLES[k // len(SERIES) % 3]}
+
+
+def series_styles(labels: Sequence[str]) -> dict[str, dict[str, str]]:
+    """label -> colour and line style for series drawn together, each told apart.
+
+    A built-in controller keeps its own colour (CONTROLLER_COLORS) in every figure; the
+    others take the k-th colour. Series that share a colour (two runs of one controller)
+    differ in line style: solid, dashed, dash-dotted, dotted, in their order.
+    """
+    out: dict[str, dict[str, str]] = {}
+    for k, label in enumerate(labels):
+        color = _color(k, label)
+        same = sum(style["color"] == color for style in out.values())
+        out[label] = {"color": color, "linestyle": LINE_STYLES[same % len(LINE_STYLES)]}
+    return out
+
+
+def _color(k: int, label: str) -> str:
     words = label.replace("/", " ").replace(",", " ").split()
     fixed = next((CONTROLLER_COLORS[w] for w in words if w in CONTROLLER_COLORS), None)
-    return {"color": fixed or SERIES[k % len(SERIES)],
-            "linestyle": ("-", "--", "-.")[k // len(SERIES) % 3]}
+    return fixed or SERIES[k % len(SERIES)]
 
 
 def pyplot():
@@ -82,6 +104,7 @@ def band_edges(reference: np.ndarray, band: float) -> tuple[np.ndarray, np.ndarr
 
 
 MAX_LEGEND_COLUMNS = 6
+MAX_SERIES = 3 * len(SERIES)  # runs one figure tells apart: 7 colours, each solid, dashed, dash-dot
 
 
 def legend_once(fig: Any, axes: Sequence[Any]) -> Any:
@@ -89,6 +112,7 @@ def legend_once(fig: Any, axes: Sequence[Any]) -> Any:
 
     As many columns as fit the figure's width (at most MAX_LEGEND_COLUMNS): with four
     overlaid runs, six columns ran past both edges and were cut off. Returns the legend.
+    Up to MAX_SERIES runs can be told apart (colour and line style).
     """
     seen: dict[str, Any] = {}
     for ax in axes:
@@ -96,7 +120,9 @@ def legend_once(fig: Any, axes: Sequence[Any]) -> Any:
             seen.setdefault(label, handle)
     renderer = fig.canvas.get_renderer()
     for ncol in range(min(len(seen), MAX_LEGEND_COLUMNS), 0, -1):
-        legend = fig.legend(list(seen.values()), list(seen), loc="upper center", ncol=ncol,
+        # Above the figure's top edge, growing upward: however many rows, it never covers a
+        # panel (save's tight bounding box takes it in).
+        legend = fig.legend(list(seen.values()), list(seen), loc="lower center", ncol=ncol,
                             frameon=False, bbox_to_anchor=(0.5, 1.0))
         if ncol == 1 or legend.get_window_extent(renderer).width <= 0.98 * fig.bbox.width:
             return legend
@@ -190,8 +216,9 @@ def _draw_responses(row: Sequence[Any], axis: str, seeds: dict[str, list[Any]],
         for edge in (low, high):
             ax.plot(longest.t, edge, color="0.35", lw=0.7, gid="band edge")
         ax.plot(longest.t, reference, "k--", lw=1, label="reference")
-    for k, (label, run) in enumerate(shown.items()):
-        style = series_style(k, label)
+    styles = series_styles(list(shown))
+    for label, run in shown.items():
+        style = styles[label]
         several = len(seeds[label]) > 1
         for n, seed in enumerate(seeds[label] if several else []):
             for ax in row:
@@ -255,8 +282,9 @@ def commands_figure(stem: Path, runs: dict[str, Any], caption: str,
     plt = pyplot()
     fig, grid = plt.subplots(4, 1, figsize=(10, 8), sharex=True)
     vehicles = vehicles or {}
-    for k, (label, run) in enumerate(runs.items()):
-        style = series_style(k, label)
+    styles = series_styles(list(runs))
+    for label, run in runs.items():
+        style = styles[label]
         vehicle = vehicles.get(label)
         delivered = None if vehicle is None else delivered_wrench(run.rotor_speeds, vehicle)
         for channel, ax in enumerate(grid):
@@ -288,9 +316,10 @@ def rotors_figure(stem: Path, runs: dict[str, Any], vehicles: dict[str, Any],
     """
     plt = pyplot()
     fig, grid = plt.subplots(4, 1, figsize=(10, 8), sharex=True)
-    for k, (label, run) in enumerate(runs.items()):
+    styles = series_styles(list(runs))
+    for label, run in runs.items():
         for i, ax in enumerate(grid):
-            ax.plot(run.t, run.rotor_speeds[:, i], label=label, **series_style(k, label))
+            ax.plot(run.t, run.rotor_speeds[:, i], label=label, **styles[label])
     for i, ax in enumerate(grid):
         ax.set_ylabel(f"rotor {i + 1} ω{i + 1} (rad/s)")
         for limit in sorted({v.max_rotor_speed for v in vehicles.values()}):
@@ -319,11 +348,13 @@ def saturation_figure(stem: Path, fractions: dict[str, dict[str, float]], captio
     keys = list(SATURATION_NAMES)
     x = np.arange(len(keys))
     width = 0.8 / max(len(fractions), 1)
+    styles = series_styles(list(fractions))
     for k, (label, values) in enumerate(fractions.items()):
         offset = x + (k - (len(fractions) - 1) / 2) * width
         percent = [100 * values.get(key, np.nan) for key in keys]
         ax.bar(offset, np.nan_to_num(percent, nan=0.0), width, label=label,
-               color=series_style(k, label)["color"])
+               color=styles[label]["color"], hatch=HATCHES[styles[label]["linestyle"]],
+               edgecolor="white")
         for xi, value in zip(offset, percent):
             ax.text(xi, np.nan_to_num(value, nan=0.0), "–" if np.isnan(value) else f"{value:.1f}",
                     ha="center", va="bottom", fontsize=7)
@@ -348,9 +379,10 @@ def signals_psd_figure(stem: Path, curves: dict[str, tuple[np.ndarray, np.ndarra
     """
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(10, 4.8))
-    for k, (label, (f, pxx)) in enumerate(curves.items()):
+    styles = series_styles(list(curves))
+    for label, (f, pxx) in curves.items():
         keep = f > 0  # log axes: the mean's bin is left out
-        ax.loglog(f[keep], pxx[keep], label=label, **series_style(k, label))
+        ax.loglog(f[keep], pxx[keep], label=label, **styles[label])
     ax.set_xlabel("frequency f (Hz)")
     ax.set_ylabel("power spectral density (unit² / Hz)")
     legend_once(fig, [ax])
@@ -388,9 +420,11 @@ def differences_figure(stem: Path, rows: dict[str, list[StepMetrics] | list[list
     fig, grid = plt.subplots(1, 3, figsize=(11, 3.8))
     x = np.arange(len(AXES))
     width = 0.8 / max(1, len(rows))
+    styles = series_styles(list(rows))
     for k, (label, steps) in enumerate(rows.items()):
         seeds = steps if steps and isinstance(steps[0], list) else [steps]
-        color = series_style(k, label)["color"]
+        color = styles[label]["color"]
+        hatch = HATCHES[styles[label]["linestyle"]]
         where = x + (k - (len(rows) - 1) / 2) * width
         for ax, (key, _) in zip(grid, keys):
             cells = [summarize([getattr(_first_step(s, a), key, np.nan) for s in seeds])
@@ -400,8 +434,8 @@ def differences_figure(stem: Path, rows: dict[str, list[StepMetrics] | list[list
             errors = np.nan_to_num(errors)
             below = np.minimum(errors, np.nan_to_num(means))  # cut at 0: none is negative
             ax.bar(where, np.nan_to_num(means, nan=0.0), width, color=color, label=label,
-                   yerr=np.vstack([below, errors]) if len(seeds) > 1 else None, capsize=2,
-                   error_kw={"lw": 0.8})
+                   hatch=hatch, edgecolor="white", capsize=2, error_kw={"lw": 0.8},
+                   yerr=np.vstack([below, errors]) if len(seeds) > 1 else None)
             for xi, mean, error, cell in zip(where, means, errors, cells):
                 # The value on every bar, above its error bar; a metric that does not exist
                 # is a '–' big enough to see, not a zero bar.
@@ -477,12 +511,15 @@ def robustness_figure(stem: Path, table: list[dict[str, Any]], x_key: str, x_lab
                              squeeze=False, sharey="row", sharex=True)
     line_keys = ("controller", *series_keys)
     lines = sorted({tuple(r[k] for k in line_keys) for r in table})
+    names = {line: line[0] + "".join(f", {k} = {v}" for k, v in zip(series_keys, line[1:]))
+             for line in lines}
+    styles = series_styles(list(names.values()))
     for j, noise in enumerate(noises):
-        for n, line in enumerate(lines):
-            style = series_style(n, str(line[0]))
+        for line in lines:
+            controller = names[line]
+            style = styles[controller]
             sel = [r for r in table if r["noise"] == noise
                    and tuple(r[key] for key in line_keys) == line]
-            controller = line[0] + "".join(f", {k} = {v}" for k, v in zip(series_keys, line[1:]))
             xs = sorted({r[x_key] for r in sel})
             worst = [_worst_axis([r for r in sel if r[x_key] == x]) for x in xs]
             means = [w["overshoot_mean"] for w in worst]

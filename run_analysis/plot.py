@@ -106,6 +106,9 @@ def plot_runs(run_dirs: list[Path], out: Path, band: float = DEFAULT_BAND,
     psd = list(psd)
     for name in psd:
         columns.check_name(name)
+    if len(run_dirs) > figures.MAX_SERIES:
+        raise ValueError(f"{len(run_dirs)} runs: one figure tells at most {figures.MAX_SERIES} "
+                         f"apart; plot fewer at a time (or their statistics: run_campaign.py)")
     found = labelled(run_dirs)
     runs = {label: run for label, (_, run) in found.items()}
     vehicles = {label: actuators.vehicle_of(folder) for label, (folder, _) in found.items()}

@@ -117,3 +117,10 @@ def test_plot_writes_every_view_and_refuses_an_unknown_signal_first(tmp_path, ca
     assert list(groups) == ["pid, brown, 2 seeds"] and len(groups["pid, brown, 2 seeds"]) == 2
     copy = shutil.copytree(run_dir, run_dir.with_name("copy"))
     assert len(seed_groups(labelled([run_dir, copy]))) == 2  # one seed twice: not a group
+
+
+def test_plot_refuses_more_runs_than_a_figure_tells_apart_before_reading_any(tmp_path):
+    with pytest.raises(ValueError, match=f"^{figures.MAX_SERIES + 1} runs: one figure tells at "
+                                         f"most {figures.MAX_SERIES} apart"):
+        plot_runs([tmp_path / f"r{k}" for k in range(figures.MAX_SERIES + 1)], tmp_path / "out")
+    assert not (tmp_path / "out").exists()

@@ -165,3 +165,39 @@ def test_metric_bars_carry_their_values_and_the_seeds_ci_cut_at_0(tmp_path, monk
     assert len(dashes) == 4 and all(t.get_fontsize() >= 12 for t in dashes)
     assert "2 (n" not in " ".join(t.get_text() for t in settling.texts)
     assert np.isfinite(settling.get_ylim()[1])
+
+
+def test_two_runs_of_one_controller_keep_its_colour_and_differ_in_line_style():
+    """Both kept the controller's colour and a solid line: one could not be told from the
+    other (issue 26)."""
+    from run_analysis.figures import series_styles
+
+    styles = series_styles(["pid, white, seed 0", "pid, brown, seed 0", "backstepping",
+                            "mylaw", "pid, blue, seed 0"])
+    pid = CONTROLLER_COLORS["pid"]
+    assert [styles[k]["color"] for k in ("pid, white, seed 0", "pid, brown, seed 0",
+                                         "pid, blue, seed 0")] == [pid] * 3
+    assert [styles[k]["linestyle"] for k in ("pid, white, seed 0", "pid, brown, seed 0",
+                                             "pid, blue, seed 0")] == ["-", "--", "-."]
+    assert styles["backstepping"] == {"color": CONTROLLER_COLORS["backstepping"], "linestyle": "-"}
+    assert styles["mylaw"]["color"] not in CONTROLLER_COLORS.values()
+    assert len({tuple(s.values()) for s in styles.values()}) == len(styles)
+
+
+def test_a_legend_of_the_most_runs_a_figure_takes_covers_no_panel(tmp_path, monkeypatch):
+    import quadsil
+    from run_analysis import figures
+
+    drawn = []
+    monkeypatch.setattr(figures, "save", lambda fig, stem: drawn.append(fig) or [])
+    sim = quadsil.simulate("none", "pid", duration=0.5)
+    runs = {f"run {k}, a label of some length": sim.data for k in range(figures.MAX_SERIES)}
+    figures.tracking_figure(tmp_path / "responses", runs, 0.02, "caption")
+    [fig] = drawn
+    renderer = fig.canvas.get_renderer()
+    [legend] = fig.legends
+    box = legend.get_window_extent(renderer)
+    assert not any(box.overlaps(ax.get_window_extent(renderer)) for ax in fig.axes)
+    styles = {(line.get_color(), line.get_linestyle()) for line in fig.axes[0].lines
+              if line.get_label().startswith("run ")}
+    assert len(styles) == figures.MAX_SERIES
