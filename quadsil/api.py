@@ -380,10 +380,12 @@ class Signals:
 
     @property
     def data(self):
+        """run_analysis.reader.RunData: every signal on the control-step time base."""
         raise NotImplementedError
 
     @property
     def status(self) -> str:
+        """How the run ended: finished, diverged, failed, ... (running while it lives)."""
         return self.manifest.get("status", "running")
 
     def __repr__(self) -> str:
@@ -400,7 +402,18 @@ class Signals:
         return sorted({*super().__dir__(), *ARRAYS})
 
     def axis(self, name: str) -> tuple[np.ndarray, np.ndarray]:
-        """(response, reference) of 'roll', 'pitch', 'yaw' (rad) or 'altitude' (m)."""
+        """One degree of freedom's response and reference.
+
+        Parameters
+        ----------
+        name : {"roll", "pitch", "yaw", "altitude"}
+            The degree of freedom.
+
+        Returns
+        -------
+        response, reference : (K,) ndarray
+            rad for the angles, m for the altitude, one value per control step.
+        """
         return self.data.axis(name)
 
     def metrics(self, band: float | None = None) -> list[StepMetrics]:
@@ -420,25 +433,57 @@ class Signals:
         return run_metrics(self.data, band=band_from_percent(band, "band"))
 
     def metrics_frame(self, band: float | None = None):
-        """The step metrics as a tidy pandas DataFrame (run_analysis.tidy): one row per step
-        of each degree of freedom (column ``dof``), every metric a column with its unit
-        in the name, and the run's labels (controller, noise, noise_level, seed, engine).
+        """The step metrics as a tidy pandas DataFrame (run_analysis.tidy).
 
-        band: settling band in percent, as for ``metrics``.
+        Parameters
+        ----------
+        band : float, optional
+            Settling band in percent of the step, as for ``metrics`` (default 2).
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per step of each degree of freedom (column ``dof``), every metric a column
+            with its unit in its name (``rise_time_s``, ``overshoot_pct``, ...), and the run's
+            labels (controller, noise, noise_level, seed, engine, status).
         """
         from run_analysis.tidy import metric_records, run_labels
         return _pandas().DataFrame(metric_records(self.metrics(band), run_labels(self.manifest)))
 
     def columns(self) -> dict[str, np.ndarray]:
-        """Every signal as a named column (run_analysis.columns), one row per control step."""
+        """Every signal as a named column (run_analysis.columns).
+
+        Returns
+        -------
+        dict of str to ndarray
+            ``t_s``, ``roll_rad``, ``command_u2_nm``, ``rotor_1_rad_s``, ... -> (K,) array, one
+            row per control step, SI units in each name.
+        """
         return columns(self.data)
 
     def to_dataframe(self):
-        """The columns as a pandas DataFrame (pandas is an optional extra: pip install pandas)."""
+        """The columns as a pandas DataFrame (pandas is an optional extra: pip install pandas).
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per control step, a column per signal (``columns``).
+        """
         return _pandas().DataFrame(self.columns())
 
     def to_csv(self, path: Path | str) -> Path:
-        """Write the columns as CSV (a header row, then one row per control step)."""
+        """Write the columns as CSV: a header row, then one row per control step.
+
+        Parameters
+        ----------
+        path : path
+            The file to write.
+
+        Returns
+        -------
+        Path
+            path; values with 9 significant digits, in SI units.
+        """
         columns = self.columns()
         table = np.column_stack(list(columns.values()))
         np.savetxt(path, table, delimiter=",", header=",".join(columns), comments="",
@@ -504,6 +549,7 @@ class Table:
 
     @property
     def report(self) -> Path:
+        """The statistics report: OUT/report/statistics.md."""
         return self.out / "report" / "statistics.md"
 
     def __len__(self) -> int:
@@ -516,14 +562,29 @@ class Table:
         return f"Table({len(self.rows)} rows, {str(self.out)!r})"
 
     def to_dataframe(self):
-        """The statistics rows as a pandas DataFrame (its columns: statistics.csv's)."""
+        """The statistics rows as a pandas DataFrame.
+
+        Returns
+        -------
+        pandas.DataFrame
+            statistics.csv's columns, one row per (controller, noise, scale, injection, swept
+            values, axis).
+        """
         return _pandas().DataFrame(self.rows)
 
     def runs_frame(self, band: float | None = None):
-        """Every run's step metrics, not only their statistics: the rows of each run's
-        ``metrics_frame`` (with its scale, injection and swept values), one DataFrame.
+        """Every run's step metrics, not only their statistics.
 
-        band: settling band in percent, as for ``Run.metrics`` (default 2).
+        Parameters
+        ----------
+        band : float, optional
+            Settling band in percent of the step, as for ``Run.metrics`` (default 2).
+
+        Returns
+        -------
+        pandas.DataFrame
+            The rows of each run's ``metrics_frame`` (with its scale, injection and swept
+            values, and its folder in ``run_dir``); a run that failed has none.
         """
         from run_analysis.tidy import metric_records, run_labels
         records = []

@@ -19,15 +19,39 @@ from quad_contract.vehicle import VEHICLE_PARAMS, QuadParams, quad_params, wrenc
 
 
 def vehicle_of(run_dir: Path) -> QuadParams:
-    """The plant's vehicle in a run folder (its params.yaml's quad_plant section; a value it
-    does not set is Table 1's)."""
+    """The plant's vehicle in a run folder.
+
+    Parameters
+    ----------
+    run_dir : path
+        The run folder; its params.yaml's quad_plant section is read (a value it does not
+        set is Table 1's).
+
+    Returns
+    -------
+    QuadParams
+        Mass (kg), inertias (kg m^2), max_torque (N m), max_rotor_speed (rad/s), ...
+    """
     params = yaml.safe_load((Path(run_dir) / "params.yaml").read_text()) or {}
     section = (params.get(topics.PLANT_NODE) or {}).get("ros__parameters") or {}
     return quad_params({p.name: section.get(p.name, p.default) for p in VEHICLE_PARAMS})
 
 
 def delivered_wrench(rotor_speeds: np.ndarray, vehicle: QuadParams) -> np.ndarray:
-    """(K, 4): U1 (N), U2..U4 (N m) that rotor speeds (K, 4) in rad/s produce (Eq. 12)."""
+    """The wrench that rotor speeds produce (Eq. 12): what drove the vehicle.
+
+    Parameters
+    ----------
+    rotor_speeds : (K, 4) array
+        Rotor speeds, rad/s, as the plant used them (after its clip).
+    vehicle : QuadParams
+        Thrust and drag coefficients, arm length.
+
+    Returns
+    -------
+    (K, 4) ndarray
+        U1 (N), U2..U4 (N m), one row per step.
+    """
     return np.array([wrench_from_rotor_speeds(w, vehicle) for w in np.asarray(rotor_speeds)]
                     ).reshape(-1, 4)
 

@@ -54,23 +54,44 @@ class Estimate:
 
     @property
     def low(self) -> float:
+        """The interval's lower end, in the metric's unit."""
         return self.mean - self.ci
 
     @property
     def high(self) -> float:
+        """The interval's upper end, in the metric's unit."""
         return self.mean + self.ci
 
     def text(self) -> str:
+        """The estimate as a verdict quotes it.
+
+        Returns
+        -------
+        str
+            ``mean`` for one seed, ``mean ± ci`` for several.
+        """
         return fmt(self.mean) if self.ci == 0 else f"{fmt(self.mean)} ± {fmt(self.ci)}"
 
 
 def samples(cell: Cell | list[Cell] | None) -> list[Cell]:
+    """A cell's runs as a list.
+
+    Parameters
+    ----------
+    cell : Cell, list of Cell or None
+        One run's metrics, several seeds', or none.
+
+    Returns
+    -------
+    list of Cell
+        Empty for None.
+    """
     if cell is None:
         return []
     return [cell] if isinstance(cell, Cell) else list(cell)
 
 
-def claim_value(cell: Cell, key: str) -> float:
+def _claim_value(cell: Cell, key: str) -> float:
     """The metric as the claim compares it: NaN when there is none, or when it does not count."""
     if key == "overshoot" and not math.isfinite(cell.rise_time):
         return math.nan  # never rose: no overshoot to be proud of
@@ -78,15 +99,46 @@ def claim_value(cell: Cell, key: str) -> float:
 
 
 def estimate(cell: Cell | list[Cell] | None, key: str) -> Estimate | None:
-    """The claim's value of a cell over its seeds; None when no seed has one."""
-    s = summarize([claim_value(c, key) for c in samples(cell)])
+    """The claim's value of a cell over its seeds.
+
+    Parameters
+    ----------
+    cell : Cell, list of Cell or None
+        The seeds' first-step metrics on one axis.
+    key : {"overshoot", "settling_time"}
+        The metric; an overshoot of a run that never rose does not count.
+
+    Returns
+    -------
+    Estimate or None
+        Mean, 95 % CI half-width (0 for one seed) and n, in the metric's unit (%, s); None
+        when no seed has the metric.
+    """
+    s = summarize([_claim_value(c, key) for c in samples(cell)])
     if s["n"] == 0:
         return None
     return Estimate(s["mean"], s["ci95"] if s["n"] > 1 else 0.0, s["n"])
 
 
 def winners(cells: Cells, noise: str, axis: str, key: str, controllers: list[str]) -> list[str]:
-    """Controllers with the smallest mean; no value, or an overshoot that never rose, loses."""
+    """The controllers with the smallest mean of a metric in one cell.
+
+    Parameters
+    ----------
+    cells : dict
+        (noise, controller, axis) -> Cell or list of Cell.
+    noise, axis : str
+        The cell.
+    key : {"rise_time", "overshoot", "settling_time"}
+        The metric.
+    controllers : list of str
+        Those to compare; one without a value (or with an overshoot that never rose) loses.
+
+    Returns
+    -------
+    list of str
+        The winners (several on a tie); empty when none has a value.
+    """
     means = {c: e.mean for c in controllers
              if (e := estimate(cells.get((noise, c, axis)), key)) is not None}
     if not means:
@@ -97,7 +149,25 @@ def winners(cells: Cells, noise: str, axis: str, key: str, controllers: list[str
 
 def claim_cell(cells: Cells, noise: str, axis: str, key: str, controllers: list[str]
                ) -> str | None:
-    """'' where the claim holds, why not where it fails, None where it cannot be checked."""
+    """The claim in one (noise, axis) cell for one metric.
+
+    Parameters
+    ----------
+    cells : dict
+        (noise, controller, axis) -> Cell or list of Cell.
+    noise, axis : str
+        The cell.
+    key : {"overshoot", "settling_time"}
+        The metric.
+    controllers : list of str
+        The controllers that ran.
+
+    Returns
+    -------
+    str or None
+        '' where it holds, why not where it fails (a controller below, a tie, "not
+        separable"), None where it cannot be checked (no backstepping, or no other).
+    """
     others = [c for c in controllers if c != CLAIMED and (noise, c, axis) in cells]
     if (noise, CLAIMED, axis) not in cells or not others:
         return None
@@ -121,8 +191,23 @@ def claim_cell(cells: Cells, noise: str, axis: str, key: str, controllers: list[
 
 def claim_check(cells: Cells, noises: list[str], controllers: list[str],
                 with_rule: bool = True) -> list[str]:
-    """Backstepping's least overshoot and shortest settling time: a verdict per color and
-    metric, after CLAIM_RULE unless with_rule is False (it was stated already)."""
+    """Backstepping's least overshoot and shortest settling time, checked over every cell.
+
+    Parameters
+    ----------
+    cells : dict
+        (noise, controller, axis) -> Cell or list of Cell (the seeds).
+    noises, controllers : list of str
+        What ran; ``none`` is no noise type and is left out.
+    with_rule : bool, optional
+        Put CLAIM_RULE first (False where it was stated already).
+
+    Returns
+    -------
+    list of str
+        Markdown lines: a verdict per color and metric ("k of n", with the failing cells),
+        then the count per metric.
+    """
     if CLAIMED not in controllers or len(controllers) < 2:
         return ["- needs backstepping and at least one other controller in the campaign"]
     colors = [n for n in noises if n != "none"]

@@ -7,21 +7,25 @@ import json
 import sys
 from pathlib import Path
 
-from quad_contract.runfolder import BAG_DIR, MANIFEST, run_folder
+from quad_contract.runfolder import BAG_DIR, MANIFEST, SIGNALS_FILE, run_folder
 from quad_contract.usage import OneLineParser, error_text
 from run_analysis.metrics import DEFAULT_BAND, band_from_percent, percent_text
 
 
-
 def add_band_option(parser) -> None:
-    """The one --band: in percent of the step, as people give it (band_from_percent)."""
+    """Add the one ``--band`` option: in percent of the step, as people give it.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The (sub)command's parser; ``band_from_percent`` turns its value into a fraction.
+    """
     parser.add_argument("--band", type=float, default=None, metavar="PERCENT",
                         help=f"settling band in percent of the step (default "
                              f"{percent_text(DEFAULT_BAND)})")
 
 
-
-def refuse_dead_or_live_run(run: Path) -> None:
+def _refuse_dead_or_live_run(run: Path) -> None:
     """A manifest that still says running is a live run or a dead one: the run lock tells
     which (a run whose every process was SIGKILLed said running for ever)."""
     from quad_contract.runfolder import read_manifest, run_is_live
@@ -41,16 +45,41 @@ def refuse_dead_or_live_run(run: Path) -> None:
 
 
 def info(run: Path) -> str:
+    """What a run folder holds, as ``python -m run_analysis info`` prints it.
+
+    Parameters
+    ----------
+    run : path
+        The run folder, or its bag folder.
+
+    Returns
+    -------
+    str
+        Its bag's topics, types and counts and its simulated duration (a simulated run's
+        arrays instead), then its manifest.
+
+    Raises
+    ------
+    ValueError
+        A run that is still running or died running, or a damaged bag (one line).
+    """
     run = run_folder(run)
-    refuse_dead_or_live_run(run)
+    _refuse_dead_or_live_run(run)
     lines = []
-    from run_analysis.reader import open_bag
-    with open_bag(run / BAG_DIR) as reader:
-        lines.append(f"bag: {run / BAG_DIR}")
-        lines.append(f"duration: {reader.duration * 1e-9:.3f} s simulated, "
-                     f"{reader.message_count} messages")
-        for c in sorted(reader.connections, key=lambda c: c.topic):
-            lines.append(f"  {c.topic:24s} {c.msgtype:38s} {c.msgcount}")
+    from run_analysis.reader import SIGNALS, load_run, open_bag
+    if (run / SIGNALS_FILE).is_file() and not (run / BAG_DIR).exists():  # engine simulate
+        data = load_run(run)
+        lines.append(f"signals: {run / SIGNALS_FILE} (engine simulate: computed in one process, "
+                     f"no bag)")
+        lines.append(f"duration: {data.t[-1]:.3f} s simulated, {len(data.t)} control steps")
+        lines += [f"  {name:24s} {getattr(data, name).shape}" for name in SIGNALS]
+    else:
+        with open_bag(run / BAG_DIR) as reader:
+            lines.append(f"bag: {run / BAG_DIR}")
+            lines.append(f"duration: {reader.duration * 1e-9:.3f} s simulated, "
+                         f"{reader.message_count} messages")
+            for c in sorted(reader.connections, key=lambda c: c.topic):
+                lines.append(f"  {c.topic:24s} {c.msgtype:38s} {c.msgcount}")
     if (run / MANIFEST).exists():
         from quad_contract.runfolder import read_manifest
         lines.append("manifest:")
@@ -58,7 +87,7 @@ def info(run: Path) -> str:
     return "\n".join(lines)
 
 
-def status_note(manifest: dict) -> str:
+def _status_note(manifest: dict) -> str:
     """A line for runs that did not finish, so nobody mistakes their metrics for a full run."""
     status = manifest.get("status")
     if status == "finished":
@@ -70,6 +99,18 @@ def status_note(manifest: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``python -m run_analysis COMMAND ...``.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments (default: the command line's).
+
+    Returns
+    -------
+    int
+        The exit code: 0, or 2 after a one-line error (bad input, a damaged bag).
+    """
     parser = OneLineParser(prog="python -m run_analysis",
                                      description="Inspect recorded runs.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -108,7 +149,7 @@ def main(argv: list[str] | None = None) -> int:
                 print(json.dumps([r.as_dict() for r in rows], indent=2, allow_nan=False))
             else:
                 from quad_contract.status import loops_line, timing_line
-                note = status_note(run.manifest)
+                note = _status_note(run.manifest)
                 after = [line for line in (timing_line(run.manifest.get("timing")),
                                            loops_line(run.manifest)) if line]
                 print((note + "\n" if note else "") + metrics_table(rows)

@@ -23,12 +23,41 @@ NAMES = tuple(name for name, _, _ in COLUMNS)
 
 
 def columns(data: Any) -> dict[str, np.ndarray]:
-    """Every signal of data (a RunData) as a named column, one row per control step."""
+    """Every signal of a run as a named column.
+
+    Parameters
+    ----------
+    data : RunData
+        A run's signals (run_analysis.reader.load_run, or a Simulation's data).
+
+    Returns
+    -------
+    dict of str to ndarray
+        NAMES -> (K,) array, one row per control step, SI units in each name.
+    """
     return {name: column(data, name) for name in NAMES}
 
 
 def column(data: Any, name: str) -> np.ndarray:
-    """One named signal of data (a RunData); ValueError naming the valid names."""
+    """One named signal of a run.
+
+    Parameters
+    ----------
+    data : RunData
+        A run's signals.
+    name : str
+        One of NAMES (``roll_rad``, ``noise_u2_nm``, ``rotor_1_rad_s``, ...).
+
+    Returns
+    -------
+    (K,) ndarray
+        The signal, one value per control step, in the unit its name says.
+
+    Raises
+    ------
+    ValueError
+        An unknown name (one line, naming the valid ones).
+    """
     check_name(name)
     _, field, index = next(c for c in COLUMNS if c[0] == name)
     values = getattr(data, field)
@@ -36,6 +65,17 @@ def column(data: Any, name: str) -> np.ndarray:
 
 
 def check_name(name: str) -> None:
-    """ValueError (one line, naming the valid names) unless name is a signal's."""
+    """Refuse a name that is no signal's.
+
+    Parameters
+    ----------
+    name : str
+        A signal's name, as ``column`` takes it.
+
+    Raises
+    ------
+    ValueError
+        One line, naming the valid names.
+    """
     if name not in NAMES:
         raise ValueError(f"signal {name!r}: expected one of {', '.join(NAMES)}")

@@ -43,18 +43,41 @@ HATCHES = {"-": "", "--": "//", "-.": "..", ":": "xx"}  # a bar's twin of each l
 
 
 def series_style(k: int, label: str = "") -> dict[str, str]:
-    """Colour and line style of the k-th series labelled label, alone: a built-in
-    controller's own colour when the label names one (as a word), else the k-th colour;
-    then again dashed, dash-dotted. For several series, ``series_styles``."""
+    """Colour and line style of one series drawn alone.
+
+    Parameters
+    ----------
+    k : int
+        Its place among the series.
+    label : str, optional
+        Its label: a built-in controller named in it (as a word) gives its own colour,
+        else the k-th colour; then again dashed, dash-dotted. For several series drawn
+        together, ``series_styles``.
+
+    Returns
+    -------
+    dict
+        ``color`` and ``linestyle``, as matplotlib takes them.
+    """
     return {"color": _color(k, label), "linestyle": LINE_STYLES[k // len(SERIES) % 3]}
 
 
 def series_styles(labels: Sequence[str]) -> dict[str, dict[str, str]]:
-    """label -> colour and line style for series drawn together, each told apart.
+    """Colour and line style of each series drawn together, each told apart.
 
     A built-in controller keeps its own colour (CONTROLLER_COLORS) in every figure; the
     others take the k-th colour. Series that share a colour (two runs of one controller)
     differ in line style: solid, dashed, dash-dotted, dotted, in their order.
+
+    Parameters
+    ----------
+    labels : sequence of str
+        The series' labels, in drawing order.
+
+    Returns
+    -------
+    dict of str to dict
+        label -> ``color`` and ``linestyle``.
     """
     out: dict[str, dict[str, str]] = {}
     for k, label in enumerate(labels):
@@ -80,7 +103,20 @@ def pyplot():
 
 
 def save(fig: Any, stem: Path) -> list[Path]:
-    """Write fig as STEM.png and STEM.svg, close it; returns the paths."""
+    """Write a figure as STEM.png and STEM.svg, and close it.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure; saved with a tight bounding box, so nothing outside it is cut off.
+    stem : path
+        The files' path without the suffix.
+
+    Returns
+    -------
+    list of Path
+        The PNG and SVG files written.
+    """
     paths = [Path(f"{stem}.{ext}") for ext in FORMATS]
     for path in paths:
         fig.savefig(path, bbox_inches="tight")  # nothing outside the figure is cut off
@@ -89,10 +125,20 @@ def save(fig: Any, stem: Path) -> list[Path]:
 
 
 def band_edges(reference: np.ndarray, band: float) -> tuple[np.ndarray, np.ndarray]:
-    """The settling band around each step's reference, reference ± band |step|.
+    """The settling band around each step's reference: reference ± band |step|.
 
-    band is a fraction of the step (0.02 for 2 %). NaN before the first step, so nothing
-    is drawn where no step has been commanded.
+    Parameters
+    ----------
+    reference : (K,) array
+        The reference, rad or m, one value per control step.
+    band : float
+        A fraction of the step (0.02 for 2 %).
+
+    Returns
+    -------
+    low, high : (K,) ndarray
+        The band's edges; NaN before the first step, so nothing is drawn where no step has
+        been commanded.
     """
     reference = np.asarray(reference, float)
     half = np.full(reference.shape, np.nan)
@@ -107,7 +153,7 @@ MAX_LEGEND_COLUMNS = 6
 MAX_SERIES = 3 * len(SERIES)  # runs one figure tells apart: 7 colours, each solid, dashed, dash-dot
 
 
-def legend_once(fig: Any, axes: Sequence[Any]) -> Any:
+def _legend_once(fig: Any, axes: Sequence[Any]) -> Any:
     """One legend for the figure, above the panels, with every label drawn in any panel.
 
     As many columns as fit the figure's width (at most MAX_LEGEND_COLUMNS): with four
@@ -175,16 +221,25 @@ def tracking_figure(stem: Path, runs: dict[str, Any], band: float, caption: str,
             grid[row, 1].set_title(f"first {zoom_s:g} s after the step", loc="left")
     for ax in grid[-1]:
         ax.set_xlabel("time t (s)")
-    legend_once(fig, grid.flat)
+    _legend_once(fig, grid.flat)
     fig.text(0.01, 0.005, caption, fontsize=8, va="bottom", wrap=True)
     fig.subplots_adjust(left=0.08, right=0.98, bottom=0.08, top=0.92, wspace=0.24, hspace=0.3)
     return save(fig, stem)
 
 
 def mean_run(runs: list[Any]) -> Any:
-    """The seeds' mean, as a RunData on the longest seed's time base; one run is itself.
+    """The seeds' mean response; one run is itself.
 
-    A seed that diverged counts for as long as it lasted (NaN after, left out of the mean).
+    Parameters
+    ----------
+    runs : list of RunData
+        Runs of one set-up that differ in their seed.
+
+    Returns
+    -------
+    RunData
+        The longest seed with position and euler the mean over the seeds at each step; a
+        seed that diverged counts while it lasted (NaN after, left out of the mean).
     """
     if len(runs) == 1:
         return runs[0]
@@ -302,7 +357,7 @@ def commands_figure(stem: Path, runs: dict[str, Any], caption: str,
                 ax.axhline(sign * limit, color="#B00000", lw=0.8, ls="--",
                            label=f"limit ±{limit:g} N m")
     grid[-1].set_xlabel("time t (s)")
-    legend_once(fig, grid)
+    _legend_once(fig, grid)
     fig.text(0.01, 0.005, caption, fontsize=8, va="bottom", wrap=True)
     fig.subplots_adjust(left=0.1, right=0.99, bottom=0.08, top=0.9, hspace=0.15)
     return save(fig, stem)
@@ -310,9 +365,23 @@ def commands_figure(stem: Path, runs: dict[str, Any], caption: str,
 
 def rotors_figure(stem: Path, runs: dict[str, Any], vehicles: dict[str, Any],
                   caption: str) -> list[Path]:
-    """Each rotor's speed (rad/s) in a panel of its own, with 0 and max_rotor_speed.
+    """Each rotor's speed in a panel of its own, with 0 and max_rotor_speed.
 
-    runs: label -> RunData; vehicles: label -> its plant's QuadParams. Returns the files.
+    Parameters
+    ----------
+    stem : path
+        Written as STEM.png and STEM.svg.
+    runs : dict
+        label -> RunData.
+    vehicles : dict
+        label -> its plant's QuadParams (max_rotor_speed, rad/s).
+    caption : str
+        Goes under the panels.
+
+    Returns
+    -------
+    list of Path
+        The PNG and SVG files written.
     """
     plt = pyplot()
     fig, grid = plt.subplots(4, 1, figsize=(10, 8), sharex=True)
@@ -326,7 +395,7 @@ def rotors_figure(stem: Path, runs: dict[str, Any], vehicles: dict[str, Any],
             ax.axhline(limit, color="#B00000", lw=0.8, ls="--", label=f"limit {limit:g} rad/s")
         ax.axhline(0.0, color="#B00000", lw=0.8, ls=":", label="0 rad/s (a rotor cannot reverse)")
     grid[-1].set_xlabel("time t (s)")
-    legend_once(fig, grid)
+    _legend_once(fig, grid)
     fig.text(0.01, 0.005, caption, fontsize=8, va="bottom", wrap=True)
     fig.subplots_adjust(left=0.1, right=0.99, bottom=0.08, top=0.9, hspace=0.15)
     return save(fig, stem)
@@ -338,10 +407,23 @@ SATURATION_NAMES = {"rotor_1": "rotor 1", "rotor_2": "rotor 2", "rotor_3": "roto
 
 def saturation_figure(stem: Path, fractions: dict[str, dict[str, float]], caption: str
                       ) -> list[Path]:
-    """The percentage of the run each rotor sat at a limit and each torque was beyond its
-    own, a group of bars per limit and a bar per run, each with its value.
+    """The share of the run each rotor sat at a limit and each torque was beyond its own.
 
-    fractions: label -> run_analysis.actuators.saturation_fractions. Returns the files.
+    A group of bars per limit, a bar per run, each with its value in percent.
+
+    Parameters
+    ----------
+    stem : path
+        Written as STEM.png and STEM.svg.
+    fractions : dict
+        label -> run_analysis.actuators.saturation_fractions (fractions 0..1).
+    caption : str
+        Goes under the bars.
+
+    Returns
+    -------
+    list of Path
+        The PNG and SVG files written.
     """
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(10, 4))
@@ -363,7 +445,7 @@ def saturation_figure(stem: Path, fractions: dict[str, dict[str, float]], captio
     highest = max((100 * v for values in fractions.values() for v in values.values()
                    if np.isfinite(v)), default=0.0)
     ax.set_ylim(0, min(100.0, max(highest, 1.0)) * 1.15)  # a short saturation stays visible
-    legend_once(fig, [ax])
+    _legend_once(fig, [ax])
     fig.text(0.01, 0.005, caption + " Rotors: at 0 or at max_rotor_speed; torques: beyond "
              "±max_torque before the plant's limit.", fontsize=8, va="bottom", wrap=True)
     fig.subplots_adjust(left=0.08, right=0.99, bottom=0.22, top=0.82)
@@ -374,8 +456,20 @@ def signals_psd_figure(stem: Path, curves: dict[str, tuple[np.ndarray, np.ndarra
                        caption: str) -> list[Path]:
     """The Welch PSD of named signals on one log-log plot.
 
-    curves: label -> (f in Hz, PSD in unit²/Hz), a label per run and signal (its unit in
-    its name: roll_rad, noise_u2_nm). Returns the files written.
+    Parameters
+    ----------
+    stem : path
+        Written as STEM.png and STEM.svg.
+    curves : dict
+        label -> (f in Hz, PSD in unit²/Hz), a label per run and signal (its unit in its
+        name: ``roll_rad``, ``noise_u2_nm``).
+    caption : str
+        Goes under the plot.
+
+    Returns
+    -------
+    list of Path
+        The PNG and SVG files written.
     """
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(10, 4.8))
@@ -385,7 +479,7 @@ def signals_psd_figure(stem: Path, curves: dict[str, tuple[np.ndarray, np.ndarra
         ax.loglog(f[keep], pxx[keep], label=label, **styles[label])
     ax.set_xlabel("frequency f (Hz)")
     ax.set_ylabel("power spectral density (unit² / Hz)")
-    legend_once(fig, [ax])
+    _legend_once(fig, [ax])
     fig.text(0.01, 0.005, caption, fontsize=8, va="bottom", wrap=True)
     fig.subplots_adjust(left=0.09, right=0.99, bottom=0.18, top=0.85)
     return save(fig, stem)
@@ -451,7 +545,7 @@ def differences_figure(stem: Path, rows: dict[str, list[StepMetrics] | list[list
         ax.set_xticks(x, AXES)
         ax.set_ylabel(name)
         ax.set_ylim(0, max(ax.get_ylim()[1], 1e-9) * 1.45)  # room for the values above the bars
-    legend_once(fig, grid)
+    _legend_once(fig, grid)
     several = any(steps and isinstance(steps[0], list) for steps in rows.values())
     fig.text(0.01, 0.005, caption + "  '–': the metric does not exist."
              + (" Bars of several seeds: their mean over the seeds where it exists (n), "
@@ -462,7 +556,18 @@ def differences_figure(stem: Path, rows: dict[str, list[StepMetrics] | list[list
 
 
 def slope_label(alpha: float) -> str:
-    """How a PSD ∝ 1/f^alpha is read: 'flat', '1/f', '1/f²', 'f', 'f²'."""
+    """How a PSD proportional to 1/f^alpha is read.
+
+    Parameters
+    ----------
+    alpha : float
+        The exponent: 0 white, 1 pink, 2 brown, -1 blue, -2 purple.
+
+    Returns
+    -------
+    str
+        ``flat``, ``1/f``, ``1/f²``, ``f``, ``f²`` (``1/f^a`` for another alpha).
+    """
     power = {1.0: "", 2.0: "²"}.get(abs(alpha), f"^{abs(alpha):g}")
     if alpha == 0:
         return "flat"
@@ -473,8 +578,23 @@ def psd_figure(stem: Path, curves: dict[str, tuple[np.ndarray, np.ndarray, float
                sample_time: float, corner_hz: float) -> list[Path]:
     """The colors' PSDs on one log-log plot (the paper's Fig. 1).
 
-    curves: color -> (f in Hz, PSD in 1/Hz of unit-variance noise, alpha). Each curve has
-    a dashed reference line of its ideal slope; the legend sits outside the axes.
+    Each curve has a dashed line of its ideal slope; the legend sits outside the axes.
+
+    Parameters
+    ----------
+    stem : path
+        Written as STEM.png and STEM.svg.
+    curves : dict
+        color -> (f in Hz, PSD in 1/Hz of unit-variance noise, alpha).
+    sample_time : float
+        The hold's sample time, s: the ideal lines stop at its Nyquist frequency.
+    corner_hz : float
+        The band limit, Hz, marked with a dotted line.
+
+    Returns
+    -------
+    list of Path
+        The PNG and SVG files written.
     """
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(8.5, 4.8))
@@ -498,12 +618,30 @@ def psd_figure(stem: Path, curves: dict[str, tuple[np.ndarray, np.ndarray, float
 
 def robustness_figure(stem: Path, table: list[dict[str, Any]], x_key: str, x_label: str,
                       series_keys: Sequence[str] = ()) -> list[Path]:
-    """Overshoot of the worst axis and the settled fraction against x_key, a panel per color.
+    """Overshoot of the worst axis and the settled fraction against a coordinate, a panel per
+    color.
 
-    table: rows of run_analysis.statistics.campaign_statistics. A line per controller
-    and per value of each of series_keys (the other coordinates that vary). Error bars
-    are the 95 % CI of the mean over seeds; the y-axes are shared along each row; one
-    legend.
+    A line per controller and per value of each of series_keys; error bars are the 95 % CI
+    of the mean over seeds, cut at 0 and flagged † where they reach below; the y-axes are
+    shared along each row; one legend; ticks at the swept values.
+
+    Parameters
+    ----------
+    stem : path
+        Written as STEM.png and STEM.svg.
+    table : list of dict
+        Rows of run_analysis.statistics.campaign_statistics.
+    x_key : str
+        The coordinate on the x-axis: ``scale`` or a swept NODE:NAME.
+    x_label : str
+        Its label, with its unit.
+    series_keys : sequence of str, optional
+        The other coordinates that vary: a line per value.
+
+    Returns
+    -------
+    list of Path
+        The PNG and SVG files written.
     """
     plt = pyplot()
     noises = sorted({r["noise"] for r in table})
@@ -544,7 +682,7 @@ def robustness_figure(stem: Path, table: list[dict[str, Any]], x_key: str, x_lab
                           "(†: cut at 0)")
     grid[1, 0].set_ylabel("fraction of runs settled,\nmean over the 4 axes")
     grid[1, 0].set_ylim(-0.05, 1.05)
-    legend_once(fig, grid.flat)
+    _legend_once(fig, grid.flat)
     width = fig.get_size_inches()[0]
     fig.subplots_adjust(left=min(0.3, 0.9 / width), right=0.99, bottom=0.09, top=0.9,
                         wspace=0.08, hspace=0.15)  # the y-labels need 0.9 in whatever the width

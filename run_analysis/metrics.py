@@ -56,7 +56,13 @@ class StepMetrics:
     settling_max: float = math.nan  # axis units, once risen
 
     def as_dict(self) -> dict:
-        """The row as JSON-ready values: a metric that does not exist (NaN) is None (null)."""
+        """The row as JSON-ready values.
+
+        Returns
+        -------
+        dict
+            Every field; a metric that does not exist (NaN) is None (null).
+        """
         return {k: None if isinstance(v, float) and math.isnan(v) else v
                 for k, v in asdict(self).items()}
 
@@ -71,11 +77,27 @@ DEFAULT_HOLD = 0.5  # s a response must stay in its band, at the least, to count
 
 
 def band_from_percent(percent: object, where: str = "--band") -> float:
-    """The settling band as a fraction of the step, from percent (None: DEFAULT_BAND).
+    """The settling band as a fraction of the step, from percent: the one conversion, at the
+    edge (the CLIs' --band, the API's band=, a campaign spec's band:).
 
-    percent must be a finite number in [0.5, 50]: a smaller one is a fraction given where
-    percent belongs (band=0.05 made every settling time NaN). ValueError (one line, naming
-    where) if not.
+    Parameters
+    ----------
+    percent : float or None
+        The band in percent of the step, a finite number in [0.5, 50]; None gives
+        DEFAULT_BAND. A smaller one is a fraction given where percent belongs (band=0.05
+        made every settling time NaN).
+    where : str, optional
+        How the message names the value (``--band``, ``band=``, a spec's key).
+
+    Returns
+    -------
+    float
+        The band, a fraction (0.02 for 2 %).
+
+    Raises
+    ------
+    ValueError
+        One line, naming where, the value and the range.
     """
     if percent is None:
         return DEFAULT_BAND
@@ -92,7 +114,18 @@ def band_from_percent(percent: object, where: str = "--band") -> float:
 
 
 def percent_text(band: float) -> str:
-    """A band (fraction) as people read it: '2 %'."""
+    """A band as people read it.
+
+    Parameters
+    ----------
+    band : float
+        A fraction of the step.
+
+    Returns
+    -------
+    str
+        ``'2 %'`` for 0.02.
+    """
     return f"{100 * band:g} %"
 
 
@@ -108,9 +141,21 @@ def _first_crossing(t: np.ndarray, r: np.ndarray, level: float) -> float:
 
 
 def rise_time(t: np.ndarray, r: np.ndarray, limits: tuple[float, float] = (0.1, 0.9)) -> float:
-    """Time from the first crossing of limits[0] to the next of limits[1] (s); NaN if never.
+    """Time from the first crossing of the lower rise limit to the next of the upper one.
 
-    r is the response normalised to the step, (y - yinit) / (yfinal - yinit).
+    Parameters
+    ----------
+    t : (K,) array
+        Time, s.
+    r : (K,) array
+        The response normalised to the step, (y - yinit) / (yfinal - yinit).
+    limits : (float, float), optional
+        The rise limits, fractions of the step (10 % and 90 %).
+
+    Returns
+    -------
+    float
+        s, interpolated between samples; NaN if the response never reaches both.
     """
     low = _first_crossing(t, r, limits[0])
     if np.isnan(low):
@@ -121,13 +166,41 @@ def rise_time(t: np.ndarray, r: np.ndarray, limits: tuple[float, float] = (0.1, 
 
 
 def overshoot(r: np.ndarray) -> float:
-    """Percent of the step by which the normalised response r passes 1 (0 if it does not)."""
+    """How far the normalised response passes the step's end.
+
+    Parameters
+    ----------
+    r : (K,) array
+        The response normalised to the step.
+
+    Returns
+    -------
+    float
+        Percent of the step (0 if it never passes 1).
+    """
     return float(max(0.0, np.max(r) - 1.0) * 100.0)
 
 
 def settling_time(t: np.ndarray, r: np.ndarray, band: float, hold: float = 0.0) -> float:
-    """Time from t[0] after which |r - 1| stays <= band (a fraction) to the end, if it stays
-    there at least hold s before t[-1]; NaN otherwise."""
+    """Time after which the response stays in the band to the end of the step.
+
+    Parameters
+    ----------
+    t : (K,) array
+        Time, s, from the step.
+    r : (K,) array
+        The response normalised to the step.
+    band : float
+        Half-width of the band, a fraction of the step.
+    hold : float, optional
+        s it must stay in the band at the least before t[-1] to count as settled.
+
+    Returns
+    -------
+    float
+        s from t[0], interpolated at the band's edge; 0 if it never leaves the band; NaN if
+        it ends outside, or inside for less than hold.
+    """
     error = np.abs(r - 1.0)
     outside = np.flatnonzero(error > band)
     if outside.size == 0:
@@ -203,7 +276,18 @@ def step_info(t: np.ndarray, y: np.ndarray, yinit: float, yfinal: float,
 
 
 def step_times(reference: np.ndarray) -> list[int]:
-    """Indices at which a piecewise-constant reference changes."""
+    """Where a piecewise-constant reference changes.
+
+    Parameters
+    ----------
+    reference : (K,) array
+        The reference of one degree of freedom.
+
+    Returns
+    -------
+    list of int
+        The indices of the first sample of each new value.
+    """
     return [int(i) + 1 for i in np.flatnonzero(np.diff(reference) != 0)]
 
 
@@ -273,12 +357,37 @@ def run_metrics(run, band: float = DEFAULT_BAND, rise_limits: tuple[float, float
 
 
 def fmt(value: float, digits: int = 2) -> str:
-    """A metric as the paper prints it: '–' when it does not exist."""
+    """A metric as the paper prints it.
+
+    Parameters
+    ----------
+    value : float or None
+        The metric.
+    digits : int, optional
+        Decimals.
+
+    Returns
+    -------
+    str
+        ``'–'`` when it does not exist (None, NaN, inf).
+    """
     return "–" if value is None or not np.isfinite(value) else f"{value:.{digits}f}"
 
 
 def metrics_table(rows: list[StepMetrics]) -> str:
-    """Markdown table of a run's metrics."""
+    """A run's metrics as a Markdown table.
+
+    Parameters
+    ----------
+    rows : list of StepMetrics
+        One row per step (run_metrics).
+
+    Returns
+    -------
+    str
+        Step time, from → to, rise, overshoot, settling, steady-state and RMS error and
+        control effort, each with its unit; '–' for a metric that does not exist.
+    """
     head = ("| axis | step at (s) | from → to | rise time (s) | overshoot (%) | settling time (s) "
             "| steady-state error | RMS error | control effort |")
     lines = [head, "|" + "---|" * 9]

@@ -27,25 +27,54 @@ SEED_PARAM = "noise_injector:seed"  # the one parameter a group of seeds differs
 PSD_SEGMENT = 512  # control steps per Welch segment: 5.12 s at 100 Hz, 0.2 Hz apart
 
 
-def run_label(run: RunData) -> str:
+def _run_label(run: RunData) -> str:
     m = run.manifest
     return f"{m.get('controller')}, {m.get('noise')}, seed {m.get('seed')}"
 
 
 def labelled(run_dirs: list[Path]) -> dict[str, tuple[Path, RunData]]:
-    """label -> (folder, run); a label two runs share gets each run's folder name added."""
+    """Read runs and label each by what names it.
+
+    Parameters
+    ----------
+    run_dirs : list of path
+        Run folders.
+
+    Returns
+    -------
+    dict of str to (Path, RunData)
+        ``'CONTROLLER, NOISE, seed N'`` -> (folder, signals); a label two runs share gets each
+        run's folder name added.
+
+    Raises
+    ------
+    FileNotFoundError
+        A folder without a manifest.
+    """
     for d in run_dirs:
         if not (Path(d) / MANIFEST).is_file():
             raise FileNotFoundError(f"{d}: not a run folder (it has no {MANIFEST})")
     runs = [(Path(d), load_run(d)) for d in run_dirs]
-    labels = [run_label(run) for _, run in runs]
+    labels = [_run_label(run) for _, run in runs]
     return {(f"{text} ({folder.name})" if labels.count(text) > 1 else text): (folder, run)
             for text, (folder, run) in zip(labels, runs)}
 
 
 def seed_groups(found: dict[str, tuple[Path, RunData]]) -> dict[str, RunData | list[RunData]]:
-    """Runs that differ in their seed only, as one entry, 'CONTROLLER, NOISE, N seeds' -> their
-    runs; every other run alone, under its label."""
+    """Runs that differ in their seed only, as one entry.
+
+    Parameters
+    ----------
+    found : dict
+        ``labelled``'s label -> (folder, RunData).
+
+    Returns
+    -------
+    dict
+        ``'CONTROLLER, NOISE, N seeds'`` -> their RunData, for runs of one set-up (their
+        params.yaml equal but the seed) and distinct seeds; every other run alone, under its
+        label.
+    """
     keyed: dict[tuple, list[tuple[str, RunData]]] = {}
     for label, (folder, run) in found.items():
         setup = {k: v for k, v in setup_of(folder).items() if k != SEED_PARAM}
@@ -64,8 +93,21 @@ def seed_groups(found: dict[str, tuple[Path, RunData]]) -> dict[str, RunData | l
 
 
 def signal_psds(runs: dict[str, RunData], names: Iterable[str]) -> dict[str, tuple]:
-    """label -> Welch PSD (f in Hz, unit²/Hz) of each named signal of each run, the
-    samples one control period apart (steps with no value left out)."""
+    """The Welch PSD of named signals of each run.
+
+    Parameters
+    ----------
+    runs : dict
+        label -> RunData; the samples are one control period apart (steps with no value are
+        left out).
+    names : iterable of str
+        Signal names (run_analysis.columns.NAMES).
+
+    Returns
+    -------
+    dict of str to (ndarray, ndarray)
+        ``'LABEL: NAME'`` (``NAME`` for one run) -> (f in Hz, PSD in unit²/Hz).
+    """
     curves = {}
     for label, run in runs.items():
         rate = 1.0 / float(run.t[1] - run.t[0])

@@ -33,8 +33,21 @@ _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 def open_bag(bag_dir: Path) -> Iterator[Reader]:
     """A rosbags Reader of a bag whose CRCs have been checked first.
 
-    Raises integrity.BagDamaged (a ValueError, one line) for a damaged, truncated or
-    unreadable bag, never a rosbags traceback.
+    Parameters
+    ----------
+    bag_dir : path
+        The bag folder (RUN/bag).
+
+    Yields
+    ------
+    rosbags.rosbag2.Reader
+        Open for the with block.
+
+    Raises
+    ------
+    integrity.BagDamaged
+        A damaged, truncated, foreign or unreadable bag (a ValueError, one line), never a
+        rosbags traceback.
     """
     bag_dir = Path(bag_dir)
     for mcap_file in sorted(bag_dir.glob("*.mcap")):
@@ -50,7 +63,20 @@ def open_bag(bag_dir: Path) -> Iterator[Reader]:
 
 def messages(bag_dir: Path, topic_names: list[str] | None = None
              ) -> Iterator[tuple[str, int, Any]]:
-    """(topic, bag time ns, deserialized message) in bag order."""
+    """The bag's messages, deserialized, in bag order.
+
+    Parameters
+    ----------
+    bag_dir : path
+        The bag folder.
+    topic_names : list of str, optional
+        Only these topics (default: every topic).
+
+    Yields
+    ------
+    (str, int, object)
+        Topic, bag time (ns of simulated time), the message (rosbags' Jazzy types).
+    """
     with open_bag(bag_dir) as reader:
         conns = [c for c in reader.connections if topic_names is None or c.topic in topic_names]
         for conn, t_ns, raw in reader.messages(connections=conns):
@@ -58,9 +84,21 @@ def messages(bag_dir: Path, topic_names: list[str] | None = None
 
 
 def raw_messages(bag_dir: Path) -> dict[str, list[tuple[int, bytes]]]:
-    """Per topic, the (time ns, serialized bytes) sequence: the bag's payload."""
+    """The bag's payload, topic by topic.
+
+    Parameters
+    ----------
+    bag_dir : path
+        The bag folder.
+
+    Returns
+    -------
+    dict of str to list of (int, bytes)
+        Per topic, the (bag time ns, serialized CDR bytes) sequence in time order: what two
+        runs must share to be the same run, payload for payload.
+    """
     out: dict[str, list[tuple[int, bytes]]] = {}
-    for topic, t_ns, raw in messages_of(bag_dir):
+    for topic, t_ns, raw in _messages_of(bag_dir):
         out.setdefault(topic, []).append((t_ns, raw))
     for seq in out.values():
         seq.sort(key=lambda item: item[0])
@@ -114,7 +152,23 @@ class RunData:
     manifest: dict[str, Any]
 
     def axis(self, name: str) -> tuple[np.ndarray, np.ndarray]:
-        """(response, reference) of 'roll', 'pitch', 'yaw' or 'altitude'."""
+        """One degree of freedom's response and reference.
+
+        Parameters
+        ----------
+        name : {"roll", "pitch", "yaw", "altitude"}
+            The degree of freedom.
+
+        Returns
+        -------
+        response, reference : (K,) ndarray
+            rad for the angles, m for the altitude.
+
+        Raises
+        ------
+        ValueError
+            Another name (one line, naming the valid ones).
+        """
         if name == "altitude":
             return self.position[:, 2], self.reference[:, 3]
         if name not in ("roll", "pitch", "yaw"):
@@ -123,9 +177,9 @@ class RunData:
         return self.euler[:, i], self.reference[:, i]
 
 
-def scan_bag(bag_dir: Path, topic_names: set[str]) -> Iterator[tuple[str, int, bytes]]:
+def _scan_bag(bag_dir: Path, topic_names: set[str]) -> Iterator[tuple[str, int, bytes]]:
     """(topic, bag time ns, serialized message) on topic_names, CRCs checked first: the fast
-    twin of raw reading through rosbags (messages_of), for the bags quadsil writes."""
+    twin of raw reading through rosbags (_messages_of), for the bags quadsil writes."""
     files = sorted(Path(bag_dir).glob("*.mcap"))
     if not files:
         raise integrity.BagDamaged(f"{bag_dir}: no MCAP file (the recorder never opened "
@@ -140,9 +194,9 @@ def scan_bag(bag_dir: Path, topic_names: set[str]) -> Iterator[tuple[str, int, b
             raise integrity.BagDamaged(f"{mcap_file}: {err}") from None
 
 
-def messages_of(bag_dir: Path, topic_names: set[str] | None = None
+def _messages_of(bag_dir: Path, topic_names: set[str] | None = None
                 ) -> Iterator[tuple[str, int, bytes]]:
-    """The same as scan_bag, through rosbags' reader (and the bag's metadata.yaml); every
+    """The same as _scan_bag, through rosbags' reader (and the bag's metadata.yaml); every
     topic when topic_names is None."""
     with open_bag(bag_dir) as reader:
         conns = [c for c in reader.connections if topic_names is None or c.topic in topic_names]
@@ -158,7 +212,7 @@ def load_run(run_dir: Path, fast: bool = True) -> RunData:
     run_dir : path
         The run folder.
     fast : bool, optional
-        Read the MCAP file's records directly (scan_bag, about twice as fast: rosbags
+        Read the MCAP file's records directly (_scan_bag, about twice as fast: rosbags
         parses every topic's QoS from metadata.yaml); False reads through rosbags. The
         two agree on every bag quadsil writes (tests/test_payloads.py).
 
@@ -176,10 +230,10 @@ def load_run(run_dir: Path, fast: bool = True) -> RunData:
     run_dir = Path(run_dir)
     manifest = read_manifest(run_dir)
     if engine_of(manifest) == ENGINE_SIMULATE:
-        return read_signals(run_dir, manifest)
+        return _read_signals(run_dir, manifest)
     held = manifest.get("clock_mode", LOCKSTEP) != LOCKSTEP
     rows: dict[str, dict[int, list[float]]] = {t: {} for t in _ROWS}
-    for topic, bag_ns, raw in (scan_bag if fast else messages_of)(run_dir / BAG_DIR, set(_ROWS)):
+    for topic, bag_ns, raw in (_scan_bag if fast else _messages_of)(run_dir / BAG_DIR, set(_ROWS)):
         stamp, row = _ROWS[topic](raw)
         rows[topic][bag_ns if held and topic in _COMMAND_PATH else stamp] = row
     stamps = sorted(rows[topics.STATE])
@@ -203,7 +257,21 @@ SIGNALS = tuple(f.name for f in fields(RunData) if f.name != "manifest")
 
 
 def write_signals(run_dir: Path, data: RunData) -> Path:
-    """RUN_DIR/signals.npz: a simulated run's arrays (what a bag holds for the graph's)."""
+    """Store a simulated run's arrays, as a bag holds the graph's.
+
+    Parameters
+    ----------
+    run_dir : path
+        The run folder; RUN/signals.npz is written whole or not at all (a file beside it,
+        then renamed).
+    data : RunData
+        The arrays (SIGNALS).
+
+    Returns
+    -------
+    Path
+        RUN/signals.npz.
+    """
     path = Path(run_dir) / SIGNALS_FILE
     tmp = path.with_name(f".{SIGNALS_FILE}.tmp")
     with open(tmp, "wb") as f:
@@ -212,7 +280,7 @@ def write_signals(run_dir: Path, data: RunData) -> Path:
     return path
 
 
-def read_signals(run_dir: Path, manifest: dict[str, Any]) -> RunData:
+def _read_signals(run_dir: Path, manifest: dict[str, Any]) -> RunData:
     """The arrays write_signals stored; ValueError (one line) when the file is missing or
     not one of ours."""
     path = Path(run_dir) / SIGNALS_FILE

@@ -58,7 +58,7 @@ RUN_BOOKKEEPING = {f"{topics.CONTROLLER_NODE}:{stack.run_dir_param}"
 VARYING = {"noise_injector:seed", "noise_injector:color"}
 
 
-def paper_values() -> dict[tuple[str, str, str], Cell]:
+def _paper_values() -> dict[tuple[str, str, str], Cell]:
     out = {}
     with open(PAPER_TABLES, newline="") as f:
         for row in csv.DictReader(f):
@@ -84,10 +84,12 @@ class FoundRun:
 
     @property
     def seed(self) -> int:
+        """The run's noise seed (its manifest's)."""
         return self.manifest.get("seed")
 
     @property
     def diverged(self) -> bool:
+        """Whether the plant ended the run diverged (a result: its metrics do not exist)."""
         return self.manifest.get("status") == "diverged"
 
 
@@ -95,8 +97,21 @@ REPORTED = ("finished", "diverged")  # a diverged run is a result: its metrics d
 
 
 def find_runs(root: Path) -> tuple[list[FoundRun], Counter]:
-    """The finished and diverged runs below root, the newest (by its start time) where the
-    same run was made twice; and the count of the others by status."""
+    """The runs a report is made of.
+
+    Parameters
+    ----------
+    root : path
+        Searched for run folders (their manifest.json) at any depth.
+
+    Returns
+    -------
+    runs : list of FoundRun
+        The finished and diverged runs, in (level, noise, controller, seed) order; where the
+        same run was made twice (every parameter equal), the newest by its start time.
+    skipped : collections.Counter
+        The others, by status (``unreadable (FOLDER)`` for a manifest that cannot be read).
+    """
     newest: dict[tuple, FoundRun] = {}
     skipped: Counter = Counter()
     for manifest_path in Path(root).rglob(MANIFEST):
@@ -125,8 +140,19 @@ def _started(run: FoundRun) -> str:
 
 
 def setup_of(run_dir: Path) -> dict[str, Any]:
-    """A run's parameters as NODE:NAME -> value, from its params.yaml (the recorder's own
-    bookkeeping left out)."""
+    """A run's parameters as NODE:NAME -> value.
+
+    Parameters
+    ----------
+    run_dir : path
+        The run folder; its params.yaml is read.
+
+    Returns
+    -------
+    dict
+        Every node's parameters but the recorder's own bookkeeping (and a flight stack's run
+        folder).
+    """
     params = yaml.safe_load((Path(run_dir) / "params.yaml").read_text()) or {}
     return {key: value for node, section in params.items() if node != "metrics_recorder"
             for name, value in (section.get("ros__parameters") or {}).items()
@@ -134,10 +160,20 @@ def setup_of(run_dir: Path) -> dict[str, Any]:
 
 
 def setup_differences(runs: list[FoundRun]) -> list[str]:
-    """NODE:NAME (with two of its values) of every parameter that differs where it must not.
+    """The parameters that differ where they must not, within one report.
 
     The controller's parameters are compared between runs of the same controller, the
     noise's between runs of the same level that have noise, the rest between all runs.
+
+    Parameters
+    ----------
+    runs : list of FoundRun
+        The report's runs.
+
+    Returns
+    -------
+    list of str
+        ``NODE:NAME (VALUE in RUN, VALUE in RUN)`` for each; empty for one set-up.
     """
 
     def group(run: FoundRun, key: str) -> tuple:
@@ -163,6 +199,20 @@ def setup_differences(runs: list[FoundRun]) -> list[str]:
 
 
 def check_one_setup(runs: list[FoundRun], root: Path) -> None:
+    """Refuse runs of more than one set-up.
+
+    Parameters
+    ----------
+    runs : list of FoundRun
+        The report's runs.
+    root : path
+        Their folder, for the message.
+
+    Raises
+    ------
+    ValueError
+        One line naming up to four differing parameters, with two of their values.
+    """
     differences = setup_differences(runs)
     if differences:
         raise ValueError(
@@ -174,18 +224,42 @@ def check_one_setup(runs: list[FoundRun], root: Path) -> None:
 
 
 def first_steps(rows: list[StepMetrics]) -> dict[str, Cell]:
+    """Each axis's first step, as the paper's tables take it.
+
+    Parameters
+    ----------
+    rows : list of StepMetrics
+        A run's metrics (run_metrics), in step order.
+
+    Returns
+    -------
+    dict of str to Cell
+        axis -> rise time (s), overshoot (%), settling time (s) of its first step.
+    """
     out = {}
     for m in rows:
         out.setdefault(m.axis, Cell(m.rise_time, m.overshoot, m.settling_time))
     return out
 
 
-def file_stem(noise: str, level: str) -> str:
+def _file_stem(noise: str, level: str) -> str:
     """A noise's files in the report: brown.png for our level, brown_as_printed.png else."""
     return noise if level == OURS else f"{noise}_{level}"
 
 
 def label(controller: str) -> str:
+    """How the report names a controller.
+
+    Parameters
+    ----------
+    controller : str
+        A scenario's name, a plug-in law or ``external``.
+
+    Returns
+    -------
+    str
+        The paper's name (``PID``, ``Lyapunov``, ``Backstepping``), else the name itself.
+    """
     return LABELS.get(controller, controller)  # a plug-in law or external: its own name
 
 
@@ -193,7 +267,7 @@ def _row_label(controller: str, axis: str, note: str = "") -> str:
     return f"{AXIS_LABELS[axis]} {label(controller)}" + (f" ({note})" if note else "")
 
 
-def cell_text(cell: Cell | list[Cell] | None, key: str) -> str:
+def _cell_text(cell: Cell | list[Cell] | None, key: str) -> str:
     """One seed: the value. Several: mean ± 95 % CI (n seeds where the metric exists)."""
     values = [getattr(c, key) for c in samples(cell)]
     if len(values) == 1:
@@ -202,7 +276,7 @@ def cell_text(cell: Cell | list[Cell] | None, key: str) -> str:
     return interval_text(s, bounded_below=key == "overshoot")
 
 
-def noise_table(cells: Cells, noise: str, controllers: list[str],
+def _noise_table(cells: Cells, noise: str, controllers: list[str],
                 notes: dict[tuple[str, str], str] | None = None) -> str:
     lines = ["| Controller | " + " | ".join(h for _, h in METRICS) + " |", "|---" * 4 + "|"]
     for axis in AXES:
@@ -211,7 +285,7 @@ def noise_table(cells: Cells, noise: str, controllers: list[str],
             if cell is not None:
                 note = (notes or {}).get((noise, c), "")
                 lines.append(f"| {_row_label(c, axis, note)} | " + " | ".join(
-                    cell_text(cell, k) for k, _ in METRICS) + " |")
+                    _cell_text(cell, k) for k, _ in METRICS) + " |")
     return "\n".join(lines)
 
 
@@ -225,7 +299,7 @@ def _delta(ours: float, paper: float) -> str:
     return f"{ours - paper:+.2f}"
 
 
-def comparison_table(cells: Cells, paper: dict, noise: str, controllers: list[str],
+def _comparison_table(cells: Cells, paper: dict, noise: str, controllers: list[str],
                      notes: dict[tuple[str, str], str] | None = None) -> str:
     head = "| Controller | " + " | ".join(f"{h} ours | paper | Δ" for _, h in METRICS) + " |"
     lines = [head, "|---" * 10 + "|"]
@@ -239,13 +313,13 @@ def comparison_table(cells: Cells, paper: dict, noise: str, controllers: list[st
             for key, _ in METRICS:
                 o = _mean(ours, key)
                 p = getattr(theirs, key) if theirs else math.nan
-                parts.append(f"{cell_text(ours, key)} | {fmt(p)} | {_delta(o, p)}")
+                parts.append(f"{_cell_text(ours, key)} | {fmt(p)} | {_delta(o, p)}")
             note = (notes or {}).get((noise, c), "")
             lines.append(f"| {_row_label(c, axis, note)} | " + " | ".join(parts) + " |")
     return "\n".join(lines)
 
 
-def write_csv(path: Path, cells: Cells, at_paper_band: Cells, paper: dict, noise: str,
+def _write_csv(path: Path, cells: Cells, at_paper_band: Cells, paper: dict, noise: str,
               controllers: list[str]) -> None:
     """Means over the seeds (one seed: its values), at the report's and the paper's band."""
     with open(path, "w", newline="") as f:
@@ -278,7 +352,22 @@ class NoiseJob:
 
 
 def caption(runs: list[FoundRun], noise: str, level: str, band: float) -> str:
-    """Under a figure of runs: the noise, its level, the seeds, the band, clock and code."""
+    """The caption under a noise's figure.
+
+    Parameters
+    ----------
+    runs : list of FoundRun
+        The runs drawn (their seeds are named).
+    noise, level : str
+        The noise color and level.
+    band : float
+        The settling band, a fraction of the step.
+
+    Returns
+    -------
+    str
+        Noise power and hold, level, seeds, band, clock and code commit.
+    """
     run = runs[0]
     power = run.setup.get("noise_injector:power")
     ts = run.setup.get("noise_injector:sample_time")
@@ -323,7 +412,7 @@ def _draw_and_measure(job: NoiseJob) -> tuple[Cells, Cells, dict[tuple[str, str]
                 f"diverged at t = {diverged[0].manifest.get('ended_at_s', math.nan):.2f} s"
                 if len(runs) == 1 else f"diverged in {len(diverged)} of {len(runs)} seeds")
     every = [run for runs in job.runs.values() for run in runs]
-    figures.tracking_figure(job.out / file_stem(job.noise, job.level), shown, job.band,
+    figures.tracking_figure(job.out / _file_stem(job.noise, job.level), shown, job.band,
                             caption(every, job.noise, job.level, job.band))
     return at_band, at_paper, notes
 
@@ -343,7 +432,23 @@ def _ordered(names: set[str], known: tuple[str, ...]) -> list[str]:
 
 
 def disclosures(runs: list[FoundRun], level: str, band: float) -> list[str]:
-    """Where this set-up differs from the paper's, from the runs' own parameters."""
+    """Where this set-up differs from the paper's, from the runs' own parameters.
+
+    Parameters
+    ----------
+    runs : list of FoundRun
+        The runs of one noise level.
+    level : str
+        The level (``ours`` or ``as_printed``).
+    band : float
+        The report's settling band, a fraction of the step.
+
+    Returns
+    -------
+    list of str
+        Markdown lines: the noise level, the steps, the band, the PID altitude gains, the
+        duration and clock, and any flight stack's rows.
+    """
     setup = runs[0].setup
     noisy = [r for r in runs if r.key[1] != "none"]
     power = noisy[0].setup.get("noise_injector:power") if noisy else None
@@ -375,8 +480,19 @@ def disclosures(runs: list[FoundRun], level: str, band: float) -> list[str]:
 
 
 def flight_stack_disclosures(runs: list[FoundRun]) -> list[str]:
-    """What a flight stack's rows are: a firmware and who closed each loop (on the wall
-    clock, not reproducible), or a PX4 offboard node and its mode, from the manifests."""
+    """What a flight stack's rows are, from the manifests.
+
+    Parameters
+    ----------
+    runs : list of FoundRun
+        The report's runs.
+
+    Returns
+    -------
+    list of str
+        Markdown lines: a firmware and who closed each loop (on the wall clock, not
+        reproducible), or a PX4 offboard node and its mode; empty without a flight stack.
+    """
     out = []
     for controller in sorted({r.key[2] for r in runs if r.manifest.get("flight_stack")}):
         stack = next(r.manifest["flight_stack"] for r in runs if r.key[2] == controller)
@@ -399,7 +515,7 @@ def _step(values: list | None) -> str:
     return "?" if not values else " → ".join(f"{v:g}" for v in values)
 
 
-def level_section(level: str, runs: list[FoundRun], at_band: Cells, at_paper: Cells,
+def _level_section(level: str, runs: list[FoundRun], at_band: Cells, at_paper: Cells,
                   notes: dict[tuple[str, str], str], out: Path, band: float, paper: dict
                   ) -> list[str]:
     noises = _ordered({r.key[1] for r in runs}, PAPER_NOISES)
@@ -417,9 +533,9 @@ def level_section(level: str, runs: list[FoundRun], at_band: Cells, at_paper: Ce
                   *claim_check({k: v for k, v in paper.items() if k[0] in noises}, noises,
                                controllers, with_rule=False), ""]
     for noise in noises:
-        name = file_stem(noise, level)
-        write_csv(out / f"{name}.csv", at_band, at_paper, paper, noise, controllers)
-        table = noise_table(at_band, noise, controllers, notes)
+        name = _file_stem(noise, level)
+        _write_csv(out / f"{name}.csv", at_band, at_paper, paper, noise, controllers)
+        table = _noise_table(at_band, noise, controllers, notes)
         (out / f"{name}.md").write_text(table + "\n")
         number = PAPER_TABLE_NUMBER.get(noise)
         best = [f"- {title}: " + ", ".join(
@@ -431,7 +547,7 @@ def level_section(level: str, runs: list[FoundRun], at_band: Cells, at_paper: Ce
         if number:
             lines += [f"Side by side with the paper's Table {number}, at its settling band "
                       f"±{PAPER_BAND[noise] * 100:g} %:", "",
-                      comparison_table(at_paper, paper, noise, controllers, notes), ""]
+                      _comparison_table(at_paper, paper, noise, controllers, notes), ""]
         else:
             lines += ["(no table in the paper for this noise)", ""]
         lines += [f"Smallest value per axis (ours, ±{band * 100:g} %):", *best, ""]
@@ -439,10 +555,29 @@ def level_section(level: str, runs: list[FoundRun], at_band: Cells, at_paper: Ce
 
 
 def build_report(root: Path, out: Path | None = None, band: float = DEFAULT_BAND) -> Path:
-    """Write the report folder for the finished runs below root; returns report.md.
+    """Write the report folder for the finished runs below a folder.
 
-    Raises FileNotFoundError when there is no finished run, ValueError (one line, naming
-    the parameters) when the runs are not of one set-up.
+    Parameters
+    ----------
+    root : path
+        Searched for runs at any depth (``find_runs``).
+    out : path, optional
+        The report folder (default ROOT/report).
+    band : float, optional
+        The settling band, a fraction of the step (0.02); the side-by-side tables use the
+        paper's own band per table.
+
+    Returns
+    -------
+    Path
+        OUT/report.md; beside it a table, a CSV and a figure per noise color.
+
+    Raises
+    ------
+    FileNotFoundError
+        No finished or diverged run below root.
+    ValueError
+        Runs of two engines, or of more than one set-up (one line, naming the parameters).
     """
     root = Path(root)
     out = Path(out) if out else root / "report"
@@ -452,7 +587,7 @@ def build_report(root: Path, out: Path | None = None, band: float = DEFAULT_BAND
     engine = one_engine((engine_of(r.manifest) for r in runs), root)
     check_one_setup(runs, root)
     out.mkdir(parents=True, exist_ok=True)
-    paper = paper_values()
+    paper = _paper_values()
     levels = _ordered({r.key[0] for r in runs}, tuple(LEVELS))
     jobs = []
     for level in levels:
@@ -490,7 +625,7 @@ def build_report(root: Path, out: Path | None = None, band: float = DEFAULT_BAND
                  "not among these runs; `python run_scenario.py all all --noise-level both` "
                  "adds it as a second comparison.", ""]
     for level in levels:
-        text += level_section(level, [r for r in runs if r.key[0] == level], at_band[level],
+        text += _level_section(level, [r for r in runs if r.key[0] == level], at_band[level],
                               at_paper[level], notes[level], out, band, paper)
     (out / "report.md").write_text("\n".join(text) + "\n")
     return out / "report.md"

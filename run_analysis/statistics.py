@@ -29,8 +29,28 @@ GROUP = ("controller", "noise", "scale", "injection")
 
 
 def coordinates(manifest: dict[str, Any], folder: str) -> tuple[float, str]:
-    """(noise scale, injection) of a campaign run: its manifest's tags; a run recorded
-    before runs were tagged has them only in its folder name, CONTROLLER_NOISE_xS_INJ_seedN."""
+    """A campaign run's noise scale and injection.
+
+    Parameters
+    ----------
+    manifest : dict
+        The run's manifest: its tags hold them.
+    folder : str
+        The run folder's name: a run recorded before runs were tagged has them only there,
+        CONTROLLER_NOISE_xS_INJ_seedN.
+
+    Returns
+    -------
+    scale : float
+        Times the scenario's noise RMS.
+    injection : str
+        ``actuator``, ``sensor`` or ``both``.
+
+    Raises
+    ------
+    ValueError
+        A run that no campaign made (one line).
+    """
     tags = manifest.get("tags") or {}
     if "scale" in tags and "injection" in tags:
         return float(tags["scale"]), str(tags["injection"])
@@ -44,17 +64,27 @@ def coordinates(manifest: dict[str, Any], folder: str) -> tuple[float, str]:
 
 
 def swept_point(manifest: dict[str, Any]) -> dict[str, Any]:
-    """The swept coordinates of a campaign run (its NODE:NAME tags); a list as JSON text,
-    so that runs can be grouped by it."""
+    """A campaign run's swept coordinates.
+
+    Parameters
+    ----------
+    manifest : dict
+        The run's manifest: its NODE:NAME tags.
+
+    Returns
+    -------
+    dict
+        NODE:NAME -> value, sorted; a list as JSON text, so that runs can be grouped by it.
+    """
     return {k: json.dumps(v) if isinstance(v, list) else v
             for k, v in sorted((manifest.get("tags") or {}).items()) if ":" in k}
 
 
-def swept_keys(records: list[dict[str, Any]]) -> list[str]:
+def _swept_keys(records: list[dict[str, Any]]) -> list[str]:
     return sorted({k for r in records for k in r if ":" in k})
 
 
-def run_records(run_dir: Path, band: float) -> list[dict[str, Any]]:
+def _run_records(run_dir: Path, band: float) -> list[dict[str, Any]]:
     """One record per axis of a run folder: its campaign coordinates, status and metrics."""
     m = read_manifest(run_dir)
     try:
@@ -74,8 +104,22 @@ def run_records(run_dir: Path, band: float) -> list[dict[str, Any]]:
 
 
 def campaign_statistics(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """A row per (controller, noise, scale, injection, swept values..., axis)."""
-    group = GROUP + tuple(swept_keys(records))
+    """The statistics of a campaign's runs over their seeds.
+
+    Parameters
+    ----------
+    records : list of dict
+        One per (run, axis): its coordinates, engine, status and first-step metrics.
+
+    Returns
+    -------
+    list of dict
+        A row per (controller, noise, scale, injection, swept values..., axis): runs,
+        engine, for each metric its n, mean, std (n - 1) and ci95 (Student t) over the runs
+        where it exists (s, %, s, rad or m), the settled, diverged and failed fractions
+        (0..1), and the run with the worst overshoot.
+    """
+    group = GROUP + tuple(_swept_keys(records))
     groups: dict[tuple, list[dict]] = defaultdict(list)
     for r in records:
         groups[tuple(r.get(k) for k in group) + (r["axis"],)].append(r)
@@ -85,7 +129,7 @@ def campaign_statistics(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
         n = len(rows)
         entry = dict(zip(group + ("axis",), key))
         entry["runs"] = n
-        entry["engine"] = rows[0]["engine"]  # one per table: collect_records refuses a mix
+        entry["engine"] = rows[0]["engine"]  # one per table: _collect_records refuses a mix
         for metric in METRIC_KEYS:
             for stat, value in summarize([r[metric] for r in rows]).items():
                 entry[f"{metric}_{stat}"] = value
@@ -99,7 +143,7 @@ def campaign_statistics(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
-def write_statistics(out: Path, table: list[dict[str, Any]]) -> None:
+def _write_statistics(out: Path, table: list[dict[str, Any]]) -> None:
     with open(out / "statistics.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(table[0]))
         writer.writeheader()
@@ -121,24 +165,24 @@ def _run_link(run_dir: str, engine: str, out: Path) -> str:
     return f"[bag]({folder}/{BAG_DIR})" if engine == ENGINE_GRAPH else f"[run]({folder})"
 
 
-def section_keys(table: list[dict[str, Any]]) -> tuple[str, ...]:
+def _section_keys(table: list[dict[str, Any]]) -> tuple[str, ...]:
     """What a section of statistics.md holds fixed: noise, scale, injection, swept values."""
-    return ("noise", "scale", "injection", *swept_keys(table))
+    return ("noise", "scale", "injection", *_swept_keys(table))
 
 
-def section_title(section: dict[str, Any]) -> str:
+def _section_title(section: dict[str, Any]) -> str:
     swept = "".join(f", {k} = {v}" for k, v in section.items() if ":" in k)
     return (f"{section['noise']} noise, scale {section['scale']:g}, "
             f"{section['injection']} injection{swept}")
 
 
-def markdown(table: list[dict[str, Any]], out: Path) -> str:
+def _markdown(table: list[dict[str, Any]], out: Path) -> str:
     """The tables, a section per (noise, scale, injection, swept values); links relative to out."""
     lines = []
-    keys = section_keys(table)
+    keys = _section_keys(table)
     for values in sorted({tuple(r[k] for k in keys) for r in table}):
         section = dict(zip(keys, values))
-        lines += [f"### {section_title(section)}", "",
+        lines += [f"### {_section_title(section)}", "",
                   "| Controller | Rise time (s) | Overshoot (%) | Settling time (s) | "
                   "Steady-state error (rad, m) | runs settled | diverged | failed | "
                   "worst overshoot |", "|---" * 9 + "|"]
@@ -157,11 +201,11 @@ def markdown(table: list[dict[str, Any]], out: Path) -> str:
     return "\n".join(lines)
 
 
-def claim_sections(records: list[dict[str, Any]]) -> list[str]:
+def _claim_sections(records: list[dict[str, Any]]) -> list[str]:
     """The paper's claim over the seeds, per (scale, injection): means with 95 % CIs."""
     from run_analysis.claim import CLAIM_RULE, Cell, claim_check
     lines = [CLAIM_RULE, ""]
-    keys = ("scale", "injection", *swept_keys(records))
+    keys = ("scale", "injection", *_swept_keys(records))
     for values in sorted({tuple(r[k] for k in keys) for r in records}):
         where = dict(zip(keys, values))
         cells: dict[tuple[str, str, str], list] = {}
@@ -177,22 +221,35 @@ def claim_sections(records: list[dict[str, Any]]) -> list[str]:
     return lines
 
 
-def collect_records(root: Path, band: float) -> list[dict[str, Any]]:
+def _collect_records(root: Path, band: float) -> list[dict[str, Any]]:
     """The records of every run in ROOT/runs; FileNotFoundError when there is none."""
     runs = Path(root) / "runs"
     folders = [d for d in sorted(runs.iterdir()) if (d / MANIFEST).exists()] if runs.is_dir() else []
     if not folders:
         raise FileNotFoundError(f"no runs below {runs}")
     one_engine((engine_of(read_manifest(d)) for d in folders), runs)  # before any is read
-    return [record for run_dir in folders for record in run_records(run_dir, band)]
+    return [record for run_dir in folders for record in _run_records(run_dir, band)]
 
 
 X_LABELS = {"scale": "noise scale (x default RMS)"}
 
 
 def x_label(key: str, root: Path) -> str:
-    """The x axis of a robustness figure: the scale, or a swept NODE:NAME with its unit
-    (the manifest's tag_units, from the node's parameter spec)."""
+    """The x-axis label of a robustness figure.
+
+    Parameters
+    ----------
+    key : str
+        ``scale`` or a swept NODE:NAME.
+    root : path
+        The campaign folder: the unit comes from its runs' manifests (tag_units, from the
+        node's parameter spec).
+
+    Returns
+    -------
+    str
+        ``noise scale (x default RMS)``, ``NODE:NAME (unit)``, or the key without a unit.
+    """
     if key in X_LABELS:
         return X_LABELS[key]
     for run_dir in sorted((Path(root) / "runs").iterdir()):
@@ -206,18 +263,39 @@ def x_label(key: str, root: Path) -> str:
 
 
 def build_statistics_report(root: Path, band: float) -> tuple[Path, list[dict[str, Any]]]:
-    """Write ROOT/report/{statistics.csv,statistics.md,robustness_*.png}; returns the .md
-    and the table (campaign_statistics) it shows."""
+    """Write a campaign's statistics report, from its runs alone.
+
+    Parameters
+    ----------
+    root : path
+        The campaign folder (its runs in ROOT/runs).
+    band : float
+        The settling band, a fraction of the step (a spec's ``band:`` is in percent).
+
+    Returns
+    -------
+    path : Path
+        ROOT/report/statistics.md; beside it statistics.csv and robustness_*.png and .svg.
+    table : list of dict
+        The rows it shows (``campaign_statistics``).
+
+    Raises
+    ------
+    FileNotFoundError
+        No run below ROOT/runs.
+    ValueError
+        Runs of two engines, or a folder no campaign made (one line; nothing written).
+    """
     root = Path(root)
     out = root / "report"
-    records = collect_records(root, band)  # before anything is written: it may refuse
-    engine = records[0]["engine"]  # the one engine: collect_records refuses a mix
+    records = _collect_records(root, band)  # before anything is written: it may refuse
+    engine = records[0]["engine"]  # the one engine: _collect_records refuses a mix
     out.mkdir(parents=True, exist_ok=True)
     table = campaign_statistics(records)
-    write_statistics(out, table)
+    _write_statistics(out, table)
     from run_analysis.figures import robustness_figure
     drawn = []
-    swept = swept_keys(table)
+    swept = _swept_keys(table)
     xs = [k for k in ("scale", *swept) if len({r[k] for r in table}) > 1] or ["scale"]
     for injection in sorted({r["injection"] for r in table}):
         rows = [r for r in table if r["injection"] == injection]
@@ -237,11 +315,11 @@ def build_statistics_report(root: Path, band: float) -> tuple[Path, list[dict[st
         "settled' is the fraction of the runs that settled on that axis; 'worst overshoot' "
         f"opens the {'bag' if engine == ENGINE_GRAPH else 'folder'} of the run with the largest "
         "overshoot on it.", CROSSES_ZERO_NOTE, "",
-        *drawn, "", markdown(table, out),
+        *drawn, "", _markdown(table, out),
         "All numbers: [statistics.csv](statistics.csv).", "",
         "## The paper's claim over the seeds", "",
         "\"backstepping has the least overshoot and the shortest settling time under all "
         f"noise types\", at ±{band * 100:g} %. A run that failed or diverged has no metrics.",
-        "", *claim_sections(records)])
+        "", *_claim_sections(records)])
     (out / "statistics.md").write_text(text + "\n")
     return out / "statistics.md", table

@@ -46,7 +46,23 @@ CROSSES_ZERO_NOTE = (f"{CROSSES_ZERO} the interval reaches below 0, where oversh
 
 def interval_text(summary: dict[str, float], bounded_below: bool = False, digits: int = 2
                   ) -> str:
-    """mean ± 95 % CI (n=k); n is always shown, flagged when a quantity >= 0 reaches below 0."""
+    """A metric over seeds as a table prints it: ``mean ± 95 % CI (n=k)``.
+
+    Parameters
+    ----------
+    summary : dict
+        ``summarize``'s n, mean and ci95.
+    bounded_below : bool, optional
+        The quantity cannot be negative (overshoot): an interval that reaches below 0 is
+        flagged with CROSSES_ZERO.
+    digits : int, optional
+        Decimals of mean and CI.
+
+    Returns
+    -------
+    str
+        ``– (n=0)`` without a value, ``mean (n=1)`` for one seed; n is always shown.
+    """
     n, mean, ci = summary["n"], summary["mean"], summary["ci95"]
     if n == 0:
         return "– (n=0)"
@@ -66,8 +82,26 @@ ENGINE_NOTES = {
 
 
 def one_engine(engines: Iterable[str], where: Path) -> str:
-    """The one engine of a report's runs; ValueError (one line) for a mix: a report
-    compares like with like, and the graph is the reference."""
+    """The one engine that made a report's runs.
+
+    Parameters
+    ----------
+    engines : iterable of str
+        Each run's engine (``graph`` or ``simulate``).
+    where : path
+        The folder, for the message.
+
+    Returns
+    -------
+    str
+        The engine (``graph`` when there is no run).
+
+    Raises
+    ------
+    ValueError
+        Runs of two engines (one line, with how many of each): a report compares like with
+        like, and the graph is the reference.
+    """
     counts = Counter(engines)
     if len(counts) > 1:
         held = ", ".join(f"{n} of engine {name}" for name, n in sorted(counts.items()))

@@ -25,8 +25,19 @@ COLUMNS = {"step_time": "step_time_s", "initial": "initial", "final": "final",
 
 
 def run_labels(manifest: Mapping[str, Any]) -> dict[str, Any]:
-    """What names a run in a table: controller, noise, its level, seed, engine (graph or
-    simulate), and a campaign's coordinates (scale, injection, each swept NODE:NAME)."""
+    """What names a run in a table.
+
+    Parameters
+    ----------
+    manifest : dict
+        A run's manifest.json (or a Simulation's manifest).
+
+    Returns
+    -------
+    dict
+        controller, noise, noise_level, seed, engine (graph or simulate), status, and a
+        campaign's coordinates: scale, injection, each swept NODE:NAME.
+    """
     tags = manifest.get("tags") or {}
     labels = {"controller": manifest.get("controller"), "noise": manifest.get("noise"),
               "noise_level": tags.get("noise_level", "ours"), "seed": manifest.get("seed"),
@@ -37,8 +48,22 @@ def run_labels(manifest: Mapping[str, Any]) -> dict[str, Any]:
 
 def metric_records(metrics: Iterable[StepMetrics], labels: Mapping[str, Any]
                    ) -> list[dict[str, Any]]:
-    """One record per step: the labels, ``dof``, every metric (NaN where it does not
-    exist), ``unit`` and ``effort_unit``."""
+    """The step metrics as tidy records, one per step.
+
+    Parameters
+    ----------
+    metrics : iterable of StepMetrics
+        A run's metrics (run_analysis.metrics.run_metrics).
+    labels : dict
+        What names the run (``run_labels``); copied into every record.
+
+    Returns
+    -------
+    list of dict
+        The labels, ``dof`` (roll, pitch, yaw, altitude), every metric with its unit in its
+        name (COLUMNS: ``rise_time_s``, ``overshoot_pct``, ...; NaN where it does not
+        exist), ``unit`` (rad or m) and ``effort_unit`` (N m or N).
+    """
     out = []
     for m in metrics:
         row = {**labels, "dof": m.axis}

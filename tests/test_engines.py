@@ -149,3 +149,15 @@ def test_a_multi_seed_report_draws_every_seed_and_names_them(simulated, tmp_path
     labels = [t.get_text() for t in fig.legends[0].get_texts()]
     assert "backstepping, mean of 2 seeds" in labels and "backstepping, each seed" in labels
     assert "seeds 0, 1: each faint, their mean bold" in fig.texts[0].get_text()
+
+
+def test_info_and_metrics_read_a_simulated_run(simulated, capsys):
+    from run_analysis.cli import main as analysis_main
+
+    out, _, _ = simulated
+    run_dir = out / "runs" / "backstepping_brown_x1_actuator_seed0"
+    assert analysis_main(["info", str(run_dir)]) == 0
+    text = capsys.readouterr().out
+    assert "engine simulate: computed in one process, no bag" in text and "201 control steps" in text
+    assert analysis_main(["metrics", str(run_dir), "--band", "5"]) == 0
+    assert "roll" in capsys.readouterr().out
