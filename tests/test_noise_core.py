@@ -1,5 +1,7 @@
 """Spectral, level, streaming and seeding checks of the colored-noise core (no ROS)."""
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -14,10 +16,38 @@ BAND = (0.1, 1.25)  # Hz: 5x above the 0.02 Hz corner, 4x below Nyquist (5 Hz)
 
 
 def _stream(color, seed=1, n=2**19):
+    if seed == 1 and n <= SHARED:
+        return _shared_stream(color)[:n]
     alpha = COLOR_EXPONENTS[color]
     length = colored.kernel_length(alpha, TS, colored.DEFAULT_CORNER_HZ)
     rho = colored.damping(TS, colored.DEFAULT_CORNER_HZ)
     return ColoredNoise(alpha, length, np.random.default_rng(seed), rho).take(n)
+
+
+SHARED = 10**6
+
+
+@functools.cache
+def _shared_stream(color):
+    """Seed 1's first million samples, made once per color for every test that reads them
+    (1.5 to 3 s each): a shorter take of the same stream is their prefix
+    (test_a_shorter_take_is_the_prefix_of_a_longer_one)."""
+    alpha = COLOR_EXPONENTS[color]
+    length = colored.kernel_length(alpha, TS, colored.DEFAULT_CORNER_HZ)
+    rho = colored.damping(TS, colored.DEFAULT_CORNER_HZ)
+    x = ColoredNoise(alpha, length, np.random.default_rng(1), rho).take(SHARED)
+    x.setflags(write=False)  # shared: no test may change it
+    return x
+
+
+@pytest.mark.parametrize("color", sorted(COLOR_EXPONENTS))
+def test_a_shorter_take_is_the_prefix_of_a_longer_one(color):
+    alpha = COLOR_EXPONENTS[color]
+    length = colored.kernel_length(alpha, TS, colored.DEFAULT_CORNER_HZ)
+    rho = colored.damping(TS, colored.DEFAULT_CORNER_HZ)
+    short = ColoredNoise(alpha, length, np.random.default_rng(2), rho).take(3000)
+    long = ColoredNoise(alpha, length, np.random.default_rng(2), rho).take(7000)
+    np.testing.assert_array_equal(short, long[:3000])
 
 
 @pytest.mark.parametrize("color", sorted(COLOR_EXPONENTS))
@@ -73,7 +103,7 @@ def test_streaming_equals_batch(color):
 
 @pytest.mark.parametrize("color", ["white", "brown", "purple"])
 def test_stream_does_not_repeat_over_a_million_samples(color):
-    x = _stream(color, n=10**6)
+    x = _stream(color, n=SHARED)
     # A stream that repeats exactly, with any period below n, repeats a value.
     assert np.unique(x).size == x.size
     if color == "white":
