@@ -501,7 +501,7 @@ class Run(Signals):
         # s of wall time, command to closed bag and first step to the plant's end, from
         # the run's timing.json (None for a run that did not finish: it writes none).
         timing = _timing(self.run_dir)
-        self.wall_time: float | None = timing.get("total_s")
+        self.wall_time: float | None = timing.get("total_s", self.manifest.get("wall_time_s"))
         self.stepping_time: float | None = timing.get("stepping_s")
 
     @cached_property

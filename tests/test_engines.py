@@ -39,6 +39,7 @@ def test_a_simulated_run_is_quadsil_simulate_s_run_stored(simulated):
     direct = quadsil.simulate("brown", "backstepping", duration=2.0, seed=1,
                               params=["quad_plant:reference_times=[0.0,0.5]"])
     assert stored.manifest["engine"] == "simulate" and stored.status == "finished"
+    assert 0 < stored.wall_time < 60 and stored.stepping_time is None
     assert stored.manifest["tags"] == {"scale": 1.0, "injection": "actuator"}
     for name in ("t", "euler", "position", "command", "noise", "applied", "rotor_speeds"):
         np.testing.assert_array_equal(getattr(stored, name), getattr(direct, name))
