@@ -15,6 +15,35 @@ from quad_contract import topics
 STATUS_INTERRUPTED = "interrupted"
 STATUS_INCOMPLETE = "incomplete"
 
+# s of wall time the plant has to report its end once a node has exited: a controller
+# that leaves after its last command (or the plant after its end report) is seen to exit
+# before that report is taken, on a loaded machine.
+EXIT_GRACE_S = 3.0
+WAIT, AFTER_END, FAILED = "wait", "after end", "failed"
+
+
+def early_exit(exited_for: float, end_ok: bool | None) -> str:
+    """What a node's exit, seen before the plant's end report, means for the run.
+
+    Parameters
+    ----------
+    exited_for : float
+        s of wall time since the exit was seen.
+    end_ok : bool or None
+        The plant's end report since: True a normal end, False a failed one (diverged,
+        stale, a controller's failure), None none yet.
+
+    Returns
+    -------
+    str
+        AFTER_END: the node left after its part was done (the recorder's count decides);
+        FAILED: the exit ended the run (a failed end, or none within EXIT_GRACE_S); WAIT
+        for the report.
+    """
+    if end_ok is not None:
+        return AFTER_END if end_ok else FAILED
+    return FAILED if exited_for > EXIT_GRACE_S else WAIT
+
 # Outside lockstep only the plant's own topics carry one message per step; the command
 # path carries what the controller sent: every command the plant received came as one
 # injector answer (noise and applied) to one command, so the bag holds at least as many

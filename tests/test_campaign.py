@@ -100,8 +100,15 @@ def test_dask_with_a_shared_out_writes_the_runs_there(dask_case, tmp_path):
                       dashboard_address=None) as cluster:
         result = run_campaign_cli(spec, "--out", out, "--scheduler", cluster.scheduler_address,
                                   "--shared-out")
+        # The same cluster computes the runs in its workers with --engine simulate, and
+        # returns their folders (arrays, no bag).
+        simulated = run_campaign_cli(spec, "--out", tmp_path / "simulated", "--scheduler",
+                                     cluster.scheduler_address, "--engine", "simulate")
     assert result.returncode == 0, result.stderr + result.stdout
     assert statistics(out) == local_statistics
+    assert simulated.returncode == 0, simulated.stderr + simulated.stdout
+    assert_engines_agree(local_statistics, statistics(tmp_path / "simulated"))
+    assert not list((tmp_path / "simulated" / "runs").glob("*/bag"))
     run_dir = next((out / "runs").iterdir())
     assert recorder_run_dir(run_dir) == str(run_dir)
 
@@ -240,6 +247,13 @@ def test_the_simulate_engine_gives_the_graph_s_statistics(local_campaign, tmp_pa
     quadsil.campaign(SMALL, out=tmp_path / "simulated", jobs=2, engine="simulate")
     graph, simulated = statistics(local_campaign), statistics(tmp_path / "simulated")
     assert len(graph) == len(simulated) == 32
+    assert_engines_agree(graph, simulated)
+
+
+def assert_engines_agree(graph: list[dict], simulated: list[dict]) -> None:
+    """statistics.csv of the graph and of simulate: every number to a relative 1e-6, the
+    rest equal, each engine named."""
+    assert len(graph) == len(simulated)
     assert {r["engine"] for r in graph} == {"graph"} and {r["engine"] for r in simulated} == {"simulate"}
     for ours, theirs in zip(graph, simulated):
         for key, value in ours.items():

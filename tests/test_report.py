@@ -86,9 +86,11 @@ def test_each_table_is_compared_at_the_paper_band_for_it(report_root):
 
 
 def test_figures_are_svg_too_with_units_band_and_seed(report_root):
+    # white ran seeds 0 and 1: both are drawn, and their mean (it drew seed 0 only)
     svg = (report_root / "report" / "white.svg").read_text()
-    for text in ("roll φ (rad)", "altitude z (m)", "±2 % band", "seed 0", "first 3 s after"):
-        assert text in svg
+    for text in ("roll φ (rad)", "altitude z (m)", "±2 % band", "seeds 0, 1", "first 3 s after",
+                 "PID, mean of 2 seeds", "PID, each seed"):
+        assert text in svg, text
     assert (report_root / "report" / "white.png").read_bytes()[:4] == b"\x89PNG"
 
 

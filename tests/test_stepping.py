@@ -296,3 +296,15 @@ def test_the_recorders_report_follows_what_it_holds_so_a_late_clock_cannot_deadl
     assert t == 300 * P
     window.record(t)
     assert window.allows(301, 0.1)
+
+
+def test_an_exit_seen_before_the_end_report_waits_for_it_a_while():
+    """A controller that left after its last command failed the run on a loaded machine:
+    its exit was seen before the plant's end report was taken (issue 27's suite run)."""
+    from quad_contract.status import AFTER_END, EXIT_GRACE_S, FAILED, WAIT, early_exit
+
+    assert early_exit(0.0, None) == WAIT
+    assert early_exit(EXIT_GRACE_S - 0.01, None) == WAIT
+    assert early_exit(EXIT_GRACE_S + 0.01, None) == FAILED   # no report: the exit ended it
+    assert early_exit(0.5, True) == AFTER_END                # a normal end came after it
+    assert early_exit(0.5, False) == FAILED                  # a failed end: the exit's doing

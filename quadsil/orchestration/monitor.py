@@ -6,6 +6,7 @@ from __future__ import annotations
 import time
 from quadsil.errors import RunError
 from quad_contract import signals, topics
+from quad_contract.status import FAILED, early_exit
 from quadsil.orchestration import children
 from quadsil.orchestration.graph import (OUTSIDE, OUTSIDE_WRITER_GRACE, Edge, first_missing,
                                          qos_mismatch, unmatched)
@@ -27,6 +28,7 @@ class Monitor:
         self.last_sim_time_ns = -1
         self.last_progress = time.monotonic()
         self.ended_at: float | None = None
+        self.end_ok: bool | None = None  # the end report's level: OK, or a failed end
         self.end_message = ""
         self.stalled_node = ""  # the node the plant's end report says stopped the run
         self.reports: dict[str, dict[str, str]] = {}  # node name: its newest heartbeat values
@@ -68,6 +70,7 @@ class Monitor:
     def _on_status(self, msg) -> None:
         if self.ended_at is None:
             self.ended_at = time.monotonic()
+            self.end_ok = msg.level == msg.OK
             self.end_message = msg.message
             self.stalled_node = next((kv.value for kv in msg.values
                                       if kv.key == "stalled_node"), "")
@@ -119,12 +122,18 @@ class Monitor:
     def wait_for_end(self, stall_timeout: float, drain_timeout: float) -> None:
         """Until the recorder exits; raise RunError if a node dies or the run stalls."""
         [recorder] = [c for c in self.children if c.name == topics.RECORDER_NODE]
+        exit_seen: tuple[float, children.Child] | None = None
         while not recorder.exited():
             self.executor.spin_once(timeout_sec=0.1)
             signals.check_interrupt()
-            if self.ended_at is None:  # after the plant's end, the recorder's count decides
-                _fail_if_exited([c for c in self.children if c is not recorder])
             now = time.monotonic()
+            if self.ended_at is None and exit_seen is None:
+                # After the plant's end, the recorder's count decides; before it, an exit
+                # fails the run unless the end report follows it (status.early_exit).
+                left = [c for c in self.children if c is not recorder and c.exited()]
+                exit_seen = (now, left[0]) if left else None
+            if exit_seen and early_exit(now - exit_seen[0], self.end_ok) == FAILED:
+                raise RunError(children.exit_text(exit_seen[1]))
             if self.ended_at is None and now - self.last_progress > stall_timeout:
                 raise RunError(f"{topics.PLANT_NODE} stopped stepping at "
                                f"t = {max(self.last_sim_time_ns, 0) * 1e-9:.3f} s "
@@ -140,6 +149,7 @@ class Monitor:
 
 
 def _fail_if_exited(node_procs: list[children.Child]) -> None:
+    """Before the run starts, any exit ends it."""
     for child in node_procs:
         if child.exited():
             raise RunError(children.exit_text(child))
