@@ -266,6 +266,7 @@ def _spin_until_done(make_node: Callable[[], Node], args: list[str] | None) -> i
                 close()
             outcome = getattr(node, "outcome", None)
             print(f"ended: {outcome() + ', ' if outcome else ''}exit code {code}", flush=True)
+            _flush(node)
             node.destroy_node()
         rclpy.try_shutdown()
         # For benchmarks/: the process's peak memory and CPU time, the last line of its log.
@@ -273,6 +274,23 @@ def _spin_until_done(make_node: Callable[[], Node], args: list[str] | None) -> i
         print(f"peak_rss_kib={usage.ru_maxrss} cpu_s={usage.ru_utime + usage.ru_stime:.3f}",
               flush=True)
     return code
+
+
+FLUSH_S = 1.0  # s a leaving node waits for its readers to acknowledge what it sent
+
+
+def _flush(node: Node) -> None:
+    """Wait (at most FLUSH_S per publisher) until every reader has acknowledged what node
+    published: a controller that left right after its last command, on a loaded machine,
+    destroyed its writer before a lost first send of that command was repaired, and the
+    plant waited for it (the run ended "incomplete")."""
+    from rclpy.duration import Duration
+
+    for publisher in list(node.publishers):
+        try:
+            publisher.wait_for_all_acked(Duration(seconds=FLUSH_S))
+        except Exception:  # an rmw that cannot tell: leave as before
+            pass
 
 
 LONG_VALUE = 60  # characters of a parameter value a log line shows (run_info is a whole JSON)
