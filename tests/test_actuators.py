@@ -3,6 +3,7 @@ rotor speeds and limits, the PSD of any signal (issue 26; core)."""
 
 import dataclasses
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -100,7 +101,7 @@ def test_the_psd_of_a_signal_peaks_at_its_frequency(saturating):
     assert f[np.argmax(pxx)] == pytest.approx(5.0, abs=0.2)
 
 
-def test_plot_writes_every_view_and_refuses_an_unknown_signal_first(tmp_path, capsys):
+def test_plot_draws_every_view_and_refuses_an_unknown_signal_first(tmp_path, capsys, monkeypatch):
     out = tmp_path / "runs"
     quadsil.campaign({"controllers": ["pid"], "noises": ["brown"], "scales": [1.0],
                       "injections": ["actuator"], "seeds": 2, "duration": 1.0},
@@ -110,8 +111,12 @@ def test_plot_writes_every_view_and_refuses_an_unknown_signal_first(tmp_path, ca
     [line] = capsys.readouterr().err.strip().splitlines()
     assert line.startswith("error: signal 'roll': expected one of t_s, x_m") and "roll_rad" in line
     assert not (tmp_path / "no").exists()
+    # Drawn, not written: the files are the graph tests' (test_report.py, plot's CLI).
+    monkeypatch.setattr(figures, "save", lambda fig, stem: [Path(f"{stem}.png")])
     written = plot_runs([run_dir], tmp_path / "plots", psd=["noise_u2_nm"])
     assert {p.stem for p in written} == {"responses", "commands", "rotors", "saturation", "psd"}
+    two = plot_runs([run_dir, other_seed], tmp_path / "plots")
+    assert {p.stem for p in two} == {"responses", "commands", "rotors", "saturation", "metrics"}
     assert set(columns.NAMES) == set(quadsil.load(run_dir).columns())
     groups = seed_groups(labelled([run_dir, other_seed]))
     assert list(groups) == ["pid, brown, 2 seeds"] and len(groups["pid, brown, 2 seeds"]) == 2

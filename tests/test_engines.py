@@ -88,13 +88,6 @@ def test_a_report_refuses_a_mix_of_engines(simulated, tmp_path):
         assert not (mixed / "report").exists()
 
 
-def test_the_paper_report_of_simulated_runs_says_its_engine(simulated, tmp_path):
-    out, _, _ = simulated
-    shutil.copytree(out / "runs", tmp_path / "runs")
-    text = build_report(tmp_path, band=0.05).read_text()
-    assert "Runs: 2 below" in text and "Engine: simulate" in text
-
-
 @pytest.mark.parametrize("change, culprit", [
     ({"injections": ["sensor"]}, "injection 'sensor': simulate adds noise to the command only"),
     ({"controllers": ["px4"]}, "px4 waits for a controller from outside each run"),
@@ -138,14 +131,16 @@ def test_the_cli_takes_engine_and_refuses_an_unknown_one_in_one_line(tmp_path):
     assert "Engine: simulate" in (tmp_path / "y" / "report" / "statistics.md").read_text()
 
 
-def test_a_multi_seed_report_draws_every_seed_and_names_them(simulated, tmp_path, monkeypatch):
+def test_the_paper_report_of_simulated_seeds_names_its_engine_and_draws_each_seed(
+        simulated, tmp_path, monkeypatch):
     from run_analysis import figures
 
     out, _, _ = simulated
     shutil.copytree(out / "runs", tmp_path / "runs")
     drawn = []
     monkeypatch.setattr(figures, "save", lambda fig, stem: drawn.append(fig) or [])
-    build_report(tmp_path, band=0.05)  # one noise: drawn in this process
+    text = build_report(tmp_path, band=0.05).read_text()  # one noise: drawn in this process
+    assert "Runs: 2 below" in text and "Engine: simulate" in text
     [fig] = drawn
     labels = [t.get_text() for t in fig.legends[0].get_texts()]
     assert "backstepping, mean of 2 seeds" in labels and "backstepping, each seed" in labels
