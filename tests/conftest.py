@@ -106,3 +106,13 @@ def stop(proc: subprocess.Popen) -> None:
     if proc.poll() is None:
         proc.kill()
         proc.wait(timeout=30)
+
+
+@pytest.fixture(autouse=True)
+def close_figures():
+    """Figure tests replace figures.save (which closes a figure) to look at what was drawn:
+    close whatever they left open, so figures do not pile up across the suite."""
+    yield
+    pyplot = sys.modules.get("matplotlib.pyplot")
+    if pyplot is not None:
+        pyplot.close("all")
