@@ -26,7 +26,7 @@ from typing import Any, Callable, Iterable, Mapping
 import numpy as np
 
 from quad_contract.runfolder import ENGINE_GRAPH, ENGINES, MANIFEST, read_manifest, run_folder
-from run_analysis.columns import columns
+from run_analysis.columns import ARRAYS, columns  # the arrays a Run hands on
 from run_analysis.metrics import StepMetrics, band_from_percent
 from quad_contract import topics
 from quadsil.errors import RunError
@@ -363,9 +363,6 @@ def load(run_dir: Path | str) -> "Run":
     return Run(run_dir)
 
 
-# The arrays a Run hands on from its RunData.
-ARRAYS = ("t", "position", "velocity", "euler", "reference", "command", "noise", "applied",
-          "rotor_speeds")
 
 
 class Signals:

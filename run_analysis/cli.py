@@ -66,13 +66,14 @@ def info(run: Path) -> str:
     run = run_folder(run)
     _refuse_dead_or_live_run(run)
     lines = []
-    from run_analysis.reader import SIGNALS, load_run, open_bag
+    from run_analysis.columns import ARRAYS
+    from run_analysis.reader import load_run, open_bag
     if (run / SIGNALS_FILE).is_file() and not (run / BAG_DIR).exists():  # engine simulate
         data = load_run(run)
         lines.append(f"signals: {run / SIGNALS_FILE} (engine simulate: computed in one process, "
                      f"no bag)")
         lines.append(f"duration: {data.t[-1]:.3f} s simulated, {len(data.t)} control steps")
-        lines += [f"  {name:24s} {getattr(data, name).shape}" for name in SIGNALS]
+        lines += [f"  {name:24s} {getattr(data, name).shape}" for name in ARRAYS]
     else:
         with open_bag(run / BAG_DIR) as reader:
             lines.append(f"bag: {run / BAG_DIR}")

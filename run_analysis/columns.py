@@ -7,6 +7,9 @@ from typing import Any
 
 import numpy as np
 
+# RunData's arrays: what a bag is read into, and what a simulated run's signals.npz holds.
+ARRAYS = ("t", "position", "velocity", "euler", "reference", "command", "noise", "applied",
+          "rotor_speeds")
 WRENCH_UNITS = ("u1_n", "u2_nm", "u3_nm", "u4_nm")
 # (name, RunData array, column; None for a 1-D array), SI units in the name.
 COLUMNS = (

@@ -11,7 +11,7 @@ wrench recorded at or before t_k (bag time, simulated), a zero-order hold.
 from __future__ import annotations
 
 import contextlib
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterator
 
@@ -25,6 +25,7 @@ from quad_contract.runfolder import (BAG_DIR, ENGINE_SIMULATE, SIGNALS_FILE, bag
                                      read_manifest)
 from quad_contract.stepping import LOCKSTEP
 from quad_contract import cdr, frames, topics
+from run_analysis.columns import ARRAYS
 
 _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
@@ -252,8 +253,6 @@ def load_run(run_dir: Path, fast: bool = True) -> RunData:
         manifest=manifest)
 
 
-# RunData's arrays, as a simulated run's signals.npz holds them
-SIGNALS = tuple(f.name for f in fields(RunData) if f.name != "manifest")
 
 
 def write_signals(run_dir: Path, data: RunData) -> Path:
@@ -265,7 +264,7 @@ def write_signals(run_dir: Path, data: RunData) -> Path:
         The run folder; RUN/signals.npz is written whole or not at all (a file beside it,
         then renamed).
     data : RunData
-        The arrays (SIGNALS).
+        The arrays (run_analysis.columns.ARRAYS).
 
     Returns
     -------
@@ -275,7 +274,7 @@ def write_signals(run_dir: Path, data: RunData) -> Path:
     path = Path(run_dir) / SIGNALS_FILE
     tmp = path.with_name(f".{SIGNALS_FILE}.tmp")
     with open(tmp, "wb") as f:
-        np.savez(f, **{name: getattr(data, name) for name in SIGNALS})
+        np.savez(f, **{name: getattr(data, name) for name in ARRAYS})
     tmp.replace(path)
     return path
 
@@ -286,7 +285,7 @@ def _read_signals(run_dir: Path, manifest: dict[str, Any]) -> RunData:
     path = Path(run_dir) / SIGNALS_FILE
     try:
         with np.load(path, allow_pickle=False) as arrays:
-            return RunData(**{name: arrays[name] for name in SIGNALS}, manifest=manifest)
+            return RunData(**{name: arrays[name] for name in ARRAYS}, manifest=manifest)
     except (OSError, KeyError, ValueError) as err:
         raise ValueError(f"{path}: a simulated run's signals are missing or damaged "
                          f"({type(err).__name__}: {err})") from None

@@ -150,11 +150,7 @@ def _noise_stream(scenario: Scenario) -> HeldNoise | None:
 
 def run_labels(scenario: Scenario) -> dict[str, Any]:
     """What names a simulated run in its manifest, as the graph's does."""
-    return {"engine": ENGINE_SIMULATE, run_keys.COLOR.label: scenario.noise,
-            run_keys.LAW.label: scenario.controller,
-            run_keys.SEED.label: scenario.named(run_keys.SEED),
-            run_keys.DURATION.label: scenario.named(run_keys.DURATION),
-            run_keys.CLOCK_MODE.label: LOCKSTEP}
+    return {"engine": ENGINE_SIMULATE, **scenario.labels(LOCKSTEP)}
 
 
 def _run_data(tr: Trajectory, scenario: Scenario) -> RunData:

@@ -162,6 +162,14 @@ class Scenario:
         """The value of a parameter that names the run (run_keys), as its node reads it."""
         return self.value(key.node, key.name)
 
+    def labels(self, clock_mode: str) -> dict[str, Any]:
+        """What names the run in its manifest: noise, controller, seed, duration and the
+        clock it runs on (run_keys' labels)."""
+        return {run_keys.COLOR.label: self.noise, run_keys.LAW.label: self.controller,
+                run_keys.SEED.label: self.named(run_keys.SEED),
+                run_keys.DURATION.label: self.named(run_keys.DURATION),
+                run_keys.CLOCK_MODE.label: clock_mode}
+
     def value(self, node: str, name: str, spec: Param | None = None) -> Any:
         """What node will read for name: its own section, else SHARED, else the default
         (of spec, for a parameter NODE_SPECS does not know: a plug-in law's gain)."""
