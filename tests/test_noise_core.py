@@ -29,8 +29,8 @@ SHARED = 10**6
 
 @functools.cache
 def _shared_stream(color):
-    """Seed 1's first million samples, made once per color for every test that reads them
-    (1.5 to 3 s each): a shorter take of the same stream is their prefix
+    """Seed 1's first million samples, made once per color for every test that reads them:
+    a shorter take of the same stream is their prefix, to 1e-12
     (test_a_shorter_take_is_the_prefix_of_a_longer_one)."""
     alpha = COLOR_EXPONENTS[color]
     length = colored.kernel_length(alpha, TS, colored.DEFAULT_CORNER_HZ)
@@ -47,7 +47,8 @@ def test_a_shorter_take_is_the_prefix_of_a_longer_one(color):
     rho = colored.damping(TS, colored.DEFAULT_CORNER_HZ)
     short = ColoredNoise(alpha, length, np.random.default_rng(2), rho).take(3000)
     long = ColoredNoise(alpha, length, np.random.default_rng(2), rho).take(7000)
-    np.testing.assert_array_equal(short, long[:3000])
+    # To rounding, not bit for bit: take() sizes its FFT by n (the injector's next() is exact).
+    np.testing.assert_allclose(short, long[:3000], rtol=1e-12, atol=1e-12)
 
 
 @pytest.mark.parametrize("color", sorted(COLOR_EXPONENTS))
@@ -91,10 +92,15 @@ def test_samples_are_held_for_exactly_the_sample_time():
 
 
 @pytest.mark.parametrize("color", sorted(COLOR_EXPONENTS))
-def test_streaming_equals_batch(color):
+@pytest.mark.parametrize("length", [16, 64, None], ids=["direct", "fft", "the-runs-kernel"])
+def test_streaming_equals_batch(color, length):
+    """take() is the fast path (a direct or an FFT product, by kernel length); next() is
+    the plain one the injector streams."""
     alpha = COLOR_EXPONENTS[color]
-    a = ColoredNoise(alpha, 64, np.random.default_rng(5), 0.95)
-    b = ColoredNoise(alpha, 64, np.random.default_rng(5), 0.95)
+    if length is None:
+        length = colored.kernel_length(alpha, TS, colored.DEFAULT_CORNER_HZ)
+    a = ColoredNoise(alpha, length, np.random.default_rng(5), 0.95)
+    b = ColoredNoise(alpha, length, np.random.default_rng(5), 0.95)
     one_by_one = np.array([a.next() for _ in range(1000)])
     batch = np.concatenate([b.take(400), b.take(600)])
     assert one_by_one == pytest.approx(batch, rel=1e-12, abs=1e-12)
