@@ -59,7 +59,9 @@ ADOPTING_QOS = QoSProfile(
 )
 UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"  # rmw's node name of an endpoint not yet matched to its node
 HEARTBEAT_PERIOD = 0.1  # s of wall time between the plant's /diagnostics reports while stepping
-CONNECT_PERIOD = 0.01   # s between every node's reports until the run steps
+# s between every node's reports until the run steps: at 0.01 s, four nodes sent the
+# orchestrator 400 reports a second, which took most of a core while they started.
+CONNECT_PERIOD = 0.05
 
 
 # s: the longest an idle node waits in its executor before it sees a signal's flag (a

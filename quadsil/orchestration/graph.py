@@ -120,8 +120,9 @@ def qos_mismatch(node, edges: list[Edge]) -> str:
     from rclpy.qos import QoSCompatibility, qos_check_compatible
 
     for edge in edges:
+        subscriptions = node.get_subscriptions_info_by_topic(edge.topic)
         for pub in node.get_publishers_info_by_topic(edge.topic):
-            for sub in node.get_subscriptions_info_by_topic(edge.topic):
+            for sub in subscriptions:
                 if UNKNOWN_NODE in (pub.node_name, sub.node_name):
                     continue  # rmw learns an endpoint before its node's name: report once named
                 verdict, reason = qos_check_compatible(pub.qos_profile, sub.qos_profile)

@@ -12,6 +12,12 @@ from quadsil.orchestration.graph import (OUTSIDE, OUTSIDE_WRITER_GRACE, Edge, fi
                                          qos_mismatch, unmatched)
 
 
+# Between two looks at the graph while the nodes connect. One look asks rmw for every
+# edge's endpoints (about 10 ms of CPU); looking every 10 ms took most of a core from the
+# nodes starting up, and from a flight firmware booting on the wall clock.
+GRAPH_POLL_S = 0.05
+
+
 class Monitor:
     """The orchestrator's own node: graph checks, the start call, and run health.
 
@@ -106,12 +112,18 @@ class Monitor:
                     raise RunError(f"no external controller connected within {timeout:g} s: "
                                    f"{missing} missing")
                 raise RunError(f"graph not connected after {timeout:g} s: {missing} missing")
-            self.executor.spin_once(timeout_sec=0.01)
+            self._spin_for(GRAPH_POLL_S)
         future = client.call_async(Trigger.Request())
         self.executor.spin_until_future_complete(future, timeout_sec=10.0)
         if not future.done() or not future.result().success:
             raise RunError("the plant did not accept the start request")
         self.last_progress = time.monotonic()
+
+    def _spin_for(self, seconds: float) -> None:
+        """Take callbacks (the nodes' matched reports) for seconds, then return."""
+        until = time.monotonic() + seconds
+        while (left := until - time.monotonic()) > 0:
+            self.executor.spin_once(timeout_sec=left)
 
     def _unmatched(self, edges: list[Edge]) -> str:
         def peers(kind: str, topic: str) -> int:
