@@ -59,6 +59,16 @@ def test_a_hostile_param_value_is_one_line():
             parse_param(f"quad_plant:mass={value}")
 
 
+def test_nesting_is_refused_past_its_bound_before_yaml_reads_it():
+    """PyYAML took 3 s to refuse 5000 nested brackets (quadratic in the depth)."""
+    from quadsil.orchestration.scenario import MAX_FLOW_DEPTH, parse_param
+
+    deep = MAX_FLOW_DEPTH + 1
+    with pytest.raises(ScenarioError, match="nested too deeply"):
+        parse_param(f"quad_plant:mass={'[' * deep}{']' * deep}")
+    assert parse_param(f"quad_plant:mass={'[' * MAX_FLOW_DEPTH}1{']' * MAX_FLOW_DEPTH}")[2]
+
+
 def test_nothing_changes_a_scenario_or_overrides_it_was_given(tmp_path):
     """_write_params added the recorder's bookkeeping to the scenario it was given, and the
     campaign scaled its noise in place (issue 27)."""

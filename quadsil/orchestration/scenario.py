@@ -85,9 +85,30 @@ _Loader.add_implicit_resolver(
     list("-+0123456789."))
 
 
+# A scenario nests two levels. PyYAML's scanner is quadratic in the depth of flow
+# collections: 5000 nested brackets took 3 s to reach the RecursionError.
+MAX_FLOW_DEPTH = 64
+
+
 def parse_yaml(text: str) -> Any:
-    """YAML as scenario files and -p values are read (raises yaml.YAMLError)."""
+    """YAML as scenario files and -p values are read (raises yaml.YAMLError, or
+    ValueError for text nested more than MAX_FLOW_DEPTH brackets deep)."""
+    if _flow_depth(text) > MAX_FLOW_DEPTH:
+        raise ValueError(f"nested too deeply (more than {MAX_FLOW_DEPTH} levels of brackets)")
     return yaml.load(text, Loader=_Loader)
+
+
+def _flow_depth(text: str) -> int:
+    """The deepest nesting of [ and { in text. Brackets inside quotes count too: that
+    errs only on text of more than MAX_FLOW_DEPTH unclosed brackets in a string."""
+    depth = deepest = 0
+    for match in _BRACKETS.finditer(text):
+        depth += 1 if match.group() in "[{" else -1
+        deepest = max(deepest, depth)
+    return deepest
+
+
+_BRACKETS = re.compile(r"[\[\]{}]")
 
 
 class ScenarioError(ValueError):
