@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.signal import welch
-
 
 
 def psd(x: np.ndarray, sample_rate: float, segment: int = 4096) -> tuple[np.ndarray, np.ndarray]:
@@ -26,6 +24,9 @@ def psd(x: np.ndarray, sample_rate: float, segment: int = 4096) -> tuple[np.ndar
     pxx : ndarray
         Density, units^2 / Hz.
     """
+    # Imported here: scipy.signal takes 1 to 4 s to import, and plot needs it for --psd only.
+    from scipy.signal import welch
+
     return welch(np.asarray(x, float), fs=sample_rate, nperseg=min(segment, len(x)))
 
 

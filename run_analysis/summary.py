@@ -10,10 +10,16 @@ from pathlib import Path
 from typing import Iterable
 
 import numpy as np
-from scipy import stats
 
 from quad_contract.runfolder import ENGINE_GRAPH, ENGINE_SIMULATE
 from run_analysis.metrics import fmt
+
+
+def _t975(dof: int) -> float:
+    """Student t's 97.5 % quantile; scipy.stats is imported here, as it takes 1 to 3 s
+    (python -m run_analysis plot needs none of it)."""
+    from scipy import stats
+    return float(stats.t.ppf(0.975, dof))
 
 
 def summarize(values: list[float]) -> dict[str, float]:
@@ -34,7 +40,7 @@ def summarize(values: list[float]) -> dict[str, float]:
     n = int(x.size)
     mean = float(np.mean(x)) if n else math.nan
     std = float(np.std(x, ddof=1)) if n > 1 else math.nan
-    ci = float(stats.t.ppf(0.975, n - 1) * std / math.sqrt(n)) if n > 1 else math.nan
+    ci = float(_t975(n - 1) * std / math.sqrt(n)) if n > 1 else math.nan
     return {"n": n, "mean": mean, "std": std, "ci95": ci}
 
 
