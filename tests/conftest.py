@@ -16,6 +16,8 @@ REPO = Path(__file__).resolve().parent.parent
 # Anything this test process itself starts stays on loopback, away from the default domain.
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("ROS_DOMAIN_ID", "101")
+if os.environ.get("PYTEST_XDIST_WORKER"):  # gw0, gw1, ...: each worker a domain of its own
+    os.environ["ROS_DOMAIN_ID"] = str(101 + int(os.environ["PYTEST_XDIST_WORKER"][2:]))
 os.environ.pop("ROS_STATIC_PEERS", None)
 
 

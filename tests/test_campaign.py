@@ -13,7 +13,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy import stats
 
 from conftest import REPO, processes_mentioning
 from run_analysis.reader import load_run
@@ -223,6 +222,7 @@ def test_a_campaign_killed_halfway_completes_only_the_missing_runs(tmp_path, sig
 
 
 def test_statistics_match_a_direct_recomputation_from_the_bags(local_campaign):
+    from scipy import stats  # here: 3 s to import, for every selection that collects this file
     rows = {(r["controller"], r["noise"], r["scale"], r["axis"]): r
             for r in csv.DictReader(open(local_campaign / "report" / "statistics.csv"))}
     for controller, noise, scale in (("pid", "brown", "2"), ("backstepping", "white", "0.5")):

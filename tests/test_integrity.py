@@ -1,16 +1,14 @@
 """Bags that detect their own damage (quad_contract/integrity.py), without ROS."""
 
-import subprocess
-import sys
 import zlib
 
 import pytest
 
-from conftest import REPO
 from metrics_recorder import recover
 from quad_contract import integrity
 from metrics_recorder.bag import BagRecorder
 from quad_contract.runfolder import BAG_DIGEST, BAG_DIR, write_manifest
+from run_analysis.cli import main as analysis_main
 from run_analysis.reader import raw_messages
 from quad_contract import cdr, topics
 
@@ -62,15 +60,15 @@ def test_a_flipped_byte_anywhere_is_named(tmp_path, where):
 
 
 @pytest.mark.parametrize("keep", [0, 5000, 0.5])
-def test_a_truncated_or_empty_bag_is_one_line_exit_2_and_recoverable(tmp_path, keep):
+def test_a_truncated_or_empty_bag_is_one_line_exit_2_and_recoverable(tmp_path, keep, capsys):
     mcap_file = write_bag(tmp_path)
     data = mcap_file.read_bytes()
     mcap_file.write_bytes(data[: int(len(data) * keep) if isinstance(keep, float) else keep])
     for command in ("info", "metrics"):
-        done = subprocess.run([sys.executable, "-m", "run_analysis", command, str(tmp_path)],
-                              cwd=REPO, capture_output=True, text=True, timeout=60)
-        assert done.returncode == 2
-        [line] = done.stderr.strip().splitlines()
+        # In this process: python -m run_analysis is this main (a process of it took 1 s
+        # to start), and test_tools.py checks its one-line exits as a process.
+        assert analysis_main([command, str(tmp_path)]) == 2
+        [line] = capsys.readouterr().err.strip().splitlines()
         assert line.startswith("error: ") and ("truncated" in line or "empty" in line)
     if isinstance(keep, float):  # metadata.yaml is there, but the file is not whole
         counts = recover.recover(tmp_path)
