@@ -71,13 +71,23 @@ def recorder_run_dir(run_dir: Path) -> str:
     return params["metrics_recorder"]["ros__parameters"]["run_dir"]
 
 
-def test_dask_workers_without_a_shared_disk_return_their_run_folders(dask_case, tmp_path):
+@pytest.fixture(scope="module")
+def dask_cluster(tmp_path_factory):
+    """Two local workers on loopback, shared by the Dask tests that kill none of them; and
+    the folder they work in."""
     from dask.distributed import LocalCluster
-    spec, local_statistics = dask_case
-    out, workers = tmp_path / "dask", tmp_path / "workers"
+    workers = tmp_path_factory.mktemp("dask_workers")
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
                       dashboard_address=None, local_directory=str(workers)) as cluster:
-        result = run_campaign_cli(spec, "--out", out, "--scheduler", cluster.scheduler_address)
+        yield cluster.scheduler_address, workers
+
+
+def test_dask_workers_without_a_shared_disk_return_their_run_folders(dask_case, dask_cluster,
+                                                                      tmp_path):
+    spec, local_statistics = dask_case
+    scheduler, workers = dask_cluster
+    out = tmp_path / "dask"
+    result = run_campaign_cli(spec, "--out", out, "--scheduler", scheduler)
     assert result.returncode == 0, result.stderr + result.stdout
     assert "4 to run on 2 at once" in result.stdout
     assert statistics(out) == local_statistics
@@ -91,18 +101,15 @@ def test_dask_workers_without_a_shared_disk_return_their_run_folders(dask_case, 
     assert not processes_mentioning(str(out)) and not processes_mentioning(str(workers))
 
 
-def test_dask_with_a_shared_out_writes_the_runs_there(dask_case, tmp_path):
-    from dask.distributed import LocalCluster
+def test_dask_with_a_shared_out_writes_the_runs_there(dask_case, dask_cluster, tmp_path):
     spec, local_statistics = dask_case
+    scheduler, _ = dask_cluster
     out = tmp_path / "shared"
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None) as cluster:
-        result = run_campaign_cli(spec, "--out", out, "--scheduler", cluster.scheduler_address,
-                                  "--shared-out")
-        # The same cluster computes the runs in its workers with --engine simulate, and
-        # returns their folders (arrays, no bag).
-        simulated = run_campaign_cli(spec, "--out", tmp_path / "simulated", "--scheduler",
-                                     cluster.scheduler_address, "--engine", "simulate")
+    result = run_campaign_cli(spec, "--out", out, "--scheduler", scheduler, "--shared-out")
+    # The same cluster computes the runs in its workers with --engine simulate, and
+    # returns their folders (arrays, no bag).
+    simulated = run_campaign_cli(spec, "--out", tmp_path / "simulated", "--scheduler",
+                                 scheduler, "--engine", "simulate")
     assert result.returncode == 0, result.stderr + result.stdout
     assert statistics(out) == local_statistics
     assert simulated.returncode == 0, simulated.stderr + simulated.stdout

@@ -1,5 +1,7 @@
 """Noise-free closed loops of each law on the core model, Lyapunov decrease and errata."""
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -25,6 +27,13 @@ def make(name, **gains):
     return cls(resolve(cls.PARAMS, gains), V)
 
 
+@functools.cache
+def noise_free(name, duration):
+    """A law's closed loop with its default gains (Tables 2-4) on STEPS, simulated once
+    for every test that reads it (they only read the trajectory)."""
+    return simulate(make(name), STEPS, V, duration)
+
+
 def final_errors(traj, tail=1.0):
     """Largest |reference - response| per axis over the last `tail` seconds."""
     keep = traj.t >= traj.t[-1] - tail
@@ -34,12 +43,12 @@ def final_errors(traj, tail=1.0):
 
 
 def test_backstepping_tracks_all_four_steps_within_the_run():
-    errors = final_errors(simulate(make("backstepping"), STEPS, V, 20.0))
+    errors = final_errors(noise_free("backstepping", 20.0))
     assert all(e < 1e-3 for e in errors.values()), errors
 
 
 def test_pid_tracks_the_attitude_steps_and_stays_bounded_in_altitude():
-    traj = simulate(make("pid"), STEPS, V, 20.0)
+    traj = noise_free("pid", 20.0)
     errors = final_errors(traj)
     assert errors["roll"] < 2e-3 and errors["pitch"] < 2e-3 and errors["yaw"] < 2e-3, errors
     # Table 2's altitude gains through Eq. 24 give a lightly damped third-order loop:
@@ -67,7 +76,7 @@ def test_pid_derivative_on_error_kicks_at_the_step():
 
 
 def test_lyapunov_converges_toward_all_four_references():
-    traj = simulate(make("lyapunov"), STEPS, V, 40.0)
+    traj = noise_free("lyapunov", 40.0)
     errors = final_errors(traj)
     assert all(e < 0.02 for e in errors.values()), errors
 
@@ -114,7 +123,7 @@ class PrintedEq39Lyapunov(Lyapunov):
 def test_erratum_eq39_printed_sign_diverges_mended_converges():
     gains = resolve(Lyapunov.PARAMS, {})
     printed = simulate(PrintedEq39Lyapunov(gains, V), STEPS, V, 10.0)
-    mended = simulate(Lyapunov(gains, V), STEPS, V, 40.0)
+    mended = noise_free("lyapunov", 40.0)
     assert abs(printed.states[-1, 2] - 1.0) > 10.0
     assert abs(mended.states[-1, 2] - 1.0) < 0.02
 
