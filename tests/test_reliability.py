@@ -330,6 +330,10 @@ def test_every_process_of_a_run_discovers_on_loopback_in_the_runs_domain(tmp_pat
     assert not processes_mentioning(str(out))
 
 
+INTRUDED_S = 20  # s of simulated time: seconds of wall time for the intruder to be heard
+# (it was 60: a minute of simulated time says nothing more).
+
+
 # brown on /quad/wrench_command: the intruder's stamp-0 commands, behind the noise's
 # current sample, crashed noise_injector and the run ended failed with nobody named.
 @pytest.mark.parametrize("noise, topic", [("brown", topics.WRENCH_COMMAND),
@@ -343,7 +347,8 @@ def test_a_publisher_from_outside_the_run_makes_it_contaminated(tmp_path, noise,
     try:
         assert intruder.stdout.readline().strip() == "publishing"
         out = tmp_path / "run"
-        run = Run(out, noise, "pid", "--seed", "7", "--duration", "60", "--domain-id", str(domain))
+        run = Run(out, noise, "pid", "--seed", "7", "--duration", str(INTRUDED_S),
+                  "--domain-id", str(domain))
         # The run must have it in sight: on a loaded machine discovery can take seconds,
         # and an intruder that nobody heard from did not touch the run.
         ready, _, _ = select.select([intruder.stdout], [], [], 60)
@@ -362,7 +367,7 @@ def test_a_publisher_from_outside_the_run_makes_it_contaminated(tmp_path, noise,
     assert shown.stdout.startswith("note: run contaminated (") and "intruder" in shown.stdout
     assert not processes_mentioning(str(out))
     # The bag keeps what came in, the intruder's samples too: they are the evidence.
-    assert manifest(out)["message_counts"][topic] > 6001
+    assert manifest(out)["message_counts"][topic] > round(INTRUDED_S / 0.01) + 1
 
 
 def test_recover_refuses_a_run_that_is_still_running(tmp_path):
