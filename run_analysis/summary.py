@@ -4,6 +4,7 @@ come from (pure)."""
 
 from __future__ import annotations
 
+import functools
 import math
 from collections import Counter
 from pathlib import Path
@@ -15,11 +16,13 @@ from quad_contract.runfolder import ENGINE_GRAPH, ENGINE_SIMULATE
 from run_analysis.metrics import fmt
 
 
+@functools.cache  # a report asks for a few degrees of freedom, hundreds of times
 def _t975(dof: int) -> float:
-    """Student t's 97.5 % quantile; scipy.stats is imported here, as it takes 1 to 3 s
-    (python -m run_analysis plot needs none of it)."""
-    from scipy import stats
-    return float(stats.t.ppf(0.975, dof))
+    """Student t's 97.5 % quantile: scipy.special's inverse t distribution, which
+    scipy.stats.t.ppf calls, without the 1.4 s more that importing scipy.stats takes
+    (and imported here: python -m run_analysis plot needs none of it)."""
+    from scipy.special import stdtrit
+    return float(stdtrit(dof, 0.975))
 
 
 def summarize(values: list[float]) -> dict[str, float]:

@@ -110,6 +110,17 @@ def test_over_seeds_overlapping_intervals_are_not_separable_and_disjoint_ones_de
                       ["pid", "backstepping"]).startswith("roll: pid 1.05 ± ")
 
 
+def test_the_confidence_interval_is_student_t_s():
+    """With 2 and 3 samples t's 97.5 % quantile has closed forms: tan(0.475 pi) for one
+    degree of freedom, 0.95 / sqrt(2 * 0.975 * 0.025) for two."""
+    two, three = summarize([1.0, 3.0]), summarize([1.0, 2.0, 6.0])
+    assert two["ci95"] == pytest.approx(math.tan(0.475 * math.pi) * two["std"] / math.sqrt(2),
+                                        rel=1e-12)
+    t2 = 0.95 / math.sqrt(2 * 0.975 * 0.025)
+    assert three["ci95"] == pytest.approx(t2 * three["std"] / math.sqrt(3), rel=1e-12)
+    assert three["std"] == pytest.approx(math.sqrt(7.0), rel=1e-12)  # mean 3: (4 + 1 + 9) / 2
+
+
 def test_n_is_always_shown_and_an_overshoot_interval_below_zero_is_flagged():
     assert interval_text(summarize([2.0])) == "2.00 (n=1)"
     assert interval_text(summarize([])) == "– (n=0)"
