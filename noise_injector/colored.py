@@ -81,7 +81,7 @@ class ColoredNoise:
         return float(np.dot(self._taps, self._ring[self._pos:self._pos + self._m]))
 
     def take(self, n: int) -> np.ndarray:
-        """Draw the next n samples at once (same values as n calls of next())."""
+        """Draw the next n samples at once (n calls of next()'s values, to 1e-12)."""
         window = self._ring[self._pos:self._pos + self._m]
         white = np.concatenate([window, self._rng.standard_normal(n)])
         out = _sliding_dot(white, self._taps)[1:]
@@ -92,11 +92,14 @@ class ColoredNoise:
         return out
 
 
+_FFT_FROM_TAPS = 64  # kernels this long or longer go through the FFT
+
+
 def _sliding_dot(x: np.ndarray, taps: np.ndarray) -> np.ndarray:
     """y[i] = taps . x[i:i + len(taps)] for every full window of x.
 
-    Through the FFT once the kernel is long: a million samples of a 1,600-tap kernel
-    take 0.1 s instead of 2 s. next() is the plain twin; the two agree to 1e-12
+    Through the FFT once the kernel is long: take(10**6) of the run's 1,592-tap kernel
+    took 1.5 to 3 s, and takes 0.34 s. next() is the plain twin; the two agree to 1e-12
     (test_streaming_equals_batch).
     """
     m = taps.size
@@ -105,9 +108,6 @@ def _sliding_dot(x: np.ndarray, taps: np.ndarray) -> np.ndarray:
     size = 1 << (x.size + m - 1).bit_length()
     full = np.fft.irfft(np.fft.rfft(x, size) * np.fft.rfft(taps[::-1], size), size)
     return full[m - 1:x.size]
-
-
-_FFT_FROM_TAPS = 64
 
 
 def channel_rng(seed: int, channel: int) -> np.random.Generator:
