@@ -1,5 +1,7 @@
 """Shared fixtures: every process a test starts stays on loopback, in its own domain."""
 
+import contextlib
+import fcntl
 import os
 import select
 import subprocess
@@ -19,6 +21,39 @@ os.environ.setdefault("ROS_DOMAIN_ID", "101")
 if os.environ.get("PYTEST_XDIST_WORKER"):  # gw0, gw1, ...: each worker a domain of its own
     os.environ["ROS_DOMAIN_ID"] = str(101 + int(os.environ["PYTEST_XDIST_WORKER"][2:]))
 os.environ.pop("ROS_STATIC_PEERS", None)
+
+
+# Tests marked `alone` run with no other test of the session beside them: a Betaflight
+# firmware flies on the wall clock, and with another worker's runs on the same 2 cores a
+# 60 s hover fell 50 m before its interrupt came (1238 of 2549 steps stale). The others
+# share a room that an `alone` test takes whole; it first shuts the gate, so that no test
+# enters meanwhile and it does not wait for ever.
+SESSION = os.environ.get("PYTEST_XDIST_TESTRUNUID")  # the same in every worker of a session
+
+
+@contextlib.contextmanager
+def _session_lock(config, name: str, kind: int):
+    # xdist gives each worker a basetemp ROOT/popen-gwN: ROOT is the session's, and pytest
+    # removes it in time like any other.
+    with open(Path(config.option.basetemp).parent / f"{name}.lock", "a") as f:
+        fcntl.flock(f, kind)
+        yield  # closing the file releases the lock
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_protocol(item, nextitem):
+    """Around a test's setup (its module fixtures too), call and teardown."""
+    if SESSION is None:  # one process: every test is alone already
+        return (yield)
+    alone = item.get_closest_marker("alone") is not None
+    with contextlib.ExitStack() as held:
+        if alone:
+            held.enter_context(_session_lock(item.config, "gate", fcntl.LOCK_EX))
+        else:
+            with _session_lock(item.config, "gate", fcntl.LOCK_EX):
+                pass  # through the gate, which an alone test keeps shut
+        held.enter_context(_session_lock(item.config, "room", fcntl.LOCK_EX if alone else fcntl.LOCK_SH))
+        return (yield)
 
 
 def processes_mentioning(text: str) -> list[str]:

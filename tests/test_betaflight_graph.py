@@ -5,6 +5,7 @@ which the README's test command does). Betaflight runs take turns: its ports are
 """
 
 import json
+import re
 import signal
 
 import pytest
@@ -32,6 +33,7 @@ def flight(tmp_path_factory):
     return out
 
 
+@pytest.mark.alone  # flies on the wall clock (conftest.py)
 def test_betaflight_arms_and_holds_hover_from_the_first_state(flight):
     run = load(flight)
     before = run.t < 1.0
@@ -86,6 +88,7 @@ def roll_flight_fault(run_dir) -> str:
 FLIGHTS = 3  # of the roll step at most, while one goes wrong
 
 
+@pytest.mark.alone  # flies on the wall clock (conftest.py)
 def test_betaflight_follows_the_roll_step_or_says_it_diverged(flight, tmp_path):
     """The wall clock is not reproducible (docs/flight_stacks.md, "Known problems"): a
     run ends finished with the roll near its reference, or diverged with the reason.
@@ -118,6 +121,7 @@ def test_betaflight_refuses_the_lockstep_clock(tmp_path):
     assert result.returncode == 2 and "wall clock" in result.stderr
 
 
+@pytest.mark.alone  # flies on the wall clock (conftest.py)
 def test_two_betaflight_runs_at_once_each_fly_their_own_firmware_and_one_is_interrupted(tmp_path):
     """Each firmware in a namespace of its own: the second binds the same fixed ports and
     is configured through its own CLI while the first flies, so both arm (on one network
@@ -130,21 +134,41 @@ def test_two_betaflight_runs_at_once_each_fly_their_own_firmware_and_one_is_inte
     # the first run on the paper's steps (2 of 3 tries), which is not what this is about.
     hover = [arg for axis in ("roll", "pitch", "yaw", "altitude")
              for arg in ("-p", f"quad_plant:reference_{axis}=[0.0,0.0]")]
-    first = Run(tmp_path / "run0", "none", "betaflight", "--duration", "60", *hover)
-    first.wait_for("stepping", timeout=240)
-    second = Run(tmp_path / "run1", "none", "betaflight", "--duration", "1", *hover)
-    if isolated:
-        second.wait_for("stepping", timeout=240)   # both fly at once
-    first.proc.send_signal(signal.SIGINT)
-    assert first.proc.wait(timeout=60) == 130
-    assert second.proc.wait(timeout=240) in (0, 1), second.proc.stderr.read()
+    # Even the hover was lost, twice, while the second firmware booted (10 boots once):
+    # the first fell 50 m and ended diverged before its interrupt. That pair is flown
+    # again, once; any other end fails at once.
+    for attempt in range(2):
+        first, second = fly_a_pair(tmp_path / f"pair{attempt}", hover, isolated)
+        if first.proc.returncode == 130:
+            break
+        assert json.loads((first.out / "manifest.json").read_text())["status"] == "diverged"
+    assert first.proc.returncode == 130
     for run, status in ((first, "interrupted"), (second, "finished")):
         manifest = json.loads((run.out / "manifest.json").read_text())
         report = manifest["flight_stack"]
         assert "armed_after_s" in report, (run.out, manifest["status"], report.get("failure"))
         assert report["own_network_namespace"] == isolated and report["armed_after_s"] > 0
         assert manifest["status"] in ((status, "diverged") if status == "finished" else (status,))
+        # The firmware that flew bound its CLI port in its own namespace. An earlier boot
+        # of the same run may not have: the bridge boots again a firmware whose PID loop
+        # did not start, and the new one found the port still held by the old (a loaded
+        # machine, docs/flight_stacks.md "Known problems").
         log = (run.out / "logs" / "betaflight.log").read_text()
-        assert "bind port 5761 for UART1\n" in log and "failed" not in log
+        binds = re.findall(r"bind port 5761 for UART1( failed!!)?\n", log)
+        assert binds and binds[-1] == "", binds
         assert not processes_mentioning(str(run.out))
     assert not sitl_processes()
+
+
+def fly_a_pair(root, hover: list[str], isolated: bool) -> tuple[Run, Run]:
+    """A 60 s hover, a second run started once it steps, and the first interrupted once
+    the second steps too (where namespaces let both fly); both ended."""
+    first = Run(root / "run0", "none", "betaflight", "--duration", "60", *hover)
+    first.wait_for("stepping", timeout=240)
+    second = Run(root / "run1", "none", "betaflight", "--duration", "1", *hover)
+    if isolated:
+        second.wait_for("stepping", timeout=240)   # both fly at once
+    first.proc.send_signal(signal.SIGINT)
+    first.proc.wait(timeout=60)
+    assert second.proc.wait(timeout=240) in (0, 1), second.proc.stderr.read()
+    return first, second
