@@ -363,8 +363,6 @@ def load(run_dir: Path | str) -> "Run":
     return Run(run_dir)
 
 
-
-
 class Signals:
     """What a run and a simulation share: the arrays, the axes, the metrics and the tables.
 

@@ -253,8 +253,6 @@ def load_run(run_dir: Path, fast: bool = True) -> RunData:
         manifest=manifest)
 
 
-
-
 def write_signals(run_dir: Path, data: RunData) -> Path:
     """Store a simulated run's arrays, as a bag holds the graph's.
 

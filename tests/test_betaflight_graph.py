@@ -156,7 +156,6 @@ def test_two_betaflight_runs_at_once_each_fly_their_own_firmware_and_one_is_inte
         log = (run.out / "logs" / "betaflight.log").read_text()
         binds = re.findall(r"bind port 5761 for UART1( failed!!)?\n", log)
         assert binds and binds[-1] == "", binds
-        assert not processes_mentioning(str(run.out))
     assert not sitl_processes()
 
 
@@ -171,4 +170,5 @@ def fly_a_pair(root, hover: list[str], isolated: bool) -> tuple[Run, Run]:
     first.proc.send_signal(signal.SIGINT)
     first.proc.wait(timeout=60)
     assert second.proc.wait(timeout=240) in (0, 1), second.proc.stderr.read()
+    assert not processes_mentioning(str(root))  # a pair flown again left nothing either
     return first, second

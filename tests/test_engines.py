@@ -157,3 +157,14 @@ def test_info_and_metrics_read_a_simulated_run(simulated, capsys):
     assert "engine simulate: computed in one process, no bag" in text and "201 control steps" in text
     assert analysis_main(["metrics", str(run_dir), "--band", "5"]) == 0
     assert "roll" in capsys.readouterr().out
+
+
+def test_run_data_s_arrays_are_the_one_list_every_reader_and_writer_uses():
+    """columns.ARRAYS is written by hand (reader imports columns, not the reverse): it
+    must stay RunData's arrays, or signals.npz and Run would miss one."""
+    from dataclasses import fields
+
+    from run_analysis.columns import ARRAYS
+    from run_analysis.reader import RunData
+
+    assert ARRAYS == tuple(f.name for f in fields(RunData) if f.name != "manifest")

@@ -88,6 +88,7 @@ _Loader.add_implicit_resolver(
 # A scenario nests two levels. PyYAML's scanner is quadratic in the depth of flow
 # collections: 5000 nested brackets took 3 s to reach the RecursionError.
 MAX_FLOW_DEPTH = 64
+_BRACKETS = re.compile(r"[\[\]{}]")
 
 
 def parse_yaml(text: str) -> Any:
@@ -106,9 +107,6 @@ def _flow_depth(text: str) -> int:
         depth += 1 if match.group() in "[{" else -1
         deepest = max(deepest, depth)
     return deepest
-
-
-_BRACKETS = re.compile(r"[\[\]{}]")
 
 
 class ScenarioError(ValueError):
