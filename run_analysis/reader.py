@@ -11,6 +11,7 @@ wrench recorded at or before t_k (bag time, simulated), a zero-order hold.
 from __future__ import annotations
 
 import contextlib
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterator
@@ -27,7 +28,12 @@ from quad_contract.stepping import LOCKSTEP
 from quad_contract import cdr, frames, topics
 from run_analysis.columns import ARRAYS
 
-_TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+
+@functools.cache
+def _typestore() -> Any:
+    """rosbags' Jazzy types, for the plain reader only: building them costs every process
+    that imports this module 0.2 s, the run's CLI too, and the fast path never needs them."""
+    return get_typestore(Stores.ROS2_JAZZY)
 
 
 @contextlib.contextmanager
@@ -81,7 +87,7 @@ def messages(bag_dir: Path, topic_names: list[str] | None = None
     with open_bag(bag_dir) as reader:
         conns = [c for c in reader.connections if topic_names is None or c.topic in topic_names]
         for conn, t_ns, raw in reader.messages(connections=conns):
-            yield conn.topic, t_ns, _TYPESTORE.deserialize_cdr(raw, conn.msgtype)
+            yield conn.topic, t_ns, _typestore().deserialize_cdr(raw, conn.msgtype)
 
 
 def raw_messages(bag_dir: Path) -> dict[str, list[tuple[int, bytes]]]:
