@@ -130,12 +130,13 @@ def domain_of(run_dir: Path) -> int:
     return json.loads(sections["metrics_recorder"]["ros__parameters"]["run_info"])["ros_domain_id"]
 
 
-def start_in_domain(run_dir: Path, *argv: str) -> subprocess.Popen:
+def start_in_domain(run_dir: Path, *argv: str, stdout: int = subprocess.DEVNULL
+                    ) -> subprocess.Popen:
     """A process of the user's (python ARGV) in the run's domain, on loopback."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_of(run_dir)),
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     return subprocess.Popen([sys.executable, *argv], cwd=REPO, env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                            stdout=stdout, stderr=subprocess.PIPE, text=True)
 
 
 def stop(proc: subprocess.Popen) -> None:

@@ -13,7 +13,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from conftest import REPO, Run, finished_run, processes_mentioning, run_cli, stop
+from conftest import (REPO, Run, finished_run, processes_mentioning, run_cli,
+                      start_in_domain, stop)
 from run_analysis.reader import load_run, raw_messages
 from quadsil import testing
 from quad_contract import locks, topics
@@ -83,28 +84,42 @@ def test_a_hung_plant_is_caught_by_the_orchestrators_heartbeat_watch(tmp_path):
     assert_clean_end(run.out)
 
 
-RECORDER_STARVED_S = 2.0  # the fault's length: about 4000 steps of the chain at full speed
+# Steps the plant may make while the recorder is stopped: with nothing holding it, the
+# writers' histories (depth 1000) fill first.
+STARVED_AHEAD = 1100
+STARVED_RUN_S = 25  # 2500 steps: room for the plant to run STARVED_AHEAD past where it was
 
 
 def test_a_starved_recorder_loses_nothing(tmp_path):
     """A recorder that cannot run for a while (a loaded machine): the plant waits for it.
 
     Before the recorder's window, the writers' histories (1000 messages) overflowed while
-    it was stopped, and the run ended incomplete.
+    it was stopped, and the run ended incomplete. The recorder stays stopped until the
+    plant is seen held, or has run far enough that a history would have overflowed.
     """
-    run = Run(tmp_path / "run", "white", "pid", "--duration", "60")
+    run = Run(tmp_path / "run", "white", "pid", "--duration", str(STARVED_RUN_S))
     run.wait_for("stepping (")
-    recorder = run.pid_of("metrics_recorder")
-    os.kill(recorder, signal.SIGSTOP)
-    time.sleep(RECORDER_STARVED_S)  # not a synchronisation: how long the fault lasts
-    os.kill(recorder, signal.SIGCONT)
+    watch = start_in_domain(run.out, "tests/plant_watch.py", str(STARVED_AHEAD),
+                            stdout=subprocess.PIPE)
+    try:
+        seen = watch.stdout.readline().split()
+        assert seen[:1] == ["seen"], watch.stderr.read()
+        recorder = run.pid_of("metrics_recorder")
+        os.kill(recorder, signal.SIGSTOP)
+        said = watch.stdout.readline().split()
+        os.kill(recorder, signal.SIGCONT)
+    finally:
+        stop(watch)
+    steps = STARVED_RUN_S * 100 + 1  # t = 0 .. duration, every 10 ms
+    assert int(seen[1]) + STARVED_AHEAD < steps, f"seen at {seen[1]}: too late to tell"
+    assert said[:2] == ["held", "at"], said  # not "ran to", nor "ended at"
     code, err = run.finish()
     assert code == 0, err
     m = manifest(run.out)
     assert m["status"] == "finished"
     counts = {t: len(seq) for t, seq in raw_messages(run.out / "bag").items()}
-    assert counts[topics.STATE] == counts[topics.CLOCK] == 6001
-    assert counts[topics.WRENCH_APPLIED] == counts[topics.WRENCH_COMMAND] == 6001
+    assert counts[topics.STATE] == counts[topics.CLOCK] == steps
+    assert counts[topics.WRENCH_APPLIED] == counts[topics.WRENCH_COMMAND] == steps
     assert_clean_end(run.out)
 
 
