@@ -31,6 +31,19 @@ os.environ.pop("ROS_STATIC_PEERS", None)
 SESSION = os.environ.get("PYTEST_XDIST_TESTRUNUID")  # the same in every worker of a session
 
 
+def pytest_configure(config):
+    """Compiled test modules (their rewritten asserts) and ours, kept in pytest's cache.
+
+    This machine sets PYTHONDONTWRITEBYTECODE, so every session compiled them again: 2 s
+    of each worker's collection. The prefix keeps the bytecode out of the source tree,
+    as that setting does. Without the cache plug-in (-p no:cacheprovider), nothing
+    changes. Processes the tests start keep the environment a user's would have.
+    """
+    if sys.dont_write_bytecode and getattr(config, "cache", None) is not None:
+        sys.pycache_prefix = str(config.cache.mkdir("pycache"))
+        sys.dont_write_bytecode = False
+
+
 @contextlib.contextmanager
 def _session_lock(config, name: str, kind: int):
     # xdist gives each worker a basetemp ROOT/popen-gwN: ROOT is the session's, and pytest
