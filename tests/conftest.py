@@ -2,8 +2,10 @@
 
 import contextlib
 import fcntl
+import json
 import os
 import select
+import shutil
 import subprocess
 import sys
 import time
@@ -83,16 +85,29 @@ def run_cli(*args: str, timeout: float = 180) -> subprocess.CompletedProcess:
 
 @pytest.fixture(scope="session")
 def runs_dir(tmp_path_factory) -> Path:
-    return tmp_path_factory.mktemp("runs")
+    """Runs that tests share, in the session's root, so that every worker sees the same."""
+    base = tmp_path_factory.getbasetemp()  # under xdist, ROOT/popen-gwN
+    out = (base.parent if SESSION else base) / "runs"
+    out.mkdir(exist_ok=True)
+    return out
 
 
 def finished_run(runs_dir: Path, name: str, *args: str) -> Path:
-    """Run once per session and return its folder; the run must have exited 0."""
+    """Run once per session, in whichever worker asks first, and return its folder; the
+    run must have exited 0. A name stands for one set of arguments."""
     out = runs_dir / name
-    if not out.exists():
+    asked = json.dumps(args)
+    with open(runs_dir / f"{name}.lock", "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # another worker may be running it: wait
+        done = runs_dir / f"{name}.args"
+        if done.exists():
+            assert done.read_text() == asked, f"run {name} was made with {done.read_text()}"
+            return out
+        shutil.rmtree(out, ignore_errors=True)  # what a failed attempt left
         result = run_cli(*args, "--out", str(out))
         assert result.returncode == 0, result.stderr + result.stdout
         assert not processes_mentioning(str(out)), "a process of the run outlived it"
+        done.write_text(asked)
     return out
 
 
