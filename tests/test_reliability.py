@@ -87,7 +87,7 @@ def test_a_hung_plant_is_caught_by_the_orchestrators_heartbeat_watch(tmp_path):
 # Steps the plant may make while the recorder is stopped: with nothing holding it, the
 # writers' histories (depth 1000) fill first.
 STARVED_AHEAD = 1100
-STARVED_RUN_S = 25  # 2500 steps: room for the plant to run STARVED_AHEAD past where it was
+STARVED_RUN_S = 20  # 2000 steps: room for the plant to run STARVED_AHEAD past where it was
 
 
 def test_a_starved_recorder_loses_nothing(tmp_path):
@@ -98,10 +98,15 @@ def test_a_starved_recorder_loses_nothing(tmp_path):
     plant is seen held, or has run far enough that a history would have overflowed.
     """
     run = Run(tmp_path / "run", "white", "pid", "--duration", str(STARVED_RUN_S))
-    run.wait_for("stepping (")
+    # The watcher joins before the run steps: started later, on a loaded machine it first
+    # saw the plant at step 1558, too late to tell.
+    while not (run.out / "manifest.json").exists():  # written once the run has its domain
+        assert run.proc.poll() is None, run.proc.stderr.read()
+        time.sleep(0.005)  # polling the condition, not a guess at how long it takes
     watch = start_in_domain(run.out, "tests/plant_watch.py", str(STARVED_AHEAD),
                             stdout=subprocess.PIPE)
     try:
+        run.wait_for("stepping (")
         seen = watch.stdout.readline().split()
         assert seen[:1] == ["seen"], watch.stderr.read()
         recorder = run.pid_of("metrics_recorder")
