@@ -90,7 +90,15 @@ def build(prefix: Path = Path(sys.prefix), log=sys.stderr) -> None:
                 raise subprocess.CalledProcessError(done.returncode, command)
 
 
+USAGE = ("usage: python -m quadsil install-px4-msgs\n\n"
+         f"Build PX4's message types ({PX4_RELEASE}) with rosidl's generators and install "
+         "them into this Python (no options; the px4 extra, cmake, make and gcc).")
+
+
 def main(argv: list[str]) -> int:
+    if argv in (["-h"], ["--help"]):
+        print(USAGE)
+        return 0
     if argv:
         print(f"install-px4-msgs: unexpected argument {argv[0]!r}; it takes none", file=sys.stderr)
         return 2

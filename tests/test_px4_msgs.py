@@ -55,3 +55,10 @@ def test_install_px4_msgs_takes_no_arguments():
     assert done.returncode == 2
     assert done.stderr.strip() == ("install-px4-msgs: unexpected argument '--prefix=x'; "
                                    "it takes none")
+
+
+def test_install_px4_msgs_help_says_what_it_does(capsys):
+    """--help was refused as an unexpected argument (exit 2)."""
+    assert build.main(["--help"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("usage: python -m quadsil install-px4-msgs\n") and px4_types.PX4_RELEASE in out
