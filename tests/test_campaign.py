@@ -134,7 +134,7 @@ def test_a_worker_killed_mid_run_is_retried_and_the_campaign_completes(tmp_path)
     from dask.distributed import Client, LocalCluster
     spec = tmp_path / "four.yaml"
     spec.write_text("controllers: [backstepping]\nnoises: [white]\nscales: [1.0]\n"
-                    "injections: [actuator]\nseeds: 4\nduration: 6.0\n")
+                    "injections: [actuator]\nseeds: 4\nduration: 3.0\n")  # killed at its start
     out = tmp_path / "four"
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
                       dashboard_address=None, local_directory=str(tmp_path / "w")) as cluster:
