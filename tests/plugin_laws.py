@@ -55,12 +55,13 @@ class ForkingLaw(FiveValuesLaw):
     def compute(self, measurement, reference):
         import os
         import time
-        if os.fork() == 0:
+        middle = os.fork()
+        if middle == 0:
             os.setsid()
             if os.fork() == 0:
                 time.sleep(3600)
             os._exit(0)
-        time.sleep(0.2)  # the middle process has exited: the sleeper is an orphan
+        os.waitpid(middle, 0)  # the middle process has exited: the sleeper is an orphan
         return (6.4, 0.0, 0.0, 0.0)
 
 

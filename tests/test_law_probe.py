@@ -19,7 +19,7 @@ VEHICLE = {p.name: p.default for p in VEHICLE_PARAMS}
     ("InterruptingLaw", "its first command at rest raised KeyboardInterrupt"),
     ("ExitingLaw", "its first command at rest called sys.exit(0)"),
     ("HardExitingLaw", "its first command at rest ended its process (exit code 0) without a word"),
-    ("ForkingLaw", "its first command at rest started 2 process(es)"),
+    ("ForkingLaw", "its first command at rest started 1 process(es)"),  # the orphan alone
 ])
 def test_a_misbehaving_law_ends_its_probe_bounded_with_one_line_naming_it(law, said):
     name = f"tests.plugin_laws:{law}"
