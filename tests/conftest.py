@@ -34,16 +34,20 @@ SESSION = os.environ.get("PYTEST_XDIST_TESTRUNUID")  # the same in every worker 
 
 
 def pytest_configure(config):
-    """Compiled test modules (their rewritten asserts) and ours, kept in pytest's cache.
+    """Compiled modules kept in pytest's cache, for the tests and the processes they start.
 
-    This machine sets PYTHONDONTWRITEBYTECODE, so every session compiled them again: 2 s
-    of each worker's collection. The prefix keeps the bytecode out of the source tree,
-    as that setting does. Without the cache plug-in (-p no:cacheprovider), nothing
-    changes. Processes the tests start keep the environment a user's would have.
+    This machine sets PYTHONDONTWRITEBYTECODE, so every worker compiled the test modules
+    (their rewritten asserts) and ours in each session: 2 s of each worker's collection.
+    Each run's CLI compiled ours again too, 0.13 CPU-s of a run's 2.7. The prefix keeps
+    the bytecode out of the source tree, as that setting does; the processes the tests
+    start write and read it there, as a default Python would beside the sources. Without
+    the cache plug-in (-p no:cacheprovider), nothing changes.
     """
     if sys.dont_write_bytecode and getattr(config, "cache", None) is not None:
-        sys.pycache_prefix = str(config.cache.mkdir("pycache"))
-        sys.dont_write_bytecode = False
+        prefix = str(config.cache.mkdir("pycache"))
+        sys.pycache_prefix, sys.dont_write_bytecode = prefix, False
+        os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
+        os.environ["PYTHONPYCACHEPREFIX"] = prefix
 
 
 @contextlib.contextmanager
