@@ -77,10 +77,19 @@ def wrench(msg_type, stamp, u):
     return cmd
 
 
+FLUSH_S = 1.0  # s to wait, at the end, for each reader to acknowledge the last command
+
+
 def spin_until_run_ends(node):
-    """rclpy.spin until the plant publishes /quad/run_status (or Ctrl-C); always clean up."""
+    """rclpy.spin until the plant publishes /quad/run_status (or Ctrl-C); always clean up.
+
+    At the end, each publisher first waits until its readers have the last command: a
+    node destroyed at once took its writer, and that command, before the recorder had it
+    (the bag one command short, the run "incomplete").
+    """
     import rclpy
     from diagnostic_msgs.msg import DiagnosticStatus
+    from rclpy.duration import Duration
     from rclpy.executors import ExternalShutdownException
 
     ended = []
@@ -92,6 +101,9 @@ def spin_until_run_ends(node):
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        if ended and rclpy.ok():
+            for publisher in list(node.publishers):
+                publisher.wait_for_all_acked(Duration(seconds=FLUSH_S))
         node.destroy_node()
         rclpy.try_shutdown()
     if ended:
