@@ -90,6 +90,12 @@ STARVED_AHEAD = 1100
 STARVED_RUN_S = 20  # 2000 steps: room for the plant to run STARVED_AHEAD past where it was
 
 
+def said_within(proc: subprocess.Popen, timeout: float) -> list[str]:
+    """The words of the next line proc prints; [] if none comes within timeout s."""
+    ready, _, _ = select.select([proc.stdout], [], [], timeout)
+    return proc.stdout.readline().split() if ready else []
+
+
 def test_a_starved_recorder_loses_nothing(tmp_path):
     """A recorder that cannot run for a while (a loaded machine): the plant waits for it.
 
@@ -98,27 +104,30 @@ def test_a_starved_recorder_loses_nothing(tmp_path):
     plant is seen held, or has run far enough that a history would have overflowed.
     """
     run = Run(tmp_path / "run", "white", "pid", "--duration", str(STARVED_RUN_S))
-    # The watcher joins before the run steps: started later, on a loaded machine it first
-    # saw the plant at step 1558, too late to tell.
-    while not (run.out / "manifest.json").exists():  # written once the run has its domain
-        assert run.proc.poll() is None, run.proc.stderr.read()
-        time.sleep(0.005)  # polling the condition, not a guess at how long it takes
-    watch = start_in_domain(run.out, "tests/plant_watch.py", str(STARVED_AHEAD),
-                            stdout=subprocess.PIPE)
+    watch = None
     try:
+        # The watcher joins before the run steps: started later, on a loaded machine it
+        # first saw the plant at step 1558, too late to tell.
+        while not (run.out / "manifest.json").exists():  # written once it has its domain
+            assert run.proc.poll() is None, run.proc.stderr.read()
+            time.sleep(0.005)  # polling the condition, not a guess at how long it takes
+        watch = start_in_domain(run.out, "tests/plant_watch.py", str(STARVED_AHEAD),
+                                stdout=subprocess.PIPE)
         run.wait_for("stepping (")
-        seen = watch.stdout.readline().split()
-        assert seen[:1] == ["seen"], watch.stderr.read()
+        seen = said_within(watch, 60)
         recorder = run.pid_of("metrics_recorder")
         os.kill(recorder, signal.SIGSTOP)
-        said = watch.stdout.readline().split()
+        said = said_within(watch, 60) if seen[:1] == ["seen"] else []
         os.kill(recorder, signal.SIGCONT)
+        code, err = run.finish()
     finally:
-        stop(watch)
+        if watch is not None:
+            stop(watch)
+        stop(run.proc)  # only where a step above failed: its nodes die with it
     steps = STARVED_RUN_S * 100 + 1  # t = 0 .. duration, every 10 ms
+    assert seen[:1] == ["seen"], f"the watcher said {seen}"
     assert int(seen[1]) + STARVED_AHEAD < steps, f"seen at {seen[1]}: too late to tell"
     assert said[:2] == ["held", "at"], said  # not "ran to", nor "ended at"
-    code, err = run.finish()
     assert code == 0, err
     m = manifest(run.out)
     assert m["status"] == "finished"
