@@ -22,7 +22,7 @@ def add_band_option(parser) -> None:
     """
     parser.add_argument("--band", type=float, default=None, metavar="PERCENT",
                         help=f"settling band in percent of the step (default "
-                             f"{percent_text(DEFAULT_BAND)})".replace("%", "%%"))  # argparse's
+                             f"{percent_text(DEFAULT_BAND)})".replace("%", "%%"))  # % formats help
 
 
 def _refuse_dead_or_live_run(run: Path) -> None:
