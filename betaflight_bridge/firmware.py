@@ -295,11 +295,29 @@ class Firmware:
         with self.network():
             return Msp()
 
+    def send(self, state: bytes, rc: bytes) -> None:
+        """A state packet and an RC packet to the firmware; nothing while it restarts.
+
+        The bridge's feeder thread sends while its main thread may restart the firmware.
+        A send that fails because the restart closed the socket under it is dropped; a
+        failing socket that is still the current one is an error.
+        """
+        tx = self.tx
+        if tx is None:
+            return
+        try:
+            tx.sendto(state, (HOST, packets.STATE_PORT))
+            tx.sendto(rc, (HOST, packets.RC_PORT))
+        except OSError:
+            if self.tx is tx:
+                raise
+
     def _close_sockets(self) -> None:
-        for sock in (self.tx, self.motors):
+        # Unset first: a send that then fails on the closed socket sees it is no longer current.
+        sockets, self.tx, self.motors = (self.tx, self.motors), None, None
+        for sock in sockets:
             if sock is not None:
                 sock.close()
-        self.tx = self.motors = None
 
     def _in_child(self) -> None:
         signals.die_with_parent()

@@ -295,10 +295,7 @@ class BridgeNode(Node):
         self.counts["commands"] += 1
 
     def send(self, state: bytes, rc: bytes) -> None:
-        tx = self.fw.tx
-        if tx is not None:   # None while the firmware restarts
-            tx.sendto(state, (firmware.HOST, packets.STATE_PORT))
-            tx.sendto(rc, (firmware.HOST, packets.RC_PORT))
+        self.fw.send(state, rc)
 
     def on_end(self, msg: DiagnosticStatus) -> None:
         """The run has ended: the firmware stops, the report is written. The node itself

@@ -280,3 +280,32 @@ def test_flight_report_gives_the_firmware_clock_against_wall_and_simulated_time(
     assert out["state_rate_hz"] == 100.0 and out["motor_rate_hz"] == 200.0
     assert out["clock_samples"] == 30
     assert "firmware_time_per_wall_time" not in report.flight_report(counts, 0.0, [])
+
+
+class ClosedUnderItsSend:
+    """A socket that the firmware's restart closes while a send is under way."""
+
+    def __init__(self, fw: firmware.Firmware) -> None:
+        self.fw = fw
+
+    def sendto(self, data: bytes, address) -> int:
+        self.fw._close_sockets()   # the main thread restarts the firmware meanwhile
+        raise OSError(9, "Bad file descriptor")
+
+    def close(self) -> None:
+        pass
+
+
+def test_a_send_the_restart_cuts_off_is_dropped_and_a_broken_socket_still_raises(tmp_path):
+    """CI, 2026-12-18: the feeder thread died on EBADF at the first restart, and every
+    later boot went unfed (9 of 10 attempts, then the run failed)."""
+    fw = firmware.Firmware(tmp_path / "no_binary", tmp_path, tmp_path / "log")
+    fw.send(b"state", b"rc")             # no socket yet: nothing
+    fw.tx = ClosedUnderItsSend(fw)
+    fw.send(b"state", b"rc")             # closed by the restart: dropped
+    assert fw.tx is None
+    broken = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    broken.close()
+    fw.tx = broken                       # closed, yet still the current one: an error
+    with pytest.raises(OSError):
+        fw.send(b"state", b"rc")
