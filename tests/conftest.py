@@ -51,12 +51,17 @@ def pytest_configure(config):
 
 
 @contextlib.contextmanager
+def _flocked(path: Path, kind: int = fcntl.LOCK_EX):
+    """Hold flock(kind) on path (created if need be) for the block, across processes."""
+    with open(path, "a") as f:
+        fcntl.flock(f, kind)
+        yield  # closing the file releases the lock
+
+
 def _session_lock(config, name: str, kind: int):
     # xdist gives each worker a basetemp ROOT/popen-gwN: ROOT is the session's, and pytest
     # removes it in time like any other.
-    with open(Path(config.option.basetemp).parent / f"{name}.lock", "a") as f:
-        fcntl.flock(f, kind)
-        yield  # closing the file releases the lock
+    return _flocked(Path(config.option.basetemp).parent / f"{name}.lock", kind)
 
 
 @pytest.hookimpl(wrapper=True)
@@ -101,8 +106,7 @@ def finished_run(runs_dir: Path, name: str, *args: str) -> Path:
     run must have exited 0. A name stands for one set of arguments."""
     out = runs_dir / name
     asked = json.dumps(args)
-    with open(runs_dir / f"{name}.lock", "a") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)  # another worker may be running it: wait
+    with _flocked(runs_dir / f"{name}.lock"):  # another worker may be running it: wait
         done = runs_dir / f"{name}.args"
         if done.exists():
             assert done.read_text() == asked, f"run {name} was made with {done.read_text()}"

@@ -13,23 +13,22 @@ from diagnostic_msgs.msg import DiagnosticArray
 from quad_contract import topics
 
 AHEAD = int(sys.argv[1])
-first: list[int] = []     # the step of the first heartbeat seen stepping
-previous: list[int] = []  # the step of the heartbeat before
+seen: dict[str, int] = {}  # "first": the step of the first heartbeat seen stepping; "last"
 
 
 def verdict(status) -> str | None:
     steps = int({kv.key: kv.value for kv in status.values}["steps"])
     if status.message != "stepping":
-        return f"ended at {steps}" if first else None
+        return f"ended at {steps}" if seen else None
     said = None
-    if not first:
-        first.append(steps)
+    if not seen:
+        seen["first"] = steps
         print(f"seen {steps}", flush=True)
-    elif steps >= first[0] + AHEAD:
+    elif steps >= seen["first"] + AHEAD:
         said = f"ran to {steps}"
-    elif steps == previous[-1]:
+    elif steps == seen["last"]:
         said = f"held at {steps}"
-    previous.append(steps)
+    seen["last"] = steps
     return said
 
 
