@@ -166,10 +166,12 @@ def domain_of(run_dir: Path) -> int:
     return json.loads(sections["metrics_recorder"]["ros__parameters"]["run_info"])["ros_domain_id"]
 
 
-def start_in_domain(run_dir: Path, *argv: str, stdout: int = subprocess.DEVNULL
+def start_in_domain(run: Path | int, *argv: str, stdout: int = subprocess.DEVNULL
                     ) -> subprocess.Popen:
-    """A process of the user's (python ARGV) in the run's domain, on loopback."""
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_of(run_dir)),
+    """A process of the user's (python ARGV) on loopback, in the domain of a run (its
+    folder), or in a domain id a run is then started in (--domain-id)."""
+    domain = run if isinstance(run, int) else domain_of(run)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain),
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     return subprocess.Popen([sys.executable, *argv], cwd=REPO, env=env,
                             stdout=stdout, stderr=subprocess.PIPE, text=True)

@@ -1,6 +1,8 @@
 """Watches the plant's heartbeat while a test keeps the recorder stopped.
 
-Prints ``seen K`` at the first heartbeat of a stepping plant (step K), then one verdict:
+Prints ``listening`` once subscribed (a test then starts the run in its domain, so the
+watcher is there before the plant steps), ``seen K`` at the first heartbeat of a stepping
+plant (step K), then one verdict:
 ``held at K`` (two heartbeats in a row at the same step: the plant waits for the recorder),
 ``ran to K`` (AHEAD steps past the first: with nothing holding it, the writers' histories
 would fill), or ``ended at K``. Usage: python tests/plant_watch.py AHEAD
@@ -43,6 +45,7 @@ def on_heartbeat(msg: DiagnosticArray) -> None:
 rclpy.init()
 node = rclpy.create_node("plant_watch")
 node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, on_heartbeat, 10)
+print("listening", flush=True)
 try:
     rclpy.spin(node)
 except (KeyboardInterrupt, SystemExit):

@@ -103,16 +103,17 @@ def test_a_starved_recorder_loses_nothing(tmp_path):
     it was stopped, and the run ended incomplete. The recorder stays stopped until the
     plant is seen held, or has run far enough that a history would have overflowed.
     """
-    run = Run(tmp_path / "run", "white", "pid", "--duration", str(STARVED_RUN_S))
-    watch = None
+    with domains.DomainLease() as domain:  # a free domain, for the watcher to join first
+        pass
+    # The watcher is in the domain before the run starts: started once the run had its
+    # domain, on a loaded machine it first saw the plant at step 1558, and later at 1004.
+    watch = start_in_domain(domain, "tests/plant_watch.py", str(STARVED_AHEAD),
+                            stdout=subprocess.PIPE)
+    run = None
     try:
-        # The watcher joins before the run steps: started later, on a loaded machine it
-        # first saw the plant at step 1558, too late to tell.
-        while not (run.out / "manifest.json").exists():  # written once it has its domain
-            assert run.proc.poll() is None, run.proc.stderr.read()
-            time.sleep(0.005)  # polling the condition, not a guess at how long it takes
-        watch = start_in_domain(run.out, "tests/plant_watch.py", str(STARVED_AHEAD),
-                                stdout=subprocess.PIPE)
+        assert said_within(watch, 60) == ["listening"]
+        run = Run(tmp_path / "run", "white", "pid", "--duration", str(STARVED_RUN_S),
+                  "--domain-id", str(domain))
         run.wait_for("stepping (")
         seen = said_within(watch, 60)
         recorder = run.pid_of("metrics_recorder")
@@ -121,9 +122,9 @@ def test_a_starved_recorder_loses_nothing(tmp_path):
         os.kill(recorder, signal.SIGCONT)
         code, err = run.finish()
     finally:
-        if watch is not None:
-            stop(watch)
-        stop(run.proc)  # only where a step above failed: its nodes die with it
+        stop(watch)
+        if run is not None:
+            stop(run.proc)  # only where a step above failed: its nodes die with it
     steps = STARVED_RUN_S * 100 + 1  # t = 0 .. duration, every 10 ms
     assert seen[:1] == ["seen"], f"the watcher said {seen}"
     assert int(seen[1]) + STARVED_AHEAD < steps, f"seen at {seen[1]}: too late to tell"
