@@ -67,6 +67,42 @@ def test_spectrum_is_smooth_with_no_truncation_nulls(color):
     assert np.percentile(jumps, 99) < 0.4
 
 
+@pytest.mark.parametrize("n, segment", [(4096, 256), (4095, 255), (1000, 4096)])
+def test_psd_of_white_noise_integrates_to_its_variance(n, segment):
+    """Parseval: a density's integral over 0 to Nyquist is the signal's variance."""
+    from run_analysis.spectrum import psd
+    x = np.random.default_rng(4).normal(0.0, 3.0, 2**16)[:n] + 7.0  # the mean is removed
+    f, pxx = psd(x, 50.0, segment)
+    m = min(n, segment)
+    assert len(f) == m // 2 + 1 and f[1] == pytest.approx(50.0 / m) and f[0] == 0.0
+    assert np.sum(pxx) * f[1] == pytest.approx(9.0, rel=0.15)
+
+
+def test_psd_of_a_sine_holds_its_power_at_its_frequency():
+    """A sine of amplitude A on a bin holds A^2 / 2 in the bins around it (Hann: three)."""
+    from run_analysis.spectrum import psd
+    fs, segment, amplitude = 100.0, 400, 2.0
+    t = np.arange(8000) / fs
+    f, pxx = psd(amplitude * np.sin(2 * np.pi * 12.5 * t), fs, segment)
+    peak = int(np.argmax(pxx))
+    assert f[peak] == 12.5
+    assert np.sum(pxx[peak - 1:peak + 2]) * f[1] == pytest.approx(amplitude**2 / 2, rel=1e-9)
+
+
+@pytest.mark.parametrize("n, segment", [(100_000, 4096), (4095, 4096), (3000, 1001), (8, 8)])
+def test_psd_equals_scipy_signal_welch(n, segment):
+    """psd is NumPy so that a plot need not import scipy.signal (1 to 4 s): it must stay
+    scipy.signal.welch with that function's defaults."""
+    from scipy.signal import welch
+
+    from run_analysis.spectrum import psd
+    x = np.random.default_rng(5).standard_normal(n).cumsum()
+    f, pxx = psd(x, 500.0, segment)
+    f_ref, pxx_ref = welch(x, fs=500.0, nperseg=min(segment, n))
+    np.testing.assert_array_equal(f, f_ref)
+    np.testing.assert_allclose(pxx, pxx_ref, rtol=1e-10, atol=1e-14 * pxx_ref.max())
+
+
 @pytest.mark.parametrize("color", sorted(COLOR_EXPONENTS))
 def test_every_color_has_unit_variance(color):
     # Brown's long memory makes its sample variance converge slowest: average over seeds.
