@@ -2,9 +2,10 @@
 
 import csv
 import json
-import re
 import math
 import os
+import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -16,6 +17,7 @@ import pytest
 
 from conftest import REPO, processes_mentioning
 from run_analysis.reader import load_run
+from run_analysis.statistics import build_statistics_report
 from quadsil.orchestration import backends, campaign, campaign_spec
 
 pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
@@ -51,16 +53,20 @@ def local_campaign(tmp_path_factory):
 DASK_SPEC = ("controllers: [backstepping]\nnoises: [brown]\nscales: [0.5, 2.0]\n"
              "injections: [actuator]\nseeds: 2\nduration: 6.0\nband: 5.0\n"
              "params: [\"quad_plant:reference_times=[0.0,1.0]\"]\n")
+DASK_RUNS = [f"backstepping_brown_x{scale}_actuator_seed{seed}"
+             for scale in ("0.5", "2") for seed in (0, 1)]
 
 
 @pytest.fixture(scope="module")
-def dask_case(tmp_path_factory):
-    """The spec the Dask tests run, and its statistics from the local pool."""
+def dask_case(local_campaign, tmp_path_factory):
+    """The spec the Dask tests run, and its statistics from the local pool: the same four
+    runs of local_campaign (same scenario and seed, so the same bags), not run again."""
     root = tmp_path_factory.mktemp("dask_case")
     spec = root / "four.yaml"
     spec.write_text(DASK_SPEC)
-    result = run_campaign_cli(spec, "--out", root / "local", "--jobs", "2")
-    assert result.returncode == 0, result.stderr + result.stdout
+    for name in DASK_RUNS:
+        shutil.copytree(local_campaign / "runs" / name, root / "local" / "runs" / name)
+    build_statistics_report(root / "local", band=campaign_spec.load_spec(spec).band)
     return spec, statistics(root / "local")
 
 
@@ -194,16 +200,16 @@ def test_rerunning_a_finished_campaign_runs_nothing(local_campaign):
 
 @pytest.mark.parametrize("sig, to_group", [(signal.SIGINT, True), (signal.SIGTERM, False)])
 def test_a_campaign_killed_halfway_completes_only_the_missing_runs(tmp_path, sig, to_group):
-    spec = tmp_path / "six.yaml"
+    spec = tmp_path / "three.yaml"
     spec.write_text("controllers: [backstepping]\nnoises: [white]\nscales: [1.0]\n"
-                    "injections: [actuator]\nseeds: 6\nduration: 2.0\n")
-    out = tmp_path / "six"
+                    "injections: [actuator]\nseeds: 3\nduration: 2.0\n")
+    out = tmp_path / "three"
     proc = subprocess.Popen([sys.executable, str(REPO / "run_campaign.py"), str(spec),
                              "--out", str(out), "--jobs", "1"], cwd=REPO, text=True,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             start_new_session=True)
     for line in proc.stdout:
-        if line.startswith("[1/6]"):
+        if line.startswith("[1/3]"):
             break
     if to_group:
         os.killpg(proc.pid, sig)  # Ctrl-C, as a terminal sends it
@@ -217,12 +223,12 @@ def test_a_campaign_killed_halfway_completes_only_the_missing_runs(tmp_path, sig
     runs = list((out / "runs").iterdir())
     assert all((d / "manifest.json").is_file() for d in runs)  # none left half-written
     finished = [d for d in runs if campaign.is_done(d)]
-    assert 1 <= len(finished) < 6
+    assert 1 <= len(finished) < 3
     mtimes = {d.name: (d / "manifest.json").stat().st_mtime_ns for d in finished}
     result = run_campaign_cli(spec, "--out", out)
     assert result.returncode == 0, result.stderr
     assert f"{len(finished)} already finished" in result.stdout
-    assert f"{6 - len(finished)} to run" in result.stdout
+    assert f"{3 - len(finished)} to run" in result.stdout
     assert all(campaign.is_done(d) for d in (out / "runs").iterdir())
     assert {d.name: (out / "runs" / d.name / "manifest.json").stat().st_mtime_ns
             for d in finished} == mtimes
