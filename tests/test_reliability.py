@@ -496,7 +496,9 @@ def test_a_file_size_limit_ends_the_run_failed_naming_it(tmp_path):
 
 def test_a_bag_deleted_during_the_run_ends_it_failed_naming_the_file(tmp_path):
     out = tmp_path / "run"
-    run = Run(out, "white", "pid", "--duration", "20")
+    # 5 s of simulated time: the bag goes at the first step, and the recorder finds it
+    # gone when it closes the bag at the end (it was 20 s, which says nothing more).
+    run = Run(out, "white", "pid", "--duration", "5")
     run.wait_for("stepping (")
     (out / "bag" / "bag.mcap").unlink()
     code, err = run.finish(timeout=120)
