@@ -2,6 +2,7 @@
 
 import contextlib
 import fcntl
+import hashlib
 import json
 import os
 import select
@@ -10,6 +11,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any, Callable
 
 import pytest
 
@@ -182,6 +184,27 @@ def stop(proc: subprocess.Popen) -> None:
     if proc.poll() is None:
         proc.kill()
         proc.wait(timeout=30)
+
+
+def kept(cache, key: str, inputs: bytes, compute: Callable[[], Any]) -> Any:
+    """compute(), kept in pytest's cache under key and a digest of inputs (cache None:
+    computed each time). For a slow outside reference (rosidl's parser, scipy.signal)
+    whose JSON result is a function of inputs alone: a fresh clone, as in CI, or any
+    changed input computes it again."""
+    digest = hashlib.sha256(inputs).hexdigest()
+    entry = cache.get(key, None) if cache is not None else None
+    if entry and entry.get("inputs") == digest:
+        return entry["value"]
+    value = compute()
+    if cache is not None:
+        cache.set(key, {"inputs": digest, "value": value})
+    return value
+
+
+@pytest.fixture
+def result_cache(request):
+    """pytest's cache for kept(); None with -p no:cacheprovider."""
+    return getattr(request.config, "cache", None)
 
 
 @pytest.fixture(autouse=True)

@@ -1,10 +1,12 @@
 """Spectral, level, streaming and seeding checks of the colored-noise core (no ROS)."""
 
 import functools
+from importlib.metadata import version
 
 import numpy as np
 import pytest
 
+from conftest import kept
 from noise_injector import colored
 from noise_injector.colored import COLOR_EXPONENTS, ColoredNoise, HeldNoise
 from quadsil.noise_figure import plot_psds
@@ -90,15 +92,21 @@ def test_psd_of_a_sine_holds_its_power_at_its_frequency():
 
 
 @pytest.mark.parametrize("n, segment", [(100_000, 4096), (4095, 4096), (3000, 1001), (8, 8)])
-def test_psd_equals_scipy_signal_welch(n, segment):
+def test_psd_equals_scipy_signal_welch(n, segment, result_cache):
     """psd is NumPy so that a plot need not import scipy.signal (1 to 4 s): it must stay
-    scipy.signal.welch with that function's defaults."""
-    from scipy.signal import welch
-
+    scipy.signal.welch with that function's defaults. scipy's answer is kept
+    (conftest.kept) under the input and the versions of scipy and NumPy."""
     from run_analysis.spectrum import psd
     x = np.random.default_rng(5).standard_normal(n).cumsum()
+
+    def welch() -> list[list[float]]:
+        from scipy.signal import welch
+        return [a.tolist() for a in welch(x, fs=500.0, nperseg=min(segment, n))]
+
+    inputs = f"{n} {segment} seed 5 at 500 Hz; scipy {version('scipy')}, numpy {version('numpy')}"
+    f_ref, pxx_ref = map(np.array, kept(result_cache, f"quadsil/welch/{n}_{segment}",
+                                        inputs.encode(), welch))
     f, pxx = psd(x, 500.0, segment)
-    f_ref, pxx_ref = welch(x, fs=500.0, nperseg=min(segment, n))
     np.testing.assert_array_equal(f, f_ref)
     np.testing.assert_allclose(pxx, pxx_ref, rtol=1e-10, atol=1e-14 * pxx_ref.max())
 

@@ -1,6 +1,5 @@
 """px4_msgs from pip-installed rosidl: PX4 v1.16.0's wire contract, hash for hash (core)."""
 
-import hashlib
 import importlib.util
 import inspect
 import subprocess
@@ -9,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from conftest import kept
 from quad_contract import px4_types
 from quadsil import px4_msgs_build as build
 
@@ -16,36 +16,27 @@ ROSIDL = ("rosidl_adapter", "rosidl_parser", "rosidl_generator_type_description"
 HAS_ROSIDL = all(importlib.util.find_spec(m) for m in ROSIDL)
 
 
-def definition_hash(path, cache) -> str:
-    """build.definition_hash(path), kept in pytest's cache (when there is one) under what
-    it is a function of: the file's bytes, the code of rosidl's packages and of lark, and
-    definition_hash's own. rosidl's Earley parser takes 4 to 7 s for these files (2.6 s
-    for VehicleCommand alone); a fresh clone, as in CI, computes every hash, and so does
-    a change to any of those inputs."""
-    inputs = hashlib.sha256(path.read_bytes())
+def definition_hash(path: Path, cache) -> str:
+    """build.definition_hash(path), kept (conftest.kept) under what it is a function of:
+    the file's bytes, the code of rosidl's packages and of lark, and definition_hash's
+    own. rosidl's Earley parser takes 4 to 7 s for these files (2.6 s for VehicleCommand
+    alone)."""
+    inputs = [path.read_bytes(), inspect.getsource(build.definition_hash).encode()]
     for package in (*ROSIDL, "lark"):
         folder = Path(importlib.util.find_spec(package).origin).parent
-        for source in sorted(folder.rglob("*")):
-            if source.is_file() and "__pycache__" not in source.parts:
-                inputs.update(str(source.relative_to(folder)).encode() + source.read_bytes())
-    inputs.update(inspect.getsource(build.definition_hash).encode())
-    key = f"quadsil/px4_definition_hash/{path.stem}"
-    kept = cache.get(key, None) if cache is not None else None
-    if kept and kept.get("inputs") == inputs.hexdigest():
-        return kept["hash"]
-    computed = build.definition_hash(path)
-    if cache is not None:
-        cache.set(key, {"inputs": inputs.hexdigest(), "hash": computed})
-    return computed
+        inputs += [str(source.relative_to(folder)).encode() + source.read_bytes()
+                   for source in sorted(folder.rglob("*"))
+                   if source.is_file() and "__pycache__" not in source.parts]
+    return kept(cache, f"quadsil/px4_definition_hash/{path.stem}", b"\0".join(inputs),
+                lambda: build.definition_hash(path))
 
 
 @pytest.mark.skipif(not HAS_ROSIDL, reason="rosidl generators not installed (the px4 extra)")
-def test_each_message_definition_hashes_to_px4_v1_16_s_own(request):
+def test_each_message_definition_hashes_to_px4_v1_16_s_own(result_cache):
     msgs = sorted((px4_types.source_dir() / "msg").glob("*.msg"))
     assert [p.stem for p in msgs] == sorted(px4_types.PX4_TYPE_HASHES)
-    cache = getattr(request.config, "cache", None)  # none with -p no:cacheprovider
     for path in msgs:
-        assert definition_hash(path, cache) == px4_types.PX4_TYPE_HASHES[path.stem], path.stem
+        assert definition_hash(path, result_cache) == px4_types.PX4_TYPE_HASHES[path.stem], path.stem
 
 
 @pytest.mark.skipif(not HAS_ROSIDL, reason="rosidl generators not installed (the px4 extra)")
