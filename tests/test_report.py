@@ -117,24 +117,29 @@ def test_a_bad_noise_level_is_one_line_and_starts_nothing(args, named, tmp_path)
     assert not (tmp_path / "run").exists()
 
 
-def plot_cli(*args):
-    return subprocess.run([sys.executable, "-m", "run_analysis", "plot", *map(str, args)],
-                          cwd=REPO, capture_output=True, text=True, timeout=120)
+def plot_cli(capsys, *args) -> subprocess.CompletedProcess:
+    """python -m run_analysis plot ARGS, run in this process: the interpreter and its
+    imports cost a subprocess 2 to 3 s, and test_tools.py starts the module as a user does."""
+    from run_analysis.cli import main
+    capsys.readouterr()
+    code = main(["plot", *map(str, args)])
+    out, err = capsys.readouterr()
+    return subprocess.CompletedProcess(["plot", *args], code, out, err)
 
 
-def test_plot_draws_one_run_or_overlays_several_with_their_metrics(report_root, tmp_path):
+def test_plot_draws_one_run_or_overlays_several_with_their_metrics(report_root, tmp_path, capsys):
     one = report_root / "blue"
-    result = plot_cli(one)
+    result = plot_cli(capsys, one)
     assert result.returncode == 0, result.stderr
     assert sorted(p.name for p in (one / "plots").iterdir()) == [
         "commands.png", "commands.svg", "responses.png", "responses.svg", "rotors.png",
         "rotors.svg", "saturation.png", "saturation.svg"]
     pair = [report_root / "s0" / "white_pid", report_root / "s0" / "white_backstepping"]
-    result = plot_cli(*pair, "--out", tmp_path / "pair")
+    result = plot_cli(capsys, *pair, "--out", tmp_path / "pair")
     assert result.returncode == 0, result.stderr
     assert len(result.stdout.split()) == 10  # and the metrics side by side
     svg = (tmp_path / "pair" / "metrics.svg").read_text()
     assert "pid, white, seed 0" in svg and "backstepping, white, seed 0" in svg
     assert "U1 thrust (N)" in (tmp_path / "pair" / "commands.svg").read_text()
-    result = plot_cli(tmp_path / "nothing")
+    result = plot_cli(capsys, tmp_path / "nothing")
     assert result.returncode == 2 and "not a run folder" in result.stderr
