@@ -16,6 +16,7 @@ from typing import Any, Callable
 import pytest
 
 from quadsil import testing
+from quadsil.orchestration import domains
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -177,6 +178,21 @@ def start_in_domain(run: Path | int, *argv: str, stdout: int = subprocess.DEVNUL
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     return subprocess.Popen([sys.executable, *argv], cwd=REPO, env=env,
                             stdout=stdout, stderr=subprocess.PIPE, text=True)
+
+
+def start_in_free_domain(ready: str, *argv: str) -> tuple[int, subprocess.Popen]:
+    """A process of the user's (python ARGV) in a domain no run holds, once it prints the
+    line READY; a run then joins that domain with --domain-id. The domain is held until
+    the process is in it, whose DDS participant then keeps runs that pick a domain away:
+    held only while choosing, a Dask worker's run picked it before the intruder was in
+    it, and was contaminated by it."""
+    with domains.DomainLease() as domain:
+        proc = start_in_domain(domain, *argv, stdout=subprocess.PIPE)
+        said = proc.stdout.readline().strip() if select.select([proc.stdout], [], [], 60)[0] else ""
+        if said != ready:
+            stop(proc)
+            raise AssertionError(f"{argv[0]} said {said!r}, not {ready!r}")
+    return domain, proc
 
 
 def stop(proc: subprocess.Popen) -> None:

@@ -115,3 +115,34 @@ def test_a_turn_waits_for_its_holder_says_so_once_and_follows_it():
     again = domains.claim(name)  # released after the block
     assert again is not None
     again.close()
+
+
+@pytest.mark.graph  # starts a ROS process
+def test_a_free_domain_given_to_a_process_of_the_user_s_is_never_picked_by_a_run():
+    """conftest.start_in_free_domain holds the domain until the process is in it: a test
+    that let it go first had a Dask worker's run pick it meanwhile."""
+    import threading
+
+    from conftest import start_in_free_domain, stop
+
+    picked, done = [], threading.Event()
+
+    def pick_as_runs_do():
+        while not done.is_set():
+            with domains.DomainLease() as domain:
+                picked.append(domain)
+
+    picker = threading.Thread(target=pick_as_runs_do)
+    picker.start()
+    try:
+        domain, proc = start_in_free_domain("listening", "tests/plant_watch.py", "1")
+        try:
+            for _ in range(200):  # and after: its participant keeps the pickers away
+                with domains.DomainLease() as other:
+                    assert other != domain
+        finally:
+            stop(proc)
+    finally:
+        done.set()
+        picker.join()
+    assert len(picked) > 100 and domain not in picked

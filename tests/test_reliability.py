@@ -14,11 +14,11 @@ import pytest
 import yaml
 
 from conftest import (REPO, Run, finished_run, processes_mentioning, run_cli,
-                      start_in_domain, stop)
+                      start_in_free_domain, stop)
 from run_analysis.reader import load_run, raw_messages
 from quadsil import testing
 from quad_contract import locks, topics
-from quadsil.orchestration import domains, shm
+from quadsil.orchestration import shm
 
 pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
 
@@ -103,15 +103,12 @@ def test_a_starved_recorder_loses_nothing(tmp_path):
     it was stopped, and the run ended incomplete. The recorder stays stopped until the
     plant is seen held, or has run far enough that a history would have overflowed.
     """
-    with domains.DomainLease() as domain:  # a free domain, for the watcher to join first
-        pass
     # The watcher is in the domain before the run starts: started once the run had its
     # domain, on a loaded machine it first saw the plant at step 1558, and later at 1004.
-    watch = start_in_domain(domain, "tests/plant_watch.py", str(STARVED_AHEAD),
-                            stdout=subprocess.PIPE)
+    domain, watch = start_in_free_domain("listening", "tests/plant_watch.py",
+                                         str(STARVED_AHEAD))
     run = None
     try:
-        assert said_within(watch, 60) == ["listening"]
         run = Run(tmp_path / "run", "white", "pid", "--duration", str(STARVED_RUN_S),
                   "--domain-id", str(domain))
         run.wait_for("stepping (")
@@ -369,13 +366,8 @@ INTRUDED_S = 20  # s of simulated time: seconds of wall time for the intruder to
 @pytest.mark.parametrize("noise, topic", [("brown", topics.WRENCH_COMMAND),
                                           ("pink", topics.STATE)])
 def test_a_publisher_from_outside_the_run_makes_it_contaminated(tmp_path, noise, topic):
-    with domains.DomainLease() as domain:  # a free domain, for the intruder to sit in first
-        pass
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    intruder = subprocess.Popen([sys.executable, str(REPO / "tests" / "intruder.py"), topic],
-                                env=env, stdout=subprocess.PIPE, text=True)
+    domain, intruder = start_in_free_domain("publishing", "tests/intruder.py", topic)
     try:
-        assert intruder.stdout.readline().strip() == "publishing"
         out = tmp_path / "run"
         run = Run(out, noise, "pid", "--seed", "7", "--duration", str(INTRUDED_S),
                   "--domain-id", str(domain))
