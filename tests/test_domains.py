@@ -5,6 +5,7 @@ import socket
 import subprocess
 import sys
 import textwrap
+import time
 
 import pytest
 
@@ -118,19 +119,30 @@ def test_a_turn_waits_for_its_holder_says_so_once_and_follows_it():
 
 
 @pytest.mark.graph  # starts a ROS process
-def test_a_free_domain_given_to_a_process_of_the_user_s_is_never_picked_by_a_run():
+def test_a_free_domain_given_to_a_process_of_the_user_s_is_never_picked_by_a_run(monkeypatch):
     """conftest.start_in_free_domain holds the domain until the process is in it: a test
-    that let it go first had a Dask worker's run pick it meanwhile."""
+    that let it go first had a Dask worker's run pick it meanwhile. A thread picks domains
+    as runs do; none may hold the domain once the helper has claimed it."""
     import threading
 
     from conftest import start_in_free_domain, stop
 
-    picked, done = [], threading.Event()
+    me, claimed = threading.get_ident(), []
+    enter = domains.DomainLease.__enter__
+
+    def recording_enter(lease):
+        domain = enter(lease)
+        if threading.get_ident() == me:
+            claimed.append(time.monotonic())  # the helper's claim
+        return domain
+
+    monkeypatch.setattr(domains.DomainLease, "__enter__", recording_enter)
+    held, done = [], threading.Event()
 
     def pick_as_runs_do():
         while not done.is_set():
             with domains.DomainLease() as domain:
-                picked.append(domain)
+                held.append((time.monotonic(), domain))  # while it holds it
 
     picker = threading.Thread(target=pick_as_runs_do)
     picker.start()
@@ -145,4 +157,5 @@ def test_a_free_domain_given_to_a_process_of_the_user_s_is_never_picked_by_a_run
     finally:
         done.set()
         picker.join()
-    assert len(picked) > 100 and domain not in picked
+    after = [d for t, d in held if t > claimed[0]]
+    assert len(after) > 100 and domain not in after
