@@ -95,6 +95,7 @@ def test_timer_node_on_sim_time_gives_the_same_bag_twice(tmp_path):
         assert bags[0][topic] == bags[1][topic], topic
 
 
+@pytest.mark.alone  # its verdict depends on the wall clock (conftest.py)
 def test_wall_clock_node_at_100_hz_runs_paced_with_its_timing_recorded(tmp_path):
     _, _, timing, printed = flown(tmp_path, [["examples/timer_controller.py"]],
                                   "white", "external", "--clock", "wallclock")
@@ -106,6 +107,9 @@ def test_wall_clock_node_at_100_hz_runs_paced_with_its_timing_recorded(tmp_path)
     assert line and "lateness p50" in line[0]
 
 
+# On the wall clock with another worker's runs beside it, this 20 Hz node's roll diverged
+# at t = 4.72 s in CI (|roll| 1.58 rad; alone, it stays within 0.12 rad to the end).
+@pytest.mark.alone
 def test_slow_wall_clock_node_ends_the_run_stale_not_finished(tmp_path):
     out, code, err, ends, run = run_with(
         tmp_path, [["examples/timer_controller.py", "--ros-args", "-p", "rate_hz:=20.0"]],
