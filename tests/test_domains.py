@@ -146,16 +146,16 @@ def test_a_free_domain_given_to_a_process_of_the_user_s_is_never_picked_by_a_run
 
     picker = threading.Thread(target=pick_as_runs_do)
     picker.start()
+    proc = None
     try:
         domain, proc = start_in_free_domain("listening", "tests/plant_watch.py", "1")
-        try:
-            for _ in range(200):  # and after: its participant keeps the pickers away
-                with domains.DomainLease() as other:
-                    assert other != domain
-        finally:
-            stop(proc)
+        for _ in range(200):  # and after: its participant keeps the pickers away
+            with domains.DomainLease() as other:
+                assert other != domain
     finally:
-        done.set()
-        picker.join()
+        done.set()  # before the process goes: then its domain is free again (CI at
+        picker.join()  # 0131cc9 saw it picked there)
+        if proc is not None:
+            stop(proc)
     after = [d for t, d in held if t > claimed[0]]
     assert len(after) > 100 and domain not in after
