@@ -188,11 +188,17 @@ def start_in_free_domain(ready: str, *argv: str) -> tuple[int, subprocess.Popen]
     it, and was contaminated by it."""
     with domains.DomainLease() as domain:
         proc = start_in_domain(domain, *argv, stdout=subprocess.PIPE)
-        said = proc.stdout.readline().strip() if select.select([proc.stdout], [], [], 60)[0] else ""
-        if said != ready:
+        said = said_within(proc, 60)
+        if said != [ready]:
             stop(proc)
-            raise AssertionError(f"{argv[0]} said {said!r}, not {ready!r}")
+            raise AssertionError(f"{argv[0]} said {said}, not {ready!r}")
     return domain, proc
+
+
+def said_within(proc: subprocess.Popen, timeout: float) -> list[str]:
+    """The words of the next line proc prints; [] if none comes within timeout s."""
+    ready, _, _ = select.select([proc.stdout], [], [], timeout)
+    return proc.stdout.readline().split() if ready else []
 
 
 def stop(proc: subprocess.Popen) -> None:

@@ -1,5 +1,6 @@
 """px4_msgs from pip-installed rosidl: PX4 v1.16.0's wire contract, hash for hash (core)."""
 
+import functools
 import importlib.util
 import inspect
 import subprocess
@@ -16,19 +17,25 @@ ROSIDL = ("rosidl_adapter", "rosidl_parser", "rosidl_generator_type_description"
 HAS_ROSIDL = all(importlib.util.find_spec(m) for m in ROSIDL)
 
 
-def definition_hash(path: Path, cache) -> str:
-    """build.definition_hash(path), kept (conftest.kept) under what it is a function of:
-    the file's bytes, the code of rosidl's packages and of lark, and definition_hash's
-    own. rosidl's Earley parser takes 4 to 7 s for these files (2.6 s for VehicleCommand
-    alone)."""
-    inputs = [path.read_bytes(), inspect.getsource(build.definition_hash).encode()]
+@functools.cache
+def _hashing_code() -> bytes:
+    """The code a definition's hash comes from: definition_hash's source, and the files of
+    rosidl's packages and of lark (read once per session, not once per message)."""
+    parts = [inspect.getsource(build.definition_hash).encode()]
     for package in (*ROSIDL, "lark"):
         folder = Path(importlib.util.find_spec(package).origin).parent
-        inputs += [str(source.relative_to(folder)).encode() + source.read_bytes()
-                   for source in sorted(folder.rglob("*"))
-                   if source.is_file() and "__pycache__" not in source.parts]
-    return kept(cache, f"quadsil/px4_definition_hash/{path.stem}", b"\0".join(inputs),
-                lambda: build.definition_hash(path))
+        parts += [str(source.relative_to(folder)).encode() + source.read_bytes()
+                  for source in sorted(folder.rglob("*"))
+                  if source.is_file() and "__pycache__" not in source.parts]
+    return b"\0".join(parts)
+
+
+def definition_hash(path: Path, cache) -> str:
+    """build.definition_hash(path), kept (conftest.kept) under what it is a function of:
+    the file's bytes and _hashing_code(). rosidl's Earley parser takes 4 to 7 s for these
+    files (2.6 s for VehicleCommand alone)."""
+    return kept(cache, f"quadsil/px4_definition_hash/{path.stem}",
+                path.read_bytes() + b"\0" + _hashing_code(), lambda: build.definition_hash(path))
 
 
 @pytest.mark.skipif(not HAS_ROSIDL, reason="rosidl generators not installed (the px4 extra)")

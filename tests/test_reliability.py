@@ -14,7 +14,7 @@ import pytest
 import yaml
 
 from conftest import (REPO, Run, finished_run, processes_mentioning, run_cli,
-                      start_in_free_domain, stop)
+                      said_within, start_in_free_domain, stop)
 from run_analysis.reader import load_run, raw_messages
 from quadsil import testing
 from quad_contract import locks, topics
@@ -88,12 +88,6 @@ def test_a_hung_plant_is_caught_by_the_orchestrators_heartbeat_watch(tmp_path):
 # writers' histories (depth 1000) fill first.
 STARVED_AHEAD = 1100
 STARVED_RUN_S = 20  # 2000 steps: room for the plant to run STARVED_AHEAD past where it was
-
-
-def said_within(proc: subprocess.Popen, timeout: float) -> list[str]:
-    """The words of the next line proc prints; [] if none comes within timeout s."""
-    ready, _, _ = select.select([proc.stdout], [], [], timeout)
-    return proc.stdout.readline().split() if ready else []
 
 
 def test_a_starved_recorder_loses_nothing(tmp_path):
