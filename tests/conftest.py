@@ -169,25 +169,34 @@ def domain_of(run_dir: Path) -> int:
     return json.loads(sections["metrics_recorder"]["ros__parameters"]["run_info"])["ros_domain_id"]
 
 
-def start_in_domain(run: Path | int, *argv: str, stdout: int = subprocess.DEVNULL
-                    ) -> subprocess.Popen:
+def start_in_domain(run: Path | int, *argv: str, stdout: int = subprocess.DEVNULL,
+                    env: dict[str, str] | None = None) -> subprocess.Popen:
     """A process of the user's (python ARGV) on loopback, in the domain of a run (its
-    folder), or in a domain id a run is then started in (--domain-id)."""
+    folder), or in a domain id a run is then started in (--domain-id); env: instead of
+    this process's environment, with its Fast DDS defaults."""
     domain = run if isinstance(run, int) else domain_of(run)
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain),
+    env = dict(os.environ if env is None else env, ROS_DOMAIN_ID=str(domain),
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     return subprocess.Popen([sys.executable, *argv], cwd=REPO, env=env,
                             stdout=stdout, stderr=subprocess.PIPE, text=True)
 
 
 def start_in_free_domain(ready: str, *argv: str) -> tuple[int, subprocess.Popen]:
-    """A process of the user's (python ARGV) in a domain no run holds, once it prints the
-    line READY; a run then joins that domain with --domain-id. The domain is held until
-    the process is in it, whose DDS participant then keeps runs that pick a domain away:
-    held only while choosing, a Dask worker's run picked it before the intruder was in
-    it, and was contaminated by it."""
+    """A process (python ARGV) in a domain no run holds, once it prints the line READY;
+    a run then joins that domain with --domain-id. The domain is held until the process
+    is in it, whose DDS participant then keeps runs that pick a domain away: held only
+    while choosing, a Dask worker's run picked it before the intruder was in it, and was
+    contaminated by it.
+
+    The process announces itself as the run's own processes do (domains.ros_env: the
+    project's Fast DDS profile, every 0.5 s). With Fast DDS's defaults, the run's
+    participants, which come later, learn of it only at its next announcement, every
+    3 s, and a 20 s run lasted 2.3 s of wall time: a watcher started this way saw the
+    plant during 2 of 8 such runs, and during 8 of 8 with the profile.
+    """
     with domains.DomainLease() as domain:
-        proc = start_in_domain(domain, *argv, stdout=subprocess.PIPE)
+        proc = start_in_domain(domain, *argv, stdout=subprocess.PIPE,
+                               env=domains.ros_env(domain))
         said = said_within(proc, 60)
         if said != [ready]:
             stop(proc)
