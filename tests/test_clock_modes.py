@@ -12,7 +12,7 @@ import signal
 import pytest
 
 from conftest import Run, processes_mentioning, run_cli, start_in_domain, stop
-from run_analysis.reader import load_run, raw_messages
+from run_analysis.reader import load_run, messages, raw_messages
 from quad_contract import topics
 
 pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
@@ -46,6 +46,13 @@ def assert_altitude_reached(out):
 
 def manifest(out):
     return json.loads((out / "manifest.json").read_text())
+
+
+def step_timing(out) -> dict[str, list[float]]:
+    """Each step's /quad/step_timing from the bag: name -> one value per step."""
+    rows = [msg.position for _, _, msg in messages(out / "bag", [topics.STEP_TIMING])]
+    return {name: [float(row[i]) for row in rows]
+            for i, name in enumerate(topics.STEP_TIMING_NAMES)}
 
 
 def flown(tmp_path, controllers, *args):
@@ -97,23 +104,37 @@ def test_timer_node_on_sim_time_gives_the_same_bag_twice(tmp_path):
 
 @pytest.mark.alone  # its verdict depends on the wall clock (conftest.py)
 def test_wall_clock_node_at_100_hz_runs_paced_with_its_timing_recorded(tmp_path):
-    _, _, timing, printed = flown(tmp_path, [["examples/timer_controller.py"]],
-                                  "white", "external", "--clock", "wallclock")
+    out, _, timing, printed = flown(tmp_path, [["examples/timer_controller.py"]],
+                                    "white", "external", "--clock", "wallclock")
     assert timing["clock_mode"] == "wallclock" and timing["steps"] == 601
     assert timing["stale_steps"] <= 0.5 * 601               # the default limit
-    assert 0 <= timing["command_age_mean_s"] <= timing["command_age_max_s"] < 0.1
+    assert 0 <= timing["command_age_mean_s"] <= timing["command_age_max_s"]
     assert timing["lateness_p50_s"] <= timing["lateness_p99_s"] <= timing["lateness_max_s"]
+    # The summary is what the bag holds step by step. How fresh the commands were is the
+    # machine's: alone, under 0.1 s; with a Dask cluster still up, 0.25 s once.
+    rows = step_timing(out)
+    ages = [a for a in rows["command_age"] if a == a]   # nan: no command yet
+    assert len(rows["stale"]) == 601 and sum(rows["stale"]) == timing["stale_steps"]
+    assert timing["command_age_max_s"] == pytest.approx(max(ages), rel=1e-5)
+    assert timing["command_age_mean_s"] == pytest.approx(sum(ages) / len(ages), rel=1e-5)
+    assert timing["lateness_max_s"] == pytest.approx(max(rows["lateness"]), rel=1e-5)
     line = [ln for ln in printed.splitlines() if ln.startswith("timing: wallclock")]
     assert line and "lateness p50" in line[0]
 
 
 # On the wall clock with another worker's runs beside it, this 20 Hz node's roll diverged
-# at t = 4.72 s in CI (|roll| 1.58 rad; alone, it stays within 0.12 rad to the end).
+# on the paper's steps at t = 4.72 s in CI (|roll| 1.58 rad; alone, it stays within
+# 0.12 rad to the end), and once even alone (today's machine). It hovers: what is
+# tested is the verdict on its stale steps, not how it flies them.
+HOVER = [arg for axis in ("roll", "pitch", "yaw", "altitude")
+         for arg in ("-p", f"quad_plant:reference_{axis}=[0.0,0.0]")]
+
+
 @pytest.mark.alone
 def test_slow_wall_clock_node_ends_the_run_stale_not_finished(tmp_path):
     out, code, err, ends, run = run_with(
         tmp_path, [["examples/timer_controller.py", "--ros-args", "-p", "rate_hz:=20.0"]],
-        "none", "external", "--clock", "wallclock")
+        "none", "external", "--clock", "wallclock", *HOVER)
     assert code == 1
     m = manifest(out)
     assert m["status"] == "stale"
