@@ -27,8 +27,10 @@ OUTSIDE = "external"  # an endpoint of a node the run did not start
 # publishes into it. Our readers report their side of every match, but the outside
 # writer's side is out of sight, and a volatile writer (rclpy's default) drops what it
 # publishes before it has matched a reader. Its side follows ours by one discovery
-# message: milliseconds, and well under this with two CPU hogs on two cores.
-OUTSIDE_WRITER_GRACE = 0.5
+# message: milliseconds, and under 0.5 s with two CPU hogs on two cores. Beside a
+# whole test suite on 2 cores it once took longer than 0.5 s: a timer node's first 2
+# commands never reached the recorder, and the run ended incomplete (2026-12-20).
+OUTSIDE_WRITER_GRACE = 1.0
 
 
 @dataclass(frozen=True)
