@@ -3,10 +3,12 @@
 import contextlib
 import fcntl
 import hashlib
+import io
 import json
 import os
 import select
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -93,6 +95,39 @@ def run_cli(*args: str, timeout: float = 180) -> subprocess.CompletedProcess:
     """python run_scenario.py ARGS, as a user types it."""
     return subprocess.run([sys.executable, str(REPO / "run_scenario.py"), *args], cwd=REPO,
                           capture_output=True, text=True, timeout=timeout)
+
+
+def refuse_here(*args: str) -> subprocess.CompletedProcess:
+    """What python run_scenario.py ARGS prints and exits with, for input it must refuse
+    before it starts anything: its main() in this process, without the 0.5 CPU-s of a
+    fresh interpreter and its imports. Input that it would run is an AssertionError,
+    never a run; its signal handlers, sys.path, environment and folder are put back.
+    test_tools.py still types every kind of refusal as a user does."""
+    from quadsil.orchestration import cli
+
+    def started(*_: Any, **__: Any) -> int:
+        raise AssertionError(f"run_scenario.py {' '.join(args)} was accepted: it would start a run")
+
+    saved = ({sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)},
+             list(sys.path), dict(os.environ), os.getcwd(), cli.task.run_one, cli.run_all)
+    stdout, stderr = io.StringIO(), io.StringIO()
+    try:
+        os.chdir(REPO)
+        cli.task.run_one = cli.run_all = started
+        with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+            try:
+                code = cli.main(list(args))
+            except SystemExit as end:  # argparse's own refusals
+                code = end.code
+    finally:
+        handlers, sys.path[:], env, cwd, cli.task.run_one, cli.run_all = saved
+        for sig, handler in handlers.items():
+            signal.signal(sig, handler)
+        os.environ.clear()
+        os.environ.update(env)
+        os.chdir(cwd)
+    return subprocess.CompletedProcess(["run_scenario.py", *args], code,
+                                       stdout.getvalue(), stderr.getvalue())
 
 
 @pytest.fixture(scope="session")

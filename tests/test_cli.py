@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from conftest import finished_run, processes_mentioning, run_cli
+from conftest import finished_run, processes_mentioning, refuse_here, run_cli
 from run_analysis.metrics import run_metrics
 from run_analysis.reader import load_run
 from run_analysis.report import first_steps
@@ -49,7 +49,10 @@ pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
 ])
 def test_bad_input_is_one_line_exit_2_and_leaves_nothing(tmp_path, args, culprit, hint):
     out = tmp_path / "run"
-    result = run_cli(*args, "--out", str(out), timeout=60)
+    if args[1].startswith("tests."):  # a plug-in law: probed in a process of its own
+        result = run_cli(*args, "--out", str(out), timeout=60)
+    else:
+        result = refuse_here(*args, "--out", str(out))
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and culprit in lines[0] and hint in lines[0], result.stderr
@@ -83,7 +86,7 @@ def test_bad_scenario_file_names_the_file_and_key(tmp_path, text, culprit, hint)
     elif text is not None:
         path.write_text(text)
     out = tmp_path / "run"
-    result = run_cli("brown", "pid", "--scenario", str(path), "--out", str(out), timeout=60)
+    result = refuse_here("brown", "pid", "--scenario", str(path), "--out", str(out))
     assert result.returncode == 2
     [line] = result.stderr.strip().splitlines()
     assert str(path) in line and culprit in line and hint in line, line

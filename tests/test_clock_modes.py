@@ -11,7 +11,7 @@ import signal
 
 import pytest
 
-from conftest import Run, processes_mentioning, run_cli, start_in_domain, stop
+from conftest import Run, processes_mentioning, refuse_here, run_cli, start_in_domain, stop
 from run_analysis.reader import load_run, messages, raw_messages
 from quad_contract import topics
 
@@ -204,7 +204,7 @@ def test_non_finite_commands_are_refused_counted_and_never_applied(tmp_path):
 ])
 def test_bad_clock_input_is_one_line_exit_2_and_nothing_starts(tmp_path, args, message):
     out = tmp_path / "run"
-    result = run_cli("none", "pid", "--out", str(out), *args, timeout=60)
+    result = refuse_here("none", "pid", "--out", str(out), *args)
     assert result.returncode == 2
     [line] = result.stderr.strip().splitlines()
     assert message in line
