@@ -102,7 +102,9 @@ def test_timer_node_on_sim_time_gives_the_same_bag_twice(tmp_path):
         assert bags[0][topic] == bags[1][topic], topic
 
 
-@pytest.mark.alone  # its verdict depends on the wall clock (conftest.py)
+# Not `alone` (conftest.py): it asks no bound of the command age, only that at most half
+# the steps are stale (the default limit). Beside a lockstep run or two CPU hogs it
+# passed 14 times in 14.
 def test_wall_clock_node_at_100_hz_runs_paced_with_its_timing_recorded(tmp_path):
     out, _, timing, printed = flown(tmp_path, [["examples/timer_controller.py"]],
                                     "white", "external", "--clock", "wallclock")
@@ -125,12 +127,12 @@ def test_wall_clock_node_at_100_hz_runs_paced_with_its_timing_recorded(tmp_path)
 # On the wall clock with another worker's runs beside it, this 20 Hz node's roll diverged
 # on the paper's steps at t = 4.72 s in CI (|roll| 1.58 rad; alone, it stays within
 # 0.12 rad to the end), and once even alone (today's machine). It hovers: what is
-# tested is the verdict on its stale steps, not how it flies them.
+# tested is the verdict on its stale steps, not how it flies them, and it need not run
+# alone (passed beside two CPU hogs or a lockstep run, 14 times in 14).
 HOVER = [arg for axis in ("roll", "pitch", "yaw", "altitude")
          for arg in ("-p", f"quad_plant:reference_{axis}=[0.0,0.0]")]
 
 
-@pytest.mark.alone
 def test_slow_wall_clock_node_ends_the_run_stale_not_finished(tmp_path):
     out, code, err, ends, run = run_with(
         tmp_path, [["examples/timer_controller.py", "--ros-args", "-p", "rate_hz:=20.0"]],
