@@ -104,7 +104,7 @@ def test_timer_node_on_sim_time_gives_the_same_bag_twice(tmp_path):
 
 # Not `alone` (conftest.py): it asks no bound of the command age, only that at most half
 # the steps are stale (the default limit). Beside a lockstep run or two CPU hogs it
-# passed 14 times in 14.
+# passed 7 times in 7.
 def test_wall_clock_node_at_100_hz_runs_paced_with_its_timing_recorded(tmp_path):
     out, _, timing, printed = flown(tmp_path, [["examples/timer_controller.py"]],
                                     "white", "external", "--clock", "wallclock")
@@ -128,7 +128,7 @@ def test_wall_clock_node_at_100_hz_runs_paced_with_its_timing_recorded(tmp_path)
 # on the paper's steps at t = 4.72 s in CI (|roll| 1.58 rad; alone, it stays within
 # 0.12 rad to the end), and once even alone (today's machine). It hovers: what is
 # tested is the verdict on its stale steps, not how it flies them, and it need not run
-# alone (passed beside two CPU hogs or a lockstep run, 14 times in 14).
+# alone (passed beside two CPU hogs or a lockstep run, 10 times in 10).
 HOVER = [arg for axis in ("roll", "pitch", "yaw", "altitude")
          for arg in ("-p", f"quad_plant:reference_{axis}=[0.0,0.0]")]
 
