@@ -18,7 +18,7 @@ from typing import Any, Callable
 import pytest
 
 from quadsil import testing
-from quadsil.orchestration import domains
+from quadsil.orchestration import domains, shm
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -281,3 +281,15 @@ def close_figures():
     pyplot = sys.modules.get("matplotlib.pyplot")
     if pyplot is not None:
         pyplot.close("all")
+
+
+@pytest.fixture(scope="session", autouse=True)
+def no_shared_memory_left_behind():
+    """Remove the Fast DDS segments (/dev/shm) that processes killed by the tests left:
+    a run removes its own nodes', but a watcher or a user's node that a test kills
+    (stop()) leaves 2 files, for ever; a whole suite left 442 segments. Only segments
+    made meanwhile whose owner is dead go (shm.remove_dead), so another worker's or
+    another program's live ones stay."""
+    before = shm.segments()
+    yield
+    shm.remove_dead(before)
