@@ -91,6 +91,12 @@ def processes_mentioning(text: str) -> list[str]:
             if pid != os.getpid()]
 
 
+# A failed run's bag never holds every step's messages (the answer to its last state never
+# came), so its recorder waits out drain_timeout (5 s) for messages still on the way, then
+# closes the bag. Tests of how a run failed give it 1 s: a message here takes milliseconds.
+QUICK_DRAIN = ("-p", "metrics_recorder:drain_timeout=1.0")
+
+
 def run_cli(*args: str, timeout: float = 180) -> subprocess.CompletedProcess:
     """python run_scenario.py ARGS, as a user types it."""
     return subprocess.run([sys.executable, str(REPO / "run_scenario.py"), *args], cwd=REPO,

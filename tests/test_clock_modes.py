@@ -11,7 +11,7 @@ import signal
 
 import pytest
 
-from conftest import Run, processes_mentioning, refuse_here, run_cli, start_in_domain, stop
+from conftest import QUICK_DRAIN, Run, processes_mentioning, refuse_here, run_cli, start_in_domain, stop
 from run_analysis.reader import load_run, messages, raw_messages
 from quad_contract import topics
 
@@ -183,8 +183,8 @@ def test_qos_that_can_never_match_is_reported_before_stepping(tmp_path):
 
 def test_non_finite_commands_are_refused_counted_and_never_applied(tmp_path):
     out = tmp_path / "run"
-    result = run_cli("none", "tests.nan_law:NaNLaw", "--duration", "2", "--out", str(out),
-                     timeout=60)
+    result = run_cli("none", "tests.nan_law:NaNLaw", "--duration", "2", *QUICK_DRAIN,
+                     "--out", str(out), timeout=60)
     assert result.returncode == 1
     m = manifest(out)
     assert m["status"] == "failed" and m["timing"]["commands_refused"] >= 1

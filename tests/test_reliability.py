@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from conftest import (REPO, Run, finished_run, processes_mentioning, run_cli,
+from conftest import (QUICK_DRAIN, REPO, Run, finished_run, processes_mentioning, run_cli,
                       said_within, start_in_free_domain, stop)
 from run_analysis.reader import load_run, raw_messages
 from quadsil import testing
@@ -66,7 +66,7 @@ def test_a_node_killed_mid_run_ends_the_run_cleanly(tmp_path, node, module):
 
 def test_a_hung_controller_is_named_after_the_lockstep_timeout(tmp_path):
     run, code, err = fault(tmp_path, "quad_controllers", signal.SIGSTOP, "brown", "pid",
-                           "-p", "quad_plant:lockstep_timeout=1.5")
+                           "-p", "quad_plant:lockstep_timeout=1.5", *QUICK_DRAIN)
     assert code == 1
     assert "no command for t =" in err and "within 1.5 s" in err
     assert "silent: controller" in err
