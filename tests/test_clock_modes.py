@@ -147,7 +147,7 @@ def test_slow_wall_clock_node_ends_the_run_stale_not_finished(tmp_path):
 def test_wall_clock_controller_that_stops_ends_the_run_naming_the_topic(tmp_path):
     out = tmp_path / "run"
     run = Run(out, "none", "external", "--clock", "wallclock", "--duration", "60",
-              "-p", "quad_plant:lockstep_timeout=2")
+              "-p", "quad_plant:lockstep_timeout=2", *QUICK_DRAIN)
     run.wait_for("waiting up to")
     controller = start_in_domain(out, "examples/timer_controller.py")
     try:
