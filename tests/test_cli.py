@@ -228,11 +228,16 @@ def test_a_controller_stopped_after_its_last_command_leaves_the_run_finished(tmp
     result = run_cli("none", "tests.plugin_laws:StoppingLaw", "--duration", "1", "--no-metrics",
                      "--out", str(out), timeout=120)
     assert result.returncode == 0, result.stderr
-    assert "note: controller exited with code 0 after the plant's end" in result.stdout
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["status"] == "finished"
-    assert manifest["exited_after_end"] == ["controller exited with code 0"]
     assert manifest["message_counts"][topics.WRENCH_COMMAND] == 101
+    # Its exit is noted where it was seen before the recorder closed the bag, which is a
+    # race (CI at 6cc1336 saw it later; then the orchestrator stops it, as any node); the
+    # note itself: test_scenario.py. What is noted and what is printed agree.
+    noted = manifest.get("exited_after_end", [])
+    assert noted in ([], ["controller exited with code 0"])
+    printed = "note: controller exited with code 0 after the plant's end" in result.stdout
+    assert printed == bool(noted)
     assert not processes_mentioning(str(out))
 
 
