@@ -94,7 +94,13 @@ def processes_mentioning(text: str) -> list[str]:
 # A failed run's bag never holds every step's messages (the answer to its last state never
 # came), so its recorder waits out drain_timeout (5 s) for messages still on the way, then
 # closes the bag. Tests of how a run failed give it 1 s: a message here takes milliseconds.
-QUICK_DRAIN = ("-p", "metrics_recorder:drain_timeout=1.0")
+QUICK_DRAIN_PARAM = "metrics_recorder:drain_timeout=1.0"
+QUICK_DRAIN = ("-p", QUICK_DRAIN_PARAM)
+
+# Flat references on every axis: a run that hovers where the paper's steps are not what
+# a test is about (a firmware or a slow node on a loaded wall clock).
+HOVER = tuple(arg for axis in ("roll", "pitch", "yaw", "altitude")
+              for arg in ("-p", f"quad_plant:reference_{axis}=[0.0,0.0]"))
 
 
 def run_cli(*args: str, timeout: float = 180) -> subprocess.CompletedProcess:
@@ -213,8 +219,8 @@ def domain_of(run_dir: Path) -> int:
 def start_in_domain(run: Path | int, *argv: str, stdout: int = subprocess.DEVNULL,
                     env: dict[str, str] | None = None) -> subprocess.Popen:
     """A process of the user's (python ARGV) on loopback, in the domain of a run (its
-    folder), or in a domain id a run is then started in (--domain-id); env: instead of
-    this process's environment, with its Fast DDS defaults."""
+    folder), or in a domain id a run is then started in (--domain-id). env replaces this
+    process's environment as the base (default: it, with Fast DDS's own defaults)."""
     domain = run if isinstance(run, int) else domain_of(run)
     env = dict(os.environ if env is None else env, ROS_DOMAIN_ID=str(domain),
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")

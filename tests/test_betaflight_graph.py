@@ -11,7 +11,7 @@ import signal
 import pytest
 
 from betaflight_bridge import firmware, netns
-from conftest import Run, processes_mentioning, run_cli
+from conftest import HOVER, Run, processes_mentioning, run_cli
 from quadsil import load
 
 pytestmark = [pytest.mark.graph,
@@ -130,15 +130,13 @@ def test_two_betaflight_runs_at_once_each_fly_their_own_firmware_and_one_is_inte
     The second starts once the first steps: two boots at the same moment hung one of them
     in 1 of 3 tries here (docs/flight_stacks.md, "Known problems")."""
     isolated = netns.available()
-    # Hover, no steps: the wall clock of 2 cores under a second firmware's boot flipped
+    # HOVER, no steps: the wall clock of 2 cores under a second firmware's boot flipped
     # the first run on the paper's steps (2 of 3 tries), which is not what this is about.
-    hover = [arg for axis in ("roll", "pitch", "yaw", "altitude")
-             for arg in ("-p", f"quad_plant:reference_{axis}=[0.0,0.0]")]
     # Even the hover was lost, twice, while the second firmware booted (10 boots once):
     # the first fell 50 m and ended diverged before its interrupt. That pair is flown
     # again, once; any other end fails at once.
     for attempt in range(2):
-        first, second = fly_a_pair(tmp_path / f"pair{attempt}", hover, isolated)
+        first, second = fly_a_pair(tmp_path / f"pair{attempt}", isolated)
         if first.proc.returncode == 130:
             break
         assert json.loads((first.out / "manifest.json").read_text())["status"] == "diverged"
@@ -159,12 +157,12 @@ def test_two_betaflight_runs_at_once_each_fly_their_own_firmware_and_one_is_inte
     assert not sitl_processes()
 
 
-def fly_a_pair(root, hover: list[str], isolated: bool) -> tuple[Run, Run]:
+def fly_a_pair(root, isolated: bool) -> tuple[Run, Run]:
     """A 60 s hover, a second run started once it steps, and the first interrupted once
     the second steps too (where namespaces let both fly); both ended."""
-    first = Run(root / "run0", "none", "betaflight", "--duration", "60", *hover)
+    first = Run(root / "run0", "none", "betaflight", "--duration", "60", *HOVER)
     first.wait_for("stepping", timeout=240)
-    second = Run(root / "run1", "none", "betaflight", "--duration", "1", *hover)
+    second = Run(root / "run1", "none", "betaflight", "--duration", "1", *HOVER)
     if isolated:
         second.wait_for("stepping", timeout=240)   # both fly at once
     first.proc.send_signal(signal.SIGINT)

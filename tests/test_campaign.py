@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import QUICK_DRAIN, REPO, processes_mentioning
+from conftest import QUICK_DRAIN_PARAM, REPO, processes_mentioning
 from run_analysis.reader import load_run
 from run_analysis.statistics import build_statistics_report
 from quadsil.orchestration import backends, campaign, campaign_spec
@@ -361,8 +361,7 @@ def test_a_campaign_whose_runs_all_fail_says_so_in_one_line(tmp_path):
     spec = tmp_path / "failing.yaml"
     spec.write_text("controllers: [tests.nan_law:NaNLaw]\nnoises: [white]\nscales: [1]\n"
                     "injections: [actuator]\nseeds: 1\nduration: 1.0\n"
-                    "params: ['quad_plant:lockstep_timeout=1', "
-                    f"'{QUICK_DRAIN[1]}']\n")
+                    f"params: ['quad_plant:lockstep_timeout=1', '{QUICK_DRAIN_PARAM}']\n")
     result = run_campaign_cli(spec, "--out", tmp_path / "out", "--jobs", "1", timeout=120)
     assert result.returncode == 1
     assert result.stderr == ""                      # no traceback, no warning

@@ -11,7 +11,8 @@ import signal
 
 import pytest
 
-from conftest import QUICK_DRAIN, Run, processes_mentioning, refuse_here, run_cli, start_in_domain, stop
+from conftest import (HOVER, QUICK_DRAIN, Run, processes_mentioning, refuse_here, run_cli,
+                      start_in_domain, stop)
 from run_analysis.reader import load_run, messages, raw_messages
 from quad_contract import topics
 
@@ -129,8 +130,6 @@ def test_wall_clock_node_at_100_hz_runs_paced_with_its_timing_recorded(tmp_path)
 # 0.12 rad to the end), and once even alone (today's machine). It hovers: what is
 # tested is the verdict on its stale steps, not how it flies them, and it need not run
 # alone (passed beside two CPU hogs or a lockstep run, 10 times in 10).
-HOVER = [arg for axis in ("roll", "pitch", "yaw", "altitude")
-         for arg in ("-p", f"quad_plant:reference_{axis}=[0.0,0.0]")]
 
 
 def test_slow_wall_clock_node_ends_the_run_stale_not_finished(tmp_path):
