@@ -502,6 +502,19 @@ def _catches_sigterm(pid: int) -> bool:
     return bool(int(caught.split()[1], 16) & (1 << (signal.SIGTERM - 1)))
 
 
+def _children_mentioning(parent: int, text: str) -> list[int]:
+    """The live children of a process whose command line contains text."""
+    children = []
+    for pid in testing.command_lines(text):
+        try:
+            stat = Path(f"/proc/{pid}/stat").read_text()
+        except OSError:
+            continue
+        if int(stat.rsplit(")", 1)[1].split()[1]) == parent:
+            children.append(pid)
+    return children
+
+
 def _wait_until(condition, timeout: float = 30.0) -> None:
     deadline = time.monotonic() + timeout
     while not condition():
@@ -536,8 +549,10 @@ def test_a_sigint_while_a_plug_in_law_is_tried_does_not_wait_for_it(tmp_path):
                              "tests.plugin_laws:SleepingLaw", "--out", str(out)], cwd=REPO,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        _wait_until(lambda: testing.command_lines("law_probe"))
-        probes = list(testing.command_lines("law_probe"))
+        # Its own probe: another worker's test may be trying a law meanwhile, and a SIGINT
+        # sent when that one's probe appeared reached this CLI before its first statement.
+        _wait_until(lambda: _children_mentioning(proc.pid, "law_probe"))
+        probes = _children_mentioning(proc.pid, "law_probe")
         began = time.monotonic()
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=60)
