@@ -17,6 +17,7 @@ from typing import Any, Callable
 
 import pytest
 
+import forked_cli
 from quadsil import testing
 from quadsil.orchestration import domains, shm
 
@@ -53,6 +54,10 @@ def pytest_configure(config):
         sys.pycache_prefix, sys.dont_write_bytecode = prefix, False
         os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
         os.environ["PYTHONPYCACHEPREFIX"] = prefix
+
+
+def pytest_unconfigure(config):
+    forked_cli.stop_server()
 
 
 @contextlib.contextmanager
@@ -103,10 +108,15 @@ HOVER = tuple(arg for axis in ("roll", "pitch", "yaw", "altitude")
               for arg in ("-p", f"quad_plant:reference_{axis}=[0.0,0.0]"))
 
 
+def run_python(*argv: str, cwd: Path | None = None, timeout: float = 60) -> subprocess.CompletedProcess:
+    """What python ARGV does in cwd (default: here), forked from a process that imported
+    the CLIs (forked_cli: without the 0.5 to 0.9 CPU-s of a fresh interpreter's start)."""
+    return forked_cli.run(*argv, cwd=Path.cwd() if cwd is None else cwd, timeout=timeout)
+
+
 def run_cli(*args: str, timeout: float = 180) -> subprocess.CompletedProcess:
-    """python run_scenario.py ARGS, as a user types it."""
-    return subprocess.run([sys.executable, str(REPO / "run_scenario.py"), *args], cwd=REPO,
-                          capture_output=True, text=True, timeout=timeout)
+    """What python run_scenario.py ARGS does, run from the repository (run_python)."""
+    return run_python(str(REPO / "run_scenario.py"), *args, cwd=REPO, timeout=timeout)
 
 
 def refuse_here(*args: str) -> subprocess.CompletedProcess:
@@ -170,14 +180,16 @@ def finished_run(runs_dir: Path, name: str, *args: str) -> Path:
 
 
 class Run:
-    """run_scenario.py in the background, with its output readable line by line."""
+    """run_scenario.py in the background, with its output readable line by line: forked
+    as run_cli's, or typed (typed=True), a fresh interpreter as a user starts it."""
 
-    def __init__(self, out: Path, *args: str) -> None:
+    def __init__(self, out: Path, *args: str, typed: bool = False) -> None:
         self.out = out
         self.stdout_rest = ""  # what the CLI printed after the last wait_for, once finished
-        self.proc = subprocess.Popen(
-            [sys.executable, str(REPO / "run_scenario.py"), *args, "--out", str(out)],
-            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        script, args = REPO / "run_scenario.py", (*args, "--out", str(out))
+        self.proc = (subprocess.Popen([sys.executable, str(script), *args], cwd=REPO, text=True,
+                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                     if typed else forked_cli.Python(str(script), *args, cwd=REPO))
 
     def wait_for(self, text: str, timeout: float = 60.0) -> None:
         """Block until the CLI prints a line containing text."""

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import QUICK_DRAIN_PARAM, REPO, processes_mentioning
+from conftest import QUICK_DRAIN_PARAM, REPO, processes_mentioning, run_python
 from run_analysis.reader import load_run
 from run_analysis.statistics import build_statistics_report
 from quadsil.orchestration import backends, campaign, campaign_spec
@@ -26,8 +26,7 @@ SMALL = REPO / "scenarios" / "campaigns" / "small.yaml"
 
 
 def run_campaign_cli(*args, timeout=900):
-    return subprocess.run([sys.executable, str(REPO / "run_campaign.py"), *map(str, args)],
-                          cwd=REPO, capture_output=True, text=True, timeout=timeout)
+    return run_python(str(REPO / "run_campaign.py"), *map(str, args), cwd=REPO, timeout=timeout)
 
 
 def statistics(out: Path) -> list[dict]:

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from conftest import finished_run, processes_mentioning, refuse_here, run_cli
+from conftest import finished_run, processes_mentioning, refuse_here, run_cli, run_python
 from run_analysis.metrics import run_metrics
 from run_analysis.reader import load_run
 from run_analysis.report import first_steps
@@ -155,10 +155,7 @@ def test_info_and_metrics_work_on_a_finished_run_without_its_processes(runs_dir)
 
 
 def run_cli_module(*args):
-    import subprocess
-    import sys
-    return subprocess.run([sys.executable, "-m", "run_analysis", *args],
-                          capture_output=True, text=True, timeout=60)
+    return run_python("-m", "run_analysis", *args)
 
 
 def test_small_campaign_report_equals_metrics_recomputed_from_the_bags(tmp_path):

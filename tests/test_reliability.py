@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from conftest import (QUICK_DRAIN, REPO, Run, finished_run, processes_mentioning, run_cli,
+from conftest import (QUICK_DRAIN, REPO, Run, finished_run, processes_mentioning, run_cli, run_python,
                       said_within, start_in_free_domain, stop)
 from run_analysis.reader import load_run, raw_messages
 from quadsil import testing
@@ -188,14 +188,12 @@ def test_a_run_killed_whole_is_named_dead_by_info_and_recovered(tmp_path):
     run.proc.communicate()
     assert not testing.kill_survivors(pids, 30)
     assert manifest(run.out)["status"] == "running"
-    shown = subprocess.run([sys.executable, "-m", "run_analysis", "info", str(run.out)],
-                           capture_output=True, text=True, timeout=60)
+    shown = run_python("-m", "run_analysis", "info", str(run.out))
     assert shown.returncode == 2
     [line] = shown.stderr.strip().splitlines()
     assert "says running, but no process holds its run lock" in line
     assert f"python -m metrics_recorder recover {run.out}" in line
-    recovered = subprocess.run([sys.executable, "-m", "metrics_recorder", "recover",
-                                str(run.out)], capture_output=True, text=True, timeout=60)
+    recovered = run_python("-m", "metrics_recorder", "recover", str(run.out))
     assert recovered.returncode == 0, recovered.stderr
     assert len(raw_messages(run.out / "bag")[topics.STATE]) >= 200
 
@@ -212,8 +210,7 @@ def test_a_killed_recorder_is_reported_and_its_bag_recovered(tmp_path):
     code, err = run.finish()
     assert code == 1 and "metrics_recorder was killed" in err and "recover" in err
     assert not processes_mentioning(str(run.out))
-    result = subprocess.run([sys.executable, "-m", "metrics_recorder", "recover", str(run.out)],
-                            capture_output=True, text=True, timeout=60)
+    result = run_python("-m", "metrics_recorder", "recover", str(run.out))
     assert result.returncode == 0, result.stderr
     data = raw_messages(run.out / "bag")
     states = [t for t, _ in data[topics.STATE]]
@@ -234,8 +231,7 @@ def test_divergence_ends_the_run_early_and_says_when(tmp_path):
     run = load_run(out)
     assert run.t[-1] == pytest.approx(m["ended_at_s"])
     assert run.position[-1, 2] < -50 < run.position[-2, 2]
-    metrics = subprocess.run([sys.executable, "-m", "run_analysis", "metrics", str(out)],
-                             capture_output=True, text=True, timeout=60)
+    metrics = run_python("-m", "run_analysis", "metrics", str(out))
     assert metrics.returncode == 0 and "diverged at t = " in metrics.stdout
     assert not processes_mentioning(str(out))
 
@@ -243,7 +239,9 @@ def test_divergence_ends_the_run_early_and_says_when(tmp_path):
 def test_concurrent_runs_equal_sequential_ones(runs_dir, tmp_path):
     args = ("brown", "backstepping", "--duration", "3", "--seed", "4")
     sequential = raw_messages(finished_run(runs_dir, "brown_a", *args) / "bag")
-    runs = [Run(tmp_path / f"c{i}", *args) for i in range(2)]
+    # The sequential run was forked (conftest.run_cli), these two are typed as a user
+    # types them: the fast path of the tests' runs and its plain twin give the same bag.
+    runs = [Run(tmp_path / f"c{i}", *args, typed=True) for i in range(2)]
     for run in runs:
         code, err = run.finish(timeout=120)
         assert code == 0, err
@@ -378,8 +376,7 @@ def test_a_publisher_from_outside_the_run_makes_it_contaminated(tmp_path, noise,
     assert f"{topic} had a publisher from outside the run: intruder" in line
     m = manifest(out)
     assert m["status"] == "contaminated" and "intruder" in m["publishers"][topic]
-    shown = subprocess.run([sys.executable, "-m", "run_analysis", "metrics", str(out)],
-                           cwd=REPO, capture_output=True, text=True, timeout=60)
+    shown = run_python("-m", "run_analysis", "metrics", str(out), cwd=REPO)
     assert shown.stdout.startswith("note: run contaminated (") and "intruder" in shown.stdout
     assert not processes_mentioning(str(out))
     # The bag keeps what came in, the intruder's samples too: they are the evidence.
@@ -389,8 +386,7 @@ def test_a_publisher_from_outside_the_run_makes_it_contaminated(tmp_path, noise,
 def test_recover_refuses_a_run_that_is_still_running(tmp_path):
     run = Run(tmp_path / "run", "white", "pid", *LONG)
     run.wait_for("stepping (")
-    refused = subprocess.run([sys.executable, "-m", "metrics_recorder", "recover", str(run.out)],
-                             capture_output=True, text=True, timeout=60)
+    refused = run_python("-m", "metrics_recorder", "recover", str(run.out))
     os.kill(run.proc.pid, signal.SIGINT)
     code, _ = run.finish()
     assert refused.returncode == 2
@@ -441,8 +437,7 @@ def test_a_full_disk_ends_the_run_with_a_manifest_and_the_reason(tiny_disk):
     # What reached the disk before it filled is recoverable, once there is room to write it.
     copy = tiny_disk.parent / "copy"
     shutil.copytree(out, copy)
-    recovered = subprocess.run([sys.executable, "-m", "metrics_recorder", "recover", str(copy)],
-                               capture_output=True, text=True, timeout=60)
+    recovered = run_python("-m", "metrics_recorder", "recover", str(copy))
     # Chunks end at each simulated second, so even 600 KiB holds whole seconds (with
     # rosbags' 1 MiB chunks it held none: recover had nothing).
     assert recovered.returncode == 0, recovered.stderr

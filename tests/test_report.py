@@ -4,11 +4,10 @@ noise levels, the paper's band per table, the disclosures and the figures."""
 import csv
 import shutil
 import subprocess
-import sys
 
 import pytest
 
-from conftest import REPO, finished_run, run_cli
+from conftest import REPO, finished_run, run_cli, run_python
 from run_analysis.metrics import run_metrics
 from run_analysis.reader import load_run
 from run_analysis.report import first_steps
@@ -17,8 +16,7 @@ pytestmark = pytest.mark.graph  # starts the CLI
 
 
 def report_cli(*args):
-    return subprocess.run([sys.executable, "-m", "run_analysis", "report", *map(str, args)],
-                          cwd=REPO, capture_output=True, text=True, timeout=300)
+    return run_python("-m", "run_analysis", "report", *map(str, args), cwd=REPO, timeout=300)
 
 
 @pytest.fixture(scope="module")

@@ -110,7 +110,7 @@ def fork_call(target: Callable[[], int | None], title: list[str], short_title: s
         signals.die_with_parent()
         if os.getppid() != parent:  # the parent died before prctl took effect
             os._exit(1)
-        _start_fresh(title, short_title, stdout_fd, stderr_fd)
+        start_fresh(title, short_title, stdout_fd, stderr_fd)
         code = target()
     except SystemExit as end:
         code = end.code if isinstance(end.code, int) else 1
@@ -120,7 +120,9 @@ def fork_call(target: Callable[[], int | None], title: list[str], short_title: s
         signals.exit_now(code)
 
 
-def _start_fresh(title: list[str], short_title: str, stdout_fd: int, stderr_fd: int) -> None:
+def start_fresh(title: list[str], short_title: str, stdout_fd: int, stderr_fd: int) -> None:
+    """A forked child's first step, to go on as a fresh interpreter would (see fork_call):
+    stdout and stderr on the two file descriptors, every other one closed."""
     signal.signal(signal.SIGINT, signal.default_int_handler)  # not the parent's handlers
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     signals.forget_interrupts()
