@@ -111,7 +111,13 @@ HOVER = tuple(arg for axis in ("roll", "pitch", "yaw", "altitude")
 def run_python(*argv: str, cwd: Path | None = None, timeout: float = 60) -> subprocess.CompletedProcess:
     """What python ARGV does in cwd (default: here), forked from a process that imported
     the CLIs (forked_cli: without the 0.5 to 0.9 CPU-s of a fresh interpreter's start)."""
-    return forked_cli.run(*argv, cwd=Path.cwd() if cwd is None else cwd, timeout=timeout)
+    child = forked_cli.Python(*argv, cwd=Path.cwd() if cwd is None else cwd)
+    try:
+        out, err = child.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        stop(child)
+        raise
+    return subprocess.CompletedProcess(child.args, child.returncode, out, err)
 
 
 def run_cli(*args: str, timeout: float = 180) -> subprocess.CompletedProcess:
@@ -214,7 +220,7 @@ class Run:
         try:
             self.stdout_rest, err = self.proc.communicate(timeout=timeout)
         except subprocess.TimeoutExpired:
-            self.proc.kill()  # its nodes follow (PR_SET_PDEATHSIG); the test still fails
+            stop(self.proc)  # the test still fails
             self.proc.communicate()
             raise
         return self.proc.returncode, err
@@ -269,11 +275,19 @@ def said_within(proc: subprocess.Popen, timeout: float) -> list[str]:
     return proc.stdout.readline().split() if ready else []
 
 
-def stop(proc: subprocess.Popen) -> None:
-    """End a process of the user's if it is still there (it should have ended by itself)."""
+def stop(proc: subprocess.Popen, grace: float = 30.0) -> None:
+    """End a process of the test's if it is still there (it should have ended by itself):
+    SIGINT, then SIGKILL after grace s. An interrupted CLI stops its own nodes, and kills
+    one stuck where no Python runs: a noise_injector hung in Fast DDS's participant
+    creation outlived a CLI killed outright by 80 min, since the SIGTERM that its death
+    sends (PR_SET_PDEATHSIG) waits for Python's handler."""
     if proc.poll() is None:
-        proc.kill()
-        proc.wait(timeout=30)
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=grace)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(timeout=30)
 
 
 def kept(cache, key: str, inputs: bytes, compute: Callable[[], Any]) -> Any:
@@ -311,7 +325,7 @@ def close_figures():
 def no_shared_memory_left_behind():
     """Remove the Fast DDS segments (/dev/shm) that processes killed by the tests left:
     a run removes its own nodes', but a watcher or a user's node that a test kills
-    (stop()) leaves 2 files, for ever; a whole suite left 442 segments. Only segments
+    (stop(), after its grace) leaves 2 files, for ever; a whole suite left 442 segments. Only segments
     made meanwhile whose owner is dead go (shm.remove_dead), so another worker's or
     another program's live ones stay."""
     before = shm.segments()

@@ -109,19 +109,6 @@ class Python:
         return out, err
 
 
-def run(*argv: str, cwd: Path, timeout: float) -> subprocess.CompletedProcess:
-    """subprocess.run([sys.executable, *ARGV], cwd=CWD, capture_output=True, text=True,
-    timeout=TIMEOUT), but forked from the server's image."""
-    child = Python(*argv, cwd=cwd)
-    try:
-        out, err = child.communicate(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        child.kill()  # its nodes follow it (PR_SET_PDEATHSIG)
-        child.wait()
-        raise
-    return subprocess.CompletedProcess(child.args, child.returncode, out, err)
-
-
 def stop_server() -> None:
     """End this process's server, if it started one, once its runs have ended."""
     if _client.get("pid") == os.getpid():

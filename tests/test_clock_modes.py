@@ -130,8 +130,6 @@ def test_wall_clock_node_at_100_hz_runs_paced_with_its_timing_recorded(tmp_path)
 # 0.12 rad to the end), and once even alone (today's machine). It hovers: what is
 # tested is the verdict on its stale steps, not how it flies them, and it need not run
 # alone (passed beside two CPU hogs or a lockstep run, 10 times in 10).
-
-
 def test_slow_wall_clock_node_ends_the_run_stale_not_finished(tmp_path):
     out, code, err, ends, run = run_with(
         tmp_path, [["examples/timer_controller.py", "--ros-args", "-p", "rate_hz:=20.0"]],

@@ -115,7 +115,7 @@ def test_a_starved_recorder_loses_nothing(tmp_path):
     finally:
         stop(watch)
         if run is not None:
-            stop(run.proc)  # only where a step above failed: its nodes die with it
+            stop(run.proc)  # only where a step above failed: it stops its nodes
     steps = STARVED_RUN_S * 100 + 1  # t = 0 .. duration, every 10 ms
     assert seen[:1] == ["seen"], f"the watcher said {seen}"
     assert int(seen[1]) + STARVED_AHEAD < steps, f"seen at {seen[1]}: too late to tell"
