@@ -93,6 +93,25 @@ def test_only_new_segments_of_dead_owners_are_removed(tmp_path):
         "fastrtps_00000000000000cc", "fastrtps_00000000000000cc_el", "fastrtps_port7411"]
 
 
+def test_only_empty_ports_of_the_domain_that_no_process_has_open_are_removed(tmp_path):
+    from quadsil.orchestration import shm
+
+    for name, size in (("fastrtps_port17171", 0),      # domain 39: a dead creator's
+                       ("fastrtps_port17173", 0),      # domain 39: being created (open)
+                       ("fastrtps_port17175", 52400),  # domain 39: a finished port
+                       ("fastrtps_port17171_el", 0),   # its lock file, empty by design
+                       ("fastrtps_port7411", 0)):      # domain 0: not this run's
+        (tmp_path / name).write_bytes(b"\0" * size)
+    creating = os.open(tmp_path / "fastrtps_port17173", os.O_RDWR)
+    try:
+        assert shm.remove_unfinished_ports(39, tmp_path) == 1
+    finally:
+        os.close(creating)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "fastrtps_port17171_el", "fastrtps_port17173", "fastrtps_port17175",
+        "fastrtps_port7411"]
+
+
 def test_a_turn_waits_for_its_holder_says_so_once_and_follows_it():
     import threading
 

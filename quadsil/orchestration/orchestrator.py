@@ -98,6 +98,7 @@ def _execute(scenario: Scenario, run_dir: Path, connect_timeout: float,
     try:
         (run_dir / "logs").mkdir()
         with domains.DomainLease(domain_id_wanted) as domain_id:
+            shm.remove_unfinished_ports(domain_id)  # else a node waits for one for ever
             info = run_info(scenario, domain_id, tags)
             params = _write_params(scenario, run_dir, info)
             # The recorder writes the full manifest at the end; this one says what the run
