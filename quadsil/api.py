@@ -51,11 +51,13 @@ class ArgumentError(scenarios.ScenarioError):
 PYTHON_NAMES = {"params": "params entry ", "params_key": "params key ", "clock": "clock=",
                 "real_time_factor": "real_time_factor=", "tags": "tags: ", "out": "out=",
                 "domain_id": "domain_id=", "wait": "wait=", "jobs": "jobs=",
-                "noise_level": "noise_level=", "engine": "engine="}
+                "noise_level": "noise_level=", "engine": "engine=",
+                "scheduler_timeout": "scheduler_timeout="}
 CLI_NAMES = {"params": "--param ", "params_key": "--param ", "clock": "--clock ",
              "real_time_factor": "--real-time-factor ", "tags": "--tag ", "out": "--out ",
              "domain_id": "--domain-id ", "wait": "--wait ", "jobs": "--jobs ",
-             "noise_level": "--noise-level ", "engine": "--engine "}
+             "noise_level": "--noise-level ", "engine": "--engine ",
+             "scheduler_timeout": "--scheduler-timeout "}
 
 
 def _is_path(value: Any) -> bool:
@@ -612,6 +614,7 @@ def campaign(spec: Path | str | Mapping[str, Any], *, out: Path | str | None = N
              jobs: int | None = None, scheduler: str | None = None, shared_out: bool = False,
              retry_failed: bool = False, progress: Callable[[str], None] | None = None,
              max_runs: int | None = None, engine: str = ENGINE_GRAPH,
+             scheduler_timeout: float | None = None,
              names: Mapping[str, str] = PYTHON_NAMES) -> Table:
     """Run a campaign and return its statistics.
 
@@ -639,6 +642,9 @@ def campaign(spec: Path | str | Mapping[str, Any], *, out: Path | str | None = N
         reference for a report; or "simulate", the same closed loop in one process
         (``simulate``: lockstep, actuator noise, no ROS, about 50x faster), for exploratory
         sweeps. A campaign folder holds the runs of one engine.
+    scheduler_timeout : float, optional
+        With scheduler: wall-clock seconds to wait for it to answer (default
+        ``backends.SCHEDULER_TIMEOUT``, 10 s) before the campaign is refused.
     names : dict, optional
         How errors spell the arguments (PYTHON_NAMES, or the CLI's flags).
 
@@ -659,6 +665,11 @@ def campaign(spec: Path | str | Mapping[str, Any], *, out: Path | str | None = N
     _expect("out", out, out is None or _is_path(out), "a folder path (str or Path)")
     _expect("max_runs", max_runs, max_runs is None
             or (isinstance(max_runs, int) and not isinstance(max_runs, bool)), "an integer")
+    _expect("scheduler_timeout", scheduler_timeout,
+            scheduler_timeout is None or _is_number(scheduler_timeout), "a number of seconds")
+    if scheduler_timeout is not None and not 0 < scheduler_timeout < float("inf"):
+        raise scenarios.ScenarioError(f"{names['scheduler_timeout']}{scheduler_timeout:g}: "
+                                      f"expected a number > 0")
     if engine not in ENGINES:
         raise scenarios.ScenarioError(f"{names['engine']}{engine!r}: expected one of "
                                       f"{', '.join(ENGINES)}")
@@ -672,7 +683,8 @@ def campaign(spec: Path | str | Mapping[str, Any], *, out: Path | str | None = N
         raise scenarios.ScenarioError(f"{names['out']}{out}: exists and is not a folder; "
                                       f"choose another")
     check_writable(out)  # a read-only file system gave an OSError traceback
-    backend = (backends.DaskCluster(scheduler, shared_out) if scheduler
+    backend = (backends.DaskCluster(scheduler, shared_out,
+                                    scheduler_timeout or backends.SCHEDULER_TIMEOUT) if scheduler
                else backends.LocalPool(jobs))
     try:
         counts = campaigns.run_campaign(loaded, out, backend, retry_failed,

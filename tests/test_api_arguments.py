@@ -62,6 +62,8 @@ def test_an_existing_out_is_named_as_the_argument(tmp_path):
     (lambda: quadsil.load(123), "got 123 (int)"),
     (lambda: quadsil.campaign(123), "spec: expected a spec file path or a dict"),
     (lambda: quadsil.campaign({"seeds": 1}, jobs="2"), "jobs: expected an integer"),
+    (lambda: quadsil.campaign({"seeds": 1}, scheduler="tcp://127.0.0.1:1", scheduler_timeout="9"),
+     "scheduler_timeout: expected a number of seconds, got '9' (str)"),
 ])
 def test_load_and_campaign_name_the_argument(call, says):
     with pytest.raises(ArgumentError, match=None) as err:

@@ -387,13 +387,28 @@ def test_a_scheduler_nobody_answers_is_one_line_within_its_timeout(tmp_path):
     spec = tmp_path / "one.yaml"
     spec.write_text("controllers: [pid]\nnoises: [white]\nscales: [1.0]\n"
                     "injections: [actuator]\nseeds: 1\nduration: 1.0\n")
+    began = time.monotonic()
     result = run_campaign_cli(spec, "--out", tmp_path / "x", "--scheduler", "tcp://127.0.0.1:1",
-                              timeout=120)
+                              "--scheduler-timeout", "1.5", timeout=120)
     assert result.returncode == 2
     [line] = result.stderr.strip().splitlines()
     assert line == ("error: scheduler tcp://127.0.0.1:1: no Dask scheduler answered within "
-                    f"{backends.SCHEDULER_TIMEOUT:g} s (OSError)")
+                    "1.5 s (OSError)")
+    assert time.monotonic() - began < backends.SCHEDULER_TIMEOUT   # not the default's wait
     assert not (tmp_path / "x" / "runs").exists()
+
+
+@pytest.mark.parametrize("args, says", [
+    (("--scheduler", "tcp://127.0.0.1:1", "--scheduler-timeout", "0"),
+     "error: --scheduler-timeout 0: expected a number > 0"),
+    (("--scheduler", "tcp://127.0.0.1:1", "--scheduler-timeout", "nan"),
+     "error: --scheduler-timeout nan: expected a number > 0"),
+    (("--scheduler-timeout", "5"), "error: --scheduler-timeout: only with --scheduler")])
+def test_a_bad_scheduler_timeout_is_one_line_exit_2(tmp_path, args, says):
+    result = run_campaign_cli(SMALL, "--out", tmp_path / "x", *args)
+    assert result.returncode == 2
+    assert result.stderr.strip().splitlines() == [says]
+    assert not (tmp_path / "x").exists()
 
 
 @pytest.mark.parametrize("out, says", [

@@ -184,14 +184,15 @@ class DaskCluster:
     must then be a path every worker can write and this machine can read.
     """
 
-    def __init__(self, address: str, shared_out: bool = False) -> None:
+    def __init__(self, address: str, shared_out: bool = False,
+                 timeout: float = SCHEDULER_TIMEOUT) -> None:
         from dask.distributed import Client
         try:
-            self.client = Client(address, timeout=SCHEDULER_TIMEOUT)
+            self.client = Client(address, timeout=timeout)
         except (OSError, TimeoutError, ValueError) as err:
             raise scenarios.ScenarioError(
                 f"scheduler {address}: no Dask scheduler answered within "
-                f"{SCHEDULER_TIMEOUT:g} s ({type(err).__name__})") from None
+                f"{timeout:g} s ({type(err).__name__})") from None
         self.jobs = sum(self.client.nthreads().values())
         self.shared_out = shared_out
 

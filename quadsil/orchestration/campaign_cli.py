@@ -30,6 +30,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="local pool: runs at once (default: the core count)")
     parser.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                         help="run on this Dask distributed scheduler instead of locally")
+    parser.add_argument("--scheduler-timeout", type=float, default=None, metavar="S",
+                        help="with --scheduler: wall-clock seconds to wait for it to answer "
+                             "(default 10)")
     parser.add_argument("--shared-out", action="store_true",
                         help="with --scheduler: the workers write the run folders into --out "
                              "themselves (a shared file system); by default each returns its "
@@ -48,15 +51,18 @@ def main(argv: list[str] | None = None) -> int:
         print("interrupted before anything started; nothing was written", file=sys.stderr)
         return 130
     from quadsil import api
-    if args.shared_out and not args.scheduler:
-        print("error: --shared-out: only with --scheduler", file=sys.stderr)
-        return 2
+    for flag, given in (("--shared-out", args.shared_out),
+                        ("--scheduler-timeout", args.scheduler_timeout is not None)):
+        if given and not args.scheduler:
+            print(f"error: {flag}: only with --scheduler", file=sys.stderr)
+            return 2
     try:
         # Bad input is a ScenarioError, one line, before anything starts.
         table = api.campaign(args.spec, out=args.out, jobs=args.jobs, scheduler=args.scheduler,
                              shared_out=args.shared_out, retry_failed=args.retry_failed,
                              progress=lambda text: print(text, flush=True),
-                             max_runs=args.max_runs, engine=args.engine, names=api.CLI_NAMES)
+                             max_runs=args.max_runs, engine=args.engine,
+                             scheduler_timeout=args.scheduler_timeout, names=api.CLI_NAMES)
     except ScenarioError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
