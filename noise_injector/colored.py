@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import numpy.random  # noqa: F401  (NumPy loads it on first use: in each forked injector, 12 ms)
 
 COLOR_EXPONENTS: dict[str, float] = {
     "white": 0.0, "pink": 1.0, "brown": 2.0, "blue": -1.0, "purple": -2.0,
