@@ -88,6 +88,11 @@ def cli_lines(cfg: dict[str, Any]) -> list[str]:
         "aux 0 0 0 1700 2100 0 0",          # ARM on AUX1 high
         "aux 1 1 1 1700 2100 0 0",          # ANGLE on AUX2 high
         "set runaway_takeoff_prevention = OFF",
+        # No power-on arming grace (5 s by default): it keeps a real craft whose arm switch
+        # is on at power-up from arming; the bridge turns the switch on only once arming
+        # is allowed, and the wait was most of each boot's 5.2 s to arm (calibration ends
+        # 2 to 4 s after the start).
+        "set pwr_on_arm_grace = 0",
         f"set angle_limit = {round(cfg[P + 'angle_limit'])}",
         f"set angle_p_gain = {round(cfg[P + 'angle_p_gain'])}",
         *pid_lines("roll", cfg[P + "pid_roll"]),

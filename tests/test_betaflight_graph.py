@@ -61,7 +61,9 @@ def test_betaflight_arms_and_holds_hover_from_the_first_state(flight):
     assert abs(motors - commands) <= 1 and motors <= report["commands"]
     assert counts["/betaflight/rc_channels"] <= report["state_packets"]
     assert commands >= manifest["timing"]["commands_received"]
-    assert "diff all" in (flight / "betaflight" / "cli.txt").read_text()
+    transcript = (flight / "betaflight" / "cli.txt").read_text()
+    assert "diff all" in transcript
+    assert "pwr_on_arm_grace set to 0" in transcript   # the firmware took the bridge's lines
     assert (flight / "logs" / "betaflight.log").stat().st_size > 0
     assert not sitl_processes()
 

@@ -152,9 +152,12 @@ def test_cli_lines_set_the_mixer_modes_and_gains():
     for line in ("mixer QUADP", "set yaw_motors_reversed = ON", "aux 0 0 0 1700 2100 0 0",
                  "aux 1 1 1 1700 2100 0 0", "set angle_limit = 60", "set p_roll = 40",
                  "set f_roll = 0", "set roll_rc_rate = 67", "set roll_srate = 67",
-                 "set roll_expo = 0", "set yaw_srate = 20", "set gyro_lpf1_static_hz = 200"):
+                 "set roll_expo = 0", "set yaw_srate = 20", "set pwr_on_arm_grace = 0",
+                 "set gyro_lpf1_static_hz = 200"):
         assert line in lines
     assert "" not in lines
+    # the scenario's own lines come last, so that they can undo any of the bridge's
+    assert lines[-1] == "set gyro_lpf1_static_hz = 200"
 
 
 def test_msp_frames_both_ways():
