@@ -21,10 +21,10 @@ pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
 DURATION = "6"
 
 
-def run_with(tmp_path, controllers, *args):
+def run_with(tmp_path, controllers, *args, duration=DURATION):
     """Run the CLI with CONTROLLER external and the given user processes; all must end."""
     out = tmp_path / "run"
-    run = Run(out, *args, "--duration", DURATION, "--wait", "60")
+    run = Run(out, *args, "--duration", duration, "--wait", "60")
     run.wait_for("waiting up to")
     procs = [start_in_domain(out, *argv) for argv in controllers]
     try:
@@ -129,15 +129,16 @@ def test_wall_clock_node_at_100_hz_runs_paced_with_its_timing_recorded(tmp_path)
 # on the paper's steps at t = 4.72 s in CI (|roll| 1.58 rad; alone, it stays within
 # 0.12 rad to the end), and once even alone (today's machine). It hovers: what is
 # tested is the verdict on its stale steps, not how it flies them, and it need not run
-# alone (passed beside two CPU hogs or a lockstep run, 10 times in 10).
+# alone (passed beside two CPU hogs or a lockstep run, 10 times in 10). Its verdict does
+# not depend on the length (4 of 5 steps stale at 20 Hz): 3 s of wall time, not 6.
 def test_slow_wall_clock_node_ends_the_run_stale_not_finished(tmp_path):
     out, code, err, ends, run = run_with(
         tmp_path, [["examples/timer_controller.py", "--ros-args", "-p", "rate_hz:=20.0"]],
-        "none", "external", "--clock", "wallclock", *HOVER)
+        "none", "external", "--clock", "wallclock", *HOVER, duration="3")
     assert code == 1
     m = manifest(out)
     assert m["status"] == "stale"
-    assert m["timing"]["stale_steps"] > 0.5 * 601
+    assert m["timing"]["steps"] == 301 and m["timing"]["stale_steps"] > 0.5 * 301
     assert "run stale:" in err and "limit 50 %" in err
 
 
