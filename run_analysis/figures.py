@@ -109,6 +109,9 @@ def save(fig: Any, stem: Path) -> list[Path]:
     ----------
     fig : matplotlib.figure.Figure
         The figure; saved with a tight bounding box, so nothing outside it is cut off.
+        The box is measured once, at the PNG's resolution, for both files: matplotlib's
+        ``bbox_inches="tight"`` drew the figure once more per file to measure it, a third
+        of a report's time (the PNG is the same byte for byte; ``test_figure_style.py``).
     stem : path
         The files' path without the suffix.
 
@@ -117,10 +120,13 @@ def save(fig: Any, stem: Path) -> list[Path]:
     list of Path
         The PNG and SVG files written.
     """
+    plt = pyplot()
     paths = [Path(f"{stem}.{ext}") for ext in FORMATS]
+    fig.set_dpi(plt.rcParams["savefig.dpi"])   # STYLE's: a number, the PNG's
+    box = fig.get_tightbbox(fig.canvas.get_renderer()).padded(plt.rcParams["savefig.pad_inches"])
     for path in paths:
-        fig.savefig(path, bbox_inches="tight")  # nothing outside the figure is cut off
-    pyplot().close(fig)
+        fig.savefig(path, bbox_inches=box)
+    plt.close(fig)
     return paths
 
 

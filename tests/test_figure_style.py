@@ -201,3 +201,35 @@ def test_a_legend_of_the_most_runs_a_figure_takes_covers_no_panel(tmp_path, monk
     styles = {(line.get_color(), line.get_linestyle()) for line in fig.axes[0].lines
               if line.get_label().startswith("run ")}
     assert len(styles) == figures.MAX_SERIES
+
+
+def test_a_figure_saved_with_its_box_measured_once_is_matplotlib_s_tight_png(tmp_path):
+    """figures.save measures the tight box once for both files; its plain twin is
+    savefig(bbox_inches="tight") per file. The PNG is the same byte for byte, and the
+    SVG's page differs by less than the padding (its own measure uses the SVG renderer)."""
+    import re
+
+    from run_analysis import figures
+
+    def drawn():
+        plt = figures.pyplot()
+        fig, grid = plt.subplots(2, 1, figsize=(6, 4))
+        for k, ax in enumerate(grid):
+            ax.plot([0, 1, 2], [0, 1 + k, 0.5], label=f"series {k}")
+            ax.set_ylabel("roll angle φ (rad)")
+            ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0))   # outside the axes
+        fig.suptitle("a title that reaches past the axes on both sides of the figure")
+        return fig
+
+    png, svg = figures.save(drawn(), tmp_path / "once")
+    plain = drawn()
+    for ext in figures.FORMATS:
+        plain.savefig(tmp_path / f"tight.{ext}", bbox_inches="tight")
+    assert png.read_bytes() == (tmp_path / "tight.png").read_bytes()
+
+    def page(path):
+        return [float(v) for v in re.search(r'viewBox="([^"]+)"', path.read_text())[1].split()]
+    pad_pt = 72 * figures.pyplot().rcParams["savefig.pad_inches"]
+    assert page(svg)[:2] == [0.0, 0.0]
+    for ours, theirs in zip(page(svg)[2:], page(tmp_path / "tight.svg")[2:]):
+        assert abs(ours - theirs) < pad_pt
