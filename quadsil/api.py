@@ -293,11 +293,14 @@ def run_scenario(scenario: scenarios.Scenario, run_dir: Path, *, wait: float = 6
                  domain_id: int | None = None, tags: Mapping[str, Any] | None = None,
                  progress: Callable[[str], None] | None = None, check: bool = True) -> "Run":
     """Run a scenario built by build_scenario into run_dir (which must not exist)."""
+    from quadsil.orchestration import forked_run, forking
     from quadsil.orchestration import orchestrator  # after the checks: rclpy is slow to import
 
+    # In a child where this process may fork, so that no DDS thread stays here (forked_run).
+    execute = forked_run.execute if forking.fork_is_safe() else orchestrator.execute
     try:
-        orchestrator.execute(scenario, Path(run_dir), connect_timeout=wait, progress=progress,
-                             domain_id_wanted=domain_id, tags=dict(tags or {}))
+        execute(scenario, Path(run_dir), connect_timeout=wait, progress=progress,
+                domain_id_wanted=domain_id, tags=dict(tags or {}))
     except RunError:
         if check or not (Path(run_dir) / MANIFEST).is_file():
             raise

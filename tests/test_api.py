@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import quadsil
-from conftest import REPO, processes_mentioning, run_cli
+from conftest import REPO, processes_mentioning, run_cli, run_python
 from run_analysis.metrics import run_metrics
 from run_analysis.reader import load_run, raw_messages
 
@@ -21,6 +21,63 @@ def api_run(tmp_path_factory):
     run = quadsil.run("brown", "backstepping", duration=2.0, seed=5, out=out)
     assert not processes_mentioning(str(out))
     return run
+
+
+def test_runs_from_one_process_leave_it_free_to_fork_the_next_run_s_nodes(tmp_path):
+    """The orchestrator's own participant left Fast DDS's shared-memory watchdog thread in
+    the calling process, which may then not fork: every later quadsil.run of a study's loop
+    started its four nodes as fresh interpreters (1.5 s more each). A script of a user's,
+    run as they run it (python study.py), two runs in a row."""
+    script = tmp_path / "study.py"
+    script.write_text(
+        "import json, sys\n"
+        "import quadsil\n"
+        "from quadsil.orchestration import forking\n"
+        "seen = []\n"
+        "for k in range(2):\n"
+        "    lines = []\n"
+        "    run = quadsil.run('none', 'pid', duration=0.2, out=f'run{k}', progress=lines.append)\n"
+        "    seen.append([run.status, forking.fork_is_safe(), lines])\n"
+        "print(json.dumps(seen))\n")
+    result = run_python(str(script), cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    import json
+    seen = json.loads(result.stdout.strip().splitlines()[-1])
+    assert [status for status, _, _ in seen] == ["finished", "finished"]
+    assert [free for _, free, _ in seen] == [True, True]
+    assert all(any(line.startswith("stepping") for line in lines) for _, _, lines in seen)
+    assert not processes_mentioning(str(tmp_path))
+
+
+def test_an_interrupted_run_from_python_closes_its_run_and_raises_keyboardinterrupt(tmp_path):
+    """Ctrl-C in a user's script (SIGINT to it): its run, in a forked child, ends
+    interrupted with its bag closed; the script gets KeyboardInterrupt, nothing is left."""
+    import signal
+
+    import forked_cli
+    from conftest import stop
+    script = tmp_path / "long.py"
+    script.write_text(
+        "import signal, sys\n"
+        "signal.signal(signal.SIGINT, signal.default_int_handler)   # as from a terminal\n"
+        "import quadsil\n"
+        "try:\n"
+        "    quadsil.run('none', 'pid', duration=120, out='run', progress=print)\n"
+        "except KeyboardInterrupt:\n"
+        "    sys.exit('KeyboardInterrupt')\n")
+    proc = forked_cli.Python(str(script), cwd=tmp_path)
+    try:
+        for line in proc.stdout:
+            if line.startswith("stepping"):
+                break
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        stop(proc)
+    assert proc.returncode == 1 and err.strip().splitlines()[-1] == "KeyboardInterrupt"
+    assert quadsil.load(tmp_path / "run").status == "interrupted"
+    assert raw_messages(tmp_path / "run" / "bag")   # closed, readable
+    assert not processes_mentioning(str(tmp_path))
 
 
 def test_a_run_from_python_is_the_cli_run_payload_for_payload(api_run, tmp_path):

@@ -60,6 +60,16 @@ def execute(scenario: Scenario, run_dir: Path, connect_timeout: float = 60.0,
             raise
 
 
+def node_modules(scenario: Scenario) -> dict[str, str]:
+    """The node processes the run starts: name -> the package each runs."""
+    nodes = {name: module for name, module in NODE_MODULES.items()
+             if not (scenario.controller == EXTERNAL and name == topics.CONTROLLER_NODE)}
+    stack = topics.FLIGHT_STACKS.get(scenario.controller)
+    if stack:  # its bridge in the controller's place
+        nodes[topics.CONTROLLER_NODE] = stack.program
+    return nodes
+
+
 FLIGHT_STACK_LEASE = "quadsil-flight-stack-{}"  # abstract socket: one firmware per machine
 FLIGHT_STACK_WAIT = ("waiting for another {} run to end: its firmware's ports are fixed "
                      "(UDP 9002-9004, TCP 5761), so its runs take turns on this machine")
@@ -109,11 +119,8 @@ def _execute(scenario: Scenario, run_dir: Path, connect_timeout: float,
             env = domains.ros_env(domain_id, log_dir=ros_logs)
             extra = node_arguments(scenario)
             external = scenario.controller == EXTERNAL
-            nodes = {name: module for name, module in NODE_MODULES.items()
-                     if not (external and name == topics.CONTROLLER_NODE)}
+            nodes = node_modules(scenario)
             stack = topics.FLIGHT_STACKS.get(scenario.controller)
-            if stack:  # its bridge in the controller's place
-                nodes[topics.CONTROLLER_NODE] = stack.program
             forking.preload(nodes.values())
             for name, module in nodes.items():
                 node_procs.append(children.Child(name, module, params, run_dir / "logs",
