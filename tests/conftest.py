@@ -321,6 +321,56 @@ def close_figures():
         pyplot.close("all")
 
 
+def _dds_threads() -> set[str]:
+    names = set()
+    for task in Path("/proc/self/task").iterdir():
+        try:
+            names.add((task / "comm").read_text().strip())
+        except OSError:
+            continue
+    return {name for name in names if name.startswith("dds.")}
+
+
+@pytest.fixture(autouse=True)
+def no_dds_thread_left_in_this_process():
+    """A test that makes a ROS participant in the pytest process does it in a child
+    (in_forked_child): Fast DDS keeps a watchdog thread (dds.shm.wdog) for the rest of
+    the process, after which this process may not fork, and the runs of the later tests
+    in it (quadsil.run, quadsil.campaign) start every node as a fresh interpreter."""
+    before = _dds_threads()
+    yield
+    left = _dds_threads() - before
+    assert not left, f"this test left DDS threads in the pytest process: {sorted(left)}"
+
+
+def in_forked_child(function: Callable[..., Any], *args: Any) -> Any:
+    """function(*args) in a child forked from this process, its result pickled back (an
+    exception there is an AssertionError here, with its repr)."""
+    import pickle
+
+    read_end, write_end = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the child: never returns into pytest
+        try:
+            os.close(read_end)
+            try:
+                data = pickle.dumps((True, function(*args)))
+            except BaseException as err:  # noqa: BLE001  (whatever it was, it goes back)
+                data = pickle.dumps((False, repr(err)))
+            with open(write_end, "wb") as out:
+                out.write(data)
+        finally:
+            os._exit(0)
+    os.close(write_end)
+    with open(read_end, "rb") as received:
+        data = received.read()
+    os.waitpid(pid, 0)
+    ok, value = pickle.loads(data)
+    if not ok:
+        raise AssertionError(value)
+    return value
+
+
 @pytest.fixture(scope="session", autouse=True)
 def no_shared_memory_left_behind():
     """Remove the Fast DDS segments (/dev/shm) that processes killed by the tests left:
