@@ -108,14 +108,17 @@ def strays(run_dir: Path) -> dict[int, str]:
     RUN/params.yaml; a program a node started keeps the node's environment, whose
     ROS_LOG_DIR is RUN/logs/ros. Both survive their node, even in a session of their own.
     """
-    title = f"{run_dir}/params.yaml".encode()
+    run_dir = Path(run_dir).absolute()   # the nodes' titles and environments name it so
+    params = f"{run_dir}/params.yaml".encode()
     env_entry = f"ROS_LOG_DIR={run_dir}/logs/ros".encode()
     found = {}
     for pid in other_pids():
         cmdline, environ = proc_file(pid, "cmdline"), proc_file(pid, "environ")
         if cmdline is None or environ is None:
             continue
-        if title in cmdline or env_entry in environ.split(b"\0"):
+        # A whole word of the title (argv, or one string once retitled): a part of one
+        # matched the nodes of every run whose folder ends the same way (.../x/run).
+        if params in cmdline.replace(b"\0", b" ").split(b" ") or env_entry in environ.split(b"\0"):
             found[pid] = cmdline.replace(b"\0", b" ").decode(errors="replace").strip()
     return found
 

@@ -52,6 +52,7 @@ def execute(scenario: Scenario, run_dir: Path, connect_timeout: float = 60.0,
     up to connect_timeout s for one to connect from outside, then steps it. tags go into
     the manifest as they are (labels, such as a campaign's coordinates).
     """
+    run_dir = Path(run_dir).absolute()   # what every node is given (children.strays)
     with signals.interrupts_deferred(), flight_stack_turn(scenario, progress):
         try:
             return _execute(scenario, run_dir, connect_timeout, progress, domain_id_wanted, tags)
