@@ -58,12 +58,26 @@ def execute(scenario: Any, run_dir: Path, *, connect_timeout: float,
                                  "quadsil", stdout_fd=write_end, stderr_fd=2, new_session=False)
     finally:
         os.close(write_end)
-    error = _relay(read_end, progress, proc)
-    code = proc.wait()
+    try:
+        error = _relay(read_end, progress, proc)
+    except BaseException:  # e.g. the progress callback raised: the run ends with it
+        proc.send_signal(signal.SIGINT)
+        _wait(proc)
+        raise
+    code = _wait(proc)
     if code == 130:
         raise KeyboardInterrupt
     if error is not None or code != 0:
         raise RunError(error or f"the run's orchestrator ended with exit code {code}", run_dir)
+
+
+def _wait(proc: forking.ForkedProcess) -> int:
+    """The child's exit code; an interrupt meanwhile goes on to it (which ends the run)."""
+    while True:
+        try:
+            return proc.wait()
+        except KeyboardInterrupt:
+            proc.send_signal(signal.SIGINT)
 
 
 def _relay(read_end: int, progress: Callable[[str], None] | None,
