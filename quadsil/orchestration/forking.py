@@ -31,7 +31,9 @@ def preload(modules: Iterable[str]) -> None:
     """
     for module in modules:
         importlib.import_module(f"{module}.node")
+    import rclpy.experimental.events_executor  # noqa: F401  (each node's default executor)
     import rclpy.type_description_service  # noqa: F401  (every node starts one)
+    import setproctitle  # noqa: F401  (each child sets its title with it: 2 to 7 ms)
     from rclpy.type_support import check_for_type_support
 
     for interface in _loaded_interfaces():
