@@ -14,12 +14,18 @@ def fork_is_safe() -> bool:
     (OpenBLAS) and rclpy (LTTng listeners) start are made for fork: a child simply
     runs without them.
     """
-    if threading.active_count() > 1:
-        return False
+    return threading.active_count() == 1 and not dds_threads()
+
+
+def dds_threads() -> set[str]:
+    """The names of this process's Fast DDS threads (``dds.*``: a participant's, or the
+    shared-memory watchdog that outlives the last one)."""
+    names = set()
     for task in Path("/proc/self/task").iterdir():
         try:
-            if (task / "comm").read_text().startswith("dds."):
-                return False
+            name = (task / "comm").read_text().strip()
         except OSError:
             continue
-    return True
+        if name.startswith("dds."):
+            names.add(name)
+    return names

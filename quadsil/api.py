@@ -215,8 +215,13 @@ def check_domain(domain_id: int | None, names: Mapping[str, str] = PYTHON_NAMES)
 
 
 def check_wait(wait: float, names: Mapping[str, str] = PYTHON_NAMES) -> None:
-    if not 0 < wait < float("inf"):
-        raise scenarios.ScenarioError(f"{names['wait']}{wait:g}: expected a number > 0")
+    check_seconds("wait", wait, names)
+
+
+def check_seconds(key: str, value: float, names: Mapping[str, str] = PYTHON_NAMES) -> None:
+    """A span of wall time in s: finite and > 0, else the one line naming it (names[key])."""
+    if not 0 < value < float("inf"):
+        raise scenarios.ScenarioError(f"{names[key]}{value:g}: expected a number > 0")
 
 
 def run(noise: str, controller: str, *, duration: float | None = None, seed: int | None = None,
@@ -670,9 +675,8 @@ def campaign(spec: Path | str | Mapping[str, Any], *, out: Path | str | None = N
             or (isinstance(max_runs, int) and not isinstance(max_runs, bool)), "an integer")
     _expect("scheduler_timeout", scheduler_timeout,
             scheduler_timeout is None or _is_number(scheduler_timeout), "a number of seconds")
-    if scheduler_timeout is not None and not 0 < scheduler_timeout < float("inf"):
-        raise scenarios.ScenarioError(f"{names['scheduler_timeout']}{scheduler_timeout:g}: "
-                                      f"expected a number > 0")
+    if scheduler_timeout is not None:
+        check_seconds("scheduler_timeout", scheduler_timeout, names)
     if engine not in ENGINES:
         raise scenarios.ScenarioError(f"{names['engine']}{engine!r}: expected one of "
                                       f"{', '.join(ENGINES)}")

@@ -18,6 +18,7 @@ from typing import Any, Callable
 import pytest
 
 import forked_cli
+from quad_contract import threads
 from quadsil import testing
 from quadsil.orchestration import domains, shm
 
@@ -321,25 +322,15 @@ def close_figures():
         pyplot.close("all")
 
 
-def _dds_threads() -> set[str]:
-    names = set()
-    for task in Path("/proc/self/task").iterdir():
-        try:
-            names.add((task / "comm").read_text().strip())
-        except OSError:
-            continue
-    return {name for name in names if name.startswith("dds.")}
-
-
 @pytest.fixture(autouse=True)
 def no_dds_thread_left_in_this_process():
     """A test that makes a ROS participant in the pytest process does it in a child
     (in_forked_child): Fast DDS keeps a watchdog thread (dds.shm.wdog) for the rest of
     the process, after which this process may not fork, and the runs of the later tests
     in it (quadsil.run, quadsil.campaign) start every node as a fresh interpreter."""
-    before = _dds_threads()
+    before = threads.dds_threads()
     yield
-    left = _dds_threads() - before
+    left = threads.dds_threads() - before
     assert not left, f"this test left DDS threads in the pytest process: {sorted(left)}"
 
 

@@ -118,8 +118,9 @@ def strays(run_dir: Path) -> dict[int, str]:
             continue
         # A whole word of the title (argv, or one string once retitled): a part of one
         # matched the nodes of every run whose folder ends the same way (.../x/run).
-        if params in cmdline.replace(b"\0", b" ").split(b" ") or env_entry in environ.split(b"\0"):
-            found[pid] = cmdline.replace(b"\0", b" ").decode(errors="replace").strip()
+        title = cmdline.replace(b"\0", b" ")
+        if params in title.split(b" ") or env_entry in environ.split(b"\0"):
+            found[pid] = title.decode(errors="replace").strip()
     return found
 
 
