@@ -111,6 +111,16 @@ def test_metadata_names_the_distribution_and_each_topics_offered_qos(tmp_path):
     integrity.verify(next((tmp_path / BAG_DIR).glob("*.mcap")))
 
 
+def test_metadata_is_written_with_libyaml_and_reads_the_same_in_pure_python(tmp_path):
+    """rosbags' YAML (ruamel.yaml) uses libyaml where ruamel.yaml.clib is installed, a
+    dependency of ours for its speed; the pure-Python parser, its plain twin, agrees."""
+    from ruamel.yaml import YAML, main
+    assert main.CEmitter is not None, "ruamel.yaml.clib is missing: pip install -e ."
+    mcap_file = write_bag(tmp_path, steps=3)
+    text = (mcap_file.parent / "metadata.yaml").read_text()
+    assert YAML(typ="safe", pure=True).load(text) == YAML(typ="safe").load(text)
+
+
 @pytest.mark.parametrize("into_index", [1, 9, 30])
 def test_a_bag_cut_inside_a_chunk_s_message_index_is_salvaged_whole(tmp_path, into_index):
     """A cut a few bytes into the message-index records after a chunk (a full disk, 1680
