@@ -76,10 +76,22 @@ def test_default_qos_node_answering_each_state_runs_in_lockstep(tmp_path):
     assert "timing: lockstep, 601 steps" in printed
 
 
-def test_timer_node_on_sim_time_steps_one_period_per_command(tmp_path):
-    out, _, timing, printed = flown(
-        tmp_path, [["examples/timer_controller.py", "--ros-args", "-p", "use_sim_time:=true"]],
-        "white", "external", "--clock", "stepped")
+@pytest.fixture(scope="module")
+def stepped_timer_runs(tmp_path_factory):
+    """The timer node on /clock (stepped), flown twice with one seed: what the two tests
+    below assert is of the same run (one flight fewer)."""
+    root = tmp_path_factory.mktemp("stepped")
+    timer = ["examples/timer_controller.py", "--ros-args", "-p", "use_sim_time:=true"]
+    return [run_with(root / name, [timer], "pink", "external", "--clock", "stepped",
+                     "--seed", "3") for name in ("first", "second")]
+
+
+def test_timer_node_on_sim_time_steps_one_period_per_command(stepped_timer_runs):
+    out, code, err, ends, run = stepped_timer_runs[0]
+    assert code == 0, err
+    assert ends == [0]
+    assert_altitude_reached(out)
+    timing = manifest(out)["timing"]
     # Its first tick is at /clock 0.01 s, so step 0 waits out command_wait; then one
     # command per period.
     assert timing["clock_mode"] == "stepped" and timing["steps"] == 601
@@ -87,15 +99,12 @@ def test_timer_node_on_sim_time_steps_one_period_per_command(tmp_path):
     assert timing["commands_received"] >= 601 - timing["stale_steps"]
     bag = raw_messages(out / "bag")
     assert len(bag[topics.STEP_TIMING]) == 601
-    assert "timing: stepped, 601 steps" in printed
+    assert "timing: stepped, 601 steps" in run.stdout_rest
 
 
-def test_timer_node_on_sim_time_gives_the_same_bag_twice(tmp_path):
-    timer = ["examples/timer_controller.py", "--ros-args", "-p", "use_sim_time:=true"]
+def test_timer_node_on_sim_time_gives_the_same_bag_twice(stepped_timer_runs):
     bags = []
-    for name in ("first", "second"):
-        out, code, err, ends, _ = run_with(tmp_path / name, [timer], "pink", "external",
-                                           "--clock", "stepped", "--seed", "3")
+    for out, code, err, _, _ in stepped_timer_runs:
         assert code == 0, err
         bags.append(raw_messages(out / "bag"))
     assert bags[0].keys() == bags[1].keys()

@@ -8,6 +8,7 @@ import subprocess
 import pytest
 
 from conftest import REPO, finished_run, run_cli, run_python
+from quad_contract.paper import PAPER_LAWS
 from run_analysis.metrics import run_metrics
 from run_analysis.reader import load_run
 from run_analysis.report import first_steps
@@ -23,15 +24,16 @@ def report_cli(*args):
 def report_root(tmp_path_factory):
     root = tmp_path_factory.mktemp("report_root")
     short = ("--duration", "3", "--no-metrics")
-    for out, args in (("s0", ("white", "all", "--seed", "0")),
-                      ("s1", ("white", "all", "--seed", "1")),
+    # Seeds 0 and 1 of every paper law, each run alone into the folder `white all --seed S`
+    # names it: that campaign's own report, which nothing here reads, cost 2-3 CPU-s.
+    seeds = [(f"s{seed}/white_{law}", ("white", law, "--seed", str(seed)))
+             for seed in (0, 1) for law in PAPER_LAWS]
+    for out, args in (*seeds,
                       ("pd", ("white", "examples.pd_law:PDLaw")),
                       ("printed", ("white", "backstepping", "--noise-level", "as_printed")),
                       ("blue", ("blue", "backstepping"))):
         result = run_cli(*args, *short, "--out", str(root / out), timeout=300)
         assert result.returncode == 0, result.stderr + result.stdout
-    shutil.rmtree(root / "s0" / "report")   # each campaign's own; the test builds one of all
-    shutil.rmtree(root / "s1" / "report")
     result = report_cli(root)
     assert result.returncode == 0, result.stderr
     return root
