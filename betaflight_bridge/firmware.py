@@ -179,8 +179,22 @@ class Msp:
         self.sock.close()
 
 
+# Lines whose answer is one short paragraph: they may go to the CLI several at a time.
+BATCHED_COMMANDS = ("set", "aux", "mixer")
+# Bytes of CLI input sent at once: well within the 1400-byte ring the SITL receives its
+# TCP serial input in (drivers/serial_tcp.h), which overwrites what it cannot hold.
+BATCH_BYTES = 512
+
+
 def cli_session(lines: Iterable[str], timeout: float = 5.0) -> str:
     """Enter the CLI, send each line, return everything it printed (the prompt kept).
+
+    Each line waits for the prompt after the one before, but consecutive ``set``,
+    ``aux`` and ``mixer`` lines go out together, up to BATCH_BYTES: one at a time they
+    took 2.5 s of each boot (55 ms a line), together 0.2-0.5 s. The CLI echoes each line
+    it reads; a batch is done once the echo of its last line and the prompt after its
+    answer have come, and one whose echoes are not every line it sent, in order (input
+    lost or garbled), raises FirmwareError.
 
     The last line may end the process (``save``); the session does not wait for a prompt
     after it.
@@ -190,15 +204,63 @@ def cli_session(lines: Iterable[str], timeout: float = 5.0) -> str:
     out = b""
     try:
         out += _enter_cli(sock, timeout)
-        for i, line in enumerate(lines):
-            sock.sendall(line.encode() + b"\r\n")
-            if i < len(lines) - 1 or line.split()[0] not in ("save", "exit"):
-                out += _until_prompt(sock, timeout)
-            else:
-                out += _drain(sock, timeout)
+        for batch in cli_batches(lines[:-1]):
+            sock.sendall(b"".join(line.encode() + b"\r\n" for line in batch))
+            out += _until_echoed(sock, out, batch, timeout)
+        if lines:
+            sock.sendall(lines[-1].encode() + b"\r\n")
+            ends = lines[-1].split()[:1] in (["save"], ["exit"])
+            out += _drain(sock, timeout) if ends else _until_prompt(sock, timeout)
     finally:
         sock.close()
     return out.decode(errors="replace").replace("\r\n", "\n")
+
+
+def cli_batches(lines: list[str]) -> list[list[str]]:
+    """The lines in the groups they are sent in: runs of BATCHED_COMMANDS lines of up to
+    BATCH_BYTES (with their CR LF), every other line alone (pure)."""
+    batches: list[list[str]] = []
+    size = 0
+    for line in lines:
+        if (_batched(line) and batches and _batched(batches[-1][-1])
+                and size + len(line) + 2 <= BATCH_BYTES):
+            batches[-1].append(line)
+            size += len(line) + 2
+        else:
+            batches.append([line])
+            size = len(line) + 2
+    return batches
+
+
+def _batched(line: str) -> bool:
+    words = line.split()
+    return bool(words) and words[0] in BATCHED_COMMANDS
+
+
+def _until_echoed(sock: socket.socket, before: bytes, batch: list[str], timeout: float) -> bytes:
+    """The CLI's answer to a batch of lines: until the echo of its last line and the
+    prompt after that line's answer; every line's echo checked, in order."""
+    if len(batch) == 1:
+        return _until_prompt(sock, timeout)
+    last = PROMPT + batch[-1].encode() + b"\r\n"
+    got = b""
+    deadline = time.monotonic() + timeout
+    sock.settimeout(timeout)
+    while not (last in (before[-len(PROMPT):] + got) and got.endswith(PROMPT)):
+        if time.monotonic() > deadline:
+            raise FirmwareError(f"the firmware's CLI did not answer {batch[-1]!r} within "
+                                f"{timeout:g} s")
+        chunk = sock.recv(65536)
+        if not chunk:
+            raise FirmwareError("the firmware closed its CLI port")
+        got += chunk
+    text, at = before[-len(PROMPT):] + got, 0
+    for line in batch:
+        at = text.find(PROMPT + line.encode() + b"\r\n", at)
+        if at < 0:
+            raise FirmwareError(f"the firmware's CLI lost input: no echo of {line!r}")
+        at += len(PROMPT)
+    return got
 
 
 def _enter_cli(sock: socket.socket, timeout: float) -> bytes:

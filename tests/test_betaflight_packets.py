@@ -7,6 +7,7 @@ pushed the pitch away).
 
 import math
 import os
+import re
 import socket
 import struct
 import subprocess
@@ -158,6 +159,49 @@ def test_cli_lines_set_the_mixer_modes_and_gains():
     assert "" not in lines
     # the scenario's own lines come last, so that they can undo any of the bridge's
     assert lines[-1] == "set gyro_lpf1_static_hz = 200"
+
+
+def test_cli_lines_go_out_in_order_in_batches_within_the_firmware_s_receive_ring():
+    cfg = {p.name: p.default for p in config.BRIDGE_PARAMS}
+    cfg[config.P + "cli"] = ["get angle_limit", "set gyro_lpf1_static_hz = 200"]
+    lines = config.cli_lines(cfg) + ["diff all"]
+    batches = firmware.cli_batches(lines)
+    assert [line for batch in batches for line in batch] == lines
+    assert len(batches) < len(lines) / 5   # 34 lines, one at a time, took 2.5 s of a boot
+    for batch in batches:
+        assert sum(len(line) + 2 for line in batch) <= firmware.BATCH_BYTES < 1400
+        if len(batch) > 1:
+            assert {line.split()[0] for line in batch} <= set(firmware.BATCHED_COMMANDS)
+    assert ["get angle_limit"] in batches and ["diff all"] in batches
+
+
+def fake_cli_answer(sent: bytes, lose_at: int | None = None) -> bytes:
+    """What Betaflight's CLI prints for lines it reads (each echoed after its prompt,
+    then its answer and the next prompt); lose_at drops that byte of the input."""
+    if lose_at is not None:
+        sent = sent[:lose_at] + sent[lose_at + 1:]
+    out = b""
+    for line in sent.split(b"\r\n")[:-1]:
+        out += line + b"\r\n" + line.split(b" ")[1] + b" set\r\n# "
+    return out
+
+
+@pytest.mark.parametrize("lose_at, says", [
+    (None, ""), (3, "lost input: no echo of 'set p_roll = 30'"),  # its first line garbled
+    (40, "closed its CLI port")])  # its last: the wait for that echo ends with the port
+def test_a_batch_is_done_at_its_last_echo_and_lost_input_is_named(lose_at, says):
+    batch = ["set p_roll = 30", "set i_roll = 53", "set d_roll = 30"]
+    ours, firmwares = socket.socketpair()
+    with ours, firmwares:
+        sent = b"".join(line.encode() + b"\r\n" for line in batch)
+        firmwares.sendall(fake_cli_answer(sent, lose_at))
+        if lose_at is None:
+            got = firmware._until_echoed(ours, b"Entering CLI Mode\r\n# ", batch, 2.0)
+            assert got.endswith(firmware.PROMPT) and got.count(b" set\r\n") == 3
+        else:
+            firmwares.close()  # nothing more comes: a wait for the missing echo ends
+            with pytest.raises(firmware.FirmwareError, match=re.escape(says)):
+                firmware._until_echoed(ours, b"Entering CLI Mode\r\n# ", batch, 2.0)
 
 
 def test_msp_frames_both_ways():
