@@ -190,11 +190,11 @@ def cli_session(lines: Iterable[str], timeout: float = 5.0) -> str:
     """Enter the CLI, send each line, return everything it printed (the prompt kept).
 
     Each line waits for the prompt after the one before, but consecutive ``set``,
-    ``aux`` and ``mixer`` lines go out together, up to BATCH_BYTES: one at a time they
-    took 2.5 s of each boot (55 ms a line), together 0.2-0.5 s. The CLI echoes each line
-    it reads; a batch is done once the echo of its last line and the prompt after its
-    answer have come, and one whose echoes are not every line it sent, in order (input
-    lost or garbled), raises FirmwareError.
+    ``aux`` and ``mixer`` lines go out together, up to BATCH_BYTES (the bridge's session
+    took 1.8 s of each boot line by line, 1.1 s so). The CLI echoes each line it reads; a
+    batch is done once the echo of its last line and the prompt after its answer have
+    come, and one whose echoes are not every line it sent, in order (input lost or
+    garbled), raises FirmwareError.
 
     The last line may end the process (``save``); the session does not wait for a prompt
     after it.
@@ -245,12 +245,13 @@ def _until_echoed(sock: socket.socket, before: bytes, batch: list[str], timeout:
     last = PROMPT + batch[-1].encode() + b"\r\n"
     got = b""
     deadline = time.monotonic() + timeout
-    sock.settimeout(timeout)
     while not (last in (before[-len(PROMPT):] + got) and got.endswith(PROMPT)):
-        if time.monotonic() > deadline:
+        try:  # a FirmwareError, not a TimeoutError: the bridge boots such a firmware again
+            sock.settimeout(max(deadline - time.monotonic(), 1e-3))
+            chunk = sock.recv(65536)
+        except TimeoutError:
             raise FirmwareError(f"the firmware's CLI did not answer {batch[-1]!r} within "
-                                f"{timeout:g} s")
-        chunk = sock.recv(65536)
+                                f"{timeout:g} s") from None
         if not chunk:
             raise FirmwareError("the firmware closed its CLI port")
         got += chunk

@@ -186,10 +186,12 @@ def fake_cli_answer(sent: bytes, lose_at: int | None = None) -> bytes:
     return out
 
 
-@pytest.mark.parametrize("lose_at, says", [
-    (None, ""), (3, "lost input: no echo of 'set p_roll = 30'"),  # its first line garbled
-    (40, "closed its CLI port")])  # its last: the wait for that echo ends with the port
-def test_a_batch_is_done_at_its_last_echo_and_lost_input_is_named(lose_at, says):
+@pytest.mark.parametrize("lose_at, then_close, says", [
+    (None, False, ""),
+    (3, False, "lost input: no echo of 'set p_roll = 30'"),  # its first line garbled
+    (40, False, "did not answer 'set d_roll = 30' within 0.3 s"),  # its last: no end
+    (40, True, "closed its CLI port")])
+def test_a_batch_is_done_at_its_last_echo_and_lost_input_is_named(lose_at, then_close, says):
     batch = ["set p_roll = 30", "set i_roll = 53", "set d_roll = 30"]
     ours, firmwares = socket.socketpair()
     with ours, firmwares:
@@ -199,9 +201,10 @@ def test_a_batch_is_done_at_its_last_echo_and_lost_input_is_named(lose_at, says)
             got = firmware._until_echoed(ours, b"Entering CLI Mode\r\n# ", batch, 2.0)
             assert got.endswith(firmware.PROMPT) and got.count(b" set\r\n") == 3
         else:
-            firmwares.close()  # nothing more comes: a wait for the missing echo ends
+            if then_close:
+                firmwares.close()
             with pytest.raises(firmware.FirmwareError, match=re.escape(says)):
-                firmware._until_echoed(ours, b"Entering CLI Mode\r\n# ", batch, 2.0)
+                firmware._until_echoed(ours, b"Entering CLI Mode\r\n# ", batch, 0.3)
 
 
 def test_msp_frames_both_ways():
