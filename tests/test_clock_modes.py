@@ -61,9 +61,14 @@ def flown(tmp_path, controllers, *args):
 
     Returns the run folder, its arrays, the manifest's timing block and the CLI's output.
     """
-    out, code, err, ends, run = run_with(tmp_path, controllers, *args)
+    return finished(run_with(tmp_path, controllers, *args))
+
+
+def finished(ran):
+    """flown's checks on what run_with returned."""
+    out, code, err, ends, run = ran
     assert code == 0, err
-    assert ends == [0] * len(controllers)
+    assert ends == [0] * len(ends)
     data = assert_altitude_reached(out)
     return out, data, manifest(out)["timing"], run.stdout_rest
 
@@ -87,11 +92,7 @@ def stepped_timer_runs(tmp_path_factory):
 
 
 def test_timer_node_on_sim_time_steps_one_period_per_command(stepped_timer_runs):
-    out, code, err, ends, run = stepped_timer_runs[0]
-    assert code == 0, err
-    assert ends == [0]
-    assert_altitude_reached(out)
-    timing = manifest(out)["timing"]
+    out, _, timing, printed = finished(stepped_timer_runs[0])
     # Its first tick is at /clock 0.01 s, so step 0 waits out command_wait; then one
     # command per period.
     assert timing["clock_mode"] == "stepped" and timing["steps"] == 601
@@ -99,7 +100,7 @@ def test_timer_node_on_sim_time_steps_one_period_per_command(stepped_timer_runs)
     assert timing["commands_received"] >= 601 - timing["stale_steps"]
     bag = raw_messages(out / "bag")
     assert len(bag[topics.STEP_TIMING]) == 601
-    assert "timing: stepped, 601 steps" in run.stdout_rest
+    assert "timing: stepped, 601 steps" in printed
 
 
 def test_timer_node_on_sim_time_gives_the_same_bag_twice(stepped_timer_runs):
