@@ -6,6 +6,7 @@ import importlib
 import os
 import resource
 import sys
+import time
 from typing import Any, Callable, Sequence
 
 import rclpy
@@ -268,7 +269,8 @@ def _spin_until_done(make_node: Callable[[], Node], args: list[str] | None) -> i
                 close()
             outcome = getattr(node, "outcome", None)
             print(f"ended: {outcome() + ', ' if outcome else ''}exit code {code}", flush=True)
-            _flush(node)
+            if not signals.interrupt_requested():
+                _flush(node)
             node.destroy_node()
         rclpy.try_shutdown()
         # For benchmarks/: the process's peak memory and CPU time, the last line of its log.
@@ -282,15 +284,21 @@ FLUSH_S = 1.0  # s a leaving node waits for its readers to acknowledge what it s
 
 
 def _flush(node: Node) -> None:
-    """Wait (at most FLUSH_S per publisher) until every reader has acknowledged what node
+    """Wait, at most FLUSH_S in all, until every reader has acknowledged what node
     published: a controller that left right after its last command, on a loaded machine,
     destroyed its writer before a lost first send of that command was repaired, and the
-    plant waited for it (the run ended "incomplete")."""
+    plant waited for it (the run ended "incomplete").
+
+    One deadline for every publisher: their readers acknowledge side by side, and a
+    reader that was killed never does (the plant of a run whose controller was killed
+    waited FLUSH_S for each of /quad/state and /clock). Not for a node stopped by
+    SIGINT/SIGTERM: whoever sent it is ending the run, readers and all."""
     from rclpy.duration import Duration
 
+    deadline = time.monotonic() + FLUSH_S
     for publisher in list(node.publishers):
         try:
-            publisher.wait_for_all_acked(Duration(seconds=FLUSH_S))
+            publisher.wait_for_all_acked(Duration(seconds=max(deadline - time.monotonic(), 0.0)))
         except Exception:  # an rmw that cannot tell: leave as before
             pass
 
