@@ -43,7 +43,7 @@ from quad_contract.vehicle import wrench_from_rotor_speeds
 from quad_contract import cdr, frames, topics
 from quad_contract.messages import wrench_bytes
 from quad_contract.params import EXECUTOR_PARAM
-from quad_contract.ros import LOCKSTEP_QOS, READER_QOS, Heartbeat, declare, run
+from quad_contract.ros import LOCKSTEP_QOS, READER_QOS, Heartbeat, NodeFailure, declare, run
 
 SPECS = config.BRIDGE_PARAMS + VEHICLE_PARAMS + [EXECUTOR_PARAM]
 FEED_PERIOD = 0.001   # s: the at-rest state's rate before the plant starts (the plant's own later)
@@ -125,7 +125,7 @@ class BridgeNode(Node):
                     break
                 why = f"its PID loop did not start within {BOOT_HANG:g} s of its boot"
             except firmware.FirmwareError as err:
-                if attempt == BOOT_ATTEMPTS:
+                if attempt == BOOT_ATTEMPTS or isinstance(err, firmware.FirmwareRefused):
                     raise
                 why = str(err)
             self.get_logger().warn(f"betaflight: {why} (attempt {attempt} of "
@@ -144,12 +144,17 @@ class BridgeNode(Node):
             self.ready.set()
 
     def configure(self, lines: list[str]) -> None:
-        """The CLI lines, ``diff all`` and ``save`` (which ends the process), all kept."""
+        """The CLI lines, ``diff all`` and ``save`` (which ends the process), all kept; a
+        line the firmware refused (a name it does not have, a value out of its range)
+        ends the run, since the firmware would fly without it."""
         self.fw.start()
         transcript = self.fw.cli(lines + ["diff all", "save"])
         (self.work / "cli.txt").write_text("\n".join(["# sent:", *lines, "diff all", "save",
                                                       "# the firmware answered:", transcript]))
         self.fw.wait_exit(10.0)   # save reboots: SITL exits
+        refused = firmware.refused_lines(transcript, lines + ["diff all", "save"])
+        if refused:
+            raise firmware.FirmwareRefused(f"the firmware refused CLI line {'; '.join(refused)}")
 
     def boot_and_arm(self) -> bool:
         """Start the configured firmware, feed it a vehicle at rest, arm it; False when it
@@ -218,11 +223,9 @@ class BridgeNode(Node):
 
     def join_when_ready(self) -> None:
         """Join the run (its contract endpoints) once the firmware is armed at hover."""
-        if self.failure:
-            self.get_logger().error(self.failure)
+        if self.failure:   # the run's end says it: "controller exited with code 1: betaflight: ..."
             self._until_ready.cancel()
-            self.done.set_result(1)
-            return
+            raise NodeFailure(self.failure)
         if not self.ready.is_set():
             return
         self._until_ready.cancel()

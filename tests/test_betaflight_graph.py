@@ -123,6 +123,23 @@ def test_betaflight_refuses_the_lockstep_clock(tmp_path):
     assert result.returncode == 2 and "wall clock" in result.stderr
 
 
+def test_a_cli_line_the_firmware_refuses_ends_the_run_naming_it_and_its_answer(tmp_path):
+    """The firmware flew without a setting it refused (out of its range), and the run said
+    finished. It does not fly (no alone): the bridge stops at its configuration."""
+    out = tmp_path / "run"
+    result = run_cli("none", "betaflight", "--duration", "1", "--out", str(out),
+                     "-p", 'controller:betaflight.cli=["set gyro_calib_duration = 25"]',
+                     timeout=240)
+    assert result.returncode == 1
+    line = result.stderr.strip().splitlines()[-1]
+    assert line.startswith("error: controller exited with code 1: betaflight: the firmware "
+                           "refused CLI line 'set gyro_calib_duration = 25' (###ERROR IN set: "
+                           "INVALID VALUE### Allowed range: 50 - 3000)"), line
+    assert json.loads((out / "manifest.json").read_text())["status"] == "failed"
+    assert "starting it again" not in (out / "logs" / "controller.log").read_text()
+    assert not processes_mentioning(str(out)) and not sitl_processes()
+
+
 @pytest.mark.alone  # flies on the wall clock (conftest.py)
 def test_two_betaflight_runs_at_once_each_fly_their_own_firmware_and_one_is_interrupted(tmp_path):
     """Each firmware in a namespace of its own: the second binds the same fixed ports and

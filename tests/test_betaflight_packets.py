@@ -207,6 +207,29 @@ def test_a_batch_is_done_at_its_last_echo_and_lost_input_is_named(lose_at, then_
                 firmware._until_echoed(ours, b"Entering CLI Mode\r\n# ", batch, 0.3)
 
 
+# What Betaflight 4.6's CLI printed (cli.txt of a run, as cli_session returns it): a
+# value out of range, a name it does not have, and lines it took around them.
+REFUSING_TRANSCRIPT = (
+    "\nEntering CLI Mode, type 'exit' to return, or 'help'\n\n# set yaw_expo = 0\n"
+    "yaw_expo set to 0\n# set gyro_calib_duration = 25\n###ERROR IN set: INVALID VALUE###\n"
+    "Allowed range: 50 - 3000\n\n# set nonsense = 3\n###ERROR IN set: INVALID NAME: "
+    "nonsense = 3###\n\n# get angle_limit\nangle_limit = 60\n# diff all\n\n# version\n"
+    "# Betaflight / SITL (SITL) 4.6.0\n# save\nsaving\n")
+
+
+def test_the_cli_lines_the_firmware_refused_are_named_with_its_answer():
+    sent = ["set yaw_expo = 0", "set gyro_calib_duration = 25", "set nonsense = 3",
+            "get angle_limit", "diff all", "save"]
+    assert firmware.refused_lines(REFUSING_TRANSCRIPT, sent) == [
+        "'set gyro_calib_duration = 25' (###ERROR IN set: INVALID VALUE### Allowed range: "
+        "50 - 3000)",
+        "'set nonsense = 3' (###ERROR IN set: INVALID NAME: nonsense = 3###)"]
+    taken = REFUSING_TRANSCRIPT.replace("###ERROR IN set: INVALID VALUE###\nAllowed range: "
+                                        "50 - 3000", "gyro_calib_duration set to 60")
+    assert len(firmware.refused_lines(taken, sent)) == 1   # "# version" is diff's, not a line
+    assert firmware.refused_lines(REFUSING_TRANSCRIPT, sent[:1]) == []
+
+
 def test_msp_frames_both_ways():
     assert firmware.msp_request(150) == b"$M<\x00\x96\x96"
     payload = firmware.rtc_payload(1_000_000_000, 250)
