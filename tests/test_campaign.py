@@ -37,12 +37,29 @@ def statistics(out: Path) -> list[dict]:
     return rows
 
 
+# small.yaml's axes, duration and steps with 2 of its 3 seeds: n = 2 per cell gives every
+# statistic still (a spread, a t interval), in 16 runs instead of 24 (8 fewer graph runs
+# and 8 fewer simulated ones, about 16 CPU-s of the suite's 350).
+SEEDS = 2
+RUNS = 2 * 2 * 2 * SEEDS   # controllers x noises x scales x seeds
+
+
 @pytest.fixture(scope="module")
-def local_campaign(tmp_path_factory):
+def small_spec(tmp_path_factory) -> Path:
+    text = SMALL.read_text()
+    assert "\nseeds: 3\n" in text
+    spec = tmp_path_factory.mktemp("spec") / "small.yaml"
+    spec.write_text(text.replace("\nseeds: 3\n", f"\nseeds: {SEEDS}\n"))
+    return spec
+
+
+@pytest.fixture(scope="module")
+def local_campaign(small_spec, tmp_path_factory):
     out = tmp_path_factory.mktemp("campaign") / "local"
-    result = run_campaign_cli(SMALL, "--out", out, "--jobs", "2")
+    result = run_campaign_cli(small_spec, "--out", out, "--jobs", "2")
     assert result.returncode == 0, result.stderr + result.stdout
-    assert "24 to run" in result.stdout and "[24/24]" in result.stdout and "ETA" in result.stdout
+    assert (f"{RUNS} to run" in result.stdout and f"[{RUNS}/{RUNS}]" in result.stdout
+            and "ETA" in result.stdout)
     return out
 
 
@@ -78,8 +95,8 @@ def recorder_run_dir(run_dir: Path) -> str:
 
 @pytest.fixture(scope="module")
 def dask_cluster(tmp_path_factory):
-    """Two local workers on loopback, shared by the Dask tests that kill none of them; and
-    the folder they work in."""
+    """Two local workers on loopback, shared by the Dask tests, and the folder they work in.
+    The one test that kills a worker comes after the others in this file."""
     from dask.distributed import LocalCluster
     workers = tmp_path_factory.mktemp("dask_workers")
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
@@ -135,37 +152,37 @@ def ancestors(pid: int) -> list[int]:
     return chain
 
 
-def test_a_worker_killed_mid_run_is_retried_and_the_campaign_completes(tmp_path):
-    from dask.distributed import Client, LocalCluster
+def test_a_worker_killed_mid_run_is_retried_and_the_campaign_completes(dask_cluster, tmp_path):
+    # The shared cluster, after the tests that kill none of its workers: its nanny starts
+    # the killed one again (a cluster of its own took 3 to 4 CPU-s to start and stop).
+    from dask.distributed import Client
+    scheduler, workers_dir = dask_cluster
     spec = tmp_path / "four.yaml"
     spec.write_text("controllers: [backstepping]\nnoises: [white]\nscales: [1.0]\n"
                     "injections: [actuator]\nseeds: 4\nduration: 3.0\n")  # killed at its start
     out = tmp_path / "four"
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None, local_directory=str(tmp_path / "w")) as cluster:
-        with Client(cluster.scheduler_address) as client:
-            workers = set(client.run(os.getpid).values())
-        proc = subprocess.Popen([sys.executable, str(REPO / "run_campaign.py"), str(spec),
-                                 "--out", str(out), "--scheduler", cluster.scheduler_address],
-                                cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                text=True)
-        victim = None
-        deadline = time.monotonic() + 120
-        while victim is None and time.monotonic() < deadline and proc.poll() is None:
-            for run_pid in processes_running("quadsil.orchestration.task"):
-                owners = workers.intersection(ancestors(run_pid))
-                if owners:
-                    victim = owners.pop()
-                    break
-            else:
-                time.sleep(0.05)  # polling for the first run to start, not a synchronisation
-        assert victim is not None, "no run started on a worker"
-        os.kill(victim, signal.SIGKILL)
-        stdout, stderr = proc.communicate(timeout=600)
+    with Client(scheduler) as client:
+        workers = set(client.run(os.getpid).values())
+    proc = subprocess.Popen([sys.executable, str(REPO / "run_campaign.py"), str(spec),
+                             "--out", str(out), "--scheduler", scheduler],
+                            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    victim = None
+    deadline = time.monotonic() + 120
+    while victim is None and time.monotonic() < deadline and proc.poll() is None:
+        for run_pid in processes_running("quadsil.orchestration.task"):
+            owners = workers.intersection(ancestors(run_pid))
+            if owners:
+                victim = owners.pop()
+                break
+        else:
+            time.sleep(0.05)  # polling for the first run to start, not a synchronisation
+    assert victim is not None, "no run started on a worker"
+    os.kill(victim, signal.SIGKILL)
+    stdout, stderr = proc.communicate(timeout=600)
     assert proc.returncode == 0, stderr + stdout
     assert "[4/4]" in stdout and "failed 0" in stdout.splitlines()[-2]
     assert len([d for d in (out / "runs").iterdir() if campaign.is_done(d)]) == 4
-    assert not processes_mentioning(str(out)) and not processes_mentioning(str(tmp_path / "w"))
+    assert not processes_mentioning(str(out)) and not processes_mentioning(str(workers_dir))
 
 
 def processes_running(module: str) -> list[int]:
@@ -182,7 +199,7 @@ def processes_running(module: str) -> list[int]:
 
 def test_each_run_carries_its_campaign_coordinates_in_its_manifest(local_campaign):
     runs = sorted((local_campaign / "runs").iterdir())
-    assert len(runs) == 24
+    assert len(runs) == RUNS
     for run_dir in runs:
         m = json.loads((run_dir / "manifest.json").read_text())
         tags = m["tags"]
@@ -190,10 +207,10 @@ def test_each_run_carries_its_campaign_coordinates_in_its_manifest(local_campaig
                                 f"{tags['injection']}_seed{m['seed']}")
 
 
-def test_rerunning_a_finished_campaign_runs_nothing(local_campaign):
-    result = run_campaign_cli(SMALL, "--out", local_campaign)
+def test_rerunning_a_finished_campaign_runs_nothing(small_spec, local_campaign):
+    result = run_campaign_cli(small_spec, "--out", local_campaign)
     assert result.returncode == 0
-    assert "24 already finished" in result.stdout and "0 to run" in result.stdout
+    assert f"{RUNS} already finished" in result.stdout and "0 to run" in result.stdout
     assert "[1/" not in result.stdout
 
 
@@ -239,7 +256,7 @@ def test_statistics_match_a_direct_recomputation_from_the_bags(local_campaign):
             for r in csv.DictReader(open(local_campaign / "report" / "statistics.csv"))}
     for controller, noise, scale in (("pid", "brown", "2"), ("backstepping", "white", "0.5")):
         overshoots = []
-        for seed in range(3):
+        for seed in range(SEEDS):
             run = load_run(local_campaign / "runs" / f"{controller}_{noise}_x{scale}_actuator_seed{seed}")
             y, ref = run.euler[:, 0], run.reference[:, 0]  # roll
             k = int(np.flatnonzero(np.diff(ref))[0]) + 1
@@ -247,16 +264,16 @@ def test_statistics_match_a_direct_recomputation_from_the_bags(local_campaign):
             overshoots.append(max(0.0, (np.max(y[k:]) - ref[k]) / size) * 100)
         row = rows[(controller, noise, scale, "roll")]
         assert float(row["overshoot_mean"]) == pytest.approx(np.mean(overshoots), rel=1e-5)
-        ci = stats.t.ppf(0.975, 2) * np.std(overshoots, ddof=1) / math.sqrt(3)
+        ci = stats.t.ppf(0.975, SEEDS - 1) * np.std(overshoots, ddof=1) / math.sqrt(SEEDS)
         assert float(row["overshoot_ci95"]) == pytest.approx(ci, rel=1e-5)
-        assert row["runs"] == "3"
+        assert row["runs"] == str(SEEDS)
 
 
-def test_the_simulate_engine_gives_the_graph_s_statistics(local_campaign, tmp_path):
-    # The same 24 runs computed in-process (--engine simulate): every statistic equal to
+def test_the_simulate_engine_gives_the_graph_s_statistics(small_spec, local_campaign, tmp_path):
+    # The same runs computed in-process (--engine simulate): every statistic equal to
     # the graph's to the arrays' 1e-9 (a quaternion on the wire), the engine named.
     import quadsil
-    quadsil.campaign(SMALL, out=tmp_path / "simulated", jobs=2, engine="simulate")
+    quadsil.campaign(small_spec, out=tmp_path / "simulated", jobs=2, engine="simulate")
     graph, simulated = statistics(local_campaign), statistics(tmp_path / "simulated")
     assert len(graph) == len(simulated) == 32
     assert_engines_agree(graph, simulated)
