@@ -70,6 +70,8 @@ def test_the_statistics_group_by_every_swept_coordinate():
 @pytest.mark.parametrize("extra, says", [
     # each ran for over a minute with no output, or raised OverflowError (issue 25)
     ({"seeds": 10_000_000}, "20000000 runs; more than 5000 must be asked for (--max-runs"),
+    # a list of 10^12 seeds was built before the count was looked at: a bare MemoryError
+    ({"seeds": 10**12}, "2000000000000 runs; more than 5000 must be asked for"),
     ({"sweep": {"quad_plant:mass": [0.5 + 0.001 * i for i in range(300)],
                 "quad_plant:arm_length": [0.2 + 0.001 * i for i in range(300)]}},
      "360000 runs; more than 5000"),

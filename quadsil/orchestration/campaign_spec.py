@@ -9,7 +9,7 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 from run_analysis.metrics import DEFAULT_BAND, band_from_percent
 from quad_contract import topics
 from quad_contract.runfolder import ENGINE_GRAPH, ENGINE_SIMULATE, ENGINES
@@ -126,14 +126,15 @@ def _list(data: dict, key: str, path: Path, kind: str) -> list:
     return value
 
 
-def _seeds(data: dict, path: Path) -> list[int]:
-    """seeds: N (seeds 0..N-1) or a list of distinct integers >= 0."""
+def _seeds(data: dict, path: Path) -> range | list[int]:
+    """seeds: N (seeds 0..N-1, as a range: a count too large to run is refused by how many
+    runs it means, not by the memory its list would take) or a list of distinct integers >= 0."""
     seeds = data.get("seeds")
     if isinstance(seeds, int) and not isinstance(seeds, bool):
         if seeds < 1:
             raise scenarios.ScenarioError(f"{path}: seeds: expected a count >= 1 or a list of "
                                           f"seeds, got {seeds}")
-        return list(range(seeds))
+        return range(seeds)
     values = _list(data, "seeds", path, "number")
     if not all(isinstance(v, int) and v >= 0 for v in values):
         raise scenarios.ScenarioError(f"{path}: seeds: expected integers >= 0, got {values}")
@@ -194,7 +195,7 @@ NEEDS_OUTSIDE = (topics.EXTERNAL_CONTROLLER,
 
 
 def run_count(controllers: list, noises: list, scales: list, injections: list,
-              seeds: list, sweep: dict[str, list]) -> int:
+              seeds: Sequence[int], sweep: dict[str, list]) -> int:
     """How many runs a spec means, before any is built."""
     return math.prod(map(len, (controllers, noises, scales, injections, seeds,
                                *sweep.values())))
@@ -263,7 +264,7 @@ def load_spec(spec: Path | str | dict, max_runs: int = MAX_RUNS,
         raise scenarios.ScenarioError(f"{path}: {count} runs; more than {max_runs} must be "
                                       f"asked for (--max-runs {count}, or max_runs= in Python)")
     sweep = _sweep(data, path, controllers, noises[0])
-    spec = CampaignSpec(path, controllers, noises, scales, injections, seeds, float(duration),
+    spec = CampaignSpec(path, controllers, noises, scales, injections, list(seeds), float(duration),
                         band, params, sweep, engine)
     for run in spec.runs():  # each run's scenario, as it will run: duration, seed, scale
         try:
