@@ -2,6 +2,7 @@
 
 import contextlib
 import fcntl
+import functools
 import hashlib
 import io
 import json
@@ -20,7 +21,7 @@ import pytest
 import forked_cli
 from quad_contract import threads
 from quadsil import testing
-from quadsil.orchestration import domains, shm
+from quadsil.orchestration import domains, law_probe, shm
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -32,11 +33,15 @@ if os.environ.get("PYTEST_XDIST_WORKER"):  # gw0, gw1, ...: each worker a domain
 os.environ.pop("ROS_STATIC_PEERS", None)
 
 
-# Tests marked `alone` run with no other test of the session beside them: a Betaflight
-# firmware flies on the wall clock, and with another worker's runs on the same 2 cores a
-# 60 s hover fell 50 m before its interrupt came (1238 of 2549 steps stale). The others
-# share a room that an `alone` test takes whole; it first shuts the gate, so that no test
-# enters meanwhile and it does not wait for ever.
+# Tests marked `alone` fly a Betaflight firmware on the wall clock: with another worker's
+# runs beside them on the same 2 cores at the same priority, a 60 s hover once fell 50 m
+# before its interrupt came (1238 of 2549 steps stale). A flight shuts the gate, then takes
+# the room whole once the tests in it have left. Meanwhile the other workers' tests go on
+# outside the room under SCHED_IDLE, with every process they start: they get a core only
+# while the flight's processes leave it free, which is most of the time (a flight takes
+# about 0.15 of the 2 cores), so the other worker no longer waits out the flights (about
+# 35 s of each suite). Where a process cannot leave SCHED_IDLE again (neither root nor an
+# RLIMIT_NICE of 20), they wait at the gate instead.
 SESSION = os.environ.get("PYTEST_XDIST_TESTRUNUID")  # the same in every worker of a session
 
 
@@ -69,10 +74,14 @@ def _flocked(path: Path, kind: int = fcntl.LOCK_EX):
         yield  # closing the file releases the lock
 
 
-def _session_lock(config, name: str, kind: int):
+def _session_lock_file(config, name: str) -> Path:
     # xdist gives each worker a basetemp ROOT/popen-gwN: ROOT is the session's, and pytest
     # removes it in time like any other.
-    return _flocked(Path(config.option.basetemp).parent / f"{name}.lock", kind)
+    return Path(config.option.basetemp).parent / f"{name}.lock"
+
+
+def _session_lock(config, name: str, kind: int):
+    return _flocked(_session_lock_file(config, name), kind)
 
 
 @pytest.hookimpl(wrapper=True)
@@ -84,11 +93,73 @@ def pytest_runtest_protocol(item, nextitem):
     with contextlib.ExitStack() as held:
         if alone:
             held.enter_context(_session_lock(item.config, "gate", fcntl.LOCK_EX))
+            held.enter_context(_session_lock(item.config, "room", fcntl.LOCK_EX))
         else:
-            with _session_lock(item.config, "gate", fcntl.LOCK_EX):
-                pass  # through the gate, which an alone test keeps shut
-        held.enter_context(_session_lock(item.config, "room", fcntl.LOCK_EX if alone else fcntl.LOCK_SH))
+            held.enter_context(_in_room_or_yielding(item.config))
         return (yield)
+
+
+@contextlib.contextmanager
+def _in_room_or_yielding(config):
+    """In the room beside other such tests while the gate is open; while a flight holds it,
+    under SCHED_IDLE outside the room (or through the gate once it opens, where this
+    process could not come back from SCHED_IDLE)."""
+    with contextlib.ExitStack() as held:
+        if not can_leave_sched_idle():
+            with _session_lock(config, "gate", fcntl.LOCK_EX):
+                pass  # through the gate, which a flight keeps shut
+            held.enter_context(_session_lock(config, "room", fcntl.LOCK_SH))
+        else:
+            with _flocked_if_free(_session_lock_file(config, "gate")) as open_gate:
+                if open_gate:   # in the room before a flight can shut the gate
+                    held.enter_context(_session_lock(config, "room", fcntl.LOCK_SH))
+            if not open_gate:
+                held.enter_context(scheduled_idle())
+        yield
+
+
+@contextlib.contextmanager
+def _flocked_if_free(path: Path):
+    """Hold a shared flock on path for the block if no one holds it exclusively; whether."""
+    with open(path, "a") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except BlockingIOError:
+            yield False
+        else:
+            yield True
+
+
+@contextlib.contextmanager
+def scheduled_idle():
+    """This process and every process it has started yield the CPU, as SCHED_IDLE, to
+    those at the normal policy for the block; so do the processes they start meanwhile."""
+    set_tree_policy(os.SCHED_IDLE)
+    try:
+        yield
+    finally:
+        set_tree_policy(os.SCHED_OTHER)
+
+
+def set_tree_policy(policy: int) -> None:
+    """Every thread of this process and of its live descendants to the scheduling policy."""
+    for pid in [os.getpid(), *law_probe.descendants(os.getpid())]:
+        try:
+            tids = os.listdir(f"/proc/{pid}/task")
+        except OSError:
+            continue  # ended meanwhile
+        for tid in tids:
+            with contextlib.suppress(OSError):
+                os.sched_setscheduler(int(tid), policy, os.sched_param(0))
+
+
+@functools.cache
+def can_leave_sched_idle() -> bool:
+    """Whether a process of this user can go from SCHED_IDLE back to the normal policy
+    (root, or an RLIMIT_NICE of 20), tried once in a child."""
+    probe = ("import os; p = os.sched_param(0); os.sched_setscheduler(0, os.SCHED_IDLE, p); "
+             "os.sched_setscheduler(0, os.SCHED_OTHER, p)")
+    return subprocess.run([sys.executable, "-c", probe], capture_output=True).returncode == 0
 
 
 def processes_mentioning(text: str) -> list[str]:
