@@ -230,16 +230,17 @@ def refused_lines(transcript: str, lines: list[str]) -> list[str]:
     transcript is cli_session's text; a line's answer is what follows its echo (the
     prompt ``# `` and the line) up to the echo of the next line sent.
     """
-    echoes, at = [], 0
+    marks, at = [], 0   # each line found: (line, where its echo begins, its answer begins)
     for line in lines:
-        found = transcript.find(f"# {line}\n", at)
+        echo = f"# {line}\n"
+        found = transcript.find(echo, at)
         if found < 0:
             break   # cli_session checked every echo; a transcript cut short ends the list
-        echoes.append((line, found + len(line) + 3))
-        at = echoes[-1][1]
-    ends = [start - len(line) - 3 for line, start in echoes[1:]] + [len(transcript)]
+        at = found + len(echo)
+        marks.append((line, found, at))
+    ends = [echo_at for _, echo_at, _ in marks[1:]] + [len(transcript)]
     refused = []
-    for (line, start), end in zip(echoes, ends):
+    for (line, _, start), end in zip(marks, ends):
         answer = " ".join(transcript[start:end].split())
         if answer.startswith(CLI_ERROR):
             refused.append(f"{line!r} ({answer})")

@@ -147,12 +147,13 @@ class BridgeNode(Node):
         """The CLI lines, ``diff all`` and ``save`` (which ends the process), all kept; a
         line the firmware refused (a name it does not have, a value out of its range)
         ends the run, since the firmware would fly without it."""
+        session = lines + ["diff all", "save"]
         self.fw.start()
-        transcript = self.fw.cli(lines + ["diff all", "save"])
-        (self.work / "cli.txt").write_text("\n".join(["# sent:", *lines, "diff all", "save",
+        transcript = self.fw.cli(session)
+        (self.work / "cli.txt").write_text("\n".join(["# sent:", *session,
                                                       "# the firmware answered:", transcript]))
         self.fw.wait_exit(10.0)   # save reboots: SITL exits
-        refused = firmware.refused_lines(transcript, lines + ["diff all", "save"])
+        refused = firmware.refused_lines(transcript, session)
         if refused:
             raise firmware.FirmwareRefused(f"the firmware refused CLI line {'; '.join(refused)}")
 

@@ -68,20 +68,21 @@ def pytest_unconfigure(config):
 
 @contextlib.contextmanager
 def _flocked(path: Path, kind: int = fcntl.LOCK_EX):
-    """Hold flock(kind) on path (created if need be) for the block, across processes."""
+    """Hold flock(kind) on path (created if need be) for the block, across processes; yields
+    whether it is held, which only a kind with LOCK_NB can make False (another holds it)."""
     with open(path, "a") as f:
-        fcntl.flock(f, kind)
-        yield  # closing the file releases the lock
-
-
-def _session_lock_file(config, name: str) -> Path:
-    # xdist gives each worker a basetemp ROOT/popen-gwN: ROOT is the session's, and pytest
-    # removes it in time like any other.
-    return Path(config.option.basetemp).parent / f"{name}.lock"
+        try:
+            fcntl.flock(f, kind)
+        except BlockingIOError:
+            yield False
+        else:
+            yield True  # closing the file releases the lock
 
 
 def _session_lock(config, name: str, kind: int):
-    return _flocked(_session_lock_file(config, name), kind)
+    # xdist gives each worker a basetemp ROOT/popen-gwN: ROOT is the session's, and pytest
+    # removes it in time like any other.
+    return _flocked(Path(config.option.basetemp).parent / f"{name}.lock", kind)
 
 
 @pytest.hookimpl(wrapper=True)
@@ -110,24 +111,12 @@ def _in_room_or_yielding(config):
                 pass  # through the gate, which a flight keeps shut
             held.enter_context(_session_lock(config, "room", fcntl.LOCK_SH))
         else:
-            with _flocked_if_free(_session_lock_file(config, "gate")) as open_gate:
+            with _session_lock(config, "gate", fcntl.LOCK_SH | fcntl.LOCK_NB) as open_gate:
                 if open_gate:   # in the room before a flight can shut the gate
                     held.enter_context(_session_lock(config, "room", fcntl.LOCK_SH))
             if not open_gate:
                 held.enter_context(scheduled_idle())
         yield
-
-
-@contextlib.contextmanager
-def _flocked_if_free(path: Path):
-    """Hold a shared flock on path for the block if no one holds it exclusively; whether."""
-    with open(path, "a") as f:
-        try:
-            fcntl.flock(f, fcntl.LOCK_SH | fcntl.LOCK_NB)
-        except BlockingIOError:
-            yield False
-        else:
-            yield True
 
 
 @contextlib.contextmanager
