@@ -1,6 +1,7 @@
 """python -m quadsil NOISE CONTROLLER [options]: the same CLI as run_scenario.py.
 
 python -m quadsil install-px4-msgs: build PX4's message types into this Python.
+python -m quadsil install-betaflight-lockstep: build Betaflight's lockstep SITL binary.
 python -m quadsil psd: draw the paper's Fig. 1, the PSDs of the five noise colors.
 """
 import sys
@@ -9,6 +10,9 @@ from quad_contract import signals
 
 if sys.argv[1:2] == ["install-px4-msgs"]:
     from quadsil.px4_msgs_build import main
+    sys.exit(main(sys.argv[2:]))
+if sys.argv[1:2] == ["install-betaflight-lockstep"]:
+    from quadsil.betaflight_lockstep_build import main
     sys.exit(main(sys.argv[2:]))
 if sys.argv[1:2] == ["psd"]:
     from quadsil.noise_figure import main
