@@ -48,7 +48,7 @@ BRIDGE_PARAMS = [
           "= 200'); each goes into the run folder's cli.txt"),
     Param(P + "origin", [47.0, 8.0, 400.0], "virtual GPS and barometer origin: latitude, "
           "longitude (deg), altitude above sea level (m)", length=3, low=-1e4, high=1e4),
-    Param(P + "answer_delay", 0.001, "how long after each state the bridge waits for the "
+    Param(P + "answer_delay", 0.001, "wallclock: how long after each state the bridge waits for the "
           "firmware's motor outputs, its answer (it sends them after the first PID loop that "
           "has the new sample, ~125 us when it has the CPU); the newest that came is the "
           "command, the one before when none did", "s", strictly_positive=True, high=0.1),
@@ -60,8 +60,12 @@ BRIDGE_PARAMS = [
           "CPU when the machine is busy; needs the right to raise priority, else ignored; "
           "-10 answered no more states here than 0)",
           low=-20, high=19),
-    Param(P + "arm_timeout", 30.0, "wall-clock seconds for the firmware to boot, calibrate "
-          "and arm", "s", strictly_positive=True, high=600.0),
+    Param(P + "answer_timeout", 5.0, "lockstep: wall-clock seconds the bridge waits for the "
+          "firmware's answer to a state before the run fails, naming it (a firmware that "
+          "exits is named at once)", "s", strictly_positive=True, high=600.0),
+    Param(P + "arm_timeout", 30.0, "wallclock: wall-clock seconds for the firmware to boot, "
+          "calibrate and arm (in lockstep it arms at a fixed state, or fails after 30 s of "
+          "its own time)", "s", strictly_positive=True, high=600.0),
 ]
 
 # Betaflight's throttle: the stick below min_check (1050 us) is idle; motor output goes

@@ -15,8 +15,14 @@ Before the plant starts, the bridge starts the firmware as its own child (workin
 RUN/betaflight, output in RUN/logs/betaflight.log), configures it through its CLI (the
 lines and ``diff all`` in RUN/betaflight/cli.txt), feeds it a vehicle at rest until it
 has calibrated, arms it and brings the throttle to hover; only then does it join the
-run, so the plant's first state meets an armed firmware. It runs with the plant's
-``wallclock`` clock mode: the firmware keeps its own time (see packets.StateClock).
+run, so the plant's first state meets an armed firmware.
+
+In the ``lockstep`` clock mode (the default) the firmware is the lockstep build
+(betaflight_bridge.lockstep): each state goes out stamped with simulated time and the
+one answer to it is the command, so a run is reproducible per seed and runs as fast as
+the firmware computes. The firmware's own view (its attitude estimate, rcCommand, debug)
+is recorded per state. In ``wallclock`` the stock firmware keeps its own time (see
+packets.StateClock).
 """
 
 from __future__ import annotations
@@ -28,14 +34,14 @@ from pathlib import Path
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
-from geometry_msgs.msg import PoseStamped, WrenchStamped
+from geometry_msgs.msg import PoseStamped, Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
 
-from betaflight_bridge import config, firmware, packets, pilot
+from betaflight_bridge import config, firmware, lockstep, packets, pilot, session
 from betaflight_bridge.report import flight_report
 from betaflight_bridge.link import StateLink
 from quad_contract.vehicle import VEHICLE_PARAMS, quad_params
@@ -44,8 +50,10 @@ from quad_contract import cdr, frames, topics
 from quad_contract.messages import wrench_bytes
 from quad_contract.params import EXECUTOR_PARAM
 from quad_contract.ros import LOCKSTEP_QOS, READER_QOS, Heartbeat, NodeFailure, declare, run
+from quad_contract.stepping import CLOCK_MODE_PARAM, LOCKSTEP
 
-SPECS = config.BRIDGE_PARAMS + VEHICLE_PARAMS + [EXECUTOR_PARAM]
+SPECS = config.BRIDGE_PARAMS + VEHICLE_PARAMS + [CLOCK_MODE_PARAM, EXECUTOR_PARAM]
+FIRMWARE_NAMES = tuple(n.encode() for n in lockstep.RC_COMMAND_NAMES + lockstep.DEBUG_NAMES)
 FEED_PERIOD = 0.001   # s: the at-rest state's rate before the plant starts (the plant's own later)
 POLL_PERIOD = 0.1     # s between two MSP status polls
 BODY, ROTORS = topics.BODY_FRAME.encode(), tuple(n.encode() for n in topics.ROTOR_NAMES)
@@ -65,9 +73,12 @@ class BridgeNode(Node):
         cfg = declare(self, self.SPECS)
         self.cfg = cfg
         self.vehicle = quad_params(cfg)
+        self.lockstep = cfg[CLOCK_MODE_PARAM.name] == LOCKSTEP
+        self.clock = lockstep.PacketClock()
         run_dir = Path(cfg[config.RUN_DIR] or ".")
         self.work = run_dir / "betaflight"
-        self.fw = firmware.Firmware(firmware.resolve_binary(cfg[config.BINARY]), self.work,
+        self.fw = firmware.Firmware(firmware.resolve_binary(cfg[config.BINARY], self.lockstep),
+                                    self.work,
                                     run_dir / "logs" / "betaflight.log",
                                     nice=cfg[config.P + "nice"],
                                     isolated=config.isolated(cfg[config.NETWORK_NAMESPACE]))
@@ -84,7 +95,8 @@ class BridgeNode(Node):
         self.feeding = threading.Event()  # a booted firmware takes the state at rest
         self.failure = ""
         self.report: dict = {"axis_loops": pilot.AXIS_LOOPS, "firmware": str(self.fw.binary),
-                             "own_network_namespace": self.fw.isolated}
+                             "own_network_namespace": self.fw.isolated,
+                             "clock": "lockstep" if self.lockstep else "wallclock"}
         self.reference = (0.0, 0.0, 0.0, 0.0)
         self.last_t = 0.0   # s, the newest state's simulated time
         self.outputs: tuple[float, ...] | None = None  # the newest motor packet, OS4 rotor order
@@ -104,6 +116,12 @@ class BridgeNode(Node):
 
     def run_firmware(self) -> None:
         try:
+            if self.lockstep:
+                self.bring_up_in_lockstep()
+                # The firmware dies with the thread that started it (PR_SET_PDEATHSIG
+                # follows the thread, not the process): this one waits for the end.
+                self.stop.wait()
+                return
             self.bring_up()
             self.watch()
         except (firmware.FirmwareError, OSError) as err:
@@ -143,19 +161,31 @@ class BridgeNode(Node):
         if not self.stop.wait(HOVER_SETTLE):
             self.ready.set()
 
+    def bring_up_in_lockstep(self) -> None:
+        """Configure, then boot the lockstep build and arm it at rest: the same firmware
+        arms at the same state every time (lockstep.ArmingSequence)."""
+        lines = config.cli_lines(self.cfg)
+        for attempt in range(1, BOOT_ATTEMPTS + 1):
+            try:
+                self.configure(lines)
+                break
+            except firmware.FirmwareError as err:
+                if attempt == BOOT_ATTEMPTS or isinstance(err, firmware.FirmwareRefused):
+                    raise
+                self.get_logger().warn(f"betaflight: {err} (attempt {attempt} of "
+                                       f"{BOOT_ATTEMPTS}); starting it again")
+                self.fw.stop()
+        sequence = session.arm(self.fw, self.link, self.clock,
+                               self.cfg[config.P + "answer_timeout"], self.stop)
+        if sequence is None:
+            return
+        self.report.update(armed_at_firmware_s=sequence.armed_at, rest_states=sequence.states,
+                           armed_after_s=round(time.monotonic() - self.fw.started_at, 3))
+        self.ready.set()
+
     def configure(self, lines: list[str]) -> None:
-        """The CLI lines, ``diff all`` and ``save`` (which ends the process), all kept; a
-        line the firmware refused (a name it does not have, a value out of its range)
-        ends the run, since the firmware would fly without it."""
-        session = lines + ["diff all", "save"]
-        self.fw.start()
-        transcript = self.fw.cli(session)
-        (self.work / "cli.txt").write_text("\n".join(["# sent:", *session,
-                                                      "# the firmware answered:", transcript]))
-        self.fw.wait_exit(10.0)   # save reboots: SITL exits
-        refused = firmware.refused_lines(transcript, session)
-        if refused:
-            raise firmware.FirmwareRefused(f"the firmware refused CLI line {'; '.join(refused)}")
+        self.report["settings"] = session.configure(self.fw, self.link, lines, self.lockstep,
+                                                    self.work)
 
     def boot_and_arm(self) -> bool:
         """Start the configured firmware, feed it a vehicle at rest, arm it; False when it
@@ -234,10 +264,15 @@ class BridgeNode(Node):
         self.status_pub = self.create_publisher(DiagnosticStatus, topics.CONTROLLER_STATUS, qos)
         self.motors_pub = self.create_publisher(JointState, topics.FLIGHT_STACK_MOTORS, qos)
         self.rc_pub = self.create_publisher(JointState, topics.FLIGHT_STACK_RC, qos)
+        if self.lockstep:
+            self.attitude_pub = self.create_publisher(Vector3Stamped,
+                                                      topics.FLIGHT_STACK_ATTITUDE, qos)
+            self.firmware_pub = self.create_publisher(JointState, topics.FLIGHT_STACK_STATE, qos)
         self.command_pub = hb.watch("pub", topics.WRENCH_COMMAND, self.create_publisher(
             WrenchStamped, topics.WRENCH_COMMAND, qos))
         hb.watch("sub", topics.STATE, self.create_subscription(
-            Odometry, topics.STATE, self.on_state, READER_QOS, raw=True))
+            Odometry, topics.STATE, self.on_state_in_lockstep if self.lockstep else self.on_state,
+            READER_QOS, raw=True))
         hb.watch("sub", topics.REFERENCE, self.create_subscription(
             PoseStamped, topics.REFERENCE, self.on_reference, READER_QOS, raw=True))
         self.create_subscription(DiagnosticStatus, topics.RUN_STATUS, self.on_end, READER_QOS)
@@ -266,6 +301,47 @@ class BridgeNode(Node):
         self.first_state_wall = self.first_state_wall or self.last_state_wall
         self.counts["state"] += 1
         self.rc_pub.publish(cdr.encode_joint_state(sec, nanosec, b"", RC_NAMES, (), channels))
+
+    def on_state_in_lockstep(self, data: bytes) -> None:
+        """Send the state stamped with its simulated time; the firmware's one answer to it
+        is the command. A firmware that dies or stops answering fails the run."""
+        if self.stop.is_set():
+            return
+        self.heartbeat.stepping()
+        sec, nanosec, pose, twist = cdr.decode_odometry(data)
+        self.last_t = cdr.stamp_ns(sec, nanosec) * 1e-9
+        self.live.set()
+        try:
+            answer, channels = session.fly_state(self.fw, self.link, self.clock, self.last_t,
+                                                 pose, twist, self.reference,
+                                                 self.cfg[config.P + "answer_timeout"])
+        except firmware.FirmwareError as err:
+            self.failure = f"betaflight: {err} (t = {self.last_t:.3f} s)"
+            raise NodeFailure(self.failure) from None
+        self.counts["state"] += 1
+        self.counts["motor"] += 1
+        self.counts["flight_motor"] += 1
+        self.counts["answered"] += 1
+        self.outputs = answer.outputs
+        self.answer(sec, nanosec)
+        self.rc_pub.publish(cdr.encode_joint_state(sec, nanosec, b"", RC_NAMES, (), channels))
+        self.publish_firmware_view(sec, nanosec, answer)
+        if not answer.armed and "disarmed" not in self.report:
+            why = ", ".join(answer.arming_disabled) or "no arming-disable flag"
+            self.report["disarmed"] = f"t = {self.last_t:.3f} s ({why})"
+            self.give_up(f"betaflight disarmed in flight at t = {self.last_t:.3f} s "
+                         f"(arming disabled by: {why})")
+
+    def publish_firmware_view(self, sec: int, nanosec: int, answer: lockstep.Answer) -> None:
+        """What the firmware believed at this state: its attitude, rcCommand and debug."""
+        msg = Vector3Stamped()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+        msg.header.frame_id = topics.WORLD_FRAME
+        msg.vector.x, msg.vector.y, msg.vector.z = answer.attitude
+        self.attitude_pub.publish(msg)
+        values = tuple(float(v) for v in answer.rc_command + answer.debug)
+        self.firmware_pub.publish(cdr.encode_joint_state(sec, nanosec, b"", FIRMWARE_NAMES,
+                                                         (), values))
 
     def take_motors(self, for_s: float = 0.0) -> bool:
         """Take the motor packets that come within for_s s (0: those already there);

@@ -32,6 +32,11 @@ CONTROLLER_STATUS_ENDS = "ends"
 # the RC channels it was sent (position: us).
 FLIGHT_STACK_MOTORS = "/betaflight/motor_outputs"
 FLIGHT_STACK_RC = "/betaflight/rc_channels"
+# In lockstep, what the firmware believed at each state: its attitude estimate (Vector3
+# x roll, y pitch, z yaw in rad, Z-Y-X, as /quad/euler) and its rcCommand and debug values
+# (JointState positions named rc_command_roll ... debug_7, in the firmware's own units).
+FLIGHT_STACK_ATTITUDE = "/betaflight/attitude"
+FLIGHT_STACK_STATE = "/betaflight/firmware_state"
 # PX4 v1.16's own uXRCE-DDS topics and px4_msgs types, spoken by the PX4 adapter
 # (controller `px4`) to a user's offboard node. VehicleStatus has MESSAGE_VERSION 1,
 # hence the _v1 of its name; the others have 0.
@@ -73,6 +78,8 @@ TYPES = {
     CONTROLLER_STATUS: "diagnostic_msgs/msg/DiagnosticStatus",
     FLIGHT_STACK_MOTORS: "sensor_msgs/msg/JointState",
     FLIGHT_STACK_RC: "sensor_msgs/msg/JointState",
+    FLIGHT_STACK_ATTITUDE: "geometry_msgs/msg/Vector3Stamped",
+    FLIGHT_STACK_STATE: "sensor_msgs/msg/JointState",
 }
 PX4_TYPES = {
     PX4_ODOMETRY: "px4_msgs/msg/VehicleOdometry",
@@ -100,7 +107,8 @@ DERIVED = {EULER: (STATE, "geometry_msgs/msg/Vector3Stamped"),
            REFERENCE_EULER: (REFERENCE, "geometry_msgs/msg/Vector3Stamped")}
 SENSOR_TOPICS = (STATE_MEASURED, STATE_NOISE)
 TIMING_TOPICS = (STEP_TIMING,)
-FLIGHT_STACK_TOPICS = (CONTROLLER_STATUS, FLIGHT_STACK_MOTORS, FLIGHT_STACK_RC) + PX4_RECORDED
+FLIGHT_STACK_TOPICS = (CONTROLLER_STATUS, FLIGHT_STACK_MOTORS, FLIGHT_STACK_RC,
+                       FLIGHT_STACK_ATTITUDE, FLIGHT_STACK_STATE) + PX4_RECORDED
 # /quad/step_timing's JointState: one `position` entry per name, for each step.
 STEP_TIMING_NAMES = ("commands_received", "command_age", "stale", "lateness")
 # Topics that carry exactly one message per control step, stamped with that step's time.
@@ -130,7 +138,8 @@ class FlightStack:
 
 FLIGHT_STACKS = {
     "betaflight": FlightStack("betaflight_bridge", (CONTROLLER_STATUS, FLIGHT_STACK_MOTORS,
-                                                    FLIGHT_STACK_RC),
+                                                    FLIGHT_STACK_RC, FLIGHT_STACK_ATTITUDE,
+                                                    FLIGHT_STACK_STATE),
                               "betaflight/bridge.json", "betaflight.run_dir", fixed_ports=True),
     "px4": FlightStack("px4_bridge", (CONTROLLER_STATUS,) + PX4_RECORDED,
                        "px4/adapter.json", "px4.run_dir", outside="a PX4 offboard node (px4_msgs)"),
@@ -151,6 +160,7 @@ PUBLISHER_OF = {
     WRENCH_NOISE: NOISE_NODE, WRENCH_APPLIED: NOISE_NODE, STATE_MEASURED: NOISE_NODE,
     STATE_NOISE: NOISE_NODE, CONTROLLER_STATUS: CONTROLLER_NODE,
     FLIGHT_STACK_MOTORS: CONTROLLER_NODE, FLIGHT_STACK_RC: CONTROLLER_NODE,
+    FLIGHT_STACK_ATTITUDE: CONTROLLER_NODE, FLIGHT_STACK_STATE: CONTROLLER_NODE,
     **{t: CONTROLLER_NODE for t in PX4_RECORDED if t not in PX4_INPUTS},
     **{t: "" for t in PX4_INPUTS},   # the user's offboard node, whichever joins
 }

@@ -28,7 +28,7 @@ from quad_controllers.laws import CONTROLLER_PARAMS, LAWS, LawError, all_law_par
 from quad_plant.config import PLANT_PARAMS, lockstep_counts
 from quad_contract.vehicle import VEHICLE_PARAMS
 from quad_contract.references import StepSchedule
-from quad_contract.stepping import CLOCK_MODE_PARAM, WALLCLOCK
+from quad_contract.stepping import CLOCK_MODE_PARAM, LOCKSTEP, WALLCLOCK
 from quad_contract import topics
 from quadsil.orchestration import law_probe, run_keys
 from quadsil.orchestration.run_keys import SHARED
@@ -361,16 +361,16 @@ def _check_flight_stack(s: Scenario) -> None:
         return
     from betaflight_bridge import firmware
 
+    mode = s.named(run_keys.CLOCK_MODE)
+    if mode not in (LOCKSTEP, WALLCLOCK):
+        raise ScenarioError(f"controller {s.controller!r} runs in lockstep (its lockstep build) "
+                            f"or on the wall clock (the stock build), not --clock {mode}")
     try:
-        firmware.resolve_binary(s.value(topics.CONTROLLER_NODE, BINARY))
+        firmware.resolve_binary(s.value(topics.CONTROLLER_NODE, BINARY), mode == LOCKSTEP)
     except firmware.FirmwareError as err:
         raise ScenarioError(f"controller {s.controller!r}: {err}") from None
-    mode = s.named(run_keys.CLOCK_MODE)
-    if mode != WALLCLOCK:
-        raise ScenarioError(f"controller {s.controller!r} runs on the wall clock, not "
-                            f"--clock {mode}: the firmware keeps its own time (--clock wallclock)")
     rtf = s.named(run_keys.REAL_TIME_FACTOR)
-    if rtf != 1.0:
+    if mode == WALLCLOCK and rtf != 1.0:
         raise ScenarioError(f"controller {s.controller!r}: --real-time-factor {rtf:g}: the "
                             f"firmware runs at real time only (1); docs/flight_stacks.md says why")
 
