@@ -490,8 +490,8 @@ def flight_stack_disclosures(runs: list[FoundRun]) -> list[str]:
     Returns
     -------
     list of str
-        Markdown lines: a firmware and who closed each loop (on the wall clock, not
-        reproducible), or a PX4 offboard node and its mode; empty without a flight stack.
+        Markdown lines: a firmware, who closed each loop and whether its runs were in
+        lockstep, or a PX4 offboard node and its mode; empty without a flight stack.
     """
     out = []
     for controller in sorted({r.key[2] for r in runs if r.manifest.get("flight_stack")}):
@@ -504,10 +504,14 @@ def flight_stack_disclosures(runs: list[FoundRun]) -> list[str]:
                        f"estimator or inner loop.")
             continue
         loops = "; ".join(f"{axis}: {how}" for axis, how in stack.get("axis_loops", {}).items())
+        clocks = {r.manifest["flight_stack"].get("clock", "wallclock") for r in runs
+                  if r.key[2] == controller}
+        clock = (" It flew in lockstep with the plant (its lockstep build): a seed gives the "
+                 "same numbers on any machine." if clocks == {"lockstep"} else
+                 " Its runs on the wall clock are not reproducible: the same scenario gives "
+                 "different numbers from run to run.")
         out.append(f"- **{label(controller)}** is a flight firmware behind a bridge "
-                   f"(docs/flight_stacks.md). Loops: {loops}. Its runs are on the wall "
-                   f"clock and not reproducible: the same scenario gives different "
-                   f"numbers from run to run.")
+                   f"(docs/flight_stacks.md). Loops: {loops}.{clock}")
     return out
 
 

@@ -292,8 +292,13 @@ def test_the_report_says_what_a_flight_stack_s_rows_are(tmp_path):
     law = FoundRun(tmp_path, {"noise": "brown", "controller": "pid"}, {})
     [line] = flight_stack_disclosures([FoundRun(tmp_path, manifest, {}), law])
     assert "Betaflight 4.6" in line and "yaw: bridge heading loop" in line
-    assert "not reproducible" in line
+    assert "not reproducible" in line   # a manifest from before the lockstep build: wall clock
     assert flight_stack_disclosures([law]) == []
+    locked = {**manifest, "flight_stack": {**manifest["flight_stack"], "clock": "lockstep"}}
+    [line] = flight_stack_disclosures([FoundRun(tmp_path, locked, {})])
+    assert "in lockstep" in line and "not reproducible" not in line
+    mixed = [FoundRun(tmp_path, locked, {}), FoundRun(tmp_path, manifest, {})]
+    assert "not reproducible" in flight_stack_disclosures(mixed)[0]
 
 
 PROBE = """
