@@ -1,16 +1,16 @@
 """Betaflight on the OS4 model without ROS: how the gains in betaflight.yaml were found.
 
-python benchmarks/betaflight_tune.py [--rate 500] [--delay-ms 4] [--duration 8]
-                                     [-p NAME=VALUE ...] [--grid]
+python benchmarks/betaflight_tune.py [--rate 100] [--duration 8] [-p NAME=VALUE ...] [--grid]
 
-One process steps the plant's own model (quad_plant.model, RK4 at 1 ms) on the wall
-clock, sends each state to the real firmware through the bridge's own packets
-(betaflight_bridge.link.StateLink) and applies the motor outputs that came back
---delay-ms later (the graph's hops, measured with the graph's command age), from the
-paper's steps at t = 1 s. It prints the step metrics per axis (project metrics, 2 %
-band) and whether the vehicle flipped. --grid tries a set of ANGLE strengths and rate
-P gains and prints one line each. Nothing is asserted; the firmware's ports are fixed,
-so run it while no Betaflight run is going.
+One process steps the plant's own model (quad_plant.model, RK4 at 1 ms) in lockstep with
+the firmware's lockstep build, through the bridge's own code (betaflight_bridge.session:
+the same configuration, arming and packets as the graph): the answer to each state drives
+the model over the next period, from the paper's steps at t = 1 s. It prints the step
+metrics per axis (project metrics, 2 % band) and whether the vehicle flipped. --grid tries
+a set of ANGLE strengths and rate P gains and prints one line each. The same gains give
+the same line, digit for digit, on any machine. Nothing is asserted; the firmware's ports
+are fixed, so each flight's firmware gets a network namespace of its own where the
+machine allows one.
 """
 
 from __future__ import annotations
@@ -18,11 +18,9 @@ from __future__ import annotations
 import argparse
 import json
 import shutil
-import socket
 import sys
 import tempfile
 import time
-from collections import deque
 from pathlib import Path
 
 import numpy as np
@@ -30,11 +28,11 @@ import numpy as np
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-from betaflight_bridge import config, firmware, packets, pilot  # noqa: E402
+from betaflight_bridge import config, firmware, lockstep, packets, pilot, session  # noqa: E402
 from betaflight_bridge.link import StateLink  # noqa: E402
 from run_analysis.metrics import axis_metrics  # noqa: E402
 from quad_plant import model  # noqa: E402
-from quad_contract.vehicle import QuadParams, hover_input, wrench_from_rotor_speeds  # noqa: E402
+from quad_contract.vehicle import QuadParams, wrench_from_rotor_speeds  # noqa: E402
 from quad_contract import frames  # noqa: E402
 from quadsil.orchestration.scenario import SCENARIO_DIR, parse_yaml  # noqa: E402
 
@@ -50,72 +48,34 @@ def scenario_gains() -> dict:
     return cfg
 
 
-def boot(cfg: dict, work: Path) -> tuple[firmware.Firmware, firmware.Msp, socket.socket,
-                                          socket.socket, StateLink]:
-    """A configured, armed firmware at hover, fed at rest; as the bridge brings it up."""
+def boot(cfg: dict, work: Path) -> tuple[firmware.Firmware, StateLink, lockstep.PacketClock]:
+    """A configured lockstep firmware, armed at hover at rest, as the bridge brings it up."""
     vehicle = QuadParams()
-    fw = firmware.Firmware(firmware.resolve_binary(cfg[config.BINARY]), work, work / "bf.log")
-    fw.start()
-    fw.cli(config.cli_lines(cfg) + ["save"])
-    fw.wait_exit(10.0)
+    fw = firmware.Firmware(firmware.resolve_binary(cfg[config.BINARY], lockstep=True), work,
+                           work / "bf.log", isolated=config.isolated("auto"))
     p = pilot.Pilot(cfg[config.P + "angle_limit"], cfg[config.P + "yaw_rate_max"],
                     cfg[config.P + "yaw_gain"], tuple(cfg[config.P + "altitude_gains"]),
                     dict(mass=vehicle.mass, gravity=vehicle.gravity,
                          thrust_coeff=vehicle.thrust_coeff,
                          max_rotor_speed=vehicle.max_rotor_speed))
     link = StateLink(p, cfg[config.P + "origin"], vehicle.gravity)
-    for _ in range(6):  # a boot may hang (docs/flight_stacks.md, "Timing")
-        fw.start()
-        motors, tx = fw.motors, fw.tx
-        motors.setblocking(False)
-        msp = fw.msp()
-        started, armed_at, next_poll = time.monotonic(), None, 0.0
-        while True:
-            send(tx, *link.at_rest()[:2])
-            drain(motors)
-            now = time.monotonic()
-            if now >= next_poll:
-                status = firmware.parse_status_ex(msp.ask(firmware.MSP_STATUS_EX))
-                next_poll = now + 0.1
-                p.arm_switch = p.arm_switch or not status.arming_disabled
-                if status.armed and armed_at is None:
-                    armed_at, p.flying = now, True
-                if status.pid_cycle_us == 0 and now - started > 1.5:
-                    break   # hung at boot: start it again
-            if armed_at is not None and now - armed_at > 0.5:
-                return fw, msp, motors, tx, link
-            time.sleep(0.001)
-        msp.close()
-        fw.stop()
-    raise SystemExit("the firmware did not boot")
+    clock = lockstep.PacketClock()
+    session.configure(fw, link, config.cli_lines(cfg), True, work)
+    session.arm(fw, link, clock, cfg[config.P + "answer_timeout"])
+    return fw, link, clock
 
 
-def send(tx: socket.socket, state: bytes, rc: bytes) -> None:
-    tx.sendto(state, (firmware.HOST, packets.STATE_PORT))
-    tx.sendto(rc, (firmware.HOST, packets.RC_PORT))
-
-
-def drain(sock: socket.socket) -> list[tuple[float, float, float, float]]:
-    out = []
-    try:
-        while True:
-            out.append(packets.motor_outputs(sock.recv(64)))
-    except BlockingIOError:
-        return out
-
-
-def fly(cfg: dict, rate: float, delay: float, duration: float, sample: str = "last") -> dict:
+def fly(cfg: dict, rate: float, duration: float) -> dict:
     """One flight; the step metrics per axis, the flip time (or None) and the wall pace."""
     vehicle = QuadParams()
     period, substeps = 1.0 / rate, round(1000 / rate)
     work = Path(tempfile.mkdtemp(prefix="bftune_"))
-    fw, msp, motors, tx, link = boot(cfg, work)
     s = np.zeros(model.STATE_SIZE)
-    u = hover_input(vehicle)
-    pending: deque = deque()          # (due wall time, wrench)
     rows, flipped = [], None
     t0 = time.monotonic()
+    fw = None
     try:
+        fw, link, clock = boot(cfg, work)
         for k in range(round(duration * rate) + 1):
             t = k * period
             ref = REFERENCE if t >= STEP_AT else (0.0, 0.0, 0.0, 0.0)
@@ -123,30 +83,18 @@ def fly(cfg: dict, rate: float, delay: float, duration: float, sample: str = "la
             pose = (*s[0:3], *q)
             twist = (*frames.world_to_body(s[3:6], *s[6:9]),
                      *frames.euler_rates_to_body_rates(s[6], s[7], s[9], s[10], s[11]))
-            arrived = drain(motors)   # answers to the state before (the period's last wins)
-            send(tx, *link.sample(t, pose, twist, ref)[:2])
-            if sample == "first":     # as the bridge did: the first packet after this state
-                motors.settimeout(0.001)
-                try:
-                    arrived = [packets.motor_outputs(motors.recv(64))]
-                except TimeoutError:
-                    arrived = []
-                motors.setblocking(False)
-            now = time.monotonic()
-            for outputs in arrived:
-                w = packets.outputs_to_rotor_speeds(outputs, vehicle.max_rotor_speed)
-                pending.append((now + delay, wrench_from_rotor_speeds(np.array(w), vehicle)))
-            while pending and pending[0][0] <= now:
-                u = pending.popleft()[1]
+            answer, _ = session.fly_state(fw, link, clock, t, pose, twist, ref,
+                                          cfg[config.P + "answer_timeout"])
+            w = packets.outputs_to_rotor_speeds(answer.outputs, vehicle.max_rotor_speed)
+            u = wrench_from_rotor_speeds(np.array(w), vehicle)
             rows.append([t, *s[6:9], s[2], *u])
             s, _ = model.step(s, u, vehicle, 0.001, substeps)
             if max(abs(s[6]), abs(s[7])) > np.pi / 2:
                 flipped = t
                 break
-            time.sleep(max(t0 + (k + 1) * period - time.monotonic(), 0.0))
     finally:
-        msp.close()
-        fw.stop()   # its sockets too
+        if fw is not None:
+            fw.stop()   # its sockets too
         shutil.rmtree(work, ignore_errors=True)
     data = np.array(rows)
     out = {"flipped_at_s": flipped, "sim_per_wall": round(data[-1, 0] / (time.monotonic() - t0), 3)}
@@ -171,15 +119,10 @@ GRID = [{config.P + "angle_p_gain": a, config.P + "pid_roll": [p, round(p * 80 /
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--rate", type=float, default=100.0, help="state rate, Hz")
-    parser.add_argument("--delay-ms", type=float, default=0.0,
-                        help="command delay added to the firmware's answer, ms")
     parser.add_argument("--duration", type=float, default=8.0, help="simulated s")
     parser.add_argument("-p", action="append", default=[], metavar="NAME=VALUE",
                         help="a bridge parameter without its prefix, e.g. angle_p_gain=30")
     parser.add_argument("--grid", action="store_true", help="try the grid of gains")
-    parser.add_argument("--sample", choices=("last", "first"), default="last",
-                        help="the output applied for a state: the newest when the next state "
-                             "is due (last), or the first packet after the state (first)")
     args = parser.parse_args()
     base = scenario_gains()
     for item in args.p:
@@ -187,9 +130,9 @@ def main() -> None:
         base[config.P + name] = parse_yaml(value)
     for overrides in (GRID if args.grid else [{}]):
         cfg = {**base, **overrides}
-        result = fly(cfg, args.rate, args.delay_ms / 1000, args.duration, args.sample)
+        result = fly(cfg, args.rate, args.duration)
         print(json.dumps({"gains": {k.removeprefix(config.P): v for k, v in overrides.items()},
-                          "rate_hz": args.rate, "delay_ms": args.delay_ms, **result}),
+                          "rate_hz": args.rate, **result}),
               flush=True)
 
 
