@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import struct
+import time
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -133,8 +134,6 @@ def await_answer(recv: Callable[[float], bytes | None], alive: Callable[[], str]
     is named at once, one that stops answering after timeout s; an answer to another
     stamp is an error (the lockstep build answers each state once, in order).
     """
-    import time
-
     clock = now or time.monotonic
     deadline = clock() + timeout
     while True:

@@ -57,6 +57,7 @@ FIRMWARE_NAMES = tuple(n.encode() for n in lockstep.RC_COMMAND_NAMES + lockstep.
 FEED_PERIOD = 0.001   # s: the at-rest state's rate before the plant starts (the plant's own later)
 POLL_PERIOD = 0.1     # s between two MSP status polls
 BODY, ROTORS = topics.BODY_FRAME.encode(), tuple(n.encode() for n in topics.ROTOR_NAMES)
+WORLD = topics.WORLD_FRAME.encode()
 RC_NAMES = tuple(n.encode() for n in pilot.CHANNEL_NAMES)
 HOVER_SETTLE = 0.5    # s at hover throttle after arming, before joining the run
 BOOT_HANG = 1.5       # s after boot with no PID cycle: hung (a good boot shows one within 0.3 s)
@@ -334,11 +335,8 @@ class BridgeNode(Node):
 
     def publish_firmware_view(self, sec: int, nanosec: int, answer: lockstep.Answer) -> None:
         """What the firmware believed at this state: its attitude, rcCommand and debug."""
-        msg = Vector3Stamped()
-        msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
-        msg.header.frame_id = topics.WORLD_FRAME
-        msg.vector.x, msg.vector.y, msg.vector.z = answer.attitude
-        self.attitude_pub.publish(msg)
+        self.attitude_pub.publish(cdr.encode_vector3_stamped(sec, nanosec, WORLD,
+                                                             answer.attitude))
         values = tuple(float(v) for v in answer.rc_command + answer.debug)
         self.firmware_pub.publish(cdr.encode_joint_state(sec, nanosec, b"", FIRMWARE_NAMES,
                                                          (), values))
