@@ -37,8 +37,13 @@ def main() -> int:
     parser.add_argument("new", type=Path)
     parser.add_argument("--runs", type=int, default=6, help="rounds (default 6)")
     parser.add_argument("args", nargs="*", default=["brown", "backstepping"],
-                        help="run_scenario.py arguments (default: brown backstepping)")
-    opts = parser.parse_args()
+                        help="run_scenario.py arguments, after -- (default: brown backstepping)")
+    argv = sys.argv[1:]
+    # What follows -- is run_scenario.py's: argparse refused positionals after an option
+    # ("OLD NEW --runs 2 brown betaflight")
+    split = argv.index("--") if "--" in argv else len(argv)
+    opts = parser.parse_args(argv[:split])
+    opts.args = argv[split + 1:] or opts.args
     timings: dict[str, list[dict[str, float]]] = {"old": [], "new": []}
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(opts.runs):
