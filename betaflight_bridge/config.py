@@ -16,6 +16,7 @@ from quad_contract.params import Param
 P = "betaflight."
 RUN_DIR, BINARY = topics.FLIGHT_STACKS["betaflight"].run_dir_param, P + "binary"
 NETWORK_NAMESPACE = P + "network_namespace"
+CLI = P + "cli"
 
 BRIDGE_PARAMS = [
     Param(RUN_DIR, "", "the run folder: the firmware works in RUN/betaflight and logs "
@@ -44,7 +45,7 @@ BRIDGE_PARAMS = [
     Param(P + "altitude_gains", [4.0, 1.0, 3.0], "the bridge's altitude loop on the throttle "
           "stick (Betaflight has no altitude reference to follow): kp, ki, kd of the vertical "
           "acceleration asked for", "1/s^2, 1/s^3, 1/s", length=3, low=0.0, high=1000.0),
-    Param(P + "cli", [""], "further CLI lines sent before save (e.g. 'set gyro_lpf1_static_hz "
+    Param(CLI, [""], "further CLI lines sent before save (e.g. 'set gyro_lpf1_static_hz "
           "= 200'); each goes into the run folder's cli.txt"),
     Param(P + "origin", [47.0, 8.0, 400.0], "virtual GPS and barometer origin: latitude, "
           "longitude (deg), altitude above sea level (m)", length=3, low=-1e4, high=1e4),
@@ -72,6 +73,23 @@ BRIDGE_PARAMS = [
 # from motor_idle (5.5 %, its default) at min_check to 1 at 2000 us.
 MIN_CHECK_US = 1050
 MOTOR_IDLE = 0.055
+
+
+# The firmware's CLI keeps at most CLI_IN_BUFFER_SIZE - 1 characters of a line, printable
+# ASCII only (cli/cli.c): it drops the rest unseen and answers what remains, so a longer
+# line's echo is not the line and its answer went unchecked (the run said finished).
+CLI_LINE_MAX = 255
+
+
+def cli_line_fault(line: str) -> str:
+    """Why the firmware's CLI cannot take line whole ('' when it can), pure."""
+    if len(line) > CLI_LINE_MAX:
+        return (f"{len(line)} characters, more than the {CLI_LINE_MAX} the firmware's CLI "
+                f"takes in a line")
+    bad = sorted({c for c in line if not " " <= c <= "~"})
+    if bad:
+        return f"characters the firmware's CLI drops ({', '.join(map(repr, bad))}; printable ASCII only)"
+    return ""
 
 
 def pid_lines(axis: str, gains: list[float]) -> list[str]:
@@ -105,7 +123,7 @@ def cli_lines(cfg: dict[str, Any]) -> list[str]:
         "set rates_type = ACTUAL",
         *rate_lines,
     ]
-    return lines + [line for line in cfg[P + "cli"] if line.strip()]
+    return lines + [line for line in cfg[CLI] if line.strip()]
 
 
 def hover_throttle(mass: float, gravity: float, thrust_coeff: float,

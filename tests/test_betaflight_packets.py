@@ -387,3 +387,27 @@ def test_a_send_the_restart_cuts_off_is_dropped_and_a_broken_socket_still_raises
     fw.tx = broken                       # closed, yet still the current one: an error
     with pytest.raises(OSError):
         fw.send(b"state", b"rc")
+
+
+def test_a_cli_line_the_firmware_cannot_take_whole_is_named():
+    assert config.cli_line_fault("set gyro_lpf1_static_hz = 200") == ""
+    assert config.cli_line_fault("x" * config.CLI_LINE_MAX) == ""
+    assert "256 characters, more than the 255" in config.cli_line_fault("x" * 256)
+    assert "printable ASCII only" in config.cli_line_fault("set name = \u00e9t\u00e9")
+    assert "'\\t'" in config.cli_line_fault("set\tname = x")
+
+
+@pytest.mark.parametrize("line, says", [
+    ("set " + "x" * 600 + " = 1", "608 characters, more than the 255"),
+    ("set name = caf\u00e9", "printable ASCII only"),
+])
+def test_a_run_with_such_a_line_is_refused_before_anything_starts(line, says):
+    """A 600-character line was cut by the firmware's 256-byte buffer: its echo was not the
+    line, the firmware's ###ERROR went unseen, and the run ended finished (issue 42)."""
+    from quadsil.orchestration import scenario
+
+    with pytest.raises(scenario.ScenarioError) as refused:
+        scenario.build("none", "betaflight", overrides={"controller": {config.CLI: [line]}})
+    message = str(refused.value)
+    assert message.startswith("controller: betaflight.cli: line 'set ") and says in message
+    assert "\n" not in message and len(message) < 200

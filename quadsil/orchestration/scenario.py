@@ -20,7 +20,7 @@ from typing import Any
 
 import yaml
 
-from betaflight_bridge.config import BINARY, BRIDGE_PARAMS
+from betaflight_bridge.config import BINARY, BRIDGE_PARAMS, CLI, cli_line_fault
 from px4_bridge.config import PX4_PARAMS
 from metrics_recorder.config import RECORDER_PARAMS
 from noise_injector.config import NOISE_PARAMS
@@ -365,6 +365,11 @@ def _check_flight_stack(s: Scenario) -> None:
     if mode not in (LOCKSTEP, WALLCLOCK):
         raise ScenarioError(f"controller {s.controller!r} runs in lockstep (its lockstep build) "
                             f"or on the wall clock (the stock build), not --clock {mode}")
+    for line in s.value(topics.CONTROLLER_NODE, CLI):
+        fault = cli_line_fault(line)
+        if fault:
+            shown = line if len(line) <= 60 else line[:57] + "..."
+            raise ScenarioError(f"{topics.CONTROLLER_NODE}: {CLI}: line {shown!r}: {fault}")
     try:
         firmware.resolve_binary(s.value(topics.CONTROLLER_NODE, BINARY), mode == LOCKSTEP)
     except firmware.FirmwareError as err:
