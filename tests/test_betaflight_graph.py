@@ -43,6 +43,14 @@ def children_of(pid: int) -> list[int]:
     return found
 
 
+def firmware_pid(run: Run) -> int:
+    """The lockstep firmware that a run's bridge started."""
+    (pid,) = [pid for pid in children_of(run.pid_of("betaflight_bridge"))
+              if firmware.LOCKSTEP_BINARY_NAME.encode()
+              in Path(f"/proc/{pid}/cmdline").read_bytes()]
+    return pid
+
+
 def manifest_of(out) -> dict:
     return json.loads((out / "manifest.json").read_text())
 
@@ -154,16 +162,31 @@ def test_a_firmware_killed_in_flight_fails_the_run_naming_it_not_the_vehicle(tmp
     run = Run(tmp_path / "run", "none", "betaflight", "--duration", "600", *HOVER)
     try:
         run.wait_for("stepping", timeout=240)
-        (sitl,) = [pid for pid in children_of(run.pid_of("betaflight_bridge"))
-                   if firmware.LOCKSTEP_BINARY_NAME.encode()
-                   in Path(f"/proc/{pid}/cmdline").read_bytes()]
-        os.kill(sitl, signal.SIGKILL)
+        os.kill(firmware_pid(run), signal.SIGKILL)
         code, err = run.finish(timeout=60)
     finally:
         stop(run.proc)
     assert code == 1
     line = err.strip().splitlines()[-1]
     assert "betaflight: the firmware exited with code -9 before it answered" in line, line
+    assert manifest_of(run.out)["status"] == "failed"
+    assert not processes_mentioning(str(run.out)) and not sitl_processes()
+
+
+def test_a_firmware_that_stops_answering_fails_the_run_within_its_answer_timeout(tmp_path):
+    """Frozen (SIGSTOP), the firmware neither exits nor answers: never a hang."""
+    run = Run(tmp_path / "run", "none", "betaflight", "--duration", "600", *HOVER,
+              "-p", "controller:betaflight.answer_timeout=1.0")
+    try:
+        run.wait_for("stepping", timeout=240)
+        os.kill(firmware_pid(run), signal.SIGSTOP)
+        code, err = run.finish(timeout=60)
+    finally:
+        stop(run.proc)
+    assert code == 1
+    line = err.strip().splitlines()[-1]
+    assert "betaflight: the firmware did not answer the state stamped" in line, line
+    assert "within 1 s (wall clock)" in line, line
     assert manifest_of(run.out)["status"] == "failed"
     assert not processes_mentioning(str(run.out)) and not sitl_processes()
 
