@@ -231,8 +231,13 @@ class BridgeNode(Node):
         self.send(*self.link.at_rest()[:2])
 
     def watch(self) -> None:
-        """Poll the firmware's status; a disarm or failsafe in flight ends the run."""
+        """Poll the firmware's status; a disarm or failsafe in flight ends the run
+        diverged, a firmware gone or mute (its MSP port) ends it failed (on_state)."""
         while not self.stop.wait(POLL_PERIOD):
+            ended = self.fw.ended()
+            if ended:
+                raise firmware.FirmwareError(f"the firmware {ended} in flight, at t = "
+                                             f"{self.last_t:.3f} s")
             status = firmware.parse_status_ex(self.msp.ask(firmware.MSP_STATUS_EX))
             if self.live.is_set():  # flight only: sim time moves
                 self.sample_clocks()
@@ -287,6 +292,8 @@ class BridgeNode(Node):
     def on_state(self, data: bytes) -> None:
         if self.stop.is_set():   # the run has ended: the firmware is gone
             return
+        if self.failure:   # the watch found the firmware gone: no outputs held until a flip
+            raise NodeFailure(self.failure)
         self.heartbeat.stepping()
         sec, nanosec, pose, twist = cdr.decode_odometry(data)
         self.last_t = cdr.stamp_ns(sec, nanosec) * 1e-9

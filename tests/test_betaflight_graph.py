@@ -43,11 +43,11 @@ def children_of(pid: int) -> list[int]:
     return found
 
 
-def firmware_pid(run: Run) -> int:
-    """The lockstep firmware that a run's bridge started."""
+def firmware_pid(run: Run, binary: str = firmware.LOCKSTEP_BINARY_NAME) -> int:
+    """The firmware that a run's bridge started (its lockstep build by default)."""
     (pid,) = [pid for pid in children_of(run.pid_of("betaflight_bridge"))
-              if firmware.LOCKSTEP_BINARY_NAME.encode()
-              in Path(f"/proc/{pid}/cmdline").read_bytes()]
+              if Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")[0].endswith(
+                  binary.encode())]
     return pid
 
 
@@ -208,6 +208,24 @@ def test_the_stock_firmware_still_flies_on_the_wall_clock(tmp_path):
     run = load(out)
     assert abs(run.position[:, 2]).max() < 0.2, "altitude left hover"
     assert not sitl_processes()
+
+
+@pytest.mark.alone  # flies on the wall clock (conftest.py)
+def test_a_stock_firmware_killed_on_the_wall_clock_fails_the_run_too(tmp_path):
+    """Its bridge held the last outputs until the vehicle flipped: diverged (issue 42)."""
+    run = Run(tmp_path / "run", "none", "betaflight", "--clock", "wallclock",
+              "--duration", "600", *HOVER)
+    try:
+        run.wait_for("stepping", timeout=240)
+        os.kill(firmware_pid(run, firmware.BINARY_NAME), signal.SIGKILL)
+        code, err = run.finish(timeout=60)
+    finally:
+        stop(run.proc)
+    assert code == 1
+    line = err.strip().splitlines()[-1]
+    assert "betaflight: the firmware exited with code -9 in flight" in line, line
+    assert manifest_of(run.out)["status"] == "failed"
+    assert not processes_mentioning(str(run.out)) and not sitl_processes()
 
 
 def test_a_missing_firmware_is_one_line_and_nothing_starts(tmp_path):
