@@ -114,6 +114,18 @@ class Commander:
             return self.mode if self.mode in CONTROL_MODES else None
         return None
 
+    def not_flying(self) -> str:
+        """Why no setpoint drives the vehicle ('' while one does), failsafe aside: that
+        has its own reason (check)."""
+        if self.failsafe or self.applies() is not None:
+            return ""
+        if not self.armed:
+            return "disarmed (VehicleCommand 400, param1 0)"
+        if self.nav_state != NAVIGATION_STATE_OFFBOARD:
+            return "not in offboard"
+        return (f"the OffboardControlMode heartbeat asks for {self.mode or 'no mode'}; this "
+                f"bench has {' and '.join(CONTROL_MODES)} only")
+
     @property
     def arming_state(self) -> int:
         return ARMING_STATE_ARMED if self.armed else ARMING_STATE_DISARMED

@@ -63,9 +63,25 @@ def wrench_to_setpoints(u: Sequence[float], max_thrust: float, max_torque: Seque
 
 def setpoints_to_wrench(thrust: Sequence[float], torque: Sequence[float], max_thrust: float,
                         max_torque: Sequence[float]) -> tuple[float, float, float, float]:
-    """PX4 normalised FRD setpoints to (U1 N, U2..U4 N m, FLU); in-plane thrust is dropped."""
-    t = frd_to_flu([v * m for v, m in zip(torque, max_torque)])
-    return (-thrust[2] * max_thrust, t[0], t[1], t[2])
+    """PX4 normalised FRD setpoints to (U1 N, U2..U4 N m, FLU); in-plane thrust is dropped.
+
+    Saturated as PX4's allocation takes them: the collective thrust -z in [0, 1] (a
+    multicopter has no downward thrust), each torque in [-1, 1] (setpoint_saturation
+    says when a setpoint was out of range)."""
+    z = min(max(-thrust[2], 0.0), 1.0)
+    t = frd_to_flu([min(max(v, -1.0), 1.0) * m for v, m in zip(torque, max_torque)])
+    return (z * max_thrust, t[0], t[1], t[2])
+
+
+def setpoint_saturation(thrust: Sequence[float], torque: Sequence[float]) -> str:
+    """What setpoints_to_wrench cut off ('' nothing): a thrust z outside [-1, 0] or a torque
+    outside [-1, 1], with the values; non-finite values are not for it to cut."""
+    out = []
+    if not -1.0 <= thrust[2] <= 0.0:
+        out.append(f"thrust z {thrust[2]:g} (range -1 to 0)")
+    out += [f"torque {axis} {v:g} (range -1 to 1)" for axis, v in zip("xyz", torque)
+            if not -1.0 <= v <= 1.0]
+    return ", ".join(out)
 
 
 def to_microseconds(t_ns: int) -> int:

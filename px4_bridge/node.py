@@ -154,6 +154,7 @@ class Px4AdapterNode(Node):
         self.commander.heartbeat(wall(), {name: getattr(msg, name)
                                           for name in commander.OFFBOARD_FLAGS})
         self.join_when_armed()
+        self.end_if_not_flying()
 
     def on_command(self, msg: VehicleCommand) -> None:
         if msg.target_system not in (0, PX4_SYSTEM_ID):
@@ -168,6 +169,21 @@ class Px4AdapterNode(Node):
         if answer.reason:
             self.get_logger().warn(f"vehicle_command {msg.command}: {answer.reason}")
         self.join_when_armed()
+        self.end_if_not_flying()
+
+    def end_if_not_flying(self) -> None:
+        """A vehicle that stops flying once the run has begun (a disarm, a heartbeat for
+        a mode this bench has no controller for) fails the run, named: its stopped rotors
+        were scored as the controller's free fall, and the run said finished."""
+        why = self.commander.not_flying()
+        if self.command_pub is None or not why or "stopped_flying" in self.report:
+            return
+        self.report["stopped_flying"] = f"t = {self.t_us * 1e-6:.3f} s: {why}"
+        self.get_logger().error(why)
+        self.controller_status_pub.publish(DiagnosticStatus(
+            level=DiagnosticStatus.ERROR, name="px4",
+            message=f"px4 stopped flying at t = {self.t_us * 1e-6:.3f} s: {why}",
+            values=[KeyValue(key=topics.CONTROLLER_STATUS_ENDS, value=topics.STATUS_FAILED)]))
 
     def on_setpoint(self, kind: str, msg) -> None:
         setattr(self, kind, msg)
@@ -229,9 +245,15 @@ class Px4AdapterNode(Node):
             u = ZERO
             self.report["zero_answers"] += 1
         elif mode == commander.THRUST_AND_TORQUE and self.thrust and self.torque:
-            u = px4.setpoints_to_wrench(self.thrust.xyz, self.torque.xyz, self.max_thrust,
-                                        self.max_torque)
+            thrust, torque = tuple(self.thrust.xyz), tuple(self.torque.xyz)
             self.thrust = self.torque = None
+            if not all(math.isfinite(v) for v in thrust[2:] + torque):
+                self.refuse_setpoint(f"thrust z {thrust[2]:g}, torque "
+                                     f"({', '.join(f'{v:g}' for v in torque)})")
+                u = ZERO   # stopped rotors answer the state, so the plant takes the run's end
+            else:
+                self.note_saturation(px4.setpoint_saturation(thrust, torque))
+                u = px4.setpoints_to_wrench(thrust, torque, self.max_thrust, self.max_torque)
         elif mode == commander.DIRECT_ACTUATOR and self.motors:
             w = px4.motors_to_rotor_speeds(self.motors.control, self.vehicle.max_rotor_speed)
             u = tuple(float(v) for v in wrench_from_rotor_speeds(np.array(w), self.vehicle))
@@ -243,6 +265,24 @@ class Px4AdapterNode(Node):
         self.command_pub.publish(wrench_bytes(*self.stamp, u))
         self.answered = True
         self.report["answers"] += 1
+
+    def note_saturation(self, what: str) -> None:
+        """Count setpoints cut to PX4's ranges; the first is kept with its values."""
+        if what:
+            self.report["saturated_setpoints"] = self.report.get("saturated_setpoints", 0) + 1
+            self.report.setdefault("first_saturated", f"t = {self.t_us * 1e-6:.3f} s: {what}")
+
+    def refuse_setpoint(self, values: str) -> None:
+        """A non-finite setpoint: PX4 would not fly it, and the plant would wait for an
+        answer that never comes (the run ended 'silent: controller'); the run fails,
+        naming the values."""
+        if "refused_setpoint" in self.report:
+            return
+        self.report["refused_setpoint"] = f"t = {self.t_us * 1e-6:.3f} s: {values}"
+        self.controller_status_pub.publish(DiagnosticStatus(
+            level=DiagnosticStatus.ERROR, name="px4",
+            message=f"px4: a non-finite setpoint at t = {self.t_us * 1e-6:.3f} s: {values}",
+            values=[KeyValue(key=topics.CONTROLLER_STATUS_ENDS, value=topics.STATUS_FAILED)]))
 
     def close(self) -> None:
         """Write what the run's manifest keeps of the flight (flight_stack)."""

@@ -119,3 +119,16 @@ def test_the_report_says_a_px4_row_is_the_user_s_node_on_its_own_setpoints(tmp_p
     [line] = flight_stack_disclosures([FoundRun(tmp_path, manifest, {})])
     assert line.startswith("- **px4:offboard_control** is a PX4 offboard node")
     assert "direct_actuator" in line and "own setpoints" in line
+
+
+def test_a_vehicle_that_stops_flying_says_why_and_a_failsafe_has_its_own_reason():
+    c = armed_in_offboard()
+    assert c.not_flying() == ""
+    c.heartbeat(0.5, {"position": True})
+    assert "asks for position" in c.not_flying()
+    c.heartbeat(0.6, TT)
+    assert c.command(0.7, pc.VEHICLE_CMD_COMPONENT_ARM_DISARM, 0.0, 0.0).result == \
+        pc.RESULT_ACCEPTED
+    assert c.not_flying() == "disarmed (VehicleCommand 400, param1 0)"
+    lost = armed_in_offboard()
+    assert lost.check(5.0) and lost.not_flying() == ""

@@ -84,3 +84,15 @@ def test_vehicle_odometry_fields_are_ned_frd_from_the_bench_state():
     assert q == pytest.approx(px4.attitude_to_px4(pose[3:7]))
     assert velocity == pytest.approx((0.0, 0.5, 0.0))   # east is NED y
     assert rates == pytest.approx((0.0, 0.0, -0.2))     # FRD z down
+
+
+def test_setpoints_beyond_px4s_ranges_are_saturated_and_said():
+    """A thrust of -1e30 flew U1 = 1.25e32 N to 753 m, and the run said finished."""
+    torque_max = (0.15, 0.15, 0.1)
+    u = px4.setpoints_to_wrench((0.0, 0.0, -1e30), (5.0, -5.0, 0.5), 100.0, torque_max)
+    assert u == pytest.approx((100.0, 0.15, 0.15, -0.05))   # FRD -> FLU: y and z flip
+    assert px4.setpoints_to_wrench((0.0, 0.0, 0.4), (0.0, 0.0, 0.0), 100.0, torque_max)[0] == 0.0
+    said = px4.setpoint_saturation((0.0, 0.0, -1e30), (5.0, -5.0, 0.5))
+    assert said == "thrust z -1e+30 (range -1 to 0), torque x 5 (range -1 to 1), " \
+                   "torque y -5 (range -1 to 1)"
+    assert px4.setpoint_saturation((0.0, 0.0, -0.5), (1.0, -1.0, 0.0)) == ""

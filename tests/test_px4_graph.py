@@ -25,11 +25,12 @@ NODE = "examples/px4_offboard_control.py"
 DURATION = "3"
 
 
-def fly(out, node_args=(), *run_args, until_stepping=None):
-    """A px4 run with the example node joining from outside; (exit code, stderr)."""
+def fly(out, node_args=(), *run_args, until_stepping=None, node_script=NODE):
+    """A px4 run with the example node (or node_script) joining from outside; (exit code,
+    stderr)."""
     run = Run(out, "none", "px4", "--duration", DURATION, "--wait", "60", *run_args)
     run.wait_for("waiting up to")
-    node = start_in_domain(out, NODE, "--ros-args", *node_args)
+    node = start_in_domain(out, node_script, "--ros-args", *node_args)
     try:
         if until_stepping:
             run.wait_for("stepping (")
@@ -145,6 +146,46 @@ def test_a_frozen_offboard_node_fails_safe_and_the_run_ends_failed(tmp_path):
     assert "COM_OF_LOSS_T 1 s" in m["plant_report"]["message"]
     assert "offboard signal lost" in err
     assert "failsafe" in m["flight_stack"]
+
+
+FAULTY = "tests/px4_faulty_node.py"
+
+
+def test_a_disarm_in_flight_fails_the_run_naming_it(tmp_path):
+    """Its stopped rotors were scored: the vehicle fell 41.7 m and the run said finished."""
+    out = tmp_path / "disarm"
+    code, err = fly(out, ("-p", "fault:=disarm", "-p", "at:=100"), node_script=FAULTY)
+    assert code == 1
+    m = manifest(out)
+    assert m["status"] == "failed", m["status"]
+    message = m["plant_report"]["message"]
+    assert "px4 stopped flying at t = " in message and "disarmed (VehicleCommand 400" in message
+    assert m["flight_stack"]["stopped_flying"].startswith("t = ")
+
+
+def test_a_thrust_beyond_px4s_range_is_saturated_and_counted(tmp_path):
+    """-1e30 flew U1 = 1.25e32 N to 753 m and scored it; PX4 saturates at full thrust."""
+    out = tmp_path / "huge"
+    code, _ = fly(out, ("-p", "fault:=huge_thrust", "-p", "at:=100"), node_script=FAULTY)
+    m = manifest(out)
+    report = m["flight_stack"]
+    assert "thrust z -1e+30 (range -1 to 0)" in report["first_saturated"]
+    thrust = load(out).command[:, 0]
+    full = 4 * 3.13e-5 * 1000.0 ** 2   # px4.max_thrust's default, 4 b w_max^2
+    assert thrust.max() == pytest.approx(full)
+    # every command from the fault on is full thrust, and each one was counted
+    assert report["saturated_setpoints"] == int(np.sum(np.isclose(thrust, full))) > 100
+
+
+def test_a_non_finite_setpoint_fails_the_run_naming_its_values(tmp_path):
+    """It ended 'silent: controller' after the lockstep timeout, naming no value."""
+    out = tmp_path / "nan"
+    code, _ = fly(out, ("-p", "fault:=nan_thrust", "-p", "at:=100"), node_script=FAULTY)
+    assert code == 1
+    m = manifest(out)
+    assert m["status"] == "failed"
+    assert "px4: a non-finite setpoint at t = " in m["plant_report"]["message"]
+    assert "thrust z nan" in m["plant_report"]["message"]
 
 
 def test_a_px4_run_without_px4_msgs_built_is_refused_naming_the_command(monkeypatch):
