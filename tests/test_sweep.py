@@ -89,3 +89,22 @@ def test_the_bound_is_the_caller_s_to_raise():
     with pytest.raises(ScenarioError, match="14 runs; more than 13 must be asked for"):
         campaign_spec.load_spec({**BASE, "seeds": 7}, max_runs=13)
     assert len(campaign_spec.load_spec({**BASE, "seeds": 7}, max_runs=14).runs()) == 14
+
+
+@pytest.mark.parametrize("extra, key, reader", [
+    ({"sweep": {"controller:pid.kp": [[0.82, 0.12, 0.14, 0.13], [1.0, 0.12, 0.14, 0.13]]}},
+     "sweep: controller:pid.kp", "pid"),
+    ({"params": ["controller:lyapunov.kz=3.0"]}, "params: controller:lyapunov.kz", "lyapunov"),
+    ({"sweep": {"controller:betaflight.yaw_gain": [1.0, 2.0]}},
+     "sweep: controller:betaflight.yaw_gain", "betaflight"),
+])
+def test_a_controller_key_no_controller_of_the_campaign_reads_is_refused(extra, key, reader):
+    """Accepted, such a sweep gave statistics rows a pid.kp coordinate that changed
+    nothing (issue 42); once a controller of the campaign reads it, it is accepted."""
+    spec = {**BASE, "controllers": ["backstepping"], **extra}
+    with pytest.raises(ScenarioError) as refused:
+        campaign_spec.load_spec(spec)
+    assert f"{key}: none of this campaign's controllers (backstepping) reads it" in \
+        str(refused.value)
+    if reader != "betaflight":   # a Betaflight campaign needs the firmware installed
+        assert campaign_spec.load_spec({**spec, "controllers": ["backstepping", reader]}).runs()

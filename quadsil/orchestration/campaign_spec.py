@@ -175,6 +175,20 @@ def _sweep(data: dict, path: Path, controllers: list[str], noise: str) -> dict[s
     return {str(k): list(v) for k, v in sweep.items()}
 
 
+def _refuse_unread(path: Path, where: str, keys: list[tuple[str, str]],
+                   controllers: list[str]) -> None:
+    """A controller key that none of the campaign's controllers reads: its runs would be
+    labelled with a coordinate that changed nothing (a pid gain swept over backstepping)."""
+    for section, name in keys:
+        if section != topics.CONTROLLER_NODE:
+            continue
+        reads = [scenarios.controller_reads(c, name) for c in controllers]
+        if not any(r is None or r for r in reads):
+            raise scenarios.ScenarioError(
+                f"{path}: {where}: {section}:{name}: none of this campaign's controllers "
+                f"({', '.join(controllers)}) reads it")
+
+
 def _kind(value: Any) -> str:
     if isinstance(value, bool):
         return "bool"
@@ -271,4 +285,7 @@ def load_spec(spec: Path | str | dict, max_runs: int = MAX_RUNS,
             spec.task(run, Path(run.name))
         except scenarios.ScenarioError as err:
             raise scenarios.ScenarioError(f"{path}: run {run.name}: {err}") from None
+    for where, keys in (("params", [(s, n) for s, values in params.items() for n in values]),
+                        ("sweep", [str(k).partition(":")[::2] for k in sweep])):
+        _refuse_unread(path, where, keys, controllers)
     return spec

@@ -353,6 +353,20 @@ def _specs_with_plugin(probe: law_probe.LawProbe | None,
     return specs
 
 
+def controller_reads(controller: str, name: str) -> bool | None:
+    """Whether the controller node of CONTROLLER reads its parameter name (pure): a
+    built-in law its own gains, a flight stack's bridge its own keys, each with the
+    node's common ones; None for a plug-in law, whose gains only its probe knows."""
+    if ":" in controller:
+        return None
+    stack = topics.FLIGHT_STACKS.get(controller)
+    own = (LAWS[controller].PARAMS if controller in LAWS else
+           BRIDGE_PARAMS if controller == "betaflight" else
+           PX4_PARAMS if stack is not None else [])
+    common = VEHICLE_PARAMS + _COMMON + ([CLOCK_MODE_PARAM] if stack else CONTROLLER_PARAMS)
+    return any(p.name == name for p in own + common)
+
+
 def _check_flight_stack(s: Scenario) -> None:
     """A flight stack needs its firmware (or message types) installed and the clock it runs on."""
     if s.controller == "px4":
