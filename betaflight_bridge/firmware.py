@@ -462,6 +462,15 @@ class Firmware:
         code = self.proc.poll()
         return "" if code is None else f"exited with code {code}"
 
+    def ended_within(self, timeout: float) -> str:
+        """ended(), waiting up to timeout s for a process that is on its way out."""
+        if self.proc is not None:
+            try:
+                self.proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                pass
+        return self.ended()
+
     def receive(self, timeout: float) -> bytes | None:
         """One packet from the firmware's motor port within timeout s, or None."""
         sock = self.motors

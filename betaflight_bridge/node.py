@@ -127,7 +127,11 @@ class BridgeNode(Node):
             self.watch()
         except (firmware.FirmwareError, OSError) as err:
             if not self.stop.is_set():
-                self.failure = f"betaflight: {err}"
+                # A firmware killed in the middle of an MSP request closes its port before
+                # it is reaped: say what ended it, whichever of the two came first.
+                ended = self.fw.ended_within(1.0) if self.live.is_set() else ""
+                self.failure = (f"betaflight: the firmware {ended} in flight, at t = "
+                                f"{self.last_t:.3f} s" if ended else f"betaflight: {err}")
 
     def bring_up(self) -> None:
         """Configure, boot and arm the firmware; a boot that hangs is tried again.
@@ -234,10 +238,8 @@ class BridgeNode(Node):
         """Poll the firmware's status; a disarm or failsafe in flight ends the run
         diverged, a firmware gone or mute (its MSP port) ends it failed (on_state)."""
         while not self.stop.wait(POLL_PERIOD):
-            ended = self.fw.ended()
-            if ended:
-                raise firmware.FirmwareError(f"the firmware {ended} in flight, at t = "
-                                             f"{self.last_t:.3f} s")
+            if self.fw.ended():
+                raise firmware.FirmwareError("the firmware ended")   # run_firmware says how
             status = firmware.parse_status_ex(self.msp.ask(firmware.MSP_STATUS_EX))
             if self.live.is_set():  # flight only: sim time moves
                 self.sample_clocks()
