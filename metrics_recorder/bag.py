@@ -60,6 +60,7 @@ class BagRecorder:
             offered_qos_profiles=[offered[topic]] if topic in offered else [])
             for topic, msgtype in topic_types.items()}
         self.counts = {topic: 0 for topic in topic_types}
+        self.crcs = {topic: 0 for topic in topic_types}   # integrity.payload_crc, as written
         self.last_ns: dict[str, int] = {}
         self.newest_ns: dict[str, int] = {}  # the latest stamp, whatever came in after it
         self.closed = False
@@ -71,6 +72,7 @@ class BagRecorder:
             self.next_cut_ns = (t_ns // CHUNK_SPAN_NS + 1) * CHUNK_SPAN_NS
         self._writer.write(self._connections[topic], t_ns, data)
         self.counts[topic] += 1
+        self.crcs[topic] = integrity.payload_crc(t_ns, data, self.crcs[topic])
         self.last_ns[topic] = t_ns
         if t_ns > self.newest_ns.get(topic, -1):
             self.newest_ns[topic] = t_ns
@@ -83,6 +85,12 @@ class BagRecorder:
         if storage is not None and storage.chunk.bio.tell():
             storage.close_chunk()
             storage.bio.flush()
+
+    def written(self) -> integrity.Written:
+        """What went into the bag: what its read-back must find (integrity.read_back)."""
+        return integrity.Written(dict(self.counts), dict(self.crcs),
+                                 {topic: c.msgdef.data.encode() for topic, c
+                                  in self._connections.items()})
 
     @property
     def mcap_path(self) -> Path:

@@ -260,7 +260,7 @@ class RecorderNode(Node):
             problem = (f"{topics.RECORDER_NODE} could not close {err.filename or self.bag.mcap_path}"
                        f": {(err.strerror or str(err)).lower()}")
         else:
-            problem = integrity.read_back_problem(self.bag.mcap_path, self.bag.counts)
+            problem = integrity.read_back_problem(self.bag.mcap_path, self.bag.written())
             if not problem:  # binds the bag to this run: a swapped bag.mcap is refused
                 self.bag_digest = integrity.digest(integrity.read_mcap(self.bag.mcap_path))
         if problem:

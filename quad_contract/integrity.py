@@ -20,11 +20,11 @@ from __future__ import annotations
 import hashlib
 import struct
 import zlib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 MAGIC = b"\x89MCAP0\r\n"
-CHUNK, DATA_END, FOOTER, CHANNEL, MESSAGE = 0x06, 0x0F, 0x02, 0x04, 0x05
+CHUNK, DATA_END, FOOTER, SCHEMA, CHANNEL, MESSAGE = 0x06, 0x0F, 0x02, 0x03, 0x04, 0x05
 RECORD_HEAD = 9  # opcode + length
 CHUNK_CRC_AT = 24  # in a Chunk's body
 
@@ -42,6 +42,9 @@ class Layout:
     footer: int                       # offset of the Footer record
     summary_start: int                # 0: no summary section
     channels: dict[int, str]          # channel id -> topic, of the Channel records outside chunks
+    schema_of: dict[int, int] = field(default_factory=dict)  # channel id -> schema id, likewise
+    # (schema id, its data) of each Schema record outside chunks
+    schemas: list[tuple[int, bytes]] = field(default_factory=list)
 
 
 def _records(data: bytes, name: str):
@@ -89,8 +92,23 @@ def _channel(records: bytes, body: int) -> tuple[int, str]:
     return channel, records[body + 8: body + 8 + topic_len].decode()
 
 
+def _channel_schema(records: bytes, body: int) -> int:
+    return struct.unpack_from("<H", records, body + 2)[0]
+
+
+def _schema(records: bytes, body: int) -> tuple[int, bytes]:
+    """(id, data) of a Schema record: id uint16, name and encoding (uint32 + text each),
+    data (uint32 + bytes): the message definition a reader decodes with."""
+    (schema,) = struct.unpack_from("<H", records, body)
+    pos = body + 2
+    for _ in range(2):   # name, encoding
+        pos += 4 + struct.unpack_from("<I", records, pos)[0]
+    (size,) = struct.unpack_from("<I", records, pos)
+    return schema, records[pos + 4: pos + 4 + size]
+
+
 def layout(data: bytes, name: str) -> Layout:
-    chunks, data_end, footer, channels = [], -1, -1, {}
+    chunks, data_end, footer, channels, schema_of, schemas = [], -1, -1, {}, {}, []
     for pos, op, body, _ in _records(data, name):
         if op == CHUNK:
             chunks.append((pos, _chunk_records(data, body, pos, name)))
@@ -101,11 +119,14 @@ def layout(data: bytes, name: str) -> Layout:
         elif op == CHANNEL:
             channel, topic = _channel(data, body)
             channels[channel] = topic
+            schema_of[channel] = _channel_schema(data, body)
+        elif op == SCHEMA:
+            schemas.append(_schema(data, body))
     if data_end < 0 or footer < 0:
         raise BagDamaged(f"{name} has no {'data end' if data_end < 0 else 'footer'} record "
                          f"(truncated?)")
     (summary_start,) = struct.unpack_from("<Q", data, footer + RECORD_HEAD)
-    return Layout(chunks, data_end, footer, summary_start, channels)
+    return Layout(chunks, data_end, footer, summary_start, channels, schema_of, schemas)
 
 
 def _summary_crc(data: bytes | bytearray, where: Layout) -> int:
@@ -193,43 +214,100 @@ def scan_messages(data: bytes, where: Layout, topics: set[str] | None):
     BagDamaged for a message whose channel was never declared.
     """
     channels = dict(where.channels)
+    for op, records, body, length in _inner_records(where):
+        if op == MESSAGE:
+            channel, _, log_time, _ = _MESSAGE_HEAD.unpack_from(records, body)
+            if channel not in channels:
+                raise BagDamaged(f"a message on channel {channel}, which no Channel "
+                                 f"record declares")
+            if topics is None or channels[channel] in topics:
+                yield channels[channel], log_time, records[body + 22: body + length]
+        elif op == CHANNEL:
+            channel, topic = _channel(records, body)
+            channels[channel] = topic
+
+
+def _inner_records(where: Layout):
+    """(opcode, the chunk's records, body offset, body length) of each record in the chunks."""
     for _, records in where.chunks:
         pos = 0
         while pos < len(records):
             op = records[pos]
             (length,) = struct.unpack_from("<Q", records, pos + 1)
-            body = pos + RECORD_HEAD
-            if op == MESSAGE:
-                channel, _, log_time, _ = _MESSAGE_HEAD.unpack_from(records, body)
-                if channel not in channels:
-                    raise BagDamaged(f"a message on channel {channel}, which no Channel "
-                                     f"record declares")
-                if topics is None or channels[channel] in topics:
-                    yield channels[channel], log_time, records[body + 22: body + length]
-            elif op == CHANNEL:
-                channel, topic = _channel(records, body)
-                channels[channel] = topic
-            pos = body + length
+            yield op, records, pos + RECORD_HEAD, length
+            pos += RECORD_HEAD + length
 
 
-def read_back_counts(path: Path) -> dict[str, int]:
-    """Messages per topic of a closed MCAP file, after its CRCs are checked (BagDamaged
-    for a truncated or changed file): what a reader will find in it."""
+def payload_crc(t_ns: int, data: bytes | memoryview, crc: int = 0) -> int:
+    """A topic's running CRC-32 over each message's log time and bytes, in order: what the
+    recorder keeps as it writes and the read-back recomputes."""
+    return zlib.crc32(data, zlib.crc32(t_ns.to_bytes(8, "little"), crc))
+
+
+@dataclass(frozen=True)
+class Written:
+    """What a recorder wrote, per topic: messages, their payload_crc, the schema's data."""
+
+    counts: dict[str, int]
+    crcs: dict[str, int]
+    schemas: dict[str, bytes]
+
+
+def read_back(path: Path) -> Written:
+    """What a closed MCAP file holds, after its CRCs are checked (BagDamaged for a truncated
+    or changed file): per topic its messages, their payload_crc and its schema's data (b""
+    when its copies differ)."""
     path = Path(path)
     data = read_mcap(path)
+    where = verify(path, data)
+    topic_of, schema_of, copies = dict(where.channels), dict(where.schema_of), {}
+    for schema, text in where.schemas:
+        copies.setdefault(schema, set()).add(bytes(text))
     counts: dict[str, int] = {}
-    for topic, _, _ in scan_messages(data, verify(path, data), None):
-        counts[topic] = counts.get(topic, 0) + 1
-    return counts
+    crcs: dict[str, int] = {}
+    for op, records, body, length in _inner_records(where):
+        if op == MESSAGE:
+            channel, _, log_time, _ = _MESSAGE_HEAD.unpack_from(records, body)
+            if channel not in topic_of:
+                raise BagDamaged(f"a message on channel {channel}, which no Channel "
+                                 f"record declares")
+            topic = topic_of[channel]
+            counts[topic] = counts.get(topic, 0) + 1
+            crcs[topic] = payload_crc(log_time, records[body + 22: body + length],
+                                      crcs.get(topic, 0))
+        elif op == CHANNEL:
+            channel, topic = _channel(records, body)
+            topic_of[channel], schema_of[channel] = topic, _channel_schema(records, body)
+        elif op == SCHEMA:
+            schema, text = _schema(records, body)
+            copies.setdefault(schema, set()).add(bytes(text))
+    schemas = {}
+    for channel, topic in topic_of.items():
+        found = copies.get(schema_of.get(channel), set())
+        schemas[topic] = next(iter(found)) if len(found) == 1 else b""
+    return Written(counts, crcs, schemas)
 
 
-def read_back_problem(path: Path, written: dict[str, int]) -> str:
-    """'' when the file holds exactly what was written (per topic), else why not."""
+def read_back_problem(path: Path, written: Written) -> str:
+    """'' when the file holds exactly what was written, else why not: per topic the same
+    number of messages, the same bytes at the same times (payload_crc), and its schema
+    (the message definition) as it was registered. The CRCs of the file are filled in as
+    it closes, so they vouch only for what was on disk then: bytes overwritten in place
+    during the run had matching CRCs."""
     try:
-        found = read_back_counts(path)
+        found = read_back(path)
     except (OSError, BagDamaged) as err:
         return f"the closed bag does not read back: {err}"
-    wrong = [f"{topic} {found.get(topic, 0)} of {n}" for topic, n in sorted(written.items())
-             if found.get(topic, 0) != n]
-    return f"the closed bag holds other counts than were written: {', '.join(wrong)}" \
-        if wrong else ""
+    wrong = [f"{topic} {found.counts.get(topic, 0)} of {n}"
+             for topic, n in sorted(written.counts.items()) if found.counts.get(topic, 0) != n]
+    if wrong:
+        return f"the closed bag holds other counts than were written: {', '.join(wrong)}"
+    changed = [topic for topic, crc in sorted(written.crcs.items())
+               if found.crcs.get(topic, 0) != crc]
+    if changed:
+        return (f"the closed bag's messages are not the bytes that were written on "
+                f"{', '.join(changed)} (changed on disk during the run?)")
+    bad = [topic for topic, text in sorted(written.schemas.items())
+           if found.schemas.get(topic) != text]
+    return (f"the closed bag's message definitions are not the ones written for "
+            f"{', '.join(bad)} (changed on disk during the run?)") if bad else ""

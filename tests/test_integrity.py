@@ -47,6 +47,57 @@ def test_a_closed_bag_carries_every_crc_and_the_mcap_library_agrees(tmp_path):
     integrity.verify(mcap_file)
 
 
+def recording(run_dir, steps=400):
+    """A recorder mid-run: /clock and /quad/state written for steps, chunks cut on disk."""
+    bag = BagRecorder(run_dir / BAG_DIR, {topics.CLOCK: topics.TYPES[topics.CLOCK],
+                                          topics.STATE: topics.TYPES[topics.STATE]})
+    for k in range(steps):
+        sec, nanosec = divmod(k * 10_000_000, 1_000_000_000)
+        bag.write(topics.CLOCK, k * 10_000_000, cdr.encode_clock(sec, nanosec))
+        bag.write(topics.STATE, k * 10_000_000, cdr.encode_odometry(
+            sec, nanosec, b"world", b"base_link", (0.0, 0.0, k * 1e-3), (0.0, 0.0, 0.0, 1.0),
+            (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)))
+    return bag
+
+
+def overwrite(path, at, data):
+    """dd of=PATH bs=1 seek=AT conv=notrunc: bytes changed in place, the size kept."""
+    with open(path, "r+b") as f:
+        f.seek(at)
+        f.write(data)
+
+
+def test_a_whole_bag_reads_back_as_it_was_written(tmp_path):
+    bag = recording(tmp_path)
+    bag.close()
+    assert integrity.read_back_problem(bag.mcap_path, bag.written()) == ""
+    found = integrity.read_back(bag.mcap_path)
+    assert found.counts == {topics.CLOCK: 400, topics.STATE: 400}
+    assert found.schemas[topics.CLOCK].startswith(b"builtin_interfaces/Time clock")
+
+
+@pytest.mark.parametrize("at, says", [
+    (200, "message definitions are not the ones written for /clock"),   # issue 42's dd
+    ("a message", "messages are not the bytes that were written on /quad/state"),
+])
+def test_bytes_changed_in_place_during_the_run_fail_the_read_back(tmp_path, at, says):
+    """The bag's CRCs are filled in as it closes, so they matched the damaged bytes, and
+    the run ended finished (issue 42: dd ... seek=200 count=64 conv=notrunc)."""
+    bag = recording(tmp_path)
+    bag.cut_chunk()   # on disk, as a second of the run is
+    data = bag.mcap_path.read_bytes()
+    if at == "a message":   # the z of a state, bytes of a float64 that stays a float64
+        at = data.index(cdr.encode_odometry(1, 0, b"world", b"base_link", (0.0, 0.0, 0.1),
+                                            (0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0),
+                                            (0.0, 0.0, 0.0))) + 60
+        overwrite(bag.mcap_path, at, b"\x00\x00\x00\x00\x00\x00\xf0\x3f")
+    else:
+        overwrite(bag.mcap_path, at, b"\x00" * 64)
+    bag.close()
+    integrity.verify(bag.mcap_path)   # the CRCs were sealed over the damage
+    assert says in integrity.read_back_problem(bag.mcap_path, bag.written())
+
+
 @pytest.mark.parametrize("where", [0.3, 0.6, 0.97])
 def test_a_flipped_byte_anywhere_is_named(tmp_path, where):
     mcap_file = write_bag(tmp_path)
