@@ -4,6 +4,7 @@ other bad input is (argparse prints a usage block of several lines first)."""
 from __future__ import annotations
 
 import argparse
+import re
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -21,3 +22,26 @@ def error_text(err: BaseException) -> str:
         where = f"{err.filename}: " if err.filename else ""
         return f"{where}{err.strerror.lower()}"
     return str(err)
+
+
+# What a user types for a number: ASCII digits, as ROS's parameter parser reads them.
+# Python's float() and int() also take "1_0" (10) and other scripts' digits ("٣", 3),
+# which ran a 10 s run for --duration 1_0 and seed 3 for --seed ٣.
+_DECIMAL = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|[+-]?(?:inf|nan)",
+                      re.IGNORECASE)
+_INTEGER = re.compile(r"[+-]?[0-9]+")
+
+
+def decimal(text: str) -> float:
+    """argparse type: a number in ASCII digits (range checks come after)."""
+    if not _DECIMAL.fullmatch(text):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number in digits 0-9 (e.g. 10, "
+                                         f"2.5 or 1e-3)")
+    return float(text)
+
+
+def integer(text: str) -> int:
+    """argparse type: a whole number in ASCII digits."""
+    if not _INTEGER.fullmatch(text):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number in digits 0-9")
+    return int(text)

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from quad_contract.runfolder import BAG_DIR, MANIFEST, SIGNALS_FILE, run_folder
+from quad_contract import usage
 from quad_contract.usage import OneLineParser, error_text
 from run_analysis.metrics import DEFAULT_BAND, band_from_percent, percent_text
 
@@ -20,7 +21,7 @@ def add_band_option(parser) -> None:
     parser : argparse.ArgumentParser
         The (sub)command's parser; ``band_from_percent`` turns its value into a fraction.
     """
-    parser.add_argument("--band", type=float, default=None, metavar="PERCENT",
+    parser.add_argument("--band", type=usage.decimal, default=None, metavar="PERCENT",
                         help=f"settling band in percent of the step (default "
                              f"{percent_text(DEFAULT_BAND)})".replace("%", "%%"))  # % formats help
 
