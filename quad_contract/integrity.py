@@ -260,32 +260,32 @@ def read_back(path: Path) -> Written:
     path = Path(path)
     data = read_mcap(path)
     where = verify(path, data)
+    counts: dict[str, int] = {}
+    crcs: dict[str, int] = {}
+    for topic, log_time, payload in scan_messages(data, where, None):
+        counts[topic] = counts.get(topic, 0) + 1
+        crcs[topic] = payload_crc(log_time, payload, crcs.get(topic, 0))
+    return Written(counts, crcs, _schemas_by_topic(where))
+
+
+def _schemas_by_topic(where: Layout) -> dict[str, bytes]:
+    """Each topic's schema data, from every Schema copy (in the chunks and the summary);
+    b"" for a topic whose copies differ or that has none."""
     topic_of, schema_of, copies = dict(where.channels), dict(where.schema_of), {}
     for schema, text in where.schemas:
         copies.setdefault(schema, set()).add(bytes(text))
-    counts: dict[str, int] = {}
-    crcs: dict[str, int] = {}
-    for op, records, body, length in _inner_records(where):
-        if op == MESSAGE:
-            channel, _, log_time, _ = _MESSAGE_HEAD.unpack_from(records, body)
-            if channel not in topic_of:
-                raise BagDamaged(f"a message on channel {channel}, which no Channel "
-                                 f"record declares")
-            topic = topic_of[channel]
-            counts[topic] = counts.get(topic, 0) + 1
-            crcs[topic] = payload_crc(log_time, records[body + 22: body + length],
-                                      crcs.get(topic, 0))
-        elif op == CHANNEL:
+    for op, records, body, _ in _inner_records(where):
+        if op == CHANNEL:
             channel, topic = _channel(records, body)
             topic_of[channel], schema_of[channel] = topic, _channel_schema(records, body)
         elif op == SCHEMA:
             schema, text = _schema(records, body)
             copies.setdefault(schema, set()).add(bytes(text))
-    schemas = {}
+    out = {}
     for channel, topic in topic_of.items():
         found = copies.get(schema_of.get(channel), set())
-        schemas[topic] = next(iter(found)) if len(found) == 1 else b""
-    return Written(counts, crcs, schemas)
+        out[topic] = next(iter(found)) if len(found) == 1 else b""
+    return out
 
 
 def read_back_problem(path: Path, written: Written) -> str:

@@ -157,38 +157,34 @@ def test_all_betaflight_with_two_jobs_flies_two_firmwares_at_once_and_gives_its_
     assert not sitl_processes()
 
 
-def test_a_firmware_killed_in_flight_fails_the_run_naming_it_not_the_vehicle(tmp_path):
-    """The bridge used to hold the last outputs until the vehicle flipped: diverged."""
-    run = Run(tmp_path / "run", "none", "betaflight", "--duration", "600", *HOVER)
+def failed_when_the_firmware_gets(sig, out, *args, binary=firmware.LOCKSTEP_BINARY_NAME) -> str:
+    """A long hovering run whose firmware gets signal sig once it steps; the run's last
+    error line, once it ended failed (exit 1) with nothing of it left running."""
+    run = Run(out, "none", "betaflight", "--duration", "600", *HOVER, *args)
     try:
         run.wait_for("stepping", timeout=240)
-        os.kill(firmware_pid(run), signal.SIGKILL)
+        os.kill(firmware_pid(run, binary), sig)
         code, err = run.finish(timeout=60)
     finally:
         stop(run.proc)
-    assert code == 1
-    line = err.strip().splitlines()[-1]
+    assert code == 1, err
+    assert manifest_of(out)["status"] == "failed"
+    assert not processes_mentioning(str(out)) and not sitl_processes()
+    return err.strip().splitlines()[-1]
+
+
+def test_a_firmware_killed_in_flight_fails_the_run_naming_it_not_the_vehicle(tmp_path):
+    """The bridge used to hold the last outputs until the vehicle flipped: diverged."""
+    line = failed_when_the_firmware_gets(signal.SIGKILL, tmp_path / "run")
     assert "betaflight: the firmware exited with code -9 before it answered" in line, line
-    assert manifest_of(run.out)["status"] == "failed"
-    assert not processes_mentioning(str(run.out)) and not sitl_processes()
 
 
 def test_a_firmware_that_stops_answering_fails_the_run_within_its_answer_timeout(tmp_path):
     """Frozen (SIGSTOP), the firmware neither exits nor answers: never a hang."""
-    run = Run(tmp_path / "run", "none", "betaflight", "--duration", "600", *HOVER,
-              "-p", "controller:betaflight.answer_timeout=1.0")
-    try:
-        run.wait_for("stepping", timeout=240)
-        os.kill(firmware_pid(run), signal.SIGSTOP)
-        code, err = run.finish(timeout=60)
-    finally:
-        stop(run.proc)
-    assert code == 1
-    line = err.strip().splitlines()[-1]
+    line = failed_when_the_firmware_gets(signal.SIGSTOP, tmp_path / "run",
+                                         "-p", "controller:betaflight.answer_timeout=1.0")
     assert "betaflight: the firmware did not answer the state stamped" in line, line
     assert "within 1 s (wall clock)" in line, line
-    assert manifest_of(run.out)["status"] == "failed"
-    assert not processes_mentioning(str(run.out)) and not sitl_processes()
 
 
 @pytest.mark.alone  # flies on the wall clock (conftest.py)
@@ -213,19 +209,9 @@ def test_the_stock_firmware_still_flies_on_the_wall_clock(tmp_path):
 @pytest.mark.alone  # flies on the wall clock (conftest.py)
 def test_a_stock_firmware_killed_on_the_wall_clock_fails_the_run_too(tmp_path):
     """Its bridge held the last outputs until the vehicle flipped: diverged (issue 42)."""
-    run = Run(tmp_path / "run", "none", "betaflight", "--clock", "wallclock",
-              "--duration", "600", *HOVER)
-    try:
-        run.wait_for("stepping", timeout=240)
-        os.kill(firmware_pid(run, firmware.BINARY_NAME), signal.SIGKILL)
-        code, err = run.finish(timeout=60)
-    finally:
-        stop(run.proc)
-    assert code == 1
-    line = err.strip().splitlines()[-1]
+    line = failed_when_the_firmware_gets(signal.SIGKILL, tmp_path / "run", "--clock",
+                                         "wallclock", binary=firmware.BINARY_NAME)
     assert "betaflight: the firmware exited with code -9 in flight" in line, line
-    assert manifest_of(run.out)["status"] == "failed"
-    assert not processes_mentioning(str(run.out)) and not sitl_processes()
 
 
 def test_a_missing_firmware_is_one_line_and_nothing_starts(tmp_path):

@@ -15,9 +15,8 @@ from quad_contract import cdr, topics
 STEPS = 3000  # a few 1 MiB chunks
 
 
-def write_bag(run_dir, steps=STEPS, bound=False):
-    """A closed bag of /clock and /quad/state, as the recorder writes it (bound: with its
-    digest in the manifest, as the recorder keeps it)."""
+def recording(run_dir, steps=400):
+    """A recorder mid-run: /clock and /quad/state written for steps."""
     bag = BagRecorder(run_dir / BAG_DIR, {topics.CLOCK: topics.TYPES[topics.CLOCK],
                                           topics.STATE: topics.TYPES[topics.STATE]})
     for k in range(steps):
@@ -26,7 +25,13 @@ def write_bag(run_dir, steps=STEPS, bound=False):
         bag.write(topics.STATE, k * 10_000_000, cdr.encode_odometry(
             sec, nanosec, b"world", b"base_link", (0.0, 0.0, k * 1e-3), (0.0, 0.0, 0.0, 1.0),
             (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)))
-    bag.close()
+    return bag
+
+
+def write_bag(run_dir, steps=STEPS, bound=False):
+    """A closed bag of /clock and /quad/state, as the recorder writes it (bound: with its
+    digest in the manifest, as the recorder keeps it)."""
+    recording(run_dir, steps).close()
     mcap_file = next((run_dir / BAG_DIR).glob("*.mcap"))
     write_manifest(run_dir, {"status": "finished", "seed": 4, **(
         {BAG_DIGEST: integrity.digest(mcap_file.read_bytes())} if bound else {})})
@@ -45,19 +50,6 @@ def test_a_closed_bag_carries_every_crc_and_the_mcap_library_agrees(tmp_path):
     with open(mcap_file, "rb") as f:  # an independent reader that checks every CRC
         assert sum(1 for _ in StreamReader(f, validate_crcs=True).records) > 2 * STEPS
     integrity.verify(mcap_file)
-
-
-def recording(run_dir, steps=400):
-    """A recorder mid-run: /clock and /quad/state written for steps, chunks cut on disk."""
-    bag = BagRecorder(run_dir / BAG_DIR, {topics.CLOCK: topics.TYPES[topics.CLOCK],
-                                          topics.STATE: topics.TYPES[topics.STATE]})
-    for k in range(steps):
-        sec, nanosec = divmod(k * 10_000_000, 1_000_000_000)
-        bag.write(topics.CLOCK, k * 10_000_000, cdr.encode_clock(sec, nanosec))
-        bag.write(topics.STATE, k * 10_000_000, cdr.encode_odometry(
-            sec, nanosec, b"world", b"base_link", (0.0, 0.0, k * 1e-3), (0.0, 0.0, 0.0, 1.0),
-            (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)))
-    return bag
 
 
 def overwrite(path, at, data):
