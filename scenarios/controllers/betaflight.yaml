@@ -8,8 +8,9 @@
 controller:
   ros__parameters:
     # Found with benchmarks/betaflight_tune.py --grid (the firmware and the plant's model,
-    # no ROS, no noise, 100 Hz, docs/flight_stacks.md "How the gains were found"); not
-    # tuned toward any table of the paper.
+    # no ROS, no noise, 100 Hz; chosen on the wall clock, kept after the same grid in
+    # lockstep, docs/flight_stacks.md "How the gains were found"); not tuned toward any
+    # table of the paper.
     betaflight.angle_limit: 60.0          # deg: full-stick tilt; 0.1 rad is 9.5 % of the stick
     betaflight.angle_p_gain: 10.0         # ANGLE strength (Betaflight's default 50 overshot
                                           # 60 % on the OS4, whose torque is limited to 0.15 N m)
@@ -20,7 +21,8 @@ controller:
     betaflight.yaw_rate_max: 200.0        # deg/s, linear
     betaflight.yaw_gain: 1.5              # 1/s, the bridge's heading loop
     betaflight.altitude_gains: [3.0, 0.2, 3.5]  # the bridge's altitude loop
-    # The firmware's newest output 6 ms after each state is the command: its PID loop
+    # --clock wallclock only (in lockstep the one answer to each state is the command):
+    # the firmware's newest output 6 ms after each state is the command: its PID loop
     # has run ~50 times on the sample by then, past the D term's peak at the first loop
     # (which, held for the 10 ms step, doubled the overshoot); the command still
     # reaches the plant before its next step.
