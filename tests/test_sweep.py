@@ -108,3 +108,12 @@ def test_a_controller_key_no_controller_of_the_campaign_reads_is_refused(extra, 
         str(refused.value)
     if reader != "betaflight":   # a Betaflight campaign needs the firmware installed
         assert campaign_spec.load_spec({**spec, "controllers": ["backstepping", reader]}).runs()
+
+
+def test_a_sweep_whose_run_folder_names_are_too_long_is_refused_before_any_run():
+    """Long sweep values made folder names over 255 bytes: OSError once the campaign ran."""
+    long_gains = [[0.1234567890123 + i for i in range(4)], [0.9876543210987 + i for i in range(4)]]
+    spec = {**BASE, "sweep": {"controller:pid.kp": long_gains,
+                              "controller:pid.ki": long_gains, "controller:pid.kd": long_gains}}
+    with pytest.raises(ScenarioError, match=r"its folder name is \d+ bytes, more than the 255"):
+        campaign_spec.load_spec(spec)

@@ -204,6 +204,7 @@ MAX_RUNS = 5000            # a campaign beyond this needs max_runs (--max-runs) 
 
 
 # Controllers a campaign cannot run by itself: their controller joins from outside.
+NAME_MAX = 255  # bytes of a file name (a run's folder), on Linux's file systems
 NEEDS_OUTSIDE = (topics.EXTERNAL_CONTROLLER,
                  *(name for name, stack in topics.FLIGHT_STACKS.items() if stack.outside))
 
@@ -281,6 +282,11 @@ def load_spec(spec: Path | str | dict, max_runs: int = MAX_RUNS,
     spec = CampaignSpec(path, controllers, noises, scales, injections, list(seeds), float(duration),
                         band, params, sweep, engine)
     for run in spec.runs():  # each run's scenario, as it will run: duration, seed, scale
+        size = len(run.name.encode())
+        if size > NAME_MAX:   # mkdir raised "File name too long" once the campaign ran
+            raise scenarios.ScenarioError(
+                f"{path}: run {run.name[:48]}...: its folder name is {size} bytes, more than "
+                f"the {NAME_MAX} a file name may have; sweep shorter values")
         try:
             spec.task(run, Path(run.name))
         except scenarios.ScenarioError as err:
