@@ -489,6 +489,11 @@ class Signals:
         Path
             path; values with 9 significant digits, in SI units.
         """
+        if not isinstance(path, (str, Path)):
+            raise ArgumentError(f"to_csv path: expected a file path, got {path!r}")
+        if Path(path).is_dir():   # np.savetxt raised IsADirectoryError
+            raise ArgumentError(f"to_csv path {str(path)!r} is a folder: give a file in it, "
+                                f"e.g. {str(Path(path) / 'run.csv')!r}")
         columns = self.columns()
         table = np.column_stack(list(columns.values()))
         np.savetxt(path, table, delimiter=",", header=",".join(columns), comments="",

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import quadsil
+from quadsil.api import ArgumentError
 from conftest import REPO, processes_mentioning, run_cli, run_python
 from run_analysis.metrics import run_metrics
 from run_analysis.reader import load_run, raw_messages
@@ -117,6 +118,14 @@ def test_to_csv_writes_every_column_without_pandas(api_run, tmp_path, monkeypatc
     assert float(rows[150]["command_u2_nm"]) == pytest.approx(api_run.command[150, 1], rel=1e-8)
     with pytest.raises(ImportError, match="pip install pandas"):
         api_run.to_dataframe()
+
+
+def test_to_csv_into_a_folder_is_one_line_naming_a_file_to_give(api_run, tmp_path):
+    """It raised IsADirectoryError from numpy (issue 42)."""
+    with pytest.raises(ArgumentError) as refused:
+        api_run.to_csv(tmp_path)
+    assert "is a folder: give a file in it, e.g." in str(refused.value)
+    assert "\n" not in str(refused.value) and list(tmp_path.iterdir()) == []
 
 
 def test_to_dataframe_where_pandas_is_installed(api_run):
