@@ -39,6 +39,8 @@ NOISE_LEVELS = {topics.OUR_NOISE_LEVEL: None,
                 "as_printed": scenarios.SCENARIO_DIR / "noise_levels" / "as_printed.yaml"}
 TAG_KEY = re.compile(r"[A-Za-z_][A-Za-z0-9_]*$")
 NAME_MAX, PATH_MAX = 255, 4095  # bytes, Linux
+TAG_TEXT_MAX = 1000   # characters of a tag's text: a label, which every report repeats
+WAIT_MAX = 86_400.0   # s of wall time a run may be told to wait: a day
 
 
 class ArgumentError(scenarios.ScenarioError):
@@ -159,6 +161,9 @@ def parse_params(params: Mapping[str, Any] | Iterable[str],
 def check_tags(tags: Mapping[str, Any], names: Mapping[str, str] = PYTHON_NAMES) -> dict[str, Any]:
     """Manifest labels: names for keys, finite numbers, booleans or text for values."""
     for key, value in tags.items():
+        if isinstance(value, str) and len(value) > TAG_TEXT_MAX:
+            raise scenarios.ScenarioError(f"{names['tags']}{key}=...: a text of {len(value)} "
+                                          f"characters; a tag holds at most {TAG_TEXT_MAX}")
         finite = not isinstance(value, float) or math.isfinite(value)
         if not (isinstance(key, str) and TAG_KEY.match(key)
                 and isinstance(value, (str, int, float, bool)) and finite):
@@ -180,6 +185,10 @@ def default_out(noise: str, controller: str, seed: int) -> Path:
 
 def check_out_dir(path: Path, names: Mapping[str, str] = PYTHON_NAMES) -> None:
     """A folder that can be created and does not exist yet; ValueError (one line) if not."""
+    control = sorted({c for c in str(path) if ord(c) < 32 or ord(c) == 127})
+    if control:   # a newline or a tab in a folder name breaks every line that names it
+        raise scenarios.ScenarioError(f"output folder {str(path)!r}: a control character "
+                                      f"({', '.join(map(repr, control))}) in its name")
     too_long = [part for part in path.parts if len(os.fsencode(part)) > NAME_MAX]
     if too_long or len(os.fsencode(str(path.absolute()))) > PATH_MAX:
         what = (f"its name {too_long[0][:40]}... is longer than {NAME_MAX} bytes" if too_long
@@ -219,9 +228,11 @@ def check_wait(wait: float, names: Mapping[str, str] = PYTHON_NAMES) -> None:
 
 
 def check_seconds(key: str, value: float, names: Mapping[str, str] = PYTHON_NAMES) -> None:
-    """A span of wall time in s: finite and > 0, else the one line naming it (names[key])."""
-    if not 0 < value < float("inf"):
-        raise scenarios.ScenarioError(f"{names[key]}{value:g}: expected a number > 0")
+    """A span of wall time in s: > 0 and at most WAIT_MAX (a day), else the one line naming
+    it (names[key]); 1e308 was taken, and Python's own waits stop at a few hundred years."""
+    if not 0 < value <= WAIT_MAX:
+        raise scenarios.ScenarioError(f"{names[key]}{value:g}: expected a number > 0 and "
+                                      f"at most {WAIT_MAX:g} s (a day)")
 
 
 def run(noise: str, controller: str, *, duration: float | None = None, seed: int | None = None,

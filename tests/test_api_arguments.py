@@ -40,6 +40,12 @@ VALUE_CASES = [  # each named a command-line flag, or an invented value (issue 2
     ({"wait": -1}, "wait=-1: expected a number > 0"),
     ({"tags": {"a": float("nan")}}, "tags: a=nan: expected KEY=VALUE"),
     ({"real_time_factor": 2.0}, "real_time_factor=2: only with clock=wallclock"),
+    # accepted before (issue 42): a wait of 1e308 s, a 120,000-character tag, and a
+    # folder name with a newline or a tab (every line that names it broke)
+    ({"wait": 1e308}, "wait=1e+308: expected a number > 0 and at most 86400 s (a day)"),
+    ({"tags": {"note": "x" * 120_000}}, "a text of 120000 characters; a tag holds at most 1000"),
+    ({"out": "runs/a\nb"}, "a control character ('\\n') in its name"),
+    ({"out": "runs/a\tb"}, "a control character ('\\t') in its name"),
 ]
 
 
