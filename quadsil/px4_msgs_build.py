@@ -72,6 +72,20 @@ def missing_tools() -> list[str]:
     return missing
 
 
+def unwritable_prefix(prefix: Path = Path(sys.prefix)) -> str:
+    """The first folder of prefix that make install writes into and may not ('' none)."""
+    import sysconfig
+
+    for folder in (prefix / "lib", prefix / "share", Path(sysconfig.get_paths()["purelib"])):
+        probe = folder if folder.exists() else prefix
+        try:   # a file made, not access(): root passes access() on a read-only mount
+            with tempfile.TemporaryFile(dir=probe):
+                pass
+        except OSError:
+            return str(probe)
+    return ""
+
+
 def cmake_commands(source: Path, build: Path, prefix: Path, python: str) -> list[list[str]]:
     """Configure, build and install: the commands, in order."""
     return [["cmake", str(source), f"-DCMAKE_PREFIX_PATH={prefix}",
@@ -108,10 +122,19 @@ def main(argv: list[str]) -> int:
               f"python -m pip install -e '.[px4]' (cmake, make and gcc from the system)",
               file=sys.stderr)
         return 2
+    unwritable = unwritable_prefix()
+    if unwritable:   # it built for 47 s, then printed CMake's install error
+        print(f"install-px4-msgs: cannot install into {unwritable}: not writable (use a "
+              f"virtual environment of your own, or the right to write there)", file=sys.stderr)
+        return 2
     print(f"building px4_msgs ({PX4_RELEASE}, {len(PX4_TYPE_HASHES)} messages) into "
           f"{sys.prefix} ...", flush=True)
     try:
         build()
+    except KeyboardInterrupt:   # a traceback of 24 lines before
+        print("install-px4-msgs: interrupted; px4_msgs may be partly installed: run it again",
+              file=sys.stderr)
+        return 130
     except subprocess.CalledProcessError as error:
         print(f"install-px4-msgs: {' '.join(error.cmd[:1])} failed (exit {error.returncode}); "
               f"its output is above", file=sys.stderr)

@@ -107,3 +107,36 @@ def test_install_px4_msgs_help_says_what_it_does(capsys):
     assert build.main(["--help"]) == 0
     out = capsys.readouterr().out
     assert out.startswith("usage: python -m quadsil install-px4-msgs\n") and px4_types.PX4_RELEASE in out
+
+
+def test_a_prefix_it_cannot_write_is_one_line_before_any_build(monkeypatch, tmp_path, capsys):
+    """It built for 47 s, then printed 34 lines of CMake and 'make failed' (issue 42)."""
+    monkeypatch.setattr(build, "missing_tools", lambda: [])
+    monkeypatch.setattr(build, "unwritable_prefix", lambda: str(tmp_path))
+    monkeypatch.setattr(build, "build", lambda: pytest.fail("built into an unwritable prefix"))
+    assert build.main([]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"cannot install into {tmp_path}: not writable" in err
+
+
+def test_the_prefix_probe_makes_a_file_where_make_install_writes(tmp_path, monkeypatch):
+    import sysconfig
+
+    monkeypatch.setattr(sysconfig, "get_paths", lambda: {"purelib": str(tmp_path / "site")})
+    (tmp_path / "lib").mkdir()
+    assert build.unwritable_prefix(tmp_path) == ""   # share/ and site/ not made yet: the prefix
+    (tmp_path / "lib").rmdir()
+    (tmp_path / "lib").write_text("a file where a folder belongs")
+    assert build.unwritable_prefix(tmp_path) == str(tmp_path / "lib")
+
+
+def test_ctrl_c_during_the_build_is_one_line_and_exit_130(monkeypatch, capsys):
+    def interrupted():
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(build, "missing_tools", lambda: [])
+    monkeypatch.setattr(build, "unwritable_prefix", lambda: "")
+    monkeypatch.setattr(build, "build", interrupted)
+    assert build.main([]) == 130
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "interrupted" in err
