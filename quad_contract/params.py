@@ -20,6 +20,9 @@ class ParamError(ValueError):
     """A parameter value that does not fit its spec; the message is one line."""
 
 
+YAML_BOOLS = ("on", "off", "yes", "no", "true", "false")  # read as booleans, unquoted
+
+
 @dataclass(frozen=True)
 class Param:
     """One ROS parameter: its default fixes its type (bool, int, float, str, list of float,
@@ -83,6 +86,11 @@ class Param:
                 raise ParamError(f"expected {self.expected()}, got {value!r}")
             return value
         if isinstance(self.default, str):
+            if isinstance(value, bool):   # `off` typed for a text: YAML made it False
+                example = next((c for c in self.choices or () if c in YAML_BOOLS), "off")
+                raise ParamError(f"expected {self.expected()}, got {value!r}: YAML, as ROS "
+                                 f"reads it, takes on, off, yes, no, true and false for "
+                                 f"booleans; quote the text, e.g. '{example}'")
             if not isinstance(value, str) or (self.choices and value not in self.choices):
                 raise ParamError(f"expected {self.expected()}, got {value!r}")
             return value

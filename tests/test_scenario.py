@@ -125,3 +125,15 @@ def test_a_node_seen_gone_after_the_end_is_noted_in_the_manifest_and_a_live_one_
     manifest = json.loads((tmp_path / "manifest.json").read_text())
     assert manifest[orchestrator.EXITED_AFTER_END] == ["controller exited with code 0"]
     assert manifest["status"] == "finished"
+
+
+def test_a_text_typed_as_a_yaml_boolean_says_to_quote_it():
+    """-p controller:betaflight.network_namespace=off said only 'expected one of auto, off,
+    got False' (issue 42): YAML, as ROS reads it, makes a bare off a boolean."""
+    from quadsil.orchestration import scenario
+
+    with pytest.raises(scenario.ScenarioError) as refused:
+        scenario.build("none", "betaflight",
+                       overrides={"controller": {"betaflight.network_namespace": False}})
+    assert "got False: YAML, as ROS reads it" in str(refused.value)
+    assert "quote the text, e.g. 'off'" in str(refused.value)
