@@ -16,7 +16,7 @@ from quad_contract.params import Param
 P = "betaflight."
 RUN_DIR, BINARY = topics.FLIGHT_STACKS["betaflight"].run_dir_param, P + "binary"
 NETWORK_NAMESPACE = P + "network_namespace"
-CLI = P + "cli"
+CLI, ORIGIN = P + "cli", P + "origin"
 
 BRIDGE_PARAMS = [
     Param(RUN_DIR, "", "the run folder: the firmware works in RUN/betaflight and logs "
@@ -47,7 +47,7 @@ BRIDGE_PARAMS = [
           "acceleration asked for", "1/s^2, 1/s^3, 1/s", length=3, low=0.0, high=1000.0),
     Param(CLI, [""], "further CLI lines sent before save (e.g. 'set gyro_lpf1_static_hz "
           "= 200'); each goes into the run folder's cli.txt"),
-    Param(P + "origin", [47.0, 8.0, 400.0], "virtual GPS and barometer origin: latitude, "
+    Param(ORIGIN, [47.0, 8.0, 400.0], "virtual GPS and barometer origin: latitude, "
           "longitude (deg), altitude above sea level (m)", length=3, low=-1e4, high=1e4),
     Param(P + "answer_delay", 0.001, "wallclock: how long after each state the bridge waits for the "
           "firmware's motor outputs, its answer (it sends them after the first PID loop that "
@@ -89,6 +89,17 @@ def cli_line_fault(line: str) -> str:
     bad = sorted({c for c in line if not " " <= c <= "~"})
     if bad:
         return f"characters the firmware's CLI drops ({', '.join(map(repr, bad))}; printable ASCII only)"
+    return ""
+
+
+def origin_fault(origin: list[float]) -> str:
+    """Why origin (latitude, longitude deg; altitude m) is no place on Earth ('' when it is
+    one), pure: the virtual GPS took a latitude of 10000 deg."""
+    lat, lon, _ = origin
+    if not -90.0 <= lat <= 90.0:
+        return f"latitude {lat:g} deg is not within -90 to 90"
+    if not -180.0 <= lon <= 180.0:
+        return f"longitude {lon:g} deg is not within -180 to 180"
     return ""
 
 

@@ -411,3 +411,16 @@ def test_a_run_with_such_a_line_is_refused_before_anything_starts(line, says):
     message = str(refused.value)
     assert message.startswith("controller: betaflight.cli: line 'set ") and says in message
     assert "\n" not in message and len(message) < 200
+
+
+@pytest.mark.parametrize("origin, says", [
+    ([10000.0, 8.0, 400.0], "latitude 10000 deg is not within -90 to 90"),
+    ([47.0, -181.0, 400.0], "longitude -181 deg is not within -180 to 180"),
+])
+def test_an_origin_off_the_earth_is_refused_before_anything_starts(origin, says):
+    """The virtual GPS took a latitude of 10000 deg (issue 42)."""
+    from quadsil.orchestration import scenario
+
+    assert config.origin_fault([47.0, 8.0, 400.0]) == ""
+    with pytest.raises(scenario.ScenarioError, match=f"controller: betaflight.origin: {says}"):
+        scenario.build("none", "betaflight", overrides={"controller": {config.ORIGIN: origin}})

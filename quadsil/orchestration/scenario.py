@@ -20,7 +20,8 @@ from typing import Any
 
 import yaml
 
-from betaflight_bridge.config import BINARY, BRIDGE_PARAMS, CLI, cli_line_fault
+from betaflight_bridge.config import (BINARY, BRIDGE_PARAMS, CLI, ORIGIN, cli_line_fault,
+                                      origin_fault)
 from px4_bridge.config import PX4_PARAMS
 from metrics_recorder.config import RECORDER_PARAMS
 from noise_injector.config import NOISE_PARAMS
@@ -379,6 +380,9 @@ def _check_flight_stack(s: Scenario) -> None:
     if mode not in (LOCKSTEP, WALLCLOCK):
         raise ScenarioError(f"controller {s.controller!r} runs in lockstep (its lockstep build) "
                             f"or on the wall clock (the stock build), not --clock {mode}")
+    fault = origin_fault(s.value(topics.CONTROLLER_NODE, ORIGIN))
+    if fault:
+        raise ScenarioError(f"{topics.CONTROLLER_NODE}: {ORIGIN}: {fault}")
     for line in s.value(topics.CONTROLLER_NODE, CLI):
         fault = cli_line_fault(line)
         if fault:
