@@ -417,9 +417,9 @@ def test_a_scheduler_nobody_answers_is_one_line_within_its_timeout(tmp_path):
 
 @pytest.mark.parametrize("args, says", [
     (("--scheduler", "tcp://127.0.0.1:1", "--scheduler-timeout", "0"),
-     "error: --scheduler-timeout 0: expected a number > 0"),
+     "error: --scheduler-timeout 0: expected a number > 0 and at most 86400 s (a day)"),
     (("--scheduler", "tcp://127.0.0.1:1", "--scheduler-timeout", "nan"),
-     "error: --scheduler-timeout nan: expected a number > 0"),
+     "error: --scheduler-timeout nan: expected a number > 0 and at most 86400 s (a day)"),
     (("--scheduler-timeout", "5"), "error: --scheduler-timeout: only with --scheduler")])
 def test_a_bad_scheduler_timeout_is_one_line_exit_2(tmp_path, args, says):
     result = run_campaign_cli(SMALL, "--out", tmp_path / "x", *args)
