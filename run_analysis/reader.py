@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterator
@@ -290,7 +291,7 @@ def _read_signals(run_dir: Path, manifest: dict[str, Any]) -> RunData:
     try:
         with np.load(path, allow_pickle=False) as arrays:
             return RunData(**{name: arrays[name] for name in ARRAYS}, manifest=manifest)
-    except (OSError, KeyError, ValueError) as err:
+    except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile) as err:
         raise ValueError(f"{path}: a simulated run's signals are missing or damaged "
                          f"({type(err).__name__}: {err})") from None
 

@@ -119,17 +119,19 @@ def find_runs(root: Path) -> tuple[list[FoundRun], Counter]:
             manifest = read_manifest(manifest_path.parent)
             status = manifest.get("status")
             setup = setup_of(manifest_path.parent) if status in REPORTED else {}
-        except (OSError, ValueError, yaml.YAMLError, AttributeError):
-            # one unreadable run (a folder for its manifest, a list in it) is named, not fatal
+            run = FoundRun(manifest_path.parent, manifest, setup)
+            key = run.key if status in REPORTED else ()   # KeyError: no noise or controller
+        except (OSError, ValueError, yaml.YAMLError, AttributeError, KeyError, TypeError):
+            # one unreadable run (a folder for its manifest, a list in it, a manifest of
+            # {"status": "finished"} alone) is named, not fatal
             skipped[f"unreadable ({manifest_path.parent})"] += 1
             continue
         if status not in REPORTED:
-            skipped[status] += 1
+            skipped[str(status)] += 1
             continue
-        run = FoundRun(manifest_path.parent, manifest, setup)
         # The same run twice (every parameter equal): the newest counts. Runs that differ
         # in anything are all kept, for check_one_setup to name the difference.
-        slot = run.key + (run.seed, json.dumps(run.setup, sort_keys=True))
+        slot = key + (run.seed, json.dumps(run.setup, sort_keys=True))
         if slot not in newest or _started(run) > _started(newest[slot]):
             newest[slot] = run
     return sorted(newest.values(), key=lambda r: (r.key, r.seed)), skipped

@@ -155,6 +155,29 @@ def test_an_unreadable_run_is_named_and_left_out_not_fatal(tmp_path):
     (bad / "manifest.json").mkdir()
     listed = fake_run(tmp_path / "list_manifest")
     (listed / "manifest.json").write_text("[1, 2, 3]")
+    bare = fake_run(tmp_path / "bare_manifest")   # KeyError: 'noise' before (issue 42)
+    (bare / "manifest.json").write_text('{"status": "finished"}')
     runs, skipped = find_runs(tmp_path)
     assert [r.run_dir.name for r in runs] == ["good"]
-    assert skipped == {f"unreadable ({bad})": 1, f"unreadable ({listed})": 1}
+    assert skipped == {f"unreadable ({bad})": 1, f"unreadable ({listed})": 1,
+                       f"unreadable ({bare})": 1}
+
+
+@pytest.mark.parametrize("keep", [0, 30, 0.5])
+def test_a_truncated_signals_file_is_one_line_naming_it(tmp_path, keep):
+    """np.load raised zipfile.BadZipFile (or EOFError) for a cut signals.npz (issue 42)."""
+    import numpy as np
+
+    from quad_contract.runfolder import ENGINE_SIMULATE, SIGNALS_FILE, write_manifest
+    from run_analysis.reader import load_run
+
+    path = tmp_path / SIGNALS_FILE
+    with open(path, "wb") as f:
+        np.savez(f, t=np.arange(1000.0), x=np.ones(1000))
+    data = path.read_bytes()
+    path.write_bytes(data[:keep if isinstance(keep, int) else int(len(data) * keep)])
+    write_manifest(tmp_path, {"status": "finished", "engine": ENGINE_SIMULATE})
+    with pytest.raises(ValueError) as refused:
+        load_run(tmp_path)
+    assert "a simulated run's signals are missing or damaged" in str(refused.value)
+    assert "\n" not in str(refused.value)
