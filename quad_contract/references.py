@@ -27,6 +27,9 @@ class StepSchedule:
             raise ValueError("reference_times and every reference list need the same, non-zero length")
         if any(b <= a for a, b in zip(times, times[1:])):
             raise ValueError(f"reference_times must increase strictly, got {list(times)}")
+        if times[0] < 0:   # simulated time starts at 0: a step before it never happens
+            raise ValueError(f"reference_times must be >= 0 s (simulated time starts at 0), "
+                             f"got {list(times)}")
         self._times_ns = [round(t * 1e9) for t in times]
         self._refs = [Reference(*v) for v in zip(roll, pitch, yaw, altitude)]
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import importlib
 import inspect
+import numbers
 
 from quad_controllers.backstepping import Backstepping
 from quad_controllers.base import Measurement
@@ -80,8 +81,13 @@ def check_output(name: str, law: type, gains: dict, vehicle: QuadParams) -> None
     at_rest = Measurement(0.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0),
                           (0.0, 0.0, 0.0))
     try:
-        u = law(gains, vehicle).compute(at_rest, Reference())
+        u = list(law(gains, vehicle).compute(at_rest, Reference()))
+        if any(isinstance(v, (str, bytes, bool)) or not isinstance(v, numbers.Real) for v in u):
+            raise LawError(f"law {name!r}: compute returned {u!r}; expected 4 numbers "
+                           f"(U1 in N, U2-U4 in N m)")   # float("1.5") took a text
         values = [float(v) for v in u]
+    except LawError:
+        raise
     except Exception as err:
         raise LawError(f"law {name!r}: a first command at rest raised "
                        f"{type(err).__name__}: {err}") from None

@@ -19,6 +19,14 @@ class FiveValuesLaw(ClashingLaw):
         return (6.4, 0.0, 0.0, 0.0, 1.0)
 
 
+class TextLaw(ClashingLaw):
+    """Answers with texts that float() would read: a command is numbers."""
+    PARAMS = []
+
+    def compute(self, measurement, reference):
+        return ("6.4", "0", "0", "0")
+
+
 class RaisingLaw(FiveValuesLaw):
     def compute(self, measurement, reference):
         return (1 / 0, 0.0, 0.0, 0.0)

@@ -38,6 +38,8 @@ pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
     (["none", "pid", "-p", "quad_plant:mass=1e9"], "mass", "<= 1000"),
     (["none", "tests.plugin_laws:ClashingLaw"], "its PARAMS mass", "the controller node's own"),
     (["none", "tests.plugin_laws:FiveValuesLaw"], "compute returned 5 values", "expected 4"),
+    (["none", "tests.plugin_laws:TextLaw"], "compute returned ['6.4', '0', '0', '0']",
+     "expected 4 numbers"),   # float() took the texts (issue 42)
     (["none", "tests.plugin_laws:RaisingLaw"], "a first command at rest raised", "ZeroDivision"),
     (["none", "tests.exiting_law:AnyLaw"], "called sys.exit(3)", "tests.exiting_law"),
     # tried in the orchestrator, these printed a traceback, or ended it with exit 0 (issue 25)
@@ -46,6 +48,8 @@ pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
     (["none", "tests.plugin_laws:HardExitingLaw"], "'tests.plugin_laws:HardExitingLaw'",
      "ended its process (exit code 0)"),
     (["none", "pid", "--wait", "nan"], "--wait nan", "> 0"),
+    (["none", "pid", "-p", "quad_plant:reference_times=[-1.0,1.0]"], "reference_times",
+     "must be >= 0 s"),
 ])
 def test_bad_input_is_one_line_exit_2_and_leaves_nothing(tmp_path, args, culprit, hint):
     out = tmp_path / "run"
