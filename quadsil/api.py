@@ -78,7 +78,8 @@ def _expect(name: str, value: Any, ok: bool, takes: str) -> None:
 
 def check_run_arguments(noise: Any, controller: Any, duration: Any, seed: Any, params: Any,
                         scenario_files: Any, *, out: Any = None, tags: Any = None,
-                        wait: Any = 60.0, domain_id: Any = None, progress: Any = None) -> None:
+                        wait: Any = 60.0, domain_id: Any = None, progress: Any = None,
+                        check: Any = True) -> None:
     """The kinds of quadsil.run's arguments, before their values are checked."""
     _expect("noise", noise, isinstance(noise, str) and bool(noise), "a noise name such as 'brown'")
     _expect("controller", controller, isinstance(controller, str) and bool(controller),
@@ -98,6 +99,7 @@ def check_run_arguments(noise: Any, controller: Any, duration: Any, seed: Any, p
             or (isinstance(domain_id, int) and not isinstance(domain_id, bool)), "an integer")
     _expect("progress", progress, progress is None or callable(progress),
             "a function taking one str, or None")
+    _expect("check", check, isinstance(check, bool), "True or False")   # "yes" was taken
 
 
 def build_scenario(noise: str, controller: str, *, duration: float | None = None,
@@ -291,7 +293,8 @@ def run(noise: str, controller: str, *, duration: float | None = None, seed: int
         The run started and did not finish (with ``check``); ``err.run_dir`` is its folder.
     """
     check_run_arguments(noise, controller, duration, seed, params, scenario_files, out=out,
-                        tags=tags, wait=wait, domain_id=domain_id, progress=progress)
+                        tags=tags, wait=wait, domain_id=domain_id, progress=progress,
+                        check=check)
     scenario = build_scenario(noise, controller, duration=duration, seed=seed, params=params,
                               scenario_files=scenario_files, clock=clock,
                               real_time_factor=real_time_factor, noise_level=noise_level)

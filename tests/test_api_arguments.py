@@ -20,6 +20,7 @@ RUN_CASES = [
     (("brown", "pid"), {"scenario_files": "x.yaml"}, "scenario_files: expected a list"),
     (("brown", "pid"), {"domain_id": "5"}, "domain_id: expected an integer, got '5'"),
     (("brown", "pid"), {"seed": True}, "seed: expected an integer"),
+    (("brown", "pid"), {"check": "yes"}, "check: expected True or False, got 'yes'"),  # issue 42
 ]
 
 
