@@ -41,6 +41,7 @@ TAG_KEY = re.compile(r"[A-Za-z_][A-Za-z0-9_]*$")
 NAME_MAX, PATH_MAX = 255, 4095  # bytes, Linux
 TAG_TEXT_MAX = 1000   # characters of a tag's text: a label, which every report repeats
 WAIT_MAX = 86_400.0   # s of wall time a run may be told to wait: a day
+CAMPAIGN_ENTRIES = ("runs", "report")   # what a campaign makes in its folder
 
 
 class ArgumentError(scenarios.ScenarioError):
@@ -709,6 +710,13 @@ def campaign(spec: Path | str | Mapping[str, Any], *, out: Path | str | None = N
         raise scenarios.ScenarioError(f"{names['out']}{out}: exists and is not a folder; "
                                       f"choose another")
     check_writable(out)  # a read-only file system gave an OSError traceback
+    foreign = sorted(p.name for p in out.iterdir() if p.name not in CAMPAIGN_ENTRIES) \
+        if out.is_dir() else []
+    if foreign:   # a campaign wrote runs/ and report/ into any folder, and said nothing
+        raise scenarios.ScenarioError(f"{names['out']}{out}: a folder no campaign made (it "
+                                      f"holds {', '.join(foreign[:3])}"
+                                      f"{', ...' if len(foreign) > 3 else ''}); choose a new "
+                                      f"or empty folder")
     backend = (backends.DaskCluster(scheduler, shared_out,
                                     scheduler_timeout or backends.SCHEDULER_TIMEOUT) if scheduler
                else backends.LocalPool(jobs))

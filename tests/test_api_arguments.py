@@ -88,3 +88,21 @@ def test_an_unknown_axis_names_the_valid_ones():
                    **({"manifest": {}} if "manifest" in fields else {}))
     with pytest.raises(ValueError, match="axis 'z': expected one of roll, pitch, yaw, altitude"):
         data.axis("z")
+
+
+@pytest.mark.parametrize("via_symlink", [False, True])
+def test_a_campaign_into_a_folder_no_campaign_made_is_refused(tmp_path, via_symlink):
+    """run_campaign.py --out pointing at a folder of other things (or a symlink to one)
+    wrote runs/ and report/ into it and exited 0 (issue 42)."""
+    home = tmp_path / "home"
+    home.mkdir()
+    (home / "thesis.tex").write_text("mine")
+    out = home
+    if via_symlink:
+        out = tmp_path / "link"
+        out.symlink_to(home)
+    spec = {"controllers": ["pid"], "noises": ["white"], "scales": [1.0],
+            "injections": ["actuator"], "seeds": 1, "duration": 1.0}
+    with pytest.raises(ValueError, match=r"a folder no campaign made \(it holds thesis.tex\)"):
+        quadsil.campaign(spec, out=out, jobs=1)
+    assert sorted(p.name for p in home.iterdir()) == ["thesis.tex"]
