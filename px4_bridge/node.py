@@ -64,6 +64,7 @@ STATUS_PERIOD = 0.2      # s: vehicle_status at 5 Hz, as PX4's bridge sends it
 TIMESYNC_PERIOD = 1.0    # s
 WATCH_PERIOD = 0.02      # s between two heartbeat checks
 ZERO = (0.0, 0.0, 0.0, 0.0)
+COMMANDS_KEPT = 50   # VehicleCommands kept one by one in the report; all are counted
 PX4_SYSTEM_ID = 1
 
 
@@ -91,7 +92,8 @@ class Px4AdapterNode(Node):
         self.torque: VehicleTorqueSetpoint | None = None
         self.motors: ActuatorMotors | None = None
         self.report: dict = {"clock_of_heartbeat": "wall (the adapter's steady clock)",
-                             "commands": [], "states": 0, "answers": 0, "zero_answers": 0}
+                             "commands": [], "command_counts": {}, "states": 0,
+                             "answers": 0, "zero_answers": 0}
         self.command_pub = None
         self.heartbeat = Heartbeat(self)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -163,11 +165,16 @@ class Px4AdapterNode(Node):
         self.ack_pub.publish(VehicleCommandAck(
             timestamp=self.t_us, command=msg.command, result=answer.result,
             target_system=msg.source_system, target_component=msg.source_component))
-        self.report["commands"].append({"command": msg.command, "result": answer.result,
-                                        "after_s": round(wall() - self.started, 3),
-                                        **({"reason": answer.reason} if answer.reason else {})})
-        if answer.reason:
-            self.get_logger().warn(f"vehicle_command {msg.command}: {answer.reason}")
+        counts = self.report["command_counts"]
+        key = f"{msg.command}: {answer.result}"   # command: VehicleCommandAck result
+        counts[key] = counts.get(key, 0) + 1
+        if len(self.report["commands"]) < COMMANDS_KEPT:   # a flood made the manifest 17.5 MB
+            self.report["commands"].append({
+                "command": msg.command, "result": answer.result,
+                "after_s": round(wall() - self.started, 3),
+                **({"reason": answer.reason} if answer.reason else {})})
+            if answer.reason:
+                self.get_logger().warn(f"vehicle_command {msg.command}: {answer.reason}")
         self.join_when_armed()
         self.end_if_not_flying()
 

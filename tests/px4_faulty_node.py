@@ -1,10 +1,11 @@
 """PX4's offboard example that misbehaves once it flies: the faults a PX4 user's node can
 commit, for tests/test_px4_graph.py.
 
-python tests/px4_faulty_node.py --ros-args -p fault:=disarm|huge_thrust|nan_thrust -p at:=100
+python tests/px4_faulty_node.py --ros-args -p fault:=disarm|huge_thrust|nan_thrust|command_flood -p at:=100
 
 At its AT-th odometry it disarms (VehicleCommand 400, param1 0), or from then on sends a
-thrust of -1e30 or NaN; before that it is the example, unchanged.
+thrust of -1e30 or NaN, or 20 VehicleCommands per odometry; before that it is the
+example, unchanged.
 """
 
 import importlib.util
@@ -31,10 +32,13 @@ class FaultyOffboardControl(example.OffboardControl):
         if self.seen == self.at and self.fault == "disarm":
             self.publish_vehicle_command(
                 example.VehicleCommand.VEHICLE_CMD_COMPONENT_ARM_DISARM, param1=0.0)
+        if self.seen >= self.at and self.fault == "command_flood":
+            for _ in range(20):   # an unsupported command, 20 per odometry
+                self.publish_vehicle_command(example.VehicleCommand.VEHICLE_CMD_DO_SET_HOME)
         super().vehicle_odometry_callback(vehicle_odometry)
 
     def publish_setpoints(self):
-        if self.seen < self.at or self.fault == "disarm":
+        if self.seen < self.at or self.fault not in ("huge_thrust", "nan_thrust"):
             return super().publish_setpoints()
         thrust = -1e30 if self.fault == "huge_thrust" else math.nan
         sample = self.vehicle_odometry.timestamp_sample

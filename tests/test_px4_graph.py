@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from conftest import Run, processes_mentioning, start_in_domain, stop
+from px4_bridge import commander
 from quadsil import load, px4_msgs_build
 from quad_contract import topics
 
@@ -186,6 +187,18 @@ def test_a_non_finite_setpoint_fails_the_run_naming_its_values(tmp_path):
     assert m["status"] == "failed"
     assert "px4: a non-finite setpoint at t = " in m["plant_report"]["message"]
     assert "thrust z nan" in m["plant_report"]["message"]
+
+
+def test_a_command_flood_is_counted_not_kept_one_by_one(tmp_path):
+    """199,902 commands kept made manifest.json 17.5 MB and the run 5 times slower."""
+    out = tmp_path / "flood"
+    code, err = fly(out, ("-p", "fault:=command_flood", "-p", "at:=100"), node_script=FAULTY)
+    assert code == 0, err
+    report = manifest(out)["flight_stack"]
+    unsupported = report["command_counts"][f"179: {commander.RESULT_UNSUPPORTED}"]
+    assert unsupported > 1000   # 20 per odometry, from the 100th on
+    assert len(report["commands"]) == 50   # the arming pair first, then the first flood
+    assert (out / "manifest.json").stat().st_size < 100_000
 
 
 def test_a_px4_run_without_px4_msgs_built_is_refused_naming_the_command(monkeypatch):
