@@ -105,4 +105,7 @@ def read_manifest(run_dir: Path) -> dict[str, Any]:
     if not isinstance(manifest, dict):
         raise ValueError(f"{path}: not a run's manifest: a JSON object expected, got "
                          f"{type(manifest).__name__}")
+    if not isinstance(manifest.get("status", ""), str):   # "run 7 (finished)" was said
+        raise ValueError(f"{path}: not a run's manifest: its status {manifest['status']!r} "
+                         f"is not a word (finished, failed, diverged, ...)")
     return manifest

@@ -224,13 +224,16 @@ def hostile_run(tmp_path, kind):
         manifest_file.mkdir()
     elif kind == "manifest_list":
         manifest_file.write_text("[1, 2, 3]")
+    elif kind == "manifest_status_7":   # "note: run 7 (finished)" before (issue 42)
+        manifest_file.write_text('{"status": 7}')
     return run
 
 
 @pytest.mark.parametrize("kind, says", [
     ("bag_folder", "not a regular file"), ("bag_fifo", "not a regular file"),
     ("bag_dev_zero", "not a regular file"), ("manifest_folder", "not a regular file"),
-    ("manifest_list", "a JSON object expected, got list")])
+    ("manifest_list", "a JSON object expected, got list"),
+    ("manifest_status_7", "its status 7 is not a word")])
 @pytest.mark.parametrize("command", ["info", "metrics", "recover"])
 def test_a_hostile_run_folder_is_one_line_exit_2_and_never_hangs(tmp_path, capsys, kind, says,
                                                                   command):
