@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 import struct
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable
 
 from betaflight_bridge import packets
@@ -102,7 +102,7 @@ class ArmingSequence:
     armed_at: float | None = None       # s of firmware time
     switch_on_at: float | None = None
     ready: bool = False
-    flags: tuple[str, ...] = field(default=())
+    flags: tuple[str, ...] = ()
 
     def update(self, answer: Answer) -> tuple[bool, bool]:
         self.states += 1
