@@ -8,7 +8,8 @@ offboard modes in which the user's node is the controller exist here: there is n
 estimator, no position or attitude loop, and no other flight mode.
 
 Times are seconds on one monotonic clock chosen by the caller (the adapter's wall clock:
-users' heartbeat timers run on it).
+users' heartbeat timers run on it); in lockstep flight a heartbeat also carries the
+simulated time it came at, and ``late`` judges its loss on that clock, as PX4 would.
 """
 
 from __future__ import annotations
@@ -52,10 +53,27 @@ class Commander:
         self.nav_state = NAVIGATION_STATE_POSCTL
         self.mode: str | None = None       # the newest heartbeat's mode
         self.last_heartbeat: float | None = None
+        self.last_heartbeat_sim: float | None = None   # s of simulated time it came at
         self.failsafe = ""                 # why it failed safe ('' while it has not)
 
-    def heartbeat(self, now: float, flags: dict[str, bool]) -> None:
+    def heartbeat(self, now: float, flags: dict[str, bool], sim_now: float | None = None) -> None:
+        """A heartbeat at now (the caller's clock), and at sim_now s of simulated time."""
         self.mode, self.last_heartbeat = offboard_mode(flags), now
+        self.last_heartbeat_sim = sim_now
+
+    def late(self, sim_now: float) -> float | None:
+        """In offboard flight, how old the heartbeat is in simulated time when it is older
+        than loss_timeout (PX4 judges COM_OF_LOSS_T on its own clock, in lockstep the
+        simulated one); None while it is fresh or nothing flies."""
+        if self.applies() is None or self.last_heartbeat_sim is None:
+            return None
+        age = sim_now - self.last_heartbeat_sim
+        return age if age > self.loss_timeout else None
+
+    def fail_safe(self, reason: str) -> str:
+        """Fail safe now, for reason (the first reason stays); the reason kept."""
+        self.failsafe = self.failsafe or reason
+        return self.failsafe
 
     def signal_fresh(self, now: float) -> bool:
         """A heartbeat within loss_timeout that asks for a mode this bench has."""

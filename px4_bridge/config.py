@@ -18,8 +18,9 @@ PX4_PARAMS = [
           "thrust_and_torque: torque at a normalised setpoint of 1, FRD x y z", "N m",
           length=3, strictly_positive=True),
     Param(P + "offboard_loss_timeout", COM_OF_LOSS_T,
-          "PX4's COM_OF_LOSS_T: wall-clock seconds without OffboardControlMode before an "
-          "armed vehicle in offboard fails safe (the run ends failed)", "s",
+          "PX4's COM_OF_LOSS_T: seconds without OffboardControlMode before an armed vehicle "
+          "in offboard fails safe (the run ends failed); simulated seconds in lockstep "
+          "flight, wall-clock seconds otherwise", "s",
           strictly_positive=True),
     Param(P + "pre_run_rate", 50.0, "VehicleOdometry of the vehicle at rest per wall second "
           "before the run (arming and the switch to offboard come first)", "Hz",

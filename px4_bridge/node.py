@@ -91,7 +91,12 @@ class Px4AdapterNode(Node):
         self.thrust: VehicleThrustSetpoint | None = None   # unused since the last command
         self.torque: VehicleTorqueSetpoint | None = None
         self.motors: ActuatorMotors | None = None
-        self.report: dict = {"clock_of_heartbeat": "wall (the adapter's steady clock)",
+        self.holding_since: float | None = None  # wall time a state began to wait for a heartbeat
+        self.state_arrived = wall()              # wall time the newest state came
+        self.report: dict = {"clock_of_heartbeat": (
+                                 "simulated in flight: a state waits up to COM_OF_LOSS_T of "
+                                 "wall time for a heartbeat that is late on it; wall before"
+                                 if self.lockstep else "wall (the adapter's steady clock)"),
                              "commands": [], "command_counts": {}, "states": 0,
                              "answers": 0, "zero_answers": 0}
         self.command_pub = None
@@ -154,9 +159,11 @@ class Px4AdapterNode(Node):
 
     def on_offboard_mode(self, msg: OffboardControlMode) -> None:
         self.commander.heartbeat(wall(), {name: getattr(msg, name)
-                                          for name in commander.OFFBOARD_FLAGS})
+                                          for name in commander.OFFBOARD_FLAGS}, self.t_us * 1e-6)
         self.join_when_armed()
         self.end_if_not_flying()
+        if self.holding_since is not None:   # a state that waited for this heartbeat
+            self.answer_if_ready()
 
     def on_command(self, msg: VehicleCommand) -> None:
         if msg.target_system not in (0, PX4_SYSTEM_ID):
@@ -198,7 +205,10 @@ class Px4AdapterNode(Node):
 
     def watch_heartbeat(self) -> None:
         before = self.commander.failsafe
-        reason = self.commander.check(wall())
+        if self.lockstep and self.command_pub is not None:
+            reason = self.lost_in_simulated_time()
+        else:
+            reason = self.commander.check(wall())
         if reason and not before:
             self.report["failsafe"] = f"t = {self.t_us * 1e-6:.3f} s: {reason}"
             self.get_logger().error(reason)
@@ -206,6 +216,25 @@ class Px4AdapterNode(Node):
                 level=DiagnosticStatus.ERROR, name="px4", message=f"px4 failed safe: {reason}",
                 values=[KeyValue(key=topics.CONTROLLER_STATUS_ENDS, value=topics.STATUS_FAILED)]))
             self.answer_if_ready()
+
+    def lost_in_simulated_time(self) -> str:
+        """Lockstep flight: a state whose heartbeat is older than COM_OF_LOSS_T in simulated
+        time waits that long in wall time for one (a node's heartbeat timer runs on the wall
+        clock, and lockstep may run faster); none came: the signal is lost at that state.
+        While a state waits for its setpoints longer than that, simulated time stands
+        still: then the wall clock judges, as before."""
+        timeout = self.commander.loss_timeout
+        if self.holding_since is None:
+            if not self.answered and wall() - self.state_arrived > timeout:
+                return self.commander.check(wall())   # nothing moves (a frozen node)
+            return self.commander.failsafe
+        if wall() - self.holding_since <= timeout:
+            return self.commander.failsafe
+        age = self.commander.late(self.t_us * 1e-6) or 0.0
+        return self.commander.fail_safe(
+            f"offboard signal lost: no OffboardControlMode for {age:.2f} s of simulated time, "
+            f"nor in the {timeout:g} s of wall time the state at t = {self.t_us * 1e-6:.3f} s "
+            f"waited for one (COM_OF_LOSS_T {timeout:g} s)")
 
     # --- the run's side ----------------------------------------------------------------
 
@@ -236,6 +265,7 @@ class Px4AdapterNode(Node):
         sec, nanosec, pose, twist = cdr.decode_odometry(data)
         self.stamp, self.t_us = (sec, nanosec), px4.to_microseconds(cdr.stamp_ns(sec, nanosec))
         self.report["states"] += 1
+        self.state_arrived = wall()
         if self.lockstep:   # the answer to this state is made of setpoints that come after it
             self.thrust = self.torque = self.motors = None
         self.answered = False
@@ -247,6 +277,10 @@ class Px4AdapterNode(Node):
         rotors) when nothing is applied: disarmed, not in offboard, or failed safe."""
         if self.command_pub is None or (self.answered and self.lockstep):
             return
+        if self.lockstep and self.commander.late(self.t_us * 1e-6) is not None:
+            self.holding_since = self.holding_since or wall()   # until one comes, or lost
+            return
+        self.holding_since = None
         mode = self.commander.applies()
         if mode is None:
             u = ZERO

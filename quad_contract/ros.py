@@ -158,8 +158,10 @@ class Heartbeat:
             self.publish()
 
     def watch(self, kind: str, topic: str, endpoint: object) -> object:
-        """Report endpoint (a publisher for kind 'pub', a subscription for 'sub')."""
-        self.endpoints[endpoint_key(kind, topic)] = endpoint
+        """Report endpoint (a publisher for kind 'pub', a subscription for 'sub') under the
+        name it resolved to: a remapped one (sensor noise's /quad/state_measured) was
+        reported as topic, and the orchestrator waited 60 s for the endpoint it expected."""
+        self.endpoints[endpoint_key(kind, getattr(endpoint, "topic_name", topic))] = endpoint
         return endpoint
 
     def matched(self) -> dict[str, str]:

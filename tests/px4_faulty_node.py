@@ -1,11 +1,12 @@
 """PX4's offboard example that misbehaves once it flies: the faults a PX4 user's node can
 commit, for tests/test_px4_graph.py.
 
-python tests/px4_faulty_node.py --ros-args -p fault:=disarm|huge_thrust|nan_thrust|command_flood -p at:=100
+python tests/px4_faulty_node.py --ros-args -p fault:=FAULT -p at:=100
+(FAULT: disarm, huge_thrust, nan_thrust, command_flood or silent)
 
 At its AT-th odometry it disarms (VehicleCommand 400, param1 0), or from then on sends a
-thrust of -1e30 or NaN, or 20 VehicleCommands per odometry; before that it is the
-example, unchanged.
+thrust of -1e30 or NaN, or 20 VehicleCommands per odometry, or no more heartbeat
+(OffboardControlMode; its setpoints go on); before that it is the example, unchanged.
 """
 
 import importlib.util
@@ -36,6 +37,10 @@ class FaultyOffboardControl(example.OffboardControl):
             for _ in range(20):   # an unsupported command, 20 per odometry
                 self.publish_vehicle_command(example.VehicleCommand.VEHICLE_CMD_DO_SET_HOME)
         super().vehicle_odometry_callback(vehicle_odometry)
+
+    def publish_offboard_control_heartbeat_signal(self):
+        if self.seen < self.at or self.fault != "silent":
+            super().publish_offboard_control_heartbeat_signal()
 
     def publish_setpoints(self):
         if self.seen < self.at or self.fault not in ("huge_thrust", "nan_thrust"):

@@ -80,6 +80,19 @@ def test_two_flights_of_one_seed_record_the_same_payloads_on_every_topic(flights
         assert reports[0][key] == reports[1][key], key
 
 
+def test_the_firmware_flies_on_the_noisy_state_of_sensor_injection(tmp_path):
+    """With sensor noise the bridge subscribes to /quad/state_measured (remapped), but it
+    reported /quad/state: the orchestrator waited 60 s for the endpoint it expected."""
+    out = tmp_path / "sensor"
+    result = run_cli("brown", "betaflight", "--duration", "2", "-p",
+                     "noise_injector:injection=sensor", "--out", str(out), timeout=240)
+    assert result.returncode == 0, result.stderr + result.stdout
+    manifest = manifest_of(out)
+    assert manifest["status"] == "finished" and manifest["timing"]["steps"] == 201
+    counts = manifest["message_counts"]
+    assert counts["/quad/state_measured"] == counts["/quad/state_noise"] == 201
+
+
 def test_a_lockstep_flight_answers_every_state_and_holds_hover_until_the_step(flights):
     manifest = manifest_of(flights[0])
     assert manifest["status"] == "finished"

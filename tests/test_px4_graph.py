@@ -7,6 +7,7 @@ command runs).
 """
 
 import json
+import re
 import math
 import signal
 
@@ -137,6 +138,17 @@ def test_a_node_on_its_own_timer_flies_on_the_wall_clock(wallclock):
     assert_flew_level_to_its_own_altitude(out)
 
 
+def test_a_px4_node_flies_on_the_noisy_state_of_sensor_injection(tmp_path):
+    """The adapter subscribes to /quad/state_measured (remapped) and reported /quad/state:
+    the orchestrator waited 60 s for the endpoint it expected."""
+    out = tmp_path / "sensor"
+    code, err = fly(out, (), "-p", "noise_injector:injection=sensor")
+    assert code == 0, err
+    m = manifest(out)
+    assert m["status"] == "finished"
+    assert m["message_counts"]["/quad/state_measured"] == int(float(DURATION) * 100) + 1
+
+
 def test_a_frozen_offboard_node_fails_safe_and_the_run_ends_failed(tmp_path):
     out = tmp_path / "frozen"
     code, err = fly(out, (), until_stepping=lambda node: node.send_signal(signal.SIGSTOP))
@@ -162,6 +174,27 @@ def test_a_disarm_in_flight_fails_the_run_naming_it(tmp_path):
     message = m["plant_report"]["message"]
     assert "px4 stopped flying at t = " in message and "disarmed (VehicleCommand 400" in message
     assert m["flight_stack"]["stopped_flying"].startswith("t = ")
+
+
+def test_a_heartbeat_that_stops_fails_the_run_on_the_simulated_clock(tmp_path):
+    """A node that stopped its heartbeat at t = 1 s flew the rest of a short lockstep run
+    without an offboard signal and ended finished: the loss was judged on the wall clock,
+    which lockstep outruns. PX4 judges COM_OF_LOSS_T on its own, simulated, clock."""
+    out = tmp_path / "silent"
+    code, _ = fly(out, ("-p", "fault:=silent", "-p", "at:=100"), node_script=FAULTY)
+    assert code == 1
+    m = manifest(out)
+    assert m["status"] == "failed", m["status"]
+    failsafe = m["flight_stack"]["failsafe"]
+    t, age = (float(v) for v in re.fullmatch(
+        r"t = ([\d.]+) s: offboard signal lost: no OffboardControlMode for ([\d.]+) s of "
+        r"simulated time, nor in the 1 s of wall time the state at t = [\d.]+ s waited for "
+        r"one \(COM_OF_LOSS_T 1 s\)", failsafe).groups())
+    # The first state a second of simulated time after the last heartbeat (its node's
+    # timer runs at 10 Hz of wall time; it counts the odometry at rest before the run too).
+    assert 1.0 < age <= 1.02 and age < t < float(DURATION) - 1.0, failsafe
+    assert m["ended_at_s"] == pytest.approx(t, abs=0.011)
+    assert m["flight_stack"]["clock_of_heartbeat"].startswith("simulated in flight")
 
 
 def test_a_thrust_beyond_px4s_range_is_saturated_and_counted(tmp_path):
