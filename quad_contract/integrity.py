@@ -157,9 +157,17 @@ def check_regular(path: Path) -> None:
 
 
 def read_mcap(path: Path) -> bytes:
-    """The bytes of an MCAP file that is a regular file (check_regular)."""
+    """The bytes of an MCAP file that is a regular file (check_regular); BagDamaged (one
+    line, naming its size) when this process cannot hold them (an 8 GiB sparse file under
+    ulimit -v raised MemoryError)."""
     check_regular(path)
-    return Path(path).read_bytes()
+    try:
+        return Path(path).read_bytes()
+    except MemoryError:
+        size = Path(path).stat().st_size
+        raise BagDamaged(f"{path}: {size / 2**30:.1f} GiB, more than this process can hold "
+                         f"to check it (a bag of quadsil's is about 3.4 MB for 20 s at "
+                         f"100 Hz); a foreign or sparse file?") from None
 
 
 def digest(data: bytes) -> str:

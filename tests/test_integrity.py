@@ -275,3 +275,23 @@ def test_statistics_of_a_folder_no_campaign_made_is_one_line_and_writes_nothing(
                     f"injection in its tags or its name); statistics reads a folder that "
                     f"run_campaign.py made")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["runs"]
+
+
+@pytest.mark.graph  # a fresh interpreter under a memory limit
+def test_info_on_a_bag_larger_than_memory_is_one_line_naming_its_size(tmp_path):
+    # An 8 GiB sparse bag.mcap under ulimit -v raised MemoryError: info reads the file whole.
+    import resource
+    import subprocess
+    import sys
+    (tmp_path / BAG_DIR).mkdir()
+    with open(tmp_path / BAG_DIR / "bag.mcap", "wb") as f:
+        f.truncate(8 << 30)
+
+    def limit():
+        resource.setrlimit(resource.RLIMIT_AS, (3 << 30, 3 << 30))
+    result = subprocess.run([sys.executable, "-m", "run_analysis", "info", str(tmp_path)],
+                            capture_output=True, text=True, preexec_fn=limit, timeout=120)
+    assert result.returncode == 2 and result.stderr.count("\n") == 1, result.stderr
+    assert result.stderr == (f"error: {tmp_path}/bag/bag.mcap: 8.0 GiB, more than this process "
+                             f"can hold to check it (a bag of quadsil's is about 3.4 MB for 20 "
+                             f"s at 100 Hz); a foreign or sparse file?\n")
