@@ -113,9 +113,12 @@ def test_timer_node_on_sim_time_gives_the_same_bag_twice(stepped_timer_runs):
         assert bags[0][topic] == bags[1][topic], topic
 
 
-# Not `alone` (conftest.py): it asks no bound of the command age, only that at most half
-# the steps are stale (the default limit). Beside a lockstep run or two CPU hogs it
-# passed 7 times in 7.
+# `alone` (conftest.py): a wall-clock closed loop flies only as well as its controller
+# gets the CPU. It asks no bound of the command age, only that at most half the steps are
+# stale; beside a lockstep run or two CPU hogs it passed 7 times in 7, but in full suites
+# beside the batch engine's campaigns (two jobs each) its vehicle diverged at t = 1.7 s
+# twice in two (it passes alone).
+@pytest.mark.alone
 def test_wall_clock_node_at_100_hz_runs_paced_with_its_timing_recorded(tmp_path):
     out, _, timing, printed = flown(tmp_path, [["examples/timer_controller.py"]],
                                     "white", "external", "--clock", "wallclock")
