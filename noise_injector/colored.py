@@ -21,6 +21,7 @@ is stationary from sample 0 and streaming one sample at a time equals ``take(n)`
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -49,13 +50,17 @@ def kernel_length(alpha: float, sample_time: float, corner_hz: float) -> int:
     return max(2, math.ceil(20.0 / -math.log(damping(sample_time, corner_hz))))
 
 
+@functools.lru_cache(maxsize=16)
 def kasdin_kernel(alpha: float, length: int, rho: float = 1.0) -> np.ndarray:
-    """Impulse response of (1 - rho z^-1)^(-alpha/2), length taps, scaled to unit energy."""
+    """Impulse response of (1 - rho z^-1)^(-alpha/2), length taps, scaled to unit energy
+    (read-only: kept for the next stream of the same color, a batch's 16k-tap loop each)."""
     h = np.empty(length)
     h[0] = 1.0
     for k in range(1, length):
         h[k] = h[k - 1] * (k - 1 + alpha / 2) / k * rho
-    return h / np.sqrt(np.sum(h * h))
+    h /= np.sqrt(np.sum(h * h))
+    h.flags.writeable = False
+    return h
 
 
 class ColoredNoise:
@@ -162,3 +167,17 @@ class HeldNoise:
 
     def _draw(self) -> np.ndarray:
         return np.array([s.next() for s in self._streams]) * self._rms
+
+    def samples(self, t_ns: np.ndarray) -> np.ndarray:
+        """``at`` of many times at once, from a fresh stream: (len, channels).
+
+        t_ns: integer ns, not decreasing, from the stream's first sample on. Each channel's
+        samples are drawn with ``ColoredNoise.take``, so they equal at()'s to 1e-12 (the
+        batch engine's noise; tests/test_batch.py)."""
+        if self._index != -1:
+            raise ValueError("samples() reads a fresh stream; this one has been read")
+        index = np.asarray(t_ns) // self._period_ns
+        count = int(index[-1]) + 1 if len(index) else 0
+        drawn = np.array([s.take(count) for s in self._streams]).T * self._rms
+        self._index = count  # read: a second call would not continue where this ended
+        return drawn[index]

@@ -12,6 +12,8 @@ import math
 from dataclasses import dataclass
 from typing import Any, Iterable, Sequence
 
+import numpy as np
+
 Value = bool | int | float | str | list
 INT64_MIN, INT64_MAX = -(2 ** 63), 2 ** 63 - 1  # a ROS integer parameter
 
@@ -137,6 +139,34 @@ def resolve(specs: Sequence[Param], given: dict[str, Any]) -> dict[str, Value]:
         except ParamError as err:
             raise ParamError(f"{name}: {err}") from None
     return out
+
+
+def texts_of(values: dict[str, Value]) -> tuple[tuple[str, Any], ...]:
+    """The values that are not numbers (texts, bools, lists of texts), sorted: what the
+    runs of one batch must share (``stack_values``)."""
+    return tuple(sorted((name, tuple(v) if isinstance(v, list) else v)
+                        for name, v in values.items() if not _numeric(v)))
+
+
+def stack_values(runs: Sequence[dict[str, Value]]) -> dict[str, Any]:
+    """Resolved values of N runs as one batch takes them: a number becomes the (N,)
+    array of the runs' values, a list of k numbers a (k, N) array; a text stays one text.
+
+    ValueError when the runs' texts differ (a batch shares them)."""
+    texts = {texts_of(values) for values in runs}
+    if len(texts) != 1:
+        raise ValueError(f"the runs of a batch share their text values; got {sorted(texts)}")
+    out: dict[str, Any] = {name: list(v) if isinstance(v, tuple) else v
+                           for name, v in texts.pop()}
+    for name, value in runs[0].items():
+        if _numeric(value):
+            out[name] = np.array([values[name] for values in runs], dtype=float).T
+    return out
+
+
+def _numeric(value: Any) -> bool:
+    items = value if isinstance(value, list) else [value]
+    return all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in items)
 
 
 EXECUTOR_PARAM = Param("executor", "events", "rclpy executor spinning the node: events "

@@ -6,6 +6,8 @@ import bisect
 from dataclasses import dataclass
 from typing import Sequence
 
+import numpy as np
+
 
 @dataclass(frozen=True)
 class Reference:
@@ -37,3 +39,10 @@ class StepSchedule:
         """Reference in force at simulated time t_ns (integer nanoseconds)."""
         i = bisect.bisect_right(self._times_ns, t_ns) - 1
         return self._refs[max(i, 0)]
+
+    def table(self, t_ns: np.ndarray) -> np.ndarray:
+        """``at`` of many times (integer ns): (len, 4) rows of roll, pitch, yaw (rad) and
+        altitude (m)."""
+        i = np.searchsorted(self._times_ns, t_ns, side="right") - 1
+        refs = np.array([[r.roll, r.pitch, r.yaw, r.altitude] for r in self._refs])
+        return refs[np.maximum(i, 0)]

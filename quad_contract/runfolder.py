@@ -24,7 +24,9 @@ SIGNALS_FILE = "signals.npz"  # a simulated run's arrays, in place of a bag (eng
 # loop computed in one process (quadsil.simulate: arrays, no ROS).
 ENGINE_GRAPH = "graph"
 ENGINE_SIMULATE = "simulate"
-ENGINES = (ENGINE_GRAPH, ENGINE_SIMULATE)
+ENGINE_BATCH = "batch"   # simulate's closed loop, many runs at once as arrays
+ENGINES = (ENGINE_GRAPH, ENGINE_SIMULATE, ENGINE_BATCH)
+ARRAY_ENGINES = (ENGINE_SIMULATE, ENGINE_BATCH)  # a run folder of arrays (SIGNALS_FILE), no bag
 
 
 def engine_of(manifest: dict[str, Any]) -> str:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -78,8 +78,44 @@ def relative_rotor_speed(w: np.ndarray) -> float:
 
 
 def hover_input(p: QuadParams) -> np.ndarray:
-    """The input that holds a level vehicle in place: (m g, 0, 0, 0)."""
-    return np.array([p.mass * p.gravity, 0.0, 0.0, 0.0])
+    """The input that holds a level vehicle in place: (m g, 0, 0, 0); (4, N) when p is
+    stacked."""
+    thrust = p.mass * p.gravity
+    return np.array([thrust, 0.0 * thrust, 0.0 * thrust, 0.0 * thrust])
+
+
+# Many runs at once (the batch engine): each quantity is a row, each run a column, so an
+# input is (4, N) and a vehicle is a QuadParams whose fields are (N,) arrays.
+
+def stack_vehicles(vehicles: Sequence[QuadParams]) -> QuadParams:
+    """One QuadParams for N runs: each field the (N,) array of the runs' values."""
+    return QuadParams(**{f.name: np.array([getattr(v, f.name) for v in vehicles])
+                         for f in fields(QuadParams)})
+
+
+def rotor_speeds_many(u: np.ndarray, p: QuadParams) -> np.ndarray:
+    """``rotor_speeds`` of N runs: u (4, N), p stacked (``stack_vehicles``); (4, N) rad/s.
+
+    Also of one run (u (4,), p plain), to the bit: a law that serves both calls this."""
+    t = p.max_torque
+    u1 = u[0]
+    u2, u3, u4 = np.clip(u[1:4], -t, t)
+    b, d, bl = p.thrust_coeff, p.drag_coeff, p.thrust_coeff * p.arm_length
+    w_sq = np.array([
+        u1 / (4 * b) + u3 / (2 * bl) - u4 / (4 * d),
+        u1 / (4 * b) - u2 / (2 * bl) + u4 / (4 * d),
+        u1 / (4 * b) - u3 / (2 * bl) - u4 / (4 * d),
+        u1 / (4 * b) + u2 / (2 * bl) + u4 / (4 * d),
+    ])
+    return np.minimum(np.sqrt(np.maximum(w_sq, 0.0)), p.max_rotor_speed)
+
+
+def wrench_many(w: np.ndarray, p: QuadParams) -> np.ndarray:
+    """``wrench_from_rotor_speeds`` of N runs: w (4, N) rad/s, p stacked; (4, N)."""
+    s1, s2, s3, s4 = w * w
+    b, d, bl = p.thrust_coeff, p.drag_coeff, p.thrust_coeff * p.arm_length
+    return np.array([b * (s1 + s2 + s3 + s4), bl * (s4 - s2), bl * (s1 - s3),
+                     d * (-s1 + s2 - s3 + s4)])
 
 
 

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from quad_controllers.base import Measurement, tilt_cos
-from quad_contract.vehicle import QuadParams, hover_input, relative_rotor_speed, rotor_speeds
+from quad_contract.vehicle import QuadParams, hover_input, rotor_speeds_many
 from quad_contract.references import Reference
 from quad_contract.frames import wrap_angle
 from quad_contract.params import Param
@@ -40,6 +40,7 @@ PARAMS = [
 
 class Backstepping:
     PARAMS = PARAMS
+    BATCHED = True  # quad_controllers.base.ControlLaw: the same code over many runs
 
     def __init__(self, gains: dict[str, Any], vehicle: QuadParams) -> None:
         self.a1, self.a2 = gains["backstepping.roll"]
@@ -55,7 +56,8 @@ class Backstepping:
         ix, iy, iz, jr, arm = v.inertia_x, v.inertia_y, v.inertia_z, v.rotor_inertia, v.arm_length
         roll, pitch, yaw = m.euler
         droll, dpitch, dyaw = m.euler_rates
-        w_r = relative_rotor_speed(rotor_speeds(self._last, v))
+        w = rotor_speeds_many(self._last, v)
+        w_r = -w[0] + w[1] - w[2] + w[3]  # Eq. 11
 
         z1 = wrap_angle(r.roll - roll)
         z2 = droll - self.a1 * z1

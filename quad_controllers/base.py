@@ -46,9 +46,20 @@ def measurement_from_state(t: float, s: Sequence[float]) -> Measurement:
 
 
 class ControlLaw(Protocol):
-    """Interface every law (built-in or plug-in) implements."""
+    """Interface every law (built-in or plug-in) implements.
+
+    A law that sets ``BATCHED = True`` also computes many runs at once, for the batch
+    engine: then every number it is given is a NumPy array over the runs, (N,) where a
+    run has a float. Its gains hold each scalar as an (N,) array and each list of k numbers
+    as a (k, N) array (texts stay one text: the runs of a batch share them); the vehicle's
+    fields are (N,) arrays (quad_contract.vehicle.stack_vehicles); the measurement's and
+    reference's fields are (N,) arrays (``t`` stays the batch's one float); and compute
+    returns (4, N). Written with NumPy's elementwise functions (np.maximum, not max;
+    np.where, not if), one class serves both. A law without it runs run by run there.
+    """
 
     PARAMS: list[Param]
+    BATCHED: bool  # optional; False when absent
 
     def __init__(self, gains: dict[str, Any], vehicle: QuadParams) -> None: ...
 
@@ -57,5 +68,6 @@ class ControlLaw(Protocol):
 
 
 def tilt_cos(m: Measurement, floor: float) -> float:
-    """cos(roll) cos(pitch), floored so the thrust compensation stays finite."""
-    return max(np.cos(m.euler[0]) * np.cos(m.euler[1]), floor)
+    """cos(roll) cos(pitch), floored so the thrust compensation stays finite (per run, for
+    a batch)."""
+    return np.maximum(np.cos(m.euler[0]) * np.cos(m.euler[1]), floor)

@@ -32,6 +32,7 @@ PARAMS = [
 
 class Lyapunov:
     PARAMS = PARAMS
+    BATCHED = True  # quad_controllers.base.ControlLaw: the same code over many runs
 
     def __init__(self, gains: dict[str, Any], vehicle: QuadParams) -> None:
         self.kz = gains["lyapunov.kz"]

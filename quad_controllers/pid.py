@@ -40,6 +40,7 @@ PARAMS = [
 
 class PID:
     PARAMS = PARAMS
+    BATCHED = True  # quad_controllers.base.ControlLaw: the same code over many runs
 
     def __init__(self, gains: dict[str, Any], vehicle: QuadParams) -> None:
         self.kp = np.array(gains["pid.kp"])
@@ -49,18 +50,18 @@ class PID:
         self.min_tilt_cos = gains["pid.min_tilt_cos"]
         self.v = vehicle
         t = vehicle.max_torque
-        self.low = np.array([0.0, -t, -t, -t])
+        self.low = np.array([0.0 * t, -t, -t, -t])
         self.high = np.array([vehicle.max_thrust, t, t, t])
-        self.integral = np.zeros(4)
+        self.integral = np.zeros(self.low.shape)
         self._prev_t: float | None = None
-        self._prev_error = np.zeros(4)
+        self._prev_error = np.zeros(self.low.shape)
 
     def compute(self, m: Measurement, r: Reference) -> np.ndarray:
         error = np.array([r.altitude - m.position[2], wrap_angle(r.roll - m.euler[0]),
                           wrap_angle(r.pitch - m.euler[1]), wrap_angle(r.yaw - m.euler[2])])
         dt = 0.0 if self._prev_t is None else m.t - self._prev_t
         if self.on_error:
-            d_error = (error - self._prev_error) / dt if dt > 0 else np.zeros(4)
+            d_error = (error - self._prev_error) / dt if dt > 0 else np.zeros(error.shape)
         else:
             d_error = -np.array([m.velocity[2], *m.euler_rates])
         integral = self.integral + error * dt

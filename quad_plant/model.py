@@ -28,7 +28,7 @@ from typing import NamedTuple
 import numpy as np
 
 from quad_contract.vehicle import (QuadParams, relative_rotor_speed, rotor_speeds,
-                                   wrench_from_rotor_speeds)
+                                   rotor_speeds_many, wrench_from_rotor_speeds, wrench_many)
 
 STATE_SIZE = 12  # x, y, z, vx, vy, vz, roll, pitch, yaw and the three Euler-angle rates
 
@@ -190,3 +190,103 @@ def divergence(s: np.ndarray, max_tilt: float, min_altitude: float) -> str:
     if s[2] < min_altitude:
         return f"altitude {s[2]:.2f} m < {min_altitude:g} m"
     return ""
+
+
+# N runs at once (the batch engine): a state is (12, N), one run per column, an input
+# (4, N), the vehicle a stacked QuadParams (quad_contract.vehicle.stack_vehicles). The
+# plain twins are step and divergence; tests/test_batch.py holds them equal.
+
+def step_many(x: np.ndarray, u: np.ndarray, p: QuadParams, dt: float, substeps: int
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """``step`` of N runs: x (12, N), u (4, N) held for substeps RK4 steps of dt s.
+
+    Returns the new states (12, N) and the rotor speeds (4, N) rad/s used. Equal to
+    ``step`` run by run to a few ulps (the same terms, in another order);
+    quad_plant.jit.step_many is its compiled twin, equal to the bit.
+    """
+    w = rotor_speeds_many(u, p)
+    u1, u2, u3, u4 = wrench_many(w, p)
+    w_r = -w[0] + w[1] - w[2] + w[3]
+    ix, iy, iz, jr = p.inertia_x, p.inertia_y, p.inertia_z, p.rotor_inertia
+    held = _HeldRows(u1 / p.mass, p.gravity, np.array([u2 / ix, u3 / iy, u4 / iz]),
+                     np.array([(iy - iz) / ix, (iz - ix) / iy, (ix - iy) / iz]),
+                     np.array([w_r * jr / ix, -(w_r * jr / iy)]))
+    z = np.ascontiguousarray(np.asarray(x, float)[_TO_ROWS])
+    return _rk4_many(z, held, dt, substeps)[_FROM_ROWS], w
+
+
+class _HeldRows(NamedTuple):
+    """_HeldTerms of N runs, grouped so that each term of Eqs. 17-22 is one NumPy call."""
+
+    a: np.ndarray          # (N,) U1 / m
+    g: np.ndarray          # (N,)
+    torque: np.ndarray     # (3, N) U2/Ix, U3/Iy, U4/Iz
+    coriolis: np.ndarray   # (3, N) the coefficients of Eqs. 20, 21 (mended) and 22
+    gyro: np.ndarray       # (2, N) w_r J_R/Ix and -w_r J_R/Iy
+
+
+# The batch integrates [position, angles, velocity, rates], so that the kinematic half of
+# the derivative is one block: 8 of the 12 rows in 1 call.
+_TO_ROWS = np.r_[0:3, 6:9, 3:6, 9:12]
+_FROM_ROWS = np.argsort(_TO_ROWS)
+
+
+def _rk4_many(z: np.ndarray, held: _HeldRows, dt: float, substeps: int) -> np.ndarray:
+    # Into preallocated buffers: at a few hundred runs NumPy's time goes to calls, not
+    # arithmetic, so every term is one call on a block of rows (88 calls a substep).
+    n = z.shape[1]
+    k, stage = np.empty((4, 12, n)), np.empty((12, n))
+    scratch = (np.empty((6, n)), np.empty((5, n)), np.empty((2, n)), np.empty(n))
+    for _ in range(substeps):
+        _derivative_many(z, held, k[0], scratch)
+        np.multiply(k[0], dt / 2, out=stage)
+        stage += z
+        _derivative_many(stage, held, k[1], scratch)
+        np.multiply(k[1], dt / 2, out=stage)
+        stage += z
+        _derivative_many(stage, held, k[2], scratch)
+        np.multiply(k[2], dt, out=stage)
+        stage += z
+        _derivative_many(stage, held, k[3], scratch)
+        k[1] += k[2]
+        k[1] *= 2
+        k[1] += k[0]
+        k[1] += k[3]
+        k[1] *= dt / 6
+        z += k[1]
+    return z
+
+
+_SIGNS = np.array([[1.0], [-1.0]])
+
+
+def _derivative_many(z: np.ndarray, held: _HeldRows, out: np.ndarray, scratch: tuple) -> None:
+    """Eqs. 17-22 (21 mended) of (12, N) states in the batch's row order, into out."""
+    trig, rates, pair, cs = scratch
+    out[0:6] = z[6:12]
+    np.cos(z[3:6], out=trig[0:3])            # cos roll, pitch, yaw
+    np.sin(z[3:6], out=trig[3:6])            # sin roll, pitch, yaw
+    np.multiply(trig[0], trig[4], out=cs)    # cos roll sin pitch
+    np.multiply(trig[2::3], cs, out=out[6:8])  # cos yaw, sin yaw times it
+    np.multiply(trig[5::-3], trig[3], out=pair)  # sin yaw, cos yaw times sin roll
+    pair *= _SIGNS
+    out[6:8] += pair
+    out[6:8] *= held.a                       # Eqs. 17, 18
+    np.multiply(trig[0], trig[1], out=out[8])
+    out[8] *= held.a
+    out[8] -= held.g                         # Eq. 19
+    rates[0:3] = z[9:12]                     # droll, dpitch, dyaw, droll, dpitch
+    rates[3:5] = z[9:11]
+    np.multiply(rates[1:4], rates[2:5], out=out[9:12])
+    out[9:12] *= held.coriolis
+    out[9:12] += held.torque
+    np.multiply(held.gyro, rates[1::-1], out=pair)
+    out[9:11] += pair                        # Eqs. 20-22
+
+
+def divergence_many(x: np.ndarray, max_tilt: np.ndarray, min_altitude: np.ndarray
+                    ) -> np.ndarray:
+    """Which of N runs' states (12, N) ``divergence`` would name: a (N,) bool mask."""
+    with np.errstate(invalid="ignore"):
+        return (~np.all(np.isfinite(x), axis=0) | (np.abs(x[6]) > max_tilt)
+                | (np.abs(x[7]) > max_tilt) | (x[2] < min_altitude))

@@ -11,8 +11,8 @@ from quadsil.version import __version__  # noqa: F401
 
 # The Python API (docs/api.md), imported on first use: the CLIs and the tools import this
 # package, and most of them need neither the orchestration nor rclpy behind the API.
-__all__ = ["run", "simulate", "load", "campaign", "build_scenario", "Run", "Simulation", "Table",
-           "RunError"]
+__all__ = ["run", "simulate", "simulate_batch", "load", "campaign", "build_scenario", "Run",
+           "Simulation", "Table", "RunError"]
 
 
 def __dir__() -> list[str]:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import math
+import itertools
 import os
 import tempfile
 import re
@@ -363,6 +364,107 @@ def simulate(noise: str, controller: str, *, duration: float | None = None,
     return Simulation(data, time.perf_counter() - began)
 
 
+def simulate_batch(noise: str, controller: str, *, seeds: Iterable[int] = (0,),
+                   sweep: Mapping[str, Iterable[Any]] | None = None,
+                   duration: float | None = None,
+                   params: Mapping[str, Any] | Iterable[str] = (),
+                   scenario_files: Iterable[Path | str] = (),
+                   noise_level: str = topics.OUR_NOISE_LEVEL,
+                   progress: Callable[[int, int], None] | None = None) -> list[Simulation]:
+    """``simulate`` of many runs at once, as arrays: every seed at every sweep point.
+
+    Parameters
+    ----------
+    noise, controller, duration, params, scenario_files, noise_level
+        As for ``simulate``, shared by every run.
+    seeds : iterable of int
+        The runs' seeds (each >= 0, each once).
+    sweep : dict, optional
+        {"NODE:NAME": [values]}: every combination of the values is a point, as a
+        campaign's ``sweep``; e.g. {"quad_plant:mass": [0.5, 0.65, 0.8]}.
+    progress : callable, optional
+        progress(runs done, runs in all), after each chunk (batch.chunk_size runs).
+
+    Returns
+    -------
+    list of Simulation
+        For each point (in the sweep's order), each seed; each run equals ``simulate``'s
+        of its scenario to 1e-9 (tests/test_batch.py), its tags name its point. Every run
+        is held in memory (about 0.5 MB for 20 s): for thousands, ``campaign(engine="batch")``
+        writes each to its folder instead.
+
+    Raises
+    ------
+    ValueError
+        Bad input (one line), before any run; what only the graph runs, as ``simulate``.
+    Exception
+        The first failed run's error (a plug-in law that raised, a non-finite command),
+        with a note naming the run.
+    """
+    from quadsil.orchestration.batch import chunk_size, simulate_scenarios
+    from quadsil.orchestration.closed_loop import check_simulable
+
+    check_run_arguments(noise, controller, duration, None, params, scenario_files,
+                        progress=progress)
+    seeds = _seed_list(seeds)
+    points = _sweep_points(sweep)
+    runs = []
+    for point in points:
+        merged = {**_params_mapping(params), **dict(point)}
+        for seed in seeds:
+            scenario = build_scenario(noise, controller, duration=duration, seed=seed,
+                                      params=merged, scenario_files=scenario_files,
+                                      noise_level=noise_level)
+            check_simulable(scenario)
+            runs.append((scenario, {topics.NOISE_LEVEL_TAG: noise_level, **dict(point)}))
+    out: list[Simulation] = []
+    size = chunk_size(runs[0][0])
+    for start in range(0, len(runs), size):
+        chunk = runs[start:start + size]
+        began = time.perf_counter()
+        results = simulate_scenarios([scenario for scenario, _ in chunk])
+        wall = (time.perf_counter() - began) / len(chunk)
+        for (scenario, tags), data in zip(chunk, results):
+            if isinstance(data, Exception):
+                data.add_note(f"in the batch's run of seed {scenario.named(run_keys.SEED)}, "
+                              f"tags {tags}")
+                raise data
+            data.manifest["tags"] = tags
+            out.append(Simulation(data, wall))
+        if progress:
+            progress(len(out), len(runs))
+    return out
+
+
+def _seed_list(seeds: Any) -> list[int]:
+    _expect("seeds", seeds, isinstance(seeds, Iterable) and not isinstance(seeds, (str, bytes)),
+            "an iterable of integers >= 0")
+    seeds = list(seeds)
+    _expect("seeds", seeds, bool(seeds) and all(
+        isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds)
+        and len(set(seeds)) == len(seeds), "distinct integers >= 0, at least one")
+    return seeds
+
+
+def _sweep_points(sweep: Any) -> list[tuple[tuple[str, Any], ...]]:
+    """Every combination of a sweep's values: ((NODE:NAME, value), ...) each."""
+    _expect("sweep", sweep, sweep is None or isinstance(sweep, Mapping)
+            and all(isinstance(k, str) and isinstance(v, (list, tuple)) and v
+                    for k, v in sweep.items()),
+            "{'NODE:NAME': [values, ...]}")
+    if not sweep:
+        return [()]
+    return [tuple(zip(sweep, values)) for values in itertools.product(*sweep.values())]
+
+
+def _params_mapping(params: Mapping[str, Any] | Iterable[str]) -> dict[str, Any]:
+    """params as {"NODE:NAME": value}, whichever form it was given in."""
+    if isinstance(params, Mapping):
+        return dict(params)
+    return {f"{section}:{name}": value for section, values in parse_params(params).items()
+            for name, value in values.items()}
+
+
 def load(run_dir: Path | str) -> "Run":
     """The run in a folder that run_scenario.py, ``run`` or a campaign wrote.
 
@@ -665,11 +767,13 @@ def campaign(spec: Path | str | Mapping[str, Any], *, out: Path | str | None = N
         Gets each progress line.
     max_runs : int, optional
         The most runs the spec may mean (default 5000); a larger one is refused.
-    engine : {"graph", "simulate"}, optional
+    engine : {"graph", "simulate", "batch"}, optional
         What runs each run: "graph" (default), the ROS 2 graph with a bag per run, the
-        reference for a report; or "simulate", the same closed loop in one process
-        (``simulate``: lockstep, actuator noise, no ROS, about 50x faster), for exploratory
-        sweeps. A campaign folder holds the runs of one engine.
+        reference for a report; "simulate", the same closed loop in one process
+        (``simulate``: lockstep, actuator noise, no ROS), for exploratory sweeps; or
+        "batch", simulate's runs computed many at once as arrays (each equal to
+        simulate's to 1e-9), for thousands of seeds. A campaign folder holds the runs
+        of one engine.
     scheduler_timeout : float, optional
         With scheduler: wall-clock seconds to wait for it to answer (default
         ``backends.SCHEDULER_TIMEOUT``, 10 s) before the campaign is refused.

@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-from quad_contract.runfolder import BAG_DIR, MANIFEST, SIGNALS_FILE, run_folder
+from quad_contract.runfolder import BAG_DIR, MANIFEST, SIGNALS_FILE, engine_of, run_folder
 from quad_contract import usage
 from quad_contract.usage import OneLineParser, error_text
 from run_analysis.metrics import DEFAULT_BAND, band_from_percent, percent_text
@@ -69,10 +69,10 @@ def info(run: Path) -> str:
     lines = []
     from run_analysis.columns import ARRAYS
     from run_analysis.reader import load_run, open_bag
-    if (run / SIGNALS_FILE).is_file() and not (run / BAG_DIR).exists():  # engine simulate
+    if (run / SIGNALS_FILE).is_file() and not (run / BAG_DIR).exists():  # simulate or batch
         data = load_run(run)
-        lines.append(f"signals: {run / SIGNALS_FILE} (engine simulate: computed in one process, "
-                     f"no bag)")
+        lines.append(f"signals: {run / SIGNALS_FILE} (engine {engine_of(data.manifest)}: "
+                     f"computed in one process, no bag)")
         lines.append(f"duration: {data.t[-1]:.3f} s simulated, {len(data.t)} control steps")
         lines += [f"  {name:24s} {getattr(data, name).shape}" for name in ARRAYS]
     else:
@@ -89,11 +89,16 @@ def info(run: Path) -> str:
     return "\n".join(lines)
 
 
-def _status_note(manifest: dict) -> str:
+def _status_note(run: Path, manifest: dict) -> str:
     """A line for runs that did not finish, so nobody mistakes their metrics for a full run."""
+    from quad_contract.runfolder import run_is_live
     status = manifest.get("status")
     if status == "finished":
         return ""
+    if status == "running":   # a recovered bag of a run that died says running for ever
+        state = "is live" if run_is_live(run) else "died (no process holds its run lock)"
+        return (f"note: the run says running and {state}; metrics cover only what its bag "
+                f"holds, not a run that ended")
     from quad_contract.status import end_reason
     why = end_reason(manifest)
     return (f"note: run {status}" + (f" ({why})" if why else "")
@@ -147,11 +152,13 @@ def main(argv: list[str] | None = None) -> int:
             from run_analysis.reader import load_run
             run = load_run(run_folder(args.run))
             rows = run_metrics(run, band=band)
-            if args.json:
+            note = _status_note(run_folder(args.run), run.manifest)
+            if args.json:   # the note on stderr: stdout stays JSON
+                if note:
+                    print(note, file=sys.stderr)
                 print(json.dumps([r.as_dict() for r in rows], indent=2, allow_nan=False))
             else:
                 from quad_contract.status import loops_line, timing_line
-                note = _status_note(run.manifest)
                 after = [line for line in (timing_line(run.manifest.get("timing")),
                                            loops_line(run.manifest)) if line]
                 print((note + "\n" if note else "") + metrics_table(rows)

@@ -23,7 +23,7 @@ from rosbags.rosbag2.errors import ReaderError
 from rosbags.typesys import Stores, get_typestore
 
 from quad_contract import integrity
-from quad_contract.runfolder import (BAG_DIR, ENGINE_SIMULATE, SIGNALS_FILE, bag_digest_of, engine_of,
+from quad_contract.runfolder import (ARRAY_ENGINES, BAG_DIR, SIGNALS_FILE, bag_digest_of, engine_of,
                                      read_manifest)
 from quad_contract.stepping import LOCKSTEP
 from quad_contract import cdr, frames, topics
@@ -237,7 +237,7 @@ def load_run(run_dir: Path, fast: bool = True) -> RunData:
     """
     run_dir = Path(run_dir)
     manifest = read_manifest(run_dir)
-    if engine_of(manifest) == ENGINE_SIMULATE:
+    if engine_of(manifest) in ARRAY_ENGINES:
         return _read_signals(run_dir, manifest)
     held = manifest.get("clock_mode", LOCKSTEP) != LOCKSTEP
     rows: dict[str, dict[int, list[float]]] = {t: {} for t in _ROWS}

@@ -12,7 +12,7 @@ from typing import Iterable
 
 import numpy as np
 
-from quad_contract.runfolder import ENGINE_GRAPH, ENGINE_SIMULATE
+from quad_contract.runfolder import ENGINE_BATCH, ENGINE_GRAPH, ENGINE_SIMULATE
 from run_analysis.metrics import fmt
 
 
@@ -87,6 +87,9 @@ ENGINE_NOTES = {
                       "(quadsil.simulate: the graph's arrays to 1e-9 in lockstep; no ROS, no "
                       "bag). Exploratory: a result that ends in a paper is the graph's "
                       "(run_campaign.py --engine graph)."),
+    ENGINE_BATCH: ("Engine: batch, simulate's closed loop with many runs computed together as "
+                   "arrays (each run simulate's to 1e-9; no ROS, no bag). Exploratory: a "
+                   "result that ends in a paper is the graph's (run_campaign.py --engine graph)."),
 }
 
 

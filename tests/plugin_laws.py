@@ -129,3 +129,34 @@ class LateRaisingLaw(FiveValuesLaw):
         if measurement.t >= 0.5:
             return (1 / 0, 0.0, 0.0, 0.0)
         return (6.4, 0.0, 0.0, 0.0)
+
+
+class LateSleepingLaw(FiveValuesLaw):
+    """Behaves at rest, sleeps an hour in compute at t = 0.5 s."""
+
+    def compute(self, measurement, reference):
+        import time
+        if measurement.t >= 0.5:
+            time.sleep(3600)
+        return (6.4, 0.0, 0.0, 0.0)
+
+
+class LateCrashingLaw(FiveValuesLaw):
+    """Behaves at rest; at t = 0.5 s its process ends at once (os._exit(3))."""
+
+    def compute(self, measurement, reference):
+        import os
+        if measurement.t >= 0.5:
+            os._exit(3)
+        return (6.4, 0.0, 0.0, 0.0)
+
+
+class LateSegfaultingLaw(FiveValuesLaw):
+    """Behaves at rest; at t = 0.5 s its process dies of SIGSEGV."""
+
+    def compute(self, measurement, reference):
+        import os
+        import signal
+        if measurement.t >= 0.5:
+            os.kill(os.getpid(), signal.SIGSEGV)
+        return (6.4, 0.0, 0.0, 0.0)

@@ -137,6 +137,13 @@ def test_dask_with_a_shared_out_writes_the_runs_there(dask_case, dask_cluster, t
     assert simulated.returncode == 0, simulated.stderr + simulated.stdout
     assert_engines_agree(local_statistics, statistics(tmp_path / "simulated"))
     assert not list((tmp_path / "simulated" / "runs").glob("*/bag"))
+    # And as one batch per task (--engine batch): the same statistics as simulate's.
+    batched = run_campaign_cli(spec, "--out", tmp_path / "batched", "--scheduler", scheduler,
+                               "--engine", "batch")
+    assert batched.returncode == 0, batched.stderr + batched.stdout
+    assert "[4/4] a batch of 2 runs" in batched.stdout
+    assert_same_numbers(statistics(tmp_path / "simulated"), statistics(tmp_path / "batched"),
+                        "simulate", "batch")
     run_dir = next((out / "runs").iterdir())
     assert recorder_run_dir(run_dir) == str(run_dir)
 
@@ -290,6 +297,34 @@ def assert_engines_agree(graph: list[dict], simulated: list[dict]) -> None:
                 assert float(theirs[key]) == pytest.approx(float(value), rel=1e-6, abs=1e-8), key
             elif key != "engine":  # the rest as text: n, fractions, the worst run, '' for none
                 assert theirs[key] == value, key
+
+
+def assert_same_numbers(ours: list[dict], theirs: list[dict], engine: str, other: str,
+                        rel: float = 1e-9) -> None:
+    """Two engines' statistics.csv: every number to rel, the rest equal, each engine named."""
+    assert len(ours) == len(theirs) > 0
+    assert {r["engine"] for r in ours} == {engine} and {r["engine"] for r in theirs} == {other}
+    for mine, yours in zip(ours, theirs):
+        for key, value in mine.items():
+            if key.endswith(("_mean", "_std", "_ci95")) and value:
+                assert float(yours[key]) == pytest.approx(float(value), rel=rel, abs=1e-12), key
+            elif key != "engine":
+                assert yours[key] == value, key
+
+
+def test_the_batch_engine_gives_simulate_s_statistics_of_small_yaml(tmp_path):
+    import quadsil
+    quadsil.campaign(SMALL, out=tmp_path / "simulated", jobs=2, engine="simulate")
+    result = run_campaign_cli(SMALL, "--out", tmp_path / "batched", "--jobs", "2",
+                              "--engine", "batch")
+    assert result.returncode == 0, result.stderr + result.stdout
+    lines = result.stdout.splitlines()
+    assert lines[0].startswith("24 runs:") and "24 to run on 2 at once" in lines[0]
+    assert re.fullmatch(r"\[12/24\] a batch of 12 runs in [\d.]+ s, [\d.]+ runs/s; running 2, "
+                        r"failed 0, diverged 0, ETA \d+ s", lines[1]), lines[1]
+    assert lines[2].startswith("[24/24] a batch of 12 runs")
+    assert_same_numbers(statistics(tmp_path / "simulated"), statistics(tmp_path / "batched"),
+                        "simulate", "batch")
 
 
 def test_the_small_campaign_is_long_enough_for_backstepping_to_settle(local_campaign):

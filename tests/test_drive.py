@@ -15,7 +15,7 @@ class Backend:
 
     def map(self, todo):
         for task, status in zip(todo, self.statuses):
-            yield {"run_dir": task.run_dir, "status": status, "wall_s": 1.0, "error": "why"}
+            yield [{"run_dir": task.run_dir, "status": status, "wall_s": 1.0, "error": "why"}]
 
 
 def test_the_progress_line_counts_diverged_runs_apart_from_failed_ones(tmp_path):

@@ -6,6 +6,7 @@ import shutil
 import subprocess
 import sys
 from dataclasses import astuple
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -99,7 +100,7 @@ def test_what_only_the_graph_runs_is_refused_for_simulate_before_any_run(change,
 
 
 def test_an_unknown_engine_is_one_line_naming_the_choices(tmp_path):
-    with pytest.raises(ScenarioError, match=r"^engine='warp': expected one of graph, simulate$"):
+    with pytest.raises(ScenarioError, match=r"^engine='warp': expected one of graph, simulate, batch$"):
         quadsil.campaign(SPEC, out=tmp_path / "x", engine="warp")
     assert not (tmp_path / "x").exists()
 
@@ -124,11 +125,15 @@ def test_the_cli_takes_engine_and_refuses_an_unknown_one_in_one_line(tmp_path):
     bad = subprocess.run([sys.executable, str(REPO / "run_campaign.py"), str(spec), "--engine",
                           "warp", "--out", str(tmp_path / "x")], capture_output=True, text=True)
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
-    assert "--engine: invalid choice: 'warp' (choose from 'graph', 'simulate')" in bad.stderr
-    good = subprocess.run([sys.executable, str(REPO / "run_campaign.py"), str(spec), "--engine",
-                           "simulate", "--out", str(tmp_path / "y")], capture_output=True, text=True)
-    assert good.returncode == 0, good.stderr
-    assert "Engine: simulate" in (tmp_path / "y" / "report" / "statistics.md").read_text()
+    assert ("--engine: invalid choice: 'warp' (choose from 'graph', 'simulate', 'batch')"
+            in bad.stderr)
+    for engine in ("simulate", "batch"):
+        good = subprocess.run([sys.executable, str(REPO / "run_campaign.py"), str(spec),
+                               "--engine", engine, "--out", str(tmp_path / engine)],
+                              capture_output=True, text=True)
+        assert good.returncode == 0, good.stderr
+        report = (tmp_path / engine / "report" / "statistics.md").read_text()
+        assert f"Engine: {engine}" in report
 
 
 def test_the_paper_report_of_simulated_seeds_names_its_engine_and_draws_each_seed(
@@ -168,3 +173,137 @@ def test_run_data_s_arrays_are_the_one_list_every_reader_and_writer_uses():
     from run_analysis.reader import RunData
 
     assert ARRAYS == tuple(f.name for f in fields(RunData) if f.name != "manifest")
+
+
+def test_a_batch_campaign_says_which_laws_it_asks_run_by_run_and_fails_only_their_runs(tmp_path):
+    spec = {**SPEC, "controllers": ["examples.pd_law:PDLaw", "tests.plugin_laws:LateRaisingLaw",
+                                    "backstepping"], "noises": ["none"], "seeds": 1}
+    lines = []
+    table = quadsil.campaign(spec, out=tmp_path / "out", jobs=1, engine="batch",
+                             progress=lines.append)
+    assert [line for line in lines if "no BATCHED" in line] == [
+        f"law {law} has no BATCHED = True: the batch engine asks it run by run, as fast as "
+        f"simulate (quad_controllers.base.ControlLaw)"
+        for law in ("examples.pd_law:PDLaw", "tests.plugin_laws:LateRaisingLaw")]
+    assert table.failed == 1
+    statuses = {run.name.split("_none")[0]: json.loads((run / "manifest.json").read_text())
+                for run in (tmp_path / "out" / "runs").iterdir()}
+    assert {name: m["status"] for name, m in statuses.items()} == {
+        "examples.pd_law:PDLaw": "finished", "tests.plugin_laws:LateRaisingLaw": "failed",
+        "backstepping": "finished"}
+    raised = statuses["tests.plugin_laws:LateRaisingLaw"]
+    assert raised["engine"] == "batch" and "ZeroDivisionError" in raised["error"]
+    from quad_plant.jit import kernel_name
+    assert statuses["backstepping"]["batch"]["runs"] == 3
+    assert statuses["backstepping"]["batch"]["kernel"] == kernel_name()
+    assert any(line.startswith("  tests.plugin_laws:LateRaisingLaw_none_x1_actuator_seed0: "
+                               "failed (tests.plugin_laws:LateRaisingLaw: ZeroDivisionError")
+               for line in lines), lines
+    stored = quadsil.load(tmp_path / "out" / "runs" / "backstepping_none_x1_actuator_seed0")
+    direct = quadsil.simulate("none", "backstepping", duration=2.0, seed=0,
+                              params=["quad_plant:reference_times=[0.0,0.5]"])
+    np.testing.assert_allclose(stored.euler, direct.euler, rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.graph  # a fresh interpreter for the batch
+def test_a_batch_longer_than_an_argument_reaches_a_fresh_interpreter(tmp_path):
+    # Where this process may not fork (a thread runs), each batch starts a fresh
+    # interpreter; its task went on the command line, and 225 runs exceeded the 128 KiB
+    # an argument may hold (OSError: Argument list too long).
+    import threading
+    stop = threading.Event()
+    thread = threading.Thread(target=stop.wait)
+    thread.start()
+    try:
+        table = quadsil.campaign({**SPEC, "controllers": ["pid"], "seeds": 150, "duration": 0.3},
+                                 out=tmp_path / "out", jobs=1, engine="batch")
+    finally:
+        stop.set()
+        thread.join()
+    assert table.failed == 0 and len(list((tmp_path / "out" / "runs").iterdir())) == 150
+
+
+# Issue 42: what a law can do to an in-process engine's run.
+
+def in_process_campaign(tmp_path, engine, controllers, *params):
+    spec = {**SPEC, "controllers": controllers, "noises": ["none"], "seeds": 1,
+            "params": [*SPEC["params"], *params]}
+    lines = []
+    table = quadsil.campaign(spec, out=tmp_path / engine, jobs=1, engine=engine,
+                             progress=lines.append)
+    manifests = {run.name.split("_none")[0]: json.loads((run / "manifest.json").read_text())
+                 for run in (tmp_path / engine / "runs").iterdir()}
+    return table, manifests, lines
+
+
+@pytest.mark.parametrize("engine", ["simulate", "batch"])
+def test_a_law_that_sleeps_fails_its_run_after_lockstep_timeout(tmp_path, engine):
+    # It hung the campaign until SIGINT; the graph fails it after lockstep_timeout.
+    table, manifests, _ = in_process_campaign(
+        tmp_path, engine, ["tests.plugin_laws:LateSleepingLaw", "backstepping"],
+        "quad_plant:lockstep_timeout=1.0")
+    sleeper = manifests["tests.plugin_laws:LateSleepingLaw"]
+    assert sleeper["status"] == "failed" and sleeper["error"].endswith(
+        "LawTimeout: compute gave no command within 1 s (the plant's lockstep_timeout, as "
+        "the graph waits) for t = 0.500 s")
+    assert manifests["backstepping"]["status"] == "finished" and table.failed == 1
+
+
+def test_quadsil_simulate_fails_a_sleeping_law_after_lockstep_timeout():
+    from quadsil.orchestration.watchdog import LawTimeout
+    with pytest.raises(LawTimeout, match=r"within 1 s .* for t = 0.500 s$"):
+        quadsil.simulate("none", "tests.plugin_laws:LateSleepingLaw", duration=1.0,
+                         params={"quad_plant:lockstep_timeout": 1.0})
+
+
+@pytest.mark.parametrize("engine", ["simulate", "batch"])
+def test_a_law_that_forks_leaves_nothing_running_and_its_stray_is_named(tmp_path, engine):
+    pid_file = tmp_path / "sleeper.pid"
+    table, manifests, lines = in_process_campaign(
+        tmp_path, engine, ["tests.plugin_laws:LateForkingLaw"],
+        f"controller:forking.pid_file={pid_file}")
+    [manifest] = manifests.values()
+    assert manifest["status"] == "finished" and len(manifest["strays_killed"]) == 1
+    assert not running(int(pid_file.read_text()))
+    assert [line for line in lines if "note: killed a process the runs left behind" in line]
+
+
+def running(pid: int) -> bool:
+    """pid is a live process (a zombie is not: it waits only for init to reap it)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return False
+    return state not in ("Z", "X")
+
+
+@pytest.mark.parametrize("engine", ["simulate", "batch"])
+@pytest.mark.parametrize("law, why", [
+    ("LateCrashingLaw", "its process exited with code 3 before the run ended"),
+    ("LateSegfaultingLaw", "its process was killed by SIGSEGV before the run ended")])
+def test_a_law_whose_process_dies_leaves_failed_runs_that_say_why(tmp_path, engine, law, why):
+    # It gave 'failed ()', no run folder, then 'no report: no runs below'.
+    table, manifests, lines = in_process_campaign(
+        tmp_path, engine, [f"tests.plugin_laws:{law}", "backstepping"])
+    crashed = manifests[f"tests.plugin_laws:{law}"]
+    assert crashed["status"] == "failed" and crashed["error"] == why
+    assert crashed["engine"] == engine and crashed["tags"]["scale"] == 1.0
+    # A batch is one process: its other runs died with it, and say so.
+    assert manifests["backstepping"]["status"] == ("failed" if engine == "batch" else "finished")
+    assert table.report.is_file() and any(why in line for line in lines)
+
+
+def test_metrics_of_a_run_that_says_running_say_whether_it_died(simulated, tmp_path, capsys):
+    from run_analysis.cli import main as analysis_main
+    out, _, _ = simulated
+    run_dir = tmp_path / "run"
+    shutil.copytree(out / "runs" / "backstepping_brown_x1_actuator_seed1", run_dir)
+    manifest = json.loads((run_dir / "manifest.json").read_text())
+    (run_dir / "manifest.json").write_text(json.dumps({**manifest, "status": "running"}))
+    note = ("note: the run says running and died (no process holds its run lock); metrics "
+            "cover only what its bag holds, not a run that ended")
+    assert analysis_main(["metrics", str(run_dir)]) == 0
+    assert capsys.readouterr().out.startswith(note + "\n")
+    assert analysis_main(["metrics", str(run_dir), "--json"]) == 0
+    printed = capsys.readouterr()
+    assert printed.err == note + "\n" and json.loads(printed.out)[0]["axis"] == "roll"

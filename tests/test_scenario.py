@@ -137,3 +137,22 @@ def test_a_text_typed_as_a_yaml_boolean_says_to_quote_it():
                        overrides={"controller": {"betaflight.network_namespace": False}})
     assert "got False: YAML, as ROS reads it" in str(refused.value)
     assert "quote the text, e.g. 'off'" in str(refused.value)
+
+
+def test_a_file_read_again_is_its_text_now_and_a_copy_each_time(tmp_path):
+    # Parsed once per text (a campaign reads the same three files for every run).
+    from quadsil.orchestration.scenario import read_sections
+    path = tmp_path / "plant.yaml"
+    path.write_text("quad_plant:\n  ros__parameters:\n    mass: 0.7\n")
+    first = read_sections(path)
+    first["quad_plant"]["mass"] = 99.0
+    assert read_sections(path) == {"quad_plant": {"mass": 0.7}}
+    path.write_text("quad_plant:\n  ros__parameters:\n    mass: 0.8\n")
+    assert read_sections(path) == {"quad_plant": {"mass": 0.8}}
+
+
+def test_params_yaml_is_safe_dump_s_text():
+    import yaml
+    scenario = build("brown", "pid", {"quad_plant": {"mass": 0.7, "reference_times": [0.0, 1.0]}})
+    sections = {k: {"ros__parameters": v} for k, v in scenario.sections.items()}
+    assert scenario.to_yaml() == yaml.safe_dump(sections, sort_keys=True, default_flow_style=None)

@@ -16,7 +16,7 @@ import tempfile
 import time
 from pathlib import Path
 from typing import Any, Iterator
-from quad_contract.runfolder import ENGINE_SIMULATE, read_manifest
+from quad_contract.runfolder import ENGINE_GRAPH, ENGINE_SIMULATE, read_manifest
 from quad_contract import signals
 from quadsil.orchestration import children, forking
 from quadsil.orchestration import scenario as scenarios
@@ -27,41 +27,58 @@ from quadsil.orchestration.task import RunTask
 SCHEDULER_TIMEOUT = 10.0   # s to reach a Dask scheduler (Dask's own 30 s, then a traceback)
 
 
-def execute_run(task: RunTask) -> dict[str, Any]:
-    """Run one task in a fresh interpreter and summarise its folder (a Dask worker's job).
+Task = RunTask | tasks.BatchTask
 
-    A simulated run is computed in the worker itself: it starts no process, and a fresh
-    interpreter would take ten times as long as the run."""
+
+def execute_run(task: Task) -> list[dict[str, Any]]:
+    """Run one task in a fresh interpreter and summarise its folders (a Dask worker's job).
+
+    A simulated run or a batch is computed in the worker itself: it starts no process,
+    and a fresh interpreter would take ten times as long as a run."""
     began = time.monotonic()
+    if isinstance(task, tasks.BatchTask):
+        errors = tasks.simulate_batch(task)
+        return [summarise(run_dir, 1 if error else 0, error, began)
+                for run_dir, error in errors.items()]
     if task.engine == ENGINE_SIMULATE:
         error = tasks.simulate_run(task)
-        return summarise(task.run_dir, 1 if error else 0, error, began)
+        return [summarise(task.run_dir, 1 if error else 0, error, began)]
     env = dict(os.environ, QUADSIL_DIE_WITH_PARENT="1")
     # In the caller's folder, where plug-in laws import from, as for a single run.
-    proc = subprocess.run(tasks.command(task),
+    proc = subprocess.run(tasks.command(task), input=task.to_json(),
                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env)
-    return summarise(task.run_dir, proc.returncode, proc.stderr, began)
+    return [summarise(task.run_dir, proc.returncode, proc.stderr, began)]
 
 
-def execute_run_and_return_it(task: RunTask) -> dict[str, Any]:
-    """Run one task in a folder of this worker's own and return the folder with the summary.
+def _run_dirs(task: Task) -> list[str]:
+    return [run.run_dir for run in tasks.runs_of(task)]
 
-    For clusters without a shared file system: the run writes into a temporary folder
+
+def _moved(task: Task, here: Path) -> Task:
+    """task with each run folder in here (by its name)."""
+    if isinstance(task, tasks.BatchTask):
+        return tasks.BatchTask(tuple(_moved(run, here) for run in task.runs))
+    return dataclasses.replace(task, run_dir=str(here / Path(task.run_dir).name))
+
+
+def execute_run_and_return_it(task: Task) -> dict[str, Any]:
+    """Run one task in a folder of this worker's own and return its folders with the summaries.
+
+    For clusters without a shared file system: the runs write into a temporary folder
     on the worker (its Dask local directory), which is packed (tar, every byte as
-    written), removed, and sent back; the client unpacks it at task.run_dir. Dask
+    written), removed, and sent back; the client unpacks each at its run_dir. Dask
     retries the task of a worker that dies mid-run; the retry starts in a new folder.
     """
     here = Path(tempfile.mkdtemp(prefix="quadsil-run-", dir=_worker_directory()))
     try:
-        local = dataclasses.replace(task, run_dir=str(here / Path(task.run_dir).name))
-        summary = execute_run(local)
+        summaries = execute_run(_moved(task, here))
         packing = time.monotonic()
         archive = io.BytesIO()
         with tarfile.open(fileobj=archive, mode="w") as tar:
-            tar.add(local.run_dir, arcname=".")
-        summary.update(run_dir=task.run_dir, archive=archive.getvalue(),
-                       pack_s=time.monotonic() - packing)
-        return summary
+            tar.add(here, arcname=".")
+        for summary, run_dir in zip(summaries, _run_dirs(task)):
+            summary.update(run_dir=run_dir, pack_s=time.monotonic() - packing)
+        return {"summaries": summaries, "archive": archive.getvalue()}
     finally:
         shutil.rmtree(here, ignore_errors=True)
 
@@ -74,39 +91,60 @@ def _worker_directory() -> str | None:
         return None
 
 
-def unpack_run(summary: dict[str, Any]) -> dict[str, Any]:
-    """Store a returned run folder at its run_dir, whole or not at all; the summary without it."""
-    summary = dict(summary)
-    archive = summary.pop("archive")
+def unpack_run(returned: dict[str, Any]) -> list[dict[str, Any]]:
+    """Store each returned run folder at its run_dir, whole or not at all; the summaries."""
     began = time.monotonic()
-    run_dir = Path(summary["run_dir"])
-    incoming = run_dir.with_name(f".incoming-{run_dir.name}")
+    summaries = returned["summaries"]
+    incoming = Path(summaries[0]["run_dir"]).with_name(
+        f".incoming-{Path(summaries[0]['run_dir']).name}")
     shutil.rmtree(incoming, ignore_errors=True)
     incoming.mkdir(parents=True)
-    with tarfile.open(fileobj=io.BytesIO(archive), mode="r") as tar:
-        tar.extractall(incoming, filter="data")
-    shutil.rmtree(run_dir, ignore_errors=True)
-    os.replace(incoming, run_dir)
-    summary["unpack_s"] = time.monotonic() - began
-    return summary
+    try:
+        with tarfile.open(fileobj=io.BytesIO(returned["archive"]), mode="r") as tar:
+            tar.extractall(incoming, filter="data")
+        for summary in summaries:
+            run_dir = Path(summary["run_dir"])
+            shutil.rmtree(run_dir, ignore_errors=True)
+            os.replace(incoming / run_dir.name, run_dir)
+            summary["unpack_s"] = time.monotonic() - began
+    finally:
+        shutil.rmtree(incoming, ignore_errors=True)
+    return summaries
 
 
 def summarise(run_dir: str, returncode: int, stderr: str, began: float) -> dict[str, Any]:
     """What a campaign reports of one ended run."""
     try:
-        status = read_manifest(Path(run_dir)).get("status", "failed")
+        manifest = read_manifest(Path(run_dir))
     except (OSError, ValueError):
-        status = "failed"
+        manifest = {}
     last = stderr.strip().splitlines()[-1:] or [""]
-    return {"run_dir": run_dir, "status": status, "returncode": returncode,
-            "error": last[0] if returncode else "", "wall_s": time.monotonic() - began}
+    error = last[0] if returncode else ""
+    if not error and manifest.get("status", "failed") == "failed":   # a crash, recorded
+        error = str(manifest.get("error", ""))
+    return {"run_dir": run_dir, "status": manifest.get("status", "failed"),
+            "returncode": returncode, "error": error, "wall_s": time.monotonic() - began,
+            "strays": list(manifest.get("strays_killed", []))}
+
+
+def _crash_text(code: int, stderr: str) -> str:
+    """Why an in-process task's process ended before its runs did."""
+    if code < 0:
+        try:
+            return f"its process was killed by {signal.Signals(-code).name} before the run ended"
+        except ValueError:
+            return f"its process was killed by signal {-code} before the run ended"
+    last = stderr.strip().splitlines()[-1:] or [""]
+    return (f"its process exited with code {code} before the run ended"
+            + (f": {last[0]}" if last[0] else ""))
 
 
 class _LocalRun:
-    """One run, forked from this process when it can be (see LocalPool)."""
+    """One task, forked from this process when it can be (see LocalPool)."""
 
-    def __init__(self, task: RunTask) -> None:
-        self.run_dir = task.run_dir
+    def __init__(self, task: Task) -> None:
+        self.task = task
+        self.run_dirs = _run_dirs(task)
         self.began = time.monotonic()
         self.stderr = tempfile.TemporaryFile()
         if forking.fork_is_safe():
@@ -116,20 +154,31 @@ class _LocalRun:
                     stdout_fd=devnull.fileno(), stderr_fd=self.stderr.fileno(),
                     new_session=False)
         else:
-            self.proc = subprocess.Popen(
-                tasks.command(task), stdout=subprocess.DEVNULL, stderr=self.stderr,
-                env=dict(os.environ, QUADSIL_DIE_WITH_PARENT="1"))
+            with tempfile.TemporaryFile() as given:   # read at its start; a pipe would block us
+                given.write(task.to_json().encode())
+                given.seek(0)
+                self.proc = subprocess.Popen(
+                    tasks.command(task), stdin=given, stdout=subprocess.DEVNULL,
+                    stderr=self.stderr, env=dict(os.environ, QUADSIL_DIE_WITH_PARENT="1"))
         self.pidfd = os.pidfd_open(self.proc.pid)
 
     def exited(self) -> bool:
         return self.proc.poll() is not None
 
-    def summary(self) -> dict[str, Any]:
+    def summaries(self) -> list[dict[str, Any]]:
         os.close(self.pidfd)
         self.stderr.seek(0)
         err = self.stderr.read().decode(errors="replace")
         self.stderr.close()
-        return summarise(self.run_dir, self.proc.wait(), err, self.began)
+        code = self.proc.wait()
+        if tasks.in_process(self.task):
+            tasks.record_end(self.task, _crash_text(code, err),
+                             children.end(children.marked(self.run_dirs[0])))
+        if len(self.run_dirs) == 1:
+            return [summarise(self.run_dirs[0], code, err, self.began)]
+        # A batch: each run's own error is in its manifest (record_end wrote one for each
+        # run a crash of the batch left without).
+        return [summarise(run_dir, code, "", self.began) for run_dir in self.run_dirs]
 
 
 class LocalPool:
@@ -143,7 +192,8 @@ class LocalPool:
     def __init__(self, jobs: int) -> None:
         self.jobs = jobs
 
-    def map(self, todo: list[RunTask]) -> Iterator[dict[str, Any]]:
+    def map(self, todo: list[Task]) -> Iterator[list[dict[str, Any]]]:
+        """Each task's summaries (a list: a batch has one per run), as each ends."""
         _preload_runs(todo)
         pending, live = list(todo), []
         try:
@@ -155,7 +205,7 @@ class LocalPool:
                     signals.check_interrupt()
                     for run in [r for r in live if r.exited()]:
                         live.remove(run)
-                        yield run.summary()
+                        yield run.summaries()
         except BaseException:
             for run in live:  # each closes its bag and stops its nodes
                 run.proc.send_signal(signal.SIGINT)
@@ -164,13 +214,16 @@ class LocalPool:
             raise
 
 
-def _preload_runs(todo: list[RunTask]) -> None:
+def _preload_runs(todo: list[Task]) -> None:
     """Import what a forked run runs: the orchestrator and the nodes' code, or the closed
-    loop of a simulated run."""
-    if any(task.engine == ENGINE_SIMULATE for task in todo):
-        from quadsil.orchestration import closed_loop  # noqa: F401
+    loop of a simulated run or a batch."""
+    graph = [t for t in todo if isinstance(t, RunTask) and t.engine == ENGINE_GRAPH]
+    if len(graph) < len(todo):
+        from quad_plant import jit
+        from quadsil.orchestration import batch, closed_loop  # noqa: F401
         from run_analysis import reader  # noqa: F401
-    if any(task.engine != ENGINE_SIMULATE for task in todo):
+        jit.warm()   # compiled once here, not in every forked batch
+    if graph:
         from quadsil.orchestration import orchestrator  # (a forked task runs it)
         forking.preload(orchestrator.NODE_MODULES.values())
 
@@ -196,13 +249,14 @@ class DaskCluster:
         self.jobs = sum(self.client.nthreads().values())
         self.shared_out = shared_out
 
-    def map(self, todo: list[RunTask]) -> Iterator[dict[str, Any]]:
+    def map(self, todo: list[Task]) -> Iterator[list[dict[str, Any]]]:
+        """Each task's summaries (a list: a batch has one per run), as each ends."""
         from dask.distributed import as_completed as dask_completed
         job = execute_run if self.shared_out else execute_run_and_return_it
         futures = [self.client.submit(job, task, pure=False) for task in todo]
         for future in dask_completed(futures):
-            summary = future.result()
-            yield summary if self.shared_out else unpack_run(summary)
+            returned = future.result()
+            yield returned if self.shared_out else unpack_run(returned)
 
     def close(self) -> None:
         self.client.close()

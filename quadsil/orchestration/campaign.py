@@ -11,23 +11,26 @@ never run again.
 
 from __future__ import annotations
 
+import math
 import shutil
 import time
 from collections import Counter
 from pathlib import Path
 from typing import Callable
 
-from quad_contract.runfolder import BAG_DIR, ENGINE_GRAPH, MANIFEST, SIGNALS_FILE, engine_of, read_manifest
+from quad_contract.runfolder import (BAG_DIR, ENGINE_BATCH, ENGINE_GRAPH, MANIFEST, SIGNALS_FILE,
+                                     engine_of, read_manifest)
 from quad_contract.topics import STATUS_DIVERGED, STATUS_FINISHED
 from quadsil.orchestration.orchestrator import takes_turns
 from quadsil.orchestration.campaign_spec import CampaignSpec
+from quadsil.orchestration import run_keys
 from quadsil.orchestration.scenario import ScenarioError
-from quadsil.orchestration.task import RunTask
+from quadsil.orchestration.task import BatchTask, RunTask, runs_of
 
 
 def is_done(run_dir: Path, engine: str = ENGINE_GRAPH) -> bool:
     """A manifest of engine that says finished, and its data: a closed bag (the graph's)
-    or the arrays (simulate's)."""
+    or the arrays (simulate's and batch's)."""
     data = BAG_DIR + "/metadata.yaml" if engine == ENGINE_GRAPH else SIGNALS_FILE
     try:
         manifest = read_manifest(run_dir)
@@ -63,27 +66,70 @@ def attempted(run_dir: Path) -> bool:
         return False
 
 
-def drive(todo: list[RunTask], backend, progress: Callable[[str], None] = print) -> int:
+def drive(todo: list[RunTask | BatchTask], backend, progress: Callable[[str], None] = print) -> int:
     """Run the tasks on backend, report each as it ends; returns how many did not finish."""
-    total = len(todo)
-    names = {task.run_dir: task.name for task in todo}
-    stacks = sorted({t.scenario.controller for t in todo if takes_turns(t.scenario)})
+    runs = [run for task in todo for run in runs_of(task)]
+    total = len(runs)
+    names = {run.run_dir: run.name for run in runs}
+    stacks = sorted({t.scenario.controller for t in runs if takes_turns(t.scenario)})
     if stacks and backend.jobs > 1:
         progress(f"{', '.join(stacks)} runs take turns on each machine: a firmware's ports "
                  f"are fixed (UDP 9002-9004, TCP 5761), so the other jobs wait for them")
-    done = failed = diverged = 0
+    counts: Counter = Counter()
     began = time.monotonic()
-    for summary in backend.map(todo):
-        done += 1
-        # A diverged run is a result (the controller lost the vehicle), not a failure.
-        diverged += summary["status"] == STATUS_DIVERGED
-        failed += summary["status"] not in (STATUS_FINISHED, STATUS_DIVERGED)
-        eta = (time.monotonic() - began) / done * (total - done)
-        note = f" ({summary['error']})" if summary["status"] != STATUS_FINISHED else ""
-        progress(f"[{done}/{total}] {names[summary['run_dir']]}: {summary['status']}{note} "
-                 f"in {summary['wall_s']:.1f} s; running {min(backend.jobs, total - done)}, "
-                 f"failed {failed}, diverged {diverged}, ETA {eta:.0f} s")
-    return failed + diverged
+    for summaries in backend.map(todo):
+        for summary in summaries:
+            # A diverged run is a result (the controller lost the vehicle), not a failure.
+            status = summary["status"]
+            counts["diverged" if status == STATUS_DIVERGED else
+                   "finished" if status == STATUS_FINISHED else "failed"] += 1
+        done = sum(counts.values())
+        elapsed = time.monotonic() - began
+        eta = elapsed / done * (total - done)
+        tally = (f"running {min(backend.jobs, len(todo))}, failed {counts['failed']}, "
+                 f"diverged {counts['diverged']}, ETA {eta:.0f} s")
+        if len(summaries) == 1:
+            summary = summaries[0]
+            note = f" ({summary['error']})" if summary["status"] != STATUS_FINISHED else ""
+            progress(f"[{done}/{total}] {names[summary['run_dir']]}: {summary['status']}{note} "
+                     f"in {summary['wall_s']:.1f} s; {tally}")
+        else:
+            progress(f"[{done}/{total}] a batch of {len(summaries)} runs in "
+                     f"{summaries[0]['wall_s']:.1f} s, {done / elapsed:.1f} runs/s; {tally}")
+            _report_unfinished(summaries, names, progress)
+        for line in sorted({line for s in summaries for line in s.get("strays", [])}):
+            progress(f"  note: killed a process the runs left behind: {line}")
+    return counts["failed"] + counts["diverged"]
+
+
+def _report_unfinished(summaries: list[dict], names: dict[str, str],
+                       progress: Callable[[str], None], most: int = 5) -> None:
+    """A batch's runs that did not finish, the first few by name."""
+    unfinished = [s for s in summaries if s["status"] != STATUS_FINISHED]
+    for summary in unfinished[:most]:
+        note = f" ({summary['error']})" if summary["error"] else ""
+        progress(f"  {names[summary['run_dir']]}: {summary['status']}{note}")
+    if len(unfinished) > most:
+        progress(f"  and {len(unfinished) - most} more; each run's manifest.json says why")
+
+
+def batches(todo: list[RunTask], jobs: int, chunk: int | None = None) -> list[BatchTask]:
+    """The batch engine's tasks: runs that share a batch key, in batches of at most chunk
+    runs (batch.chunk_size by default), and one for each job where there are fewer runs:
+    a batch's cost is mostly NumPy's calls, the same for 6 runs or 600."""
+    from quadsil.orchestration import batch
+
+    groups: dict = {}
+    for task in todo:
+        groups.setdefault(batch.batch_key(task.scenario), []).append(task)
+    out = []
+    for group in groups.values():
+        most = chunk or batch.chunk_size(group[0].scenario)
+        size = max(1, min(most, math.ceil(len(todo) / jobs)))
+        count = math.ceil(len(group) / size)   # even batches: 10 runs in 3, 3, 4, not 4, 4, 2
+        bounds = [len(group) * i // count for i in range(count + 1)]
+        out += [BatchTask(tuple(group[a:b])) for a, b in zip(bounds, bounds[1:])]
+    return out
 
 
 def run_campaign(spec: CampaignSpec, out: Path, backend, retry_failed: bool = False,
@@ -109,5 +155,19 @@ def run_campaign(spec: CampaignSpec, out: Path, backend, retry_failed: bool = Fa
         todo.append(spec.task(run, run_dir))
     progress(f"{len(spec.runs())} runs: {skipped} already finished, {kept_failed} failed before "
              f"(kept; --retry-failed reruns them), {len(todo)} to run on {backend.jobs} at once")
+    if spec.engine == ENGINE_BATCH:
+        todo = batches(todo, backend.jobs)
+        _note_runs_by_run(todo, progress)
     failed = drive(todo, backend, progress)
     return {"ran": len(todo), "skipped": skipped, "failed": failed + kept_failed}
+
+
+def _note_runs_by_run(todo: list[BatchTask], progress: Callable[[str], None]) -> None:
+    """One line for each law the batch engine asks run by run (it has no BATCHED)."""
+    from quadsil.orchestration.batch import runs_by_run
+    from quad_controllers.laws import load_law
+
+    for law in sorted({run.scenario.named(run_keys.LAW) for t in todo for run in t.runs}):
+        if runs_by_run(load_law(law)):
+            progress(f"law {law} has no BATCHED = True: the batch engine asks it run by run, "
+                     f"as fast as simulate (quad_controllers.base.ControlLaw)")

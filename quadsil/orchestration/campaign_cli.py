@@ -41,7 +41,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--engine", choices=ENGINES, default=ENGINE_GRAPH,
                         help="graph (default): each run the ROS 2 graph, a bag each, the "
                              "reference for a report; simulate: the same closed loop in this "
-                             "process (lockstep, actuator noise, no ROS), for quick sweeps")
+                             "process (lockstep, actuator noise, no ROS), for quick sweeps; "
+                             "batch: simulate's runs computed many at once as arrays, for "
+                             "thousands of seeds")
     parser.add_argument("--retry-failed", action="store_true", help="rerun failed runs")
     parser.add_argument("--max-runs", type=usage.integer, default=None, metavar="N",
                         help="allow a spec of up to N runs (default 5000)")

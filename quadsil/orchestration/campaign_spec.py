@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any, Sequence
 from run_analysis.metrics import DEFAULT_BAND, band_from_percent
 from quad_contract import topics
-from quad_contract.runfolder import ENGINE_GRAPH, ENGINE_SIMULATE, ENGINES
+from quad_contract.runfolder import ARRAY_ENGINES, ENGINE_GRAPH, ENGINES
 from quadsil.orchestration import run_keys
 from quadsil.orchestration import scenario as scenarios
 from quadsil.orchestration.task import RunTask
@@ -63,7 +63,8 @@ class CampaignSpec:
     band: float = DEFAULT_BAND  # a fraction; the spec's band: is in percent
     params: dict[str, dict[str, Any]] = field(default_factory=dict)  # overrides, parsed once
     sweep: dict[str, list[Any]] = field(default_factory=dict)  # NODE:NAME -> its values
-    engine: str = ENGINE_GRAPH  # what runs each run: the graph, or simulate (in-process)
+    engine: str = ENGINE_GRAPH  # what runs each run: the graph, simulate or batch (in-process)
+    _built: dict = field(default_factory=dict, repr=False, compare=False)  # run name -> Scenario
 
     @property
     def swept(self) -> list[str]:
@@ -77,7 +78,15 @@ class CampaignSpec:
                 for seed in self.seeds]
 
     def task(self, run: RunSpec, run_dir: Path) -> RunTask:
-        """The run as data: its scenario built and checked here, with the noise scaled."""
+        """The run as data: its scenario built and checked here (once: load_spec built
+        every run's to check it), with the noise scaled."""
+        if run.name not in self._built:   # a run's name is its coordinates (a list is unhashable)
+            self._built[run.name] = self._scenario(run)
+        return RunTask(self._built[run.name], str(run_dir),
+                       {"scale": run.scale, "injection": run.injection, **dict(run.point)},
+                       engine=self.engine)
+
+    def _scenario(self, run: RunSpec) -> scenarios.Scenario:
         overrides = {section: dict(values) for section, values in self.params.items()}
         for key, value in run.point:
             section, _, name = key.partition(":")
@@ -86,12 +95,10 @@ class CampaignSpec:
         scenario = scenarios.build(run.noise, run.controller, overrides,
                                    named={run_keys.DURATION: self.duration, run_keys.SEED: run.seed})
         scenario = scaled_noise(scenario, run.scale)
-        if self.engine == ENGINE_SIMULATE:
+        if self.engine in ARRAY_ENGINES:
             from quadsil.orchestration.closed_loop import check_simulable
             check_simulable(scenario)
-        return RunTask(scenario, str(run_dir),
-                       {"scale": run.scale, "injection": run.injection, **dict(run.point)},
-                       engine=self.engine)
+        return scenario
 
 
 def scaled_noise(scenario: scenarios.Scenario, scale: float) -> scenarios.Scenario:

@@ -109,8 +109,12 @@ def strays(run_dir: Path) -> dict[int, str]:
     ROS_LOG_DIR is RUN/logs/ros. Both survive their node, even in a session of their own.
     """
     run_dir = Path(run_dir).absolute()   # the nodes' titles and environments name it so
-    params = f"{run_dir}/params.yaml".encode()
-    env_entry = f"ROS_LOG_DIR={run_dir}/logs/ros".encode()
+    return _titled_or_marked(f"{run_dir}/params.yaml", f"ROS_LOG_DIR={run_dir}/logs/ros")
+
+
+def _titled_or_marked(word: str, env_entry: str) -> dict[int, str]:
+    """Live processes with word as a whole word of their title, or env_entry in their
+    environment: pid -> command line."""
     found = {}
     for pid in other_pids():
         cmdline, environ = proc_file(pid, "cmdline"), proc_file(pid, "environ")
@@ -119,7 +123,7 @@ def strays(run_dir: Path) -> dict[int, str]:
         # A whole word of the title (argv, or one string once retitled): a part of one
         # matched the nodes of every run whose folder ends the same way (.../x/run).
         title = cmdline.replace(b"\0", b" ")
-        if params in title.split(b" ") or env_entry in environ.split(b"\0"):
+        if word.encode() in title.split(b" ") or env_entry.encode() in environ.split(b"\0"):
             found[pid] = title.decode(errors="replace").strip()
     return found
 
@@ -141,7 +145,23 @@ def proc_file(pid: int, name: str) -> bytes | None:
 
 def end_strays(run_dir: Path, timeout: float = 2.0) -> list[str]:
     """SIGKILL what strays(run_dir) finds, wait up to timeout s for each to go; their lines."""
-    found = strays(run_dir)
+    return end(strays(run_dir), timeout)
+
+
+RUN_MARK = "QUADSIL_RUN_DIR"   # in the environment of an in-process engine's task
+
+
+def marked(run_dir: str) -> dict[int, str]:
+    """Live processes an in-process engine's task left behind: pid -> command line.
+
+    A fork of the task (a plug-in law's) keeps its title, which names run_dir as a word;
+    a program it started keeps its environment, where RUN_MARK is run_dir."""
+    return _titled_or_marked(run_dir, f"{RUN_MARK}={run_dir}")
+
+
+def end(found: dict[int, str], timeout: float = 2.0) -> list[str]:
+    """SIGKILL the processes of found (pid -> line), wait up to timeout s for each to go;
+    their lines."""
     fds = []
     for pid in found:
         try:

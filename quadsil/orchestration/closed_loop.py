@@ -9,6 +9,7 @@ stream, in this process.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -25,6 +26,7 @@ from quad_controllers.base import ControlLaw, measurement_from_state
 from quad_controllers.laws import load_law
 from quad_plant import model
 from quad_plant.config import lockstep_counts
+from quadsil.orchestration.watchdog import Deadline
 from quadsil.orchestration import run_keys
 from quadsil.orchestration.scenario import Scenario, ScenarioError
 from run_analysis.reader import RunData
@@ -46,13 +48,24 @@ def simulate(law: ControlLaw, schedule: StepSchedule, vehicle: QuadParams, durat
              control_period: float = 0.01, physics_step: float = 0.001,
              initial_state: np.ndarray | None = None,
              disturbance: Callable[[int], np.ndarray] | None = None,
-             limits: tuple[float, float] | None = None) -> Trajectory:
+             limits: tuple[float, float] | None = None,
+             law_timeout: float = math.inf) -> Trajectory:
     """Run the loop for duration s; disturbance(t_ns) is added to each command if given.
 
     limits: (tilt in rad, least altitude in m) beyond which the run ends diverged after
     answering the diverged state, as the plant node does. Raises ValueError where the
-    plant node would refuse a command (a non-finite one).
+    plant node would refuse a command (a non-finite one), and watchdog.LawTimeout where a
+    compute takes more than law_timeout s of wall time (in the main thread).
     """
+    with Deadline(law_timeout) as deadline:
+        return _simulate(law, schedule, vehicle, duration, control_period, physics_step,
+                         initial_state, disturbance, limits, deadline)
+
+
+def _simulate(law: ControlLaw, schedule: StepSchedule, vehicle: QuadParams, duration: float,
+              control_period: float, physics_step: float, initial_state: np.ndarray | None,
+              disturbance: Callable[[int], np.ndarray] | None,
+              limits: tuple[float, float] | None, deadline: Deadline) -> Trajectory:
     period_ns, steps, substeps = lockstep_counts(duration, control_period, physics_step)
     rule = Lockstep(period_ns, timeout=float("inf"))
     s = np.zeros(model.STATE_SIZE) if initial_state is None else np.array(initial_state, float)
@@ -62,7 +75,8 @@ def simulate(law: ControlLaw, schedule: StepSchedule, vehicle: QuadParams, durat
     for k in range(steps + 1):
         t_ns = k * period_ns
         ref = schedule.at(t_ns)
-        u = np.asarray(law.compute(measurement_from_state(t_ns * 1e-9, s), ref), float)
+        u = np.asarray(deadline.call(t_ns * 1e-9, law.compute,
+                                     measurement_from_state(t_ns * 1e-9, s), ref), float)
         added = np.zeros(4) if disturbance is None else disturbance(t_ns)
         applied = u + added
         verdict = rule.offer(t_ns, applied, 0.0)
@@ -89,6 +103,45 @@ def simulate(law: ControlLaw, schedule: StepSchedule, vehicle: QuadParams, durat
 SIMULATED_INJECTIONS = ("actuator",)
 
 
+@dataclass(frozen=True)
+class LoopSetup:
+    """What a scenario's closed loop is made of, as the graph's nodes would load it."""
+
+    law_class: type
+    gains: dict[str, Any]
+    model: QuadParams       # the controller's own model of the vehicle
+    vehicle: QuadParams     # the plant's vehicle
+    schedule: StepSchedule
+    initial: np.ndarray     # (12,) the plant's initial state
+    noise: HeldNoise | None  # the injector's actuator stream (None: no noise)
+    duration: float         # s
+    control_period: float   # s
+    physics_step: float     # s
+    limits: tuple[float, float]  # divergence: tilt (rad), least altitude (m)
+    law_timeout: float      # s of wall time a compute may take (the plant's lockstep_timeout)
+
+
+def loop_setup(scenario: Scenario) -> LoopSetup:
+    """The scenario's plant, law and noise stream (ScenarioError: what only the graph runs)."""
+    check_simulable(scenario)
+    plant, ctrl = topics.PLANT_NODE, topics.CONTROLLER_NODE
+    law_class = load_law(scenario.named(run_keys.LAW))
+    gains = resolve(law_class.PARAMS, {p.name: scenario.value(ctrl, p.name, p)
+                                       for p in law_class.PARAMS})
+    return LoopSetup(
+        law_class, gains,
+        quad_params({p.name: scenario.value(ctrl, p.name) for p in VEHICLE_PARAMS}),
+        quad_params({p.name: scenario.value(plant, p.name) for p in VEHICLE_PARAMS}),
+        StepSchedule(*(scenario.value(plant, f"reference_{n}")
+                       for n in ("times", "roll", "pitch", "yaw", "altitude"))),
+        np.array([v for n in ("position", "velocity", "euler", "euler_rates")
+                  for v in scenario.value(plant, f"initial_{n}")]),
+        _noise_stream(scenario), scenario.named(run_keys.DURATION),
+        scenario.value(plant, "control_period"), scenario.value(plant, "physics_step"),
+        (scenario.value(plant, "divergence_tilt"), scenario.value(plant, "divergence_min_altitude")),
+        scenario.value(plant, "lockstep_timeout"))
+
+
 def simulate_scenario(scenario: Scenario) -> RunData:
     """A scenario's closed loop in this process: the plant's vehicle and initial state, the
     controller's law (with its own model of the vehicle), the noise injector's stream.
@@ -96,25 +149,12 @@ def simulate_scenario(scenario: Scenario) -> RunData:
     ScenarioError (one line) for what only the graph runs: an external controller or a
     flight stack, a clock mode other than lockstep, sensor noise.
     """
-    check_simulable(scenario)
-    plant, ctrl = topics.PLANT_NODE, topics.CONTROLLER_NODE
-    law_class = load_law(scenario.named(run_keys.LAW))
-    gains = resolve(law_class.PARAMS, {p.name: scenario.value(ctrl, p.name, p)
-                                       for p in law_class.PARAMS})
-    law = law_class(gains, quad_params({p.name: scenario.value(ctrl, p.name)
-                                        for p in VEHICLE_PARAMS}))
-    vehicle = quad_params({p.name: scenario.value(plant, p.name) for p in VEHICLE_PARAMS})
-    schedule = StepSchedule(*(scenario.value(plant, f"reference_{n}")
-                              for n in ("times", "roll", "pitch", "yaw", "altitude")))
-    initial = np.array([v for n in ("position", "velocity", "euler", "euler_rates")
-                        for v in scenario.value(plant, f"initial_{n}")])
-    stream = _noise_stream(scenario)
+    setup = loop_setup(scenario)
     trajectory = simulate(
-        law, schedule, vehicle, scenario.named(run_keys.DURATION),
-        scenario.value(plant, "control_period"), scenario.value(plant, "physics_step"),
-        initial, None if stream is None else stream.at,
-        (scenario.value(plant, "divergence_tilt"), scenario.value(plant, "divergence_min_altitude")))
-    return _run_data(trajectory, scenario)
+        setup.law_class(setup.gains, setup.model), setup.schedule, setup.vehicle,
+        setup.duration, setup.control_period, setup.physics_step, setup.initial,
+        None if setup.noise is None else setup.noise.at, setup.limits, setup.law_timeout)
+    return run_data(trajectory, scenario)
 
 
 GRAPH_RUNS_IT = "the graph runs it (quadsil.run; a campaign's --engine graph)"
@@ -148,19 +188,27 @@ def _noise_stream(scenario: Scenario) -> HeldNoise | None:
                      scenario.value(noise, "corner_frequency"), 0)
 
 
-def run_labels(scenario: Scenario) -> dict[str, Any]:
+def run_labels(scenario: Scenario, engine: str = ENGINE_SIMULATE) -> dict[str, Any]:
     """What names a simulated run in its manifest, as the graph's does."""
-    return {"engine": ENGINE_SIMULATE, **scenario.labels(LOCKSTEP)}
+    return {"engine": engine, **scenario.labels(LOCKSTEP)}
 
 
-def _run_data(tr: Trajectory, scenario: Scenario) -> RunData:
+def run_data(tr: Trajectory, scenario: Scenario) -> RunData:
+    """The run's arrays and manifest, as the reader gives a graph run's."""
     references = np.array([[r.roll, r.pitch, r.yaw, r.altitude] for r in tr.references])
-    status = topics.STATUS_DIVERGED if tr.diverged else topics.STATUS_FINISHED
+    return arrays_run_data(scenario, ENGINE_SIMULATE, tr.diverged, tr.t, tr.states, references,
+                           tr.commands, tr.disturbance, tr.applied, tr.rotor_speeds)
+
+
+def arrays_run_data(scenario: Scenario, engine: str, diverged: str, t: np.ndarray, states: np.ndarray,
+                    references: np.ndarray, commands: np.ndarray, noise: np.ndarray,
+                    applied: np.ndarray, rotors: np.ndarray) -> RunData:
+    """RunData of one run's rows (as Trajectory's fields; references (K+1, 4))."""
+    status = topics.STATUS_DIVERGED if diverged else topics.STATUS_FINISHED
     manifest: dict[str, Any] = {
-        **run_labels(scenario), "status": status, "ended_at_s": float(tr.t[-1]),
-        "plant_report": {"ok": not tr.diverged, "steps": len(tr.t),
-                         "message": f"{status} {tr.diverged}".strip()}}
-    return RunData(t=tr.t, position=tr.states[:, 0:3], velocity=tr.states[:, 3:6],
-                   euler=tr.states[:, 6:9], reference=references, command=tr.commands,
-                   noise=tr.disturbance, applied=tr.applied,
-                   rotor_speeds=tr.rotor_speeds, manifest=manifest)
+        **run_labels(scenario, engine), "status": status, "ended_at_s": float(t[-1]),
+        "plant_report": {"ok": not diverged, "steps": len(t),
+                         "message": f"{status} {diverged}".strip()}}
+    return RunData(t=t, position=states[:, 0:3], velocity=states[:, 3:6],
+                   euler=states[:, 6:9], reference=references, command=commands,
+                   noise=noise, applied=applied, rotor_speeds=rotors, manifest=manifest)

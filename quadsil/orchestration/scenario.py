@@ -12,7 +12,9 @@ key and what was expected.
 from __future__ import annotations
 
 import contextlib
+import copy
 import difflib
+import functools
 import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -199,8 +201,13 @@ class Scenario:
         return (spec or NODE_SPECS[node][name]).default
 
     def to_yaml(self) -> str:
-        return yaml.safe_dump({k: {"ros__parameters": v} for k, v in self.sections.items()},
-                              sort_keys=True, default_flow_style=None)
+        """The params.yaml text: libyaml's where PyYAML has it (1 ms, not 20: a batch
+        writes hundreds), the same text as yaml.safe_dump's."""
+        return yaml.dump({k: {"ros__parameters": v} for k, v in self.sections.items()},
+                         Dumper=_DUMPER, sort_keys=True, default_flow_style=None)
+
+
+_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 
 
 def choices(kind: str) -> list[str]:
@@ -236,7 +243,7 @@ def read_yaml_file(path: Path, what: str = "scenario file") -> Any:
         if len(data) > MAX_YAML_BYTES:
             raise ScenarioError(f"{path}: larger than {MAX_YAML_BYTES >> 20} MiB; expected a "
                                 f"{what} (YAML) of a few kB")
-        return parse_yaml(data.decode("utf-8"))
+        return copy.deepcopy(_parse_file_text(data.decode("utf-8")))
     except ScenarioError:
         raise
     except UnicodeDecodeError as err:
@@ -256,6 +263,13 @@ def read_yaml_file(path: Path, what: str = "scenario file") -> Any:
         problem = getattr(err, "problem", None)
         raise ScenarioError(f"{path}: not valid YAML{line}"
                             + (f": {problem}" if problem else "")) from None
+
+
+@functools.lru_cache(maxsize=64)
+def _parse_file_text(text: str) -> Any:
+    # A campaign builds every run's scenario from the same three files: parsing them
+    # anew took 12 of 15 s of robustness.yaml's 450 runs (callers get a deep copy).
+    return parse_yaml(text)
 
 
 def read_sections(path: Path) -> dict[str, dict[str, Any]]:

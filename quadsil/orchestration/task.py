@@ -4,8 +4,10 @@ A ``RunTask`` holds the scenario already built and checked (once, before any run
 campaign starts), the run folder, its tags and how long to wait for an external
 controller, and its engine: the graph of ROS processes (a bag), or ``simulate``, the
 same closed loop computed in one process (``simulate_run``: RUN/signals.npz, no ROS).
-``run`` runs it in this process; ``command`` is the fresh interpreter that
-does the same (``python -m quadsil.orchestration.task TASK_JSON``, for Dask workers);
+A ``BatchTask`` is runs of the batch engine computed together (``simulate_batch``),
+each written as simulate writes its own. ``run`` runs either in this process;
+``command`` is the fresh interpreter that does the same (``python -m
+quadsil.orchestration.task -``, the task's JSON on its stdin; for Dask workers);
 ``title`` is what ``ps`` shows for it.
 """
 
@@ -22,6 +24,7 @@ from typing import Any
 
 from quad_contract import signals, topics
 from quad_contract.runfolder import ENGINE_GRAPH, ENGINE_SIMULATE, write_manifest
+from quadsil.orchestration.children import RUN_MARK
 from quadsil.errors import RunError
 from quadsil.orchestration.scenario import Scenario
 
@@ -33,7 +36,7 @@ class RunTask:
     tags: dict[str, Any] = field(default_factory=dict)
     wait: float = 60.0
     label: str = ""  # how progress lines name it; the run folder's name by default
-    engine: str = ENGINE_GRAPH  # or ENGINE_SIMULATE
+    engine: str = ENGINE_GRAPH  # or ENGINE_SIMULATE, ENGINE_BATCH
 
     @property
     def name(self) -> str:
@@ -55,20 +58,30 @@ class RunTask:
                    data["engine"])
 
 
-def title(task: RunTask) -> list[str]:
+def title(task: RunTask | BatchTask) -> list[str]:
     """The command line ps shows for the run: the CLI call it stands for."""
+    if isinstance(task, BatchTask):
+        return ["quadsil", "batch", f"{len(task.runs)} runs", task.runs[0].run_dir]
     return ["python", "-m", "quadsil", task.scenario.noise, task.scenario.controller,
             "--out", task.run_dir]
 
 
-def command(task: RunTask) -> list[str]:
-    """A fresh interpreter that runs task (where this process may not fork)."""
-    return [sys.executable, "-m", "quadsil.orchestration.task", task.to_json()]
+def command(task: RunTask | BatchTask) -> list[str]:
+    """A fresh interpreter that runs task (where this process may not fork); it reads the
+    task's JSON on its stdin (a batch of 225 runs is more than an argument may hold)."""
+    return [sys.executable, "-m", "quadsil.orchestration.task", "-", first_run_dir(task)]  # ps
 
 
-def run(task: RunTask) -> int:
+def run(task: RunTask | BatchTask) -> int:
     """Run the task here; the exit code of the CLI (0, 1, 130), its messages on stderr."""
     signals.handle_interrupts()
+    if in_process(task):   # what it starts is found by this after it ends (children.marked)
+        os.environ[RUN_MARK] = first_run_dir(task)
+    if isinstance(task, BatchTask):
+        errors = [e for e in simulate_batch(task).values() if e]
+        for error in errors[:3]:
+            print(f"error: {error}", file=sys.stderr)
+        return 1 if errors else 0
     if task.engine == ENGINE_SIMULATE:
         error = simulate_run(task)
         if error:
@@ -77,32 +90,123 @@ def run(task: RunTask) -> int:
     return run_one(task.scenario, Path(task.run_dir), wait=task.wait, tags=task.tags)
 
 
+def in_process(task: RunTask | BatchTask) -> bool:
+    """A task of an engine that computes its runs in one process (simulate, batch)."""
+    return isinstance(task, BatchTask) or task.engine != ENGINE_GRAPH
+
+
+def runs_of(task: RunTask | BatchTask) -> tuple[RunTask, ...]:
+    """The runs a task computes: a batch's, or the one."""
+    return task.runs if isinstance(task, BatchTask) else (task,)
+
+
+def first_run_dir(task: RunTask | BatchTask) -> str:
+    return runs_of(task)[0].run_dir
+
+
+def record_end(task: RunTask | BatchTask, why: str, strays: list[str]) -> None:
+    """After an in-process task's process ended: each run it left without a manifest of
+    an ended run is failed, saying why (its process crashed); the processes it left
+    behind, killed, are named in every run's manifest."""
+    from quad_contract.runfolder import read_manifest
+    from quadsil.orchestration.closed_loop import run_labels
+
+    for run in runs_of(task):
+        try:
+            manifest = read_manifest(Path(run.run_dir))
+        except (OSError, ValueError):
+            manifest = {}
+        crashed = "status" not in manifest   # these engines write it once, at the run's end
+        if crashed:
+            Path(run.run_dir).mkdir(parents=True, exist_ok=True)
+            manifest = {**run_labels(run.scenario, run.engine), "tags": dict(run.tags),
+                        "status": topics.STATUS_FAILED, "error": why}
+        if strays:
+            manifest["strays_killed"] = strays
+        if crashed or strays:
+            write_manifest(Path(run.run_dir), manifest)
+
+
 def simulate_run(task: RunTask) -> str:
     """The task's closed loop computed here (quadsil.simulate's), written as a run folder:
     params.yaml, signals.npz, then manifest.json (last: a folder without it is no run).
     Returns "" when the run finished or diverged, else why it failed (the manifest says
     so too)."""
-    from quadsil.orchestration.closed_loop import run_labels, simulate_scenario
-    from quadsil.orchestration.describe import git_commit, tag_units, versions
-    from run_analysis.reader import write_signals
+    from quadsil.orchestration.closed_loop import simulate_scenario
+
+    labels = _start_folder(task, _build_labels())
+    began = time.perf_counter()
+    try:
+        data = simulate_scenario(task.scenario)
+    except Exception as err:  # a plug-in law that raises: this run failed, not the campaign
+        data = err
+    return _end_folder(task, labels, data, {"wall_time_s": time.perf_counter() - began})
+
+
+def _build_labels() -> dict[str, Any]:
+    """What the code that computes a run is: the same for every run of a batch (git
+    describe takes 10 to 30 ms, once per run was seconds a batch)."""
+    from quadsil.orchestration.describe import git_commit, versions
+    return {"git_commit": git_commit(), "versions": versions()}
+
+
+def _start_folder(task: RunTask, build: dict[str, Any]) -> dict[str, Any]:
+    """The run folder with its params.yaml; the labels its manifest will carry."""
+    from quadsil.orchestration.closed_loop import run_labels
+    from quadsil.orchestration.describe import tag_units
 
     run_dir = Path(task.run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "params.yaml").write_text(task.scenario.to_yaml())
-    began = time.perf_counter()
-    labels = {**run_labels(task.scenario), "tags": dict(task.tags), "tag_units": tag_units(dict(task.tags)),
-              "params_file": "params.yaml", "git_commit": git_commit(), "versions": versions(),
-              "started_at": datetime.now(timezone.utc).isoformat()}
-    try:
-        data = simulate_scenario(task.scenario)
-    except Exception as err:  # a plug-in law that raises: this run failed, not the campaign
-        error = f"{task.scenario.controller}: {type(err).__name__}: {err}"
+    return {**run_labels(task.scenario, task.engine), "tags": dict(task.tags),
+            "tag_units": tag_units(dict(task.tags)), "params_file": "params.yaml", **build,
+            "started_at": datetime.now(timezone.utc).isoformat()}
+
+
+def _end_folder(task: RunTask, labels: dict[str, Any], data: Any, timing: dict[str, Any]) -> str:
+    """signals.npz, then the manifest (data: the RunData, or the exception that failed the
+    run); returns "" or why the run failed."""
+    from run_analysis.reader import write_signals
+
+    run_dir = Path(task.run_dir)
+    if isinstance(data, Exception):
+        error = f"{task.scenario.controller}: {type(data).__name__}: {data}"
         write_manifest(run_dir, {**labels, "status": topics.STATUS_FAILED, "error": error})
         return error
     write_signals(run_dir, data)
-    write_manifest(run_dir, {**data.manifest, **labels,
-                             "wall_time_s": time.perf_counter() - began})
+    write_manifest(run_dir, {**data.manifest, **labels, **timing})
     return ""
+
+
+@dataclass(frozen=True)
+class BatchTask:
+    """Runs the batch engine computes together (they share a batch.batch_key)."""
+
+    runs: tuple[RunTask, ...]
+
+    def to_json(self) -> str:
+        return json.dumps([json.loads(run.to_json()) for run in self.runs])
+
+    @classmethod
+    def from_json(cls, text: str) -> "BatchTask":
+        return cls(tuple(RunTask.from_json(json.dumps(run)) for run in json.loads(text)))
+
+
+def simulate_batch(batch: BatchTask) -> dict[str, str]:
+    """The batch's runs computed together (quadsil.orchestration.batch), each written as
+    simulate_run writes it. Returns each run folder's error ("" for finished or diverged)."""
+    from quad_plant.jit import kernel_name
+    from quadsil.orchestration.batch import simulate_scenarios
+
+    build = _build_labels()
+    labels = [_start_folder(task, build) for task in batch.runs]
+    began = time.perf_counter()
+    results = simulate_scenarios([task.scenario for task in batch.runs])
+    wall = time.perf_counter() - began
+    timing = {"wall_time_s": wall / len(batch.runs),
+              "batch": {"runs": len(batch.runs), "wall_time_s": wall, "kernel": kernel_name()}}
+    return {task.run_dir: _end_folder(task, start, data, timing)
+            for task, start, data in zip(batch.runs, labels, results)}
 
 
 NOTHING_STARTED = "interrupted before anything started; nothing was written"
@@ -168,7 +272,8 @@ def print_metrics(run_dir: Path, manifest: dict[str, Any], band: float) -> None:
 def main() -> int:
     if os.environ.pop("QUADSIL_DIE_WITH_PARENT", None):  # a campaign's run: end with it
         signals.die_with_parent()
-    return run(RunTask.from_json(sys.argv[1]))
+    text = sys.stdin.read() if sys.argv[1] == "-" else sys.argv[1]
+    return run(BatchTask.from_json(text) if text.startswith("[") else RunTask.from_json(text))
 
 
 if __name__ == "__main__":
