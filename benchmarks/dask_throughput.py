@@ -35,7 +35,7 @@ def one_campaign(workers: int, shared: bool, runs: int, duration: float, out: Pa
                       local_directory=str(out / "workers")) as cluster:
         backend = backends.DaskCluster(cluster.scheduler_address, shared_out=shared)
         began = time.monotonic()
-        summaries = list(backend.map(tasks))
+        summaries = [s for batch in backend.map(tasks) for s in batch]
         wall = time.monotonic() - began
         backend.close()
     bad = [s for s in summaries if s["status"] != "finished"]
