@@ -191,8 +191,10 @@ def test_a_heartbeat_that_stops_fails_the_run_on_the_simulated_clock(tmp_path):
         r"simulated time, nor in the 1 s of wall time the state at t = [\d.]+ s waited for "
         r"one \(COM_OF_LOSS_T 1 s\)", failsafe).groups())
     # The first state a second of simulated time after the last heartbeat (its node's
-    # timer runs at 10 Hz of wall time; it counts the odometry at rest before the run too).
-    assert 1.0 < age <= 1.02 and age < t < float(DURATION) - 1.0, failsafe
+    # timer runs at 10 Hz of wall time). The node counts the odometry at rest before the
+    # run too, so when arming takes long its heartbeat stops before t = 0 (the last one
+    # then came at t = 0, and age == t): age <= t, not <.
+    assert 1.0 < age <= 1.02 and age <= t < float(DURATION) - 1.0, failsafe
     assert m["ended_at_s"] == pytest.approx(t, abs=0.011)
     assert m["flight_stack"]["clock_of_heartbeat"].startswith("simulated in flight")
 
