@@ -1,12 +1,12 @@
 #!/usr/bin/env python3
-"""python run_campaign.py SPEC [options]: the CLI is quadsil/orchestration/campaign_cli.py."""
+"""python run_campaign.py SPEC [options]: the CLI is quadsil/cli/campaign.py."""
 import sys
 
 try:
     from quad_contract import signals
 
     signals.record_interrupts_from_start()  # before the imports: they take 0.5 s
-    from quadsil.orchestration.campaign_cli import main_entry
+    from quadsil.cli.campaign import main_entry
 except KeyboardInterrupt:  # before the line above took effect; nothing has started
     print("interrupted before anything started; nothing was written", file=sys.stderr)
     sys.exit(130)

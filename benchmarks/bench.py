@@ -24,7 +24,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-from quadsil.orchestration import domains  # noqa: E402
+from quadsil.graph import domains  # noqa: E402
 
 
 def python_loop_s() -> float:

@@ -34,7 +34,7 @@ from run_analysis.metrics import axis_metrics  # noqa: E402
 from quad_plant import model  # noqa: E402
 from quad_contract.vehicle import QuadParams, wrench_from_rotor_speeds  # noqa: E402
 from quad_contract import frames  # noqa: E402
-from quadsil.orchestration.scenario import SCENARIO_DIR, parse_yaml  # noqa: E402
+from quadsil.scenario.files import SCENARIO_DIR, parse_yaml  # noqa: E402
 
 STEP_AT = 1.0
 REFERENCE = (0.1, 0.1, 0.1, 1.0)  # roll, pitch, yaw rad; altitude m (common.yaml's steps)

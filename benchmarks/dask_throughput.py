@@ -21,7 +21,9 @@ from pathlib import Path
 
 from dask.distributed import LocalCluster
 
-from quadsil.orchestration import backends, campaign_spec
+from quadsil.campaigns import backends
+
+from quadsil.campaigns import campaign_spec
 
 
 def one_campaign(workers: int, shared: bool, runs: int, duration: float, out: Path) -> dict:

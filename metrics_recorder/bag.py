@@ -13,7 +13,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 # get_typestore imports the store's module on first use: 90 ms of CPU, for the types of
 # every ROS 2 release it builds on. Imported with this module, it is already in a
-# recorder forked from a preloaded orchestrator (quadsil/orchestration/forking.py).
+# recorder forked from a preloaded orchestrator (quadsil/graph/forking.py).
 from rosbags.typesys.stores import ros2_jazzy  # noqa: F401
 
 from quad_contract import integrity

@@ -2,5 +2,5 @@
 
 Topic names and types (topics), frames (frames), parameter specs (params), the wire
 format (cdr, messages), the nodes' ROS helpers (ros) and signal handling (signals).
-Nothing here imports a node package or the orchestration layer.
+Nothing here imports a node package or quadsil.
 """

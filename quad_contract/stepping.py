@@ -2,7 +2,7 @@
 
 The plant owns simulated time. A rule object decides, from the commands that reach the
 plant (stamp, value, wall arrival time) and the wall clock, when step k ends and which
-command is applied during it. The plant node and ``quadsil.orchestration.closed_loop`` both step
+command is applied during it. The plant node and ``quadsil.engines.closed_loop`` both step
 through these rules; nothing here reads a clock itself, so every case is testable.
 
 - ``lockstep`` (default): step k ends when the command stamped t_k arrives. Deterministic:

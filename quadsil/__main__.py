@@ -19,6 +19,6 @@ if sys.argv[1:2] == ["psd"]:
     sys.exit(main(sys.argv[2:]))
 
 signals.record_interrupts_from_start()  # before the imports: they take 0.5 s
-from quadsil.orchestration.cli import main_entry  # noqa: E402
+from quadsil.cli.run import main_entry  # noqa: E402
 
 main_entry()

@@ -31,13 +31,15 @@ from run_analysis.columns import ARRAYS, columns  # the arrays a Run hands on
 from run_analysis.metrics import StepMetrics, band_from_percent
 from quad_contract import topics
 from quadsil.errors import RunError
-from quadsil.orchestration import domains
-from quadsil.orchestration import run_keys
-from quadsil.orchestration import scenario as scenarios
+from quadsil.graph import domains
+from quadsil.scenario import run_keys
+from quadsil.scenario.files import (SCENARIO_DIR, Scenario, ScenarioError, build,
+                                    parse_param, parse_param_key, read_sections,
+                                    refuse_run_naming)
 from quad_contract.stepping import WALLCLOCK
 
 NOISE_LEVELS = {topics.OUR_NOISE_LEVEL: None,
-                "as_printed": scenarios.SCENARIO_DIR / "noise_levels" / "as_printed.yaml"}
+                "as_printed": SCENARIO_DIR / "noise_levels" / "as_printed.yaml"}
 TAG_KEY = re.compile(r"[A-Za-z_][A-Za-z0-9_]*$")
 NAME_MAX, PATH_MAX = 255, 4095  # bytes, Linux
 TAG_TEXT_MAX = 1000   # characters of a tag's text: a label, which every report repeats
@@ -45,7 +47,7 @@ WAIT_MAX = 86_400.0   # s of wall time a run may be told to wait: a day
 CAMPAIGN_ENTRIES = ("runs", "report")   # what a campaign makes in its folder
 
 
-class ArgumentError(scenarios.ScenarioError):
+class ArgumentError(ScenarioError):
     """An argument of the Python API of the wrong kind (a ValueError, one line, in the
     API's own terms: the argument's name, what it takes, what it got)."""
 
@@ -108,7 +110,7 @@ def build_scenario(noise: str, controller: str, *, duration: float | None = None
                    seed: int | None = None, params: Mapping[str, Any] | Iterable[str] = (),
                    scenario_files: Iterable[Path | str] = (), clock: str | None = None,
                    real_time_factor: float | None = None, noise_level: str = topics.OUR_NOISE_LEVEL,
-                   names: Mapping[str, str] = PYTHON_NAMES) -> scenarios.Scenario:
+                   names: Mapping[str, str] = PYTHON_NAMES) -> Scenario:
     """The scenario of one run, every value checked, without running it.
 
     Parameters
@@ -123,7 +125,7 @@ def build_scenario(noise: str, controller: str, *, duration: float | None = None
 
     Returns
     -------
-    quadsil.orchestration.scenario.Scenario
+    quadsil.scenario.files.Scenario
         Every node's parameters, as its params.yaml will hold them.
 
     Raises
@@ -132,17 +134,17 @@ def build_scenario(noise: str, controller: str, *, duration: float | None = None
         One line naming the bad value and what it takes.
     """
     if noise_level not in NOISE_LEVELS:
-        raise scenarios.ScenarioError(f"noise level {noise_level!r}: expected "
+        raise ScenarioError(f"noise level {noise_level!r}: expected "
                                       f"{', '.join(NOISE_LEVELS)}")
     overrides = parse_params(params, names)
-    scenarios.refuse_run_naming(overrides, names["params"].strip(" =:"))
+    refuse_run_naming(overrides, names["params"].strip(" =:"))
     for path in scenario_files:
-        scenarios.refuse_run_naming(scenarios.read_sections(Path(path)), str(path))
+        refuse_run_naming(read_sections(Path(path)), str(path))
     if real_time_factor is not None and clock != WALLCLOCK:
-        raise scenarios.ScenarioError(f"{names['real_time_factor']}{real_time_factor:g}: "
+        raise ScenarioError(f"{names['real_time_factor']}{real_time_factor:g}: "
                                       f"only with {names['clock']}{WALLCLOCK}")
     level = [NOISE_LEVELS[noise_level]] if NOISE_LEVELS[noise_level] else []
-    return scenarios.build(noise, controller, overrides, level + [Path(f) for f in scenario_files],
+    return build(noise, controller, overrides, level + [Path(f) for f in scenario_files],
                            named={run_keys.DURATION: duration, run_keys.SEED: seed,
                                   run_keys.CLOCK_MODE: clock,
                                   run_keys.REAL_TIME_FACTOR: real_time_factor})
@@ -153,10 +155,10 @@ def parse_params(params: Mapping[str, Any] | Iterable[str],
     """{"NODE:NAME": value} or ["NODE:NAME=VALUE"] to scenario overrides {node: {name: value}}."""
     out: dict[str, dict[str, Any]] = {}
     if isinstance(params, Mapping):
-        items = [(*scenarios.parse_param_key(key, names["params_key"].rstrip()), value)
+        items = [(*parse_param_key(key, names["params_key"].rstrip()), value)
                  for key, value in params.items()]
     else:
-        items = [scenarios.parse_param(text, names["params"].rstrip()) for text in params]
+        items = [parse_param(text, names["params"].rstrip()) for text in params]
     for section, name, value in items:
         out.setdefault(section, {})[name] = value
     return out
@@ -166,16 +168,16 @@ def check_tags(tags: Mapping[str, Any], names: Mapping[str, str] = PYTHON_NAMES)
     """Manifest labels: names for keys, finite numbers, booleans or text for values."""
     for key, value in tags.items():
         if isinstance(value, str) and len(value) > TAG_TEXT_MAX:
-            raise scenarios.ScenarioError(f"{names['tags']}{key}=...: a text of {len(value)} "
+            raise ScenarioError(f"{names['tags']}{key}=...: a text of {len(value)} "
                                           f"characters; a tag holds at most {TAG_TEXT_MAX}")
         finite = not isinstance(value, float) or math.isfinite(value)
         if not (isinstance(key, str) and TAG_KEY.match(key)
                 and isinstance(value, (str, int, float, bool)) and finite):
-            raise scenarios.ScenarioError(f"{names['tags']}{key}={value!r}: expected KEY=VALUE, "
+            raise ScenarioError(f"{names['tags']}{key}={value!r}: expected KEY=VALUE, "
                                           f"KEY a name (letters, digits, _), VALUE a finite "
                                           f"number, true/false or text")
     if topics.NOISE_LEVEL_TAG in tags:
-        raise scenarios.ScenarioError(f"{names['tags']}{topics.NOISE_LEVEL_TAG}: set by "
+        raise ScenarioError(f"{names['tags']}{topics.NOISE_LEVEL_TAG}: set by "
                                       f"{names['noise_level'].strip()}")
     return dict(tags)
 
@@ -191,15 +193,15 @@ def check_out_dir(path: Path, names: Mapping[str, str] = PYTHON_NAMES) -> None:
     """A folder that can be created and does not exist yet; ValueError (one line) if not."""
     control = sorted({c for c in str(path) if ord(c) < 32 or ord(c) == 127})
     if control:   # a newline or a tab in a folder name breaks every line that names it
-        raise scenarios.ScenarioError(f"output folder {str(path)!r}: a control character "
+        raise ScenarioError(f"output folder {str(path)!r}: a control character "
                                       f"({', '.join(map(repr, control))}) in its name")
     too_long = [part for part in path.parts if len(os.fsencode(part)) > NAME_MAX]
     if too_long or len(os.fsencode(str(path.absolute()))) > PATH_MAX:
         what = (f"its name {too_long[0][:40]}... is longer than {NAME_MAX} bytes" if too_long
                 else f"the path is longer than {PATH_MAX} bytes")
-        raise scenarios.ScenarioError(f"output folder {str(path)[:80]}... cannot be created: {what}")
+        raise ScenarioError(f"output folder {str(path)[:80]}... cannot be created: {what}")
     if path.exists() or path.is_symlink():  # a dangling symlink or a loop exists too
-        raise scenarios.ScenarioError(f"output folder {path} exists already; choose another "
+        raise ScenarioError(f"output folder {path} exists already; choose another "
                                       f"{names['out'].strip()}")
     check_writable(path)
 
@@ -211,19 +213,19 @@ def check_writable(path: Path) -> None:
         parent = parent.parent
     verb = "written in" if parent == path else "created"
     if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
-        raise scenarios.ScenarioError(f"output folder {path} cannot be {verb}: "
+        raise ScenarioError(f"output folder {path} cannot be {verb}: "
                                       f"{parent} is not a writable folder")
     try:   # root passes access() where mkdir still fails (/sys, a read-only mount)
         os.rmdir(tempfile.mkdtemp(prefix=".quadsil-probe-", dir=parent))
     except OSError as err:
-        raise scenarios.ScenarioError(f"output folder {path} cannot be {verb}"
+        raise ScenarioError(f"output folder {path} cannot be {verb}"
                                       f"{'' if parent == path else f' in {parent}'}: "
                                       f"{(err.strerror or str(err)).lower()}") from None
 
 
 def check_domain(domain_id: int | None, names: Mapping[str, str] = PYTHON_NAMES) -> None:
     if domain_id is not None and domain_id not in domains.DOMAIN_RANGE:
-        raise scenarios.ScenarioError(f"{names['domain_id']}{domain_id}: expected "
+        raise ScenarioError(f"{names['domain_id']}{domain_id}: expected "
                                       f"{domains.DOMAIN_RANGE_TEXT}")
 
 
@@ -235,7 +237,7 @@ def check_seconds(key: str, value: float, names: Mapping[str, str] = PYTHON_NAME
     """A span of wall time in s: > 0 and at most WAIT_MAX (a day), else the one line naming
     it (names[key]); 1e308 was taken, and Python's own waits stop at a few hundred years."""
     if not 0 < value <= WAIT_MAX:
-        raise scenarios.ScenarioError(f"{names[key]}{value:g}: expected a number > 0 and "
+        raise ScenarioError(f"{names[key]}{value:g}: expected a number > 0 and "
                                       f"at most {WAIT_MAX:g} s (a day)")
 
 
@@ -310,12 +312,12 @@ def run(noise: str, controller: str, *, duration: float | None = None, seed: int
                         progress=progress, check=check)
 
 
-def run_scenario(scenario: scenarios.Scenario, run_dir: Path, *, wait: float = 60.0,
+def run_scenario(scenario: Scenario, run_dir: Path, *, wait: float = 60.0,
                  domain_id: int | None = None, tags: Mapping[str, Any] | None = None,
                  progress: Callable[[str], None] | None = None, check: bool = True) -> "Run":
     """Run a scenario built by build_scenario into run_dir (which must not exist)."""
-    from quadsil.orchestration import forked_run, forking
-    from quadsil.orchestration import orchestrator  # after the checks: rclpy is slow to import
+    from quadsil.graph import forked_run, forking
+    from quadsil.graph import orchestrator  # after the checks: rclpy is slow to import
 
     # In a child where this process may fork, so that no DDS thread stays here (forked_run).
     execute = forked_run.execute if forking.fork_is_safe() else orchestrator.execute
@@ -353,7 +355,7 @@ def simulate(noise: str, controller: str, *, duration: float | None = None,
     clock and actuator noise only; an external controller, a flight stack, another
     clock or sensor noise raise ValueError: those are the graph's (``run``).
     """
-    from quadsil.orchestration.closed_loop import simulate_scenario
+    from quadsil.engines.closed_loop import simulate_scenario
 
     check_run_arguments(noise, controller, duration, seed, params, scenario_files)
     scenario = build_scenario(noise, controller, duration=duration, seed=seed, params=params,
@@ -401,8 +403,8 @@ def simulate_batch(noise: str, controller: str, *, seeds: Iterable[int] = (0,),
         The first failed run's error (a plug-in law that raised, a non-finite command),
         with a note naming the run.
     """
-    from quadsil.orchestration.batch import chunk_size, simulate_scenarios
-    from quadsil.orchestration.closed_loop import check_simulable
+    from quadsil.engines.batch import chunk_size, simulate_scenarios
+    from quadsil.engines.closed_loop import check_simulable
 
     check_run_arguments(noise, controller, duration, None, params, scenario_files,
                         progress=progress)
@@ -787,8 +789,8 @@ def campaign(spec: Path | str | Mapping[str, Any], *, out: Path | str | None = N
         axis); ``runs_frame()`` has every run's metrics. The report is in OUT/report.
     """
     from run_analysis.statistics import build_statistics_report
-    from quadsil.orchestration import backends, campaign_spec
-    from quadsil.orchestration import campaign as campaigns
+    from quadsil.campaigns import backends, campaign_spec
+    from quadsil.campaigns import driver
 
     _expect("spec", spec, _is_path(spec) or isinstance(spec, Mapping),
             "a spec file path or a dict of its keys")
@@ -802,22 +804,22 @@ def campaign(spec: Path | str | Mapping[str, Any], *, out: Path | str | None = N
     if scheduler_timeout is not None:
         check_seconds("scheduler_timeout", scheduler_timeout, names)
     if engine not in ENGINES:
-        raise scenarios.ScenarioError(f"{names['engine']}{engine!r}: expected one of "
+        raise ScenarioError(f"{names['engine']}{engine!r}: expected one of "
                                       f"{', '.join(ENGINES)}")
     loaded = campaign_spec.load_spec(spec, campaign_spec.MAX_RUNS if max_runs is None else max_runs,
                                      engine)
     jobs = (os.cpu_count() or 1) if jobs is None else jobs
     if jobs < 1:
-        raise scenarios.ScenarioError(f"{names['jobs']}{jobs}: expected 1 or more")
+        raise ScenarioError(f"{names['jobs']}{jobs}: expected 1 or more")
     out = Path(out) if out is not None else campaign_out(spec)
     if (out.exists() or out.is_symlink()) and not out.is_dir():
-        raise scenarios.ScenarioError(f"{names['out']}{out}: exists and is not a folder; "
+        raise ScenarioError(f"{names['out']}{out}: exists and is not a folder; "
                                       f"choose another")
     check_writable(out)  # a read-only file system gave an OSError traceback
     foreign = sorted(p.name for p in out.iterdir() if p.name not in CAMPAIGN_ENTRIES) \
         if out.is_dir() else []
     if foreign:   # a campaign wrote runs/ and report/ into any folder, and said nothing
-        raise scenarios.ScenarioError(f"{names['out']}{out}: a folder no campaign made (it "
+        raise ScenarioError(f"{names['out']}{out}: a folder no campaign made (it "
                                       f"holds {', '.join(foreign[:3])}"
                                       f"{', ...' if len(foreign) > 3 else ''}); choose a new "
                                       f"or empty folder")
@@ -825,7 +827,7 @@ def campaign(spec: Path | str | Mapping[str, Any], *, out: Path | str | None = N
                                     scheduler_timeout or backends.SCHEDULER_TIMEOUT) if scheduler
                else backends.LocalPool(jobs))
     try:
-        counts = campaigns.run_campaign(loaded, out, backend, retry_failed,
+        counts = driver.run_campaign(loaded, out, backend, retry_failed,
                                         progress=progress or (lambda text: None))
     finally:
         if scheduler:

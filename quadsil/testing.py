@@ -8,7 +8,7 @@ import signal
 import time
 from typing import Iterable
 
-from quadsil.orchestration import children
+from quadsil.graph import children
 
 
 def command_lines(text: str) -> dict[int, str]:

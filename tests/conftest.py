@@ -21,7 +21,9 @@ import pytest
 import forked_cli
 from quad_contract import threads
 from quadsil import testing
-from quadsil.orchestration import domains, law_probe, shm
+from quadsil.graph import domains
+from quadsil.scenario import law_probe
+from quadsil.graph import shm
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -192,7 +194,7 @@ def refuse_here(*args: str) -> subprocess.CompletedProcess:
     fresh interpreter and its imports. Input that it would run is an AssertionError,
     never a run; its signal handlers, sys.path, environment and folder are put back.
     test_tools.py still types every kind of refusal as a user does."""
-    from quadsil.orchestration import cli
+    from quadsil.cli import run as cli
 
     def started(*_: Any, **__: Any) -> int:
         raise AssertionError(f"run_scenario.py {' '.join(args)} was accepted: it would start a run")

@@ -36,10 +36,10 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from quadsil.orchestration import forking
+    from quadsil.graph import forking
 
 # What the scripts and modules the tests start import (a run's nodes: forking.preload).
-PRELOADED = ("quadsil.orchestration.cli", "quadsil.orchestration.campaign_cli",
+PRELOADED = ("quadsil.cli.run", "quadsil.cli.campaign",
              "run_analysis.cli", "metrics_recorder.cli")
 MESSAGE_MAX = 1 << 20  # a request: arguments and environment (SOCK_SEQPACKET, one each)
 
@@ -159,7 +159,7 @@ def _read_until_closed(fds: list[int], deadline: float | None) -> list[str]:
 def serve(sock: socket.socket) -> None:
     """The server: fork a run for each request, and say when each has exited."""
     from quad_contract import signals  # the server's imports: a pytest process needs none
-    from quadsil.orchestration import forking, orchestrator
+    from quadsil.graph import forking, orchestrator
 
     signals.die_with_parent()
     for module in PRELOADED:
@@ -184,7 +184,7 @@ def serve(sock: socket.socket) -> None:
 
 
 def _start(request: dict, fds: list[int], sys_path: list[str]) -> forking.ForkedProcess:
-    from quadsil.orchestration import forking
+    from quadsil.graph import forking
 
     argv, cwd = request["argv"], request["cwd"]
 

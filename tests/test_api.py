@@ -33,7 +33,7 @@ def test_runs_from_one_process_leave_it_free_to_fork_the_next_run_s_nodes(tmp_pa
     script.write_text(
         "import json, sys\n"
         "import quadsil\n"
-        "from quadsil.orchestration import forking\n"
+        "from quadsil.graph import forking\n"
         "seen = []\n"
         "for k in range(2):\n"
         "    lines = []\n"

@@ -11,11 +11,11 @@ from quad_contract.references import StepSchedule
 from quad_contract.vehicle import (QuadParams, rotor_speeds, rotor_speeds_many, stack_vehicles,
                                    wrench_from_rotor_speeds, wrench_many)
 from quad_plant import jit, model
-from quadsil.orchestration import run_keys
-from quadsil.orchestration import scenario as scenarios
-from quadsil.orchestration.batch import batch_key, simulate_scenarios
-from quadsil.orchestration.closed_loop import simulate_scenario
-from quadsil.orchestration.scenario import ScenarioError
+from quadsil.scenario import run_keys
+from quadsil.scenario.files import build
+from quadsil.engines.batch import batch_key, simulate_scenarios
+from quadsil.engines.closed_loop import simulate_scenario
+from quadsil.scenario.files import ScenarioError
 
 SHORT = {"quad_plant": {"reference_times": [0.0, 0.2]}}   # a step at 0.2 s of a 1 s run
 RNG = np.random.default_rng(41)
@@ -25,7 +25,7 @@ def scenario(noise="brown", law="backstepping", seed=0, duration=1.0, **sections
     overrides = {name: dict(values) for name, values in SHORT.items()}
     for section, values in sections.items():
         overrides.setdefault(section, {}).update(values)
-    return scenarios.build(noise, law, overrides,
+    return build(noise, law, overrides,
                            named={run_keys.DURATION: duration, run_keys.SEED: seed})
 
 
@@ -208,7 +208,7 @@ def test_simulate_batch_refuses_bad_input_in_one_line(kwargs, says):
 # A campaign's batches.
 
 def spec_tasks(tmp_path, **keys):
-    from quadsil.orchestration import campaign_spec
+    from quadsil.campaigns import campaign_spec
     spec = campaign_spec.load_spec({"controllers": ["pid", "backstepping"], "noises": ["white"],
                                     "scales": [1.0], "injections": ["actuator"], "seeds": 5,
                                     "duration": 1.0, **keys}, engine="batch")
@@ -216,7 +216,7 @@ def spec_tasks(tmp_path, **keys):
 
 
 def test_a_campaign_is_cut_into_even_batches_one_a_job_or_of_at_most_a_chunk(tmp_path):
-    from quadsil.orchestration.campaign import batches
+    from quadsil.campaigns.driver import batches
     todo = spec_tasks(tmp_path)
     assert [len(b.runs) for b in batches(todo, jobs=2)] == [5, 5]   # laws share a batch
     assert [len(b.runs) for b in batches(todo, jobs=1, chunk=4)] == [3, 3, 4]
@@ -224,14 +224,14 @@ def test_a_campaign_is_cut_into_even_batches_one_a_job_or_of_at_most_a_chunk(tmp
 
 
 def test_a_batch_holds_as_many_runs_as_its_rows_allow(tmp_path):
-    from quadsil.orchestration import batch
+    from quadsil.engines import batch
     short, long = scenario(duration=1.0), scenario(duration=2000.0)
     assert batch.chunk_size(short) == batch.CHUNK
     assert batch.chunk_size(long) == batch.CHUNK_BYTES // (200_001 * batch.ROW_BYTES) == 5
 
 
 def test_runs_of_another_duration_are_another_batch(tmp_path):
-    from quadsil.orchestration.campaign import batches
+    from quadsil.campaigns.driver import batches
     todo = spec_tasks(tmp_path) + spec_tasks(tmp_path / "long", duration=2.0)
     assert sorted({b.runs[0].scenario.named(run_keys.DURATION) for b in batches(todo, jobs=1)}) == [1.0, 2.0]
     assert all(len({r.scenario.named(run_keys.DURATION) for r in b.runs}) == 1

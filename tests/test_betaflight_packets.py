@@ -404,10 +404,9 @@ def test_a_cli_line_the_firmware_cannot_take_whole_is_named():
 def test_a_run_with_such_a_line_is_refused_before_anything_starts(line, says):
     """A 600-character line was cut by the firmware's 256-byte buffer: its echo was not the
     line, the firmware's ###ERROR went unseen, and the run ended finished (issue 42)."""
-    from quadsil.orchestration import scenario
-
-    with pytest.raises(scenario.ScenarioError) as refused:
-        scenario.build("none", "betaflight", overrides={"controller": {config.CLI: [line]}})
+    from quadsil.scenario.files import ScenarioError, build
+    with pytest.raises(ScenarioError) as refused:
+        build("none", "betaflight", overrides={"controller": {config.CLI: [line]}})
     message = str(refused.value)
     assert message.startswith("controller: betaflight.cli: line 'set ") and says in message
     assert "\n" not in message and len(message) < 200
@@ -419,8 +418,7 @@ def test_a_run_with_such_a_line_is_refused_before_anything_starts(line, says):
 ])
 def test_an_origin_off_the_earth_is_refused_before_anything_starts(origin, says):
     """The virtual GPS took a latitude of 10000 deg (issue 42)."""
-    from quadsil.orchestration import scenario
-
+    from quadsil.scenario.files import ScenarioError, build
     assert config.origin_fault([47.0, 8.0, 400.0]) == ""
-    with pytest.raises(scenario.ScenarioError, match=f"controller: betaflight.origin: {says}"):
-        scenario.build("none", "betaflight", overrides={"controller": {config.ORIGIN: origin}})
+    with pytest.raises(ScenarioError, match=f"controller: betaflight.origin: {says}"):
+        build("none", "betaflight", overrides={"controller": {config.ORIGIN: origin}})

@@ -18,7 +18,9 @@ import pytest
 from conftest import QUICK_DRAIN_PARAM, REPO, processes_mentioning, run_python
 from run_analysis.reader import load_run
 from run_analysis.statistics import build_statistics_report
-from quadsil.orchestration import backends, campaign, campaign_spec
+from quadsil.campaigns import backends
+from quadsil.campaigns import driver as campaign
+from quadsil.campaigns import campaign_spec
 
 pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
 
@@ -176,7 +178,7 @@ def test_a_worker_killed_mid_run_is_retried_and_the_campaign_completes(dask_clus
     victim = None
     deadline = time.monotonic() + 120
     while victim is None and time.monotonic() < deadline and proc.poll() is None:
-        for run_pid in processes_running("quadsil.orchestration.task"):
+        for run_pid in processes_running("quadsil.campaigns.task"):
             owners = workers.intersection(ancestors(run_pid))
             if owners:
                 victim = owners.pop()

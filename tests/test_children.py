@@ -1,4 +1,4 @@
-"""quadsil.orchestration.children: which processes a run's nodes left behind (core)."""
+"""quadsil.graph.children: which processes a run's nodes left behind (core)."""
 
 import os
 import subprocess
@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from quadsil.orchestration import children
+from quadsil.graph import children
 
 TITLED = "import setproctitle, sys, time; setproctitle.setproctitle(sys.argv[1]); time.sleep(60)"
 

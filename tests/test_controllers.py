@@ -14,7 +14,7 @@ from quad_plant import model
 from quad_contract.vehicle import QuadParams
 from quad_contract.references import Reference, StepSchedule
 from quad_contract import frames
-from quadsil.orchestration.closed_loop import simulate
+from quadsil.engines.closed_loop import simulate
 from quad_contract.params import resolve
 
 V = QuadParams()

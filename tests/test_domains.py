@@ -1,4 +1,4 @@
-"""The domain lease (quadsil.orchestration.domains): exclusive, and blind to the environment."""
+"""The domain lease (quadsil.graph.domains): exclusive, and blind to the environment."""
 
 import os
 import socket
@@ -9,11 +9,11 @@ import time
 
 import pytest
 
-from quadsil.orchestration import domains
+from quadsil.graph import domains
 
 HOLDER = textwrap.dedent("""
     import sys
-    from quadsil.orchestration import domains
+    from quadsil.graph import domains
     with domains.DomainLease(int(sys.argv[1])):
         print("held", flush=True)
         sys.stdin.read()  # until the test closes our stdin
@@ -71,7 +71,7 @@ def test_the_discovery_port_is_the_rtps_one():
 
 def test_only_new_segments_of_dead_owners_are_removed(tmp_path):
     import fcntl
-    from quadsil.orchestration import shm
+    from quadsil.graph import shm
 
     def segment(name):
         (tmp_path / name).write_bytes(b"\0" * 64)
@@ -94,7 +94,7 @@ def test_only_new_segments_of_dead_owners_are_removed(tmp_path):
 
 
 def test_only_empty_ports_of_the_domain_that_no_process_has_open_are_removed(tmp_path):
-    from quadsil.orchestration import shm
+    from quadsil.graph import shm
 
     for name, size in (("fastrtps_port17171", 0),      # domain 39: a dead creator's
                        ("fastrtps_port17173", 0),      # domain 39: being created (open)

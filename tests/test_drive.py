@@ -2,9 +2,9 @@
 
 from pathlib import Path
 
-from quadsil.orchestration.campaign import drive
-from quadsil.orchestration.scenario import Scenario
-from quadsil.orchestration.task import RunTask
+from quadsil.campaigns.driver import drive
+from quadsil.scenario.files import Scenario
+from quadsil.campaigns.task import RunTask
 
 
 class Backend:

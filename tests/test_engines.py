@@ -14,8 +14,8 @@ import pytest
 import quadsil
 from conftest import REPO
 from quad_contract.runfolder import SIGNALS_FILE
-from quadsil.orchestration import campaign_spec
-from quadsil.orchestration.scenario import ScenarioError
+from quadsil.campaigns import campaign_spec
+from quadsil.scenario.files import ScenarioError
 from run_analysis.report import build_report
 from run_analysis.statistics import build_statistics_report
 
@@ -250,7 +250,7 @@ def test_a_law_that_sleeps_fails_its_run_after_lockstep_timeout(tmp_path, engine
 
 
 def test_quadsil_simulate_fails_a_sleeping_law_after_lockstep_timeout():
-    from quadsil.orchestration.watchdog import LawTimeout
+    from quadsil.engines.watchdog import LawTimeout
     with pytest.raises(LawTimeout, match=r"within 1 s .* for t = 0.500 s$"):
         quadsil.simulate("none", "tests.plugin_laws:LateSleepingLaw", duration=1.0,
                          params={"quad_plant:lockstep_timeout": 1.0})

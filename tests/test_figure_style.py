@@ -66,7 +66,7 @@ def test_a_sweep_figure_cuts_overshoot_at_0_flags_it_and_ticks_the_swept_values(
 
 
 def test_a_swept_parameter_s_unit_comes_from_its_spec():
-    from quadsil.orchestration.describe import tag_units
+    from quadsil.scenario.describe import tag_units
 
     assert tag_units({"quad_plant:mass": 0.7, "scale": 2.0, "controller:nothing": 1}) == {
         "quad_plant:mass": "kg"}

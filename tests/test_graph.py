@@ -13,8 +13,8 @@ from quad_controllers.laws import LAWS
 from quad_contract.vehicle import quad_params
 from quad_contract.references import StepSchedule
 from quad_contract import topics
-from quadsil.orchestration import scenario
-from quadsil.orchestration.closed_loop import simulate
+from quadsil.scenario.files import SHARED, build
+from quadsil.engines.closed_loop import simulate
 from quad_contract.params import resolve
 
 pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
@@ -95,7 +95,7 @@ def test_attitude_and_altitude_converge_without_noise(clean_run):
 
 def test_graph_reproduces_the_core_closed_loop(clean_run):
     """The ROS graph adds transport, not dynamics: same trajectory as the pure loop."""
-    s = scenario.build("none", "backstepping", {scenario.SHARED: {"duration": DURATION}})
+    s = build("none", "backstepping", {SHARED: {"duration": DURATION}})
     plant, ctrl = topics.PLANT_NODE, topics.CONTROLLER_NODE
     law_cls = LAWS["backstepping"]
     gains = resolve(law_cls.PARAMS, {k: s.value(ctrl, k) for k in
@@ -127,7 +127,7 @@ def test_same_scenario_and_seed_give_identical_bag_payloads(runs_dir):
 
 def test_the_manifest_s_labels_are_what_the_nodes_loaded(runs_dir):
     """noise, controller, seed, duration and clock, from each node's own log line."""
-    from quadsil.orchestration import labels
+    from quadsil.scenario import labels
 
     run = finished_run(runs_dir, "brown_a", "brown", "backstepping", "--duration", "3",
                        "--seed", "4")

@@ -3,7 +3,7 @@
 import pytest
 
 import run_analysis.cli
-from quadsil.orchestration import cli as scenario_cli
+from quadsil.cli import run as scenario_cli
 from run_analysis.metrics import DEFAULT_BAND, percent_text
 
 

@@ -1,6 +1,6 @@
 """A run's labels against the parameters its nodes logged (core)."""
 
-from quadsil.orchestration import labels
+from quadsil.scenario import labels
 
 
 def write_logs(folder, **lines):

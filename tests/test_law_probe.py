@@ -7,7 +7,7 @@ import pytest
 
 from quad_controllers.laws import LawError
 from quad_contract.vehicle import VEHICLE_PARAMS
-from quadsil.orchestration.law_probe import LawProbe, descendants
+from quadsil.scenario.law_probe import LawProbe, descendants
 
 pytestmark = pytest.mark.graph  # starts processes
 
@@ -50,7 +50,7 @@ def test_a_law_that_behaves_gives_its_params_and_passes():
 def test_an_import_that_hangs_is_bounded(tmp_path, monkeypatch):
     (tmp_path / "hanging_module.py").write_text("import time\ntime.sleep(3600)\n")
     monkeypatch.setenv("PYTHONPATH", f"{tmp_path}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
-    monkeypatch.setattr("quadsil.orchestration.law_probe.IMPORT_TIMEOUT", 1.0)
+    monkeypatch.setattr("quadsil.scenario.law_probe.IMPORT_TIMEOUT", 1.0)
     with pytest.raises(LawError, match="importing 'hanging_module' did not end within 1 s"):
         with LawProbe("hanging_module:Law") as probe:
             probe.params()

@@ -5,7 +5,12 @@
     noise_injector, metrics_recorder,
     betaflight_bridge, px4_bridge
     run_analysis                           the analysis of run folders: the bottom only
-    quadsil (orchestration, API, tools)    the top: anything below
+    quadsil                                the top: anything below, in floors of its own:
+      quadsil.scenario                       a scenario as data
+      quadsil.engines, quadsil.graph         the engines and one run's graph: the scenario
+      quadsil.campaigns                      campaigns: the engines and the graph
+      quadsil.api                            the Python API: all of these
+      quadsil.cli                            the command lines: the API too
     run_scenario.py, run_campaign.py       entry scripts: nothing imports them
 
 and no import cycle between modules. ``python benchmarks/layers.py`` draws it.
@@ -89,6 +94,49 @@ def test_a_node_package_imports_the_bottom_only(graph, package):
 
 def test_the_analysis_imports_the_bottom_only(graph):
     assert reaching_out(graph, ANALYSIS, (BOTTOM,)) == []
+
+
+# Each of quadsil's packages, with those of them it may import; quadsil's own modules
+# (errors, version, the install helpers) are open to all.
+TOP_FLOORS = {
+    "scenario": (),
+    "engines": ("scenario",),
+    "graph": ("scenario",),
+    "campaigns": ("scenario", "engines", "graph"),
+    "api": ("scenario", "engines", "graph", "campaigns"),
+    "cli": ("scenario", "engines", "graph", "campaigns", "api"),
+}
+
+
+def top_floor_of(module: str) -> str | None:
+    parts = module.split(".")
+    if parts[0] != TOP or len(parts) < 2:
+        return None
+    return parts[1] if parts[1] in TOP_FLOORS else None
+
+
+def reaching_up(graph: dict[str, set[str]]) -> list[str]:
+    """Imports from one of quadsil's floors into a floor it may not import."""
+    return sorted(f"{m} imports {t}" for m, targets in graph.items() if top_floor_of(m)
+                  for t in targets
+                  if top_floor_of(t) not in (None, top_floor_of(m), *TOP_FLOORS[top_floor_of(m)]))
+
+
+def test_quadsil_s_floors_import_only_those_below_them(graph):
+    assert reaching_up(graph) == []
+
+
+def test_every_package_of_quadsil_is_on_a_floor():
+    """A package of quadsil's on no floor would escape the check above."""
+    packages = {p.parent.name for p in (REPO / TOP).glob("*/__init__.py")}
+    assert packages <= set(TOP_FLOORS), packages - set(TOP_FLOORS)
+
+
+def test_the_floor_check_sees_a_package_reaching_up():
+    bad = {"quadsil.scenario.files": {"quadsil.graph.topology", "quadsil.version"},
+           "quadsil.cli.run": {"quadsil.api"}, "quadsil.api": {"quadsil.cli.run"}}
+    assert reaching_up(bad) == ["quadsil.api imports quadsil.cli.run",
+                                "quadsil.scenario.files imports quadsil.graph.topology"]
 
 
 def test_nothing_imports_an_entry_script(graph):

@@ -7,7 +7,7 @@ import textwrap
 
 import pytest
 
-from quadsil.orchestration.children import BOOKKEEPING
+from quadsil.graph.children import BOOKKEEPING
 
 from conftest import REPO
 

@@ -31,7 +31,7 @@ from quad_contract.vehicle import QuadParams, quad_params
 from quad_contract.references import Reference, StepSchedule
 from quad_contract import frames, topics
 from quad_contract.messages import wrench_msg
-from quadsil.orchestration.scenario import NODE_SPECS
+from quadsil.scenario.files import NODE_SPECS
 
 pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
 

@@ -1,4 +1,4 @@
-"""Forking (quadsil.orchestration.forking) and signals (quad_contract.signals).
+"""Forking (quadsil.graph.forking) and signals (quad_contract.signals).
 
 A forked child starts as a fresh interpreter would, and is reaped."""
 
@@ -18,7 +18,7 @@ CHILD = textwrap.dedent("""
     import ctypes, os, signal, sys
     from pathlib import Path
     from quad_contract import signals
-    from quadsil.orchestration import forking
+    from quadsil.graph import forking
 
     def target():
         cmdline = Path("/proc/self/cmdline").read_bytes().replace(b"\\0", b" ").decode().strip()
@@ -58,7 +58,7 @@ def test_a_forked_child_has_its_title_stdio_session_signals_and_exit_code(tmp_pa
 
 
 def test_fork_is_unsafe_once_a_python_thread_runs():
-    code = ("import threading; from quadsil.orchestration import forking; e = threading.Event();"
+    code = ("import threading; from quadsil.graph import forking; e = threading.Event();"
             "before = forking.fork_is_safe(); t = threading.Thread(target=e.wait); t.start();"
             "print(before, forking.fork_is_safe()); e.set(); t.join()")
     done = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True,

@@ -237,8 +237,7 @@ def test_a_command_flood_is_counted_not_kept_one_by_one(tmp_path):
 
 
 def test_a_px4_run_without_px4_msgs_built_is_refused_naming_the_command(monkeypatch):
-    from quadsil.orchestration import scenario as scenario_module
-
+    from quadsil.scenario.files import ScenarioError, _check_px4
     monkeypatch.setattr(px4_msgs_build, "installed", lambda: False)
-    with pytest.raises(scenario_module.ScenarioError, match="install-px4-msgs"):
-        scenario_module._check_px4()
+    with pytest.raises(ScenarioError, match="install-px4-msgs"):
+        _check_px4()

@@ -18,7 +18,7 @@ from conftest import (QUICK_DRAIN, REPO, Run, finished_run, processes_mentioning
 from run_analysis.reader import load_run, raw_messages
 from quadsil import testing
 from quad_contract import locks, topics
-from quadsil.orchestration import shm
+from quadsil.graph import shm
 
 pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
 

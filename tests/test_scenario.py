@@ -2,7 +2,7 @@
 
 import pytest
 
-from quadsil.orchestration.scenario import ScenarioError, build, parse_yaml
+from quadsil.scenario.files import ScenarioError, build, parse_yaml
 
 
 def test_exponent_floats_without_a_dot_are_numbers_as_in_ros():
@@ -42,7 +42,7 @@ def hostile_files(tmp_path):
 
 def test_a_hostile_scenario_file_is_one_line_and_never_hangs(tmp_path):
     """Each gave a traceback, a hang, or read without end (issue 25)."""
-    from quadsil.orchestration.scenario import read_yaml_file
+    from quadsil.scenario.files import read_yaml_file
 
     for path, says in hostile_files(tmp_path):
         with pytest.raises(ScenarioError) as err:
@@ -52,7 +52,7 @@ def test_a_hostile_scenario_file_is_one_line_and_never_hangs(tmp_path):
 
 
 def test_a_hostile_param_value_is_one_line():
-    from quadsil.orchestration.scenario import parse_param
+    from quadsil.scenario.files import parse_param
 
     for value, says in (("9" * 5000, "5000 digits"), ("[" * 5000, "nested too deeply")):
         with pytest.raises(ScenarioError, match=says):
@@ -61,7 +61,7 @@ def test_a_hostile_param_value_is_one_line():
 
 def test_nesting_is_refused_past_its_bound_before_yaml_reads_it():
     """PyYAML took 3 s to refuse 5000 nested brackets (quadratic in the depth)."""
-    from quadsil.orchestration.scenario import MAX_FLOW_DEPTH, parse_param
+    from quadsil.scenario.files import MAX_FLOW_DEPTH, parse_param
 
     deep = MAX_FLOW_DEPTH + 1
     with pytest.raises(ScenarioError, match="nested too deeply"):
@@ -75,8 +75,9 @@ def test_nothing_changes_a_scenario_or_overrides_it_was_given(tmp_path):
     import copy
 
     from quad_contract import topics
-    from quadsil.orchestration import orchestrator, run_keys
-    from quadsil.orchestration.campaign_spec import scaled_noise
+    from quadsil.graph import orchestrator
+    from quadsil.scenario import run_keys
+    from quadsil.campaigns.campaign_spec import scaled_noise
 
     overrides = {topics.PLANT_NODE: {"mass": 0.7}}
     named = {run_keys.SEED: 3, run_keys.DURATION: 2.0}
@@ -94,8 +95,8 @@ def test_nothing_changes_a_scenario_or_overrides_it_was_given(tmp_path):
 
 
 def test_the_manifest_labels_and_the_run_naming_refusal_come_from_one_list():
-    from quadsil.orchestration import labels, run_keys
-    from quadsil.orchestration.scenario import RUN_NAMING
+    from quadsil.scenario import labels, run_keys
+    from quadsil.scenario.files import RUN_NAMING
 
     assert set(RUN_NAMING) == {key.name for key in run_keys.RUN_KEYS}
     assert labels.LABELLED == {"noise": ("noise_injector", "color"),
@@ -112,7 +113,7 @@ def test_a_node_seen_gone_after_the_end_is_noted_in_the_manifest_and_a_live_one_
     from types import SimpleNamespace
 
     from quad_contract import topics
-    from quadsil.orchestration import orchestrator
+    from quadsil.graph import orchestrator
 
     def child(name: str, returncode: int | None) -> SimpleNamespace:
         return SimpleNamespace(name=name, proc=SimpleNamespace(returncode=returncode),
@@ -130,10 +131,8 @@ def test_a_node_seen_gone_after_the_end_is_noted_in_the_manifest_and_a_live_one_
 def test_a_text_typed_as_a_yaml_boolean_says_to_quote_it():
     """-p controller:betaflight.network_namespace=off said only 'expected one of auto, off,
     got False' (issue 42): YAML, as ROS reads it, makes a bare off a boolean."""
-    from quadsil.orchestration import scenario
-
-    with pytest.raises(scenario.ScenarioError) as refused:
-        scenario.build("none", "betaflight",
+    with pytest.raises(ScenarioError) as refused:
+        build("none", "betaflight",
                        overrides={"controller": {"betaflight.network_namespace": False}})
     assert "got False: YAML, as ROS reads it" in str(refused.value)
     assert "quote the text, e.g. 'off'" in str(refused.value)
@@ -141,7 +140,7 @@ def test_a_text_typed_as_a_yaml_boolean_says_to_quote_it():
 
 def test_a_file_read_again_is_its_text_now_and_a_copy_each_time(tmp_path):
     # Parsed once per text (a campaign reads the same three files for every run).
-    from quadsil.orchestration.scenario import read_sections
+    from quadsil.scenario.files import read_sections
     path = tmp_path / "plant.yaml"
     path.write_text("quad_plant:\n  ros__parameters:\n    mass: 0.7\n")
     first = read_sections(path)

@@ -12,8 +12,7 @@ from quad_contract.stepping import (ACCEPTED, IGNORED, NO_COMMAND, REFUSED, Lock
                                  recorder_report,
                                  SteppedSimTime, TimingSummary, WallPaced, make_rule, percentile)
 from quad_contract import topics
-from quadsil.orchestration import graph
-
+from quadsil.graph.topology import Edge, unmatched
 P = 10_000_000  # ns, a 100 Hz control period
 U = (6.4, 0.01, 0.02, 0.03)
 V = (6.5, 0.0, 0.0, 0.0)
@@ -210,11 +209,11 @@ def test_timing_summary_and_line():
     assert status.timing_line(lockstep).startswith("timing: lockstep, 501 steps")
 
 
-# --- readiness (quadsil/orchestration/graph.py) ------------------------------------------------
+# --- readiness (quadsil/graph/topology.py) ------------------------------------------------
 
 def test_unmatched_names_the_first_endpoint_short_of_its_peers():
-    edges = [graph.Edge(topics.STATE, ("quad_plant",), ("external", "metrics_recorder")),
-             graph.Edge(topics.WRENCH_COMMAND, ("external",),
+    edges = [Edge(topics.STATE, ("quad_plant",), ("external", "metrics_recorder")),
+             Edge(topics.WRENCH_COMMAND, ("external",),
                                ("noise_injector", "metrics_recorder"))]
     reports = {"quad_plant": {"pub /quad/state": "1"},
                "metrics_recorder": {"sub /quad/state": "1", "sub /quad/wrench_command": "1"},
@@ -225,15 +224,15 @@ def test_unmatched_names_the_first_endpoint_short_of_its_peers():
     def peers(kind, topic):
         return counts[(kind, topic)]
 
-    assert graph.unmatched(edges, reports, peers) == (
+    assert unmatched(edges, reports, peers) == (
         "quad_plant's pub /quad/state (matched 1/2 subscribers)")
     reports["quad_plant"]["pub /quad/state"] = "2"
-    assert graph.unmatched(edges, reports, peers) == ""
+    assert unmatched(edges, reports, peers) == ""
     counts[("pub", topics.STATE)] = 3                  # a third reader joined: it must match too
-    assert "matched 2/3" in graph.unmatched(edges, reports, peers)
+    assert "matched 2/3" in unmatched(edges, reports, peers)
     del reports["noise_injector"]                     # no heartbeat yet: nothing is matched
     counts[("pub", topics.STATE)] = 2
-    assert graph.unmatched(edges, reports, peers).startswith("noise_injector's sub")
+    assert unmatched(edges, reports, peers).startswith("noise_injector's sub")
 
 
 def test_the_recorder_window_holds_the_plant_within_its_steps_and_names_a_stall():

@@ -4,8 +4,8 @@ import json
 
 import pytest
 
-from quadsil.orchestration import campaign_spec
-from quadsil.orchestration.scenario import ScenarioError
+from quadsil.campaigns import campaign_spec
+from quadsil.scenario.files import ScenarioError
 
 BASE = {"controllers": ["pid", "backstepping"], "noises": ["white"], "scales": [1.0],
         "injections": ["actuator"], "seeds": 2, "duration": 1.0}

@@ -3,8 +3,8 @@
 import pytest
 
 from run_analysis.statistics import coordinates
-from quadsil.orchestration.cli import parse_tags
-from quadsil.orchestration.scenario import ScenarioError
+from quadsil.cli.run import parse_tags
+from quadsil.scenario.files import ScenarioError
 
 
 def test_tags_are_yaml_scalars_by_name():

@@ -18,16 +18,17 @@ from pathlib import Path
 from typing import Any, Iterator
 from quad_contract.runfolder import ENGINE_GRAPH, ENGINE_SIMULATE, read_manifest
 from quad_contract import signals
-from quadsil.orchestration import children, forking
-from quadsil.orchestration import scenario as scenarios
-from quadsil.orchestration import task as tasks
-from quadsil.orchestration.task import RunTask
+from quadsil.graph import children, forking
+from quadsil.scenario.files import ScenarioError
+from quadsil.campaigns.task import (BatchTask, command, in_process, record_end, run,
+                                   runs_of, simulate_batch, simulate_run, title)
+from quadsil.campaigns.task import RunTask
 
 
 SCHEDULER_TIMEOUT = 10.0   # s to reach a Dask scheduler (Dask's own 30 s, then a traceback)
 
 
-Task = RunTask | tasks.BatchTask
+Task = RunTask | BatchTask
 
 
 def execute_run(task: Task) -> list[dict[str, Any]]:
@@ -36,28 +37,28 @@ def execute_run(task: Task) -> list[dict[str, Any]]:
     A simulated run or a batch is computed in the worker itself: it starts no process,
     and a fresh interpreter would take ten times as long as a run."""
     began = time.monotonic()
-    if isinstance(task, tasks.BatchTask):
-        errors = tasks.simulate_batch(task)
+    if isinstance(task, BatchTask):
+        errors = simulate_batch(task)
         return [summarise(run_dir, 1 if error else 0, error, began)
                 for run_dir, error in errors.items()]
     if task.engine == ENGINE_SIMULATE:
-        error = tasks.simulate_run(task)
+        error = simulate_run(task)
         return [summarise(task.run_dir, 1 if error else 0, error, began)]
     env = dict(os.environ, QUADSIL_DIE_WITH_PARENT="1")
     # In the caller's folder, where plug-in laws import from, as for a single run.
-    proc = subprocess.run(tasks.command(task), input=task.to_json(),
+    proc = subprocess.run(command(task), input=task.to_json(),
                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env)
     return [summarise(task.run_dir, proc.returncode, proc.stderr, began)]
 
 
 def _run_dirs(task: Task) -> list[str]:
-    return [run.run_dir for run in tasks.runs_of(task)]
+    return [run.run_dir for run in runs_of(task)]
 
 
 def _moved(task: Task, here: Path) -> Task:
     """task with each run folder in here (by its name)."""
-    if isinstance(task, tasks.BatchTask):
-        return tasks.BatchTask(tuple(_moved(run, here) for run in task.runs))
+    if isinstance(task, BatchTask):
+        return BatchTask(tuple(_moved(run, here) for run in task.runs))
     return dataclasses.replace(task, run_dir=str(here / Path(task.run_dir).name))
 
 
@@ -150,7 +151,7 @@ class _LocalRun:
         if forking.fork_is_safe():
             with open(os.devnull, "wb") as devnull:
                 self.proc = forking.fork_call(
-                    lambda: tasks.run(task), tasks.title(task), "quadsil",
+                    lambda: run(task), title(task), "quadsil",
                     stdout_fd=devnull.fileno(), stderr_fd=self.stderr.fileno(),
                     new_session=False)
         else:
@@ -158,7 +159,7 @@ class _LocalRun:
                 given.write(task.to_json().encode())
                 given.seek(0)
                 self.proc = subprocess.Popen(
-                    tasks.command(task), stdin=given, stdout=subprocess.DEVNULL,
+                    command(task), stdin=given, stdout=subprocess.DEVNULL,
                     stderr=self.stderr, env=dict(os.environ, QUADSIL_DIE_WITH_PARENT="1"))
         self.pidfd = os.pidfd_open(self.proc.pid)
 
@@ -171,8 +172,8 @@ class _LocalRun:
         err = self.stderr.read().decode(errors="replace")
         self.stderr.close()
         code = self.proc.wait()
-        if tasks.in_process(self.task):
-            tasks.record_end(self.task, _crash_text(code, err),
+        if in_process(self.task):
+            record_end(self.task, _crash_text(code, err),
                              children.end(children.marked(self.run_dirs[0])))
         if len(self.run_dirs) == 1:
             return [summarise(self.run_dirs[0], code, err, self.began)]
@@ -203,14 +204,14 @@ class LocalPool:
                         live.append(_LocalRun(pending.pop(0)))
                     children.wait_any(live, 0.2)
                     signals.check_interrupt()
-                    for run in [r for r in live if r.exited()]:
-                        live.remove(run)
-                        yield run.summaries()
+                    for ended in [r for r in live if r.exited()]:
+                        live.remove(ended)
+                        yield ended.summaries()
         except BaseException:
-            for run in live:  # each closes its bag and stops its nodes
-                run.proc.send_signal(signal.SIGINT)
-            for run in live:
-                run.proc.wait()
+            for child in live:  # each closes its bag and stops its nodes
+                child.proc.send_signal(signal.SIGINT)
+            for child in live:
+                child.proc.wait()
             raise
 
 
@@ -220,11 +221,11 @@ def _preload_runs(todo: list[Task]) -> None:
     graph = [t for t in todo if isinstance(t, RunTask) and t.engine == ENGINE_GRAPH]
     if len(graph) < len(todo):
         from quad_plant import jit
-        from quadsil.orchestration import batch, closed_loop  # noqa: F401
+        from quadsil.engines import batch, closed_loop  # noqa: F401
         from run_analysis import reader  # noqa: F401
         jit.warm()   # compiled once here, not in every forked batch
     if graph:
-        from quadsil.orchestration import orchestrator  # (a forked task runs it)
+        from quadsil.graph import orchestrator  # (a forked task runs it)
         forking.preload(orchestrator.NODE_MODULES.values())
 
 
@@ -243,7 +244,7 @@ class DaskCluster:
         try:
             self.client = Client(address, timeout=timeout)
         except (OSError, TimeoutError, ValueError) as err:
-            raise scenarios.ScenarioError(
+            raise ScenarioError(
                 f"scheduler {address}: no Dask scheduler answered within "
                 f"{timeout:g} s ({type(err).__name__})") from None
         self.jobs = sum(self.client.nthreads().values())

@@ -19,7 +19,7 @@ from typing import Any, Callable
 
 from quad_contract import signals
 from quadsil.errors import RunError
-from quadsil.orchestration import forking
+from quadsil.graph import forking
 
 MARK = "\x1equadsil "  # starts a line of the child's own messages on its stdout pipe
 
@@ -30,7 +30,7 @@ def execute(scenario: Any, run_dir: Path, *, connect_timeout: float,
     """orchestrator.execute in a forked child: the same progress lines, the same RunError
     (with run_dir), KeyboardInterrupt once the child has closed the run. Call only where
     forking.fork_is_safe()."""
-    from quadsil.orchestration import orchestrator
+    from quadsil.graph import orchestrator
 
     # Here, not in the child: this process keeps the import for its next run.
     forking.preload(orchestrator.node_modules(scenario).values())

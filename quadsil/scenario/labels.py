@@ -13,7 +13,7 @@ import re
 from pathlib import Path
 from typing import Any, Mapping
 
-from quadsil.orchestration.run_keys import RUN_KEYS
+from quadsil.scenario.run_keys import RUN_KEYS
 
 # manifest key -> (node, its parameter)
 LABELLED = {key.label: (key.node, key.name) for key in RUN_KEYS if key.label}

@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 
 from quad_contract import signals
-from quadsil.orchestration import forking
+from quadsil.graph import forking
 
 
 class Child:

@@ -23,9 +23,10 @@ from quad_contract.usage import OneLineParser
 from quad_contract import signals, topics
 from quad_contract.paper import PAPER_LAWS, PAPER_NOISES
 from quadsil import api
-from quadsil.orchestration import domains, run_keys, task
-from quadsil.orchestration import scenario as scenarios
-
+from quadsil.graph import domains
+from quadsil.scenario import run_keys
+from quadsil.campaigns import task
+from quadsil.scenario.files import ScenarioError, choices, parse_yaml
 BOTH_LEVELS = "both"  # --noise-level both: a campaign at each of api.NOISE_LEVELS
 
 
@@ -36,7 +37,7 @@ def program_name() -> str:
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
-    noises, controllers = scenarios.choices("noise"), scenarios.choices("controllers")
+    noises, controllers = choices("noise"), choices("controllers")
     parser = OneLineParser(
         prog=program_name(), description=__doc__.split("\n\n")[0],
         epilog=f"NOISE: {', '.join(noises)}.  CONTROLLER: {', '.join(controllers)}.")
@@ -112,11 +113,11 @@ def parse_tags(texts: list[str]) -> dict[str, object]:
     for text in texts:
         key, eq, raw = text.partition("=")
         try:
-            value = scenarios.parse_yaml(raw) if eq else None
+            value = parse_yaml(raw) if eq else None
         except yaml.YAMLError:
             value = None
         if not eq or key in tags or value is None:
-            raise scenarios.ScenarioError(
+            raise ScenarioError(
                 f"--tag {key}: given twice" if key in tags and eq else
                 f"--tag {text!r}: expected KEY=VALUE, KEY a name (letters, digits, _), VALUE "
                 f"a finite number, true/false or text")
@@ -152,12 +153,12 @@ def main(argv: list[str] | None = None) -> int:
             try:
                 band = band_from_percent(args.band)
             except ValueError as err:
-                raise scenarios.ScenarioError(str(err)) from None
+                raise ScenarioError(str(err)) from None
             if args.jobs < 1:
-                raise scenarios.ScenarioError(f"--jobs {args.jobs}: expected 1 or more")
+                raise ScenarioError(f"--jobs {args.jobs}: expected 1 or more")
             api.check_wait(args.wait, api.CLI_NAMES)
             signals.check_interrupt()
-    except scenarios.ScenarioError as err:
+    except ScenarioError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
@@ -173,8 +174,8 @@ def main(argv: list[str] | None = None) -> int:
 def run_all(plan: list, out: Path, args: argparse.Namespace,
                  tags: dict[str, object]) -> int:
     """Each run as its own process (forked), up to --jobs at once, then the report."""
-    from quadsil.orchestration.backends import LocalPool
-    from quadsil.orchestration.campaign import drive
+    from quadsil.campaigns.backends import LocalPool
+    from quadsil.campaigns.driver import drive
 
     out.mkdir(parents=True)
     tasks = [task.RunTask(scenario, str(out / f"{noise}_{controller}{level_suffix(level)}"),

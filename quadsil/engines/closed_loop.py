@@ -26,9 +26,9 @@ from quad_controllers.base import ControlLaw, measurement_from_state
 from quad_controllers.laws import load_law
 from quad_plant import model
 from quad_plant.config import lockstep_counts
-from quadsil.orchestration.watchdog import Deadline
-from quadsil.orchestration import run_keys
-from quadsil.orchestration.scenario import Scenario, ScenarioError
+from quadsil.engines.watchdog import Deadline
+from quadsil.scenario import run_keys
+from quadsil.scenario.files import Scenario, ScenarioError
 from run_analysis.reader import RunData
 
 

@@ -16,7 +16,7 @@ from quad_contract import signals
 from quad_contract import usage
 from quad_contract.usage import OneLineParser
 from quad_contract.runfolder import ENGINE_GRAPH, ENGINES
-from quadsil.orchestration.scenario import ScenarioError
+from quadsil.scenario.files import ScenarioError
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -31,10 +31,10 @@ from quad_contract.vehicle import QuadParams, rotor_speeds_many, stack_vehicles
 from quad_controllers.base import measurement_from_state
 from quad_plant import jit, model
 from quad_plant.config import lockstep_counts
-from quadsil.orchestration import run_keys
-from quadsil.orchestration.closed_loop import LoopSetup, arrays_run_data, loop_setup
-from quadsil.orchestration.scenario import Scenario
-from quadsil.orchestration.watchdog import Deadline
+from quadsil.scenario import run_keys
+from quadsil.engines.closed_loop import LoopSetup, arrays_run_data, loop_setup
+from quadsil.scenario.files import Scenario
+from quadsil.engines.watchdog import Deadline
 from run_analysis.reader import RunData
 
 # Runs computed together at most: CHUNK, and as many as CHUNK_BYTES of rows hold (a run's

@@ -14,9 +14,8 @@ from quad_contract.status import end_reason
 from quad_contract.stepping import LOCKSTEP, STEPPED
 from quadsil.version import __version__
 from quad_contract import topics
-from quadsil.orchestration import run_keys
-from quadsil.orchestration.scenario import NODE_SPECS, Scenario
-from quadsil.orchestration.graph import clock_mode
+from quadsil.scenario import run_keys
+from quadsil.scenario.files import NODE_SPECS, Scenario
 
 
 REPO = Path(__file__).resolve().parents[2]  # the checkout, where git_commit asks
@@ -62,7 +61,7 @@ def run_info(scenario: Scenario, domain_id: int, tags: dict[str, Any] | None = N
         "engine": ENGINE_GRAPH,
         "tags": dict(tags or {}),
         "tag_units": tag_units(dict(tags or {})),
-        **scenario.labels(clock_mode(scenario)),
+        **scenario.labels(scenario.clock_mode()),
         "control_period_s": scenario.value(topics.PLANT_NODE, "control_period"),
         "scenario_files": [str(f) for f in scenario.files],
         "params_file": "params.yaml",
@@ -107,7 +106,7 @@ MODE_RULES = {
 
 
 def external_help(scenario: Scenario, wait: float, domain_id: int) -> str:
-    mode = clock_mode(scenario)
+    mode = scenario.clock_mode()
     rule, example = MODE_RULES[mode]
     rule = rule.format(rtf=scenario.named(run_keys.REAL_TIME_FACTOR))
     return EXTERNAL_HELP.format(wait=wait, domain=domain_id, mode=mode, rule=rule,

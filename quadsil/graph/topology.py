@@ -7,17 +7,12 @@ from dataclasses import dataclass
 from typing import Callable
 from quad_contract.stepping import LOCKSTEP, WALLCLOCK
 from quad_contract import topics
-from quadsil.orchestration import run_keys
 from quad_contract.ros import UNKNOWN_NODE, endpoint_key
-from quadsil.orchestration.scenario import EXTERNAL, Scenario
+from quadsil.scenario.files import EXTERNAL, Scenario
 
 
 def sensor_noise_on(scenario: Scenario) -> bool:
     return scenario.value(topics.NOISE_NODE, "injection") in ("sensor", "both")
-
-
-def clock_mode(scenario: Scenario) -> str:
-    return scenario.named(run_keys.CLOCK_MODE)
 
 
 OUTSIDE = "external"  # an endpoint of a node the run did not start
@@ -54,7 +49,7 @@ def graph(scenario: Scenario) -> list[Edge]:
     controller = OUTSIDE if external else topics.CONTROLLER_NODE
     plant, noise, recorder = topics.PLANT_NODE, topics.NOISE_NODE, topics.RECORDER_NODE
     sensor = sensor_noise_on(scenario)
-    lockstep = clock_mode(scenario) == LOCKSTEP
+    lockstep = scenario.clock_mode() == LOCKSTEP
     edges = [
         Edge(topics.STATE, (plant,), (noise, recorder) if sensor else (controller, recorder)),
         Edge(topics.REFERENCE, (plant,),
@@ -74,7 +69,7 @@ def graph(scenario: Scenario) -> list[Edge]:
     if joined:
         edges += [Edge(topics.PX4_ODOMETRY, (controller,), (recorder,)),
                   Edge(topics.PX4_OFFBOARD_MODE, (OUTSIDE,), (recorder,))]
-    if clock_mode(scenario) != WALLCLOCK:
+    if scenario.clock_mode() != WALLCLOCK:
         edges.append(Edge(topics.RECORDED, (recorder,), (plant,)))
     return edges
 

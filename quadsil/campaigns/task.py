@@ -7,7 +7,7 @@ same closed loop computed in one process (``simulate_run``: RUN/signals.npz, no 
 A ``BatchTask`` is runs of the batch engine computed together (``simulate_batch``),
 each written as simulate writes its own. ``run`` runs either in this process;
 ``command`` is the fresh interpreter that does the same (``python -m
-quadsil.orchestration.task -``, the task's JSON on its stdin; for Dask workers);
+quadsil.campaigns.task -``, the task's JSON on its stdin; for Dask workers);
 ``title`` is what ``ps`` shows for it.
 """
 
@@ -24,9 +24,9 @@ from typing import Any
 
 from quad_contract import signals, topics
 from quad_contract.runfolder import ENGINE_GRAPH, ENGINE_SIMULATE, write_manifest
-from quadsil.orchestration.children import RUN_MARK
+from quadsil.graph.children import RUN_MARK
 from quadsil.errors import RunError
-from quadsil.orchestration.scenario import Scenario
+from quadsil.scenario.files import Scenario
 
 
 @dataclass(frozen=True)
@@ -69,7 +69,7 @@ def title(task: RunTask | BatchTask) -> list[str]:
 def command(task: RunTask | BatchTask) -> list[str]:
     """A fresh interpreter that runs task (where this process may not fork); it reads the
     task's JSON on its stdin (a batch of 225 runs is more than an argument may hold)."""
-    return [sys.executable, "-m", "quadsil.orchestration.task", "-", first_run_dir(task)]  # ps
+    return [sys.executable, "-m", "quadsil.campaigns.task", "-", first_run_dir(task)]  # ps
 
 
 def run(task: RunTask | BatchTask) -> int:
@@ -109,7 +109,7 @@ def record_end(task: RunTask | BatchTask, why: str, strays: list[str]) -> None:
     an ended run is failed, saying why (its process crashed); the processes it left
     behind, killed, are named in every run's manifest."""
     from quad_contract.runfolder import read_manifest
-    from quadsil.orchestration.closed_loop import run_labels
+    from quadsil.engines.closed_loop import run_labels
 
     for run in runs_of(task):
         try:
@@ -132,7 +132,7 @@ def simulate_run(task: RunTask) -> str:
     params.yaml, signals.npz, then manifest.json (last: a folder without it is no run).
     Returns "" when the run finished or diverged, else why it failed (the manifest says
     so too)."""
-    from quadsil.orchestration.closed_loop import simulate_scenario
+    from quadsil.engines.closed_loop import simulate_scenario
 
     labels = _start_folder(task, _build_labels())
     began = time.perf_counter()
@@ -146,14 +146,14 @@ def simulate_run(task: RunTask) -> str:
 def _build_labels() -> dict[str, Any]:
     """What the code that computes a run is: the same for every run of a batch (git
     describe takes 10 to 30 ms, once per run was seconds a batch)."""
-    from quadsil.orchestration.describe import git_commit, versions
+    from quadsil.scenario.describe import git_commit, versions
     return {"git_commit": git_commit(), "versions": versions()}
 
 
 def _start_folder(task: RunTask, build: dict[str, Any]) -> dict[str, Any]:
     """The run folder with its params.yaml; the labels its manifest will carry."""
-    from quadsil.orchestration.closed_loop import run_labels
-    from quadsil.orchestration.describe import tag_units
+    from quadsil.engines.closed_loop import run_labels
+    from quadsil.scenario.describe import tag_units
 
     run_dir = Path(task.run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -193,10 +193,10 @@ class BatchTask:
 
 
 def simulate_batch(batch: BatchTask) -> dict[str, str]:
-    """The batch's runs computed together (quadsil.orchestration.batch), each written as
+    """The batch's runs computed together (quadsil.engines.batch), each written as
     simulate_run writes it. Returns each run folder's error ("" for finished or diverged)."""
     from quad_plant.jit import kernel_name
-    from quadsil.orchestration.batch import simulate_scenarios
+    from quadsil.engines.batch import simulate_scenarios
 
     build = _build_labels()
     labels = [_start_folder(task, build) for task in batch.runs]
@@ -219,7 +219,7 @@ def run_one(scenario: Scenario, run_dir: Path, *, wait: float = 60.0,
 
     band: print the metrics table at that settling band (a fraction); None prints none.
     """
-    from quadsil.orchestration import orchestrator  # rclpy's import is slow: not for --help
+    from quadsil.graph import orchestrator  # rclpy's import is slow: not for --help
 
     try:
         print(f"running {scenario.noise} / {scenario.controller} -> {run_dir}", flush=True)

@@ -33,8 +33,8 @@ from quad_contract.vehicle import VEHICLE_PARAMS
 from quad_contract.references import StepSchedule
 from quad_contract.stepping import CLOCK_MODE_PARAM, LOCKSTEP, WALLCLOCK
 from quad_contract import topics
-from quadsil.orchestration import law_probe, run_keys
-from quadsil.orchestration.run_keys import SHARED
+from quadsil.scenario import law_probe, run_keys
+from quadsil.scenario.run_keys import SHARED
 from quad_contract.params import EXECUTOR_PARAM, Param, ParamError, by_name
 
 def _scenario_dir() -> Path:
@@ -183,6 +183,10 @@ class Scenario:
     def named(self, key: run_keys.RunKey) -> Any:
         """The value of a parameter that names the run (run_keys), as its node reads it."""
         return self.value(key.node, key.name)
+
+    def clock_mode(self) -> str:
+        """The clock the run steps on (quad_contract.stepping's modes)."""
+        return self.named(run_keys.CLOCK_MODE)
 
     def labels(self, clock_mode: str) -> dict[str, Any]:
         """What names the run in its manifest: noise, controller, seed, duration and the

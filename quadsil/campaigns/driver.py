@@ -21,11 +21,11 @@ from typing import Callable
 from quad_contract.runfolder import (BAG_DIR, ENGINE_BATCH, ENGINE_GRAPH, MANIFEST, SIGNALS_FILE,
                                      engine_of, read_manifest)
 from quad_contract.topics import STATUS_DIVERGED, STATUS_FINISHED
-from quadsil.orchestration.orchestrator import takes_turns
-from quadsil.orchestration.campaign_spec import CampaignSpec
-from quadsil.orchestration import run_keys
-from quadsil.orchestration.scenario import ScenarioError
-from quadsil.orchestration.task import BatchTask, RunTask, runs_of
+from quadsil.graph.orchestrator import takes_turns
+from quadsil.campaigns.campaign_spec import CampaignSpec
+from quadsil.scenario import run_keys
+from quadsil.scenario.files import ScenarioError
+from quadsil.campaigns.task import BatchTask, RunTask, runs_of
 
 
 def is_done(run_dir: Path, engine: str = ENGINE_GRAPH) -> bool:
@@ -117,7 +117,7 @@ def batches(todo: list[RunTask], jobs: int, chunk: int | None = None) -> list[Ba
     """The batch engine's tasks: runs that share a batch key, in batches of at most chunk
     runs (batch.chunk_size by default), and one for each job where there are fewer runs:
     a batch's cost is mostly NumPy's calls, the same for 6 runs or 600."""
-    from quadsil.orchestration import batch
+    from quadsil.engines import batch
 
     groups: dict = {}
     for task in todo:
@@ -164,7 +164,7 @@ def run_campaign(spec: CampaignSpec, out: Path, backend, retry_failed: bool = Fa
 
 def _note_runs_by_run(todo: list[BatchTask], progress: Callable[[str], None]) -> None:
     """One line for each law the batch engine asks run by run (it has no BATCHED)."""
-    from quadsil.orchestration.batch import runs_by_run
+    from quadsil.engines.batch import runs_by_run
     from quad_controllers.laws import load_law
 
     for law in sorted({run.scenario.named(run_keys.LAW) for t in todo for run in t.runs}):

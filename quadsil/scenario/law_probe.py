@@ -7,7 +7,7 @@ exit 0 and no word (``sys.exit(0)``, ``os._exit(0)``), print a traceback
 (KeyboardInterrupt), or leave a forked child behind. Here each of those ends the probe,
 bounded in time, with one line naming the law; the orchestrator never imports it.
 
-The probe is ``python -m quadsil.orchestration.law_probe FD``: it reads requests as JSON
+The probe is ``python -m quadsil.scenario.law_probe FD``: it reads requests as JSON
 lines on stdin and answers as JSON lines on file descriptor FD (the law may print on
 stdout). It is a child subreaper, so every process the law starts, even one that left
 its session, stays its descendant, and is killed and named before it answers.

@@ -7,8 +7,8 @@ import time
 from quadsil.errors import RunError
 from quad_contract import signals, topics
 from quad_contract.status import FAILED, early_exit
-from quadsil.orchestration import children
-from quadsil.orchestration.graph import (OUTSIDE, OUTSIDE_WRITER_GRACE, Edge, first_missing,
+from quadsil.graph import children
+from quadsil.graph.topology import (OUTSIDE, OUTSIDE_WRITER_GRACE, Edge, first_missing,
                                          qos_mismatch, unmatched)
 
 

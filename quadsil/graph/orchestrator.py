@@ -20,12 +20,15 @@ from quad_contract.status import STATUS_INTERRUPTED
 from quad_contract.stepping import LOCKSTEP
 from quadsil.errors import RunError
 from quad_contract import signals, topics
-from quadsil.orchestration import children, domains, forking, labels, shm
-from quadsil.orchestration.scenario import EXTERNAL, Scenario
-from quadsil.orchestration.describe import (PX4_HELP, STATUS_RUNNING, external_help,
+from quadsil.graph import children, domains
+from quadsil.graph import forking
+from quadsil.scenario import labels
+from quadsil.graph import shm
+from quadsil.scenario.files import EXTERNAL, Scenario
+from quadsil.scenario.describe import (PX4_HELP, STATUS_RUNNING, external_help,
                                             failure_text, run_info)
-from quadsil.orchestration.graph import clock_mode, graph, node_arguments, sensor_noise_on
-from quadsil.orchestration.monitor import Monitor
+from quadsil.graph.topology import graph, node_arguments, sensor_noise_on
+from quadsil.graph.monitor import Monitor
 
 NODE_MODULES = {
     topics.RECORDER_NODE: "metrics_recorder",
@@ -131,7 +134,7 @@ def _execute(scenario: Scenario, run_dir: Path, connect_timeout: float,
                 progress(external_help(scenario, connect_timeout, domain_id))
             if stack and stack.outside and progress:
                 progress(PX4_HELP.format(wait=connect_timeout, domain=domain_id,
-                                         mode=clock_mode(scenario)))
+                                         mode=scenario.clock_mode()))
             spawned = time.monotonic()
             # The orchestrator's own participant follows the run's network rule too.
             with (domains.ros_env_here(domain_id, ros_logs),
@@ -180,7 +183,7 @@ def _write_params(scenario: Scenario, run_dir: Path, info: dict[str, Any]) -> Pa
     recorded = list(topics.BASE_TOPICS)
     if sensor_noise_on(scenario):
         recorded += topics.SENSOR_TOPICS
-    if clock_mode(scenario) != LOCKSTEP:
+    if scenario.clock_mode() != LOCKSTEP:
         recorded += topics.TIMING_TOPICS
     stack = topics.FLIGHT_STACKS.get(scenario.controller)
     extra: dict[str, dict[str, Any]] = {}

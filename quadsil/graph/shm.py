@@ -18,7 +18,7 @@ import re
 from pathlib import Path
 
 from quad_contract import locks
-from quadsil.orchestration.domains import DOMAIN_GAIN, PORT_BASE
+from quadsil.graph.domains import DOMAIN_GAIN, PORT_BASE
 
 SHM_DIR = Path("/dev/shm")
 SEGMENT = re.compile(r"^(fastrtps|fastdds)_[0-9a-f]{16}$")  # Fast DDS 2.x names, and 3.x

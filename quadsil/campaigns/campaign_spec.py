@@ -13,9 +13,11 @@ from typing import Any, Sequence
 from run_analysis.metrics import DEFAULT_BAND, band_from_percent
 from quad_contract import topics
 from quad_contract.runfolder import ARRAY_ENGINES, ENGINE_GRAPH, ENGINES
-from quadsil.orchestration import run_keys
-from quadsil.orchestration import scenario as scenarios
-from quadsil.orchestration.task import RunTask
+from quadsil.scenario import run_keys
+from quadsil.scenario.files import (NODE_SPECS, SHARED, Scenario, ScenarioError, build,
+                                    controller_reads, parse_param, read_yaml_file,
+                                    refuse_run_naming)
+from quadsil.campaigns.task import RunTask
 
 
 INJECTIONS = ("actuator", "sensor", "both")
@@ -23,7 +25,7 @@ INJECTIONS = ("actuator", "sensor", "both")
 
 # What a sweep may not set: the spec's own keys set them for every run.
 SET_BY_SPEC = {f"{topics.NOISE_NODE}:seed": "seeds", f"{topics.NOISE_NODE}:injection": "injections",
-               f"{scenarios.SHARED}:duration": "duration", f"{topics.NOISE_NODE}:power": "scales"}
+               f"{SHARED}:duration": "duration", f"{topics.NOISE_NODE}:power": "scales"}
 
 
 @dataclass(frozen=True)
@@ -45,7 +47,7 @@ class RunSpec:
 def coordinate_text(key: str, value: Any) -> str:
     """A swept coordinate as a folder name takes it: quad_plant.mass=0.52."""
     node, _, name = key.partition(":")
-    node = "shared" if node == scenarios.SHARED else node
+    node = "shared" if node == SHARED else node
     text = json.dumps(value, separators=(",", ":")) if isinstance(value, list) else (
         f"{value:g}" if isinstance(value, float) else str(value))
     return f"{node}.{name}={text}".replace("/", "_")
@@ -86,30 +88,30 @@ class CampaignSpec:
                        {"scale": run.scale, "injection": run.injection, **dict(run.point)},
                        engine=self.engine)
 
-    def _scenario(self, run: RunSpec) -> scenarios.Scenario:
+    def _scenario(self, run: RunSpec) -> Scenario:
         overrides = {section: dict(values) for section, values in self.params.items()}
         for key, value in run.point:
             section, _, name = key.partition(":")
             overrides.setdefault(section, {})[name] = value
         overrides.setdefault(topics.NOISE_NODE, {})["injection"] = run.injection
-        scenario = scenarios.build(run.noise, run.controller, overrides,
+        scenario = build(run.noise, run.controller, overrides,
                                    named={run_keys.DURATION: self.duration, run_keys.SEED: run.seed})
         scenario = scaled_noise(scenario, run.scale)
         if self.engine in ARRAY_ENGINES:
-            from quadsil.orchestration.closed_loop import check_simulable
+            from quadsil.engines.closed_loop import check_simulable
             check_simulable(scenario)
         return scenario
 
 
-def scaled_noise(scenario: scenarios.Scenario, scale: float) -> scenarios.Scenario:
+def scaled_noise(scenario: Scenario, scale: float) -> Scenario:
     """A copy of scenario with the noise RMS of every channel times scale (power: scale^2)."""
     louder = {}
     for name in ("power", "sensor_power"):
         value = [p * scale ** 2 for p in scenario.value(topics.NOISE_NODE, name)]
         try:
-            louder[name] = scenarios.NODE_SPECS[topics.NOISE_NODE][name].check(value)
+            louder[name] = NODE_SPECS[topics.NOISE_NODE][name].check(value)
         except ValueError as err:
-            raise scenarios.ScenarioError(f"scale {scale:g}: {topics.NOISE_NODE}: {name}: "
+            raise ScenarioError(f"scale {scale:g}: {topics.NOISE_NODE}: {name}: "
                                           f"{err}") from None
     return scenario.updated({topics.NOISE_NODE: louder})
 
@@ -124,12 +126,12 @@ def _list(data: dict, key: str, path: Path, kind: str) -> list:
         return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
     if not isinstance(value, list) or not value or not all(fits(v) for v in value):
-        raise scenarios.ScenarioError(f"{path}: {key}: expected a non-empty list of "
+        raise ScenarioError(f"{path}: {key}: expected a non-empty list of "
                                       f"{'names' if kind == 'name' else 'finite numbers'}, "
                                       f"got {value!r}")
     repeated = sorted({str(v) for v in value if value.count(v) > 1})
     if repeated:  # the second run of the same name was refused, and the campaign said finished
-        raise scenarios.ScenarioError(f"{path}: {key}: {', '.join(repeated)} given twice")
+        raise ScenarioError(f"{path}: {key}: {', '.join(repeated)} given twice")
     return value
 
 
@@ -139,12 +141,12 @@ def _seeds(data: dict, path: Path) -> range | list[int]:
     seeds = data.get("seeds")
     if isinstance(seeds, int) and not isinstance(seeds, bool):
         if seeds < 1:
-            raise scenarios.ScenarioError(f"{path}: seeds: expected a count >= 1 or a list of "
+            raise ScenarioError(f"{path}: seeds: expected a count >= 1 or a list of "
                                           f"seeds, got {seeds}")
         return range(seeds)
     values = _list(data, "seeds", path, "number")
     if not all(isinstance(v, int) and v >= 0 for v in values):
-        raise scenarios.ScenarioError(f"{path}: seeds: expected integers >= 0, got {values}")
+        raise ScenarioError(f"{path}: seeds: expected integers >= 0, got {values}")
     return values
 
 
@@ -153,32 +155,32 @@ def _sweep(data: dict, path: Path, controllers: list[str], noise: str) -> dict[s
     type, without repeats, and every value in the parameter's range."""
     sweep = data.get("sweep") or {}
     if not isinstance(sweep, dict):
-        raise scenarios.ScenarioError(f"{path}: sweep: expected NODE:NAME: [values, ...], "
+        raise ScenarioError(f"{path}: sweep: expected NODE:NAME: [values, ...], "
                                       f"got {sweep!r}")
     for key, values in sweep.items():
         where = f"{path}: sweep: {key}"
         if key in SET_BY_SPEC:
-            raise scenarios.ScenarioError(f"{where}: set by the spec's {SET_BY_SPEC[key]}: key")
+            raise ScenarioError(f"{where}: set by the spec's {SET_BY_SPEC[key]}: key")
         section, sep, name = str(key).partition(":")
-        scenarios.refuse_run_naming({section: {name: None}}, f"{path}: sweep")
+        refuse_run_naming({section: {name: None}}, f"{path}: sweep")
         if not (sep and section and name):
-            raise scenarios.ScenarioError(f"{where}: expected NODE:NAME (NODE one of "
-                                          f"{', '.join([scenarios.SHARED, *scenarios.NODE_SPECS])})")
+            raise ScenarioError(f"{where}: expected NODE:NAME (NODE one of "
+                                          f"{', '.join([SHARED, *NODE_SPECS])})")
         if not isinstance(values, list) or not values:
-            raise scenarios.ScenarioError(f"{where}: expected a non-empty list of values, "
+            raise ScenarioError(f"{where}: expected a non-empty list of values, "
                                           f"got {values!r}")
         kinds = {_kind(v) for v in values}
         if len(kinds) > 1:
-            raise scenarios.ScenarioError(f"{where}: values of mixed types {values!r}; give "
+            raise ScenarioError(f"{where}: values of mixed types {values!r}; give "
                                           f"all numbers, all lists or all names")
         if len({json.dumps(v) for v in values}) < len(values):
-            raise scenarios.ScenarioError(f"{where}: a value is given twice in {values!r}")
+            raise ScenarioError(f"{where}: a value is given twice in {values!r}")
         for value, controller in itertools.product(values, controllers):
             try:
-                scenarios.build(noise, controller, {section: {name: value}})
-            except scenarios.ScenarioError as err:
+                build(noise, controller, {section: {name: value}})
+            except ScenarioError as err:
                 text = str(err).replace("command line: ", "", 1)
-                raise scenarios.ScenarioError(f"{path}: sweep: {text}") from None
+                raise ScenarioError(f"{path}: sweep: {text}") from None
     return {str(k): list(v) for k, v in sweep.items()}
 
 
@@ -189,9 +191,9 @@ def _refuse_unread(path: Path, where: str, keys: list[tuple[str, str]],
     for section, name in keys:
         if section != topics.CONTROLLER_NODE:
             continue
-        reads = [scenarios.controller_reads(c, name) for c in controllers]
+        reads = [controller_reads(c, name) for c in controllers]
         if not any(r is None or r for r in reads):
-            raise scenarios.ScenarioError(
+            raise ScenarioError(
                 f"{path}: {where}: {section}:{name}: none of this campaign's controllers "
                 f"({', '.join(controllers)}) reads it")
 
@@ -229,52 +231,52 @@ def load_spec(spec: Path | str | dict, max_runs: int = MAX_RUNS,
     scenario is built and checked too, as engine runs it. A spec of more than max_runs
     runs is refused before anything is built, saying how many it means."""
     if engine not in ENGINES:
-        raise scenarios.ScenarioError(f"engine {engine!r}: expected one of {', '.join(ENGINES)}")
+        raise ScenarioError(f"engine {engine!r}: expected one of {', '.join(ENGINES)}")
     if isinstance(spec, dict):
         path, data = Path("campaign"), spec
     else:
         path = Path(spec)
         # As scenario files are read: 1e2 is a number, a key given twice is an error.
-        data = scenarios.read_yaml_file(path, "campaign file")
+        data = read_yaml_file(path, "campaign file")
     known = {"controllers", "noises", "scales", "injections", "seeds", "duration", "band",
              "params", "sweep"}
     if not isinstance(data, dict) or set(data) - known:
         extra = sorted(set(data) - known) if isinstance(data, dict) else data
-        raise scenarios.ScenarioError(f"{path}: unknown keys {extra} (valid: {', '.join(sorted(known))})")
+        raise ScenarioError(f"{path}: unknown keys {extra} (valid: {', '.join(sorted(known))})")
     seeds = _seeds(data, path)
     scales = [float(s) for s in _list(data, "scales", path, "number")]
     if any(not 0 <= s <= MAX_SCALE for s in scales):
-        raise scenarios.ScenarioError(f"{path}: scales: expected numbers from 0 to "
+        raise ScenarioError(f"{path}: scales: expected numbers from 0 to "
                                       f"{MAX_SCALE:g}, got {scales}")
     injections = _list(data, "injections", path, "name")
     if set(injections) - set(INJECTIONS):
-        raise scenarios.ScenarioError(f"{path}: injections: expected {', '.join(INJECTIONS)}, "
+        raise ScenarioError(f"{path}: injections: expected {', '.join(INJECTIONS)}, "
                                       f"got {injections}")
     duration = data.get("duration", 20.0)
     if (not isinstance(duration, (int, float)) or isinstance(duration, bool)
             or not math.isfinite(duration) or duration <= 0):
-        raise scenarios.ScenarioError(f"{path}: duration: expected a number > 0, got {duration!r}")
+        raise ScenarioError(f"{path}: duration: expected a number > 0, got {duration!r}")
     try:
         band = band_from_percent(data.get("band"), f"{path}: band")
     except ValueError as err:
-        raise scenarios.ScenarioError(str(err)) from None
+        raise ScenarioError(str(err)) from None
     texts = data.get("params") or []
     if not isinstance(texts, list) or not all(isinstance(t, str) for t in texts):
-        raise scenarios.ScenarioError(f"{path}: params: expected a list of NODE:NAME=VALUE, "
+        raise ScenarioError(f"{path}: params: expected a list of NODE:NAME=VALUE, "
                                       f"got {texts!r}")
     params: dict[str, dict[str, Any]] = {}
     for text in texts:
-        section, name, value = scenarios.parse_param(text)
+        section, name, value = parse_param(text)
         params.setdefault(section, {})[name] = value
-    scenarios.refuse_run_naming(params, f"{path}: params")
+    refuse_run_naming(params, f"{path}: params")
     for section, values in params.items():
         if "injection" in values:   # each run's own, from injections: (it was ignored)
-            raise scenarios.ScenarioError(f"{path}: params: {section}:injection is set by the "
+            raise ScenarioError(f"{path}: params: {section}:injection is set by the "
                                           f"spec's injections: key")
     controllers = _list(data, "controllers", path, "name")
     outside = [c for c in controllers if c in NEEDS_OUTSIDE]
     if outside:
-        raise scenarios.ScenarioError(f"{path}: controllers: {outside[0]} waits for a "
+        raise ScenarioError(f"{path}: controllers: {outside[0]} waits for a "
                                       f"controller from outside each run, which a campaign "
                                       f"does not bring; run it with run_scenario.py NOISE "
                                       f"{outside[0]}")
@@ -283,7 +285,7 @@ def load_spec(spec: Path | str | dict, max_runs: int = MAX_RUNS,
     count = run_count(controllers, noises, scales, injections, seeds,
                       {k: v for k, v in sweep_lists.items() if isinstance(v, list)})
     if count > max_runs:
-        raise scenarios.ScenarioError(f"{path}: {count} runs; more than {max_runs} must be "
+        raise ScenarioError(f"{path}: {count} runs; more than {max_runs} must be "
                                       f"asked for (--max-runs {count}, or max_runs= in Python)")
     sweep = _sweep(data, path, controllers, noises[0])
     spec = CampaignSpec(path, controllers, noises, scales, injections, list(seeds), float(duration),
@@ -291,13 +293,13 @@ def load_spec(spec: Path | str | dict, max_runs: int = MAX_RUNS,
     for run in spec.runs():  # each run's scenario, as it will run: duration, seed, scale
         size = len(run.name.encode())
         if size > NAME_MAX:   # mkdir raised "File name too long" once the campaign ran
-            raise scenarios.ScenarioError(
+            raise ScenarioError(
                 f"{path}: run {run.name[:48]}...: its folder name is {size} bytes, more than "
                 f"the {NAME_MAX} a file name may have; sweep shorter values")
         try:
             spec.task(run, Path(run.name))
-        except scenarios.ScenarioError as err:
-            raise scenarios.ScenarioError(f"{path}: run {run.name}: {err}") from None
+        except ScenarioError as err:
+            raise ScenarioError(f"{path}: run {run.name}: {err}") from None
     for where, keys in (("params", [(s, n) for s, values in params.items() for n in values]),
                         ("sweep", [str(k).partition(":")[::2] for k in sweep])):
         _refuse_unread(path, where, keys, controllers)
