@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+from typing import Any, Callable
+
 from px4_bridge.commander import COM_OF_LOSS_T
 from quad_contract.vehicle import QuadParams
-from quad_contract import topics
+from quad_contract import px4_types, topics
 from quad_contract.params import Param
 
 P = "px4."
@@ -27,3 +29,22 @@ PX4_PARAMS = [
           strictly_positive=True),
     Param(RUN_DIR, "", "the run folder, set by the orchestrator (px4/adapter.json goes there)"),
 ]
+
+
+# The flight-stack interface (quad_contract.topics.FlightStack): PARAMS, scenario_fault
+# and shares_ports, which quadsil.scenario.stacks asks of every stack.
+PARAMS = PX4_PARAMS
+
+
+def scenario_fault(value: Callable[[str], Any], clock_mode: str, real_time_factor: float) -> str:
+    """What stops a run of the adapter: '' when nothing does. The adapter imports PX4's
+    own message types, which must be built into this Python."""
+    if not px4_types.installed():
+        return (f"controller 'px4': PX4's message types (px4_msgs {px4_types.PX4_RELEASE}) "
+                f"are not installed here; install them with {px4_types.INSTALL_HINT}")
+    return ""
+
+
+def shares_ports(value: Callable[[str], Any]) -> bool:
+    """The adapter speaks ROS only: no fixed ports."""
+    return False

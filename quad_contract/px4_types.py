@@ -7,6 +7,8 @@ Python; the bag registers their text, so a reader needs no build (pure, no rclpy
 
 from __future__ import annotations
 
+import json
+import sys
 from importlib import resources
 from pathlib import Path
 
@@ -37,6 +39,29 @@ PX4_TYPE_HASHES = {
     "VehicleTorqueSetpoint":
         "RIHS01_d7b656099f58e33581992e4935818baf4ae9d7b0b2d28e03e9a67a21c8e1cb0e",
 }
+
+
+# How to build them into this Python (quadsil.px4_msgs_build), for the one-line refusals.
+INSTALL_HINT = "python -m pip install -e '.[px4]' && python -m quadsil install-px4-msgs"
+
+
+def installed_hashes(prefix: Path = Path(sys.prefix)) -> dict[str, str]:
+    """Type name -> RIHS01 hash of the px4_msgs installed under prefix ({} if none)."""
+    out = {}
+    for path in sorted((prefix / "share" / PACKAGE / "msg").glob("*.json")):
+        hashes = json.loads(path.read_text())["type_hashes"]
+        out[path.stem] = next(h["hash_string"] for h in hashes
+                              if h["type_name"] == f"{PACKAGE}/msg/{path.stem}")
+    return out
+
+
+def installed() -> bool:
+    """Whether px4_msgs of this release is importable here."""
+    try:
+        import px4_msgs.msg  # noqa: F401
+    except ImportError:
+        return False
+    return installed_hashes() == PX4_TYPE_HASHES
 
 
 def source_dir() -> Path:

@@ -10,37 +10,16 @@ LD_LIBRARY_PATH. No colcon, no system ROS, nothing to source. About 2 minutes.
 
 from __future__ import annotations
 
-import json
 import shutil
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
-from quad_contract.px4_types import PACKAGE, PX4_RELEASE, PX4_TYPE_HASHES, source_dir
+from quad_contract.px4_types import (PACKAGE, PX4_RELEASE, PX4_TYPE_HASHES, installed_hashes,
+                                     source_dir)
 
 BUILD_TOOLS = ("cmake", "make", "gcc")
-INSTALL_HINT = "python -m pip install -e '.[px4]' && python -m quadsil install-px4-msgs"
-
-def installed_hashes(prefix: Path = Path(sys.prefix)) -> dict[str, str]:
-    """Type name -> RIHS01 hash of the px4_msgs installed under prefix ({} if none)."""
-    out = {}
-    for path in sorted((prefix / "share" / PACKAGE / "msg").glob("*.json")):
-        hashes = json.loads(path.read_text())["type_hashes"]
-        out[path.stem] = next(h["hash_string"] for h in hashes
-                              if h["type_name"] == f"{PACKAGE}/msg/{path.stem}")
-    return out
-
-
-def installed() -> bool:
-    """Whether px4_msgs of this release is importable here."""
-    try:
-        import px4_msgs.msg  # noqa: F401
-    except ImportError:
-        return False
-    return installed_hashes() == PX4_TYPE_HASHES
-
-
 def definition_hash(msg_path: Path) -> str:
     """A .msg file's RIHS01 hash (under msg/ of a px4_msgs folder), computed by rosidl's
     own generator code without a build; PX4_TYPE_HASHES came from PX4's files this way."""

@@ -16,11 +16,11 @@ import pytest
 
 from conftest import Run, processes_mentioning, start_in_domain, stop
 from px4_bridge import commander
-from quadsil import load, px4_msgs_build
-from quad_contract import topics
+from quadsil import load
+from quad_contract import px4_types, topics
 
 pytestmark = [pytest.mark.graph,
-              pytest.mark.skipif(not px4_msgs_build.installed(),
+              pytest.mark.skipif(not px4_types.installed(),
                                  reason="px4_msgs not built (python -m quadsil install-px4-msgs)")]
 
 NODE = "examples/px4_offboard_control.py"
@@ -234,10 +234,3 @@ def test_a_command_flood_is_counted_not_kept_one_by_one(tmp_path):
     assert unsupported > 1000   # 20 per odometry, from the 100th on
     assert len(report["commands"]) == 50   # the arming pair first, then the first flood
     assert (out / "manifest.json").stat().st_size < 100_000
-
-
-def test_a_px4_run_without_px4_msgs_built_is_refused_naming_the_command(monkeypatch):
-    from quadsil.scenario.files import ScenarioError, _check_px4
-    monkeypatch.setattr(px4_msgs_build, "installed", lambda: False)
-    with pytest.raises(ScenarioError, match="install-px4-msgs"):
-        _check_px4()

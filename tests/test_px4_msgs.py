@@ -76,9 +76,9 @@ def test_a_kept_hash_serves_only_the_same_file(tmp_path):
     assert definition_hash(msg, cache) != px4_types.PX4_TYPE_HASHES["VehicleThrustSetpoint"]
 
 
-@pytest.mark.skipif(not build.installed(), reason="px4_msgs not built (install-px4-msgs)")
+@pytest.mark.skipif(not px4_types.installed(), reason="px4_msgs not built (install-px4-msgs)")
 def test_the_built_types_carry_px4_s_hashes_and_import_from_python():
-    assert build.installed_hashes() == px4_types.PX4_TYPE_HASHES
+    assert px4_types.installed_hashes() == px4_types.PX4_TYPE_HASHES
     from px4_msgs.msg import VehicleCommand, VehicleStatus
     assert VehicleCommand.VEHICLE_CMD_DO_SET_MODE == 176
     assert VehicleStatus.NAVIGATION_STATE_OFFBOARD == 14

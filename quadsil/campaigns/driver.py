@@ -21,7 +21,7 @@ from typing import Callable
 from quad_contract.runfolder import (BAG_DIR, ENGINE_BATCH, ENGINE_GRAPH, MANIFEST, SIGNALS_FILE,
                                      engine_of, read_manifest)
 from quad_contract.topics import STATUS_DIVERGED, STATUS_FINISHED
-from quadsil.graph.orchestrator import takes_turns
+from quadsil.scenario.stacks import takes_turns
 from quadsil.campaigns.campaign_spec import CampaignSpec
 from quadsil.scenario import run_keys
 from quadsil.scenario.files import ScenarioError

@@ -23,6 +23,7 @@ from quad_contract import signals, topics
 from quadsil.graph import children, domains
 from quadsil.graph import forking
 from quadsil.scenario import labels
+from quadsil.scenario.stacks import takes_turns
 from quadsil.graph import shm
 from quadsil.scenario.files import EXTERNAL, Scenario
 from quadsil.scenario.describe import (PX4_HELP, STATUS_RUNNING, external_help,
@@ -77,18 +78,6 @@ def node_modules(scenario: Scenario) -> dict[str, str]:
 FLIGHT_STACK_LEASE = "quadsil-flight-stack-{}"  # abstract socket: one firmware per machine
 FLIGHT_STACK_WAIT = ("waiting for another {} run to end: its firmware's ports are fixed "
                      "(UDP 9002-9004, TCP 5761), so its runs take turns on this machine")
-
-
-def takes_turns(scenario: Scenario) -> bool:
-    """A run whose flight firmware shares this machine's network (its fixed ports): not
-    when it gets a namespace of its own (betaflight_bridge.netns)."""
-    stack = topics.FLIGHT_STACKS.get(scenario.controller)
-    if stack is None or not stack.fixed_ports:
-        return False
-    from betaflight_bridge import config as bridge_config
-
-    mode = scenario.value(topics.CONTROLLER_NODE, bridge_config.NETWORK_NAMESPACE)
-    return not bridge_config.isolated(mode)
 
 
 def flight_stack_turn(scenario: Scenario, progress: Callable[[str], None] | None):

@@ -22,18 +22,15 @@ from typing import Any
 
 import yaml
 
-from betaflight_bridge.config import (BINARY, BRIDGE_PARAMS, CLI, ORIGIN, cli_line_fault,
-                                      origin_fault)
-from px4_bridge.config import PX4_PARAMS
 from metrics_recorder.config import RECORDER_PARAMS
 from noise_injector.config import NOISE_PARAMS
 from quad_controllers.laws import CONTROLLER_PARAMS, LAWS, LawError, all_law_params
 from quad_plant.config import PLANT_PARAMS, lockstep_counts
 from quad_contract.vehicle import VEHICLE_PARAMS
 from quad_contract.references import StepSchedule
-from quad_contract.stepping import CLOCK_MODE_PARAM, LOCKSTEP, WALLCLOCK
+from quad_contract.stepping import CLOCK_MODE_PARAM
 from quad_contract import topics
-from quadsil.scenario import law_probe, run_keys
+from quadsil.scenario import law_probe, run_keys, stacks
 from quadsil.scenario.run_keys import SHARED
 from quad_contract.params import EXECUTOR_PARAM, Param, ParamError, by_name
 
@@ -53,8 +50,8 @@ CONTROLLER_NODE_PARAMS = CONTROLLER_PARAMS + VEHICLE_PARAMS + _COMMON
 
 NODE_SPECS: dict[str, dict[str, Param]] = {
     topics.PLANT_NODE: by_name(PLANT_PARAMS + _COMMON),
-    topics.CONTROLLER_NODE: by_name(CONTROLLER_NODE_PARAMS + all_law_params() + BRIDGE_PARAMS
-                                     + PX4_PARAMS),
+    topics.CONTROLLER_NODE: by_name(CONTROLLER_NODE_PARAMS + all_law_params()
+                                     + stacks.all_params()),
     topics.NOISE_NODE: by_name(NOISE_PARAMS + [CLOCK_MODE_PARAM] + _COMMON),
     topics.RECORDER_NODE: by_name(RECORDER_PARAMS + [CLOCK_MODE_PARAM] + _COMMON),
 }
@@ -380,50 +377,17 @@ def controller_reads(controller: str, name: str) -> bool | None:
         return None
     stack = topics.FLIGHT_STACKS.get(controller)
     own = (LAWS[controller].PARAMS if controller in LAWS else
-           BRIDGE_PARAMS if controller == "betaflight" else
-           PX4_PARAMS if stack is not None else [])
+           stacks.params_of(controller) if stack is not None else [])
     common = VEHICLE_PARAMS + _COMMON + ([CLOCK_MODE_PARAM] if stack else CONTROLLER_PARAMS)
     return any(p.name == name for p in own + common)
 
 
 def _check_flight_stack(s: Scenario) -> None:
-    """A flight stack needs its firmware (or message types) installed and the clock it runs on."""
-    if s.controller == "px4":
-        _check_px4()
-    if s.controller != "betaflight":
-        return
-    from betaflight_bridge import firmware
-
-    mode = s.named(run_keys.CLOCK_MODE)
-    if mode not in (LOCKSTEP, WALLCLOCK):
-        raise ScenarioError(f"controller {s.controller!r} runs in lockstep (its lockstep build) "
-                            f"or on the wall clock (the stock build), not --clock {mode}")
-    fault = origin_fault(s.value(topics.CONTROLLER_NODE, ORIGIN))
+    """A flight stack needs its firmware (or message types) installed and the clock it runs
+    on; its bridge's declaration says what else (quadsil.scenario.stacks)."""
+    fault = stacks.scenario_fault(s)
     if fault:
-        raise ScenarioError(f"{topics.CONTROLLER_NODE}: {ORIGIN}: {fault}")
-    for line in s.value(topics.CONTROLLER_NODE, CLI):
-        fault = cli_line_fault(line)
-        if fault:
-            shown = line if len(line) <= 60 else line[:57] + "..."
-            raise ScenarioError(f"{topics.CONTROLLER_NODE}: {CLI}: line {shown!r}: {fault}")
-    try:
-        firmware.resolve_binary(s.value(topics.CONTROLLER_NODE, BINARY), mode == LOCKSTEP)
-    except firmware.FirmwareError as err:
-        raise ScenarioError(f"controller {s.controller!r}: {err}") from None
-    rtf = s.named(run_keys.REAL_TIME_FACTOR)
-    if mode == WALLCLOCK and rtf != 1.0:
-        raise ScenarioError(f"controller {s.controller!r}: --real-time-factor {rtf:g}: the "
-                            f"firmware runs at real time only (1); docs/flight_stacks.md says why")
-
-
-def _check_px4() -> None:
-    from quad_contract import px4_types
-    from quadsil import px4_msgs_build
-
-    if not px4_msgs_build.installed():
-        raise ScenarioError(f"controller 'px4': PX4's message types (px4_msgs "
-                            f"{px4_types.PX4_RELEASE}) are not installed here; install them "
-                            f"with {px4_msgs_build.INSTALL_HINT}")
+        raise ScenarioError(fault)
 
 
 def _check_first_command(s: Scenario, probe: law_probe.LawProbe) -> None:
