@@ -72,9 +72,9 @@ def test_every_public_analysis_function_has_numpydoc_sections(path: Path):
 
 def test_every_function_of_the_python_api_has_numpydoc_sections():
     from quadsil import api
-    tree = ast.parse(Path(inspect.getfile(api)).read_text())
     names = set(quadsil.__all__) | {"Signals"}  # the methods Run and Simulation share
-    gaps = {name: lacking for name, node in public_functions(tree)
+    gaps = {name: lacking for path in Path(inspect.getfile(api)).parent.glob("*.py")
+            for name, node in public_functions(ast.parse(path.read_text()))
             if name.split(".")[0] in names and (lacking := missing_sections(node))}
     assert not gaps, gaps
 
