@@ -106,25 +106,23 @@ def test_the_manifest_labels_and_the_run_naming_refusal_come_from_one_list():
                                "clock_mode": ("quad_plant", "clock_mode")}
 
 
-def test_a_node_seen_gone_after_the_end_is_noted_in_the_manifest_and_a_live_one_is_not(tmp_path):
+def test_a_node_seen_gone_after_the_end_is_noted_in_the_manifest_and_a_live_one_is_not():
     """The note of test_cli.py's stopped controller, without its race: there, the
     controller's exit is seen only if it comes before the recorder has closed the bag."""
-    import json
     from types import SimpleNamespace
 
     from quad_contract import topics
-    from quadsil.graph import orchestrator
+    from quadsil.graph import orchestrator, outcome
 
     def child(name: str, returncode: int | None) -> SimpleNamespace:
         return SimpleNamespace(name=name, proc=SimpleNamespace(returncode=returncode),
                                exited=lambda: returncode is not None, last_log_line=lambda: "")
 
-    (tmp_path / "manifest.json").write_text(json.dumps({"status": "finished"}))
     nodes = [child(topics.CONTROLLER_NODE, 0), child(topics.NOISE_NODE, None),
              child(topics.RECORDER_NODE, 0)]
-    orchestrator._note_exits_after_the_end(tmp_path, nodes)
-    manifest = json.loads((tmp_path / "manifest.json").read_text())
-    assert manifest[orchestrator.EXITED_AFTER_END] == ["controller exited with code 0"]
+    seen = outcome.Outcome(exited_after_end=orchestrator.exits_after_the_end(nodes))
+    manifest = outcome.settled({"status": "finished"}, seen, "backstepping")
+    assert manifest[outcome.EXITED_AFTER_END] == ["controller exited with code 0"]
     assert manifest["status"] == "finished"
 
 

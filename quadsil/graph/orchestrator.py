@@ -16,7 +16,6 @@ from pathlib import Path
 from typing import Any, Callable
 
 from quad_contract.runfolder import BAG_DIR, MANIFEST_RESERVE, hold_run, read_manifest, write_manifest
-from quad_contract.status import STATUS_INTERRUPTED
 from quad_contract.stepping import LOCKSTEP
 from quadsil.errors import RunError
 from quad_contract import signals, topics
@@ -27,7 +26,8 @@ from quadsil.scenario.stacks import takes_turns
 from quadsil.graph import shm
 from quadsil.scenario.files import EXTERNAL, Scenario
 from quadsil.scenario.describe import (PX4_HELP, STATUS_RUNNING, external_help,
-                                            failure_text, run_info)
+                                       failure_text, run_info)
+from quadsil.graph.outcome import Outcome, ending_error, settled
 from quadsil.graph.topology import graph, node_arguments, sensor_noise_on
 from quadsil.graph.monitor import Monitor
 
@@ -98,6 +98,8 @@ def _execute(scenario: Scenario, run_dir: Path, connect_timeout: float,
     live = hold_run(run_dir)  # until we return: recover refuses a live run
     segments_before = shm.segments()
     node_procs: list[children.Child] = []
+    outcome = Outcome()
+    raised: BaseException | None = None
     try:
         (run_dir / "logs").mkdir()
         with domains.DomainLease(domain_id_wanted) as domain_id:
@@ -137,23 +139,25 @@ def _execute(scenario: Scenario, run_dir: Path, connect_timeout: float,
                     drain_timeout=scenario.value(topics.RECORDER_NODE, "drain_timeout") + 10.0)
                 closed = time.monotonic()
                 ended = monitor.ended_at or closed
-            _fail_if_recorder_did_not_end_the_run(run_dir, node_procs)
-            _note_exits_after_the_end(run_dir, node_procs)
-            children.stop(node_procs)
-    except (RuntimeError, OSError) as err:
-        children.stop(node_procs)
-        _record_failure(run_dir, err)
-        raise err if isinstance(err, RunError) else RunError(_one_line(err)) from None
-    except BaseException as err:
-        children.stop(node_procs)
-        _record_failure(run_dir, err)
-        raise
+            # Seen before they are stopped: a node that left after the plant's end spoiled
+            # nothing the recorder then verified (a controller stopped after its last command).
+            outcome.exited_after_end = exits_after_the_end(node_procs)
+    except BaseException as err:  # noqa: BLE001  (settled into the manifest, then raised)
+        raised = err
+        outcome.error = _one_line(err)
+        outcome.interrupted = isinstance(err, KeyboardInterrupt)
     finally:
+        children.stop(node_procs)
         os.close(live)
-        _end_strays(run_dir)
+        outcome.strays_killed = children.end_strays(run_dir)  # a law's fork, say
         shm.remove_dead(segments_before)  # every child has been reaped by now
-        _merge_flight_stack_report(run_dir, scenario)
-    manifest = _labels_checked(run_dir, read_manifest(run_dir))
+        manifest, error = _settle(run_dir, scenario, node_procs, outcome)
+    if isinstance(raised, (RuntimeError, OSError)):
+        raise raised if isinstance(raised, RunError) else RunError(error) from None
+    if raised is not None:
+        raise raised
+    if error is not None:   # the recorder never ended the run
+        raise RunError(error)
     if manifest["status"] != "finished":
         raise RunError(failure_text(manifest))
     now = time.monotonic()
@@ -165,6 +169,28 @@ def _execute(scenario: Scenario, run_dir: Path, connect_timeout: float,
               "steps": (manifest.get("plant_report") or {}).get("steps")}
     (run_dir / "timing.json").write_text(json.dumps(timing, indent=2) + "\n")
     return RunResult(run_dir, manifest, now - began, ended - started)
+
+
+def _settle(run_dir: Path, scenario: Scenario, node_procs: list[children.Child],
+            outcome: Outcome) -> tuple[dict[str, Any], str | None]:
+    """Read the manifest back once, settle the outcome into it and write it once (if it
+    changed; a manifest that cannot be written, a full disk, keeps what it says); the
+    manifest and the run's ending_error."""
+    recorder = [c for c in node_procs if c.name == topics.RECORDER_NODE]
+    if outcome.error is None and recorder and recorder[0].exited():
+        outcome.recorder_said = recorder[0].last_log_line()
+        outcome.recorder_exit = children.exit_text(recorder[0])
+        outcome.labels_loaded = labels.loaded(run_dir / "logs")
+    outcome.flight_stack = _flight_stack_report(run_dir, scenario)
+    try:
+        read_back: dict[str, Any] | None = read_manifest(run_dir)
+    except (OSError, ValueError):
+        read_back = None
+    manifest = settled(read_back, outcome, scenario.controller)
+    if manifest != read_back:
+        with contextlib.suppress(OSError):
+            write_manifest(run_dir, manifest)
+    return manifest, ending_error(read_back, outcome)
 
 
 def _write_params(scenario: Scenario, run_dir: Path, info: dict[str, Any]) -> Path:
@@ -186,89 +212,24 @@ def _write_params(scenario: Scenario, run_dir: Path, info: dict[str, Any]) -> Pa
     return params
 
 
-def _labels_checked(run_dir: Path, manifest: dict[str, Any]) -> dict[str, Any]:
-    """A finished run whose labels differ from what its nodes loaded ends failed."""
-    wrong = labels.mismatch(manifest, labels.loaded(run_dir / "logs"))
-    if wrong and manifest.get("status") == "finished":
-        manifest.update(status=topics.STATUS_FAILED, failure=wrong)
-        write_manifest(run_dir, manifest)
-    return manifest
-
-
-def _merge_flight_stack_report(run_dir: Path, scenario: Scenario) -> None:
+def _flight_stack_report(run_dir: Path, scenario: Scenario) -> dict[str, Any] | None:
     """The bridge's own figures (packet rates, the firmware's clock, who closes which
-    loop, a disarm) into the manifest as ``flight_stack``, once every node has ended."""
+    loop, a disarm), for the manifest's ``flight_stack``, once every node has ended."""
     stack = topics.FLIGHT_STACKS.get(scenario.controller)
     report = run_dir / stack.report if stack else None
     if report is None or not report.is_file():
-        return
+        return None
     try:
         figures = json.loads(report.read_text())
     except (OSError, ValueError):
-        return  # the manifest says how the run ended; the report stays beside it
-    node = figures.get("offboard_node")
-    # A PX4 run is the user's node's: its rows are named after it.
-    _add_to_manifest(run_dir, flight_stack=figures,
-                     **({"controller": f"{scenario.controller}:{node}"} if node else {}))
+        return None  # the manifest says how the run ended; the report stays beside it
+    return figures if isinstance(figures, dict) else None
 
 
-def _fail_if_recorder_did_not_end_the_run(run_dir: Path, node_procs: list[children.Child]) -> None:
-    """The recorder exited, but the manifest is still the early one, or it was stopped."""
-    [recorder] = [c for c in node_procs if c.name == topics.RECORDER_NODE]
-    manifest_status = read_manifest(run_dir).get("status")
-    if manifest_status == STATUS_RUNNING:
-        said = recorder.last_log_line()
-        raise RunError(said.removeprefix("error: ") if said.startswith("error: ")
-                       else f"{children.exit_text(recorder)} before it wrote the manifest")
-    if manifest_status == STATUS_INTERRUPTED:  # the recorder was, not us (we would not be here)
-        raise RunError(f"{topics.RECORDER_NODE} stopped before the run ended "
-                       f"(SIGINT or SIGTERM to its process?); the bag holds what came before")
-
-
-def _note_exits_after_the_end(run_dir: Path, node_procs: list[children.Child]) -> None:
-    """A node that left after the plant's end spoiled nothing the recorder then verified
-    (a controller stopped after its last command); the manifest still says so."""
-    left = [children.exit_text(c) for c in node_procs
+def exits_after_the_end(node_procs: list[children.Child]) -> list[str]:
+    """How each node but the recorder that is already gone exited."""
+    return [children.exit_text(c) for c in node_procs
             if c.name != topics.RECORDER_NODE and c.exited()]
-    if left:
-        _add_to_manifest(run_dir, **{EXITED_AFTER_END: left})
-
-
-EXITED_AFTER_END = "exited_after_end"
-STRAYS_KILLED = "strays_killed"
-
-
-def _end_strays(run_dir: Path) -> None:
-    """Kill what the run's nodes left running (a law's fork); the manifest names each."""
-    killed = children.end_strays(run_dir)
-    if killed:
-        _add_to_manifest(run_dir, **{STRAYS_KILLED: killed})
-
-
-def _add_to_manifest(run_dir: Path, **fields: Any) -> None:
-    """What the orchestrator learns once the recorder has written the manifest; a manifest
-    that cannot be read or written (a full disk) keeps what the recorder said."""
-    try:
-        manifest = read_manifest(run_dir)
-        manifest.update(fields)
-        write_manifest(run_dir, manifest)
-    except (OSError, ValueError):
-        pass
-
-
-def _record_failure(run_dir: Path, err: BaseException) -> None:
-    """Put the cause of an abnormal end into the manifest the recorder left (or a new one)."""
-    interrupted = isinstance(err, KeyboardInterrupt)
-    try:
-        manifest = read_manifest(run_dir)
-    except (OSError, ValueError):
-        manifest = {"status": "failed", "bag": None}
-    manifest["status"] = "interrupted" if interrupted else "failed"
-    manifest["failure"] = "interrupted (SIGINT or SIGTERM)" if interrupted else _one_line(err)
-    try:
-        write_manifest(run_dir, manifest)
-    except OSError:
-        pass  # e.g. the disk is full: the early manifest stays, the CLI prints why
 
 
 def _one_line(err: BaseException) -> str:
