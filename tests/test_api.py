@@ -9,7 +9,8 @@ import pytest
 
 import quadsil
 from quadsil.api import ArgumentError
-from conftest import REPO, processes_mentioning, run_cli, run_python
+from helpers.cli import REPO, run_cli, run_python
+from helpers.processes import processes_mentioning
 from run_analysis.metrics import run_metrics
 from run_analysis.reader import load_run, raw_messages
 
@@ -55,8 +56,8 @@ def test_an_interrupted_run_from_python_closes_its_run_and_raises_keyboardinterr
     interrupted with its bag closed; the script gets KeyboardInterrupt, nothing is left."""
     import signal
 
-    import forked_cli
-    from conftest import stop
+    from helpers import forked_cli
+    from helpers.processes import stop
     script = tmp_path / "long.py"
     script.write_text(
         "import signal, sys\n"

@@ -302,24 +302,26 @@ def test_the_report_says_what_a_flight_stack_s_rows_are(tmp_path):
 
 
 PROBE = """
-import socket
+import socket, sys
+port = int(sys.argv[1])
 motors = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-motors.bind(("127.0.0.1", 9002))          # taken outside: free in here
+motors.bind(("127.0.0.1", port))          # taken outside: free in here
 tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-tx.sendto(b"x", ("127.0.0.1", 9002))      # loopback is up in here
+tx.sendto(b"x", ("127.0.0.1", port))      # loopback is up in here
 print(motors.recv(8).decode())
 """
 
 
 @pytest.mark.skipif(not netns.available(), reason="no right to make network namespaces here")
 def test_a_firmware_s_namespace_has_its_own_ports_and_loopback(tmp_path):
+    # A port held out here, as another run's bridge holds 9002 (any free one: 9002 itself
+    # may be a Betaflight run's of another test).
     held = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    held.bind(("127.0.0.1", 0))
+    port = held.getsockname()[1]
     try:
-        held.bind(("127.0.0.1", 9002))      # as another run's bridge would
-    except OSError:
-        pytest.skip("UDP 9002 is in use on this machine (a Betaflight run?)")
-    try:
-        done = subprocess.run(netns.command([sys.executable, "-c", PROBE]), cwd=tmp_path,
+        done = subprocess.run(netns.command([sys.executable, "-c", PROBE, str(port)]),
+                              cwd=tmp_path,
                               capture_output=True, text=True, timeout=30)
     finally:
         held.close()

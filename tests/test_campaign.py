@@ -15,7 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import QUICK_DRAIN_PARAM, REPO, processes_mentioning, run_python
+from helpers.cli import QUICK_DRAIN_PARAM, REPO, run_python
+from helpers.processes import processes_mentioning
 from run_analysis.reader import load_run
 from run_analysis.statistics import build_statistics_report
 from quadsil.campaigns import backends

@@ -16,7 +16,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
-from conftest import in_forked_child
+from helpers.processes import in_forked_child
 from quad_contract import cdr
 
 # Every padding case: frame_id lengths 0..8 cover all alignments of what follows.
@@ -133,7 +133,7 @@ def published_bytes(messages: list) -> list[bytes]:
 
     serialize_message is no reference for JointState: its buffer ends with the slack of
     its size estimate (4-8 bytes past the last field), which the publish path does not send.
-    Its participant is made in a forked child (conftest.in_forked_child).
+    Its participant is made in a forked child (helpers.processes.in_forked_child).
     """
     return in_forked_child(_published_here, messages)
 

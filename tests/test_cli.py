@@ -6,10 +6,11 @@ import math
 
 import pytest
 
-from conftest import finished_run, processes_mentioning, refuse_here, run_cli, run_python
+from helpers.cli import finished_run, refuse_here, run_cli, run_python
+from helpers.processes import processes_mentioning
 from run_analysis.metrics import run_metrics
 from run_analysis.reader import load_run
-from run_analysis.report import first_steps
+from helpers import by_hand
 from quad_contract import topics
 
 pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
@@ -172,11 +173,9 @@ def test_small_campaign_report_equals_metrics_recomputed_from_the_bags(tmp_path)
         assert (out / "report" / f"{noise}.png").stat().st_size > 10_000
         with open(out / "report" / f"{noise}.csv", newline="") as f:
             rows = {r["axis"]: r for r in csv.DictReader(f)}
-        cells = first_steps(run_metrics(load_run(out / f"{noise}_backstepping")))
+        cells = by_hand.first_steps(load_run(out / f"{noise}_backstepping"))
         for axis, cell in cells.items():
-            for key, column in (("rise_time", "rise_time_s"), ("overshoot", "overshoot_pct"),
-                                ("settling_time", "settling_time_s")):
-                value = getattr(cell, key)
+            for value, column in zip(cell, ("rise_time_s", "overshoot_pct", "settling_time_s")):
                 written = rows[axis][column]
                 if math.isnan(value):
                     assert written == ""

@@ -9,10 +9,11 @@ once answering each odometry and once on its own 100 Hz timer.
 import json
 import signal
 
+import numpy as np
 import pytest
 
-from conftest import (HOVER, QUICK_DRAIN, Run, processes_mentioning, refuse_here, run_cli,
-                      start_in_domain, stop)
+from helpers.cli import HOVER, QUICK_DRAIN, Run, refuse_here, run_cli
+from helpers.processes import processes_mentioning, start_in_domain, stop
 from run_analysis.reader import load_run, messages, raw_messages
 from quad_contract import topics
 
@@ -74,8 +75,15 @@ def finished(ran):
 
 
 def test_default_qos_node_answering_each_state_runs_in_lockstep(tmp_path):
-    _, _, timing, printed = flown(tmp_path, [["examples/external_controller.py"]],
-                                  "white", "external")
+    """The example implements the paper's backstepping: in lockstep its run is the
+    built-in law's, which simulate computes without ROS, sample for sample."""
+    _, data, timing, printed = flown(tmp_path, [["examples/external_controller.py"]],
+                                     "white", "external")
+    import quadsil
+    reference = quadsil.simulate("white", "backstepping", duration=float(DURATION), seed=0)
+    assert np.array_equal(data.t, reference.t)
+    assert np.allclose(data.position, reference.position, rtol=0, atol=1e-9)
+    assert np.allclose(data.euler, reference.euler, rtol=0, atol=1e-9)
     assert timing == {"clock_mode": "lockstep", "steps": 601, "commands_received": 601,
                       "stale_steps": 0, "commands_refused": 0, "commands_ignored": 0}
     assert "timing: lockstep, 601 steps" in printed
@@ -113,7 +121,7 @@ def test_timer_node_on_sim_time_gives_the_same_bag_twice(stepped_timer_runs):
         assert bags[0][topic] == bags[1][topic], topic
 
 
-# `alone` (conftest.py): a wall-clock closed loop flies only as well as its controller
+# `alone` (helpers/scheduling.py): a wall-clock closed loop flies only as well as its controller
 # gets the CPU. It asks no bound of the command age, only that at most half the steps are
 # stale; beside a lockstep run or two CPU hogs it passed 7 times in 7, but in full suites
 # beside the batch engine's campaigns (two jobs each) its vehicle diverged at t = 1.7 s

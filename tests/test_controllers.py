@@ -52,11 +52,12 @@ def test_pid_tracks_the_attitude_steps_and_stays_bounded_in_altitude():
     errors = final_errors(traj)
     assert errors["roll"] < 2e-3 and errors["pitch"] < 2e-3 and errors["yaw"] < 2e-3, errors
     # Table 2's altitude gains through Eq. 24 give a lightly damped third-order loop:
-    # it converges, slowly. Check it is converging, not that it has settled.
-    z = traj.states[:, 2]
-    first_half = np.max(np.abs(z[(traj.t > 2) & (traj.t < 11)] - 1.0))
-    second_half = np.max(np.abs(z[traj.t > 11] - 1.0))
-    assert second_half < first_half
+    # it converges, slowly. Check it stays within one step of the reference after the
+    # rise, and that the envelope of its error shrinks from one 3 s window to the next.
+    z, t = traj.states[:, 2], traj.t
+    envelope = [np.max(np.abs(z[(t >= a) & (t < a + 3.0)] - 1.0)) for a in range(2, 20, 3)]
+    assert max(envelope) < 1.0, envelope
+    assert np.all(np.diff(envelope) < 0), envelope
 
 
 def test_pid_integrator_removes_a_constant_torque_disturbance():
@@ -76,9 +77,11 @@ def test_pid_derivative_on_error_kicks_at_the_step():
 
 
 def test_lyapunov_converges_toward_all_four_references():
+    """Within 1 % of each step over the last second: a noise-free, deterministic run."""
     traj = noise_free("lyapunov", 40.0)
     errors = final_errors(traj)
-    assert all(e < 0.02 for e in errors.values()), errors
+    steps = {"roll": 0.1, "pitch": 0.1, "yaw": 0.1, "altitude": 1.0}
+    assert all(errors[axis] < 0.01 * steps[axis] for axis in steps), errors
 
 
 def test_backstepping_lyapunov_function_decreases_along_the_trajectory():

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 import quadsil
-from conftest import REPO
+from helpers.cli import REPO
 
 ANALYSIS = sorted((REPO / "run_analysis").glob("*.py"))
 

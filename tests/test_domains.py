@@ -139,12 +139,12 @@ def test_a_turn_waits_for_its_holder_says_so_once_and_follows_it():
 
 @pytest.mark.graph  # starts a ROS process
 def test_a_free_domain_given_to_a_process_of_the_user_s_is_never_picked_by_a_run(monkeypatch):
-    """conftest.start_in_free_domain holds the domain until the process is in it: a test
+    """helpers.processes.start_in_free_domain holds the domain until the process is in it: a test
     that let it go first had a Dask worker's run pick it meanwhile. A thread picks domains
     as runs do; none may hold the domain once the helper has claimed it."""
     import threading
 
-    from conftest import start_in_free_domain, stop
+    from helpers.processes import start_in_free_domain, stop
 
     me, claimed = threading.get_ident(), []
     enter = domains.DomainLease.__enter__

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import quadsil
-from conftest import REPO
+from helpers.cli import REPO
 from quad_contract.runfolder import SIGNALS_FILE
 from quadsil.campaigns import campaign_spec
 from quadsil.scenario.files import ScenarioError

@@ -8,7 +8,8 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import REPO, Run, domain_of, finished_run, processes_mentioning, run_cli
+from helpers.cli import REPO, Run, finished_run, run_cli
+from helpers.processes import domain_of, processes_mentioning
 from run_analysis.reader import load_run
 
 pytestmark = pytest.mark.graph  # starts ROS processes or the CLI

@@ -7,7 +7,8 @@ import pytest
 import yaml
 from mcap.reader import make_reader
 
-from conftest import finished_run, processes_mentioning, run_cli
+from helpers.cli import finished_run, run_cli
+from helpers.processes import processes_mentioning
 from run_analysis.reader import load_run, messages, raw_messages
 from quad_controllers.laws import LAWS
 from quad_contract.vehicle import quad_params

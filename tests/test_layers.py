@@ -21,7 +21,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import REPO
+from helpers.cli import REPO
 
 BOTTOM = "quad_contract"
 NODES = ("quad_plant", "quad_controllers", "noise_injector", "metrics_recorder",

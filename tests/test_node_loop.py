@@ -9,7 +9,7 @@ import pytest
 
 from quadsil.graph.children import BOOKKEEPING
 
-from conftest import REPO
+from helpers.cli import REPO
 
 pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
 

@@ -6,7 +6,7 @@ from importlib.metadata import version
 import numpy as np
 import pytest
 
-from conftest import kept
+from helpers.cache import kept
 from noise_injector import colored
 from noise_injector.colored import COLOR_EXPONENTS, ColoredNoise, HeldNoise
 from quadsil.noise_figure import plot_psds
@@ -53,10 +53,25 @@ def test_a_shorter_take_is_the_prefix_of_a_longer_one(color):
     np.testing.assert_allclose(short, long[:3000], rtol=1e-12, atol=1e-12)
 
 
+def designed_slope(alpha: float, segment: int = 4096) -> float:
+    """The log-log slope over BAND of the generator's own spectrum, |1 - rho e^-jw|^-alpha
+    (Kasdin's filter with its corner), on the bins the Welch estimate fits: -alpha bent
+    by the corner at 0.02 Hz (about 1.5 % of it)."""
+    rho = colored.damping(TS, colored.DEFAULT_CORNER_HZ)
+    f = np.fft.rfftfreq(segment, TS)
+    f = f[(f >= BAND[0]) & (f <= BAND[1])]
+    density = np.abs(1 - rho * np.exp(-2j * np.pi * f * TS)) ** -alpha
+    return float(np.polyfit(np.log10(f), np.log10(density), 1)[0])
+
+
 @pytest.mark.parametrize("color", sorted(COLOR_EXPONENTS))
 def test_psd_slope_is_minus_alpha(color):
+    """Within 0.02 of the designed slope: over 2^19 samples the estimate spreads by 0.004
+    from seed to seed, and an exponent off by 0.05 fails."""
+    assert designed_slope(COLOR_EXPONENTS[color]) == pytest.approx(-COLOR_EXPONENTS[color],
+                                                                   abs=0.03)
     slope = psd_slope(_stream(color), FS, BAND)
-    assert slope == pytest.approx(-COLOR_EXPONENTS[color], abs=0.2)
+    assert slope == pytest.approx(designed_slope(COLOR_EXPONENTS[color]), abs=0.02)
 
 
 @pytest.mark.parametrize("color", sorted(COLOR_EXPONENTS))
@@ -95,7 +110,7 @@ def test_psd_of_a_sine_holds_its_power_at_its_frequency():
 def test_psd_equals_scipy_signal_welch(n, segment, result_cache):
     """psd is NumPy so that a plot need not import scipy.signal (1 to 4 s): it must stay
     scipy.signal.welch with that function's defaults. scipy's answer is kept
-    (conftest.kept) under the input and the versions of scipy and NumPy."""
+    (helpers.cache.kept) under the input and the versions of scipy and NumPy."""
     from run_analysis.spectrum import psd
     x = np.random.default_rng(5).standard_normal(n).cumsum()
 
@@ -113,9 +128,20 @@ def test_psd_equals_scipy_signal_welch(n, segment, result_cache):
 
 @pytest.mark.parametrize("color", sorted(COLOR_EXPONENTS))
 def test_every_color_has_unit_variance(color):
-    # Brown's long memory makes its sample variance converge slowest: average over seeds.
-    var = np.mean([np.var(_stream(color, seed=s, n=2**16)) for s in range(8)])
-    assert var == pytest.approx(1.0, rel=0.1)
+    """The kernel has unit energy, so the stream's variance is 1. A sample variance over n
+    samples of a Gaussian process with autocovariance R falls short of it by the variance
+    of the mean and spreads by sqrt(2/n sum R(k)^2): held here to five of that spread,
+    averaged over 8 seeds (brown's long memory makes it the widest, 0.017)."""
+    alpha, seeds, n = COLOR_EXPONENTS[color], 8, 2**16
+    h = colored.kasdin_kernel(alpha, colored.kernel_length(alpha, TS, colored.DEFAULT_CORNER_HZ),
+                              colored.damping(TS, colored.DEFAULT_CORNER_HZ))
+    r = np.correlate(h, h, "full")[len(h) - 1:]
+    assert r[0] == pytest.approx(1.0, rel=1e-12)
+    lags = np.arange(1, len(r))
+    variance_of_mean = (r[0] + 2 * np.sum((1 - lags / n) * r[1:])) / n
+    spread = np.sqrt(2 / n * (r[0] ** 2 + 2 * np.sum(r[1:] ** 2)) / seeds)
+    var = np.mean([np.var(_stream(color, seed=s, n=n)) for s in range(seeds)])
+    assert abs(var - (1.0 - variance_of_mean)) < 5 * spread, (var, spread)
 
 
 def test_white_variance_is_power_over_sample_time():

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from conftest import finished_run
+from helpers.cli import finished_run
 from run_analysis.reader import load_run, messages
 from quad_controllers.backstepping import Backstepping
 from quad_controllers.base import measurement_from_odometry
@@ -33,6 +33,12 @@ def test_pink_noise_read_back_from_the_bag_has_slope_minus_one(runs_dir):
     ts = 0.01
     run = load_run(finished_run(runs_dir, "pink_long", "pink", "backstepping",
                                 "--duration", "40", "-p", f"noise_injector:sample_time={ts}"))
+    # The bag holds the generator's stream itself, whose slope test_noise_core checks on
+    # 2^19 samples to 0.02; 40 s here are 4000 samples, over which the slope's estimate
+    # spreads by 0.07 (30 seeds' standard deviation), hence 0.2: about three of them.
+    expected = HeldNoise("pink", ts, [rms_from_power(p, ts) for p in (0.01, 1e-6, 1e-6, 1e-6)],
+                         seed=0)
+    assert np.array_equal(run.noise, np.array([expected.at(round(t * 1e9)) for t in run.t]))
     rate = 1 / ts
     for channel in range(4):
         slope = psd_slope(run.noise[:, channel], rate, band=(1.0, rate / 8), segment=512)

@@ -20,7 +20,7 @@ from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from conftest import finished_run
+from helpers.cli import finished_run
 from run_analysis.reader import raw_messages
 from noise_injector.colored import HeldNoise, rms_from_power
 from quad_controllers.backstepping import Backstepping

@@ -8,7 +8,7 @@ import subprocess
 import sys
 import textwrap
 
-from conftest import REPO
+from helpers.cli import REPO
 import pytest
 
 pytestmark = pytest.mark.graph  # starts ROS processes or the CLI

@@ -14,9 +14,11 @@ import signal
 import numpy as np
 import pytest
 
-from conftest import Run, processes_mentioning, start_in_domain, stop
+from helpers.cli import Run
+from helpers.processes import processes_mentioning, start_in_domain, stop
 from px4_bridge import commander
 from quadsil import load
+from run_analysis.reader import raw_messages
 from quad_contract import px4_types, topics
 
 pytestmark = [pytest.mark.graph,
@@ -53,6 +55,12 @@ def manifest(out):
 @pytest.fixture(scope="module")
 def lockstep(tmp_path_factory):
     out = tmp_path_factory.mktemp("px4") / "lockstep"
+    return out, fly(out)
+
+
+@pytest.fixture(scope="module")
+def lockstep_again(tmp_path_factory):
+    out = tmp_path_factory.mktemp("px4") / "lockstep_again"
     return out, fly(out)
 
 
@@ -95,6 +103,17 @@ def test_a_thrust_and_torque_node_answering_each_odometry_runs_in_lockstep(locks
     assert_armed_by_the_node(m, "thrust_and_torque")
     assert m["flight_stack"]["zero_answers"] == 0
     assert_flew_level_to_its_own_altitude(out)
+
+
+def test_a_px4_node_in_lockstep_gives_the_same_bag_twice(lockstep, lockstep_again):
+    """Its altitude bound above is the example's own controller's; what lockstep itself
+    promises is exact: the bench's topics are the same payloads twice. PX4's are not
+    compared: the node stamps its setpoints with its own wall clock (as PX4's example
+    does), and its arming handshake before the first step takes as long as it takes."""
+    bags = [raw_messages(out / "bag") for out, _ in (lockstep, lockstep_again)]
+    ours = [sorted(t for t in bag if not t.startswith("/fmu/")) for bag in bags]
+    assert ours[0] == ours[1] and {topics.STATE, topics.WRENCH_APPLIED} <= set(ours[0])
+    assert [t for t in ours[0] if bags[0][t] != bags[1][t]] == []
 
 
 def test_the_bag_holds_px4_topics_in_px4_msgs_types_that_rosbags_reads(lockstep):

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import kept
+from helpers.cache import kept
 from quad_contract import px4_types
 from quadsil import px4_msgs_build as build
 
@@ -31,7 +31,7 @@ def _hashing_code() -> bytes:
 
 
 def definition_hash(path: Path, cache) -> str:
-    """build.definition_hash(path), kept (conftest.kept) under what it is a function of:
+    """build.definition_hash(path), kept (helpers.cache.kept) under what it is a function of:
     the file's bytes and _hashing_code(). rosidl's Earley parser takes 4 to 7 s for these
     files (2.6 s for VehicleCommand alone)."""
     return kept(cache, f"quadsil/px4_definition_hash/{path.stem}",

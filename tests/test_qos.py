@@ -30,12 +30,17 @@ def test_contract_readers_match_reliable_writers_of_either_durability(writer):
     assert compatible(writer, READER_QOS)
 
 
+@pytest.mark.parametrize("writer", [BEST_EFFORT, DEFAULT, TRANSIENT, qos_profile_sensor_data])
+def test_the_adopting_reader_matches_writers_of_either_reliability(writer):
+    """ADOPTING_QOS itself, as the recorder subscribes with it: RELIABLE there would
+    refuse a best-effort writer (the next test)."""
+    assert compatible(writer, ADOPTING_QOS)
+
+
 def test_a_best_effort_writer_needs_the_adopting_reader():
     assert not compatible(BEST_EFFORT, READER_QOS)
-    # What rmw resolves ADOPTING_QOS to when the publisher it sees is BEST_EFFORT.
-    resolved = QoSProfile(depth=ADOPTING_QOS.depth, durability=ADOPTING_QOS.durability,
-                          reliability=ReliabilityPolicy.BEST_EFFORT)
-    assert compatible(BEST_EFFORT, resolved) and compatible(DEFAULT, resolved)
+    assert not compatible(BEST_EFFORT, QoSProfile(depth=ADOPTING_QOS.depth,
+                                                  reliability=ReliabilityPolicy.RELIABLE))
 
 
 def test_the_old_contract_reader_refused_rclpys_default_writer():

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from rosbags.typesys import Stores, get_typestore
 
-from conftest import REPO, finished_run
+from helpers.cli import REPO, finished_run
 from metrics_recorder.derived import euler_message
 from run_analysis.reader import load_run, messages
 from quad_contract import cdr, topics

@@ -13,8 +13,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from conftest import (QUICK_DRAIN, REPO, Run, finished_run, processes_mentioning, run_cli, run_python,
-                      said_within, start_in_free_domain, stop)
+from helpers.cli import QUICK_DRAIN, REPO, Run, finished_run, run_cli, run_python
+from helpers.processes import processes_mentioning, said_within, start_in_free_domain, stop
 from run_analysis.reader import load_run, raw_messages
 from quadsil import testing
 from quad_contract import locks, topics
@@ -239,7 +239,7 @@ def test_divergence_ends_the_run_early_and_says_when(tmp_path):
 def test_concurrent_runs_equal_sequential_ones(runs_dir, tmp_path):
     args = ("brown", "backstepping", "--duration", "3", "--seed", "4")
     sequential = raw_messages(finished_run(runs_dir, "brown_a", *args) / "bag")
-    # The sequential run was forked (conftest.run_cli), these two are typed as a user
+    # The sequential run was forked (helpers.cli.run_cli), these two are typed as a user
     # types them: the fast path of the tests' runs and its plain twin give the same bag.
     runs = [Run(tmp_path / f"c{i}", *args, typed=True) for i in range(2)]
     for run in runs:
@@ -287,26 +287,38 @@ def test_the_single_threaded_executor_gives_the_same_bag(runs_dir):
     assert single == events
 
 
-def _packets_sent_off_loopback() -> int:
-    """Packets every non-loopback interface of this machine has sent (/proc/net/dev)."""
-    total = 0
-    for line in Path("/proc/net/dev").read_text().splitlines()[2:]:
-        name, counters = line.split(":", 1)
-        if name.strip() != "lo":
-            total += int(counters.split()[9])
-    return total
+# A network namespace of the test's own (unshare -rn) with one interface besides lo: a veth
+# pair, up, with an IPv4 address and the multicast route, which is all rclpy's default
+# discovery range (SUBNET) needs to multicast on it (a bare rclpy node there sent
+# thousands of packets in 2 s). Its peer is in the same namespace: nothing leaves it.
+SEALED_SUBNET = """set -e
+sysctl -qw net.ipv6.conf.all.disable_ipv6=1 net.ipv6.conf.default.disable_ipv6=1
+ip link set lo up
+ip link add v0 type veth peer name v1
+ip addr add 10.9.9.1/24 dev v0
+ip link set v1 up
+ip link set v0 up
+ip route add 224.0.0.0/4 dev v0
+sent() { awk -F'[: ]+' '$2 == "v0" {print $11}' /proc/net/dev; }
+before=$(sent)
+"$@" >&2
+echo "$before $(sent)"
+"""
 
 
 def test_a_run_from_a_shell_without_ros_settings_sends_nothing_off_loopback(tmp_path):
     # A user's shell has no ROS_AUTOMATIC_DISCOVERY_RANGE: rclpy's default (SUBNET) would
     # multicast from the orchestrator's own participant unless the run overrides it.
+    if not shutil.which("unshare"):
+        pytest.skip("needs unshare (util-linux) for a network namespace of its own")
     env = {k: v for k, v in os.environ.items() if not k.startswith("ROS_")}
-    before = _packets_sent_off_loopback()
-    done = subprocess.run([sys.executable, str(REPO / "run_scenario.py"), "none", "pid",
+    done = subprocess.run(["unshare", "-rn", "bash", "-c", SEALED_SUBNET, "sealed",
+                           sys.executable, str(REPO / "run_scenario.py"), "none", "pid",
                            "--duration", "2", "--out", str(tmp_path / "run")],
                           cwd=REPO, env=env, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
-    assert _packets_sent_off_loopback() - before == 0
+    before, after = map(int, done.stdout.split())
+    assert after - before == 0
 
 
 def test_ros_logs_go_into_the_run_folder_not_the_home_folder(tmp_path):

@@ -7,11 +7,10 @@ import subprocess
 
 import pytest
 
-from conftest import REPO, finished_run, run_cli, run_python
+from helpers.cli import REPO, finished_run, run_cli, run_python
 from quad_contract.paper import PAPER_LAWS
-from run_analysis.metrics import run_metrics
 from run_analysis.reader import load_run
-from run_analysis.report import first_steps
+from helpers import by_hand
 
 pytestmark = pytest.mark.graph  # starts the CLI
 
@@ -64,9 +63,9 @@ def test_several_seeds_give_means_with_n_and_the_claim_is_checked_on_them(report
     with open(report_root / "report" / "white.csv", newline="") as f:
         rows = {(r["controller"], r["axis"]): r for r in csv.DictReader(f)}
     assert rows[("pid", "roll")]["seeds"] == "2"
-    seeds = [first_steps(run_metrics(load_run(report_root / s / "white_pid")))["roll"]
+    seeds = [by_hand.first_steps(load_run(report_root / s / "white_pid"))["roll"]
              for s in ("s0", "s1")]
-    mean = (seeds[0].rise_time + seeds[1].rise_time) / 2
+    mean = (seeds[0][0] + seeds[1][0]) / 2
     assert float(rows[("pid", "roll")]["rise_time_s"]) == pytest.approx(mean, rel=1e-5)
     text = (report_root / "report" / "report.md").read_text()
     assert "| white | " in text and "95 % CI" in text
@@ -78,11 +77,11 @@ def test_each_table_is_compared_at_the_paper_band_for_it(report_root):
     assert "Side by side with the paper's Table 5, at its settling band ±2 %" in text
     with open(report_root / "report" / "blue.csv", newline="") as f:
         row = next(r for r in csv.DictReader(f) if r["axis"] == "roll")
-    at_5 = first_steps(run_metrics(load_run(report_root / "blue"), band=0.05))["roll"]
-    at_2 = first_steps(run_metrics(load_run(report_root / "blue"), band=0.02))["roll"]
-    assert float(row["settling_time_at_paper_band_s"]) == pytest.approx(at_5.settling_time,
-                                                                        rel=1e-5)
-    assert float(row["settling_time_s"]) == pytest.approx(at_2.settling_time, rel=1e-5)
+    at_5 = by_hand.first_steps(load_run(report_root / "blue"), band=0.05)["roll"]
+    at_2 = by_hand.first_steps(load_run(report_root / "blue"), band=0.02)["roll"]
+    assert at_5[2] < at_2[2]   # a wider band settles sooner: the two columns differ
+    assert float(row["settling_time_at_paper_band_s"]) == pytest.approx(at_5[2], rel=1e-5)
+    assert float(row["settling_time_s"]) == pytest.approx(at_2[2], rel=1e-5)
 
 
 def test_figures_are_svg_too_with_units_band_and_seed(report_root):

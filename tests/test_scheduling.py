@@ -1,4 +1,4 @@
-"""conftest.scheduled_idle: how a worker's tests yield the CPU while a firmware flies (core)."""
+"""helpers.scheduling.scheduled_idle: how a worker's tests yield the CPU while a firmware flies (core)."""
 
 import os
 import subprocess
@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from conftest import can_leave_sched_idle, scheduled_idle
+from helpers.scheduling import can_leave_sched_idle, scheduled_idle
 
 POLICY = "import os; print(os.sched_getscheduler(0))"
 

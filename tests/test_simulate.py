@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import quadsil
-from conftest import finished_run
+from helpers.cli import finished_run
 from run_analysis.reader import load_run
 
 ARRAYS = ("t", "position", "velocity", "euler", "reference", "command", "noise", "applied")

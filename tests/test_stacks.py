@@ -64,7 +64,7 @@ def test_a_stack_of_its_own_package_is_asked_through_its_declaration(tmp_path, m
 def test_no_module_of_quadsil_names_a_flight_stack_in_its_code():
     """Scenario code asks the declarations; a name in a branch would need editing again."""
     import ast
-    from conftest import REPO
+    from helpers.cli import REPO
     found = []
     for path in sorted((REPO / "quadsil").rglob("*.py")):
         for node in ast.walk(ast.parse(path.read_text())):

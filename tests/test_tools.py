@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from conftest import REPO, finished_run, run_cli
+from helpers.cli import REPO, finished_run, run_cli
 
 pytestmark = pytest.mark.graph  # starts the CLI and node modules as processes
 

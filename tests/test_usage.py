@@ -4,7 +4,7 @@ import argparse
 
 import pytest
 
-from conftest import refuse_here
+from helpers.cli import refuse_here
 from quad_contract import usage
 
 

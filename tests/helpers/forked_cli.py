@@ -1,5 +1,5 @@
 """The tests' runs of the CLIs and the analysis tools, forked from a process that imported
-them once (conftest.run_python, run_cli, Run).
+them once (helpers.cli: run_python, run_cli, Run).
 
 ``python run_scenario.py`` started afresh spends about 0.9 CPU-s of a 1 s run before it
 runs anything: the interpreter, then rclpy, NumPy, SciPy and rosbags, and the type support
@@ -15,7 +15,7 @@ exit code and process title. It never has the test's modules.
 Tests of what happens before the script's imports (an interrupt there,
 test_reliability.py) and of what a user types (test_tools.py) still start a fresh
 interpreter, and test_reliability.py's test_concurrent_runs_equal_sequential_ones checks
-that a forked run and a typed one (conftest.Run(typed=True)) give the same bag. The server
+that a forked run and a typed one (helpers.cli.Run(typed=True)) give the same bag. The server
 dies with the pytest process that started it, and its runs with it (PR_SET_PDEATHSIG); it
 also ends when that process closes its socket (stop_server, at the end of the session).
 """

@@ -1,0 +1,1 @@
+"""What tests import: helpers that are not fixtures (those live in tests/conftest.py)."""
