@@ -24,7 +24,7 @@ COLUMNS = {"step_time": "step_time_s", "initial": "initial", "final": "final",
            "rms_error": "rms_error", "control_effort": "control_effort"}
 
 
-def run_labels(manifest: Mapping[str, Any]) -> dict[str, Any]:
+def table_labels(manifest: Mapping[str, Any]) -> dict[str, Any]:
     """What names a run in a table.
 
     Parameters
@@ -55,7 +55,7 @@ def metric_records(metrics: Iterable[StepMetrics], labels: Mapping[str, Any]
     metrics : iterable of StepMetrics
         A run's metrics (run_analysis.metrics.run_metrics).
     labels : dict
-        What names the run (``run_labels``); copied into every record.
+        What names the run (``table_labels``); copied into every record.
 
     Returns
     -------

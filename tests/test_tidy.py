@@ -5,7 +5,7 @@ import math
 import pytest
 
 import quadsil
-from run_analysis.tidy import COLUMNS, metric_records, run_labels
+from run_analysis.tidy import COLUMNS, metric_records, table_labels
 
 
 def test_a_simulation_s_metrics_frame_groups_with_a_named_aggregation():
@@ -23,7 +23,7 @@ def test_a_simulation_s_metrics_frame_groups_with_a_named_aggregation():
 
 def test_records_carry_units_and_labels_and_nan_for_what_does_not_exist():
     sim = quadsil.simulate("none", "pid", duration=1.2)  # 0.2 s after the step: never settles
-    [roll] = [r for r in metric_records(sim.metrics(), run_labels(sim.manifest))
+    [roll] = [r for r in metric_records(sim.metrics(), table_labels(sim.manifest))
               if r["dof"] == "roll"]
     assert set(COLUMNS.values()) <= set(roll) and roll["unit"] == "rad"
     assert roll["effort_unit"] == "N m" and roll["controller"] == "pid"

@@ -120,8 +120,8 @@ class Signals:
             with its unit in its name (``rise_time_s``, ``overshoot_pct``, ...), and the run's
             labels (controller, noise, noise_level, seed, engine, status).
         """
-        from run_analysis.tidy import metric_records, run_labels
-        return _pandas().DataFrame(metric_records(self.metrics(band), run_labels(self.manifest)))
+        from run_analysis.tidy import metric_records, table_labels
+        return _pandas().DataFrame(metric_records(self.metrics(band), table_labels(self.manifest)))
 
     def columns(self) -> dict[str, np.ndarray]:
         """Every signal as a named column (run_analysis.columns).
@@ -264,13 +264,13 @@ class Table:
             The rows of each run's ``metrics_frame`` (with its scale, injection and swept
             values, and its folder in ``run_dir``); a run that failed has none.
         """
-        from run_analysis.tidy import metric_records, run_labels
+        from run_analysis.tidy import metric_records, table_labels
         records = []
         for run_dir in sorted((self.out / "runs").iterdir()):
             if (run_dir / MANIFEST).is_file():
                 run = Run(run_dir)
                 metrics = run.metrics(band) if run.status in ("finished", "diverged") else []
-                records += metric_records(metrics, {**run_labels(run.manifest),
+                records += metric_records(metrics, {**table_labels(run.manifest),
                                                     "run_dir": str(run_dir)})
         return _pandas().DataFrame(records)
 

@@ -109,7 +109,7 @@ def record_end(task: RunTask | BatchTask, why: str, strays: list[str]) -> None:
     an ended run is failed, saying why (its process crashed); the processes it left
     behind, killed, are named in every run's manifest."""
     from quad_contract.runfolder import read_manifest
-    from quadsil.engines.closed_loop import run_labels
+    from quadsil.engines.closed_loop import manifest_labels
 
     for run in runs_of(task):
         try:
@@ -119,7 +119,7 @@ def record_end(task: RunTask | BatchTask, why: str, strays: list[str]) -> None:
         crashed = "status" not in manifest   # these engines write it once, at the run's end
         if crashed:
             Path(run.run_dir).mkdir(parents=True, exist_ok=True)
-            manifest = {**run_labels(run.scenario, run.engine), "tags": dict(run.tags),
+            manifest = {**manifest_labels(run.scenario, run.engine), "tags": dict(run.tags),
                         "status": topics.STATUS_FAILED, "error": why}
         if strays:
             manifest["strays_killed"] = strays
@@ -152,13 +152,13 @@ def _build_labels() -> dict[str, Any]:
 
 def _start_folder(task: RunTask, build: dict[str, Any]) -> dict[str, Any]:
     """The run folder with its params.yaml; the labels its manifest will carry."""
-    from quadsil.engines.closed_loop import run_labels
+    from quadsil.engines.closed_loop import manifest_labels
     from quadsil.scenario.describe import tag_units
 
     run_dir = Path(task.run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "params.yaml").write_text(task.scenario.to_yaml())
-    return {**run_labels(task.scenario, task.engine), "tags": dict(task.tags),
+    return {**manifest_labels(task.scenario, task.engine), "tags": dict(task.tags),
             "tag_units": tag_units(dict(task.tags)), "params_file": "params.yaml", **build,
             "started_at": datetime.now(timezone.utc).isoformat()}
 

@@ -188,7 +188,7 @@ def _noise_stream(scenario: Scenario) -> HeldNoise | None:
                      scenario.value(noise, "corner_frequency"), 0)
 
 
-def run_labels(scenario: Scenario, engine: str = ENGINE_SIMULATE) -> dict[str, Any]:
+def manifest_labels(scenario: Scenario, engine: str = ENGINE_SIMULATE) -> dict[str, Any]:
     """What names a simulated run in its manifest, as the graph's does."""
     return {"engine": engine, **scenario.labels(LOCKSTEP)}
 
@@ -206,7 +206,7 @@ def arrays_run_data(scenario: Scenario, engine: str, diverged: str, t: np.ndarra
     """RunData of one run's rows (as Trajectory's fields; references (K+1, 4))."""
     status = topics.STATUS_DIVERGED if diverged else topics.STATUS_FINISHED
     manifest: dict[str, Any] = {
-        **run_labels(scenario, engine), "status": status, "ended_at_s": float(t[-1]),
+        **manifest_labels(scenario, engine), "status": status, "ended_at_s": float(t[-1]),
         "plant_report": {"ok": not diverged, "steps": len(t),
                          "message": f"{status} {diverged}".strip()}}
     return RunData(t=t, position=states[:, 0:3], velocity=states[:, 3:6],
