@@ -61,9 +61,8 @@ WORLD = topics.WORLD_FRAME.encode()
 RC_NAMES = tuple(n.encode() for n in pilot.CHANNEL_NAMES)
 HOVER_SETTLE = 0.5    # s at hover throttle after arming, before joining the run
 BOOT_HANG = 1.5       # s after boot with no PID cycle: hung (a good boot shows one within 0.3 s)
-BOOT_ATTEMPTS = 10    # under load 1 to 3 boots in 6 hung (measured; idle: none in 12); a CI
-                      # check of 2026-12-18 saw 6 in a row fail within 37 s (4 hung, 2 never
-                      # bound their serial port), and the next check none
+BOOT_ATTEMPTS = 10    # under load a boot can hang or never bind its serial port, several
+                      # in a row: enough attempts that a loaded machine still gets one
 
 
 class BridgeNode(Node):

@@ -377,8 +377,9 @@ class ClosedUnderItsSend:
 
 
 def test_a_send_the_restart_cuts_off_is_dropped_and_a_broken_socket_still_raises(tmp_path):
-    """CI, 2026-12-18: the feeder thread died on EBADF at the first restart, and every
-    later boot went unfed (9 of 10 attempts, then the run failed)."""
+    """A restart closes the socket under the feeder thread: its send is dropped (the
+    thread must not die on EBADF, or every later boot goes unfed), and a socket broken
+    otherwise still raises."""
     fw = firmware.Firmware(tmp_path / "no_binary", tmp_path, tmp_path / "log")
     fw.send(b"state", b"rc")             # no socket yet: nothing
     fw.tx = ClosedUnderItsSend(fw)

@@ -36,7 +36,8 @@ class FakeNode:
 
 
 def test_an_example_lets_its_readers_take_the_last_command_before_it_leaves(monkeypatch):
-    """The bag once lacked the external controller's last command (CI, 2026-12-18)."""
+    """The bag must hold the external controller's last command: it leaves only once
+    its readers have taken it."""
     node = FakeNode()
     monkeypatch.setattr(rclpy, "ok", lambda: True)
     monkeypatch.setattr(rclpy, "try_shutdown", lambda: None)

@@ -23,8 +23,8 @@ OUTSIDE = "external"  # an endpoint of a node the run did not start
 # writer's side is out of sight, and a volatile writer (rclpy's default) drops what it
 # publishes before it has matched a reader. Its side follows ours by one discovery
 # message: milliseconds, and under 0.5 s with two CPU hogs on two cores. Beside a
-# whole test suite on 2 cores it once took longer than 0.5 s: a timer node's first 2
-# commands never reached the recorder, and the run ended incomplete (2026-12-20).
+# whole test suite on 2 cores it can take longer than 0.5 s, and a timer node's first
+# commands would never reach the recorder: the run would end incomplete.
 OUTSIDE_WRITER_GRACE = 1.0
 
 
