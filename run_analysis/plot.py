@@ -21,7 +21,7 @@ from quad_contract.runfolder import MANIFEST
 from run_analysis import actuators, columns, figures, spectrum
 from run_analysis.metrics import DEFAULT_BAND, run_metrics
 from run_analysis.reader import RunData, load_run
-from run_analysis.report import setup_of
+from run_analysis.runs import setup_of
 
 SEED_PARAM = "noise_injector:seed"  # the one parameter a group of seeds differs in
 PSD_SEGMENT = 512  # control steps per Welch segment: 5.12 s at 100 Hz, 0.2 Hz apart

@@ -13,30 +13,30 @@ own section); any other parameter that differs between them stops the report, na
 from __future__ import annotations
 
 import csv
-import json
+import functools
+import re
 import math
 import multiprocessing
 import os
-from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
-import yaml
 
 from run_analysis import figures
-from quad_contract.runfolder import MANIFEST, engine_of, read_manifest
+from run_analysis.runs import OURS, FoundRun, check_one_setup, find_runs
+from quad_contract.runfolder import engine_of
 from run_analysis.claim import Cell, Cells, claim_check, samples, winners
 from run_analysis.metrics import (AXES, AXIS_UNITS, DEFAULT_BAND, DEFAULT_HOLD, StepMetrics, fmt,
                                   run_metrics)
 from run_analysis.reader import load_run
 from run_analysis.summary import ENGINE_NOTES, interval_text, one_engine, summarize
-from quad_contract import topics
 from quad_contract.paper import PAPER_LAWS, PAPER_NOISES
 from quad_contract.threads import fork_is_safe
 
 PAPER_TABLES = Path(__file__).with_name("paper_tables.csv")
+PROSE = Path(__file__).with_name("report_prose.md")
 LABELS = {"pid": "PID", "lyapunov": "Lyapunov-based", "backstepping": "backstepping",
           "betaflight": "Betaflight 4.6"}
 AXIS_LABELS = {"roll": "Roll angle", "pitch": "Pitch angle", "yaw": "Yaw angle",
@@ -48,14 +48,41 @@ PAPER_TABLE_NUMBER = {"white": 5, "pink": 6, "brown": 7, "blue": 8, "purple": 9}
 # paper's text under Tables 5, 7, 8 and 9 says so).
 PAPER_BAND = {"white": 0.02, "pink": 0.02, "brown": 0.02, "blue": 0.05, "purple": 0.05}
 PAPER_POWER = 0.01  # "0.01 power", on every channel of the controller output
-OURS = topics.OUR_NOISE_LEVEL
 LEVELS = {OURS: "Our noise levels (docs/noise.md)",
           "as_printed": "The paper's noise as printed: power 0.01 on every channel"}
-# Parameters the orchestrator sets per run (where the run's files go), not its set-up.
-RUN_BOOKKEEPING = {f"{topics.CONTROLLER_NODE}:{stack.run_dir_param}"
-                   for stack in topics.FLIGHT_STACKS.values()}
-# Parameters that may differ between the runs of one report, and why.
-VARYING = {"noise_injector:seed", "noise_injector:color"}
+
+
+@functools.cache
+def _prose() -> dict[str, str]:
+    """The pieces of report_prose.md by marker, each joined into one line."""
+    pieces: dict[str, list[str]] = {}
+    name = None
+    for line in PROSE.read_text().splitlines():
+        marker = re.fullmatch(r"<!-- (\w+) -->", line.strip())
+        if marker:
+            name = marker.group(1)
+            pieces[name] = []
+        elif name and line.strip():
+            pieces[name].append(line.strip())
+    return {key: " ".join(lines) for key, lines in pieces.items()}
+
+
+def say(piece: str, **values: Any) -> str:
+    """A piece of the report's fixed prose (report_prose.md), filled in.
+
+    Parameters
+    ----------
+    piece : str
+        The piece's marker in report_prose.md.
+    **values : Any
+        What its {name} fields stand for.
+
+    Returns
+    -------
+    str
+        One line of Markdown.
+    """
+    return _prose()[piece].format(**values)
 
 
 def _paper_values() -> dict[tuple[str, str, str], Cell]:
@@ -66,163 +93,6 @@ def _paper_values() -> dict[tuple[str, str, str], Cell]:
                    for k in ("rise_time_s", "overshoot_pct", "settling_time_s")]
             out[(row["noise"], row["controller"], row["axis"])] = Cell(*num)
     return out
-
-
-@dataclass(frozen=True)
-class FoundRun:
-    """A finished or diverged run the report covers, with its parameters (setup_of)."""
-
-    run_dir: Path
-    manifest: dict[str, Any]
-    setup: dict[str, Any]
-
-    @property
-    def key(self) -> tuple[str, str, str]:
-        """(noise level, noise, controller)."""
-        m = self.manifest
-        return str((m.get("tags") or {}).get(topics.NOISE_LEVEL_TAG, OURS)), m["noise"], m["controller"]
-
-    @property
-    def seed(self) -> int:
-        """The run's noise seed (its manifest's)."""
-        return self.manifest.get("seed")
-
-    @property
-    def diverged(self) -> bool:
-        """Whether the plant ended the run diverged (a result: its metrics do not exist)."""
-        return self.manifest.get("status") == "diverged"
-
-
-REPORTED = ("finished", "diverged")  # a diverged run is a result: its metrics do not exist
-
-
-def find_runs(root: Path) -> tuple[list[FoundRun], Counter]:
-    """The runs a report is made of.
-
-    Parameters
-    ----------
-    root : path
-        Searched for run folders (their manifest.json) at any depth.
-
-    Returns
-    -------
-    runs : list of FoundRun
-        The finished and diverged runs, in (level, noise, controller, seed) order; where the
-        same run was made twice (every parameter equal), the newest by its start time.
-    skipped : collections.Counter
-        The others, by status (``unreadable (FOLDER)`` for a manifest that cannot be read).
-    """
-    newest: dict[tuple, FoundRun] = {}
-    skipped: Counter = Counter()
-    for manifest_path in Path(root).rglob(MANIFEST):
-        try:
-            manifest = read_manifest(manifest_path.parent)
-            status = manifest.get("status")
-            setup = setup_of(manifest_path.parent) if status in REPORTED else {}
-            run = FoundRun(manifest_path.parent, manifest, setup)
-            key = run.key if status in REPORTED else ()   # KeyError: no noise or controller
-        except (OSError, ValueError, yaml.YAMLError, AttributeError, KeyError, TypeError):
-            # one unreadable run (a folder for its manifest, a list in it, a manifest of
-            # {"status": "finished"} alone) is named, not fatal
-            skipped[f"unreadable ({manifest_path.parent})"] += 1
-            continue
-        if status not in REPORTED:
-            skipped[str(status)] += 1
-            continue
-        # The same run twice (every parameter equal): the newest counts. Runs that differ
-        # in anything are all kept, for check_one_setup to name the difference.
-        slot = key + (run.seed, json.dumps(run.setup, sort_keys=True))
-        if slot not in newest or _started(run) > _started(newest[slot]):
-            newest[slot] = run
-    return sorted(newest.values(), key=lambda r: (r.key, r.seed)), skipped
-
-
-def _started(run: FoundRun) -> str:
-    return run.manifest.get("started_at", "")  # ISO 8601 in UTC: sorts as it reads
-
-
-def setup_of(run_dir: Path) -> dict[str, Any]:
-    """A run's parameters as NODE:NAME -> value.
-
-    Parameters
-    ----------
-    run_dir : path
-        The run folder; its params.yaml is read.
-
-    Returns
-    -------
-    dict
-        Every node's parameters but the recorder's own bookkeeping (and a flight stack's run
-        folder).
-    """
-    params = yaml.safe_load((Path(run_dir) / "params.yaml").read_text()) or {}
-    return {key: value for node, section in params.items() if node != "metrics_recorder"
-            for name, value in (section.get("ros__parameters") or {}).items()
-            if (key := f"{node}:{name}") not in RUN_BOOKKEEPING}
-
-
-def setup_differences(runs: list[FoundRun]) -> list[str]:
-    """The parameters that differ where they must not, within one report.
-
-    The controller's parameters are compared between runs of the same controller, the
-    noise's between runs of the same level that have noise, the rest between all runs.
-
-    Parameters
-    ----------
-    runs : list of FoundRun
-        The report's runs.
-
-    Returns
-    -------
-    list of str
-        ``NODE:NAME (VALUE in RUN, VALUE in RUN)`` for each; empty for one set-up.
-    """
-
-    def group(run: FoundRun, key: str) -> tuple:
-        level, noise, controller = run.key
-        if key.startswith("controller:"):
-            return ("controller", controller)
-        if key.startswith("noise_injector:"):
-            return ("noise", level, noise == "none")
-        return ("all",)
-
-    seen: dict[tuple, tuple[Any, Path]] = {}
-    found: dict[str, str] = {}
-    for run in runs:
-        for key, value in run.setup.items():
-            if key in VARYING or key in found:
-                continue
-            slot = (key, *group(run, key))
-            first = seen.setdefault(slot, (value, run.run_dir))
-            if first[0] != value:
-                found[key] = (f"{key} ({first[0]!r} in {first[1].name}, {value!r} in "
-                              f"{run.run_dir.name})")
-    return list(found.values())
-
-
-def check_one_setup(runs: list[FoundRun], root: Path) -> None:
-    """Refuse runs of more than one set-up.
-
-    Parameters
-    ----------
-    runs : list of FoundRun
-        The report's runs.
-    root : path
-        Their folder, for the message.
-
-    Raises
-    ------
-    ValueError
-        One line naming up to four differing parameters, with two of their values.
-    """
-    differences = setup_differences(runs)
-    if differences:
-        raise ValueError(
-            f"the runs below {root} are not of one set-up; they differ in "
-            + "; ".join(differences[:4]) + (f" and {len(differences) - 4} more"
-                                             if len(differences) > 4 else "")
-            + ". Report each set-up from a folder of its own (for a run_campaign.py folder: "
-            "python -m run_analysis statistics FOLDER)")
 
 
 def first_steps(rows: list[StepMetrics]) -> dict[str, Cell]:
@@ -454,30 +324,20 @@ def disclosures(runs: list[FoundRun], level: str, band: float) -> list[str]:
     setup = runs[0].setup
     noisy = [r for r in runs if r.key[1] != "none"]
     power = noisy[0].setup.get("noise_injector:power") if noisy else None
-    lines = ["Where this set-up differs from the paper's:", ""]
+    lines = [say("differs"), ""]
     if power:
         torque = max(power[1:])
         ratio = PAPER_POWER / torque if torque else math.inf
-        lines.append(
-            f"- **Noise level:** P = {power} on U1..U4. The paper adds 0.01 on every channel; "
-            + ("that is what these runs use." if all(p == PAPER_POWER for p in power) else
-               f"our torque noise has {ratio:,.0f} times less power, because at 0.01 the "
-               "torque noise (RMS 0.32 N m) is twice the 0.15 N m the actuators can give "
-               "and every controller would sit in saturation (docs/noise.md)."))
+        lines.append(say("noise_as_paper", power=power) if all(p == PAPER_POWER for p in power)
+                     else say("noise_ours", power=power, ratio=f"{ratio:,.0f}"))
     times = setup.get("quad_plant:reference_times")
     steps = ", ".join(
         f"{axis} {_step(setup.get(f'quad_plant:reference_{axis}'))} {AXIS_UNITS[axis]}"
         for axis in AXES)
-    lines += [
-        f"- **Steps:** at t = {times} s: {steps}, from rest. The paper does not print its "
-        "step sizes; rise and settling times of a saturating loop depend on them.",
-        f"- **Settling band:** our own tables use ±{band * 100:g} %. Each side-by-side "
-        "table uses the paper's band for that table: 2 % for Tables 5-7, 5 % for Tables 8-9.",
-        "- **PID altitude gains** are Table 2's as printed. Through Eq. 24 they give a "
-        "third-order loop that is only just stable (about 86 % overshoot and a slow "
-        "oscillation); we run them as printed and do not retune (docs/controllers.md).",
-        f"- **Duration:** {setup.get('/**:duration')} s simulated, control period "
-        f"{setup.get('/**:control_period')} s, clock {setup.get('/**:clock_mode')}."]
+    lines += [say("steps", times=times, steps=steps), say("band", band=f"{band * 100:g}"),
+              say("pid_altitude"),
+              say("duration", duration=setup.get("/**:duration"),
+                  period=setup.get("/**:control_period"), clock=setup.get("/**:clock_mode"))]
     return lines + flight_stack_disclosures(runs) + [""]
 
 
@@ -499,21 +359,14 @@ def flight_stack_disclosures(runs: list[FoundRun]) -> list[str]:
     for controller in sorted({r.key[2] for r in runs if r.manifest.get("flight_stack")}):
         stack = next(r.manifest["flight_stack"] for r in runs if r.key[2] == controller)
         if "offboard_node" in stack:
-            out.append(f"- **{label(controller)}** is a PX4 offboard node "
-                       f"({stack['offboard_node']}, mode {stack.get('offboard_mode')}) behind "
-                       f"the PX4 adapter (docs/flight_stacks.md, \"PX4\"): it follows its "
-                       f"own setpoints, not the paper's references, and there is no PX4 "
-                       f"estimator or inner loop.")
+            out.append(say("px4", label=label(controller), node=stack["offboard_node"],
+                           mode=stack.get("offboard_mode")))
             continue
         loops = "; ".join(f"{axis}: {how}" for axis, how in stack.get("axis_loops", {}).items())
         clocks = {r.manifest["flight_stack"].get("clock", "wallclock") for r in runs
                   if r.key[2] == controller}
-        clock = (" It flew in lockstep with the plant (its lockstep build): a seed gives the "
-                 "same numbers on any machine." if clocks == {"lockstep"} else
-                 " Its runs on the wall clock are not reproducible: the same scenario gives "
-                 "different numbers from run to run.")
-        out.append(f"- **{label(controller)}** is a flight firmware behind a bridge "
-                   f"(docs/flight_stacks.md). Loops: {loops}.{clock}")
+        clock = say("firmware_lockstep" if clocks == {"lockstep"} else "firmware_wallclock")
+        out.append(say("firmware", label=label(controller), loops=loops, clock=" " + clock))
     return out
 
 
@@ -530,9 +383,7 @@ def _level_section(level: str, runs: list[FoundRun], at_band: Cells, at_paper: C
     lines = [f"## {LEVELS.get(level, level)}", "",
              f"{len(runs)} runs; seeds {seeds}; controllers "
              f"{', '.join(label(c) for c in controllers)}.", "", *disclosures(runs, level, band),
-             "### The paper's claim, checked on our numbers", "",
-             "\"backstepping has the least overshoot and the shortest settling time under "
-             "all noise types\", at the paper's band for each table:", "",
+             "### The paper's claim, checked on our numbers", "", say("claim"), "",
              *claim_check(at_paper, noises, controllers), ""]
     if level == OURS:
         lines += ["The same check on the paper's own tables:", "",
@@ -613,23 +464,13 @@ def build_report(root: Path, out: Path | None = None, band: float = DEFAULT_BAND
     commits = sorted({str(r.manifest.get("git_commit", "unknown")) for r in runs})
     not_finished = ", ".join(f"{n} {status}" for status, n in
                              sorted(skipped.items(), key=lambda item: str(item[0])))
-    text = [
-        "# quadsil campaign report", "",
-        f"Runs: {len(runs)} below `{root}`, {sum(r.diverged for r in runs)} of them diverged"
-        + (f"; left out: {not_finished}" if skipped else "")
-        + f"; code {', '.join(commits)}.", ENGINE_NOTES[engine],
-        "Metrics of the first step of each axis, stepinfo semantics. '–' means the metric "
-        "does not exist (never reached 90 %: no rise time and no overshoot; never settled: "
-        f"settled means inside the band to the end, at least {DEFAULT_HOLD:g} s of it). With "
-        "several seeds a value is "
-        "the mean ± the 95 % CI of the mean (Student t) over the seeds where the metric "
-        "exists, n of them.",
-        "The paper's values are its published Tables 5-9, shown for comparison only; "
-        "nothing of ours is tuned toward them.", ""]
+    left_out = f"; left out: {not_finished}" if skipped else ""
+    text = ["# quadsil campaign report", "",
+            say("header_runs", count=len(runs), root=root, diverged=sum(r.diverged for r in runs),
+                left_out=left_out, commits=", ".join(commits)), ENGINE_NOTES[engine],
+            say("header_metrics", hold=f"{DEFAULT_HOLD:g}"), say("header_paper"), ""]
     if OURS in levels and "as_printed" not in levels:
-        text += ["The paper's noise as printed (0.01 on every channel, torques included) is "
-                 "not among these runs; `python run_scenario.py all all --noise-level both` "
-                 "adds it as a second comparison.", ""]
+        text += [say("header_no_as_printed"), ""]
     for level in levels:
         text += _level_section(level, [r for r in runs if r.key[0] == level], at_band[level],
                               at_paper[level], notes[level], out, band, paper)

@@ -18,7 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from quad_contract.runfolder import BAG_DIR, ENGINE_GRAPH, MANIFEST, engine_of, read_manifest
+from quad_contract.runfolder import BAG_DIR, ENGINE_GRAPH, engine_of, read_manifest
+from run_analysis.runs import campaign_runs
 from run_analysis.metrics import AXES, run_metrics
 from run_analysis.reader import load_run
 from run_analysis.summary import CROSSES_ZERO_NOTE, ENGINE_NOTES, interval_text, one_engine, summarize
@@ -224,7 +225,7 @@ def _claim_sections(records: list[dict[str, Any]]) -> list[str]:
 def _collect_records(root: Path, band: float) -> list[dict[str, Any]]:
     """The records of every run in ROOT/runs; FileNotFoundError when there is none."""
     runs = Path(root) / "runs"
-    folders = [d for d in sorted(runs.iterdir()) if (d / MANIFEST).exists()] if runs.is_dir() else []
+    folders = campaign_runs(root)
     if not folders:
         raise FileNotFoundError(f"no runs below {runs}")
     one_engine((engine_of(read_manifest(d)) for d in folders), runs)  # before any is read
@@ -252,7 +253,7 @@ def x_label(key: str, root: Path) -> str:
     """
     if key in X_LABELS:
         return X_LABELS[key]
-    for run_dir in sorted((Path(root) / "runs").iterdir()):
+    for run_dir in campaign_runs(root):
         try:
             unit = (read_manifest(run_dir).get("tag_units") or {}).get(key)
         except (OSError, ValueError):

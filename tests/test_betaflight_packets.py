@@ -268,7 +268,7 @@ def test_a_missing_binary_names_the_extra(tmp_path):
 
 
 def test_a_betaflight_run_s_folder_is_bookkeeping_not_set_up(tmp_path):
-    from run_analysis.report import setup_of
+    from run_analysis.runs import setup_of
 
     (tmp_path / "params.yaml").write_text(
         "controller:\n  ros__parameters:\n    betaflight.run_dir: /somewhere/run7\n"
@@ -285,7 +285,8 @@ def test_the_metrics_output_says_who_closed_each_loop():
 
 
 def test_the_report_says_what_a_flight_stack_s_rows_are(tmp_path):
-    from run_analysis.report import FoundRun, flight_stack_disclosures
+    from run_analysis.report import flight_stack_disclosures
+    from run_analysis.runs import FoundRun
 
     manifest = {"noise": "brown", "controller": "betaflight",
                 "flight_stack": {"axis_loops": pilot.AXIS_LOOPS}}

@@ -58,7 +58,7 @@ def parameter_names(doc: str) -> set[str] | None:
         if after.startswith("---"):
             break  # the next section's title
         if line and not line[0].isspace():
-            names.update(n.strip() for n in line.split(" : ")[0].split(","))
+            names.update(n.strip().lstrip("*") for n in line.split(" : ")[0].split(","))
     return names
 
 

@@ -111,7 +111,8 @@ def test_motor_geometry_says_where_each_rotor_is_and_which_way_it_turns(motor):
 
 
 def test_the_report_says_a_px4_row_is_the_user_s_node_on_its_own_setpoints(tmp_path):
-    from run_analysis.report import FoundRun, flight_stack_disclosures
+    from run_analysis.report import flight_stack_disclosures
+    from run_analysis.runs import FoundRun
 
     manifest = {"noise": "brown", "controller": "px4:offboard_control",
                 "flight_stack": {"offboard_node": "offboard_control",

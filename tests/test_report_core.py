@@ -8,7 +8,7 @@ import yaml
 
 from run_analysis.claim import Cell, claim_cell
 from run_analysis.figures import band_edges, slope_label
-from run_analysis.report import check_one_setup, find_runs, setup_differences
+from run_analysis.runs import check_one_setup, find_runs, setup_differences
 from run_analysis.summary import CROSSES_ZERO, interval_text, summarize
 
 PARAMS = {"/**": {"ros__parameters": {"duration": 20.0, "mass": 0.65}},
@@ -147,7 +147,7 @@ def test_psd_slopes_read_as_written(alpha, text):
 
 def test_an_unreadable_run_is_named_and_left_out_not_fatal(tmp_path):
     """report PARENT aborted on one run whose manifest was a folder or a list (issue 25)."""
-    from run_analysis.report import find_runs
+    from run_analysis.runs import find_runs
 
     fake_run(tmp_path / "good")
     bad = fake_run(tmp_path / "folder_manifest")

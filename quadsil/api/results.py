@@ -264,14 +264,14 @@ class Table:
             The rows of each run's ``metrics_frame`` (with its scale, injection and swept
             values, and its folder in ``run_dir``); a run that failed has none.
         """
+        from run_analysis.runs import REPORTED, campaign_runs
         from run_analysis.tidy import metric_records, table_labels
         records = []
-        for run_dir in sorted((self.out / "runs").iterdir()):
-            if (run_dir / MANIFEST).is_file():
-                run = Run(run_dir)
-                metrics = run.metrics(band) if run.status in ("finished", "diverged") else []
-                records += metric_records(metrics, {**table_labels(run.manifest),
-                                                    "run_dir": str(run_dir)})
+        for run_dir in campaign_runs(self.out):
+            run = Run(run_dir)
+            metrics = run.metrics(band) if run.status in REPORTED else []
+            records += metric_records(metrics, {**table_labels(run.manifest),
+                                                "run_dir": str(run_dir)})
         return _pandas().DataFrame(records)
 
 
