@@ -34,7 +34,7 @@ def psd_curves(sample_time: float = 0.1, samples: int = 2**18, seed: int = 0,
 def plot_psds(path: Path, sample_time: float = 0.1, samples: int = 2**18, seed: int = 0,
               corner_hz: float = DEFAULT_CORNER_HZ) -> list[Path]:
     """The paper's Fig. 1 as PATH (without its suffix) .png and .svg; returns both paths."""
-    from run_analysis.figures import psd_figure
+    from run_analysis.spectrum_figures import psd_figure
     curves = psd_curves(sample_time, samples, seed, corner_hz)
     return psd_figure(Path(path).with_suffix(""), curves, sample_time, corner_hz)
 

@@ -1,7 +1,8 @@
-"""Every figure quadsil draws, in one style: responses, commands, noise PSDs, robustness.
+"""Every figure quadsil draws, in the house style (figure_style): responses, commands,
+noise PSDs, robustness.
 
 The report, ``python -m run_analysis plot`` and ``python -m noise_injector psd`` all
-draw here, so a label, a colour or a file format is changed in one place. Each figure is
+draw here. Each figure is
 written twice, as PNG (for the Markdown report) and SVG (for a paper). Pure: matplotlib's
 Agg backend, no rclpy.
 """
@@ -15,171 +16,10 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from run_analysis.metrics import AXES, StepMetrics, run_metrics, step_times
-
-FORMATS = ("png", "svg")
-QUANTITY = {"roll": "roll φ (rad)", "pitch": "pitch θ (rad)", "yaw": "yaw ψ (rad)",
-            "altitude": "altitude z (m)"}
-COMMANDS = ("U1 thrust (N)", "U2 roll torque (N m)", "U3 pitch torque (N m)",
-            "U4 yaw torque (N m)")
-# Okabe-Ito: told apart by colour-blind readers, and each dark enough on white.
-SERIES = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000")
-# The noise colours as the eye expects them, each dark enough to read on white paper.
-NOISE_LINE_COLORS = {"white": "#7f7f7f", "pink": "#d6589f", "brown": "#8c510a", "blue": "#2166ac",
-                "purple": "#762a83"}
-STYLE = {"font.size": 9, "axes.titlesize": 9, "axes.labelsize": 9, "legend.fontsize": 8,
-         "xtick.labelsize": 8, "ytick.labelsize": 8, "lines.linewidth": 1.2,
-         "axes.grid": True, "grid.alpha": 0.3, "svg.fonttype": "none", "savefig.dpi": 130}
-ZOOM_S = 3.0  # s after the first step in the zoomed column: long enough to see every rise
-
-
-# One colour per built-in controller in every figure and report, whichever others are
-# drawn beside it (it was the k-th series' colour: green in one report, orange in another).
-CONTROLLER_COLORS = {"pid": SERIES[0], "lyapunov": SERIES[1], "backstepping": SERIES[2]}
-
-
-LINE_STYLES = ("-", "--", "-.", ":")
-HATCHES = {"-": "", "--": "//", "-.": "..", ":": "xx"}  # a bar's twin of each line style
-
-
-def series_style(k: int, label: str = "") -> dict[str, str]:
-    """Colour and line style of one series drawn alone.
-
-    Parameters
-    ----------
-    k : int
-        Its place among the series.
-    label : str, optional
-        Its label: a built-in controller named in it (as a word) gives its own colour,
-        else the k-th colour; then again dashed, dash-dotted. For several series drawn
-        together, ``series_styles``.
-
-    Returns
-    -------
-    dict
-        ``color`` and ``linestyle``, as matplotlib takes them.
-    """
-    return {"color": _color(k, label), "linestyle": LINE_STYLES[k // len(SERIES) % 3]}
-
-
-def series_styles(labels: Sequence[str]) -> dict[str, dict[str, str]]:
-    """Colour and line style of each series drawn together, each told apart.
-
-    A built-in controller keeps its own colour (CONTROLLER_COLORS) in every figure; the
-    others take the k-th colour. Series that share a colour (two runs of one controller)
-    differ in line style: solid, dashed, dash-dotted, dotted, in their order.
-
-    Parameters
-    ----------
-    labels : sequence of str
-        The series' labels, in drawing order.
-
-    Returns
-    -------
-    dict of str to dict
-        label -> ``color`` and ``linestyle``.
-    """
-    out: dict[str, dict[str, str]] = {}
-    for k, label in enumerate(labels):
-        color = _color(k, label)
-        same = sum(style["color"] == color for style in out.values())
-        out[label] = {"color": color, "linestyle": LINE_STYLES[same % len(LINE_STYLES)]}
-    return out
-
-
-def _color(k: int, label: str) -> str:
-    words = label.replace("/", " ").replace(",", " ").split()
-    fixed = next((CONTROLLER_COLORS[w] for w in words if w in CONTROLLER_COLORS), None)
-    return fixed or SERIES[k % len(SERIES)]
-
-
-def pyplot():
-    """matplotlib.pyplot on the file-only Agg backend, with the house style."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    plt.rcParams.update(STYLE)
-    return plt
-
-
-def save(fig: Any, stem: Path) -> list[Path]:
-    """Write a figure as STEM.png and STEM.svg, and close it.
-
-    Parameters
-    ----------
-    fig : matplotlib.figure.Figure
-        The figure; saved with a tight bounding box, so nothing outside it is cut off.
-        The box is measured once, at the PNG's resolution, for both files: matplotlib's
-        ``bbox_inches="tight"`` drew the figure once more per file to measure it, a third
-        of a report's time (the PNG is the same byte for byte; ``test_figure_style.py``).
-    stem : path
-        The files' path without the suffix.
-
-    Returns
-    -------
-    list of Path
-        The PNG and SVG files written.
-    """
-    plt = pyplot()
-    paths = [Path(f"{stem}.{ext}") for ext in FORMATS]
-    fig.set_dpi(plt.rcParams["savefig.dpi"])   # STYLE's: a number, the PNG's
-    box = fig.get_tightbbox(fig.canvas.get_renderer()).padded(plt.rcParams["savefig.pad_inches"])
-    for path in paths:
-        fig.savefig(path, bbox_inches=box)
-    plt.close(fig)
-    return paths
-
-
-def band_edges(reference: np.ndarray, band: float) -> tuple[np.ndarray, np.ndarray]:
-    """The settling band around each step's reference: reference ± band |step|.
-
-    Parameters
-    ----------
-    reference : (K,) array
-        The reference, rad or m, one value per control step.
-    band : float
-        A fraction of the step (0.02 for 2 %).
-
-    Returns
-    -------
-    low, high : (K,) ndarray
-        The band's edges; NaN before the first step, so nothing is drawn where no step has
-        been commanded.
-    """
-    reference = np.asarray(reference, float)
-    half = np.full(reference.shape, np.nan)
-    starts = step_times(reference)
-    for n, i in enumerate(starts):
-        end = starts[n + 1] if n + 1 < len(starts) else len(reference)
-        half[i:end] = band * abs(reference[i] - reference[i - 1])
-    return reference - half, reference + half
-
-
-MAX_LEGEND_COLUMNS = 6
-MAX_SERIES = 3 * len(SERIES)  # runs one figure tells apart: 7 colours, each solid, dashed, dash-dot
-
-
-def _legend_once(fig: Any, axes: Sequence[Any]) -> Any:
-    """One legend for the figure, above the panels, with every label drawn in any panel.
-
-    As many columns as fit the figure's width (at most MAX_LEGEND_COLUMNS): with four
-    overlaid runs, six columns ran past both edges and were cut off. Returns the legend.
-    Up to MAX_SERIES runs can be told apart (colour and line style).
-    """
-    seen: dict[str, Any] = {}
-    for ax in axes:
-        for handle, label in zip(*ax.get_legend_handles_labels()):
-            seen.setdefault(label, handle)
-    renderer = fig.canvas.get_renderer()
-    for ncol in range(min(len(seen), MAX_LEGEND_COLUMNS), 0, -1):
-        # Above the figure's top edge, growing upward: however many rows, it never covers a
-        # panel (save's tight bounding box takes it in).
-        legend = fig.legend(list(seen.values()), list(seen), loc="lower center", ncol=ncol,
-                            frameon=False, bbox_to_anchor=(0.5, 1.0))
-        if ncol == 1 or legend.get_window_extent(renderer).width <= 0.98 * fig.bbox.width:
-            return legend
-        legend.remove()
-    return None
+from run_analysis.metrics import AXES, StepMetrics, run_metrics
+from run_analysis.figure_style import (  # noqa: F401  (figures.save is patched in tests)
+    COMMANDS, FORMATS, HATCHES, MAX_SERIES, NOISE_LINE_COLORS, QUANTITY, ZOOM_S, band_edges,
+    legend_once, pyplot, save, series_styles)
 
 
 def _first_step(rows: list[StepMetrics], axis: str) -> StepMetrics | None:
@@ -227,7 +67,7 @@ def tracking_figure(stem: Path, runs: dict[str, Any], band: float, caption: str,
             grid[row, 1].set_title(f"first {zoom_s:g} s after the step", loc="left")
     for ax in grid[-1]:
         ax.set_xlabel("time t (s)")
-    _legend_once(fig, grid.flat)
+    legend_once(fig, grid.flat)
     fig.text(0.01, 0.005, caption, fontsize=8, va="bottom", wrap=True)
     fig.subplots_adjust(left=0.08, right=0.98, bottom=0.08, top=0.92, wspace=0.24, hspace=0.3)
     return save(fig, stem)
@@ -363,7 +203,7 @@ def commands_figure(stem: Path, runs: dict[str, Any], caption: str,
                 ax.axhline(sign * limit, color="#B00000", lw=0.8, ls="--",
                            label=f"limit ±{limit:g} N m")
     grid[-1].set_xlabel("time t (s)")
-    _legend_once(fig, grid)
+    legend_once(fig, grid)
     fig.text(0.01, 0.005, caption, fontsize=8, va="bottom", wrap=True)
     fig.subplots_adjust(left=0.1, right=0.99, bottom=0.08, top=0.9, hspace=0.15)
     return save(fig, stem)
@@ -401,7 +241,7 @@ def rotors_figure(stem: Path, runs: dict[str, Any], vehicles: dict[str, Any],
             ax.axhline(limit, color="#B00000", lw=0.8, ls="--", label=f"limit {limit:g} rad/s")
         ax.axhline(0.0, color="#B00000", lw=0.8, ls=":", label="0 rad/s (a rotor cannot reverse)")
     grid[-1].set_xlabel("time t (s)")
-    _legend_once(fig, grid)
+    legend_once(fig, grid)
     fig.text(0.01, 0.005, caption, fontsize=8, va="bottom", wrap=True)
     fig.subplots_adjust(left=0.1, right=0.99, bottom=0.08, top=0.9, hspace=0.15)
     return save(fig, stem)
@@ -451,43 +291,10 @@ def saturation_figure(stem: Path, fractions: dict[str, dict[str, float]], captio
     highest = max((100 * v for values in fractions.values() for v in values.values()
                    if np.isfinite(v)), default=0.0)
     ax.set_ylim(0, min(100.0, max(highest, 1.0)) * 1.15)  # a short saturation stays visible
-    _legend_once(fig, [ax])
+    legend_once(fig, [ax])
     fig.text(0.01, 0.005, caption + " Rotors: at 0 or at max_rotor_speed; torques: beyond "
              "±max_torque before the plant's limit.", fontsize=8, va="bottom", wrap=True)
     fig.subplots_adjust(left=0.08, right=0.99, bottom=0.22, top=0.82)
-    return save(fig, stem)
-
-
-def signals_psd_figure(stem: Path, curves: dict[str, tuple[np.ndarray, np.ndarray]],
-                       caption: str) -> list[Path]:
-    """The Welch PSD of named signals on one log-log plot.
-
-    Parameters
-    ----------
-    stem : path
-        Written as STEM.png and STEM.svg.
-    curves : dict
-        label -> (f in Hz, PSD in unit²/Hz), a label per run and signal (its unit in its
-        name: ``roll_rad``, ``noise_u2_nm``).
-    caption : str
-        Goes under the plot.
-
-    Returns
-    -------
-    list of Path
-        The PNG and SVG files written.
-    """
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(10, 4.8))
-    styles = series_styles(list(curves))
-    for label, (f, pxx) in curves.items():
-        keep = f > 0  # log axes: the mean's bin is left out
-        ax.loglog(f[keep], pxx[keep], label=label, **styles[label])
-    ax.set_xlabel("frequency f (Hz)")
-    ax.set_ylabel("power spectral density (unit² / Hz)")
-    _legend_once(fig, [ax])
-    fig.text(0.01, 0.005, caption, fontsize=8, va="bottom", wrap=True)
-    fig.subplots_adjust(left=0.09, right=0.99, bottom=0.18, top=0.85)
     return save(fig, stem)
 
 
@@ -551,74 +358,13 @@ def differences_figure(stem: Path, rows: dict[str, list[StepMetrics] | list[list
         ax.set_xticks(x, AXES)
         ax.set_ylabel(name)
         ax.set_ylim(0, max(ax.get_ylim()[1], 1e-9) * 1.45)  # room for the values above the bars
-    _legend_once(fig, grid)
+    legend_once(fig, grid)
     several = any(steps and isinstance(steps[0], list) for steps in rows.values())
     fig.text(0.01, 0.005, caption + "  '–': the metric does not exist."
              + (" Bars of several seeds: their mean over the seeds where it exists (n), "
                 "with its 95 % CI (Student t), cut at 0."
                 if several else ""), fontsize=8, va="bottom", wrap=True)
     fig.subplots_adjust(left=0.07, right=0.99, bottom=0.2, top=0.83, wspace=0.3)
-    return save(fig, stem)
-
-
-def slope_label(alpha: float) -> str:
-    """How a PSD proportional to 1/f^alpha is read.
-
-    Parameters
-    ----------
-    alpha : float
-        The exponent: 0 white, 1 pink, 2 brown, -1 blue, -2 purple.
-
-    Returns
-    -------
-    str
-        ``flat``, ``1/f``, ``1/f²``, ``f``, ``f²`` (``1/f^a`` for another alpha).
-    """
-    power = {1.0: "", 2.0: "²"}.get(abs(alpha), f"^{abs(alpha):g}")
-    if alpha == 0:
-        return "flat"
-    return f"1/f{power}" if alpha > 0 else f"f{power}"
-
-
-def psd_figure(stem: Path, curves: dict[str, tuple[np.ndarray, np.ndarray, float]],
-               sample_time: float, corner_hz: float) -> list[Path]:
-    """The colors' PSDs on one log-log plot (the paper's Fig. 1).
-
-    Each curve has a dashed line of its ideal slope; the legend sits outside the axes.
-
-    Parameters
-    ----------
-    stem : path
-        Written as STEM.png and STEM.svg.
-    curves : dict
-        color -> (f in Hz, PSD in 1/Hz of unit-variance noise, alpha).
-    sample_time : float
-        The hold's sample time, s: the ideal lines stop at its Nyquist frequency.
-    corner_hz : float
-        The band limit, Hz, marked with a dotted line.
-
-    Returns
-    -------
-    list of Path
-        The PNG and SVG files written.
-    """
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(8.5, 4.8))
-    for color, (f, pxx, alpha) in curves.items():
-        shade = NOISE_LINE_COLORS.get(color, "k")
-        ax.loglog(f, pxx, color=shade, label=f"{color} ({slope_label(alpha)})")
-        anchor = len(f) // 4  # above the corner, below the hold's first null
-        ideal = pxx[anchor] * (f / f[anchor]) ** -alpha
-        keep = (f > corner_hz) & (f < 0.5 / sample_time)
-        ax.loglog(f[keep], ideal[keep], color=shade, ls="--", lw=0.9)
-    ax.plot([], [], "k--", lw=0.9, label="ideal slope")
-    ax.axvline(corner_hz, color="k", ls=":", lw=1, label=f"corner {corner_hz:g} Hz")
-    ax.set_xlabel("frequency f (Hz)")
-    ax.set_ylabel("PSD of unit-variance noise (1/Hz)")
-    ax.set_title(f"Power spectral densities, Ts = {sample_time:g} s, equal variance")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
-    fig.subplots_adjust(left=0.09, right=0.76, bottom=0.11, top=0.93)
     return save(fig, stem)
 
 
@@ -688,7 +434,7 @@ def robustness_figure(stem: Path, table: list[dict[str, Any]], x_key: str, x_lab
                           "(†: cut at 0)")
     grid[1, 0].set_ylabel("fraction of runs settled,\nmean over the 4 axes")
     grid[1, 0].set_ylim(-0.05, 1.05)
-    _legend_once(fig, grid.flat)
+    legend_once(fig, grid.flat)
     width = fig.get_size_inches()[0]
     fig.subplots_adjust(left=min(0.3, 0.9 / width), right=0.99, bottom=0.09, top=0.9,
                         wspace=0.08, hspace=0.15)  # the y-labels need 0.9 in whatever the width

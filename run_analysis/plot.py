@@ -18,7 +18,7 @@ from typing import Iterable
 import numpy as np
 
 from quad_contract.runfolder import MANIFEST
-from run_analysis import actuators, columns, figures, spectrum
+from run_analysis import actuators, columns, figures, spectrum, spectrum_figures
 from run_analysis.metrics import DEFAULT_BAND, run_metrics
 from run_analysis.reader import RunData, load_run
 from run_analysis.runs import setup_of
@@ -171,5 +171,5 @@ def plot_runs(run_dirs: list[Path], out: Path, band: float = DEFAULT_BAND,
                         else run_metrics(group, band=band)) for label, group in groups.items()}
         written += figures.differences_figure(out / "metrics", rows, caption)
     if psd:
-        written += figures.signals_psd_figure(out / "psd", signal_psds(runs, psd), caption)
+        written += spectrum_figures.signals_psd_figure(out / "psd", signal_psds(runs, psd), caption)
     return written

@@ -2,7 +2,7 @@
 
 import pytest
 
-from run_analysis.figures import CONTROLLER_COLORS, series_style
+from run_analysis.figure_style import CONTROLLER_COLORS, series_style
 
 
 def test_a_controller_has_its_colour_in_any_company():

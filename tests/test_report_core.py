@@ -7,7 +7,8 @@ import pytest
 import yaml
 
 from run_analysis.claim import Cell, claim_cell
-from run_analysis.figures import band_edges, slope_label
+from run_analysis.figure_style import band_edges
+from run_analysis.spectrum_figures import slope_label
 from run_analysis.runs import check_one_setup, find_runs, setup_differences
 from run_analysis.summary import CROSSES_ZERO, interval_text, summarize
 
