@@ -18,7 +18,8 @@ from dataclasses import dataclass
 from typing import Callable
 
 from betaflight_bridge import packets
-from betaflight_bridge.firmware import FirmwareError, arming_flags
+from betaflight_bridge.firmware import FirmwareError
+from betaflight_bridge.uart import arming_flags
 # The answer (patch: lockstepAnswer_t), little-endian: the servo_packet's 4 floats, the
 # answered state's stamp (s), armingFlags (bit 0 ARMED), the arming-disable flags,
 # attitude roll, pitch, yaw (0.1 deg, as MSP_ATTITUDE), debug[8], rcCommand roll, pitch,

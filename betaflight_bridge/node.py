@@ -41,7 +41,7 @@ from rclpy.node import Node
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
 
-from betaflight_bridge import config, firmware, lockstep, packets, pilot, session
+from betaflight_bridge import config, firmware, lockstep, packets, pilot, session, uart
 from betaflight_bridge.report import flight_report
 from betaflight_bridge.link import StateLink
 from quad_contract.vehicle import VEHICLE_PARAMS, quad_params
@@ -160,7 +160,7 @@ class BridgeNode(Node):
             raise firmware.FirmwareError(f"its PID loop did not start in {BOOT_ATTEMPTS} boots")
         armed_at = time.monotonic()
         self.pilot.flying = True   # throttle to hover, still at rest
-        self.msp.ask(firmware.MSP_SET_RTC, firmware.rtc_payload(firmware.RTC_EPOCH))
+        self.msp.ask(uart.MSP_SET_RTC, uart.rtc_payload(uart.RTC_EPOCH))
         self.report["armed_after_s"] = round(armed_at - self.fw.started_at, 3)
         if not self.stop.wait(HOVER_SETTLE):
             self.ready.set()
@@ -205,7 +205,7 @@ class BridgeNode(Node):
         self.msp = self.fw.msp()
         deadline = time.monotonic() + self.cfg[config.P + "arm_timeout"]
         while not self.stop.wait(POLL_PERIOD):
-            status = firmware.parse_status_ex(self.msp.ask(firmware.MSP_STATUS_EX))
+            status = uart.parse_status_ex(self.msp.ask(uart.MSP_STATUS_EX))
             since_boot = time.monotonic() - self.fw.started_at
             if status.pid_cycle_us == 0 and since_boot > BOOT_HANG:
                 return False
@@ -239,7 +239,7 @@ class BridgeNode(Node):
         while not self.stop.wait(POLL_PERIOD):
             if self.fw.ended():
                 raise firmware.FirmwareError("the firmware ended")   # run_firmware says how
-            status = firmware.parse_status_ex(self.msp.ask(firmware.MSP_STATUS_EX))
+            status = uart.parse_status_ex(self.msp.ask(uart.MSP_STATUS_EX))
             if self.live.is_set():  # flight only: sim time moves
                 self.sample_clocks()
             if not status.armed and "disarmed" not in self.report and self.live.is_set():
@@ -250,7 +250,7 @@ class BridgeNode(Node):
 
     def sample_clocks(self) -> None:
         sim, asked = self.last_t, time.monotonic()
-        firmware_s = firmware.parse_rtc(self.msp.ask(firmware.MSP_RTC))
+        firmware_s = uart.parse_rtc(self.msp.ask(uart.MSP_RTC))
         self.rtc.append(((asked + time.monotonic()) / 2, sim, firmware_s))
 
     def give_up(self, message: str) -> None:

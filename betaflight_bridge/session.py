@@ -11,7 +11,7 @@ import threading
 from pathlib import Path
 from typing import Iterator, Sequence
 
-from betaflight_bridge import firmware, lockstep, settings_cache
+from betaflight_bridge import firmware, lockstep, settings_cache, uart
 from betaflight_bridge.link import StateLink
 
 CONFIGURE_STEP = 0.001  # s of firmware time per rest state while the lockstep build configures
@@ -34,7 +34,7 @@ def configure(fw: firmware.Firmware, link: StateLink, lines: list[str], in_locks
     (work / "cli.txt").write_text("\n".join(["# sent:", *session,
                                              "# the firmware answered:", transcript]))
     fw.wait_exit(10.0)   # save reboots: SITL exits
-    refused = firmware.refused_lines(transcript, session)
+    refused = uart.refused_lines(transcript, session)
     if refused:
         raise firmware.FirmwareRefused(f"the firmware refused CLI line {'; '.join(refused)}")
     settings_cache.store(digest, work)

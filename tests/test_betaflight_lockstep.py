@@ -8,12 +8,12 @@ import sys
 
 import pytest
 
-from betaflight_bridge import firmware, lockstep, packets, settings_cache
+from betaflight_bridge import firmware, lockstep, packets, settings_cache, uart
 from betaflight_bridge.firmware import FirmwareError
 from quadsil import betaflight_lockstep_build as build
 
 ARMED, NOT_ARMED = 1, 0
-CALIB = 1 << firmware.ARMING_DISABLE_FLAGS.index("CALIB")
+CALIB = 1 << uart.ARMING_DISABLE_FLAGS.index("CALIB")
 
 
 def answer_bytes(stamp, servo=(0.1, 0.2, 0.3, 0.4), flags=ARMED, disabled=0,

@@ -15,7 +15,7 @@ import sys
 
 import pytest
 
-from betaflight_bridge import config, firmware, netns, packets, pilot, report
+from betaflight_bridge import config, firmware, netns, packets, pilot, report, uart
 from quad_contract import frames
 
 G = 9.81
@@ -165,13 +165,13 @@ def test_cli_lines_go_out_in_order_in_batches_within_the_firmware_s_receive_ring
     cfg = {p.name: p.default for p in config.BRIDGE_PARAMS}
     cfg[config.P + "cli"] = ["get angle_limit", "set gyro_lpf1_static_hz = 200"]
     lines = config.cli_lines(cfg) + ["diff all"]
-    batches = firmware.cli_batches(lines)
+    batches = uart.cli_batches(lines)
     assert [line for batch in batches for line in batch] == lines
     assert len(batches) < len(lines) / 5   # 34 lines, one at a time, took 2.5 s of a boot
     for batch in batches:
-        assert sum(len(line) + 2 for line in batch) <= firmware.BATCH_BYTES < 1400
+        assert sum(len(line) + 2 for line in batch) <= uart.BATCH_BYTES < 1400
         if len(batch) > 1:
-            assert {line.split()[0] for line in batch} <= set(firmware.BATCHED_COMMANDS)
+            assert {line.split()[0] for line in batch} <= set(uart.BATCHED_COMMANDS)
     assert ["get angle_limit"] in batches and ["diff all"] in batches
 
 
@@ -198,13 +198,13 @@ def test_a_batch_is_done_at_its_last_echo_and_lost_input_is_named(lose_at, then_
         sent = b"".join(line.encode() + b"\r\n" for line in batch)
         firmwares.sendall(fake_cli_answer(sent, lose_at))
         if lose_at is None:
-            got = firmware._until_echoed(ours, b"Entering CLI Mode\r\n# ", batch, 2.0)
-            assert got.endswith(firmware.PROMPT) and got.count(b" set\r\n") == 3
+            got = uart._until_echoed(ours, b"Entering CLI Mode\r\n# ", batch, 2.0)
+            assert got.endswith(uart.PROMPT) and got.count(b" set\r\n") == 3
         else:
             if then_close:
                 firmwares.close()
             with pytest.raises(firmware.FirmwareError, match=re.escape(says)):
-                firmware._until_echoed(ours, b"Entering CLI Mode\r\n# ", batch, 0.3)
+                uart._until_echoed(ours, b"Entering CLI Mode\r\n# ", batch, 0.3)
 
 
 # What Betaflight 4.6's CLI printed (cli.txt of a run, as cli_session returns it): a
@@ -220,40 +220,40 @@ REFUSING_TRANSCRIPT = (
 def test_the_cli_lines_the_firmware_refused_are_named_with_its_answer():
     sent = ["set yaw_expo = 0", "set gyro_calib_duration = 25", "set nonsense = 3",
             "get angle_limit", "diff all", "save"]
-    assert firmware.refused_lines(REFUSING_TRANSCRIPT, sent) == [
+    assert uart.refused_lines(REFUSING_TRANSCRIPT, sent) == [
         "'set gyro_calib_duration = 25' (###ERROR IN set: INVALID VALUE### Allowed range: "
         "50 - 3000)",
         "'set nonsense = 3' (###ERROR IN set: INVALID NAME: nonsense = 3###)"]
     taken = REFUSING_TRANSCRIPT.replace("###ERROR IN set: INVALID VALUE###\nAllowed range: "
                                         "50 - 3000", "gyro_calib_duration set to 60")
-    assert len(firmware.refused_lines(taken, sent)) == 1   # "# version" is diff's, not a line
-    assert firmware.refused_lines(REFUSING_TRANSCRIPT, sent[:1]) == []
+    assert len(uart.refused_lines(taken, sent)) == 1   # "# version" is diff's, not a line
+    assert uart.refused_lines(REFUSING_TRANSCRIPT, sent[:1]) == []
 
 
 def test_msp_frames_both_ways():
-    assert firmware.msp_request(150) == b"$M<\x00\x96\x96"
-    payload = firmware.rtc_payload(1_000_000_000, 250)
-    frame = firmware.msp_request(246, payload)
+    assert uart.msp_request(150) == b"$M<\x00\x96\x96"
+    payload = uart.rtc_payload(1_000_000_000, 250)
+    frame = uart.msp_request(246, payload)
     assert frame[3] == 6 and frame[-1] == (6 ^ 246 ^ payload[0] ^ payload[1] ^ payload[2]
                                            ^ payload[3] ^ payload[4] ^ payload[5])
     reply = b"$M>" + bytes([2, 7, 1, 2, 2 ^ 7 ^ 1 ^ 2]) + b"rest"
-    assert firmware.msp_parse(reply) == (7, b"\x01\x02", b"rest")
-    assert firmware.msp_parse(reply[:6]) is None
+    assert uart.msp_parse(reply) == (7, b"\x01\x02", b"rest")
+    assert uart.msp_parse(reply[:6]) is None
     with pytest.raises(firmware.FirmwareError):
-        firmware.msp_parse(b"$M>" + bytes([2, 7, 1, 2, 0]))
+        uart.msp_parse(b"$M>" + bytes([2, 7, 1, 2, 0]))
     with pytest.raises(firmware.FirmwareError):
-        firmware.msp_parse(b"$M!" + bytes([0, 7, 7]))
+        uart.msp_parse(b"$M!" + bytes([0, 7, 7]))
 
 
 def test_status_ex_and_rtc_payloads():
     flags = (1 << 12) | (1 << 9)  # CALIB, BOOTGRACE
     payload = (struct.pack("<HHHIBHBBB", 125, 0, 0x21, 1, 0, 10, 4, 0, 0)
                + struct.pack("<BI", 29, flags) + b"\x00")
-    status = firmware.parse_status_ex(payload)
+    status = uart.parse_status_ex(payload)
     assert status.armed and status.pid_cycle_us == 125
     assert status.arming_disabled == ["BOOTGRACE", "CALIB"]
     rtc = struct.pack("<HBBBBBH", 2001, 9, 9, 1, 46, 40, 500)
-    assert firmware.parse_rtc(rtc) == pytest.approx(1_000_000_000.5)
+    assert uart.parse_rtc(rtc) == pytest.approx(1_000_000_000.5)
 
 
 def test_state_clock_never_gives_the_firmware_a_rate_to_estimate():
