@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from quadsil.campaigns.driver import drive
+from quadsil.campaigns.driver import run_tasks
 from quadsil.scenario.files import Scenario
 from quadsil.campaigns.task import RunTask
 
@@ -23,6 +23,6 @@ def test_the_progress_line_counts_diverged_runs_apart_from_failed_ones(tmp_path)
     todo = [RunTask(Scenario("white", "pid", [Path("x.yaml")]), str(tmp_path / f"r{i}"))
             for i in range(3)]
     lines = []
-    assert drive(todo, Backend(["finished", "diverged", "failed"]), lines.append) == 2
+    assert run_tasks(todo, Backend(["finished", "diverged", "failed"]), lines.append) == 2
     assert "failed 0, diverged 0" in lines[-3]
     assert "failed 0, diverged 1" in lines[-2] and "failed 1, diverged 1" in lines[-1]

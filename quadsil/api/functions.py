@@ -97,14 +97,11 @@ def run_scenario(scenario: Scenario, run_dir: Path, *, wait: float = 60.0,
                  domain_id: int | None = None, tags: Mapping[str, Any] | None = None,
                  progress: Callable[[str], None] | None = None, check: bool = True) -> "Run":
     """Run a scenario built by build_scenario into run_dir (which must not exist)."""
-    from quadsil.graph import forked_run, forking
-    from quadsil.graph import orchestrator  # after the checks: rclpy is slow to import
+    from quadsil.graph.run import run_scenario as run_graph  # rclpy is slow to import
 
-    # In a child where this process may fork, so that no DDS thread stays here (forked_run).
-    execute = forked_run.execute if forking.fork_is_safe() else orchestrator.execute
     try:
-        execute(scenario, Path(run_dir), connect_timeout=wait, progress=progress,
-                domain_id_wanted=domain_id, tags=dict(tags or {}))
+        run_graph(scenario, Path(run_dir), wait=wait, progress=progress, domain_id=domain_id,
+                  tags=dict(tags or {}))
     except RunError:
         if check or not (Path(run_dir) / MANIFEST).is_file():
             raise

@@ -1,6 +1,6 @@
 """Where a campaign's runs execute: ``LocalPool`` (this machine, each run forked from
 this process, or a fresh interpreter where forking is not safe) or ``DaskCluster``
-(each worker starts a fresh interpreter for a run, ``execute_run``, and returns its
+(each worker starts a fresh interpreter for a run, ``run_in_worker``, and returns its
 folder, or writes it into a shared ``out``)."""
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from quad_contract.runfolder import ENGINE_GRAPH, ENGINE_SIMULATE, read_manifest
 from quad_contract import signals
 from quadsil.graph import children, forking
 from quadsil.scenario.files import ScenarioError
-from quadsil.campaigns.task import (BatchTask, command, in_process, record_end, run,
+from quadsil.campaigns.task import (BatchTask, command, in_process, record_end, run_task,
                                    runs_of, simulate_batch, simulate_run, title)
 from quadsil.campaigns.task import RunTask
 
@@ -31,7 +31,7 @@ SCHEDULER_TIMEOUT = 10.0   # s to reach a Dask scheduler (Dask's own 30 s, then 
 Task = RunTask | BatchTask
 
 
-def execute_run(task: Task) -> list[dict[str, Any]]:
+def run_in_worker(task: Task) -> list[dict[str, Any]]:
     """Run one task in a fresh interpreter and summarise its folders (a Dask worker's job).
 
     A simulated run or a batch is computed in the worker itself: it starts no process,
@@ -62,7 +62,7 @@ def _moved(task: Task, here: Path) -> Task:
     return dataclasses.replace(task, run_dir=str(here / Path(task.run_dir).name))
 
 
-def execute_run_and_return_it(task: Task) -> dict[str, Any]:
+def run_in_worker_and_return(task: Task) -> dict[str, Any]:
     """Run one task in a folder of this worker's own and return its folders with the summaries.
 
     For clusters without a shared file system: the runs write into a temporary folder
@@ -72,7 +72,7 @@ def execute_run_and_return_it(task: Task) -> dict[str, Any]:
     """
     here = Path(tempfile.mkdtemp(prefix="quadsil-run-", dir=_worker_directory()))
     try:
-        summaries = execute_run(_moved(task, here))
+        summaries = run_in_worker(_moved(task, here))
         packing = time.monotonic()
         archive = io.BytesIO()
         with tarfile.open(fileobj=archive, mode="w") as tar:
@@ -151,7 +151,7 @@ class _LocalRun:
         if forking.fork_is_safe():
             with open(os.devnull, "wb") as devnull:
                 self.proc = forking.fork_call(
-                    lambda: run(task), title(task), "quadsil",
+                    lambda: run_task(task), title(task), "quadsil",
                     stdout_fd=devnull.fileno(), stderr_fd=self.stderr.fileno(),
                     new_session=False)
         else:
@@ -253,7 +253,7 @@ class DaskCluster:
     def map(self, todo: list[Task]) -> Iterator[list[dict[str, Any]]]:
         """Each task's summaries (a list: a batch has one per run), as each ends."""
         from dask.distributed import as_completed as dask_completed
-        job = execute_run if self.shared_out else execute_run_and_return_it
+        job = run_in_worker if self.shared_out else run_in_worker_and_return
         futures = [self.client.submit(job, task, pure=False) for task in todo]
         for future in dask_completed(futures):
             returned = future.result()

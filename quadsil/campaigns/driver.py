@@ -3,7 +3,7 @@
 A run is one complete graph in its own ROS domain (or, with engine simulate, the same
 closed loop computed in one process), described as data (``RunTask``: the
 scenario built and checked once, before any run starts, ``campaign_spec``) and run by a
-backend (``backends``: this machine, or Dask). ``drive`` is the one loop that runs tasks
+backend (``backends``: this machine, or Dask). ``run_tasks`` is the one loop that runs tasks
 on a backend and reports each; `run_scenario.py all all` uses it too. A run whose folder
 holds a closed bag (or its arrays) and a manifest with status "finished" is done and
 never run again.
@@ -66,7 +66,7 @@ def attempted(run_dir: Path) -> bool:
         return False
 
 
-def drive(todo: list[RunTask | BatchTask], backend, progress: Callable[[str], None] = print) -> int:
+def run_tasks(todo: list[RunTask | BatchTask], backend, progress: Callable[[str], None] = print) -> int:
     """Run the tasks on backend, report each as it ends; returns how many did not finish."""
     runs = [run for task in todo for run in runs_of(task)]
     total = len(runs)
@@ -158,7 +158,7 @@ def run_campaign(spec: CampaignSpec, out: Path, backend, retry_failed: bool = Fa
     if spec.engine == ENGINE_BATCH:
         todo = batches(todo, backend.jobs)
         _note_runs_by_run(todo, progress)
-    failed = drive(todo, backend, progress)
+    failed = run_tasks(todo, backend, progress)
     return {"ran": len(todo), "skipped": skipped, "failed": failed + kept_failed}
 
 

@@ -5,7 +5,7 @@ campaign starts), the run folder, its tags and how long to wait for an external
 controller, and its engine: the graph of ROS processes (a bag), or ``simulate``, the
 same closed loop computed in one process (``simulate_run``: RUN/signals.npz, no ROS).
 A ``BatchTask`` is runs of the batch engine computed together (``simulate_batch``),
-each written as simulate writes its own. ``run`` runs either in this process;
+each written as simulate writes its own. ``run_task`` runs either in this process;
 ``command`` is the fresh interpreter that does the same (``python -m
 quadsil.campaigns.task -``, the task's JSON on its stdin; for Dask workers);
 ``title`` is what ``ps`` shows for it.
@@ -72,7 +72,7 @@ def command(task: RunTask | BatchTask) -> list[str]:
     return [sys.executable, "-m", "quadsil.campaigns.task", "-", first_run_dir(task)]  # ps
 
 
-def run(task: RunTask | BatchTask) -> int:
+def run_task(task: RunTask | BatchTask) -> int:
     """Run the task here; the exit code of the CLI (0, 1, 130), its messages on stderr."""
     signals.handle_interrupts()
     if in_process(task):   # what it starts is found by this after it ends (children.marked)
@@ -87,7 +87,7 @@ def run(task: RunTask | BatchTask) -> int:
         if error:
             print(f"error: {error}", file=sys.stderr)
         return 1 if error else 0
-    return run_one(task.scenario, Path(task.run_dir), wait=task.wait, tags=task.tags)
+    return run_and_print(task.scenario, Path(task.run_dir), wait=task.wait, tags=task.tags)
 
 
 def in_process(task: RunTask | BatchTask) -> bool:
@@ -212,20 +212,21 @@ def simulate_batch(batch: BatchTask) -> dict[str, str]:
 NOTHING_STARTED = "interrupted before anything started; nothing was written"
 
 
-def run_one(scenario: Scenario, run_dir: Path, *, wait: float = 60.0,
-            domain_id: int | None = None, band: float | None = None,
-            tags: dict[str, object] | None = None) -> int:
-    """One run, as the CLI reports it: 0 finished, 1 failed (why, on stderr), 130 interrupted.
+def run_and_print(scenario: Scenario, run_dir: Path, *, wait: float = 60.0,
+                  domain_id: int | None = None, band: float | None = None,
+                  tags: dict[str, object] | None = None) -> int:
+    """One scenario run in this process (run_scenario), as the CLI reports it: 0 finished,
+    1 failed (why, on stderr), 130 interrupted.
 
     band: print the metrics table at that settling band (a fraction); None prints none.
     """
-    from quadsil.graph import orchestrator  # rclpy's import is slow: not for --help
+    from quadsil.graph.run import run_scenario  # rclpy's import is slow: not for --help
 
     try:
         print(f"running {scenario.noise} / {scenario.controller} -> {run_dir}", flush=True)
-        result = orchestrator.execute(scenario, run_dir, connect_timeout=wait,
-                                      progress=lambda text: print(text, flush=True),
-                                      domain_id_wanted=domain_id, tags=dict(tags or {}))
+        result = run_scenario(scenario, run_dir, wait=wait, domain_id=domain_id,
+                              progress=lambda text: print(text, flush=True),
+                              tags=dict(tags or {}), in_this_process=True)
     except KeyboardInterrupt:
         print(f"interrupted; partial run in {run_dir}" if run_dir.exists() else NOTHING_STARTED,
               file=sys.stderr)
@@ -273,7 +274,7 @@ def main() -> int:
     if os.environ.pop("QUADSIL_DIE_WITH_PARENT", None):  # a campaign's run: end with it
         signals.die_with_parent()
     text = sys.stdin.read() if sys.argv[1] == "-" else sys.argv[1]
-    return run(BatchTask.from_json(text) if text.startswith("[") else RunTask.from_json(text))
+    return run_task(BatchTask.from_json(text) if text.startswith("[") else RunTask.from_json(text))
 
 
 if __name__ == "__main__":

@@ -165,17 +165,17 @@ def main(argv: list[str] | None = None) -> int:
         print(task.NOTHING_STARTED, file=sys.stderr)
         return 130
     if len(plan) == 1 and "all" not in (args.noise, args.controller):
-        return task.run_one(plan[0][3], out, wait=args.wait, domain_id=args.domain_id,
+        return task.run_and_print(plan[0][3], out, wait=args.wait, domain_id=args.domain_id,
                        band=None if args.no_metrics else band,
                        tags={**tags, topics.NOISE_LEVEL_TAG: plan[0][2]})
-    return run_all(plan, out, args, tags)
+    return run_paper_grid(plan, out, args, tags)
 
 
-def run_all(plan: list, out: Path, args: argparse.Namespace,
+def run_paper_grid(plan: list, out: Path, args: argparse.Namespace,
                  tags: dict[str, object]) -> int:
     """Each run as its own process (forked), up to --jobs at once, then the report."""
     from quadsil.campaigns.backends import LocalPool
-    from quadsil.campaigns.driver import drive
+    from quadsil.campaigns.driver import run_tasks
 
     out.mkdir(parents=True)
     tasks = [task.RunTask(scenario, str(out / f"{noise}_{controller}{level_suffix(level)}"),
@@ -183,7 +183,7 @@ def run_all(plan: list, out: Path, args: argparse.Namespace,
                      label=f"{noise} / {controller}{level_suffix(level, ' ')}")
              for noise, controller, level, scenario in plan]
     try:
-        failed = drive(tasks, LocalPool(args.jobs), progress=lambda text: print(text, flush=True))
+        failed = run_tasks(tasks, LocalPool(args.jobs), progress=lambda text: print(text, flush=True))
     except KeyboardInterrupt:
         print(f"interrupted; partial campaign in {out}", file=sys.stderr)
         return 130

@@ -24,12 +24,12 @@ from quadsil.graph import forking
 MARK = "\x1equadsil "  # starts a line of the child's own messages on its stdout pipe
 
 
-def execute(scenario: Any, run_dir: Path, *, connect_timeout: float,
-            progress: Callable[[str], None] | None, domain_id_wanted: int | None,
-            tags: dict[str, Any]) -> None:
-    """orchestrator.execute in a forked child: the same progress lines, the same RunError
-    (with run_dir), KeyboardInterrupt once the child has closed the run. Call only where
-    forking.fork_is_safe()."""
+def run_in_child(scenario: Any, run_dir: Path, *, connect_timeout: float,
+                 progress: Callable[[str], None] | None, domain_id_wanted: int | None,
+                 tags: dict[str, Any]) -> None:
+    """orchestrator.run_here in a forked child: the same progress lines, the same
+    RunError (with run_dir), KeyboardInterrupt once the child has closed the run. Call
+    only where forking.fork_is_safe()."""
     from quadsil.graph import orchestrator
 
     # Here, not in the child: this process keeps the import for its next run.
@@ -41,9 +41,9 @@ def execute(scenario: Any, run_dir: Path, *, connect_timeout: float,
         def say(kind: str, text: str) -> None:
             print(MARK + json.dumps([kind, text]), flush=True)
         try:
-            orchestrator.execute(scenario, run_dir, connect_timeout=connect_timeout,
-                                 progress=lambda text: say("progress", text),
-                                 domain_id_wanted=domain_id_wanted, tags=tags)
+            orchestrator.run_here(scenario, run_dir, connect_timeout=connect_timeout,
+                                  progress=lambda text: say("progress", text),
+                                  domain_id_wanted=domain_id_wanted, tags=tags)
         except RunError as err:
             say("error", str(err))
             return 1

@@ -46,11 +46,18 @@ class RunResult:
     wall_time: float       # s, command to closed bag
     stepping_time: float   # s, first step to the plant's end report
 
+    @classmethod
+    def read(cls, run_dir: Path) -> "RunResult":
+        """A finished run's result from its folder (its manifest and timing.json)."""
+        timing = json.loads((Path(run_dir) / "timing.json").read_text())
+        return cls(Path(run_dir), read_manifest(run_dir), timing["total_s"], timing["stepping_s"])
 
-def execute(scenario: Scenario, run_dir: Path, connect_timeout: float = 60.0,
-            progress: Callable[[str], None] | None = None,
-            domain_id_wanted: int | None = None, tags: dict[str, Any] | None = None) -> RunResult:
-    """Run the scenario into run_dir (which must not exist yet).
+
+def run_here(scenario: Scenario, run_dir: Path, connect_timeout: float = 60.0,
+             progress: Callable[[str], None] | None = None,
+             domain_id_wanted: int | None = None, tags: dict[str, Any] | None = None) -> RunResult:
+    """Run the scenario as the graph into run_dir (which must not exist yet), with this
+    process as its orchestrator (callers: quadsil.graph.run.run_scenario).
 
     With scenario.controller == "external" no controller node is started: the run waits
     up to connect_timeout s for one to connect from outside, then steps it. tags go into
@@ -59,7 +66,7 @@ def execute(scenario: Scenario, run_dir: Path, connect_timeout: float = 60.0,
     run_dir = Path(run_dir).absolute()   # what every node is given (children.strays)
     with signals.interrupts_deferred(), flight_stack_turn(scenario, progress):
         try:
-            return _execute(scenario, run_dir, connect_timeout, progress, domain_id_wanted, tags)
+            return _run_here(scenario, run_dir, connect_timeout, progress, domain_id_wanted, tags)
         except RunError as err:
             err.run_dir = Path(run_dir)
             raise
@@ -90,7 +97,7 @@ def flight_stack_turn(scenario: Scenario, progress: Callable[[str], None] | None
                         (lambda: progress(FLIGHT_STACK_WAIT.format(stack))) if progress else None)
 
 
-def _execute(scenario: Scenario, run_dir: Path, connect_timeout: float,
+def _run_here(scenario: Scenario, run_dir: Path, connect_timeout: float,
              progress: Callable[[str], None] | None, domain_id_wanted: int | None,
              tags: dict[str, Any] | None) -> RunResult:
     began = time.monotonic()

@@ -62,18 +62,18 @@ def refuse_here(*args: str) -> subprocess.CompletedProcess:
         raise AssertionError(f"run_scenario.py {' '.join(args)} was accepted: it would start a run")
 
     saved = ({sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)},
-             list(sys.path), dict(os.environ), os.getcwd(), cli.task.run_one, cli.run_all)
+             list(sys.path), dict(os.environ), os.getcwd(), cli.task.run_and_print, cli.run_paper_grid)
     stdout, stderr = io.StringIO(), io.StringIO()
     try:
         os.chdir(REPO)
-        cli.task.run_one = cli.run_all = started
+        cli.task.run_and_print = cli.run_paper_grid = started
         with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
             try:
                 code = cli.main(list(args))
             except SystemExit as end:  # argparse's own refusals
                 code = end.code
     finally:
-        handlers, sys.path[:], env, cwd, cli.task.run_one, cli.run_all = saved
+        handlers, sys.path[:], env, cwd, cli.task.run_and_print, cli.run_paper_grid = saved
         for sig, handler in handlers.items():
             signal.signal(sig, handler)
         os.environ.clear()
