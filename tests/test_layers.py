@@ -191,3 +191,10 @@ def test_every_module_is_on_a_floor():
     """A package that is on no floor would escape every check above."""
     ours = {p.parent.name for p in REPO.glob("*/__init__.py")} - {"tests", "benchmarks", "examples"}
     assert ours <= set(PACKAGES), ours - set(PACKAGES)
+
+
+def test_the_contract_s_docstring_names_every_module_of_it():
+    import quad_contract
+    modules = {p.stem for p in (REPO / BOTTOM).glob("*.py") if p.stem != "__init__"}
+    named = {m for m in modules if f"({m})" in quad_contract.__doc__.replace(", ", ") (")}
+    assert modules - named == set()
