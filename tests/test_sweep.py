@@ -117,3 +117,18 @@ def test_a_sweep_whose_run_folder_names_are_too_long_is_refused_before_any_run()
                               "controller:pid.ki": long_gains, "controller:pid.kd": long_gains}}
     with pytest.raises(ScenarioError, match=r"its folder name is \d+ bytes, more than the 255"):
         campaign_spec.load_spec(spec)
+
+
+def test_each_run_s_scenario_is_the_one_its_own_build_gives_seed_and_all():
+    """The spec builds a scenario once per coordinates but the seed and sets each run's
+    seed on it (the fast path); building each run whole (build_run) is its plain twin."""
+    spec = campaign_spec.load_spec({**BASE, "seeds": [0, 3, 11], "scales": [0.5, 2],
+                                    "sweep": {"quad_plant:mass": [0.52, 0.78]}})
+    runs = spec.runs()
+    assert len(runs) == 2 * 2 * 2 * 3   # controllers, masses, scales, seeds
+    for run in runs:
+        fast = spec.task(run, campaign_spec.Path("x")).scenario
+        plain = spec.build_run(run)
+        assert fast.sections == plain.sections and fast.files == plain.files
+        assert list(fast.sections["noise_injector"]) == list(plain.sections["noise_injector"])
+        assert fast.value("noise_injector", "seed") == run.seed

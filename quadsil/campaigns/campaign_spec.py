@@ -67,6 +67,7 @@ class CampaignSpec:
     sweep: dict[str, list[Any]] = field(default_factory=dict)  # NODE:NAME -> its values
     engine: str = ENGINE_GRAPH  # what runs each run: the graph, simulate or batch (in-process)
     _built: dict = field(default_factory=dict, repr=False, compare=False)  # run name -> Scenario
+    _seedless: dict = field(default_factory=dict, repr=False, compare=False)  # see _scenario
 
     @property
     def swept(self) -> list[str]:
@@ -89,6 +90,17 @@ class CampaignSpec:
                        engine=self.engine)
 
     def _scenario(self, run: RunSpec) -> Scenario:
+        """The run's scenario: built and checked once for its coordinates but the seed (a
+        run's build costs 2 ms, 1 s of robustness.yaml's 450), then the seed set, checked
+        as its node's parameter. Equal to build_run's (tests/test_campaign_spec.py)."""
+        key = (run.controller, run.noise, run.scale, run.injection, repr(run.point))
+        if key not in self._seedless:
+            self._seedless[key] = self.build_run(run)
+        seed = NODE_SPECS[run_keys.SEED.node][run_keys.SEED.name].check(run.seed)
+        return self._seedless[key].updated({run_keys.SEED.section: {run_keys.SEED.name: seed}})
+
+    def build_run(self, run: RunSpec) -> Scenario:
+        """The run's scenario built and checked from its files and overrides, seed and all."""
         overrides = {section: dict(values) for section, values in self.params.items()}
         for key, value in run.point:
             section, _, name = key.partition(":")
