@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from quad_contract.runfolder import BAG_DIR, run_folder
-from quad_contract.usage import OneLineParser, error_text
+from quad_contract.arguments import OneLineParser, error_text
 
 ANALYSIS_COMMANDS = ("info", "metrics", "plot", "report", "statistics")
 

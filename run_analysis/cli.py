@@ -8,8 +8,8 @@ import sys
 from pathlib import Path
 
 from quad_contract.runfolder import BAG_DIR, MANIFEST, SIGNALS_FILE, engine_of, run_folder
-from quad_contract import usage
-from quad_contract.usage import OneLineParser, error_text
+from quad_contract import arguments
+from quad_contract.arguments import OneLineParser, error_text
 from run_analysis.metrics import DEFAULT_BAND, band_from_percent, percent_text
 
 
@@ -21,7 +21,7 @@ def add_band_option(parser) -> None:
     parser : argparse.ArgumentParser
         The (sub)command's parser; ``band_from_percent`` turns its value into a fraction.
     """
-    parser.add_argument("--band", type=usage.decimal, default=None, metavar="PERCENT",
+    parser.add_argument("--band", type=arguments.decimal, default=None, metavar="PERCENT",
                         help=f"settling band in percent of the step (default "
                              f"{percent_text(DEFAULT_BAND)})".replace("%", "%%"))  # % formats help
 

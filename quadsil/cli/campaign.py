@@ -13,8 +13,8 @@ import sys
 from pathlib import Path
 
 from quad_contract import signals
-from quad_contract import usage
-from quad_contract.usage import OneLineParser
+from quad_contract import arguments
+from quad_contract.arguments import OneLineParser
 from quad_contract.runfolder import ENGINE_GRAPH, ENGINES
 from quadsil.scenario.files import ScenarioError
 
@@ -27,11 +27,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, help="campaign folder (default runs/campaign_SPEC in "
                         "this folder); with --scheduler --shared-out, a path every worker can "
                         "write")
-    parser.add_argument("--jobs", type=usage.integer, default=os.cpu_count() or 1,
+    parser.add_argument("--jobs", type=arguments.integer, default=os.cpu_count() or 1,
                         help="local pool: runs at once (default: the core count)")
     parser.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                         help="run on this Dask distributed scheduler instead of locally")
-    parser.add_argument("--scheduler-timeout", type=usage.decimal, default=None, metavar="S",
+    parser.add_argument("--scheduler-timeout", type=arguments.decimal, default=None, metavar="S",
                         help="with --scheduler: wall-clock seconds to wait for it to answer "
                              "(default 10)")
     parser.add_argument("--shared-out", action="store_true",
@@ -45,7 +45,7 @@ def main(argv: list[str] | None = None) -> int:
                              "batch: simulate's runs computed many at once as arrays, for "
                              "thousands of seeds")
     parser.add_argument("--retry-failed", action="store_true", help="rerun failed runs")
-    parser.add_argument("--max-runs", type=usage.integer, default=None, metavar="N",
+    parser.add_argument("--max-runs", type=arguments.integer, default=None, metavar="N",
                         help="allow a spec of up to N runs (default 5000)")
     args = parser.parse_args(argv)
     try:

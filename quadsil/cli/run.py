@@ -18,8 +18,8 @@ import yaml
 from run_analysis.cli import add_band_option
 from run_analysis.metrics import band_from_percent
 from quad_contract.stepping import CLOCK_MODES
-from quad_contract import usage
-from quad_contract.usage import OneLineParser
+from quad_contract import arguments
+from quad_contract.arguments import OneLineParser
 from quad_contract import signals, topics
 from quad_contract.paper import PAPER_LAWS, PAPER_NOISES
 from quadsil import api
@@ -46,8 +46,8 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("controller", metavar="CONTROLLER",
                         help="control law: " + ", ".join(controllers) + ", all, external "
                              "(bring your own controller node) or package.module:Class (a plug-in law)")
-    parser.add_argument("--duration", type=usage.decimal, help="simulated seconds (default: scenario's)")
-    parser.add_argument("--seed", type=usage.integer, help="noise seed (default: scenario's)")
+    parser.add_argument("--duration", type=arguments.decimal, help="simulated seconds (default: scenario's)")
+    parser.add_argument("--seed", type=arguments.integer, help="noise seed (default: scenario's)")
     parser.add_argument("--out", type=Path,
                         help="run (or campaign) folder to create "
                              "(default: runs/NOISE_CONTROLLER_seedN_TIME_PID in this folder)")
@@ -72,21 +72,21 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                              "follows the state, for controllers on a /clock timer; wallclock, "
                              "paced by the wall clock with the newest command held, for stacks "
                              "on their own clock")
-    parser.add_argument("--real-time-factor", type=usage.decimal, metavar="X",
+    parser.add_argument("--real-time-factor", type=arguments.decimal, metavar="X",
                         help="with --clock wallclock: simulated seconds per wall second "
                              "(default 1; > 0, at most 10)")
-    parser.add_argument("--wait", type=usage.decimal, default=60.0, metavar="S",
+    parser.add_argument("--wait", type=arguments.decimal, default=60.0, metavar="S",
                         help="with CONTROLLER external: wall-clock seconds to wait for it "
                              "(default 60). It may use any QoS: rclpy's default (RELIABLE, "
                              "VOLATILE), sensor data (BEST_EFFORT) or RELIABLE + TRANSIENT_LOCAL")
-    parser.add_argument("--domain-id", type=usage.integer, metavar="N",
+    parser.add_argument("--domain-id", type=arguments.integer, metavar="N",
                         help=f"use this ROS_DOMAIN_ID ({domains.DOMAIN_RANGE_TEXT}) instead of a free "
                              "one, e.g. to connect an external controller from another terminal")
     parser.add_argument("--tag", action="append", default=[], metavar="KEY=VALUE",
                         help="a label kept in the run's manifest under tags (VALUE is a YAML "
                              "scalar), e.g. --tag operator=ana --tag scale=2; repeatable; "
                              "campaigns tag each run with its coordinates")
-    parser.add_argument("--jobs", type=usage.integer, default=os.cpu_count() or 1, metavar="N",
+    parser.add_argument("--jobs", type=arguments.integer, default=os.cpu_count() or 1, metavar="N",
                         help="campaign runs at once (default: the core count)")
     add_band_option(parser)
     parser.add_argument("--no-metrics", action="store_true",
