@@ -51,6 +51,10 @@ pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
     (["none", "pid", "--wait", "nan"], "--wait nan", "> 0"),
     (["none", "pid", "-p", "quad_plant:reference_times=[-1.0,1.0]"], "reference_times",
      "must be >= 0 s"),
+    (["none", "pid", "-p", "quad_plant:use_sim_time=yes"], "use_sim_time",
+     "the plant publishes /clock"),
+    (["none", "pid", "-p", "/**:use_sim_time=true"], "use_sim_time",
+     "the plant publishes /clock"),
 ])
 def test_bad_input_is_one_line_exit_2_and_leaves_nothing(tmp_path, args, culprit, hint):
     out = tmp_path / "run"

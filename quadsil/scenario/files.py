@@ -409,6 +409,10 @@ def _check_consistency(s: Scenario) -> None:
         each = ", ".join(f"{node}: {mode}" for node, mode in modes.items())
         raise ScenarioError(f"clock_mode differs between nodes ({each}); "
                             f"set it once under {SHARED} or with --clock")
+    if s.value(plant, "use_sim_time"):   # /** or the plant's own section
+        raise ScenarioError(f"{plant}: use_sim_time true: the plant publishes /clock, the "
+                            f"run's simulated time, and cannot follow it; only a node that "
+                            f"reads /clock sets it (the controller, or a node of yours)")
     try:
         lockstep_counts(s.named(run_keys.DURATION), s.value(plant, "control_period"),
                         s.value(plant, "physics_step"))
