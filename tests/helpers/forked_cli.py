@@ -4,7 +4,7 @@ them once (helpers.cli: run_python, run_cli, Run).
 ``python run_scenario.py`` started afresh spends about 0.9 CPU-s of a 1 s run before it
 runs anything: the interpreter, then rclpy, NumPy, SciPy and rosbags, and the type support
 of every message; the suite starts over a hundred such runs on 2 cores. So each pytest
-process starts this file once as a server (``python tests/forked_cli.py FD``), which
+process starts this file once as a server (``python tests/helpers/forked_cli.py FD``), which
 imports all that and forks each ``python ARGV`` from its image with ``forking.fork_call``,
 as the product's campaigns fork their runs. The child then runs the script
 (runpy.run_path) or the module (-m: runpy.run_module) as the interpreter would: with its
