@@ -183,13 +183,20 @@ def test_a_frozen_offboard_node_fails_safe_and_the_run_ends_failed(tmp_path):
 FAULTY = "tests/px4_faulty_node.py"
 
 
+def failed_by(out, fault):
+    """The manifest of a px4 run whose node does fault at its 100th odometry: the CLI
+    exited 1 and the run ended failed."""
+    code, err = fly(out, ("-p", f"fault:={fault}", "-p", "at:=100"), node_script=FAULTY)
+    assert code == 1, err
+    m = manifest(out)
+    assert m["status"] == "failed", m["status"]
+    return m
+
+
 def test_a_disarm_in_flight_fails_the_run_naming_it(tmp_path):
     """Its stopped rotors were scored: the vehicle fell 41.7 m and the run said finished."""
     out = tmp_path / "disarm"
-    code, err = fly(out, ("-p", "fault:=disarm", "-p", "at:=100"), node_script=FAULTY)
-    assert code == 1
-    m = manifest(out)
-    assert m["status"] == "failed", m["status"]
+    m = failed_by(out, "disarm")
     message = m["plant_report"]["message"]
     assert "px4 stopped flying at t = " in message and "disarmed (VehicleCommand 400" in message
     assert m["flight_stack"]["stopped_flying"].startswith("t = ")
@@ -200,10 +207,7 @@ def test_a_heartbeat_that_stops_fails_the_run_on_the_simulated_clock(tmp_path):
     without an offboard signal and ended finished: the loss was judged on the wall clock,
     which lockstep outruns. PX4 judges COM_OF_LOSS_T on its own, simulated, clock."""
     out = tmp_path / "silent"
-    code, _ = fly(out, ("-p", "fault:=silent", "-p", "at:=100"), node_script=FAULTY)
-    assert code == 1
-    m = manifest(out)
-    assert m["status"] == "failed", m["status"]
+    m = failed_by(out, "silent")
     failsafe = m["flight_stack"]["failsafe"]
     t, age = (float(v) for v in re.fullmatch(
         r"t = ([\d.]+) s: offboard signal lost: no OffboardControlMode for ([\d.]+) s of "
@@ -235,10 +239,7 @@ def test_a_thrust_beyond_px4s_range_is_saturated_and_counted(tmp_path):
 def test_a_non_finite_setpoint_fails_the_run_naming_its_values(tmp_path):
     """It ended 'silent: controller' after the lockstep timeout, naming no value."""
     out = tmp_path / "nan"
-    code, _ = fly(out, ("-p", "fault:=nan_thrust", "-p", "at:=100"), node_script=FAULTY)
-    assert code == 1
-    m = manifest(out)
-    assert m["status"] == "failed"
+    m = failed_by(out, "nan_thrust")
     assert "px4: a non-finite setpoint at t = " in m["plant_report"]["message"]
     assert "thrust z nan" in m["plant_report"]["message"]
 
