@@ -148,8 +148,36 @@ def test_a_file_read_again_is_its_text_now_and_a_copy_each_time(tmp_path):
     assert read_sections(path) == {"quad_plant": {"mass": 0.8}}
 
 
-def test_params_yaml_is_safe_dump_s_text():
+def _safe_dump(scenario) -> str:
     import yaml
-    scenario = build("brown", "pid", {"quad_plant": {"mass": 0.7, "reference_times": [0.0, 1.0]}})
     sections = {k: {"ros__parameters": v} for k, v in scenario.sections.items()}
-    assert scenario.to_yaml() == yaml.safe_dump(sections, sort_keys=True, default_flow_style=None)
+    return yaml.safe_dump(sections, sort_keys=True, default_flow_style=None)
+
+
+@pytest.mark.parametrize("noise", ["brown", "none"])
+@pytest.mark.parametrize("controller", ["pid", "lyapunov", "backstepping"])
+def test_params_yaml_is_safe_dump_s_text(noise, controller):
+    # to_yaml dumps each node's block once and remembers it; yaml.safe_dump of the whole
+    # is its plain twin. The seeds and a long list wrapped across lines both pass through.
+    for seed in (0, 1, 0):
+        times = [0.5 * i for i in range(13)]
+        scenario = build(noise, controller, {
+            "quad_plant": {"reference_times": times, "reference_roll": [0.1] * 13,
+                           "reference_pitch": [0.0] * 13, "reference_yaw": [0.0] * 13,
+                           "reference_altitude": [1.0] * 13},
+            "/**": {"mass": 0.7}, "noise_injector": {"seed": seed}})
+        assert scenario.to_yaml() == _safe_dump(scenario)
+
+
+def test_params_yaml_tells_values_apart_that_compare_equal():
+    # 1, 1.0 and True are equal in Python and written apart in YAML: the remembered
+    # blocks must not mix them up.
+    import dataclasses
+    scenario = build("brown", "pid")
+    texts = []
+    for value in (1, 1.0, True, 1, "1"):
+        changed = dataclasses.replace(scenario, sections={
+            **scenario.sections, "extra": {"value": value}})
+        assert changed.to_yaml() == _safe_dump(changed)
+        texts.append(changed.to_yaml())
+    assert len(set(texts)) == 4

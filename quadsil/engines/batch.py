@@ -137,21 +137,20 @@ def _simulate_many(laws: Sequence[tuple[Any, np.ndarray]], references: np.ndarra
     failed: dict[int, Exception] = {}
     for k in range(steps + 1):
         t_ns = k * period_ns
-        u = np.empty((4, n))
+        rows["states"][k] = x
+        u, added, applied = rows["commands"][k], rows["disturbance"][k], rows["applied"][k]
         for law, columns in laws:
             u[:, columns] = _commands(law, t_ns * 1e-9, x[:, columns], references[k][:, columns],
                                       alive, columns, failed, deadline)
-        added = np.zeros((4, n)) if noise is None else noise[k]
-        applied = u + added
-        bad = alive & ~np.all(np.isfinite(applied), axis=0)
+        if noise is not None:
+            added[:] = noise[k]
+        np.add(u, added, out=applied)
+        bad = alive & ~np.isfinite(applied).all(axis=0)
         for i in np.flatnonzero(bad):
             failed.setdefault(int(i), ValueError(
                 f"the plant would have refused the command for t = {t_ns * 1e-9:.3f} s: "
                 f"{applied[:, i]}"))
         alive &= ~bad
-        for name, value in (("states", x), ("commands", u), ("disturbance", added),
-                            ("applied", applied)):
-            rows[name][k] = value
         alive &= ~ending  # a diverged state is answered once, as the plant node does
         if k == steps or not alive.any():
             rows["rotor_speeds"][k] = rotor_speeds_many(applied, vehicles)
@@ -182,8 +181,9 @@ def _commands(law: Any, t: float, x: np.ndarray, refs: np.ndarray, alive: np.nda
             alive[columns[i]] = False
         return u
     try:
-        u = deadline.call(t, law.compute, measurement_from_state(t, x), Reference(*refs))
-        return np.broadcast_to(np.asarray(u, float), x[:4].shape)
+        u = np.asarray(deadline.call(t, law.compute, measurement_from_state(t, x),
+                                     Reference(*refs)), float)
+        return u if u.shape == x[:4].shape else np.broadcast_to(u, x[:4].shape)
     except Exception as err:  # every run of the law shares it
         for i in columns[alive[columns]]:
             failed.setdefault(int(i), err)

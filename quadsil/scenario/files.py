@@ -202,13 +202,31 @@ class Scenario:
         return (spec or NODE_SPECS[node][name]).default
 
     def to_yaml(self) -> str:
-        """The params.yaml text: libyaml's where PyYAML has it (1 ms, not 20: a batch
-        writes hundreds), the same text as yaml.safe_dump's."""
-        return yaml.dump({k: {"ros__parameters": v} for k, v in self.sections.items()},
-                         Dumper=_DUMPER, sort_keys=True, default_flow_style=None)
+        """The params.yaml text, the same text as yaml.safe_dump's of all sections.
+
+        Each node's block is dumped on its own and remembered: the runs of a campaign
+        differ in a section or two (the seed's), and PyYAML's representer, Python even
+        under libyaml, took a third of a batch's writing time."""
+        return "".join(_section_yaml(node, repr(sorted(self.sections[node].items())),
+                                     self.sections[node]) for node in sorted(self.sections))
 
 
 _DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+
+
+_SECTION_TEXTS: dict[tuple[str, str], str] = {}
+
+
+def _section_yaml(node: str, key: str, section: dict[str, Any]) -> str:
+    """One node's block of params.yaml, remembered by key (the section's repr: it tells
+    1 from 1.0 and True, which YAML writes apart)."""
+    if (node, key) not in _SECTION_TEXTS:
+        if len(_SECTION_TEXTS) > 4096:   # a campaign's seeds: keep the memory bounded
+            _SECTION_TEXTS.clear()
+        _SECTION_TEXTS[node, key] = yaml.dump({node: {"ros__parameters": section}},
+                                              Dumper=_DUMPER, sort_keys=True,
+                                              default_flow_style=None)
+    return _SECTION_TEXTS[node, key]
 
 
 def choices(kind: str) -> list[str]:
