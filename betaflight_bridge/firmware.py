@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Callable
 
 from betaflight_bridge import netns, packets
+from betaflight_bridge.boot_log import BootLog
 from betaflight_bridge.uart import (CLI_PORT, HOST, FirmwareError, FirmwareRefused, Msp,  # noqa: F401
                                     cli_session)
 from quad_contract import signals
@@ -86,6 +87,7 @@ class Firmware:
         self.motors: socket.socket | None = None  # its motor outputs come here
         self.proc: subprocess.Popen | None = None
         self.started_at = 0.0  # time.monotonic() of the newest start
+        self.boot_log = BootLog(log_path, 0)   # the newest start's part of the log
         workdir.mkdir(parents=True, exist_ok=True)
 
     def start(self, ready_timeout: float = 10.0, lockstep: bool = False) -> None:
@@ -98,7 +100,8 @@ class Firmware:
         if self.isolated:
             argv = netns.command(argv)
         self.started_at = time.monotonic()
-        self.log_offset = self.log_path.stat().st_size if self.log_path.exists() else 0
+        self.boot_log = BootLog(self.log_path, self.log_path.stat().st_size
+                                if self.log_path.exists() else 0)
         env = dict(os.environ)
         env.pop(LOCKSTEP_ENV, None)
         if lockstep:
@@ -109,6 +112,7 @@ class Firmware:
                                          preexec_fn=self._in_child)
         # Not a probe connection: UART1 takes one client at a time and sees a close late.
         self._wait(self._serial_ready, ready_timeout, "open its serial port")
+        self._refuse_unbound()   # its state port, bound before UART1: it would get no states
         self._close_sockets()
         with self.network():   # a new process has a new namespace: new sockets
             self.tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -213,21 +217,30 @@ class Firmware:
     def _wait(self, ready: Callable[[], bool], timeout: float, what: str) -> None:
         deadline = time.monotonic() + timeout
         while not ready():
+            self._refuse_unbound()
             if self.proc is not None and self.proc.poll() is not None:
+                self.boot_log.read()
                 raise FirmwareError(f"the firmware exited with code {self.proc.returncode} "
-                                    f"before it could {what} (see {self.log_path.name})")
+                                    f"before it could {what} (see {self.log_path.name})"
+                                    f"{self.boot_log.quoted()}")
             if time.monotonic() > deadline:
-                raise FirmwareError(f"the firmware did not {what} within {timeout:g} s")
+                raise FirmwareError(f"the firmware did not {what} within {timeout:g} s"
+                                    f"{self.boot_log.quoted()}")
             time.sleep(0.05)
 
+    def _refuse_unbound(self) -> None:
+        """FirmwareRefused if the log says a port could not be bound: another boot cannot
+        free it."""
+        if self.boot_log.bind_failure:
+            raise FirmwareRefused(self.boot_log.bind_failure
+                                  + ("" if self.isolated else PORTS_HINT))
 
     def _serial_ready(self) -> bool:
-        try:
-            return SERIAL_READY in self.log_path.read_bytes()[self.log_offset:]
-        except OSError:
-            return False
+        self.boot_log.read()
+        return self.boot_log.ready
 
 
-SERIAL_READY = b"bind port 5761 for UART1\n"  # serial_tcp.c, once UART1 listens
+PORTS_HINT = (" (in this machine's network: betaflight.network_namespace 'off' shares its "
+              "fixed ports with every other process here)")
 
 

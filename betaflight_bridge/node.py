@@ -106,7 +106,9 @@ class BridgeNode(Node):
         self.first_state_wall = self.last_state_wall = 0.0  # time.monotonic() of the states
         self.rtc: list[tuple[float, float, float]] = []  # (wall, sim, firmware) s, in flight
         self.command_pub = None
-        self.heartbeat = Heartbeat(self)
+        self.waiting_for = ""   # why it is not ready yet, as the heartbeat says it
+        self.heartbeat = Heartbeat(self, lambda: {topics.WAITING_FOR: self.waiting_for}
+                                   if self.waiting_for else {})
         self._firmware_thread = threading.Thread(target=self.run_firmware, daemon=True)
         self._firmware_thread.start()
         self._until_ready = self.create_timer(0.01, self.join_when_ready,
@@ -150,8 +152,7 @@ class BridgeNode(Node):
                 if attempt == BOOT_ATTEMPTS or isinstance(err, firmware.FirmwareRefused):
                     raise
                 why = str(err)
-            self.get_logger().warn(f"betaflight: {why} (attempt {attempt} of "
-                                   f"{BOOT_ATTEMPTS}); starting it again")
+            self.retrying(f"{why} (attempt {attempt} of {BOOT_ATTEMPTS})")
             self.feeding.clear()
             if getattr(self, "msp", None):
                 self.msp.close()
@@ -176,8 +177,7 @@ class BridgeNode(Node):
             except firmware.FirmwareError as err:
                 if attempt == BOOT_ATTEMPTS or isinstance(err, firmware.FirmwareRefused):
                     raise
-                self.get_logger().warn(f"betaflight: {err} (attempt {attempt} of "
-                                       f"{BOOT_ATTEMPTS}); starting it again")
+                self.retrying(f"{err} (attempt {attempt} of {BOOT_ATTEMPTS})")
                 self.fw.stop()
         sequence = session.arm(self.fw, self.link, self.clock,
                                self.cfg[config.P + "answer_timeout"], self.stop)
@@ -186,6 +186,11 @@ class BridgeNode(Node):
         self.report.update(armed_at_firmware_s=sequence.armed_at, rest_states=sequence.states,
                            armed_after_s=round(time.monotonic() - self.fw.started_at, 3))
         self.ready.set()
+
+    def retrying(self, why: str) -> None:
+        """A boot failed and is tried again: logged, and said in the heartbeat."""
+        self.waiting_for = f"betaflight: {why}"
+        self.get_logger().warn(f"{self.waiting_for}; starting it again")
 
     def configure(self, lines: list[str]) -> None:
         self.report["settings"] = session.configure(self.fw, self.link, lines, self.lockstep,

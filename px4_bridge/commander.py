@@ -132,6 +132,21 @@ class Commander:
             return self.mode if self.mode in CONTROL_MODES else None
         return None
 
+    def waiting_for(self, now: float) -> str:
+        """Before the run: why the vehicle is not armed in offboard yet ('' once it is),
+        as the orchestrator's wait for the graph names it."""
+        if self.applies() is not None:
+            return ""
+        if self.failsafe:
+            return f"failed safe: {self.failsafe}"
+        if not self.signal_fresh(now):
+            return f"waiting to be armed in offboard: {self._why_no_signal(now)}"
+        if self.nav_state != NAVIGATION_STATE_OFFBOARD:
+            return ("waiting to be armed in offboard: the heartbeat streams; no VehicleCommand "
+                    "176 (offboard: 1, 6) accepted yet")
+        return ("waiting to be armed in offboard: in offboard; no VehicleCommand 400 (arm: "
+                "param1 1) accepted yet")
+
     def not_flying(self) -> str:
         """Why no setpoint drives the vehicle ('' while one does), failsafe aside: that
         has its own reason (check)."""

@@ -100,7 +100,7 @@ class Px4AdapterNode(Node):
                              "commands": [], "command_counts": {}, "states": 0,
                              "answers": 0, "zero_answers": 0}
         self.command_pub = None
-        self.heartbeat = Heartbeat(self)
+        self.heartbeat = Heartbeat(self, self.waiting_for)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.odometry_pub = self.heartbeat.watch("pub", topics.PX4_ODOMETRY, self.create_publisher(
             VehicleOdometry, topics.PX4_ODOMETRY, PX4_WRITER_QOS))
@@ -237,6 +237,12 @@ class Px4AdapterNode(Node):
             f"waited for one (COM_OF_LOSS_T {timeout:g} s)")
 
     # --- the run's side ----------------------------------------------------------------
+
+    def waiting_for(self) -> dict[str, str]:
+        """The heartbeat's word on why it has not joined yet (none once it has)."""
+        if self.command_pub is not None:
+            return {}
+        return {topics.WAITING_FOR: "px4: " + self.commander.waiting_for(wall())}
 
     def join_when_armed(self) -> None:
         """Join the run (its contract endpoints) once armed in an offboard mode."""

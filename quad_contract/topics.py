@@ -54,6 +54,9 @@ PLANT_START_SERVICE = "/quad_plant/start"
 # the plant's progress for the orchestrator, a few times a second. Not recorded, so the
 # bag stays free of anything that depends on wall time.
 DIAGNOSTICS = "/diagnostics"
+# A heartbeat value of a node not ready yet that knows why (a flight stack that boots
+# again): the orchestrator's "graph not connected" names it.
+WAITING_FOR = "waiting_for"
 # The recorder's flow control (rosgraph_msgs/Clock, not recorded): the stamp of the newest
 # step of which the bag holds /clock and /quad/state. In lockstep and stepped modes the
 # plant runs at most RECORDER_WINDOW_STEPS ahead of it (quad_contract.stepping.RecorderWindow);

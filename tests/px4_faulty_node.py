@@ -2,11 +2,12 @@
 commit, for tests/test_px4_graph.py.
 
 python tests/px4_faulty_node.py --ros-args -p fault:=FAULT -p at:=100
-(FAULT: disarm, huge_thrust, nan_thrust, command_flood or silent)
+(FAULT: disarm, huge_thrust, nan_thrust, command_flood, silent or never_arm)
 
 At its AT-th odometry it disarms (VehicleCommand 400, param1 0), or from then on sends a
 thrust of -1e30 or NaN, or 20 VehicleCommands per odometry, or no more heartbeat
 (OffboardControlMode; its setpoints go on); before that it is the example, unchanged.
+never_arm: it streams its heartbeat and switches to offboard, but never arms.
 """
 
 import importlib.util
@@ -37,6 +38,10 @@ class FaultyOffboardControl(example.OffboardControl):
             for _ in range(20):   # an unsupported command, 20 per odometry
                 self.publish_vehicle_command(example.VehicleCommand.VEHICLE_CMD_DO_SET_HOME)
         super().vehicle_odometry_callback(vehicle_odometry)
+
+    def arm(self):
+        if self.fault != "never_arm":
+            super().arm()
 
     def publish_offboard_control_heartbeat_signal(self):
         if self.seen < self.at or self.fault != "silent":

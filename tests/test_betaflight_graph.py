@@ -9,6 +9,8 @@ test command runs).
 import json
 import os
 import signal
+import subprocess
+import sys
 
 from pathlib import Path
 
@@ -16,7 +18,7 @@ import numpy as np
 import pytest
 
 from betaflight_bridge import firmware, netns
-from helpers.cli import HOVER, Run, run_cli
+from helpers.cli import HOVER, REPO, Run, run_cli
 from helpers.processes import processes_mentioning, stop
 from quadsil import load
 from run_analysis.reader import raw_messages
@@ -269,4 +271,63 @@ def test_a_cli_line_the_firmware_refuses_ends_the_run_naming_it_and_its_answer(t
                            "INVALID VALUE### Allowed range: 50 - 3000)"), line
     assert manifest_of(out)["status"] == "failed"
     assert "starting it again" not in (out / "logs" / "controller.log").read_text()
+    assert not processes_mentioning(str(out)) and not sitl_processes()
+
+
+@needs_firmware
+@pytest.mark.parametrize("kind, port, says", [
+    ("tcp", 5761, "'bind port 5761 for UART1 failed!!'"),
+    ("udp", 9003, "'[SITL] start UDP server @9003...-1'")])
+def test_a_port_the_firmware_cannot_bind_fails_the_run_at_once_naming_it(tmp_path, kind, port,
+                                                                        says):
+    """With the namespace off and its port held by another process, the firmware printed
+    that it could not bind it and went on without it: the bridge booted it ten times and
+    the run ended after 60 s, 'graph not connected' naming no cause (issue 42)."""
+    out = tmp_path / "run"
+    argv = [sys.executable, str(Path(__file__).parent / "helpers" / "port_holder.py"), kind,
+            str(port), sys.executable, str(REPO / "run_scenario.py"), "none", "betaflight",
+            "--duration", "1", "--out", str(out),
+            "-p", "controller:betaflight.network_namespace='off'"]
+    result = subprocess.run(netns.command(argv), capture_output=True, text=True, timeout=120)
+    assert result.returncode == 1, result.stderr + result.stdout
+    line = result.stderr.strip().splitlines()[-1]
+    assert line.startswith(f"error: controller exited with code 1: betaflight: the firmware "
+                           f"could not bind {kind.upper()} port {port} (its log: {says}): "
+                           f"another process holds it (in this machine's network"), line
+    assert manifest_of(out)["status"] == "failed"
+    assert "starting it again" not in (out / "logs" / "controller.log").read_text()
+    assert not processes_mentioning(str(out)) and not sitl_processes()
+
+
+@needs_firmware
+def test_a_firmware_that_never_boots_is_named_by_the_graph_s_timeout(tmp_path):
+    """The bridge boots a firmware whose serial port never opens again and again, as a
+    loaded machine needs; the run's 'graph not connected' named no cause (issue 42). Its
+    heartbeat now says what it waits for, with the firmware's last log line."""
+    binary = tmp_path / "hangs"
+    binary.write_text("#!/bin/sh\necho 'a firmware that hangs'\nexec sleep 3599.25\n")
+    binary.chmod(0o755)
+    out = tmp_path / "run"
+    result = run_cli("none", "betaflight", "--duration", "1", "--wait", "25", "--out", str(out),
+                     "-p", f"controller:betaflight.binary={binary}", timeout=120)
+    assert result.returncode == 1, result.stderr + result.stdout
+    line = result.stderr.strip().splitlines()[-1]
+    assert line.startswith("error: graph not connected after 25 s: "), line
+    assert ("; controller: betaflight: the firmware did not open its serial port within 10 s; "
+            "its log's last line: 'a firmware that hangs' (attempt ") in line, line
+    assert not processes_mentioning("3599.25") and not processes_mentioning(str(out))
+
+
+@needs_firmware
+def test_an_arm_range_off_the_switch_fails_the_run_within_seconds_naming_it(tmp_path):
+    """The firmware boots and answers but never arms: named by the arming sequence, in
+    firmware time, not by the graph's 60 s (issue 42)."""
+    out = tmp_path / "run"
+    result = run_cli("none", "betaflight", "--duration", "1", "--out", str(out),
+                     "-p", 'controller:betaflight.cli=["aux 0 0 0 1300 1400 0 0"]', timeout=120)
+    assert result.returncode == 1, result.stderr + result.stdout
+    line = result.stderr.strip().splitlines()[-1]
+    assert line.startswith("error: controller exited with code 1: betaflight: did not arm "
+                           "within 30 s of firmware time (arming disabled by: "), line
+    assert manifest_of(out)["status"] == "failed"
     assert not processes_mentioning(str(out)) and not sitl_processes()

@@ -426,3 +426,59 @@ def test_an_origin_off_the_earth_is_refused_before_anything_starts(origin, says)
     assert config.origin_fault([47.0, 8.0, 400.0]) == ""
     with pytest.raises(ScenarioError, match=f"controller: betaflight.origin: {says}"):
         build("none", "betaflight", overrides={"controller": {config.ORIGIN: origin}})
+
+
+# --- the firmware's log as it starts (boot_log) ---
+
+def boot_log_of(tmp_path, *chunks: bytes):
+    """A BootLog that read the chunks as the firmware wrote them, one look after each."""
+    from betaflight_bridge.boot_log import BootLog
+    path = tmp_path / "firmware.log"
+    path.write_bytes(b"an earlier start's line\nbind port 5761 for UART1 failed!!\n")
+    log = BootLog(path, path.stat().st_size)
+    for chunk in chunks:
+        with open(path, "ab") as f:
+            f.write(chunk)
+        log.read()
+    return log
+
+
+def test_the_boot_log_sees_the_serial_port_listen_in_a_line_written_in_two_parts(tmp_path):
+    log = boot_log_of(tmp_path, b"[system]Init...\nbind port 57", b"61 for UART1\n")
+    assert log.ready and not log.bind_failure   # the earlier start's line is not read
+    assert log.last_line == "bind port 5761 for UART1"
+
+
+@pytest.mark.parametrize("line, protocol, port", [
+    (b"bind port 5761 for UART1 failed!!\n", "TCP", 5761),
+    (b"[SITL] start UDP server @9003...-1\n", "UDP", 9003),
+    (b"[SITL] start UDP server for RC input @9004...-1\n", "UDP", 9004)])
+def test_the_boot_log_names_a_port_the_firmware_could_not_bind(tmp_path, line, protocol, port):
+    log = boot_log_of(tmp_path, b"[SITL] start UDP server @9003...0\n", line)
+    assert log.bind_failure == (f"the firmware could not bind {protocol} port {port} (its log: "
+                                f"{line.decode().strip()!r}): another process holds it")
+    assert not log.ready
+
+
+def test_a_bound_port_is_no_failure(tmp_path):
+    log = boot_log_of(tmp_path, b"[SITL] start UDP server @9003...0\n"
+                                b"[SITL] start UDP server for RC input @9004...0\n")
+    assert not log.bind_failure and log.quoted() == (
+        "; its log's last line: '[SITL] start UDP server for RC input @9004...0'")
+
+
+def test_the_boot_log_keeps_a_bounded_tail_of_garbage_and_quotes_it_printable(tmp_path):
+    from betaflight_bridge.boot_log import CARRY, QUOTE
+    log = boot_log_of(tmp_path, b"\x00\xff" * 5_000_000 + b"\n",
+                      b"\x1b[31mred\x07 and more" * 40 + b"\n")
+    assert len(log._carry) == 0 and log.offset > 10_000_000
+    assert len(log.last_line) == QUOTE and log.last_line.endswith("...")
+    assert log.last_line.startswith("?[31mred? and more") and log.last_line.isprintable()
+    assert CARRY < 10_000   # what an unfinished line may keep
+    log = boot_log_of(tmp_path, b"x" * 3 * CARRY)
+    assert len(log._carry) == CARRY and log.last_line == ""
+
+
+def test_the_boot_log_of_a_firmware_that_printed_nothing_quotes_nothing(tmp_path):
+    log = boot_log_of(tmp_path)
+    assert log.quoted() == "" and not log.ready

@@ -133,3 +133,22 @@ def test_a_vehicle_that_stops_flying_says_why_and_a_failsafe_has_its_own_reason(
     assert c.not_flying() == "disarmed (VehicleCommand 400, param1 0)"
     lost = armed_in_offboard()
     assert lost.check(5.0) and lost.not_flying() == ""
+
+
+def test_before_the_run_the_commander_says_what_it_still_waits_for():
+    # The orchestrator's wait for the graph quotes it: a node that never arms ended
+    # 'graph not connected after 60 s: /quad/state missing', naming no cause (issue 42).
+    c = pc.Commander()
+    assert c.waiting_for(0.0) == ("waiting to be armed in offboard: no OffboardControlMode "
+                                  "heartbeat yet")
+    c.heartbeat(0.0, {"position": True})
+    assert "the heartbeat asks for position" in c.waiting_for(0.0)
+    c.heartbeat(0.0, TT)
+    assert c.waiting_for(1.5).endswith("the last OffboardControlMode heartbeat is 1.50 s old")
+    assert c.waiting_for(0.0).endswith("the heartbeat streams; no VehicleCommand 176 (offboard: "
+                                       "1, 6) accepted yet")
+    c.command(0.0, pc.VEHICLE_CMD_DO_SET_MODE, 1.0, 6.0)
+    assert c.waiting_for(0.0).endswith("in offboard; no VehicleCommand 400 (arm: param1 1) "
+                                       "accepted yet")
+    c.command(0.0, pc.VEHICLE_CMD_COMPONENT_ARM_DISARM, 1.0, 0.0)
+    assert c.waiting_for(0.0) == ""

@@ -254,3 +254,14 @@ def test_a_command_flood_is_counted_not_kept_one_by_one(tmp_path):
     assert unsupported > 1000   # 20 per odometry, from the 100th on
     assert len(report["commands"]) == 50   # the arming pair first, then the first flood
     assert (out / "manifest.json").stat().st_size < 100_000
+
+
+def test_a_node_that_never_arms_is_named_by_the_graph_s_timeout(tmp_path):
+    """It ended 'graph not connected after 60 s: /quad/state missing', naming no cause."""
+    out = tmp_path / "unarmed"
+    code, err = fly(out, ("-p", "fault:=never_arm"), "--wait", "8", node_script=FAULTY)
+    assert code == 1, err
+    line = err.strip().splitlines()[-1]
+    assert line.startswith("error: graph not connected after 8 s: "), line
+    assert ("; controller: px4: waiting to be armed in offboard: in offboard; no VehicleCommand "
+            "400 (arm: param1 1) accepted yet (logs: ") in line, line

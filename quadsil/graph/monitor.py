@@ -110,14 +110,20 @@ class Monitor:
             if time.monotonic() > deadline:
                 if not any(c.name == topics.CONTROLLER_NODE for c in self.children):
                     raise RunError(f"no external controller connected within {timeout:g} s: "
-                                   f"{missing} missing")
-                raise RunError(f"graph not connected after {timeout:g} s: {missing} missing")
+                                   f"{missing} missing{self._waiting_for()}")
+                raise RunError(f"graph not connected after {timeout:g} s: {missing} "
+                               f"missing{self._waiting_for()}")
             self._spin_for(GRAPH_POLL_S)
         future = client.call_async(Trigger.Request())
         self.executor.spin_until_future_complete(future, timeout_sec=10.0)
         if not future.done() or not future.result().success:
             raise RunError("the plant did not accept the start request")
         self.last_progress = time.monotonic()
+
+    def _waiting_for(self) -> str:
+        """'; NODE: why' for each node whose heartbeat says why it is not ready yet."""
+        return "".join(f"; {name}: {values[topics.WAITING_FOR]}" for name, values in
+                       sorted(self.reports.items()) if values.get(topics.WAITING_FOR))
 
     def _spin_for(self, seconds: float) -> None:
         """Take callbacks (the nodes' matched reports) for seconds, then return."""
