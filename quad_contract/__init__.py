@@ -8,5 +8,5 @@ here imports a node package or quadsil.
   (runfolder), a bag's integrity (integrity), PX4's types (px4_types);
 - the rules: lockstep stepping (stepping), a run's status (status);
 - the process: the nodes' ROS helpers (ros), signals (signals), threads (threads),
-  locks (locks).
+  locks (locks), the dead participants' shared memory (shm).
 """

@@ -21,7 +21,7 @@ from rclpy.subscription import Subscription
 
 from quad_contract import topics
 
-from quad_contract import signals
+from quad_contract import shm, signals
 from quad_contract.params import Param, ParamError
 
 __all__ = ["LOCKSTEP_QOS", "READER_QOS", "DeferredSubscription", "Heartbeat",
@@ -231,11 +231,15 @@ def run(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
         print(node_help(make_node))
         return 0
     signals.handle_interrupts()
+    parent = os.getppid()
     try:
         with signals.interrupts_deferred():
             return _spin_until_done(make_node, args)
     except KeyboardInterrupt:  # arrived before the deferral began: nothing to clean up yet
         return 0
+    finally:
+        if os.getppid() != parent:   # the orchestrator died: nobody else removes its segments
+            shm.remove_dead()
 
 
 def _spin_until_done(make_node: Callable[[], Node], args: list[str] | None) -> int:

@@ -11,7 +11,7 @@ from helpers.ci_skips import pytest_runtest_makereport  # noqa: F401  (no skip i
 from helpers.scheduling import SESSION, pytest_runtest_protocol  # noqa: F401  (`alone`)
 from helpers.session import pytest_configure, pytest_unconfigure  # noqa: F401
 from quad_contract import threads
-from quadsil.graph import shm
+from quad_contract import shm
 
 # Anything this test process itself starts stays on loopback, away from the default domain.
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"

@@ -71,7 +71,7 @@ def test_the_discovery_port_is_the_rtps_one():
 
 def test_only_new_segments_of_dead_owners_are_removed(tmp_path):
     import fcntl
-    from quadsil.graph import shm
+    from quad_contract import shm
 
     def segment(name):
         (tmp_path / name).write_bytes(b"\0" * 64)
@@ -85,7 +85,7 @@ def test_only_new_segments_of_dead_owners_are_removed(tmp_path):
     fcntl.flock(alive, fcntl.LOCK_EX)                      # a live participant's
     (tmp_path / "fastrtps_port7411").write_bytes(b"")      # a port: left alone
     try:
-        assert shm.remove_dead(before, tmp_path) == 1
+        assert shm.remove_dead(before, tmp_path, min_age=0.0) == 1
     finally:
         os.close(alive)
     assert sorted(p.name for p in tmp_path.iterdir()) == [
@@ -93,8 +93,21 @@ def test_only_new_segments_of_dead_owners_are_removed(tmp_path):
         "fastrtps_00000000000000cc", "fastrtps_00000000000000cc_el", "fastrtps_port7411"]
 
 
+def test_a_segment_whose_lock_was_just_made_is_not_judged(tmp_path):
+    # Its maker takes the lock a moment after making it: unheld then is not dead.
+    from quad_contract import shm
+    for name in ("fastrtps_00000000000000dd", "fastrtps_00000000000000ee"):
+        (tmp_path / name).write_bytes(b"\0" * 64)
+        (tmp_path / (name + "_el")).write_bytes(b"")
+    old = time.time() - 2 * shm.MIN_AGE
+    os.utime(tmp_path / "fastrtps_00000000000000dd_el", (old, old))
+    assert shm.remove_dead(shm_dir=tmp_path) == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "fastrtps_00000000000000ee", "fastrtps_00000000000000ee_el"]
+
+
 def test_only_empty_ports_of_the_domain_that_no_process_has_open_are_removed(tmp_path):
-    from quadsil.graph import shm
+    from quadsil.graph import shm_ports as shm
 
     for name, size in (("fastrtps_port17171", 0),      # domain 39: a dead creator's
                        ("fastrtps_port17173", 0),      # domain 39: being created (open)

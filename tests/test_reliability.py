@@ -18,7 +18,7 @@ from helpers.processes import processes_mentioning, said_within, start_in_free_d
 from run_analysis.reader import load_run, raw_messages
 from quadsil import testing
 from quad_contract import locks, topics
-from quadsil.graph import shm
+from quad_contract import shm
 
 pytestmark = pytest.mark.graph  # starts ROS processes or the CLI
 
@@ -54,8 +54,7 @@ def test_a_node_killed_mid_run_ends_the_run_cleanly(tmp_path, node, module):
     before = shm.segments()
     run, code, err = fault(tmp_path, module, signal.SIGKILL, "brown", "pid")
     # The killed node's Fast DDS segments (14-18 files in /dev/shm) went with the run.
-    assert [name for name in shm.segments() - before
-            if not locks.held(shm.SHM_DIR / (name + shm.LOCK_SUFFIX))] == []
+    assert dead_segments_since(before) == []
     assert code == 1
     # Which node, and why: it was "exited with code -9: network: ROS_DOMAIN_ID=...".
     assert err.strip().splitlines()[-1].startswith(f"error: {node} was killed by SIGKILL")
@@ -159,16 +158,41 @@ def test_interrupting_the_orchestrator_closes_the_bag(tmp_path, sig, status):
     assert {t: n for t, n in manifest(run.out)["message_counts"].items() if n} == counts
 
 
+def dead_segments_since(before: set[str]) -> list[str]:
+    """The Fast DDS segments in /dev/shm made since before whose owner is dead."""
+    return [name for name in shm.segments() - before
+            if not locks.held(shm.SHM_DIR / (name + shm.LOCK_SUFFIX))]
+
+
+def segments_held_by(pids: list[int]) -> set[str]:
+    """The Fast DDS segments whose lock files these processes hold open."""
+    names = set()
+    for pid in pids:
+        for fd in Path(f"/proc/{pid}/fd").iterdir():
+            try:
+                target = os.readlink(fd)
+            except OSError:   # closed meanwhile
+                continue
+            if target.startswith(f"{shm.SHM_DIR}/") and target.endswith(shm.LOCK_SUFFIX):
+                names.add(Path(target).name[:-len(shm.LOCK_SUFFIX)])
+    return names & shm.segments()
+
+
 def test_a_killed_orchestrator_takes_its_nodes_along_and_the_bag_is_closed(tmp_path):
     run = Run(tmp_path / "run", "white", "pid", *LONG)
     run.wait_for("stepping (")
     pids = [run.pid_of(m) for m in
             ("quad_plant", "quad_controllers", "noise_injector", "metrics_recorder")]
+    owned = segments_held_by([run.proc.pid, *pids])
+    assert len(owned) >= 5   # a participant each
     run.proc.kill()  # SIGKILL: no handler runs; the kernel's PR_SET_PDEATHSIG must act
     run.proc.communicate()
     assert not testing.kill_survivors(pids, 30), "a node outlived its orchestrator by 30 s"
     assert manifest(run.out)["status"] == "interrupted"
     assert_clean_end(run.out)
+    # The orchestrator's own participant left 2 files in /dev/shm: its nodes remove
+    # them as they leave, since it cannot.
+    assert not owned & shm.segments()
 
 
 def test_a_run_killed_whole_is_named_dead_by_info_and_recovered(tmp_path):
@@ -183,11 +207,17 @@ def test_a_run_killed_whole_is_named_dead_by_info_and_recovered(tmp_path):
         time.sleep(0.05)  # polling the file's size, not a synchronisation
     pids = [run.pid_of(m) for m in
             ("quad_plant", "quad_controllers", "noise_injector", "metrics_recorder")]
+    owned = segments_held_by([run.proc.pid, *pids])
+    assert len(owned) >= 5   # a participant each
     for pid in [run.proc.pid, *pids]:
         os.kill(pid, signal.SIGKILL)
     run.proc.communicate()
     assert not testing.kill_survivors(pids, 30)
     assert manifest(run.out)["status"] == "running"
+    # Nobody of the run was left to remove its 10 files in /dev/shm: the next run does.
+    next_run = run_cli("none", "pid", "--duration", "0.1", "--out", str(tmp_path / "next"))
+    assert next_run.returncode == 0, next_run.stderr
+    assert not owned & shm.segments()
     shown = run_python("-m", "run_analysis", "info", str(run.out))
     assert shown.returncode == 2
     [line] = shown.stderr.strip().splitlines()

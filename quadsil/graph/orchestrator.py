@@ -18,12 +18,12 @@ from typing import Any, Callable
 from quad_contract.runfolder import BAG_DIR, MANIFEST_RESERVE, hold_run, read_manifest, write_manifest
 from quad_contract.stepping import LOCKSTEP
 from quadsil.errors import RunError
-from quad_contract import signals, topics
+from quad_contract import shm, signals, topics
 from quadsil.graph import children, domains
 from quadsil.graph import forking
 from quadsil.scenario import labels
 from quadsil.scenario.stacks import takes_turns
-from quadsil.graph import shm
+from quadsil.graph import shm_ports
 from quadsil.scenario.files import EXTERNAL, Scenario
 from quadsil.scenario.describe import (PX4_HELP, STATUS_RUNNING, external_help,
                                        failure_text, run_info)
@@ -103,14 +103,14 @@ def _run_here(scenario: Scenario, run_dir: Path, connect_timeout: float,
     began = time.monotonic()
     run_dir.mkdir(parents=True)
     live = hold_run(run_dir)  # until we return: recover refuses a live run
-    segments_before = shm.segments()
+    shm.remove_dead()   # what earlier runs killed whole left (nobody of theirs was left to)
     node_procs: list[children.Child] = []
     outcome = Outcome()
     raised: BaseException | None = None
     try:
         (run_dir / "logs").mkdir()
         with domains.DomainLease(domain_id_wanted) as domain_id:
-            shm.remove_unfinished_ports(domain_id)  # else a node waits for one for ever
+            shm_ports.remove_unfinished_ports(domain_id)  # else a node waits for one for ever
             info = run_info(scenario, domain_id, tags)
             params = _write_params(scenario, run_dir, info)
             # The recorder writes the full manifest at the end; this one says what the run
@@ -157,7 +157,7 @@ def _run_here(scenario: Scenario, run_dir: Path, connect_timeout: float,
         children.stop(node_procs)
         os.close(live)
         outcome.strays_killed = children.end_strays(run_dir)  # a law's fork, say
-        shm.remove_dead(segments_before)  # every child has been reaped by now
+        shm.remove_dead()  # a killed node's; every child has been reaped by now
         manifest, error = _settle(run_dir, scenario, node_procs, outcome)
     if isinstance(raised, (RuntimeError, OSError)):
         raise raised if isinstance(raised, RunError) else RunError(error) from None
