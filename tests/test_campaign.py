@@ -19,6 +19,7 @@ from helpers.cli import QUICK_DRAIN_PARAM, REPO, run_python
 from helpers.processes import processes_mentioning
 from run_analysis.reader import load_run
 from run_analysis.statistics import build_statistics_report
+import quadsil
 from quadsil.campaigns import backends
 from quadsil.campaigns import driver as campaign
 from quadsil.campaigns import campaign_spec
@@ -149,6 +150,28 @@ def test_dask_with_a_shared_out_writes_the_runs_there(dask_case, dask_cluster, t
                         "simulate", "batch")
     run_dir = next((out / "runs").iterdir())
     assert recorder_run_dir(run_dir) == str(run_dir)
+
+
+@pytest.mark.parametrize("engine", ["simulate", "batch"])
+def test_a_law_that_sleeps_on_a_dask_worker_fails_its_run_after_lockstep_timeout(
+        dask_cluster, tmp_path, engine):
+    """A worker computes its tasks in a thread, where no alarm can be armed: the campaign
+    hung until SIGINT. The run is failed after lockstep_timeout, as on the local pool,
+    and the other law's run of the task is unharmed."""
+    scheduler, workers = dask_cluster
+    spec = {"controllers": ["tests.plugin_laws:LateSleepingLaw", "backstepping"],
+            "noises": ["none"], "scales": [1.0], "injections": ["actuator"], "seeds": 1,
+            "duration": 1.0, "params": ["quad_plant:lockstep_timeout=1.0"]}
+    table = quadsil.campaign(spec, out=tmp_path / engine, scheduler=scheduler, engine=engine,
+                             progress=lambda line: None)
+    manifests = {run.name.split("_none")[0]: json.loads((run / "manifest.json").read_text())
+                 for run in (tmp_path / engine / "runs").iterdir()}
+    sleeper = manifests["tests.plugin_laws:LateSleepingLaw"]
+    assert sleeper["status"] == "failed" and sleeper["error"].endswith(
+        "LawTimeout: compute gave no command within 1 s (the plant's lockstep_timeout, as "
+        "the graph waits) for t = 0.500 s")
+    assert manifests["backstepping"]["status"] == "finished" and table.failed == 1
+    assert not processes_mentioning(str(tmp_path)) and not processes_mentioning(str(workers))
 
 
 def ancestors(pid: int) -> list[int]:

@@ -16,12 +16,13 @@ import tempfile
 import time
 from pathlib import Path
 from typing import Any, Iterator
-from quad_contract.runfolder import ENGINE_GRAPH, ENGINE_SIMULATE, read_manifest
+from quad_contract.runfolder import ENGINE_GRAPH, read_manifest
 from quad_contract import signals
 from quadsil.graph import children, forking
 from quadsil.scenario.files import ScenarioError
 from quadsil.campaigns.task import (BatchTask, command, in_process, record_end, run_task,
-                                   runs_of, simulate_batch, simulate_run, title)
+                                   runs_of, title)
+from quadsil.graph.children import RUN_MARK
 from quadsil.campaigns.task import RunTask
 
 
@@ -34,16 +35,15 @@ Task = RunTask | BatchTask
 def run_in_worker(task: Task) -> list[dict[str, Any]]:
     """Run one task in a fresh interpreter and summarise its folders (a Dask worker's job).
 
-    A simulated run or a batch is computed in the worker itself: it starts no process,
-    and a fresh interpreter would take ten times as long as a run."""
+    A simulated run or a batch too, as the local pool runs it where it cannot fork: a
+    worker computes tasks in a thread of its own, where no alarm can bound a law that
+    sleeps (the campaign hung), and a law that crashes or forks would take the worker
+    along or outlive the task. A fresh interpreter costs about a second a task."""
+    if in_process(task):
+        child = _LocalRun(task)   # a worker runs threads: never forked from it
+        child.proc.wait()
+        return child.summaries()
     began = time.monotonic()
-    if isinstance(task, BatchTask):
-        errors = simulate_batch(task)
-        return [summarise(run_dir, 1 if error else 0, error, began)
-                for run_dir, error in errors.items()]
-    if task.engine == ENGINE_SIMULATE:
-        error = simulate_run(task)
-        return [summarise(task.run_dir, 1 if error else 0, error, began)]
     env = dict(os.environ, QUADSIL_DIE_WITH_PARENT="1")
     # In the caller's folder, where plug-in laws import from, as for a single run.
     proc = subprocess.run(command(task), input=task.to_json(),
@@ -158,9 +158,13 @@ class _LocalRun:
             with tempfile.TemporaryFile() as given:   # read at its start; a pipe would block us
                 given.write(task.to_json().encode())
                 given.seek(0)
+                # Marked in its environment too: a program it starts keeps that, not its
+                # title (children.marked).
+                mark = {RUN_MARK: self.run_dirs[0]} if in_process(task) else {}
                 self.proc = subprocess.Popen(
                     command(task), stdin=given, stdout=subprocess.DEVNULL,
-                    stderr=self.stderr, env=dict(os.environ, QUADSIL_DIE_WITH_PARENT="1"))
+                    stderr=self.stderr, env=dict(os.environ, QUADSIL_DIE_WITH_PARENT="1",
+                                                 **mark))
         self.pidfd = os.pidfd_open(self.proc.pid)
 
     def exited(self) -> bool:
