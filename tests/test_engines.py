@@ -99,6 +99,19 @@ def test_what_only_the_graph_runs_is_refused_for_simulate_before_any_run(change,
         campaign_spec.load_spec({**SPEC, **change}, engine="simulate")
 
 
+@pytest.mark.parametrize("key", ["quad_plant:clock_mode", "quad_plant:real_time_factor"])
+def test_a_clock_key_is_refused_without_naming_an_argument_simulate_does_not_take(key):
+    # It said "give it as --clock (clock= in Python)": simulate takes no clock= (issue 42).
+    value = "stepped" if key.endswith("clock_mode") else 2.0
+    with pytest.raises(ScenarioError) as refused:
+        quadsil.simulate("none", "pid", duration=0.1, params={key: value})
+    line = str(refused.value)
+    assert f"{key} names the run" in line and "in quadsil.run" in line and "\n" not in line
+    assert line.endswith("; simulate and campaigns run in lockstep only)"), line
+    with pytest.raises(ScenarioError, match="simulate and campaigns run in lockstep only"):
+        campaign_spec.load_spec({**SPEC, "params": [f"{key}={value}"]}, engine="simulate")
+
+
 def test_an_unknown_engine_is_one_line_naming_the_choices(tmp_path):
     with pytest.raises(ScenarioError, match=r"^engine='warp': expected one of graph, simulate, batch$"):
         quadsil.campaign(SPEC, out=tmp_path / "x", engine="warp")

@@ -35,8 +35,11 @@ SEED = RunKey(topics.NOISE_NODE, "seed", topics.NOISE_NODE, "seed",
               "--seed (seed= in Python, seeds: in a campaign)")
 DURATION = RunKey(topics.PLANT_NODE, "duration", SHARED, "duration_s",
                   "--duration (duration= in Python, duration: in a campaign)")
+# quadsil.simulate and campaigns step in lockstep only: they take neither.
 CLOCK_MODE = RunKey(topics.PLANT_NODE, "clock_mode", SHARED, "clock_mode",
-                    "--clock (clock= in Python)")
+                    "--clock (clock= in quadsil.run; simulate and campaigns run in lockstep "
+                    "only)")
 REAL_TIME_FACTOR = RunKey(topics.PLANT_NODE, "real_time_factor", topics.PLANT_NODE, "",
-                          "--real-time-factor (real_time_factor= in Python)")
+                          "--real-time-factor (real_time_factor= in quadsil.run, with "
+                          "clock=\"wallclock\"; simulate and campaigns run in lockstep only)")
 RUN_KEYS = (COLOR, LAW, SEED, DURATION, CLOCK_MODE, REAL_TIME_FACTOR)
