@@ -79,6 +79,12 @@ def run_folder(path: Path) -> Path:
     return path.parent if path.name == BAG_DIR and (path.parent / MANIFEST).is_file() else path
 
 
+# The manifest's key for the window each step is scored over (s after the step, or to
+# the next step of its axis): the recorder's metrics_window parameter, which analysis
+# takes unless told otherwise (run_analysis.metrics).
+METRICS_WINDOW = "metrics_window_s"
+DEFAULT_METRICS_WINDOW = 15.0   # s: the paper's laws rise and settle within it, but Lyapunov's yaw
+
 BAG_DIGEST = "bag_sha256"  # the manifest's key: the SHA-256 of RUN/bag/bag.mcap, once closed
 
 

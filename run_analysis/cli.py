@@ -10,7 +10,7 @@ from pathlib import Path
 from quad_contract.runfolder import BAG_DIR, MANIFEST, SIGNALS_FILE, engine_of, run_folder
 from quad_contract import arguments
 from quad_contract.arguments import OneLineParser, error_text
-from run_analysis.metrics import DEFAULT_BAND, band_from_percent, percent_text
+from run_analysis.metrics import DEFAULT_BAND, band_from_percent, checked_window, percent_text
 
 
 def add_band_option(parser) -> None:
@@ -24,6 +24,20 @@ def add_band_option(parser) -> None:
     parser.add_argument("--band", type=arguments.decimal, default=None, metavar="PERCENT",
                         help=f"settling band in percent of the step (default "
                              f"{percent_text(DEFAULT_BAND)})".replace("%", "%%"))  # % formats help
+
+
+def add_window_option(parser) -> None:
+    """Add the one ``--window`` option: s after each step that it is scored over.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The (sub)command's parser; without the option each run keeps its own window.
+    """
+    parser.add_argument("--window", type=arguments.decimal, default=None, metavar="S",
+                        help="score each step over S s after it, or to the next step of its "
+                             "axis (default: each run's own, its scenario's "
+                             "metrics_recorder:metrics_window)")
 
 
 def _refuse_dead_or_live_run(run: Path) -> None:
@@ -126,6 +140,7 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("metrics", help="step metrics of a run")
     p.add_argument("run", type=Path)
     add_band_option(p)
+    add_window_option(p)
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p = sub.add_parser("plot", help="figures of one run, or several overlaid (PNG and SVG)")
     p.add_argument("runs", type=Path, nargs="+", metavar="RUN")
@@ -135,23 +150,27 @@ def main(argv: list[str] | None = None) -> int:
                         "(e.g. noise_u2_nm roll_rad rotor_1_rad_s; the names of "
                         "Run.to_dataframe's columns)")
     add_band_option(p)
+    add_window_option(p)
     p = sub.add_parser("report", help="campaign report from the runs below a folder")
     p.add_argument("runs", type=Path)
     p.add_argument("--out", type=Path, help="report folder (default RUNS/report)")
     add_band_option(p)
+    add_window_option(p)
     p = sub.add_parser("statistics", help="Monte Carlo statistics of a run_campaign.py folder")
     p.add_argument("campaign", type=Path)
     add_band_option(p)
+    add_window_option(p)
     args = parser.parse_args(argv)
     try:
         band = band_from_percent(args.band) if hasattr(args, "band") else DEFAULT_BAND
+        window = checked_window(getattr(args, "window", None))
         if args.command == "info":
             print(info(args.run))
         elif args.command == "metrics":
             from run_analysis.metrics import metrics_table, run_metrics
             from run_analysis.reader import load_run
             run = load_run(run_folder(args.run))
-            rows = run_metrics(run, band=band)
+            rows = run_metrics(run, band=band, window=window)
             note = _status_note(run_folder(args.run), run.manifest)
             if args.json:   # the note on stderr: stdout stays JSON
                 if note:
@@ -165,15 +184,16 @@ def main(argv: list[str] | None = None) -> int:
                       + "".join("\n" + line for line in after))
         elif args.command == "statistics":
             from run_analysis.statistics import build_statistics_report
-            print(build_statistics_report(args.campaign, band)[0])
+            print(build_statistics_report(args.campaign, band, window)[0])
         elif args.command == "plot":
             from run_analysis.plot import plot_runs
             run_dirs = [run_folder(r) for r in args.runs]
-            for path in plot_runs(run_dirs, args.out or run_dirs[0] / "plots", band, args.psd):
+            for path in plot_runs(run_dirs, args.out or run_dirs[0] / "plots", band, args.psd,
+                                  window):
                 print(path)
         else:
             from run_analysis.report import build_report
-            print(build_report(args.runs, args.out, band=band))
+            print(build_report(args.runs, args.out, band=band, window=window))
     except (OSError, ValueError) as err:
         print(f"error: {error_text(err)}", file=sys.stderr)
         return 2

@@ -27,7 +27,7 @@ def _first_step(rows: list[StepMetrics], axis: str) -> StepMetrics | None:
 
 
 def tracking_figure(stem: Path, runs: dict[str, Any], band: float, caption: str,
-                    zoom_s: float = ZOOM_S) -> list[Path]:
+                    zoom_s: float = ZOOM_S, window: float | None = None) -> list[Path]:
     """The four responses against their references (the paper's Figs. 6-10).
 
     Parameters
@@ -44,6 +44,8 @@ def tracking_figure(stem: Path, runs: dict[str, Any], band: float, caption: str,
         Goes under the panels (seed, noise level, band).
     zoom_s : float, optional
         s after each axis's first step in the right column (the left: the whole run).
+    window : float, optional
+        s each step is scored over (the settling marks); each run's own by default.
 
     Returns
     -------
@@ -55,7 +57,7 @@ def tracking_figure(stem: Path, runs: dict[str, Any], band: float, caption: str,
     seeds = {label: run if isinstance(run, list) else [run] for label, run in runs.items()}
     shown = {label: mean_run(each) for label, each in seeds.items()}
     every = {(label, n): run for label, each in seeds.items() for n, run in enumerate(each)}
-    metrics = {label: run_metrics(run, band=band) for label, run in shown.items()}
+    metrics = {label: run_metrics(run, band=band, window=window) for label, run in shown.items()}
     longest = max(shown, key=lambda name: len(shown[name].t))  # a diverged run stops early
     for row, axis in enumerate(AXES):
         _draw_responses(grid[row], axis, seeds, shown, metrics, shown[longest], band)

@@ -4,24 +4,36 @@
 yfinal given: yinit is the response when the step is commanded, yfinal the commanded
 reference (not the noisy last sample), S = yfinal - yinit.
 
+Each step is scored over its window: from the step to ``window`` s after it
+(the run's ``quad_contract.runfolder.METRICS_WINDOW``, the recorder's ``metrics_window``
+parameter, 15 s by default), or to the next step of the same axis if that comes sooner,
+or to the run's end. Under noise, the peak, overshoot and settling time depend on how
+long a response is looked at: the same seed gave 0.89 % roll overshoot in a 6 s run and
+3.61 % in a 20 s run, whose peak came 13.1 s after the step. Within the window, a run's
+length changes nothing, provided it lasts the window.
+
 * rise time: from the first crossing of yinit + 0.1 S to the first crossing of
   yinit + 0.9 S after it (limits configurable), linearly interpolated between samples;
 * overshoot: 100 * (peak beyond yfinal) / |S|, 0 if the response never crosses yfinal,
   and none (NaN) if it never rose: a response that never reached 90 % has no overshoot;
 * undershoot: 100 * (the largest excursion from yinit away from yfinal) / |S|;
-* peak, peak time: the largest |y - yinit| (axis units) and when (s after the step);
+* peak, peak time: the response's value (axis units) at its largest excursion from
+  yinit, and when (s after the step); so an undershoot-free response's peak is its
+  settling max, never above it;
 * settling min, settling max: the least and largest y once the response has risen;
 * settling time: from the step to the moment after which |y - yfinal| <= band * |S|
-  until the end of the segment, interpolated at the band edge, provided it stays in the
-  band at least ``hold`` s (DEFAULT_HOLD) before the segment ends: a response that
-  enters the band in the segment's last moments has not shown that it settled;
-* steady-state error: mean of yfinal - y over the last 10 % of the segment;
-* RMS tracking error: over the segment, against the reference;
-* control effort: RMS of the axis's command channel over the segment (U1 in N for
+  until the end of the window, interpolated at the band edge, provided it stays in the
+  band at least ``hold`` s (DEFAULT_HOLD) before the window ends: a response that
+  enters the band in the window's last moments has not shown that it settled;
+* steady-state error: mean of yfinal - y over the last 10 % of the window;
+* RMS tracking error: over the window, against the reference;
+* IAE, ISE, ITAE: the integrals over the window of |e|, e^2 and (t - t_step) |e|,
+  e = reference - y (axis units times s, squared units times s, units times s^2),
+  by the trapezoidal rule;
+* control effort: RMS of the axis's command channel over the window (U1 in N for
   altitude, U2..U4 in N m for roll, pitch, yaw).
 
 A metric that does not exist (never reaches 90 %, never settles) is NaN, shown "–".
-A segment runs from a step to the next step of the same axis, or to the end.
 """
 
 from __future__ import annotations
@@ -31,6 +43,8 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
+
+from quad_contract.runfolder import DEFAULT_METRICS_WINDOW, METRICS_WINDOW
 
 AXES = ("roll", "pitch", "yaw", "altitude")
 AXIS_CHANNEL = {"altitude": 0, "roll": 1, "pitch": 2, "yaw": 3}
@@ -50,10 +64,14 @@ class StepMetrics:
     rms_error: float          # axis units
     control_effort: float     # N or N m
     undershoot: float = math.nan    # percent of |S|
-    peak: float = math.nan          # axis units, the largest |y - yinit|
+    peak: float = math.nan          # axis units, y at its largest excursion from yinit
     peak_time: float = math.nan     # s after the step
     settling_min: float = math.nan  # axis units, once risen
     settling_max: float = math.nan  # axis units, once risen
+    window: float = math.nan        # s scored after the step (its window, or less)
+    iae: float = math.nan           # axis units x s
+    ise: float = math.nan           # squared axis units x s
+    itae: float = math.nan          # axis units x s^2
 
     def as_dict(self) -> dict:
         """The row as JSON-ready values.
@@ -111,6 +129,48 @@ def band_from_percent(percent: object, where: str = "--band") -> float:
                          f"{percent:g} %; for {100 * percent:g} % give {100 * percent:g} "
                          f"(bands of at least {MIN_BAND_PERCENT:g} % are taken)")
     return percent / 100
+
+
+def checked_window(window: object, where: str = "--window") -> float | None:
+    """A metrics window as given (s; None: each run's own), or ValueError in one line.
+
+    Parameters
+    ----------
+    window : float or None
+        s after each step; None leaves each run its own (its scenario's metrics_window).
+    where : str, optional
+        How the message names the value (``--window``, ``window=``).
+
+    Returns
+    -------
+    float or None
+        The window in s.
+    """
+    if window is None:
+        return None
+    if (isinstance(window, bool) or not isinstance(window, (int, float))
+            or not math.isfinite(window) or window <= 0):
+        raise ValueError(f"{where} {window!r}: expected seconds after each step (a number "
+                         f"> 0), or none for each run's own ({DEFAULT_METRICS_WINDOW:g} s "
+                         f"unless its scenario says)")
+    return float(window)
+
+
+def window_text(windows: set[float]) -> str:
+    """The windows of a set of rows as a sentence's part.
+
+    Parameters
+    ----------
+    windows : set of float
+        s, the windows the rows were scored over (as asked: not cut by a step or an end).
+
+    Returns
+    -------
+    str
+        ``'15 s after the step, or to the next step of its axis'``, or the several.
+    """
+    each = " or ".join(f"{w:g}" for w in sorted(windows)) or f"{DEFAULT_METRICS_WINDOW:g}"
+    return f"{each} s after the step, or to the next step of its axis"
 
 
 def percent_text(band: float) -> str:
@@ -246,8 +306,8 @@ def step_info(t: np.ndarray, y: np.ndarray, yinit: float, yfinal: float,
     dict
         ``rise_time`` (s), ``settling_time`` (s after t[0]), ``settling_min`` and
         ``settling_max`` (axis units, once risen), ``overshoot`` and ``undershoot``
-        (percent of the step), ``peak`` (the largest |y - yinit|, axis units) and
-        ``peak_time`` (s after t[0]). A characteristic that does not exist (never rose,
+        (percent of the step), ``peak`` (y at its largest excursion from yinit, axis
+        units) and ``peak_time`` (s after t[0]). A characteristic that does not exist (never rose,
         never settled, a zero step, a non-finite response) is NaN.
 
     Examples
@@ -271,7 +331,7 @@ def step_info(t: np.ndarray, y: np.ndarray, yinit: float, yfinal: float,
             "settling_max": float(np.max(y[risen])) if risen is not None else float("nan"),
             "overshoot": overshoot(r) if np.isfinite(rise) else float("nan"),
             "undershoot": float(max(0.0, -np.min(r)) * 100.0),
-            "peak": float(abs(y[k] - yinit)),
+            "peak": float(y[k]),
             "peak_time": float(t[k] - t[0])}
 
 
@@ -293,7 +353,8 @@ def step_times(reference: np.ndarray) -> list[int]:
 
 def axis_metrics(axis: str, t: np.ndarray, y: np.ndarray, reference: np.ndarray,
                  command: np.ndarray, band: float = DEFAULT_BAND,
-                 rise_limits: tuple[float, float] = (0.1, 0.9)) -> list[StepMetrics]:
+                 rise_limits: tuple[float, float] = (0.1, 0.9),
+                 window: float = DEFAULT_METRICS_WINDOW) -> list[StepMetrics]:
     """Metrics of every step of one degree of freedom.
 
     Parameters
@@ -310,30 +371,104 @@ def axis_metrics(axis: str, t: np.ndarray, y: np.ndarray, reference: np.ndarray,
         Settling band, a fraction of each step (0.02).
     rise_limits : (float, float), optional
         Fractions of the step between which the rise time is measured.
+    window : float, optional
+        s after each step that it is scored over, at most (DEFAULT_METRICS_WINDOW).
 
     Returns
     -------
     list of StepMetrics
-        One per step, each measured from its step to the next step or the end.
+        One per step, each measured from its step over its window: ``window`` s, or to
+        the next step or the end if sooner (the row's ``window`` says how long).
     """
     out = []
     starts = step_times(reference)
     for n, i in enumerate(starts):
-        end = starts[n + 1] if n + 1 < len(starts) else len(t)
+        after = starts[n + 1] if n + 1 < len(starts) else len(t)
+        end = min(after, window_end(t, i, window))
         seg = slice(i, end)
         yinit, yfinal = float(y[i]), float(reference[i])
-        info = step_info(t[seg] - t[i], y[seg], yinit, yfinal, band, rise_limits)
+        ts, error = t[seg] - t[i], reference[seg] - y[seg]
+        info = step_info(ts, y[seg], yinit, yfinal, band, rise_limits)
         tail = slice(end - max(1, (end - i) // 10), end)
         out.append(StepMetrics(
             axis=axis, step_time=float(t[i]), initial=yinit, final=yfinal, **info,
             steady_state_error=float(np.mean(reference[tail] - y[tail])),
-            rms_error=float(np.sqrt(np.mean((y[seg] - reference[seg]) ** 2))),
-            control_effort=float(np.sqrt(np.mean(command[seg] ** 2)))))
+            rms_error=float(np.sqrt(np.mean(error ** 2))),
+            control_effort=float(np.sqrt(np.mean(command[seg] ** 2))),
+            window=float(ts[-1]), **integral_errors(ts, error)))
     return out
 
 
-def run_metrics(run, band: float = DEFAULT_BAND, rise_limits: tuple[float, float] = (0.1, 0.9)
-                ) -> list[StepMetrics]:
+def window_end(t: np.ndarray, i: int, window: float) -> int:
+    """Where a step's window ends.
+
+    Parameters
+    ----------
+    t : (K,) array
+        s, increasing.
+    i : int
+        The step's sample.
+    window : float
+        s after t[i].
+
+    Returns
+    -------
+    int
+        The index just past the samples within window s of t[i] (a sample a rounding
+        error beyond counts as in: 10 ms steps do not add up exactly); len(t) at most.
+    """
+    return int(np.searchsorted(t, t[i] + window + 1e-9, side="right"))
+
+
+def integral_errors(t: np.ndarray, error: np.ndarray) -> dict[str, float]:
+    """IAE, ISE and ITAE of an error signal over its samples, by the trapezoidal rule.
+
+    Parameters
+    ----------
+    t : (K,) array
+        s from the step (t[0] = 0).
+    error : (K,) array
+        reference - response, in the axis's units.
+
+    Returns
+    -------
+    dict
+        ``iae`` (units x s), ``ise`` (units^2 x s), ``itae`` (units x s^2); NaN for a
+        non-finite error.
+
+    Examples
+    --------
+    >>> t = np.linspace(0.0, 50.0, 50001)
+    >>> {k: round(v, 4) for k, v in integral_errors(t, np.exp(-t / 2.0)).items()}
+    {'iae': 2.0, 'ise': 1.0, 'itae': 4.0}
+    """
+    if not np.all(np.isfinite(error)) or len(t) < 2:
+        return dict.fromkeys(("iae", "ise", "itae"), float("nan"))
+    magnitude = np.abs(error)
+    return {"iae": float(np.trapezoid(magnitude, t)),
+            "ise": float(np.trapezoid(error ** 2, t)),
+            "itae": float(np.trapezoid((t - t[0]) * magnitude, t))}
+
+
+def run_window(run) -> float:
+    """The window a run's steps are scored over.
+
+    Parameters
+    ----------
+    run : RunData
+        A loaded run.
+
+    Returns
+    -------
+    float
+        s: its manifest's (the scenario's metrics_window), DEFAULT_METRICS_WINDOW for a
+        run made before the manifest kept it.
+    """
+    return float(run.manifest.get(METRICS_WINDOW, DEFAULT_METRICS_WINDOW))
+
+
+def run_metrics(run, band: float = DEFAULT_BAND, rise_limits: tuple[float, float] = (0.1, 0.9),
+                window: float | None = None) -> list[StepMetrics]:
     """Metrics of every step on every degree of freedom of a loaded run.
 
     Parameters
@@ -342,17 +477,20 @@ def run_metrics(run, band: float = DEFAULT_BAND, rise_limits: tuple[float, float
         A run's signals (run_analysis.reader.load_run, or a Simulation's data).
     band, rise_limits
         As for ``axis_metrics``.
+    window : float, optional
+        s each step is scored over at most; the run's own (run_window) by default.
 
     Returns
     -------
     list of StepMetrics
         Roll, pitch, yaw, then altitude; in s, percent and the axis's units.
     """
+    window = run_window(run) if window is None else window
     out = []
     for axis in AXES:
         y, reference = run.axis(axis)
         out += axis_metrics(axis, run.t, y, reference, run.command[:, AXIS_CHANNEL[axis]],
-                            band, rise_limits)
+                            band, rise_limits, window)
     return out
 
 
@@ -385,17 +523,19 @@ def metrics_table(rows: list[StepMetrics]) -> str:
     Returns
     -------
     str
-        Step time, from → to, rise, overshoot, settling, steady-state and RMS error and
-        control effort, each with its unit; '–' for a metric that does not exist.
+        Step time, from → to, the window scored (s after the step), rise, overshoot,
+        settling, steady-state and RMS error, IAE and control effort, each with its unit;
+        '–' for a metric that does not exist.
     """
-    head = ("| axis | step at (s) | from → to | rise time (s) | overshoot (%) | settling time (s) "
-            "| steady-state error | RMS error | control effort |")
-    lines = [head, "|" + "---|" * 9]
+    head = ("| axis | step at (s) | from → to | window (s) | rise time (s) | overshoot (%) "
+            "| settling time (s) | steady-state error | RMS error | IAE | control effort |")
+    lines = [head, "|" + "---|" * 11]
     for m in rows:
         unit = AXIS_UNITS[m.axis]
         lines.append(
             f"| {m.axis} | {m.step_time:g} | {m.initial:.3g} → {m.final:.3g} {unit} "
-            f"| {fmt(m.rise_time)} | {fmt(m.overshoot)} | {fmt(m.settling_time)} "
-            f"| {m.steady_state_error:.2e} {unit} | {m.rms_error:.2e} {unit} "
+            f"| {fmt(m.window)} | {fmt(m.rise_time)} | {fmt(m.overshoot)} "
+            f"| {fmt(m.settling_time)} | {m.steady_state_error:.2e} {unit} "
+            f"| {m.rms_error:.2e} {unit} | {m.iae:.2e} {unit} s "
             f"| {m.control_effort:.3g} {'N' if m.axis == 'altitude' else 'N m'} |")
     return "\n".join(lines)

@@ -119,7 +119,7 @@ def signal_psds(runs: dict[str, RunData], names: Iterable[str]) -> dict[str, tup
 
 
 def plot_runs(run_dirs: list[Path], out: Path, band: float = DEFAULT_BAND,
-              psd: Iterable[str] = ()) -> list[Path]:
+              psd: Iterable[str] = (), window: float | None = None) -> list[Path]:
     """Draw one run, or overlay several: responses, commands, rotors, saturation, and for
     several, metrics; with psd, the spectra of those signals.
 
@@ -134,6 +134,8 @@ def plot_runs(run_dirs: list[Path], out: Path, band: float = DEFAULT_BAND,
     psd : iterable of str, optional
         Names of signals (run_analysis.columns.NAMES, e.g. ``noise_u2_nm``, ``roll_rad``)
         whose power spectral density to draw in psd.png.
+    window : float, optional
+        s each step is scored over; each run's own (its scenario's) by default.
 
     Returns
     -------
@@ -159,7 +161,7 @@ def plot_runs(run_dirs: list[Path], out: Path, band: float = DEFAULT_BAND,
     caption = (f"{len(runs)} run(s): {'; '.join(runs)}. Settling band ±{band * 100:g} % of "
                f"the step; clock {first.get('clock_mode', 'lockstep')}.")
     groups = seed_groups(found)
-    written = figures.tracking_figure(out / "responses", groups, band, caption)
+    written = figures.tracking_figure(out / "responses", groups, band, caption, window=window)
     written += figures.commands_figure(out / "commands", runs, caption, vehicles)
     written += figures.rotors_figure(out / "rotors", runs, vehicles, caption)
     fractions = {label: actuators.saturation_fractions(run.applied, run.rotor_speeds,
@@ -167,8 +169,9 @@ def plot_runs(run_dirs: list[Path], out: Path, band: float = DEFAULT_BAND,
                  for label, run in runs.items()}
     written += figures.saturation_figure(out / "saturation", fractions, caption)
     if len(runs) > 1:
-        rows = {label: ([run_metrics(r, band=band) for r in group] if isinstance(group, list)
-                        else run_metrics(group, band=band)) for label, group in groups.items()}
+        rows = {label: ([run_metrics(r, band=band, window=window) for r in group]
+                        if isinstance(group, list) else run_metrics(group, band=band, window=window))
+                for label, group in groups.items()}
         written += figures.differences_figure(out / "metrics", rows, caption)
     if psd:
         written += spectrum_figures.signals_psd_figure(out / "psd", signal_psds(runs, psd), caption)

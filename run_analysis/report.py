@@ -29,7 +29,7 @@ from run_analysis.runs import OURS, FoundRun, check_one_setup, find_runs
 from quad_contract.runfolder import engine_of
 from run_analysis.claim import Cell, Cells, claim_check, samples, winners
 from run_analysis.metrics import (AXES, AXIS_UNITS, DEFAULT_BAND, DEFAULT_HOLD, StepMetrics, fmt,
-                                  run_metrics)
+                                  run_metrics, run_window, window_text)
 from run_analysis.reader import load_run
 from run_analysis.summary import ENGINE_NOTES, interval_text, one_engine, summarize
 from quad_contract.paper import PAPER_LAWS, PAPER_NOISES
@@ -221,6 +221,7 @@ class NoiseJob:
     runs: dict[str, list[FoundRun]]
     out: Path
     band: float
+    window: float | None = None   # s each step is scored over; each run's own if None
 
 
 def caption(runs: list[FoundRun], noise: str, level: str, band: float) -> str:
@@ -275,7 +276,8 @@ def _draw_and_measure(job: NoiseJob) -> tuple[Cells, Cells, dict[tuple[str, str]
             data = load_run(run.run_dir)
             shown.setdefault(name, []).append(data)
             for cells, band in ((at_band, job.band), (at_paper, paper_band)):
-                firsts = {} if run.diverged else first_steps(run_metrics(data, band=band))
+                firsts = {} if run.diverged else first_steps(run_metrics(data, band=band,
+                                                                           window=job.window))
                 for axis in AXES:
                     cells.setdefault((job.noise, controller, axis), []).append(
                         firsts.get(axis, NONE))
@@ -411,7 +413,8 @@ def _level_section(level: str, runs: list[FoundRun], at_band: Cells, at_paper: C
     return lines
 
 
-def build_report(root: Path, out: Path | None = None, band: float = DEFAULT_BAND) -> Path:
+def build_report(root: Path, out: Path | None = None, band: float = DEFAULT_BAND,
+                 window: float | None = None) -> Path:
     """Write the report folder for the finished runs below a folder.
 
     Parameters
@@ -423,6 +426,8 @@ def build_report(root: Path, out: Path | None = None, band: float = DEFAULT_BAND
     band : float, optional
         The settling band, a fraction of the step (0.02); the side-by-side tables use the
         paper's own band per table.
+    window : float, optional
+        s each step is scored over; each run's own (its scenario's) by default.
 
     Returns
     -------
@@ -452,7 +457,7 @@ def build_report(root: Path, out: Path | None = None, band: float = DEFAULT_BAND
             here = [r for r in runs if r.key[:2] == (level, noise)]
             by_controller = {c: [r for r in here if r.key[2] == c]
                              for c in _ordered({r.key[2] for r in here}, PAPER_LAWS)}
-            jobs.append(NoiseJob(level, noise, by_controller, out, band))
+            jobs.append(NoiseJob(level, noise, by_controller, out, band, window))
     figures.pyplot()  # imported once, before the figures are drawn in forked workers
     at_band: dict[str, Cells] = {level: {} for level in levels}
     at_paper: dict[str, Cells] = {level: {} for level in levels}
@@ -468,7 +473,9 @@ def build_report(root: Path, out: Path | None = None, band: float = DEFAULT_BAND
     text = ["# quadsil campaign report", "",
             say("header_runs", count=len(runs), root=root, diverged=sum(r.diverged for r in runs),
                 left_out=left_out, commits=", ".join(commits)), ENGINE_NOTES[engine],
-            say("header_metrics", hold=f"{DEFAULT_HOLD:g}"), say("header_paper"), ""]
+            say("header_metrics", hold=f"{DEFAULT_HOLD:g}", window=window_text(
+                {window} if window is not None else {run_window(r) for r in runs})),
+            say("header_paper"), ""]
     if OURS in levels and "as_printed" not in levels:
         text += [say("header_no_as_printed"), ""]
     for level in levels:

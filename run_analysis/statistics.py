@@ -18,9 +18,10 @@ from typing import Any
 
 import numpy as np
 
-from quad_contract.runfolder import BAG_DIR, ENGINE_GRAPH, engine_of, read_manifest
+from quad_contract.runfolder import (BAG_DIR, DEFAULT_METRICS_WINDOW, ENGINE_GRAPH, METRICS_WINDOW,
+                                     engine_of, read_manifest)
 from run_analysis.runs import campaign_runs
-from run_analysis.metrics import AXES, run_metrics
+from run_analysis.metrics import AXES, run_metrics, window_text
 from run_analysis.reader import load_run
 from run_analysis.summary import CROSSES_ZERO_NOTE, ENGINE_NOTES, interval_text, one_engine, summarize
 
@@ -85,7 +86,7 @@ def _swept_keys(records: list[dict[str, Any]]) -> list[str]:
     return sorted({k for r in records for k in r if ":" in k})
 
 
-def _run_records(run_dir: Path, band: float) -> list[dict[str, Any]]:
+def _run_records(run_dir: Path, band: float, window: float | None) -> list[dict[str, Any]]:
     """One record per axis of a run folder: its campaign coordinates, status and metrics."""
     m = read_manifest(run_dir)
     try:
@@ -94,11 +95,13 @@ def _run_records(run_dir: Path, band: float) -> list[dict[str, Any]]:
         raise ValueError(f"{Path(run_dir).parent}/{err}") from None
     base = {"controller": m.get("controller"), "noise": m.get("noise"), "scale": scale,
             "injection": injection, **swept_point(m), "seed": m.get("seed"),
-            "status": m.get("status"), "engine": engine_of(m), "run_dir": str(run_dir)}
+            "status": m.get("status"), "engine": engine_of(m), "run_dir": str(run_dir),
+            METRICS_WINDOW: m.get(METRICS_WINDOW, DEFAULT_METRICS_WINDOW) if window is None
+            else window}
     if m.get("status") not in ("finished", "diverged"):
         return [{**base, "axis": axis, **{k: math.nan for k in METRIC_KEYS}} for axis in AXES]
     firsts = {}
-    for row in run_metrics(load_run(run_dir), band=band):
+    for row in run_metrics(load_run(run_dir), band=band, window=window):
         firsts.setdefault(row.axis, row)
     return [{**base, "axis": axis, **{k: getattr(firsts[axis], k) if axis in firsts else math.nan
                                       for k in METRIC_KEYS}} for axis in AXES]
@@ -222,14 +225,14 @@ def _claim_sections(records: list[dict[str, Any]]) -> list[str]:
     return lines
 
 
-def _collect_records(root: Path, band: float) -> list[dict[str, Any]]:
+def _collect_records(root: Path, band: float, window: float | None) -> list[dict[str, Any]]:
     """The records of every run in ROOT/runs; FileNotFoundError when there is none."""
     runs = Path(root) / "runs"
     folders = campaign_runs(root)
     if not folders:
         raise FileNotFoundError(f"no runs below {runs}")
     one_engine((engine_of(read_manifest(d)) for d in folders), runs)  # before any is read
-    return [record for run_dir in folders for record in _run_records(run_dir, band)]
+    return [record for run_dir in folders for record in _run_records(run_dir, band, window)]
 
 
 X_LABELS = {"scale": "noise scale (x default RMS)"}
@@ -263,7 +266,8 @@ def x_label(key: str, root: Path) -> str:
     return key
 
 
-def build_statistics_report(root: Path, band: float) -> tuple[Path, list[dict[str, Any]]]:
+def build_statistics_report(root: Path, band: float, window: float | None = None
+                            ) -> tuple[Path, list[dict[str, Any]]]:
     """Write a campaign's statistics report, from its runs alone.
 
     Parameters
@@ -272,6 +276,8 @@ def build_statistics_report(root: Path, band: float) -> tuple[Path, list[dict[st
         The campaign folder (its runs in ROOT/runs).
     band : float
         The settling band, a fraction of the step (a spec's ``band:`` is in percent).
+    window : float, optional
+        s each step is scored over; each run's own (its scenario's) by default.
 
     Returns
     -------
@@ -289,7 +295,7 @@ def build_statistics_report(root: Path, band: float) -> tuple[Path, list[dict[st
     """
     root = Path(root)
     out = root / "report"
-    records = _collect_records(root, band)  # before anything is written: it may refuse
+    records = _collect_records(root, band, window)  # before anything is written: it may refuse
     engine = records[0]["engine"]  # the one engine: _collect_records refuses a mix
     out.mkdir(parents=True, exist_ok=True)
     table = campaign_statistics(records)
@@ -311,7 +317,9 @@ def build_statistics_report(root: Path, band: float) -> tuple[Path, list[dict[st
         "# Robustness campaign", "",
         ENGINE_NOTES[engine], "",
         f"{len({r['run_dir'] for r in records})} runs below `{root / 'runs'}`; metrics of the "
-        f"first step per axis, settling band ±{band * 100:g} %; mean ± 95 % CI of the mean over "
+        f"first step per axis, scored over "
+        f"{window_text({r[METRICS_WINDOW] for r in records})}, settling band "
+        f"±{band * 100:g} %; mean ± 95 % CI of the mean over "
         "the seeds where the metric exists (n, shown for every cell), Student t. 'runs "
         "settled' is the fraction of the runs that settled on that axis; 'worst overshoot' "
         f"opens the {'bag' if engine == ENGINE_GRAPH else 'folder'} of the run with the largest "

@@ -21,7 +21,8 @@ COLUMNS = {"step_time": "step_time_s", "initial": "initial", "final": "final",
            "undershoot": "undershoot_pct", "settling_time": "settling_time_s",
            "settling_min": "settling_min", "settling_max": "settling_max", "peak": "peak",
            "peak_time": "peak_time_s", "steady_state_error": "steady_state_error",
-           "rms_error": "rms_error", "control_effort": "control_effort"}
+           "rms_error": "rms_error", "control_effort": "control_effort",
+           "window": "window_s", "iae": "iae", "ise": "ise", "itae": "itae"}
 
 
 def table_labels(manifest: Mapping[str, Any]) -> dict[str, Any]:

@@ -161,6 +161,11 @@ def test_info_and_metrics_work_on_a_finished_run_without_its_processes(runs_dir)
     import hashlib
     manifest = json.loads((run / "manifest.json").read_text())
     assert manifest["bag_sha256"] == hashlib.sha256((run / "bag" / "bag.mcap").read_bytes()).hexdigest()
+    # Each step scored over the scenario's window, which the manifest keeps (issue 44);
+    # --window scores it over another.
+    assert manifest["metrics_window_s"] == 15.0 and {r["window"] for r in rows} == {5.0}
+    shorter = json.loads(run_cli_module("metrics", str(run), "--json", "--window", "2").stdout)
+    assert {r["window"] for r in shorter} == {2.0} and shorter != rows
 
 
 def run_cli_module(*args):

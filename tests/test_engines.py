@@ -320,3 +320,14 @@ def test_metrics_of_a_run_that_says_running_say_whether_it_died(simulated, tmp_p
     assert analysis_main(["metrics", str(run_dir), "--json"]) == 0
     printed = capsys.readouterr()
     assert printed.err == note + "\n" and json.loads(printed.out)[0]["axis"] == "roll"
+
+
+def test_the_scenario_s_metrics_window_reaches_the_manifest_and_scores_the_steps():
+    from quad_contract.runfolder import METRICS_WINDOW
+    sim = quadsil.simulate("brown", "backstepping", duration=6.0,
+                           params={"metrics_recorder:metrics_window": 2.5})
+    assert sim.manifest[METRICS_WINDOW] == 2.5
+    assert {m.window for m in sim.metrics()} == {2.5}
+    assert {m.window for m in sim.metrics(window=1.0)} == {1.0}
+    with pytest.raises(ValueError, match=r"^window= 0: expected seconds after each step"):
+        sim.metrics(window=0)

@@ -144,3 +144,78 @@ def test_a_response_that_enters_the_band_at_the_very_end_has_not_settled():
         18.9, abs=2e-3)
     early = np.where(t < 10.0, 0.5, 1.0)
     assert metrics.step_info(t, early, 0.0, 1.0)["settling_time"] == pytest.approx(10.0, abs=2e-3)
+
+
+# --- the window each step is scored over (issue 44) ---
+
+def test_a_peak_is_the_response_s_value_never_above_its_settling_max():
+    # Measured from yinit, an altitude step from -0.03 m read 'peak 1.0156 m' beside
+    # settling_max 0.986 m.
+    y = -0.03 + 1.03 * (1.0 - np.exp(-T / 0.4))
+    info = metrics.step_info(T, y, -0.03, 1.0)
+    assert info["peak"] == pytest.approx(y.max()) == pytest.approx(info["settling_max"])
+    assert info["peak"] <= info["settling_max"]
+
+
+def test_the_integral_errors_of_a_first_order_response_over_a_window():
+    tau, window = 0.7, 3.0
+    t = np.arange(0.0, 10.0, 0.001)
+    reference = np.where(t < 1.0, 0.0, 1.0)
+    y = np.where(t < 1.0, 0.0, 1.0 - np.exp(-(t - 1.0) / tau))
+    [row] = metrics.axis_metrics("roll", t, y, reference, np.zeros_like(t), window=window)
+    decay = math.exp(-window / tau)
+    assert row.window == pytest.approx(window)
+    assert row.iae == pytest.approx(tau * (1 - decay), rel=1e-6)
+    assert row.ise == pytest.approx(tau / 2 * (1 - decay**2), rel=1e-6)
+    assert row.itae == pytest.approx(tau**2 * (1 - decay * (1 + window / tau)), rel=1e-6)
+    assert row.rms_error == pytest.approx(math.sqrt(row.ise / window), rel=1e-3)
+
+
+def noisy_step(length: float, seed: int = 3) -> tuple[np.ndarray, ...]:
+    """An underdamped step at t = 1 s under a random walk, length s long; the same
+    samples for every length (the first ones of one draw)."""
+    t = np.arange(0.0, 40.0, 0.01)
+    walk = np.cumsum(np.random.default_rng(seed).normal(0.0, 0.0005, t.size))
+    reference = np.where(t < 1.0, 0.0, 0.1)
+    y = np.where(t < 1.0, 0.0, 0.1 * _second_order(0.6, 4.0, np.maximum(t - 1.0, 0.0))) + walk
+    keep = t <= length
+    return t[keep], y[keep], reference[keep], np.zeros(keep.sum())
+
+
+def test_one_signal_cut_at_two_lengths_gives_the_same_metrics():
+    # The same seed gave 0.89 % overshoot in a 6 s run and 3.61 % in a 20 s one.
+    short, long = (metrics.axis_metrics("roll", *noisy_step(length), window=8.0)
+                   for length in (12.0, 35.0))
+    assert [r.as_dict() for r in short] == [r.as_dict() for r in long]
+    assert short[0].window == pytest.approx(8.0)
+    # Without a window, the 35 s run's late excursions change what it scores.
+    everything = metrics.axis_metrics("roll", *noisy_step(35.0), window=1e6)
+    assert everything[0].window == pytest.approx(34.0)
+    assert (everything[0].peak, everything[0].iae) != (long[0].peak, long[0].iae)
+
+
+def test_a_window_ends_at_the_next_step_or_at_the_run_s_end():
+    t = np.arange(0.0, 10.0, 0.01)
+    reference = np.where(t < 1.0, 0.0, np.where(t < 4.0, 1.0, 0.5))
+    first, second = metrics.axis_metrics("roll", t, reference, reference, np.zeros_like(t),
+                                         window=5.0)
+    assert first.window == pytest.approx(2.99)       # the next step came at 4 s
+    assert second.window == pytest.approx(5.0)
+    [cut] = metrics.axis_metrics("roll", t[:350], reference[:350], reference[:350],
+                                 np.zeros(350), window=5.0)
+    assert cut.window == pytest.approx(2.49)          # the run ended at 3.49 s
+
+
+def test_a_run_is_scored_over_its_own_window_unless_told_otherwise():
+    from types import SimpleNamespace
+    from quad_contract.runfolder import DEFAULT_METRICS_WINDOW, METRICS_WINDOW
+    t, y, reference, _ = noisy_step(30.0)
+    run = SimpleNamespace(t=t, manifest={METRICS_WINDOW: 4.0},
+                          command=np.zeros((t.size, 4)),
+                          axis=lambda name: (y, reference) if name == "roll"
+                          else (np.zeros_like(t), np.zeros_like(t)))
+    [row] = metrics.run_metrics(run)
+    assert row.window == pytest.approx(4.0)
+    assert metrics.run_metrics(run, window=6.0)[0].window == pytest.approx(6.0)
+    run.manifest = {}   # a run made before the manifest kept its window
+    assert metrics.run_metrics(run)[0].window == pytest.approx(DEFAULT_METRICS_WINDOW)

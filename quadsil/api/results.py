@@ -12,7 +12,7 @@ import numpy as np
 
 from quad_contract.runfolder import MANIFEST, read_manifest, run_folder
 from run_analysis.columns import ARRAYS, columns  # the arrays a Run hands on
-from run_analysis.metrics import StepMetrics, band_from_percent
+from run_analysis.metrics import StepMetrics, band_from_percent, checked_window
 from quadsil.api.checks import ArgumentError, expect, is_path
 
 
@@ -89,13 +89,17 @@ class Signals:
         """
         return self.data.axis(name)
 
-    def metrics(self, band: float | None = None) -> list[StepMetrics]:
+    def metrics(self, band: float | None = None, window: float | None = None
+                ) -> list[StepMetrics]:
         """Step metrics of every step on every axis.
 
         Parameters
         ----------
         band : float, optional
             Settling band in percent of the step, 0.5 to 50 (default 2, the paper's).
+        window : float, optional
+            s after each step that it is scored over, or to the next step of its axis
+            (default: the run's own, its scenario's ``metrics_recorder:metrics_window``).
 
         Returns
         -------
@@ -103,15 +107,18 @@ class Signals:
             One per step per axis, in seconds, percent and the axis's units.
         """
         from run_analysis.metrics import run_metrics
-        return run_metrics(self.data, band=band_from_percent(band, "band"))
+        return run_metrics(self.data, band=band_from_percent(band, "band"),
+                           window=checked_window(window, "window="))
 
-    def metrics_frame(self, band: float | None = None):
+    def metrics_frame(self, band: float | None = None, window: float | None = None):
         """The step metrics as a tidy pandas DataFrame (run_analysis.tidy).
 
         Parameters
         ----------
         band : float, optional
             Settling band in percent of the step, as for ``metrics`` (default 2).
+        window : float, optional
+            s each step is scored over, as for ``metrics`` (default: the run's own).
 
         Returns
         -------
@@ -121,7 +128,8 @@ class Signals:
             labels (controller, noise, noise_level, seed, engine, status).
         """
         from run_analysis.tidy import metric_records, table_labels
-        return _pandas().DataFrame(metric_records(self.metrics(band), table_labels(self.manifest)))
+        return _pandas().DataFrame(metric_records(self.metrics(band, window),
+                                                  table_labels(self.manifest)))
 
     def columns(self) -> dict[str, np.ndarray]:
         """Every signal as a named column (run_analysis.columns).

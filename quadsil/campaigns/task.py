@@ -257,14 +257,17 @@ def print_summary(result) -> None:
 
 
 def print_metrics(run_dir: Path, manifest: dict[str, Any], band: float) -> None:
-    """The run's step metrics at a settling band of band (a fraction), and how it kept time."""
+    """The run's step metrics at a settling band of band (a fraction), over its window, and
+    how it kept time."""
     from quad_contract.status import loops_line, timing_line
-    from run_analysis.metrics import DEFAULT_HOLD, metrics_table, percent_text, run_metrics
+    from run_analysis.metrics import (DEFAULT_HOLD, metrics_table, percent_text, run_metrics,
+                                      run_window, window_text)
     from run_analysis.reader import load_run
 
+    run = load_run(run_dir)
     print(f"metrics (settling band {percent_text(band)}, held at least {DEFAULT_HOLD:g} s to "
-          f"the end of the step):")
-    print(metrics_table(run_metrics(load_run(run_dir), band=band)))
+          f"the end of each step's window: {window_text({run_window(run)})}):")
+    print(metrics_table(run_metrics(run, band=band)))
     for line in (timing_line(manifest.get("timing")), loops_line(manifest)):
         if line:
             print(line)

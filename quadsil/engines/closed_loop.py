@@ -190,7 +190,7 @@ def _noise_stream(scenario: Scenario) -> HeldNoise | None:
 
 def manifest_labels(scenario: Scenario, engine: str = ENGINE_SIMULATE) -> dict[str, Any]:
     """What names a simulated run in its manifest, as the graph's does."""
-    return {"engine": engine, **scenario.labels(LOCKSTEP)}
+    return {"engine": engine, **scenario.labels(LOCKSTEP), **scenario.scoring()}
 
 
 def run_data(tr: Trajectory, scenario: Scenario) -> RunData:

@@ -62,6 +62,7 @@ def run_info(scenario: Scenario, domain_id: int, tags: dict[str, Any] | None = N
         "tags": dict(tags or {}),
         "tag_units": tag_units(dict(tags or {})),
         **scenario.labels(scenario.clock_mode()),
+        **scenario.scoring(),
         "control_period_s": scenario.value(topics.PLANT_NODE, "control_period"),
         "scenario_files": [str(f) for f in scenario.files],
         "params_file": "params.yaml",

@@ -30,6 +30,7 @@ from quad_contract.vehicle import VEHICLE_PARAMS
 from quad_contract.references import StepSchedule
 from quad_contract.stepping import CLOCK_MODE_PARAM
 from quad_contract import topics
+from quad_contract.runfolder import METRICS_WINDOW
 from quadsil.scenario import law_probe, run_keys, stacks
 from quadsil.scenario.run_keys import SHARED
 from quad_contract.params import EXECUTOR_PARAM, Param, ParamError, by_name
@@ -192,6 +193,11 @@ class Scenario:
                 run_keys.SEED.label: self.named(run_keys.SEED),
                 run_keys.DURATION.label: self.named(run_keys.DURATION),
                 run_keys.CLOCK_MODE.label: clock_mode}
+
+    def scoring(self) -> dict[str, Any]:
+        """What the manifest says of how the run's steps are scored (its metrics window),
+        whichever engine runs it."""
+        return {METRICS_WINDOW: self.value(topics.RECORDER_NODE, "metrics_window")}
 
     def value(self, node: str, name: str, spec: Param | None = None) -> Any:
         """What node will read for name: its own section, else SHARED, else the default
