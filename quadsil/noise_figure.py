@@ -8,7 +8,7 @@ On top of both the noise generator (noise_injector.colored) and the figures
 
 from __future__ import annotations
 
-import argparse
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -40,13 +40,25 @@ def plot_psds(path: Path, sample_time: float = 0.1, samples: int = 2**18, seed: 
 
 
 def main(argv: list[str]) -> int:
-    parser = argparse.ArgumentParser(prog="python -m quadsil psd",
-                                     description="Draw the five noise PSDs on one log-log plot.")
+    """python -m quadsil psd: the figure, its folder made as ``plot`` makes its own; a bad
+    value or a folder that cannot be made is one line and exit 2."""
+    from quad_contract.arguments import OneLineParser, decimal, error_text, integer
+    parser = OneLineParser(prog="python -m quadsil psd",
+                           description="Draw the five noise PSDs on one log-log plot.")
     parser.add_argument("--out", type=Path, default=Path("noise_psd.png"),
-                        help="figure file; an .svg beside it too (default noise_psd.png)")
-    parser.add_argument("--sample-time", type=float, default=0.1, help="Ts in s (default 0.1)")
-    parser.add_argument("--seed", type=int, default=0)
+                        help="figure file; an .svg beside it too (default noise_psd.png; its "
+                             "folder is made)")
+    parser.add_argument("--sample-time", type=decimal, default=0.1, help="Ts in s (default 0.1)")
+    parser.add_argument("--seed", type=integer, default=0)
     args = parser.parse_args(argv)
-    for path in plot_psds(args.out, args.sample_time, seed=args.seed):
+    if not 0 < args.sample_time < float("inf"):
+        parser.error(f"--sample-time {args.sample_time:g}: expected seconds > 0")
+    try:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        paths = plot_psds(args.out, args.sample_time, seed=args.seed)
+    except OSError as err:
+        print(f"error: {error_text(err)}", file=sys.stderr)
+        return 2
+    for path in paths:
         print(path)
     return 0

@@ -240,6 +240,23 @@ def test_psd_plot_command_writes_a_png_and_an_svg(tmp_path):
     assert svg.name == "psd.svg" and b"<svg" in svg.read_bytes()[:500]
 
 
+def test_the_psd_command_makes_its_folder_and_refuses_in_one_line(tmp_path, monkeypatch, capsys):
+    # It printed a traceback for a missing folder (issue 44); plot makes its folder.
+    from quadsil import noise_figure
+    monkeypatch.setattr(noise_figure, "plot_psds", lambda path, *a, **k: plot_psds(
+        path, *a, samples=2**12, **k))
+    out = tmp_path / "missing" / "fig.png"
+    assert noise_figure.main(["--out", str(out)]) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.with_suffix(".svg").exists()
+    (tmp_path / "file").write_text("")
+    assert noise_figure.main(["--out", str(tmp_path / "file" / "fig.png")]) == 2
+    [line] = capsys.readouterr().err.strip().splitlines()
+    assert line.startswith(f"error: {tmp_path / 'file'}")
+    with pytest.raises(SystemExit) as refused:
+        noise_figure.main(["--sample-time", "0"])
+    assert refused.value.code == 2
+
+
 def test_held_noise_says_which_times_it_can_still_answer():
     from noise_injector.colored import HeldNoise
 
