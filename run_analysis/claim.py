@@ -2,9 +2,12 @@
 settling time under all noise types (pure, no rclpy).
 
 A cell is one (noise color, controller, axis): the first-step metrics of each seed's run,
-a list of ``Cell``. With one seed the values are compared as they are; with several, the
-means are compared through their 95 % confidence intervals (Student t), and where the
-intervals overlap the verdict is "not separable" rather than a win or a loss.
+a list of ``Cell``. With one seed the values are compared as they are. With several, the
+laws flew the same seeds, so backstepping is compared with each other law on the seeds
+both have the metric for, a paired test (summary.paired_comparison); where they share
+fewer than 2 such seeds, the means are compared through their 95 % confidence intervals.
+Where the test (or the intervals) cannot tell them apart the verdict is "not separable"
+rather than a win or a loss.
 """
 
 from __future__ import annotations
@@ -14,7 +17,7 @@ from dataclasses import dataclass
 from typing import Union
 
 from run_analysis.metrics import AXES, fmt
-from run_analysis.summary import summarize
+from run_analysis.summary import SIGNIFICANCE, paired_comparison, summarize
 
 
 @dataclass(frozen=True)
@@ -24,6 +27,7 @@ class Cell:
     rise_time: float
     overshoot: float
     settling_time: float
+    seed: int | None = None   # the run's: the laws fly the same seeds, compared in pairs
 
 
 Cells = dict[tuple[str, str, str], Union[Cell, list[Cell]]]  # (noise, controller, axis)
@@ -37,9 +41,16 @@ CLAIM_RULE = (
     "value (it never settled; for overshoot, it never reached 90 % of its step, so its "
     "0 % overshoot is no achievement) cannot win and counts as worse. With several seeds "
     "the value is the mean over the seeds where the metric exists, with its 95 % CI "
-    "(Student t): backstepping wins only when its whole interval lies below every other "
-    "controller's, loses when another's lies wholly below its own, and is 'not separable' "
-    "when they overlap. Every cell where backstepping and another controller ran is in the "
+    "(Student t). The laws fly the same seeds, so backstepping is compared with each other "
+    "controller on the seeds where both have the metric (a seed where either has none "
+    "is left out of the pairs), by Wilcoxon's "
+    "signed-rank test from 6 such seeds on (fewer cannot reach p < 0.05), by the paired "
+    "t-test below, two-sided at p < 0.05, each named with its effect size (the "
+    "rank-biserial r; Cohen's d_z) and the mean difference with its 95 % CI. Backstepping "
+    "wins against a controller when its values are significantly lower, loses when they are "
+    "significantly higher, and is 'not separable' otherwise; with fewer than 2 common seeds "
+    "it wins only when its whole interval lies below the other's and loses when the "
+    "other's lies wholly below its own. Every cell where backstepping and another controller ran is in the "
     "count, so both metrics have the same denominator. `none` is not a noise type and is "
     "left out.")
 
@@ -120,6 +131,24 @@ def estimate(cell: Cell | list[Cell] | None, key: str) -> Estimate | None:
     return Estimate(s["mean"], s["ci95"] if s["n"] > 1 else 0.0, s["n"])
 
 
+def by_seed(cell: Cell | list[Cell] | None, key: str) -> dict[int, float]:
+    """A cell's claim values by seed (the runs that name their seed).
+
+    Parameters
+    ----------
+    cell : Cell, list of Cell or None
+        The seeds' first-step metrics on one axis.
+    key : {"overshoot", "settling_time"}
+        The metric, as the claim counts it (an overshoot that never rose: none).
+
+    Returns
+    -------
+    dict of int to float
+        seed -> value (NaN where it does not exist).
+    """
+    return {c.seed: _claim_value(c, key) for c in samples(cell) if c.seed is not None}
+
+
 def winners(cells: Cells, noise: str, axis: str, key: str, controllers: list[str]) -> list[str]:
     """The controllers with the smallest mean of a metric in one cell.
 
@@ -177,7 +206,17 @@ def claim_cell(cells: Cells, noise: str, axis: str, key: str, controllers: list[
     unseparated = []
     for c in others:
         theirs = estimate(cells[(noise, c, axis)], key)
-        if theirs is None or ours.high < theirs.low:
+        if theirs is None:
+            continue
+        paired = paired_comparison(by_seed(cells[(noise, CLAIMED, axis)], key),
+                                   by_seed(cells[(noise, c, axis)], key))
+        if paired is not None:
+            if paired.p >= SIGNIFICANCE:
+                unseparated.append(f"{c} ({paired.text()})")
+            elif paired.difference < 0:
+                return f"{axis}: {c} lower ({paired.text()})"
+            continue
+        if ours.high < theirs.low:
             continue
         if theirs.high < ours.low:
             return f"{axis}: {c} {theirs.text()} < {ours.text()}"

@@ -158,6 +158,9 @@ def main(argv: list[str] | None = None) -> int:
     add_window_option(p)
     p = sub.add_parser("statistics", help="Monte Carlo statistics of a run_campaign.py folder")
     p.add_argument("campaign", type=Path)
+    p.add_argument("--bootstrap", action="store_true",
+                   help="add each mean's 95 %% percentile bootstrap interval (10,000 "
+                        "resamples, seeded)")
     add_band_option(p)
     add_window_option(p)
     args = parser.parse_args(argv)
@@ -184,7 +187,7 @@ def main(argv: list[str] | None = None) -> int:
                       + "".join("\n" + line for line in after))
         elif args.command == "statistics":
             from run_analysis.statistics import build_statistics_report
-            print(build_statistics_report(args.campaign, band, window)[0])
+            print(build_statistics_report(args.campaign, band, window, args.bootstrap)[0])
         elif args.command == "plot":
             from run_analysis.plot import plot_runs
             run_dirs = [run_folder(r) for r in args.runs]

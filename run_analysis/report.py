@@ -19,7 +19,7 @@ import math
 import multiprocessing
 import os
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Callable
 
@@ -31,7 +31,7 @@ from run_analysis.claim import Cell, Cells, claim_check, samples, winners
 from run_analysis.metrics import (AXES, AXIS_UNITS, DEFAULT_BAND, DEFAULT_HOLD, StepMetrics, fmt,
                                   run_metrics, run_window, window_text)
 from run_analysis.reader import load_run
-from run_analysis.summary import ENGINE_NOTES, interval_text, one_engine, summarize
+from run_analysis.summary import ENGINE_NOTES, LOWER_BOUNDS, interval_text, one_engine, summarize
 from quad_contract.paper import PAPER_LAWS, PAPER_NOISES
 from quad_contract.threads import fork_is_safe
 
@@ -95,13 +95,15 @@ def _paper_values() -> dict[tuple[str, str, str], Cell]:
     return out
 
 
-def first_steps(rows: list[StepMetrics]) -> dict[str, Cell]:
+def first_steps(rows: list[StepMetrics], seed: int | None = None) -> dict[str, Cell]:
     """Each axis's first step, as the paper's tables take it.
 
     Parameters
     ----------
     rows : list of StepMetrics
         A run's metrics (run_metrics), in step order.
+    seed : int, optional
+        The run's seed, which pairs it with other laws' runs of that seed.
 
     Returns
     -------
@@ -110,7 +112,7 @@ def first_steps(rows: list[StepMetrics]) -> dict[str, Cell]:
     """
     out = {}
     for m in rows:
-        out.setdefault(m.axis, Cell(m.rise_time, m.overshoot, m.settling_time))
+        out.setdefault(m.axis, Cell(m.rise_time, m.overshoot, m.settling_time, seed))
     return out
 
 
@@ -145,7 +147,7 @@ def _cell_text(cell: Cell | list[Cell] | None, key: str) -> str:
     if len(values) == 1:
         return fmt(values[0])
     s = summarize(values)
-    return interval_text(s, bounded_below=key == "overshoot")
+    return interval_text(s, lower_bound=LOWER_BOUNDS.get(key), of=len(values))
 
 
 def _noise_table(cells: Cells, noise: str, controllers: list[str],
@@ -276,11 +278,12 @@ def _draw_and_measure(job: NoiseJob) -> tuple[Cells, Cells, dict[tuple[str, str]
             data = load_run(run.run_dir)
             shown.setdefault(name, []).append(data)
             for cells, band in ((at_band, job.band), (at_paper, paper_band)):
+                seed = run.manifest.get("seed")
                 firsts = {} if run.diverged else first_steps(run_metrics(data, band=band,
-                                                                           window=job.window))
+                                                                           window=job.window), seed)
                 for axis in AXES:
                     cells.setdefault((job.noise, controller, axis), []).append(
-                        firsts.get(axis, NONE))
+                        firsts.get(axis, replace(NONE, seed=seed)))
         if diverged:
             notes[(job.noise, controller)] = (
                 f"diverged at t = {diverged[0].manifest.get('ended_at_s', math.nan):.2f} s"

@@ -21,9 +21,10 @@ import numpy as np
 from quad_contract.runfolder import (BAG_DIR, DEFAULT_METRICS_WINDOW, ENGINE_GRAPH, METRICS_WINDOW,
                                      engine_of, read_manifest)
 from run_analysis.runs import campaign_runs
-from run_analysis.metrics import AXES, run_metrics, window_text
+from run_analysis.metrics import AXES, fmt, run_metrics, window_text
 from run_analysis.reader import load_run
-from run_analysis.summary import CROSSES_ZERO_NOTE, ENGINE_NOTES, interval_text, one_engine, summarize
+from run_analysis.summary import (CROSSES_ZERO_NOTE, ENGINE_NOTES, LOWER_BOUNDS, bootstrap_ci,
+                                  interval_text, one_engine, summarize, wilson_interval)
 
 METRIC_KEYS = ("rise_time", "overshoot", "settling_time", "steady_state_error")
 STEP_KEYS = METRIC_KEYS[:3]  # the paper's three
@@ -107,21 +108,26 @@ def _run_records(run_dir: Path, band: float, window: float | None) -> list[dict[
                                       for k in METRIC_KEYS}} for axis in AXES]
 
 
-def campaign_statistics(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
+def campaign_statistics(records: list[dict[str, Any]], bootstrap: bool = False
+                        ) -> list[dict[str, Any]]:
     """The statistics of a campaign's runs over their seeds.
 
     Parameters
     ----------
     records : list of dict
         One per (run, axis): its coordinates, engine, status and first-step metrics.
+    bootstrap : bool, optional
+        Add each metric's 95 % percentile bootstrap interval of the mean (summary.bootstrap_ci).
 
     Returns
     -------
     list of dict
         A row per (controller, noise, scale, injection, swept values..., axis): runs,
-        engine, for each metric its n, mean, std (n - 1) and ci95 (Student t) over the runs
-        where it exists (s, %, s, rad or m), the settled, diverged and failed fractions
-        (0..1), and the run with the worst overshoot.
+        engine, for each metric its n, mean, std (n - 1), ci95 (Student t), median, q1 and
+        q3 over the runs where it exists (s, %, s, rad or m), and with bootstrap its
+        percentile bootstrap interval (boot_low, boot_high); the settled, diverged and failed
+        fractions (0..1), the first two with their 95 % Wilson interval (settled_low,
+        settled_high, ...); and the run with the worst overshoot.
     """
     group = GROUP + tuple(_swept_keys(records))
     groups: dict[tuple, list[dict]] = defaultdict(list)
@@ -135,11 +141,18 @@ def campaign_statistics(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
         entry["runs"] = n
         entry["engine"] = rows[0]["engine"]  # one per table: _collect_records refuses a mix
         for metric in METRIC_KEYS:
-            for stat, value in summarize([r[metric] for r in rows]).items():
+            values = [r[metric] for r in rows]
+            for stat, value in summarize(values).items():
                 entry[f"{metric}_{stat}"] = value
-        entry["settled_fraction"] = sum(np.isfinite(r["settling_time"]) for r in rows) / n
-        entry["diverged_fraction"] = sum(r["status"] == "diverged" for r in rows) / n
-        entry["failed_fraction"] = sum(r["status"] not in ("finished", "diverged") for r in rows) / n
+            if bootstrap:
+                entry[f"{metric}_boot_low"], entry[f"{metric}_boot_high"] = bootstrap_ci(values)
+        counts = {"settled": sum(np.isfinite(r["settling_time"]) for r in rows),
+                  "diverged": sum(r["status"] == "diverged" for r in rows),
+                  "failed": sum(r["status"] not in ("finished", "diverged") for r in rows)}
+        for name, k in counts.items():
+            entry[f"{name}_fraction"] = k / n
+            if name != "failed":   # a fraction of the vehicle's behaviour: its 95 % Wilson interval
+                entry[f"{name}_low"], entry[f"{name}_high"] = wilson_interval(int(k), n)
         finite = [r for r in rows if np.isfinite(r["overshoot"])]
         entry["worst_overshoot_run"] = max(finite, key=lambda r: r["overshoot"])["run_dir"] \
             if finite else ""
@@ -157,8 +170,22 @@ def _write_statistics(out: Path, table: list[dict[str, Any]]) -> None:
 
 
 def _pm(row: dict, metric: str, digits: int = 2) -> str:
-    return interval_text({k: row[f"{metric}_{k}"] for k in ("n", "mean", "ci95")},
-                         bounded_below=metric == "overshoot", digits=digits)
+    """A cell: mean ± CI (cut at the metric's bound), n of the runs, then median [IQR]."""
+    text = interval_text({k: row[f"{metric}_{k}"] for k in ("n", "mean", "ci95")},
+                         lower_bound=LOWER_BOUNDS.get(metric), digits=digits, of=row["runs"])
+    if row[f"{metric}_n"] > 1:
+        text += (f"<br>median {fmt(row[f'{metric}_median'], digits)} "
+                 f"[{fmt(row[f'{metric}_q1'], digits)}, {fmt(row[f'{metric}_q3'], digits)}]")
+    if f"{metric}_boot_low" in row and row[f"{metric}_n"] > 1:
+        text += (f"<br>bootstrap {fmt(row[f'{metric}_boot_low'], digits)} to "
+                 f"{fmt(row[f'{metric}_boot_high'], digits)}")
+    return text
+
+
+def _fraction(row: dict, name: str) -> str:
+    """A fraction of the runs with its 95 % Wilson interval: ``70 % (40-89 %)``."""
+    return (f"{row[f'{name}_fraction']:.0%} ({row[f'{name}_low']:.0%}-"
+            f"{row[f'{name}_high']:.0%})")
 
 
 def _run_link(run_dir: str, engine: str, out: Path) -> str:
@@ -199,14 +226,14 @@ def _markdown(table: list[dict[str, Any]], out: Path) -> str:
                 lines.append(f"| {axis} {r['controller']} | {_pm(r, 'rise_time')} | "
                              f"{_pm(r, 'overshoot')} | {_pm(r, 'settling_time')} | "
                              f"{_pm(r, 'steady_state_error', digits=3)} | "
-                             f"{r['settled_fraction']:.0%} | {r['diverged_fraction']:.0%} | "
+                             f"{_fraction(r, 'settled')} | {_fraction(r, 'diverged')} | "
                              f"{r['failed_fraction']:.0%} | {link} |")
         lines.append("")
     return "\n".join(lines)
 
 
 def _claim_sections(records: list[dict[str, Any]]) -> list[str]:
-    """The paper's claim over the seeds, per (scale, injection): means with 95 % CIs."""
+    """The paper's claim over the seeds, per (scale, injection): paired on common seeds."""
     from run_analysis.claim import CLAIM_RULE, Cell, claim_check
     lines = [CLAIM_RULE, ""]
     keys = ("scale", "injection", *_swept_keys(records))
@@ -216,7 +243,7 @@ def _claim_sections(records: list[dict[str, Any]]) -> list[str]:
         for r in records:
             if all(r[k] == v for k, v in where.items()):
                 cells.setdefault((r["noise"], r["controller"], r["axis"]), []).append(
-                    Cell(*(r[k] for k in STEP_KEYS)))
+                    Cell(*(r[k] for k in STEP_KEYS), seed=r["seed"]))
         noises = sorted({key[0] for key in cells})
         controllers = sorted({key[1] for key in cells})
         swept = "".join(f", {k} = {v}" for k, v in where.items() if ":" in k)
@@ -266,8 +293,8 @@ def x_label(key: str, root: Path) -> str:
     return key
 
 
-def build_statistics_report(root: Path, band: float, window: float | None = None
-                            ) -> tuple[Path, list[dict[str, Any]]]:
+def build_statistics_report(root: Path, band: float, window: float | None = None,
+                            bootstrap: bool = False) -> tuple[Path, list[dict[str, Any]]]:
     """Write a campaign's statistics report, from its runs alone.
 
     Parameters
@@ -278,6 +305,8 @@ def build_statistics_report(root: Path, band: float, window: float | None = None
         The settling band, a fraction of the step (a spec's ``band:`` is in percent).
     window : float, optional
         s each step is scored over; each run's own (its scenario's) by default.
+    bootstrap : bool, optional
+        Add each mean's 95 % percentile bootstrap interval (10,000 resamples, seeded).
 
     Returns
     -------
@@ -298,7 +327,7 @@ def build_statistics_report(root: Path, band: float, window: float | None = None
     records = _collect_records(root, band, window)  # before anything is written: it may refuse
     engine = records[0]["engine"]  # the one engine: _collect_records refuses a mix
     out.mkdir(parents=True, exist_ok=True)
-    table = campaign_statistics(records)
+    table = campaign_statistics(records, bootstrap)
     _write_statistics(out, table)
     from run_analysis.figures import robustness_figure
     drawn = []
@@ -320,8 +349,11 @@ def build_statistics_report(root: Path, band: float, window: float | None = None
         f"first step per axis, scored over "
         f"{window_text({r[METRICS_WINDOW] for r in records})}, settling band "
         f"±{band * 100:g} %; mean ± 95 % CI of the mean over "
-        "the seeds where the metric exists (n, shown for every cell), Student t. 'runs "
-        "settled' is the fraction of the runs that settled on that axis; 'worst overshoot' "
+        "the seeds where the metric exists (n, shown for every cell), Student t; below it "
+        "the median and the interquartile range [first, third quartile]"
+        f"{', and the 95 % percentile bootstrap interval of the mean' if bootstrap else ''}. "
+        "'runs settled' is the fraction of the runs that settled on that axis, 'diverged' "
+        "that diverged, each with its 95 % Wilson interval; 'worst overshoot' "
         f"opens the {'bag' if engine == ENGINE_GRAPH else 'folder'} of the run with the largest "
         "overshoot on it.", CROSSES_ZERO_NOTE, "",
         *drawn, "", _markdown(table, out),

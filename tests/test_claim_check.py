@@ -50,3 +50,37 @@ def test_without_a_noise_color_it_says_what_is_missing():
     cells = cells_for("none", "roll", pid=(0.5, 5.0, 1.0), backstepping=(0.4, 6.0, 2.0))
     assert claim_check(cells, ["none"], CONTROLLERS) == [
         "- needs a noise color (the claim is about noise types; `none` is not one)"]
+
+
+def seeded(settling, offset=0.0):
+    return [Cell(0.5, 1.0, s + offset, seed) for seed, s in enumerate(settling)]
+
+
+def test_laws_on_the_same_seeds_are_compared_in_pairs():
+    # The seeds' spread is wide, so the means' intervals overlap ('not separable'), but
+    # on every seed backstepping settles 0.1 s sooner: the paired test separates them.
+    import scipy.stats
+    spread = [1.0, 2.0, 3.5, 1.5, 2.5]
+    cells = {("white", "backstepping", "roll"): seeded(spread),
+             ("white", "pid", "roll"): seeded([s + d for s, d in
+                                               zip(spread, [0.1, 0.12, 0.08, 0.11, 0.09])])}
+    unpaired = {k: [Cell(c.rise_time, c.overshoot, c.settling_time) for c in v]
+                for k, v in cells.items()}
+    assert "not separable" in claim_cell(unpaired, "white", "roll", "settling_time",
+                                         ["pid", "backstepping"])
+    assert claim_cell(cells, "white", "roll", "settling_time", ["pid", "backstepping"]) == ""
+    worse = {("white", "backstepping", "roll"): cells[("white", "pid", "roll")],
+             ("white", "pid", "roll"): cells[("white", "backstepping", "roll")]}
+    verdict = claim_cell(worse, "white", "roll", "settling_time", ["pid", "backstepping"])
+    p = scipy.stats.ttest_rel([c.settling_time for c in worse[("white", "pid", "roll")]],
+                              [c.settling_time for c in worse[("white", "backstepping", "roll")]])
+    assert verdict.startswith("roll: pid lower (paired t, n=5: difference -0.10 ± ")
+    assert f"p = {p.pvalue:.2g}, d_z = " in verdict
+
+
+def test_a_paired_difference_the_test_cannot_tell_is_not_separable_and_says_the_test():
+    cells = {("white", "backstepping", "roll"): seeded([1.0, 2.0, 3.0, 1.5, 2.5, 2.0, 1.2]),
+             ("white", "pid", "roll"): seeded([1.1, 1.9, 3.1, 1.4, 2.6, 1.9, 1.3])}
+    verdict = claim_cell(cells, "white", "roll", "settling_time", ["pid", "backstepping"])
+    assert verdict.startswith("roll: not separable, backstepping ")
+    assert "pid (Wilcoxon signed-rank, n=7: difference " in verdict and ", r = " in verdict

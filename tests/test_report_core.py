@@ -10,7 +10,7 @@ from run_analysis.claim import Cell, claim_cell
 from run_analysis.figure_style import band_edges
 from run_analysis.spectrum_figures import slope_label
 from run_analysis.runs import check_one_setup, find_runs, setup_differences
-from run_analysis.summary import CROSSES_ZERO, interval_text, summarize
+from run_analysis.summary import CROSSES_ZERO, LOWER_BOUNDS, interval_text, summarize
 
 PARAMS = {"/**": {"ros__parameters": {"duration": 20.0, "mass": 0.65}},
           "quad_plant": {"ros__parameters": {"reference_times": [0.0, 1.0]}},
@@ -122,14 +122,25 @@ def test_the_confidence_interval_is_student_t_s():
     assert three["std"] == pytest.approx(math.sqrt(7.0), rel=1e-12)  # mean 3: (4 + 1 + 9) / 2
 
 
-def test_n_is_always_shown_and_an_overshoot_interval_below_zero_is_flagged():
+def test_n_is_always_shown_and_an_interval_past_its_bound_is_cut_and_flagged():
     assert interval_text(summarize([2.0])) == "2.00 (n=1)"
     assert interval_text(summarize([])) == "– (n=0)"
     wide = summarize([0.0, 0.0, 3.0])
     assert wide["mean"] - wide["ci95"] < 0
-    assert interval_text(wide, bounded_below=True).endswith(f"(n=3) {CROSSES_ZERO}")
-    assert CROSSES_ZERO not in interval_text(wide)             # rise time: no such bound
-    assert CROSSES_ZERO not in interval_text(summarize([5.0, 5.2, 5.1]), bounded_below=True)
+    # Settling times read '8.60 ± 20.56 (n=3)', reaching below 0 without the mark.
+    for key in ("rise_time", "overshoot", "settling_time"):
+        text = interval_text(wide, lower_bound=LOWER_BOUNDS[key])
+        assert text == f"1.00 (0.00 to {1 + wide['ci95']:.2f}) {CROSSES_ZERO} (n=3)"
+    assert "steady_state_error" not in LOWER_BOUNDS           # an error may be either sign
+    assert CROSSES_ZERO not in interval_text(wide)
+    assert CROSSES_ZERO not in interval_text(summarize([5.0, 5.2, 5.1]), lower_bound=0.0)
+
+
+def test_a_conditional_n_is_spelled_out():
+    # '(n=1)' in a cell of 3 seeds read like a mean of all three.
+    assert interval_text(summarize([2.0]), of=3) == "2.00 (n=1 of 3)"
+    assert interval_text(summarize([2.0, 2.2]), of=2).endswith("(n=2)")
+    assert interval_text(summarize([]), of=3) == "– (n=0 of 3)"
 
 
 def test_the_band_follows_each_step_and_is_absent_before_the_first():
