@@ -11,47 +11,10 @@ from __future__ import annotations
 from typing import Sequence
 
 from quad_contract import frames
-from quad_contract.frames import flu_to_frd, frd_to_flu
+from quad_contract.frames import (attitude_enu_flu, attitude_ned_frd, enu_to_ned,  # noqa: F401
+                                  flu_to_frd, frd_to_flu, ned_to_enu, quat_multiply)
 
 Vec3 = tuple[float, float, float]
-QuatXYZW = tuple[float, float, float, float]
-
-_S = 0.5 ** 0.5
-Q_ENU_TO_NED = (_S, _S, 0.0, 0.0)   # x, y, z, w: pi about (1, 1, 0)/sqrt(2)
-Q_FLU_TO_FRD = (1.0, 0.0, 0.0, 0.0)  # pi about x
-
-
-def enu_to_ned(v: Sequence[float]) -> Vec3:
-    return (v[1], v[0], -v[2])
-
-
-ned_to_enu = enu_to_ned  # the swap is its own inverse
-
-
-def quat_multiply(a: QuatXYZW, b: QuatXYZW) -> QuatXYZW:
-    """Hamilton product a * b, both (x, y, z, w)."""
-    ax, ay, az, aw = a
-    bx, by, bz, bw = b
-    return (aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-            aw * bw - ax * bx - ay * by - az * bz)
-
-
-def attitude_to_px4(q_enu_flu: QuatXYZW) -> tuple[float, float, float, float]:
-    """Bench attitude (FLU into ENU, x y z w) to PX4's q (FRD into NED) as (w, x, y, z)."""
-    x, y, z, w = quat_multiply(quat_multiply(Q_ENU_TO_NED, q_enu_flu), Q_FLU_TO_FRD)
-    if w < 0:  # one of the two equal quaternions, PX4's habit of w >= 0
-        x, y, z, w = -x, -y, -z, -w
-    return (w, x, y, z)
-
-
-def attitude_from_px4(q_wxyz: Sequence[float]) -> QuatXYZW:
-    """PX4's q (w, x, y, z; FRD into NED) to the bench attitude (FLU into ENU, x y z w)."""
-    w, x, y, z = q_wxyz
-    inverse_e2n = (-Q_ENU_TO_NED[0], -Q_ENU_TO_NED[1], -Q_ENU_TO_NED[2], Q_ENU_TO_NED[3])
-    return quat_multiply(quat_multiply(inverse_e2n, (x, y, z, w)), Q_FLU_TO_FRD)
-
 
 def wrench_to_setpoints(u: Sequence[float], max_thrust: float, max_torque: Sequence[float]
                         ) -> tuple[Vec3, Vec3]:
@@ -119,5 +82,5 @@ def odometry_fields(pose: Sequence[float], twist: Sequence[float]
     and FLU into ENU) and twist (body FLU velocity, body FLU rates), SI units."""
     roll, pitch, yaw = frames.quaternion_to_euler(*pose[3:7])
     velocity_enu = frames.body_to_world(twist[0:3], roll, pitch, yaw)
-    return (enu_to_ned(pose[0:3]), attitude_to_px4(tuple(pose[3:7])),  # type: ignore[arg-type]
+    return (enu_to_ned(pose[0:3]), attitude_ned_frd(tuple(pose[3:7])),  # type: ignore[arg-type]
             enu_to_ned(velocity_enu), flu_to_frd(twist[3:6]))

@@ -6,7 +6,8 @@ Conventions (REP 103): the world frame is ENU-like with z up, the body frame is 
 Rz(psi) Ry(theta) Rx(phi), the transpose of the paper's Eq. 5.
 
 The paper's model (Eqs. 20-22) is written in Euler-angle rates; ROS messages carry body
-rates (p, q, r). Eqs. 6-7 convert between them.
+rates (p, q, r). Eqs. 6-7 convert between them. Flight stacks (PX4, its ULog) work in
+NED (world) and FRD (body): enu_to_ned, flu_to_frd and attitude_ned_frd convert.
 """
 
 from __future__ import annotations
@@ -107,3 +108,43 @@ def flu_to_frd(v: Sequence[float]) -> Vec3:
 
 
 frd_to_flu = flu_to_frd
+
+
+# --- NED and FRD, the flight stacks' frames ---
+
+_S = 0.5 ** 0.5
+Q_ENU_TO_NED = (_S, _S, 0.0, 0.0)   # x, y, z, w: pi about (1, 1, 0)/sqrt(2)
+Q_FLU_TO_FRD = (1.0, 0.0, 0.0, 0.0)  # pi about x
+
+
+def enu_to_ned(v: Sequence[float]) -> Vec3:
+    return (v[1], v[0], -v[2])
+
+
+ned_to_enu = enu_to_ned  # the swap is its own inverse
+
+
+def quat_multiply(a: Quat, b: Quat) -> Quat:
+    """Hamilton product a * b, both (x, y, z, w)."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+            aw * bw - ax * bx - ay * by - az * bz)
+
+
+def attitude_ned_frd(q_enu_flu: Quat) -> tuple[float, float, float, float]:
+    """An attitude (FLU into ENU, x y z w) as a flight stack's (FRD into NED), as (w, x, y, z)
+    with w >= 0: PX4's VehicleOdometry.q and ULog's vehicle_attitude.q."""
+    x, y, z, w = quat_multiply(quat_multiply(Q_ENU_TO_NED, q_enu_flu), Q_FLU_TO_FRD)
+    if w < 0:  # one of the two equal quaternions, PX4's habit of w >= 0
+        x, y, z, w = -x, -y, -z, -w
+    return (w, x, y, z)
+
+
+def attitude_enu_flu(q_wxyz: Sequence[float]) -> Quat:
+    """attitude_ned_frd's inverse: (w, x, y, z), FRD into NED, to (x, y, z, w), FLU into ENU."""
+    w, x, y, z = q_wxyz
+    inverse_e2n = (-Q_ENU_TO_NED[0], -Q_ENU_TO_NED[1], -Q_ENU_TO_NED[2], Q_ENU_TO_NED[3])
+    return quat_multiply(quat_multiply(inverse_e2n, (x, y, z, w)), Q_FLU_TO_FRD)

@@ -18,19 +18,19 @@ def test_body_rates_flu_to_frd():
 
 
 def test_level_vehicle_facing_east_has_ned_heading_of_90_degrees():
-    w, x, y, z = px4.attitude_to_px4((0.0, 0.0, 0.0, 1.0))
+    w, x, y, z = px4.attitude_ned_frd((0.0, 0.0, 0.0, 1.0))
     assert (w, x, y, z) == pytest.approx((math.cos(math.pi / 4), 0.0, 0.0, math.sin(math.pi / 4)))
 
 
 def test_bench_yaw_to_the_north_is_ned_heading_zero():
     q = frames.euler_to_quaternion(0.0, 0.0, math.pi / 2)  # FLU x axis points to ENU y (north)
-    assert px4.attitude_to_px4(q) == pytest.approx((1.0, 0.0, 0.0, 0.0), abs=1e-12)
+    assert px4.attitude_ned_frd(q) == pytest.approx((1.0, 0.0, 0.0, 0.0), abs=1e-12)
 
 
 def test_nose_down_attitude_points_the_nose_down_in_ned():
     """Frames can flip signs of angles; the direction of the nose must not change."""
     q = frames.euler_to_quaternion(0.0, 0.2, math.pi / 2)  # facing north, FLU pitch: nose down
-    w, x, y, z = px4.attitude_to_px4(q)
+    w, x, y, z = px4.attitude_ned_frd(q)
     nose_ned = _rotate((x, y, z, w), (1.0, 0.0, 0.0))
     assert nose_ned[0] > 0.9 and nose_ned[2] > 0.19  # north and down (NED z down)
 
@@ -44,7 +44,7 @@ def _rotate(q, v):
 @pytest.mark.parametrize("rpy", [(0.1, -0.2, 0.3), (-0.5, 0.4, -2.9), (1.0, 1.2, 3.0)])
 def test_attitude_round_trip(rpy):
     q = frames.euler_to_quaternion(*rpy)
-    back = px4.attitude_from_px4(px4.attitude_to_px4(q))
+    back = px4.attitude_enu_flu(px4.attitude_ned_frd(q))
     same = back if back[3] * q[3] >= 0 else tuple(-c for c in back)
     assert same == pytest.approx(q, abs=1e-12)
 
@@ -54,7 +54,7 @@ def test_frd_vector_equals_flu_vector_rotated_by_the_px4_attitude():
     q = frames.euler_to_quaternion(0.3, -0.1, 0.8)
     v_flu = (0.2, -0.4, 1.0)
     v_enu = frames.body_to_world(v_flu, 0.3, -0.1, 0.8)
-    w, x, y, z = px4.attitude_to_px4(q)
+    w, x, y, z = px4.attitude_ned_frd(q)
     assert _rotate((x, y, z, w), px4.flu_to_frd(v_flu)) == pytest.approx(px4.enu_to_ned(v_enu))
 
 
@@ -81,7 +81,7 @@ def test_vehicle_odometry_fields_are_ned_frd_from_the_bench_state():
     twist = (0.5, 0.0, 0.0, 0.0, 0.0, 0.2)   # body forward = east when level, yaw 0; FLU rates
     position, q, velocity, rates = px4.odometry_fields(pose, twist)
     assert position == (2.0, 1.0, -3.0)
-    assert q == pytest.approx(px4.attitude_to_px4(pose[3:7]))
+    assert q == pytest.approx(px4.attitude_ned_frd(pose[3:7]))
     assert velocity == pytest.approx((0.0, 0.5, 0.0))   # east is NED y
     assert rates == pytest.approx((0.0, 0.0, -0.2))     # FRD z down
 
