@@ -156,6 +156,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=Path, help="report folder (default RUNS/report)")
     add_band_option(p)
     add_window_option(p)
+    p = sub.add_parser("export", help="a run's signals as .csv, .parquet, .mat (MATLAB) or "
+                                      ".ulg (PX4's ULog, for Flight Review)")
+    p.add_argument("run", type=Path)
+    p.add_argument("file", type=Path, help="the file to write; its suffix says the format")
     p = sub.add_parser("statistics", help="Monte Carlo statistics of a run_campaign.py folder")
     p.add_argument("campaign", type=Path)
     p.add_argument("--bootstrap", action="store_true",
@@ -185,6 +189,15 @@ def main(argv: list[str] | None = None) -> int:
                                            loops_line(run.manifest)) if line]
                 print((note + "\n" if note else "") + metrics_table(rows)
                       + "".join("\n" + line for line in after))
+        elif args.command == "export":
+            from run_analysis.actuators import vehicle_of
+            from run_analysis.exports import export
+            from run_analysis.reader import load_run
+            run_dir = run_folder(args.run)
+            if args.file.is_dir():
+                raise ValueError(f"{args.file} is a folder: give a file in it, e.g. "
+                                 f"{args.file / 'run.csv'}")
+            print(export(args.file, load_run(run_dir), vehicle_of(run_dir)))
         elif args.command == "statistics":
             from run_analysis.statistics import build_statistics_report
             print(build_statistics_report(args.campaign, band, window, args.bootstrap)[0])
@@ -197,7 +210,7 @@ def main(argv: list[str] | None = None) -> int:
         else:
             from run_analysis.report import build_report
             print(build_report(args.runs, args.out, band=band, window=window))
-    except (OSError, ValueError) as err:
+    except (OSError, ValueError, ImportError) as err:   # ImportError: an extra not installed
         print(f"error: {error_text(err)}", file=sys.stderr)
         return 2
     return 0

@@ -141,7 +141,7 @@ def simulate(noise: str, controller: str, *, duration: float | None = None,
     began = time.perf_counter()
     data = simulate_scenario(scenario)
     data.manifest["tags"] = {topics.NOISE_LEVEL_TAG: noise_level}
-    return Simulation(data, time.perf_counter() - began)
+    return Simulation(data, time.perf_counter() - began, scenario.plant_vehicle())
 
 
 def simulate_batch(noise: str, controller: str, *, seeds: Iterable[int] = (0,),
@@ -210,7 +210,7 @@ def simulate_batch(noise: str, controller: str, *, seeds: Iterable[int] = (0,),
                               f"tags {tags}")
                 raise data
             data.manifest["tags"] = tags
-            out.append(Simulation(data, wall))
+            out.append(Simulation(data, wall, scenario.plant_vehicle()))
         if progress:
             progress(len(out), len(runs))
     return out

@@ -11,6 +11,8 @@ from typing import Any
 import numpy as np
 
 from quad_contract.runfolder import MANIFEST, read_manifest, run_folder
+from quad_contract.vehicle import QuadParams
+from run_analysis import exports
 from run_analysis.columns import ARRAYS, columns  # the arrays a Run hands on
 from run_analysis.metrics import StepMetrics, band_from_percent, checked_window
 from quadsil.api.checks import ArgumentError, expect, is_path
@@ -165,16 +167,79 @@ class Signals:
         Path
             path; values with 9 significant digits, in SI units.
         """
-        if not isinstance(path, (str, Path)):
-            raise ArgumentError(f"to_csv path: expected a file path, got {path!r}")
-        if Path(path).is_dir():   # np.savetxt raised IsADirectoryError
-            raise ArgumentError(f"to_csv path {str(path)!r} is a folder: give a file in it, "
-                                f"e.g. {str(Path(path) / 'run.csv')!r}")
-        columns = self.columns()
-        table = np.column_stack(list(columns.values()))
-        np.savetxt(path, table, delimiter=",", header=",".join(columns), comments="",
-                   fmt="%.9g")
-        return Path(path)
+        return exports.write_csv(_file_path(path, "to_csv", "run.csv"), self.data)
+
+    def to_parquet(self, path: Path | str) -> Path:
+        """Write the columns as a Parquet file (pandas and pyarrow: the ``parquet`` extra,
+        pip install -e '.[parquet]').
+
+        Parameters
+        ----------
+        path : path
+            The file to write.
+
+        Returns
+        -------
+        Path
+            path: a column per signal (``columns``), one row per control step.
+        """
+        return exports.write_parquet(_file_path(path, "to_parquet", "run.parquet"), self.data)
+
+    def to_mat(self, path: Path | str) -> Path:
+        """Write the columns as a MATLAB .mat file (scipy.io.savemat, version 5).
+
+        Parameters
+        ----------
+        path : path
+            The file to write.
+
+        Returns
+        -------
+        Path
+            path: each signal a column vector named as ``columns`` names it (``t_s``,
+            ``roll_rad``, ...), and ``run``, a struct of what names the run (noise,
+            controller, seed, engine, status). In MATLAB: ``load('run.mat'); plot(t_s,
+            roll_rad)``.
+        """
+        return exports.write_mat(_file_path(path, "to_mat", "run.mat"), self.data)
+
+    def to_ulog(self, path: Path | str) -> Path:
+        """Write the run as a PX4 ULog file, for Flight Review (run_analysis.ulog).
+
+        Parameters
+        ----------
+        path : path
+            The .ulg file to write.
+
+        Returns
+        -------
+        Path
+            path: attitude, attitude setpoint, rates, local position, thrust and torque
+            setpoints and motor outputs, one message each per control step, under PX4's
+            topic names and in its frames (NED, FRD).
+        """
+        return exports.write_ulog(_file_path(path, "to_ulog", "run.ulg"), self.data,
+                                  self.vehicle())
+
+    def vehicle(self) -> QuadParams:
+        """The plant's vehicle.
+
+        Returns
+        -------
+        QuadParams
+            Table 1's here; a Run's and a Simulation's own.
+        """
+        return QuadParams()
+
+
+def _file_path(path: Any, method: str, example: str) -> Path:
+    """path as a file to write, or ArgumentError (one line) naming what to give instead."""
+    if not isinstance(path, (str, Path)):
+        raise ArgumentError(f"{method} path: expected a file path, got {path!r}")
+    if Path(path).is_dir():   # np.savetxt raised IsADirectoryError
+        raise ArgumentError(f"{method} path {str(path)!r} is a folder: give a file in it, "
+                            f"e.g. {str(Path(path) / example)!r}")
+    return Path(path)
 
 
 class Run(Signals):
@@ -196,6 +261,17 @@ class Run(Signals):
         from run_analysis.reader import load_run
         return load_run(self.run_dir)
 
+    def vehicle(self) -> QuadParams:
+        """The plant's vehicle.
+
+        Returns
+        -------
+        QuadParams
+            As the run's params.yaml set it (kg, m, N s^2, ...).
+        """
+        from run_analysis.actuators import vehicle_of
+        return vehicle_of(self.run_dir)
+
 
 def _timing(run_dir: Path) -> dict[str, Any]:
     try:
@@ -212,10 +288,21 @@ class Simulation(Signals):
     duration, status: finished or diverged); ``wall_time`` is the s it took.
     """
 
-    def __init__(self, data, wall_time: float) -> None:
+    def __init__(self, data, wall_time: float, vehicle: QuadParams | None = None) -> None:
         self._data = data
         self.manifest: dict[str, Any] = data.manifest
         self.wall_time = wall_time
+        self._vehicle = vehicle or QuadParams()
+
+    def vehicle(self) -> QuadParams:
+        """The plant's vehicle.
+
+        Returns
+        -------
+        QuadParams
+            As its scenario set it (kg, m, N s^2, ...).
+        """
+        return self._vehicle
 
     @property
     def data(self):
@@ -258,13 +345,16 @@ class Table:
         """
         return _pandas().DataFrame(self.rows)
 
-    def runs_frame(self, band: float | None = None):
-        """Every run's step metrics, not only their statistics.
+    def runs_frame(self, band: float | None = None, window: float | None = None):
+        """Every run's step metrics, not only their statistics (``.to_parquet(path)`` of it
+        with the ``parquet`` extra).
 
         Parameters
         ----------
         band : float, optional
             Settling band in percent of the step, as for ``Run.metrics`` (default 2).
+        window : float, optional
+            s each step is scored over, as for ``Run.metrics`` (default: each run's own).
 
         Returns
         -------
@@ -277,7 +367,7 @@ class Table:
         records = []
         for run_dir in campaign_runs(self.out):
             run = Run(run_dir)
-            metrics = run.metrics(band) if run.status in REPORTED else []
+            metrics = run.metrics(band, window) if run.status in REPORTED else []
             records += metric_records(metrics, {**table_labels(run.manifest),
                                                 "run_dir": str(run_dir)})
         return _pandas().DataFrame(records)
@@ -285,10 +375,5 @@ class Table:
 
 def _pandas():
     """pandas, an optional extra: quadsil does not require it (to_csv needs nothing)."""
-    try:
-        import pandas
-    except ImportError:
-        raise ImportError("this needs pandas, which quadsil does not require: "
-                          "pip install pandas") from None
-    return pandas
+    return exports.optional("pandas", "pandas")
 

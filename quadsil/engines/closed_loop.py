@@ -131,7 +131,7 @@ def loop_setup(scenario: Scenario) -> LoopSetup:
     return LoopSetup(
         law_class, gains,
         quad_params({p.name: scenario.value(ctrl, p.name) for p in VEHICLE_PARAMS}),
-        quad_params({p.name: scenario.value(plant, p.name) for p in VEHICLE_PARAMS}),
+        scenario.plant_vehicle(),
         StepSchedule(*(scenario.value(plant, f"reference_{n}")
                        for n in ("times", "roll", "pitch", "yaw", "altitude"))),
         np.array([v for n in ("position", "velocity", "euler", "euler_rates")

@@ -26,7 +26,7 @@ from metrics_recorder.config import RECORDER_PARAMS
 from noise_injector.config import NOISE_PARAMS
 from quad_controllers.laws import CONTROLLER_PARAMS, LAWS, LawError, all_law_params
 from quad_plant.config import PLANT_PARAMS, lockstep_counts
-from quad_contract.vehicle import VEHICLE_PARAMS
+from quad_contract.vehicle import VEHICLE_PARAMS, QuadParams, quad_params
 from quad_contract.references import StepSchedule
 from quad_contract.stepping import CLOCK_MODE_PARAM
 from quad_contract import topics
@@ -193,6 +193,10 @@ class Scenario:
                 run_keys.SEED.label: self.named(run_keys.SEED),
                 run_keys.DURATION.label: self.named(run_keys.DURATION),
                 run_keys.CLOCK_MODE.label: clock_mode}
+
+    def plant_vehicle(self) -> QuadParams:
+        """The vehicle the plant simulates (Table 1's where the scenario does not say)."""
+        return quad_params({p.name: self.value(topics.PLANT_NODE, p.name) for p in VEHICLE_PARAMS})
 
     def scoring(self) -> dict[str, Any]:
         """What the manifest says of how the run's steps are scored (its metrics window),
