@@ -30,6 +30,7 @@ from quad_contract.runfolder import engine_of
 from run_analysis.claim import Cell, Cells, claim_check, samples, winners
 from run_analysis.metrics import (AXES, AXIS_UNITS, DEFAULT_BAND, DEFAULT_HOLD, StepMetrics, fmt,
                                   run_metrics, run_window, window_text)
+from run_analysis.html_report import write_html
 from run_analysis.reader import load_run
 from run_analysis.summary import ENGINE_NOTES, LOWER_BOUNDS, interval_text, one_engine, summarize
 from quad_contract.paper import PAPER_LAWS, PAPER_NOISES
@@ -435,7 +436,8 @@ def build_report(root: Path, out: Path | None = None, band: float = DEFAULT_BAND
     Returns
     -------
     Path
-        OUT/report.md; beside it a table, a CSV and a figure per noise color.
+        OUT/report.md; beside it report.html (the same in one file, its figures
+        embedded), and a table, a CSV and a figure per noise color.
 
     Raises
     ------
@@ -485,4 +487,5 @@ def build_report(root: Path, out: Path | None = None, band: float = DEFAULT_BAND
         text += _level_section(level, [r for r in runs if r.key[0] == level], at_band[level],
                               at_paper[level], notes[level], out, band, paper)
     (out / "report.md").write_text("\n".join(text) + "\n")
+    write_html(out / "report.md")   # the same, one file with its figures, to send
     return out / "report.md"
