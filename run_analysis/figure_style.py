@@ -32,6 +32,9 @@ ZOOM_S = 3.0  # s after the first step in the zoomed column: long enough to see 
 # One colour per built-in controller in every figure and report, whichever others are
 # drawn beside it (it was the k-th series' colour: green in one report, orange in another).
 CONTROLLER_COLORS = {"pid": SERIES[0], "lyapunov": SERIES[1], "backstepping": SERIES[2]}
+# The rest (a plug-in law, a flight stack, an external controller) take colours no built-in
+# one has: a plug-in law was drawn in Lyapunov's orange.
+OTHER_COLORS = tuple(c for c in SERIES if c not in CONTROLLER_COLORS.values())
 
 
 LINE_STYLES = ("-", "--", "-.", ":")
@@ -47,8 +50,8 @@ def series_style(k: int, label: str = "") -> dict[str, str]:
         Its place among the series.
     label : str, optional
         Its label: a built-in controller named in it (as a word) gives its own colour,
-        else the k-th colour; then again dashed, dash-dotted. For several series drawn
-        together, ``series_styles``.
+        else the k-th of the others' (OTHER_COLORS); then again dashed, dash-dotted. For
+        several series drawn together, ``series_styles``.
 
     Returns
     -------
@@ -62,8 +65,9 @@ def series_styles(labels: Sequence[str]) -> dict[str, dict[str, str]]:
     """Colour and line style of each series drawn together, each told apart.
 
     A built-in controller keeps its own colour (CONTROLLER_COLORS) in every figure; the
-    others take the k-th colour. Series that share a colour (two runs of one controller)
-    differ in line style: solid, dashed, dash-dotted, dotted, in their order.
+    others take, in their order, colours no built-in one has (OTHER_COLORS). Series that
+    share a colour (two runs of one controller) differ in line style: solid, dashed,
+    dash-dotted, dotted, in their order.
 
     Parameters
     ----------
@@ -76,17 +80,26 @@ def series_styles(labels: Sequence[str]) -> dict[str, dict[str, str]]:
         label -> ``color`` and ``linestyle``.
     """
     out: dict[str, dict[str, str]] = {}
-    for k, label in enumerate(labels):
-        color = _color(k, label)
+    others = 0
+    for label in labels:
+        color = _built_in_color(label)
+        if color is None:
+            color, others = OTHER_COLORS[others % len(OTHER_COLORS)], others + 1
         same = sum(style["color"] == color for style in out.values())
         out[label] = {"color": color, "linestyle": LINE_STYLES[same % len(LINE_STYLES)]}
     return out
 
 
 def _color(k: int, label: str) -> str:
-    words = label.replace("/", " ").replace(",", " ").split()
-    fixed = next((CONTROLLER_COLORS[w] for w in words if w in CONTROLLER_COLORS), None)
-    return fixed or SERIES[k % len(SERIES)]
+    return _built_in_color(label) or OTHER_COLORS[k % len(OTHER_COLORS)]
+
+
+def _built_in_color(label: str) -> str | None:
+    """A built-in controller's colour when the label names one as a word (its own name or
+    its report label, PID, Lyapunov, backstepping), else None."""
+    words = label.replace("/", " ").replace(",", " ").replace("(", " ").split()
+    return next((CONTROLLER_COLORS[w.lower()] for w in words if w.lower() in CONTROLLER_COLORS),
+                None)
 
 
 def pyplot():
@@ -152,7 +165,10 @@ def band_edges(reference: np.ndarray, band: float) -> tuple[np.ndarray, np.ndarr
 
 
 MAX_LEGEND_COLUMNS = 6
-MAX_SERIES = 3 * len(SERIES)  # runs one figure tells apart: 7 colours, each solid, dashed, dash-dot
+LEGEND_GAP_PX = 4   # between the legend and the panels' top, at 100 dpi
+# Runs one figure tells apart: the others' 4 colours, each in 4 line styles (a built-in
+# controller's runs: its colour in 4).
+MAX_SERIES = len(OTHER_COLORS) * len(LINE_STYLES)
 
 
 def legend_once(fig: Any, axes: Sequence[Any]) -> Any:
@@ -174,16 +190,20 @@ def legend_once(fig: Any, axes: Sequence[Any]) -> Any:
     matplotlib.legend.Legend
         The legend.
     """
+    axes = list(axes)   # a grid's .flat is read twice
     seen: dict[str, Any] = {}
     for ax in axes:
         for handle, label in zip(*ax.get_legend_handles_labels()):
             seen.setdefault(label, handle)
     renderer = fig.canvas.get_renderer()
+    # Just above the panels' top (their titles included), growing upward: however many
+    # rows, it covers no panel, and it sits on them (anchored at the figure's top edge it
+    # floated 60 to 80 px above them); save's tight bounding box takes it in.
+    top = max(ax.get_tightbbox(renderer).y1 for ax in axes)
+    anchor = (top + LEGEND_GAP_PX * fig.dpi / 100) / fig.bbox.height
     for ncol in range(min(len(seen), MAX_LEGEND_COLUMNS), 0, -1):
-        # Above the figure's top edge, growing upward: however many rows, it never covers a
-        # panel (save's tight bounding box takes it in).
         legend = fig.legend(list(seen.values()), list(seen), loc="lower center", ncol=ncol,
-                            frameon=False, bbox_to_anchor=(0.5, 1.0))
+                            frameon=False, bbox_to_anchor=(0.5, anchor), borderaxespad=0.0)
         if ncol == 1 or legend.get_window_extent(renderer).width <= 0.98 * fig.bbox.width:
             return legend
         legend.remove()

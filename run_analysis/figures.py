@@ -69,9 +69,9 @@ def tracking_figure(stem: Path, runs: dict[str, Any], band: float, caption: str,
             grid[row, 1].set_title(f"first {zoom_s:g} s after the step", loc="left")
     for ax in grid[-1]:
         ax.set_xlabel("time t (s)")
+    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.08, top=0.92, wspace=0.24, hspace=0.3)
     legend_once(fig, grid.flat)
     fig.text(0.01, 0.005, caption, fontsize=8, va="bottom", wrap=True)
-    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.08, top=0.92, wspace=0.24, hspace=0.3)
     return save(fig, stem)
 
 
@@ -205,9 +205,9 @@ def commands_figure(stem: Path, runs: dict[str, Any], caption: str,
                 ax.axhline(sign * limit, color="#B00000", lw=0.8, ls="--",
                            label=f"limit ±{limit:g} N m")
     grid[-1].set_xlabel("time t (s)")
+    fig.subplots_adjust(left=0.1, right=0.99, bottom=0.08, top=0.9, hspace=0.15)
     legend_once(fig, grid)
     fig.text(0.01, 0.005, caption, fontsize=8, va="bottom", wrap=True)
-    fig.subplots_adjust(left=0.1, right=0.99, bottom=0.08, top=0.9, hspace=0.15)
     return save(fig, stem)
 
 
@@ -239,14 +239,60 @@ def rotors_figure(stem: Path, runs: dict[str, Any], vehicles: dict[str, Any],
             ax.plot(run.t, run.rotor_speeds[:, i], label=label, **styles[label])
     for i, ax in enumerate(grid):
         ax.set_ylabel(f"rotor {i + 1} ω{i + 1} (rad/s)")
-        for limit in sorted({v.max_rotor_speed for v in vehicles.values()}):
-            ax.axhline(limit, color="#B00000", lw=0.8, ls="--", label=f"limit {limit:g} rad/s")
-        ax.axhline(0.0, color="#B00000", lw=0.8, ls=":", label="0 rad/s (a rotor cannot reverse)")
+        speeds = np.concatenate([run.rotor_speeds[:, i] for run in runs.values()])
+        limits = [(limit, f"limit {limit:g} rad/s", "--")
+                  for limit in sorted({v.max_rotor_speed for v in vehicles.values()})]
+        _limits_in_view(ax, speeds, [*limits, (0.0, "0 rad/s (a rotor cannot reverse)", ":")],
+                        "rad/s")
     grid[-1].set_xlabel("time t (s)")
+    fig.subplots_adjust(left=0.1, right=0.99, bottom=0.08, top=0.9, hspace=0.15)
     legend_once(fig, grid)
     fig.text(0.01, 0.005, caption, fontsize=8, va="bottom", wrap=True)
-    fig.subplots_adjust(left=0.1, right=0.99, bottom=0.08, top=0.9, hspace=0.15)
     return save(fig, stem)
+
+
+def _limits_in_view(ax: Any, values: np.ndarray, limits: list[tuple[float, str, str]],
+                    unit: str) -> None:
+    """The y axis on the data, and each limit drawn where it falls in view or said in the
+    panel where it does not: a 0-1000 rad/s axis flattened rotors near 225 rad/s."""
+    finite = values[np.isfinite(values)]
+    if finite.size == 0:
+        return
+    low, high = float(finite.min()), float(finite.max())
+    pad = max(0.08 * (high - low), 1e-3 * max(abs(high), 1.0))
+    view = (low - pad, high + pad)
+    beyond = []
+    for limit, label, style in limits:
+        if view[0] - 2 * pad <= limit <= view[1] + 2 * pad:
+            ax.axhline(limit, color="#B00000", lw=0.8, ls=style, label=label)
+            view = (min(view[0], limit - pad), max(view[1], limit + pad))
+        else:
+            beyond.append(f"{limit:g} {unit} {'above' if limit > high else 'below'}, not reached")
+    ax.set_ylim(*view)
+    if beyond:
+        ax.text(0.995, 0.96, "limits: " + "; ".join(beyond), transform=ax.transAxes,
+                ha="right", va="top", fontsize=7, color="#B00000")
+
+
+def percent_label(value: float) -> str:
+    """A bar's percent, never rounded to a false 0: two significant digits below 1 %
+    (0.05 % read '0.0'), one decimal above; '–' when it does not exist.
+
+    Parameters
+    ----------
+    value : float
+        Percent.
+
+    Returns
+    -------
+    str
+        ``'0.05'``, ``'0'`` (exactly none), ``'12.3'`` or ``'–'``.
+    """
+    if not np.isfinite(value):
+        return "–"
+    if value == 0:
+        return "0"
+    return f"{value:.2g}" if abs(value) < 1 else f"{value:.1f}"
 
 
 SATURATION_NAMES = {"rotor_1": "rotor 1", "rotor_2": "rotor 2", "rotor_3": "rotor 3",
@@ -286,17 +332,17 @@ def saturation_figure(stem: Path, fractions: dict[str, dict[str, float]], captio
                color=styles[label]["color"], hatch=HATCHES[styles[label]["linestyle"]],
                edgecolor="white")
         for xi, value in zip(offset, percent):
-            ax.text(xi, np.nan_to_num(value, nan=0.0), "–" if np.isnan(value) else f"{value:.1f}",
+            ax.text(xi, np.nan_to_num(value, nan=0.0), percent_label(value),
                     ha="center", va="bottom", fontsize=7)
     ax.set_xticks(x, [SATURATION_NAMES[key] for key in keys])
     ax.set_ylabel("time at the limit (%)")
     highest = max((100 * v for values in fractions.values() for v in values.values()
                    if np.isfinite(v)), default=0.0)
     ax.set_ylim(0, min(100.0, max(highest, 1.0)) * 1.15)  # a short saturation stays visible
+    fig.subplots_adjust(left=0.08, right=0.99, bottom=0.22, top=0.82)
     legend_once(fig, [ax])
     fig.text(0.01, 0.005, caption + " Rotors: at 0 or at max_rotor_speed; torques: beyond "
              "±max_torque before the plant's limit.", fontsize=8, va="bottom", wrap=True)
-    fig.subplots_adjust(left=0.08, right=0.99, bottom=0.22, top=0.82)
     return save(fig, stem)
 
 
@@ -347,10 +393,12 @@ def differences_figure(stem: Path, rows: dict[str, list[StepMetrics] | list[list
                    yerr=np.vstack([below, errors]) if len(seeds) > 1 else None)
             for xi, mean, error, cell in zip(where, means, errors, cells):
                 # The value on every bar, above its error bar; a metric that does not exist
-                # is a '–' big enough to see, not a zero bar.
+                # is the word 'none' on the axis, grey and slanted: no bar, no height,
+                # nothing to read as a value.
                 if not np.isfinite(mean):
-                    ax.text(xi, 0, "–", ha="center", va="bottom", fontsize=14,
-                            fontweight="bold", gid="bar value")
+                    ax.text(xi, 0.02, "none", transform=ax.get_xaxis_transform(), rotation=90,
+                            ha="center", va="bottom", fontsize=7, style="italic",
+                            color="#777777", gid="no value")
                     continue
                 text = f"{mean:.3g}" + (f" (n={cell['n']})" if len(seeds) > 1 else "")
                 ax.annotate(text, (xi, mean + error), xytext=(0, 3), textcoords="offset points",
@@ -360,13 +408,13 @@ def differences_figure(stem: Path, rows: dict[str, list[StepMetrics] | list[list
         ax.set_xticks(x, AXES)
         ax.set_ylabel(name)
         ax.set_ylim(0, max(ax.get_ylim()[1], 1e-9) * 1.45)  # room for the values above the bars
+    fig.subplots_adjust(left=0.07, right=0.99, bottom=0.2, top=0.83, wspace=0.3)
     legend_once(fig, grid)
     several = any(steps and isinstance(steps[0], list) for steps in rows.values())
-    fig.text(0.01, 0.005, caption + "  '–': the metric does not exist."
+    fig.text(0.01, 0.005, caption + "  'none': the metric does not exist (no bar)."
              + (" Bars of several seeds: their mean over the seeds where it exists (n), "
                 "with its 95 % CI (Student t), cut at 0."
                 if several else ""), fontsize=8, va="bottom", wrap=True)
-    fig.subplots_adjust(left=0.07, right=0.99, bottom=0.2, top=0.83, wspace=0.3)
     return save(fig, stem)
 
 
@@ -436,10 +484,10 @@ def robustness_figure(stem: Path, table: list[dict[str, Any]], x_key: str, x_lab
                           "(†: cut at 0)")
     grid[1, 0].set_ylabel("fraction of runs settled,\nmean over the 4 axes")
     grid[1, 0].set_ylim(-0.05, 1.05)
-    legend_once(fig, grid.flat)
     width = fig.get_size_inches()[0]
     fig.subplots_adjust(left=min(0.3, 0.9 / width), right=0.99, bottom=0.09, top=0.9,
                         wspace=0.08, hspace=0.15)  # the y-labels need 0.9 in whatever the width
+    legend_once(fig, grid.flat)
     return save(fig, stem)
 
 

@@ -38,9 +38,9 @@ def signals_psd_figure(stem: Path, curves: dict[str, tuple[np.ndarray, np.ndarra
         ax.loglog(f[keep], pxx[keep], label=label, **styles[label])
     ax.set_xlabel("frequency f (Hz)")
     ax.set_ylabel("power spectral density (unit² / Hz)")
+    fig.subplots_adjust(left=0.09, right=0.99, bottom=0.18, top=0.85)
     legend_once(fig, [ax])
     fig.text(0.01, 0.005, caption, fontsize=8, va="bottom", wrap=True)
-    fig.subplots_adjust(left=0.09, right=0.99, bottom=0.18, top=0.85)
     return save(fig, stem)
 
 

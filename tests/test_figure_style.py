@@ -161,8 +161,12 @@ def test_metric_bars_carry_their_values_and_the_seeds_ci_cut_at_0(tmp_path, monk
     assert low == 0.0 and high == pytest.approx(spread["mean"] + spread["ci95"])  # cut at 0
     values = [t.get_text() for t in rise.texts]
     assert f"{spread['mean']:.3g} (n=3)" in values and "0.6" in values
-    dashes = [t for t in settling.texts if t.get_text() == "–"]
-    assert len(dashes) == 4 and all(t.get_fontsize() >= 12 for t in dashes)
+    # A metric that does not exist: no bar (height 0), and the word 'none' on the axis
+    # itself, whatever the y range (a '–' read as a value, issue 44).
+    nones = [t for t in settling.texts if t.get_text() == "none"]
+    assert len(nones) == 4 and all(t.get_transform() == settling.get_xaxis_transform()
+                                   and t.get_style() == "italic" for t in nones)
+    assert [b.get_height() for b in settling.patches[:4]] == [0.0] * 4
     assert "2 (n" not in " ".join(t.get_text() for t in settling.texts)
     assert np.isfinite(settling.get_ylim()[1])
 
@@ -233,3 +237,64 @@ def test_a_figure_saved_with_its_box_measured_once_is_matplotlib_s_tight_png(tmp
     assert page(svg)[:2] == [0.0, 0.0]
     for ours, theirs in zip(page(svg)[2:], page(tmp_path / "tight.svg")[2:]):
         assert abs(ours - theirs) < pad_pt
+
+
+def test_a_law_that_is_not_built_in_never_takes_a_built_in_colour():
+    """A plug-in law was drawn in Lyapunov's orange, a Betaflight run in PID's blue."""
+    from run_analysis.figure_style import OTHER_COLORS, series_styles
+    labels = ["examples.pd_law:PD", "betaflight", "PID", "tests.plugin_laws:X", "backstepping",
+              "external"]
+    styles = series_styles(labels)
+    built_in = set(CONTROLLER_COLORS.values())
+    assert styles["PID"]["color"] == CONTROLLER_COLORS["pid"]
+    assert styles["backstepping"]["color"] == CONTROLLER_COLORS["backstepping"]
+    others = [styles[k]["color"] for k in labels if k not in ("PID", "backstepping")]
+    assert not built_in & set(others) and others == list(OTHER_COLORS)
+    for k in range(12):
+        assert series_style(k, "mylaw")["color"] not in built_in
+
+
+def test_the_legend_sits_on_the_panels_with_no_gap(tmp_path, monkeypatch):
+    """Every plot had 60 to 80 px between its legend and its panels (issue 44)."""
+    import quadsil
+    from run_analysis import figures
+
+    drawn = []
+    monkeypatch.setattr(figures, "save", lambda fig, stem: drawn.append(fig) or [])
+    sim = quadsil.simulate("brown", "pid", duration=1.5)
+    figures.tracking_figure(tmp_path / "responses", {"PID": sim.data}, 0.02, "caption")
+    figures.commands_figure(tmp_path / "commands", {"PID": sim.data}, "caption",
+                            {"PID": sim.vehicle()})
+    for fig in drawn:
+        renderer = fig.canvas.get_renderer()
+        [legend] = fig.legends
+        bottom = legend.get_window_extent(renderer).y0
+        top = max(ax.get_tightbbox(renderer).y1 for ax in fig.axes)
+        assert 0 <= bottom - top <= 10 * fig.dpi / 100, (bottom, top)
+
+
+def test_a_short_saturation_is_labelled_with_its_digits_not_a_false_zero():
+    import math
+    from run_analysis.figures import percent_label
+    assert percent_label(0.05) == "0.05" and percent_label(0.0) == "0"   # it read '0.0'
+    assert percent_label(12.34) == "12.3" and percent_label(math.nan) == "–"
+
+
+def test_rotor_speeds_are_drawn_on_their_own_range_with_the_limits_said(tmp_path, monkeypatch):
+    """A 0-1000 rad/s axis flattened a signal near 225 rad/s (issue 44)."""
+    import quadsil
+    from run_analysis import figures
+
+    drawn = []
+    monkeypatch.setattr(figures, "save", lambda fig, stem: drawn.append(fig) or [])
+    sim = quadsil.simulate("brown", "backstepping", duration=2.0)
+    figures.rotors_figure(tmp_path / "rotors", {"backstepping": sim.data},
+                          {"backstepping": sim.vehicle()}, "caption")
+    [fig] = drawn
+    for i, ax in enumerate(fig.axes):
+        low, high = ax.get_ylim()
+        speeds = sim.data.rotor_speeds[:, i]
+        assert low <= speeds.min() and speeds.max() <= high
+        assert high - low < 2 * (speeds.max() - speeds.min()) + 10   # the data fill the panel
+        [said] = [t.get_text() for t in ax.texts]
+        assert said == "limits: 1000 rad/s above, not reached; 0 rad/s below, not reached"
