@@ -6,6 +6,7 @@ Pure: matplotlib's Agg backend, no rclpy.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -32,6 +33,9 @@ ZOOM_S = 3.0  # s after the first step in the zoomed column: long enough to see 
 # One colour per built-in controller in every figure and report, whichever others are
 # drawn beside it (it was the k-th series' colour: green in one report, orange in another).
 CONTROLLER_COLORS = {"pid": SERIES[0], "lyapunov": SERIES[1], "backstepping": SERIES[2]}
+# How figures and the report name a controller (a plug-in law or external: its own name).
+CONTROLLER_LABELS = {"pid": "PID", "lyapunov": "Lyapunov-based", "backstepping": "backstepping",
+                     "betaflight": "Betaflight 4.6"}
 # The rest (a plug-in law, a flight stack, an external controller) take colours no built-in
 # one has: a plug-in law was drawn in Lyapunov's orange.
 OTHER_COLORS = tuple(c for c in SERIES if c not in CONTROLLER_COLORS.values())
@@ -97,7 +101,7 @@ def _color(k: int, label: str) -> str:
 def _built_in_color(label: str) -> str | None:
     """A built-in controller's colour when the label names one as a word (its own name or
     its report label, PID, Lyapunov, backstepping), else None."""
-    words = label.replace("/", " ").replace(",", " ").replace("(", " ").split()
+    words = re.split(r"[\s/,()\-]+", label)   # "Lyapunov-based (diverged)" names lyapunov
     return next((CONTROLLER_COLORS[w.lower()] for w in words if w.lower() in CONTROLLER_COLORS),
                 None)
 

@@ -18,8 +18,8 @@ import numpy as np
 
 from run_analysis.metrics import AXES, StepMetrics, run_metrics
 from run_analysis.figure_style import (  # noqa: F401  (figures.save is patched in tests)
-    COMMANDS, FORMATS, HATCHES, MAX_SERIES, NOISE_LINE_COLORS, QUANTITY, ZOOM_S, band_edges,
-    legend_once, pyplot, save, series_styles)
+    COMMANDS, CONTROLLER_LABELS, FORMATS, HATCHES, MAX_SERIES, NOISE_LINE_COLORS, QUANTITY,
+    ZOOM_S, band_edges, legend_once, pyplot, save, series_styles)
 
 
 def _first_step(rows: list[StepMetrics], axis: str) -> StepMetrics | None:
@@ -157,6 +157,9 @@ def _zoom_limits(runs: dict[str, Any], axis: str, step: StepMetrics,
     return low - margin, high + margin
 
 
+COMMAND_COLUMNS = 3   # runs whose command, applied and delivered U1-U4 are drawn
+
+
 def commands_figure(stem: Path, runs: dict[str, Any], caption: str,
                     vehicles: dict[str, Any] | None = None) -> list[Path]:
     """U1-U4 of each run: what the controller commanded, what reached the plant (with the
@@ -183,30 +186,45 @@ def commands_figure(stem: Path, runs: dict[str, Any], caption: str,
     from run_analysis.actuators import delivered_wrench
 
     plt = pyplot()
-    fig, grid = plt.subplots(4, 1, figsize=(10, 8), sharex=True)
+    # A column per run, up to COMMAND_COLUMNS (with three runs in one panel, nine lines hid
+    # each other and the legend took a fifth of the figure); beyond, the commands alone.
+    columns = len(runs) if len(runs) <= COMMAND_COLUMNS else 1
+    fig, grid = plt.subplots(4, columns, figsize=(10 if columns == 1 else 4.2 * columns, 8),
+                             sharex=True, squeeze=False)
     vehicles = vehicles or {}
     styles = series_styles(list(runs))
-    for label, run in runs.items():
-        style = styles[label]
-        vehicle = vehicles.get(label)
+    for k, (label, run) in enumerate(runs.items()):
+        column = grid[:, k if columns > 1 else 0]
+        style, vehicle = styles[label], vehicles.get(label)
         delivered = None if vehicle is None else delivered_wrench(run.rotor_speeds, vehicle)
-        for channel, ax in enumerate(grid):
-            ax.plot(run.t, run.command[:, channel], label=f"{label} command", **style)
-            ax.plot(run.t, run.applied[:, channel], color=style["color"], lw=0.6, alpha=0.5,
-                    label=f"{label} applied (command + noise)")
+        if columns > 1:
+            column[0].set_title(label, loc="left", color=style["color"])
+        for channel, ax in enumerate(column):
+            ax.plot(run.t, run.command[:, channel], lw=1.3,
+                    label="command" if columns > 1 else f"{label} command", **style)
+            if columns == 1 and len(runs) > 1:
+                continue
+            ax.plot(run.t, run.applied[:, channel], color="#444444", lw=0.7,
+                    label="applied (command + noise)")
             if delivered is not None:
-                ax.plot(run.t, delivered[:, channel], color=style["color"], lw=0.9, ls=":",
-                        label=f"{label} delivered by the rotors")
+                ax.plot(run.t, delivered[:, channel], color="#000000", lw=0.9, ls=":",
+                        label="delivered by the rotors")
     limits = sorted({v.max_torque for v in vehicles.values()})
-    for channel, ax in enumerate(grid):
-        ax.set_ylabel(COMMANDS[channel])
-        for limit in limits if channel else []:
-            for sign in (1, -1):
-                ax.axhline(sign * limit, color="#B00000", lw=0.8, ls="--",
-                           label=f"limit ±{limit:g} N m")
-    grid[-1].set_xlabel("time t (s)")
-    fig.subplots_adjust(left=0.1, right=0.99, bottom=0.08, top=0.9, hspace=0.15)
-    legend_once(fig, grid)
+    for channel, row in enumerate(grid):
+        row[0].set_ylabel(COMMANDS[channel])
+        for ax in row:
+            for limit in limits if channel else []:
+                for sign in (1, -1):
+                    ax.axhline(sign * limit, color="#B00000", lw=0.8, ls="--",
+                               label=f"limit ±{limit:g} N m")
+    if len(runs) > COMMAND_COLUMNS:
+        caption += (f" Commands only: {len(runs)} runs (the applied and delivered U1-U4 of "
+                    f"up to {COMMAND_COLUMNS} runs are drawn, a column each).")
+    for ax in grid[-1]:
+        ax.set_xlabel("time t (s)")
+    fig.subplots_adjust(left=0.1 if columns == 1 else 0.07, right=0.99, bottom=0.08, top=0.9,
+                        hspace=0.15, wspace=0.25)
+    legend_once(fig, grid.flat)
     fig.text(0.01, 0.005, caption, fontsize=8, va="bottom", wrap=True)
     return save(fig, stem)
 
@@ -418,14 +436,21 @@ def differences_figure(stem: Path, rows: dict[str, list[StepMetrics] | list[list
     return save(fig, stem)
 
 
+ATTITUDE = ("roll", "pitch", "yaw")   # the robustness figure's overshoot: like with like
+DODGE = 0.035   # decades (log x) or parts of the x range (linear) between two lines' points
+
+
 def robustness_figure(stem: Path, table: list[dict[str, Any]], x_key: str, x_label: str,
                       series_keys: Sequence[str] = ()) -> list[Path]:
-    """Overshoot of the worst axis and the settled fraction against a coordinate, a panel per
-    color.
+    """Overshoot of the worst attitude axis and the settled fraction against a coordinate,
+    a panel per color.
 
-    A line per controller and per value of each of series_keys; error bars are the 95 % CI
-    of the mean over seeds, cut at 0 and flagged † where they reach below; the y-axes are
-    shared along each row; one legend; ticks at the swept values.
+    A line per controller and per value of each of series_keys, its points set a little
+    apart from the others' at each x (their error bars overlapped); error bars are the
+    95 % CI of the mean over seeds, cut at 0 and flagged † above the point where they
+    reach below; the settled fraction, pooled over the four axes, has its 95 % Wilson
+    interval. A noise scale (a factor) is on a log axis, ticked ×0.5, ×1, ×2; any swept
+    value is ticked where it was swept. The y-axes are shared along each row; one legend.
 
     Parameters
     ----------
@@ -445,44 +470,60 @@ def robustness_figure(stem: Path, table: list[dict[str, Any]], x_key: str, x_lab
     list of Path
         The PNG and SVG files written.
     """
+    from run_analysis.summary import wilson_interval
+
     plt = pyplot()
     noises = sorted({r["noise"] for r in table})
     fig, grid = plt.subplots(2, len(noises), figsize=(3.6 * len(noises) + 0.6, 6.2),
                              squeeze=False, sharey="row", sharex=True)
     line_keys = ("controller", *series_keys)
     lines = sorted({tuple(r[k] for k in line_keys) for r in table})
-    names = {line: line[0] + "".join(f", {k} = {v}" for k, v in zip(series_keys, line[1:]))
-             for line in lines}
+    names = {line: CONTROLLER_LABELS.get(line[0], line[0])
+             + "".join(f", {k} = {v}" for k, v in zip(series_keys, line[1:])) for line in lines}
     styles = series_styles(list(names.values()))
+    values = sorted({r[x_key] for r in table}, key=str)
+    numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
+    logarithmic = numeric and x_key == "scale" and min(values) > 0
+    span = (max(values) - min(values)) if numeric and len(values) > 1 else 1.0
     for j, noise in enumerate(noises):
-        for line in lines:
-            controller = names[line]
-            style = styles[controller]
+        for n, line in enumerate(lines):
+            name, style = names[line], styles[names[line]]
             sel = [r for r in table if r["noise"] == noise
                    and tuple(r[key] for key in line_keys) == line]
             xs = sorted({r[x_key] for r in sel})
+            shift = (n - (len(lines) - 1) / 2) * DODGE
+            at = ([x * 10 ** shift for x in xs] if logarithmic else
+                  [x + shift * span for x in xs] if numeric else xs)
             worst = [_worst_axis([r for r in sel if r[x_key] == x]) for x in xs]
             means = [w["overshoot_mean"] for w in worst]
             cis = [float(np.nan_to_num(w["overshoot_ci95"])) for w in worst]
             # Overshoot cannot be below 0: the interval is drawn down to 0 and flagged †
             # (it reached -400 % unflagged, Student t assuming a symmetric spread).
             below = [min(ci, m) if np.isfinite(m) else 0.0 for m, ci in zip(means, cis)]
-            grid[0, j].errorbar(xs, means, yerr=[below, cis], fmt="o", capsize=3,
-                                label=controller, **style)
-            for x, m, ci in zip(xs, means, cis):
+            grid[0, j].errorbar(at, means, yerr=[below, cis], fmt="o", capsize=3,
+                                label=name, **style)
+            for x, m, ci in zip(at, means, cis):
                 if np.isfinite(m) and m - ci < 0:
-                    grid[0, j].annotate("†", (x, 0.0), ha="center", va="top",
+                    grid[0, j].annotate("†", (x, m + ci), xytext=(0, 2),
+                                        textcoords="offset points", ha="center", va="bottom",
                                         color=style["color"])
-            settled = [np.mean([r["settled_fraction"] for r in sel if r[x_key] == x]) for x in xs]
-            grid[1, j].plot(xs, settled, marker="o", label=controller, **style)
+            settled = [_pooled_settled([r for r in sel if r[x_key] == x], wilson_interval)
+                       for x in xs]
+            fraction = np.array([f for f, _, _ in settled])
+            grid[1, j].errorbar(at, fraction, yerr=[fraction - [lo for _, lo, _ in settled],
+                                                    [hi for _, _, hi in settled] - fraction],
+                                marker="o", capsize=3, label=name, **style)
         grid[0, j].set_title(f"{noise} noise")
         grid[1, j].set_xlabel(x_label)
-        values = sorted({r[x_key] for r in table}, key=str)
-        if all(isinstance(v, (int, float)) for v in values):
+        if logarithmic:
+            grid[1, j].set_xscale("log")
+            grid[1, j].set_xticks(values, [f"×{v:g}" for v in values])
+            grid[1, j].minorticks_off()
+        elif numeric:
             grid[1, j].set_xticks(sorted(values))  # at the swept values
-    grid[0, 0].set_ylabel("overshoot of the worst axis (%)\nmean ± 95 % CI over seeds "
-                          "(†: cut at 0)")
-    grid[1, 0].set_ylabel("fraction of runs settled,\nmean over the 4 axes")
+    grid[0, 0].set_ylabel("overshoot of the worst attitude axis (%)\nmean ± 95 % CI over "
+                          "seeds (†: cut at 0)")
+    grid[1, 0].set_ylabel("fraction of runs settled, the 4\naxes pooled (95 % Wilson)")
     grid[1, 0].set_ylim(-0.05, 1.05)
     width = fig.get_size_inches()[0]
     fig.subplots_adjust(left=min(0.3, 0.9 / width), right=0.99, bottom=0.09, top=0.9,
@@ -492,9 +533,20 @@ def robustness_figure(stem: Path, table: list[dict[str, Any]], x_key: str, x_lab
 
 
 def _worst_axis(rows: list[dict[str, Any]]) -> dict[str, float]:
-    """The axis row with the largest mean overshoot (NaN when no axis has one)."""
-    finite = [r for r in rows if np.isfinite(r["overshoot_mean"])]
+    """The attitude axis row with the largest mean overshoot (NaN when none has one):
+    PID's altitude overshoot (86 %) was the 'worst axis' beside others' roll."""
+    finite = [r for r in rows if r["axis"] in ATTITUDE and np.isfinite(r["overshoot_mean"])]
     if not finite:
         return {"overshoot_mean": np.nan, "overshoot_ci95": np.nan}
     return max(finite, key=lambda r: r["overshoot_mean"])
 
+
+def _pooled_settled(rows: list[dict[str, Any]], wilson) -> tuple[float, float, float]:
+    """The settled fraction of one point's axes pooled (runs x axes), and its 95 % Wilson
+    interval: (fraction, low, high); NaN for none."""
+    n = sum(int(r["runs"]) for r in rows)
+    k = sum(round(r["settled_fraction"] * int(r["runs"])) for r in rows)
+    if n == 0:
+        return np.nan, np.nan, np.nan
+    low, high = wilson(k, n)
+    return k / n, low, high

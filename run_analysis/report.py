@@ -25,6 +25,7 @@ from typing import Any, Callable
 
 
 from run_analysis import figures
+from run_analysis.figure_style import CONTROLLER_LABELS
 from run_analysis.runs import OURS, FoundRun, check_one_setup, find_runs
 from quad_contract.runfolder import engine_of
 from run_analysis.claim import Cell, Cells, claim_check, samples, winners
@@ -38,8 +39,6 @@ from quad_contract.threads import fork_is_safe
 
 PAPER_TABLES = Path(__file__).with_name("paper_tables.csv")
 PROSE = Path(__file__).with_name("report_prose.md")
-LABELS = {"pid": "PID", "lyapunov": "Lyapunov-based", "backstepping": "backstepping",
-          "betaflight": "Betaflight 4.6"}
 AXIS_LABELS = {"roll": "Roll angle", "pitch": "Pitch angle", "yaw": "Yaw angle",
                "altitude": "Altitude"}
 METRICS = (("rise_time", "Rise time (s)"), ("overshoot", "Overshoot (%)"),
@@ -135,7 +134,7 @@ def label(controller: str) -> str:
     str
         The paper's name (``PID``, ``Lyapunov``, ``Backstepping``), else the name itself.
     """
-    return LABELS.get(controller, controller)  # a plug-in law or external: its own name
+    return CONTROLLER_LABELS.get(controller, controller)  # a plug-in law or external: its own
 
 
 def _row_label(controller: str, axis: str, note: str = "") -> str:

@@ -298,3 +298,63 @@ def test_rotor_speeds_are_drawn_on_their_own_range_with_the_limits_said(tmp_path
         assert high - low < 2 * (speeds.max() - speeds.min()) + 10   # the data fill the panel
         [said] = [t.get_text() for t in ax.texts]
         assert said == "limits: 1000 rad/s above, not reached; 0 rad/s below, not reached"
+
+
+def test_commands_of_three_runs_take_a_column_each_with_a_short_legend(tmp_path, monkeypatch):
+    """Three runs in one panel: a 10-entry legend, nine lines hiding each other, and an
+    applied line too pale to see (issue 44)."""
+    import quadsil
+    from run_analysis import figures
+
+    drawn = []
+    monkeypatch.setattr(figures, "save", lambda fig, stem: drawn.append(fig) or [])
+    runs = {law: quadsil.simulate("brown", law, duration=1.5) for law in
+            ("pid", "lyapunov", "backstepping")}
+    figures.commands_figure(tmp_path / "c", {k: s.data for k, s in runs.items()}, "caption",
+                            {k: s.vehicle() for k, s in runs.items()})
+    [fig] = drawn
+    assert len(fig.axes) == 12
+    [legend] = fig.legends
+    assert [t.get_text() for t in legend.get_texts()] == [
+        "command", "applied (command + noise)", "delivered by the rotors", "limit ±0.15 N m"]
+    for ax in fig.axes:
+        data = [line for line in ax.lines if not line.get_label().startswith("limit")]
+        assert len(data) == 3
+        applied = [line for line in data if line.get_label().startswith("applied")]
+        assert applied and (applied[0].get_alpha() or 1.0) >= 0.9
+    assert [ax.get_title(loc="left") for ax in fig.axes[:3]] == ["pid", "lyapunov", "backstepping"]
+
+
+def test_a_robustness_figure_over_scales_is_log_dodged_and_says_like_with_like(tmp_path,
+                                                                             monkeypatch):
+    """robustness_actuator.png: a linear axis of x0.5/x2, error bars at the same x with
+    their caps touching, † marks below 0, PID's altitude as the 'worst axis', no
+    interval on the settled fraction and 'pid' for PID (issue 44)."""
+    from run_analysis import figures
+    from run_analysis.statistics import campaign_statistics
+
+    records = [{"controller": law, "noise": "white", "scale": scale, "injection": "actuator",
+                "seed": seed, "status": "finished", "engine": "batch", "run_dir": "r",
+                "axis": axis, "rise_time": 1.0,
+                "overshoot": (90.0 if axis == "altitude" else over + seed),
+                "settling_time": 2.0 if seed else float("nan"), "steady_state_error": 0.0}
+               for law in ("pid", "backstepping") for scale in (0.5, 1.0, 2.0)
+               for seed in range(3) for axis, over in (("roll", 1.0), ("pitch", 2.0),
+                                                       ("yaw", 0.5), ("altitude", 0.0))]
+    drawn = []
+    monkeypatch.setattr(figures, "save", lambda fig, stem: drawn.append(fig) or [])
+    figures.robustness_figure(tmp_path / "r", campaign_statistics(records), "scale", "scale")
+    [fig] = drawn
+    top, bottom = fig.axes
+    assert bottom.get_xscale() == "log"
+    assert [t.get_text() for t in bottom.get_xticklabels()] == ["×0.5", "×1", "×2"]
+    xs = [c.lines[0].get_xdata() for c in top.containers]
+    assert len(xs) == 2 and all(a != b for a, b in zip(*xs))        # set apart at each scale
+    means = [c.lines[0].get_ydata() for c in top.containers]
+    assert all(max(m) < 10 for m in means)        # the attitude axes' worst (pitch), not 90 %
+    assert all(t.xyann[1] >= 0 for t in top.texts)   # no mark below 0
+    [legend] = fig.legends
+    assert sorted(t.get_text() for t in legend.get_texts()) == ["PID", "backstepping"]
+    caps = [c for c in bottom.collections if len(c.get_segments()) == 3]
+    assert caps and all(0 <= y <= 1 for c in caps for seg in c.get_segments() for y in seg[:, 1])
+    assert "Wilson" in bottom.get_ylabel() and "attitude" in top.get_ylabel()
