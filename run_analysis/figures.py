@@ -63,10 +63,14 @@ def tracking_figure(stem: Path, runs: dict[str, Any], band: float, caption: str,
         _draw_responses(grid[row], axis, seeds, shown, metrics, shown[longest], band)
         step = _first_step(metrics[longest], axis)
         if step is not None:
-            window = (step.step_time - 0.1 * zoom_s, step.step_time + zoom_s)
-            grid[row, 1].set_xlim(*window)
-            grid[row, 1].set_ylim(*_zoom_limits(every, axis, step, window))
-            grid[row, 1].set_title(f"first {zoom_s:g} s after the step", loc="left")
+            view = (step.step_time - 0.1 * zoom_s, step.step_time + zoom_s)
+            zoom = grid[row, 1]
+            zoom.set_xlim(*view)
+            zoom.set_ylim(*_zoom_limits(every, axis, step, view, zoom))
+            zoom.set_title(f"first {zoom_s:g} s after the step", loc="left")
+            for mark in [m for m in zoom.lines if m.get_gid() == "settled mark"]:
+                x = mark.get_xdata()[0]   # on the panel's edge, a mark read as its frame
+                mark.set_visible(view[0] < x < view[1] - 0.02 * (view[1] - view[0]))
     for ax in grid[-1]:
         ax.set_xlabel("time t (s)")
     fig.subplots_adjust(left=0.08, right=0.98, bottom=0.08, top=0.92, wspace=0.24, hspace=0.3)
@@ -120,12 +124,17 @@ def _draw_responses(row: Sequence[Any], axis: str, seeds: dict[str, list[Any]],
             ax.plot(longest.t, edge, color="0.35", lw=0.7, gid="band edge")
         ax.plot(longest.t, reference, "k--", lw=1, label="reference")
     styles = series_styles(list(shown))
-    for label, run in shown.items():
+    for k, (label, run) in enumerate(shown.items()):
         style = styles[label]
         several = len(seeds[label]) > 1
+        if several:
+            spread = _seed_spread(seeds[label], axis, run.t)
+            for ax in row:   # the seeds' range, shaded: faint lines alone were lost
+                ax.fill_between(run.t, *spread, color=style["color"], alpha=0.18, lw=0,
+                                label=f"{label}, range of the seeds", gid="seed spread")
         for n, seed in enumerate(seeds[label] if several else []):
             for ax in row:
-                ax.plot(seed.t, seed.axis(axis)[0], color=style["color"], lw=0.5, alpha=0.35,
+                ax.plot(seed.t, seed.axis(axis)[0], color=style["color"], lw=0.7, alpha=0.55,
                         label=f"{label}, each seed" if n == 0 else None)
         y, _ = run.axis(axis)
         step = _first_step(metrics[label], axis)
@@ -133,16 +142,33 @@ def _draw_responses(row: Sequence[Any], axis: str, seeds: dict[str, list[Any]],
         for ax in row:
             ax.plot(run.t, y, label=name, **style)
             if not several and step is not None and np.isfinite(step.settling_time):
-                ax.axvline(step.step_time + step.settling_time, color=style["color"], ls=":",
-                           lw=1, label=f"{label} settled")
+                # A marker at the panel's top, each series a step lower: two runs that
+                # settle at once were two lines on one another.
+                ax.plot([step.step_time + step.settling_time], [0.97 - 0.07 * k], marker="v",
+                        color=style["color"], ls="none", ms=6, transform=ax.get_xaxis_transform(),
+                        label=f"{label} settled", gid="settled mark")
     for ax in row:
         ax.set_ylabel(QUANTITY[axis])
 
 
+def _seed_spread(seeds: list[Any], axis: str, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The least and largest response of the seeds at each time of t (those that last)."""
+    stacked = np.full((len(seeds), len(t)), np.nan)
+    for i, seed in enumerate(seeds):
+        y = seed.axis(axis)[0]
+        stacked[i, :min(len(y), len(t))] = y[:len(t)]
+    with np.errstate(all="ignore"):
+        return np.nanmin(stacked, axis=0), np.nanmax(stacked, axis=0)
+
+
+ZOOM_SPANS = 3.0   # steps beyond a step's ends the zoom shows at most (1.5 cut a 0.29 rad peak)
+
+
 def _zoom_limits(runs: dict[str, Any], axis: str, step: StepMetrics,
-                 window: tuple[float, float]) -> tuple[float, float]:
-    """y-limits that hold every response in the window, but at most 1.5 steps beyond the
-    step's ends, so a diverging run does not flatten the rise of the others."""
+                 window: tuple[float, float], ax: Any = None) -> tuple[float, float]:
+    """y-limits that hold every response in the window, but at most ZOOM_SPANS steps
+    beyond the step's ends, so a diverging run does not flatten the rise of the others;
+    what that leaves out is said in the panel (ax)."""
     span = abs(step.final - step.initial) or 1.0
     low, high = min(step.initial, step.final), max(step.initial, step.final)
     for run in runs.values():
@@ -151,8 +177,12 @@ def _zoom_limits(runs: dict[str, Any], axis: str, step: StepMetrics,
         inside = inside[np.isfinite(inside)]
         if inside.size:
             low, high = min(low, inside.min()), max(high, inside.max())
-    low = max(low, min(step.initial, step.final) - 1.5 * span)
-    high = min(high, max(step.initial, step.final) + 1.5 * span)
+    floor = min(step.initial, step.final) - ZOOM_SPANS * span
+    ceiling = max(step.initial, step.final) + ZOOM_SPANS * span
+    if ax is not None and (low < floor or high > ceiling):
+        ax.text(0.99, 0.03, f"beyond the view: {low:.3g} to {high:.3g}", ha="right",
+                va="bottom", fontsize=7, transform=ax.transAxes, color="#555555")
+    low, high = max(low, floor), min(high, ceiling)
     margin = 0.05 * (high - low)
     return low - margin, high + margin
 

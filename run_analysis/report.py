@@ -252,7 +252,10 @@ def caption(runs: list[FoundRun], noise: str, level: str, band: float) -> str:
     level_text = LEVELS.get(level, level)
     seeds = sorted({r.seed for r in runs})
     seed_text = (f"seed {seeds[0]}" if len(seeds) == 1 else
-                 f"seeds {', '.join(map(str, seeds))}: each faint, their mean bold")
+                 f"seeds {', '.join(map(str, seeds))}: each faint, their range shaded, their "
+                 f"mean bold (the tables average each seed's metrics, which is not the "
+                 f"metrics of this mean curve: a mean of responses peaks lower than its "
+                 f"seeds do)")
     return (f"{noise_text}; {level_text[0].lower() + level_text[1:]}; {seed_text}; settling band "
             f"±{band * 100:g} % of the step; {run.manifest.get('clock_mode', 'lockstep')}, "
             f"code {str(run.manifest.get('git_commit', 'unknown'))[:12]}.")

@@ -162,7 +162,9 @@ def test_the_paper_report_of_simulated_seeds_names_its_engine_and_draws_each_see
     [fig] = drawn
     labels = [t.get_text() for t in fig.legends[0].get_texts()]
     assert "backstepping, mean of 2 seeds" in labels and "backstepping, each seed" in labels
-    assert "seeds 0, 1: each faint, their mean bold" in fig.texts[0].get_text()
+    caption = fig.texts[0].get_text()
+    assert "seeds 0, 1: each faint, their range shaded, their mean bold" in caption
+    assert "the tables average each seed's metrics" in caption   # why the curve differs
 
 
 def test_info_and_metrics_read_a_simulated_run(simulated, capsys):

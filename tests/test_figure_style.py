@@ -1,5 +1,7 @@
 """Figures: one colour per controller, whichever others are drawn beside it (core)."""
 
+import dataclasses
+
 import pytest
 
 from run_analysis.figure_style import CONTROLLER_COLORS, series_style
@@ -86,8 +88,14 @@ def test_several_seeds_are_drawn_each_faint_with_their_mean_bold(tmp_path, monke
     [fig] = drawn
     roll = fig.axes[0]
     color = CONTROLLER_COLORS["pid"]
-    faint = [line for line in roll.lines if line.get_alpha() == 0.35]
+    faint = [line for line in roll.lines if line.get_alpha() == 0.55]
     assert len(faint) == 3 and all(line.get_color() == color for line in faint)
+    # and their range shaded around the mean: faint lines alone were nearly invisible
+    [spread] = [c for c in roll.collections if c.get_gid() == "seed spread"]
+    low = np.min([d.euler[:, 0] for d in seeds], axis=0)
+    high = np.max([d.euler[:, 0] for d in seeds], axis=0)
+    edge = spread.get_paths()[0].vertices[:, 1]
+    assert edge.min() == pytest.approx(low.min()) and edge.max() == pytest.approx(high.max())
     [mean] = [line for line in roll.lines if line.get_label() == "pid, mean of 3 seeds"]
     assert mean.get_color() == color and mean.get_alpha() is None
     np.testing.assert_allclose(mean.get_ydata(), np.mean([d.euler[:, 0] for d in seeds], axis=0))
@@ -358,3 +366,33 @@ def test_a_robustness_figure_over_scales_is_log_dodged_and_says_like_with_like(t
     caps = [c for c in bottom.collections if len(c.get_segments()) == 3]
     assert caps and all(0 <= y <= 1 for c in caps for seg in c.get_segments() for y in seg[:, 1])
     assert "Wilson" in bottom.get_ylabel() and "attitude" in top.get_ylabel()
+
+
+def test_settled_marks_of_two_runs_stand_apart_and_none_sits_on_the_zoom_s_edge(tmp_path,
+                                                                              monkeypatch):
+    """Two 'settled' lines lay on one another; blue.png's altitude mark sat on the zoom
+    panel's edge; the zoom cut a 0.29 rad peak at 0.25 (issue 44)."""
+    import quadsil
+    from run_analysis import figures
+
+    drawn = []
+    monkeypatch.setattr(figures, "save", lambda fig, stem: drawn.append(fig) or [])
+    sim = quadsil.simulate("none", "backstepping", duration=6.0)
+    figures.tracking_figure(tmp_path / "r", {"a backstepping": sim.data,
+                                             "b backstepping": sim.data}, 0.02, "c",
+                            zoom_s=1.3)
+    [fig] = drawn
+    whole, zoom = fig.axes[0], fig.axes[1]
+    marks = [m for m in whole.lines if m.get_gid() == "settled mark"]
+    assert len(marks) == 2 and marks[0].get_xdata()[0] == marks[1].get_xdata()[0]
+    assert marks[0].get_ydata()[0] != marks[1].get_ydata()[0]      # one above the other
+    lo, hi = zoom.get_xlim()
+    for mark in (m for ax in fig.axes[1::2] for m in ax.lines if m.get_gid() == "settled mark"):
+        x = mark.get_xdata()[0]
+        assert mark.get_visible() == (lo < x < hi - 0.02 * (hi - lo))
+    step = figures._first_step(figures.run_metrics(sim.data), "roll")
+    peaky = dataclasses.replace(step, final=0.1, initial=0.0)
+    fake = {"x": type("R", (), {"t": sim.data.t, "axis": lambda self, a: (
+        0.29 * (sim.data.t > 1.2), sim.data.t)})()}
+    low, high = figures._zoom_limits(fake, "roll", peaky, (0.9, 4.0))
+    assert high >= 0.29                                          # the peak stays in view
