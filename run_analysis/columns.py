@@ -23,6 +23,28 @@ COLUMNS = (
        for i, u in enumerate(WRENCH_UNITS)]
     + [(f"rotor_{i + 1}_rad_s", "rotor_speeds", i) for i in range(4)])
 NAMES = tuple(name for name, _, _ in COLUMNS)
+UNITS = (("_rad_s", "rad/s"), ("_m_s", "m/s"), ("_rad", "rad"), ("_nm", "N m"), ("_n", "N"),
+         ("_m", "m"), ("_s", "s"))   # a name's last part, longest first
+# A response and its reference: its spectrum is the error's, not the step's own.
+REFERENCES = {"roll_rad": "reference_roll_rad", "pitch_rad": "reference_pitch_rad",
+              "yaw_rad": "reference_yaw_rad", "z_m": "reference_altitude_m"}
+
+
+def unit_of(name: str) -> str:
+    """The SI unit a signal's name ends with.
+
+    Parameters
+    ----------
+    name : str
+        One of NAMES.
+
+    Returns
+    -------
+    str
+        ``'rad/s'`` for ``rotor_1_rad_s``, ``'N m'`` for ``noise_u2_nm``, ``'rad'`` for
+        ``roll_rad``.
+    """
+    return next(unit for suffix, unit in UNITS if name.endswith(suffix))
 
 
 def columns(data: Any) -> dict[str, np.ndarray]:

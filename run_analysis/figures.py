@@ -227,11 +227,12 @@ def commands_figure(stem: Path, runs: dict[str, Any], caption: str,
         column = grid[:, k if columns > 1 else 0]
         style, vehicle = styles[label], vehicles.get(label)
         delivered = None if vehicle is None else delivered_wrench(run.rotor_speeds, vehicle)
-        if columns > 1:
+        alone = columns > 1 or len(runs) == 1   # this run's command, applied and delivered
+        if alone:
             column[0].set_title(label, loc="left", color=style["color"])
         for channel, ax in enumerate(column):
             ax.plot(run.t, run.command[:, channel], lw=1.3,
-                    label="command" if columns > 1 else f"{label} command", **style)
+                    label="command" if alone else f"{label} command", **style)
             if columns == 1 and len(runs) > 1:
                 continue
             ax.plot(run.t, run.applied[:, channel], color="#444444", lw=0.7,

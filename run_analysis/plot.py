@@ -19,7 +19,7 @@ import numpy as np
 
 from quad_contract.runfolder import MANIFEST
 from run_analysis import actuators, columns, figures, spectrum, spectrum_figures
-from run_analysis.metrics import DEFAULT_BAND, run_metrics
+from run_analysis.metrics import DEFAULT_BAND, run_metrics, step_times
 from run_analysis.reader import RunData, load_run
 from run_analysis.runs import setup_of
 
@@ -101,21 +101,46 @@ def signal_psds(runs: dict[str, RunData], names: Iterable[str]) -> dict[str, tup
         label -> RunData; the samples are one control period apart (steps with no value are
         left out).
     names : iterable of str
-        Signal names (run_analysis.columns.NAMES).
+        Signal names (run_analysis.columns.NAMES). A response with a reference (roll_rad,
+        pitch_rad, yaw_rad, z_m) is taken as its error to the reference from the first
+        step on: the roll spectrum was the step's own.
 
     Returns
     -------
-    dict of str to (ndarray, ndarray)
-        ``'LABEL: NAME'`` (``NAME`` for one run) -> (f in Hz, PSD in unit²/Hz).
+    dict of str to (ndarray, ndarray, str)
+        ``'LABEL: NAME'`` (``NAME`` for one run; ``NAME - reference`` for a response) ->
+        (f in Hz, PSD in unit²/Hz, the unit). Runs whose curves are the same (one seed's
+        noise) share one entry, ``'A = B: NAME'``: drawn apart, each hid the other.
     """
-    curves = {}
-    for label, run in runs.items():
-        rate = 1.0 / float(run.t[1] - run.t[0])
-        for name in names:
-            x = columns.column(run, name)
-            curves[f"{label}: {name}" if len(runs) > 1 else name] = spectrum.psd(
-                x[np.isfinite(x)], rate, PSD_SEGMENT)
+    curves: dict[str, tuple] = {}
+    for name in names:
+        columns.check_name(name)
+        shown = f"{name} - reference" if name in columns.REFERENCES else name
+        for label, run in runs.items():
+            x = _psd_signal(run, name)
+            rate = 1.0 / float(run.t[1] - run.t[0])
+            f, pxx = spectrum.psd(x[np.isfinite(x)], rate, PSD_SEGMENT)
+            same = next((key for key, (g, q, _) in curves.items() if key.endswith(f": {shown}")
+                         and np.array_equal(q, pxx) and np.array_equal(g, f)), None)
+            if same is not None:
+                curves[same.replace(f": {shown}", f" = {label}: {shown}")] = curves.pop(same)
+            else:
+                curves[f"{label}: {shown}"] = (f, pxx, columns.unit_of(name))
+    if len(runs) == 1:
+        curves = {key.split(": ", 1)[1]: value for key, value in curves.items()}
     return curves
+
+
+def _psd_signal(run: RunData, name: str) -> np.ndarray:
+    """The samples a signal's spectrum is taken of: a response's error to its reference
+    from its first step on, any other signal whole."""
+    x = columns.column(run, name)
+    if name not in columns.REFERENCES:
+        return x
+    reference = columns.column(run, columns.REFERENCES[name])
+    starts = step_times(reference)
+    first = starts[0] if starts else 0
+    return (x - reference)[first:]
 
 
 def plot_runs(run_dirs: list[Path], out: Path, band: float = DEFAULT_BAND,

@@ -11,19 +11,20 @@ import numpy as np
 from run_analysis.figure_style import NOISE_LINE_COLORS, legend_once, pyplot, save, series_styles
 
 
-def signals_psd_figure(stem: Path, curves: dict[str, tuple[np.ndarray, np.ndarray]],
+def signals_psd_figure(stem: Path, curves: dict[str, tuple[np.ndarray, np.ndarray, str]],
                        caption: str) -> list[Path]:
-    """The Welch PSD of named signals on one log-log plot.
+    """The Welch PSD of named signals on log-log axes, a panel per unit.
 
     Parameters
     ----------
     stem : path
         Written as STEM.png and STEM.svg.
     curves : dict
-        label -> (f in Hz, PSD in unit²/Hz), a label per run and signal (its unit in its
-        name: ``roll_rad``, ``noise_u2_nm``).
+        label -> (f in Hz, PSD in unit²/Hz, the unit), as run_analysis.plot.signal_psds
+        gives them. N m, rad and rad/s shared one 'unit²/Hz' axis over 20 decades: each
+        unit has a panel of its own, labelled in it.
     caption : str
-        Goes under the plot.
+        Goes under the panels.
 
     Returns
     -------
@@ -31,16 +32,24 @@ def signals_psd_figure(stem: Path, curves: dict[str, tuple[np.ndarray, np.ndarra
         The PNG and SVG files written.
     """
     plt = pyplot()
-    fig, ax = plt.subplots(figsize=(10, 4.8))
+    units = list(dict.fromkeys(unit for _, _, unit in curves.values()))
+    fig, grid = plt.subplots(len(units), 1, figsize=(10, 1.2 + 3.0 * len(units)), sharex=True,
+                             squeeze=False)
     styles = series_styles(list(curves))
-    for label, (f, pxx) in curves.items():
-        keep = f > 0  # log axes: the mean's bin is left out
-        ax.loglog(f[keep], pxx[keep], label=label, **styles[label])
-    ax.set_xlabel("frequency f (Hz)")
-    ax.set_ylabel("power spectral density (unit² / Hz)")
-    fig.subplots_adjust(left=0.09, right=0.99, bottom=0.18, top=0.85)
-    legend_once(fig, [ax])
-    fig.text(0.01, 0.005, caption, fontsize=8, va="bottom", wrap=True)
+    for ax, unit in zip(grid[:, 0], units):
+        for label, (f, pxx, its_unit) in curves.items():
+            if its_unit == unit:
+                keep = f > 0  # log axes: the mean's bin is left out
+                ax.loglog(f[keep], pxx[keep], label=label, **styles[label])
+        ax.set_ylabel(f"PSD ({unit})² / Hz")
+        ax.grid(True, which="major", alpha=0.3)
+    grid[-1, 0].set_xlabel("frequency f (Hz)")
+    fig.subplots_adjust(left=0.1, right=0.99, bottom=0.12 if len(units) > 1 else 0.18,
+                        top=0.88, hspace=0.12)
+    legend_once(fig, grid[:, 0])
+    fig.text(0.01, 0.005, caption + " A response's spectrum is of its error to the reference "
+             "from the first step on; runs whose curves are the same (one seed's noise) are "
+             "drawn once, 'A = B'.", fontsize=8, va="bottom", wrap=True)
     return save(fig, stem)
 
 

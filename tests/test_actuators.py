@@ -70,9 +70,10 @@ def test_the_commands_figure_draws_applied_delivered_and_the_torque_limits(satur
     assert levels == [-0.15, 0.15]
     assert not any(line.get_label().startswith("limit") for line in u1.lines)
     labels = {line.get_label(): line for line in u2.lines}
-    np.testing.assert_array_equal(labels["backstepping applied (command + noise)"].get_ydata(),
+    np.testing.assert_array_equal(labels["applied (command + noise)"].get_ydata(),
                                   saturating.applied[:, 1])
-    assert max(labels["backstepping delivered by the rotors"].get_ydata()) == pytest.approx(0.15)
+    assert max(labels["delivered by the rotors"].get_ydata()) == pytest.approx(0.15)
+    assert u1.get_title(loc="left") == "backstepping"
 
 
 def test_the_rotor_and_saturation_figures_show_limits_and_values(saturating, tmp_path,
@@ -83,12 +84,14 @@ def test_the_rotor_and_saturation_figures_show_limits_and_values(saturating, tmp
     fractions = actuators.saturation_fractions(saturating.applied, saturating.rotor_speeds, VEHICLE)
     figures.saturation_figure(tmp_path / "s", {"b": fractions}, "caption")
     rotors, saturation = drawn
-    for ax in rotors.axes:
-        assert {line.get_ydata()[0] for line in ax.lines
-                if line.get_label().startswith(("limit", "0 rad/s"))} == {1000.0, 0.0}
+    for ax in rotors.axes:   # each limit drawn where it is in view, else said in the panel
+        drawn_at = {line.get_ydata()[0] for line in ax.lines
+                    if line.get_label().startswith(("limit", "0 rad/s"))}
+        said = " ".join(t.get_text() for t in ax.texts)
+        assert all(level in drawn_at or f"{level:g} rad/s" in said for level in (1000.0, 0.0))
     [bars] = saturation.axes
     texts = [t.get_text() for t in bars.texts]
-    assert texts[4] == f"{100 * fractions['u2']:.1f}" and texts[4] != "0.0"
+    assert texts[4] == figures.percent_label(100 * fractions["u2"]) and texts[4] != "0.0"
     assert bars.get_ylim()[1] > 100 * fractions["u2"]  # the short saturation is not flattened
 
 
@@ -97,8 +100,8 @@ def test_the_psd_of_a_signal_peaks_at_its_frequency(saturating):
     euler = saturating.euler.copy()
     euler[:, 0] = np.sin(2 * np.pi * 5.0 * t)
     run = dataclasses.replace(saturating, euler=euler)
-    [(f, pxx)] = signal_psds({"run": run}, ["roll_rad"]).values()
-    assert f[np.argmax(pxx)] == pytest.approx(5.0, abs=0.2)
+    [(f, pxx, unit)] = signal_psds({"run": run}, ["roll_rad"]).values()
+    assert f[np.argmax(pxx)] == pytest.approx(5.0, abs=0.2) and unit == "rad"
 
 
 def test_plot_draws_every_view_and_refuses_an_unknown_signal_first(tmp_path, capsys, monkeypatch):

@@ -396,3 +396,32 @@ def test_settled_marks_of_two_runs_stand_apart_and_none_sits_on_the_zoom_s_edge(
         0.29 * (sim.data.t > 1.2), sim.data.t)})()}
     low, high = figures._zoom_limits(fake, "roll", peaky, (0.9, 4.0))
     assert high >= 0.29                                          # the peak stays in view
+
+
+def test_spectra_take_a_panel_per_unit_and_one_seed_s_noise_is_drawn_once(tmp_path,
+                                                                          monkeypatch):
+    """psd.png put N m, rad and rad/s on one 'unit²/Hz' axis over 20 decades, drew one
+    seed's noise curves on one another, and showed the roll step's own spectrum."""
+    import numpy as np
+    import quadsil
+    from run_analysis import spectrum_figures
+    from run_analysis.plot import signal_psds
+
+    drawn = []
+    monkeypatch.setattr(spectrum_figures, "save", lambda fig, stem: drawn.append(fig) or [])
+    runs = {law: quadsil.simulate("brown", law, duration=6.0).data for law in ("pid", "lyapunov")}
+    curves = signal_psds(runs, ["roll_rad", "noise_u2_nm", "rotor_1_rad_s"])
+    assert "pid = lyapunov: noise_u2_nm" in curves                 # the same seed: one curve
+    assert {"pid: roll_rad - reference", "lyapunov: roll_rad - reference"} <= set(curves)
+    spectrum_figures.signals_psd_figure(tmp_path / "psd", curves, "caption")
+    [fig] = drawn
+    assert [ax.get_ylabel() for ax in fig.axes] == [
+        "PSD (rad)² / Hz", "PSD (N m)² / Hz", "PSD (rad/s)² / Hz"]
+    assert [len(ax.lines) for ax in fig.axes] == [2, 1, 2]
+    # the error's spectrum: the step (0.1 rad at t = 1 s) is not in it
+    step_only = {"run": runs["pid"]}
+    [(f, error, _)] = signal_psds(step_only, ["roll_rad"]).values()
+    from run_analysis import spectrum
+    raw = spectrum.psd(runs["pid"].euler[:, 0], 100.0, 512)[1]
+    assert error[1] < raw[1] / 10
+    assert np.all(np.isfinite(error))
