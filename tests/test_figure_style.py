@@ -425,3 +425,35 @@ def test_spectra_take_a_panel_per_unit_and_one_seed_s_noise_is_drawn_once(tmp_pa
     raw = spectrum.psd(runs["pid"].euler[:, 0], 100.0, 512)[1]
     assert error[1] < raw[1] / 10
     assert np.all(np.isfinite(error))
+
+
+def test_no_figure_has_an_artist_outside_it_or_a_legend_over_a_panel(tmp_path, monkeypatch):
+    """Every view plot draws, for three laws' runs: the legend covers no panel and lies in
+    the saved box with every text; the caption overlaps no panel."""
+    import quadsil
+    from run_analysis import figure_style, figures, spectrum_figures
+    from run_analysis.plot import plot_runs
+
+    drawn = []
+    keep = lambda fig, stem: drawn.append(fig) or []   # noqa: E731
+    monkeypatch.setattr(figures, "save", keep)
+    monkeypatch.setattr(spectrum_figures, "save", keep)
+    out = tmp_path / "c"
+    quadsil.campaign({"controllers": ["pid", "lyapunov", "backstepping"], "noises": ["brown"],
+                      "scales": [1.0], "injections": ["actuator"], "seeds": 1, "duration": 3.0},
+                     out=out, engine="batch", progress=lambda line: None)
+    plot_runs(sorted((out / "runs").iterdir()), tmp_path / "plots", psd=["noise_u2_nm"])
+    assert len(drawn) == 7   # the campaign's robustness figure, then plot's six
+    for fig in drawn:
+        renderer = fig.canvas.get_renderer()
+        box = fig.get_tightbbox(renderer).padded(figure_style.pyplot().rcParams[
+            "savefig.pad_inches"]).transformed(fig.dpi_scale_trans)
+        panels = [ax.get_window_extent(renderer) for ax in fig.axes]
+        for legend in fig.legends:
+            extent = legend.get_window_extent(renderer)
+            assert not any(extent.overlaps(p) for p in panels)
+            assert box.x0 <= extent.x0 and extent.x1 <= box.x1 and extent.y1 <= box.y1
+        for text in fig.texts:   # the caption
+            extent = text.get_window_extent(renderer)
+            assert not any(extent.overlaps(p) for p in panels), text.get_text()[:40]
+            assert box.x0 <= extent.x0 and extent.y0 >= box.y0
