@@ -162,4 +162,4 @@ def optional(module: str, extra: str):
         return importlib.import_module(module)
     except ImportError:
         raise ImportError(f"this needs {module}, which quadsil does not require: "
-                          f"pip install -e '.[{extra}]'") from None
+                          f"pip install -e '.[{extra}]' (or pip install {module})") from None

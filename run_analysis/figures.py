@@ -541,8 +541,10 @@ def robustness_figure(stem: Path, table: list[dict[str, Any]], x_key: str, x_lab
             settled = [_pooled_settled([r for r in sel if r[x_key] == x], wilson_interval)
                        for x in xs]
             fraction = np.array([f for f, _, _ in settled])
-            grid[1, j].errorbar(at, fraction, yerr=[fraction - [lo for _, lo, _ in settled],
-                                                    [hi for _, _, hi in settled] - fraction],
+            # Rounding can put a bound a hair past the fraction (0 of n): never a negative bar.
+            below = np.maximum(fraction - [lo for _, lo, _ in settled], 0.0)
+            above = np.maximum([hi for _, _, hi in settled] - fraction, 0.0)
+            grid[1, j].errorbar(at, fraction, yerr=[below, above],
                                 marker="o", capsize=3, label=name, **style)
         grid[0, j].set_title(f"{noise} noise")
         grid[1, j].set_xlabel(x_label)

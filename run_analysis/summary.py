@@ -93,7 +93,11 @@ def wilson_interval(k: int, n: int) -> tuple[float, float]:
     z, p = _z975(), k / n
     centre = (p + z * z / (2 * n)) / (1 + z * z / n)
     half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
-    return max(0.0, centre - half), min(1.0, centre + half)
+    # At k = 0 (k = n) the lower (upper) end is 0 (1) exactly; rounding left 3e-17, which
+    # drew a negative error bar under a 0 % settled fraction.
+    low = 0.0 if k == 0 else max(0.0, centre - half)
+    high = 1.0 if k == n else min(1.0, centre + half)
+    return low, high
 
 
 BOOTSTRAP_RESAMPLES = 10_000

@@ -82,7 +82,8 @@ def test_export_writes_the_format_its_suffix_says_and_refuses_others_in_one_line
     with pytest.raises(ValueError, match=r"unknown format '.txt' \(valid: .csv, .parquet, .mat, "
                                          r"\.ulg\)$"):
         export(tmp_path / "run.txt", sim.data)
-    with pytest.raises(ImportError, match=r"pip install -e '.\[parquet\]'$"):
+    with pytest.raises(ImportError, match=r"pip install -e '.\[parquet\]' \(or pip install "
+                                          r"no_such_module_here\)$"):
         optional("no_such_module_here", "parquet")
 
 

@@ -32,6 +32,8 @@ def test_a_wilson_interval_of_no_runs_is_none_and_never_leaves_0_to_1():
     assert all(math.isnan(v) for v in wilson_interval(0, 0))
     low, high = wilson_interval(0, 5)
     assert low == 0.0 and 0 < high < 1            # not empty at 0 of 5, as Wald's would be
+    for n in range(1, 60):                       # exactly 0 and 1 at the ends (was 3e-17)
+        assert wilson_interval(0, n)[0] == 0.0 and wilson_interval(n, n)[1] == 1.0
 
 
 def test_the_bootstrap_interval_agrees_with_scipy_s_percentile_bootstrap():
