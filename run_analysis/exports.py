@@ -16,71 +16,26 @@ from run_analysis.columns import columns
 from run_analysis.tidy import table_labels
 
 
-def write_csv(path: Path, run: Any, vehicle: QuadParams | None = None) -> Path:
+def _csv(path: Path, run: Any, vehicle: QuadParams | None = None) -> Path:
     """The columns (run_analysis.columns) as CSV: a header row, then one row per control
-    step, 9 significant digits, SI units in each name.
-
-    Parameters
-    ----------
-    path : path
-        The file to write.
-    run : RunData
-        A run's arrays.
-    vehicle : QuadParams, optional
-        Its vehicle (not used).
-
-    Returns
-    -------
-    Path
-        path.
-    """
+    step, 9 significant digits, SI units in each name."""
     named = columns(run)
     np.savetxt(path, np.column_stack(list(named.values())), delimiter=",",
                header=",".join(named), comments="", fmt="%.9g")
     return Path(path)
 
 
-def write_parquet(path: Path, run: Any, vehicle: QuadParams | None = None) -> Path:
-    """The columns as a Parquet file (pandas and pyarrow: the ``parquet`` extra).
-
-    Parameters
-    ----------
-    path : path
-        The file to write.
-    run : RunData
-        A run's arrays.
-    vehicle : QuadParams, optional
-        Its vehicle (not used).
-
-    Returns
-    -------
-    Path
-        path.
-    """
+def _parquet(path: Path, run: Any, vehicle: QuadParams | None = None) -> Path:
+    """The columns as a Parquet file (pandas and pyarrow: the ``parquet`` extra)."""
     pandas = optional("pandas", "parquet")
     optional("pyarrow", "parquet")
     pandas.DataFrame(columns(run)).to_parquet(path, index=False)
     return Path(path)
 
 
-def write_mat(path: Path, run: Any, vehicle: QuadParams | None = None) -> Path:
+def _mat(path: Path, run: Any, vehicle: QuadParams | None = None) -> Path:
     """The columns as a MATLAB .mat file (scipy.io.savemat, version 5): each signal a column
-    vector under its column name, and ``run``, a struct of what names the run.
-
-    Parameters
-    ----------
-    path : path
-        The file to write.
-    run : RunData
-        A run's arrays.
-    vehicle : QuadParams, optional
-        Its vehicle (not used).
-
-    Returns
-    -------
-    Path
-        path.
-    """
+    vector under its column name, and ``run``, a struct of what names the run."""
     from scipy.io import savemat
     labels = {k: ("" if v is None else v) for k, v in table_labels(run.manifest).items()
               if isinstance(v, (str, int, float)) or v is None}
@@ -88,33 +43,19 @@ def write_mat(path: Path, run: Any, vehicle: QuadParams | None = None) -> Path:
     return Path(path)
 
 
-def write_ulog(path: Path, run: Any, vehicle: QuadParams | None = None) -> Path:
-    """The run as a PX4 ULog file (run_analysis.ulog).
-
-    Parameters
-    ----------
-    path : path
-        The file to write.
-    run : RunData
-        A run's arrays.
-    vehicle : QuadParams, optional
-        Its vehicle: the normalised setpoints and motor outputs.
-
-    Returns
-    -------
-    Path
-        path.
-    """
+def _ulog(path: Path, run: Any, vehicle: QuadParams | None = None) -> Path:
+    """The run as a PX4 ULog file (run_analysis.ulog)."""
     from run_analysis import ulog
     return ulog.write_ulog(path, run, vehicle)
 
 
-WRITERS: dict[str, Callable[..., Path]] = {".csv": write_csv, ".parquet": write_parquet,
-                                          ".mat": write_mat, ".ulg": write_ulog}
+WRITERS: dict[str, Callable[..., Path]] = {".csv": _csv, ".parquet": _parquet, ".mat": _mat,
+                                          ".ulg": _ulog}
 
 
-def export(path: Path, run: Any, vehicle: QuadParams | None = None) -> Path:
-    """Write a run in the format its file name says.
+def export(path: Path, run: Any, vehicle: QuadParams | None = None,
+           suffix: str | None = None) -> Path:
+    """Write a run in the format its file name says (or suffix, whatever the name).
 
     Parameters
     ----------
@@ -124,6 +65,8 @@ def export(path: Path, run: Any, vehicle: QuadParams | None = None) -> Path:
         A run's arrays.
     vehicle : QuadParams, optional
         Its vehicle (the ULog's normalised setpoints); Table 1's by default.
+    suffix : str, optional
+        The format, as a suffix (``.csv``), for a file named otherwise.
 
     Returns
     -------
@@ -136,9 +79,10 @@ def export(path: Path, run: Any, vehicle: QuadParams | None = None) -> Path:
         Another suffix (one line, naming the valid ones).
     """
     path = Path(path)
-    writer = WRITERS.get(path.suffix.lower())
+    suffix = (suffix or path.suffix).lower()
+    writer = WRITERS.get(suffix)
     if writer is None:
-        raise ValueError(f"{path}: unknown format {path.suffix or '(no suffix)'!r} (valid: "
+        raise ValueError(f"{path}: unknown format {suffix or '(no suffix)'!r} (valid: "
                          f"{', '.join(WRITERS)})")
     return writer(path, run, vehicle)
 

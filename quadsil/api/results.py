@@ -167,7 +167,7 @@ class Signals:
         Path
             path; values with 9 significant digits, in SI units.
         """
-        return exports.write_csv(_file_path(path, "to_csv", "run.csv"), self.data)
+        return exports.export(_file_path(path, "to_csv", "run.csv"), self.data, suffix=".csv")
 
     def to_parquet(self, path: Path | str) -> Path:
         """Write the columns as a Parquet file (pandas and pyarrow: the ``parquet`` extra,
@@ -183,7 +183,8 @@ class Signals:
         Path
             path: a column per signal (``columns``), one row per control step.
         """
-        return exports.write_parquet(_file_path(path, "to_parquet", "run.parquet"), self.data)
+        return exports.export(_file_path(path, "to_parquet", "run.parquet"), self.data,
+                              suffix=".parquet")
 
     def to_mat(self, path: Path | str) -> Path:
         """Write the columns as a MATLAB .mat file (scipy.io.savemat, version 5).
@@ -201,7 +202,7 @@ class Signals:
             controller, seed, engine, status). In MATLAB: ``load('run.mat'); plot(t_s,
             roll_rad)``.
         """
-        return exports.write_mat(_file_path(path, "to_mat", "run.mat"), self.data)
+        return exports.export(_file_path(path, "to_mat", "run.mat"), self.data, suffix=".mat")
 
     def to_ulog(self, path: Path | str) -> Path:
         """Write the run as a PX4 ULog file, for Flight Review (run_analysis.ulog).
@@ -218,8 +219,8 @@ class Signals:
             setpoints and motor outputs, one message each per control step, under PX4's
             topic names and in its frames (NED, FRD).
         """
-        return exports.write_ulog(_file_path(path, "to_ulog", "run.ulg"), self.data,
-                                  self.vehicle())
+        return exports.export(_file_path(path, "to_ulog", "run.ulg"), self.data,
+                              self.vehicle(), ".ulg")
 
     def vehicle(self) -> QuadParams:
         """The plant's vehicle.
