@@ -109,7 +109,7 @@ def _fields(*rest: tuple[str, str, int]) -> list[tuple[str, str, int]]:
 
 def _euler_rates(run: Any) -> np.ndarray:
     """Euler-angle rates (rad/s) by central differences of the recorded angles: a run's
-    arrays keep the angles, and a bag's odometry gives body rates only through them."""
+    arrays (RunData) keep the angles, not the rates."""
     euler = np.unwrap(np.asarray(run.euler, float), axis=0)
     t = np.asarray(run.t, float)
     return np.gradient(euler, t, axis=0) if len(t) > 1 else np.zeros_like(euler)
