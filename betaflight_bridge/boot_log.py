@@ -51,7 +51,7 @@ class BootLog:
             self._take(line)
 
     def _take(self, line: bytes) -> None:
-        if line + b"\n" == SERIAL_READY:
+        if line.endswith(SERIAL_READY.rstrip(b"\n")):   # as the old check's substring did
             self.ready = True
         for pattern, protocol in zip(BIND_FAILED, PROTOCOL):
             match = pattern.search(line)
