@@ -4,12 +4,14 @@ Each participant's shared-memory transport creates /dev/shm/fastrtps_<16 hex> an
 file <name>_el, which its process holds (flock) for as long as it lives, and removes
 both when it closes. A process killed with SIGKILL leaves them behind, for ever: 14-18
 files per killed node, 2 for a killed orchestrator. A segment whose lock nobody holds is
-dead, the test Fast DDS's own `fastdds shm clean` makes; one whose lock was made less
-than MIN_AGE s ago is left alone, since its maker takes the lock a moment after making
-it. Who removes them: the orchestrator, before and after each run; a node whose
-orchestrator died (the kernel's PR_SET_PDEATHSIG ended it), as it leaves; a test
-session, at its end. Port files (fastrtps_port<N>) are not segments:
-quadsil/graph/shm_ports.py handles them.
+dead, the test Fast DDS's own `fastdds shm clean` makes: Fast DDS takes the lock before
+it makes the segment and unlinks the segment before it lets the lock go
+(SharedMemManager::Segment), so no live owner leaves its segment unlocked. MIN_AGE is a
+margin on top, for a lock file that is being made (open, then flock).
+
+Who removes them: the orchestrator, before and after each run; a node whose orchestrator
+died (the kernel's PR_SET_PDEATHSIG ended it), as it leaves; a test session, at its end.
+Port files (fastrtps_port<N>) are not segments: quadsil/graph/shm_ports.py handles them.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from quad_contract import locks
 SHM_DIR = Path("/dev/shm")
 SEGMENT = re.compile(r"^(fastrtps|fastdds)_[0-9a-f]{16}$")  # Fast DDS 2.x names, and 3.x
 LOCK_SUFFIX = "_el"
-MIN_AGE = 0.1   # s since its lock was made before a segment may be judged dead
+MIN_AGE = 0.1   # s since its lock file was made before a segment may be judged dead
 
 
 def segments(shm_dir: Path = SHM_DIR) -> set[str]:
