@@ -19,6 +19,17 @@ NOISE_PARAMS = [
     Param("sensor_power", [1.0e-6, 1.0e-6, 1.0e-6, 1.0e-5],
           "noise power P per measured channel (roll, pitch, yaw, z) with sensor injection; "
           "RMS sqrt(P / Ts)", "rad^2 s, m^2 s", length=4, low=0.0, high=1.0),
+    # Sensor errors beyond the noise (sensor injection; noise_injector/sensor_errors.py),
+    # each per measured channel roll, pitch, yaw (rad) and z (m); 0 sets none.
+    Param("sensor_bias", [0.0, 0.0, 0.0, 0.0], "constant error added to each measured "
+          "channel (roll, pitch, yaw, z)", "rad, m", length=4, low=-1.0, high=1.0),
+    Param("sensor_random_walk", [0.0, 0.0, 0.0, 0.0], "random-walk error of each measured "
+          "channel: its standard deviation after 1 s", "rad/sqrt(s), m/sqrt(s)", length=4,
+          low=0.0, high=1.0),
+    Param("sensor_delay", 0.0, "the state the controller is given is this old (whole "
+          "control periods)", "s", low=0.0, high=1.0),
+    Param("sensor_quantum", [0.0, 0.0, 0.0, 0.0], "each measured channel is rounded to a "
+          "multiple of this", "rad, m", length=4, low=0.0, high=1.0),
     Param("corner_frequency", DEFAULT_CORNER_HZ,
           "low-frequency corner of the 1/f^alpha colors (kernel length 1/(f Ts))", "Hz",
           low=1e-3, high=1e3),

@@ -5,7 +5,9 @@ answered with /quad/wrench_noise (the noise alone) and /quad/wrench_applied (com
 noise), both stamped t. Sensor noise (sensor or both): each /quad/state stamped t is
 republished as /quad/state_measured with noise on roll, pitch, yaw and z, and the noise
 itself goes out on /quad/state_noise; the orchestrator points the controller at
-/quad/state_measured. Every noise value comes from the seeded generator and the stamp
+/quad/state_measured. Sensor errors (bias, random walk, delay, quantisation;
+sensor_errors.py) are applied there too, and what the state is off by is recorded beside
+the noise. Every noise value comes from the seeded generator and the stamp
 only, so runs are reproducible. In the stepped and wallclock clock modes a command's
 stamp is the controller's own (possibly its wall clock), so the noise, and the stamp of
 what goes out, is that of the newest /clock instead: the period the command will act in.
@@ -25,6 +27,7 @@ from sensor_msgs.msg import JointState
 
 from noise_injector.colored import HeldNoise, rms_from_power
 from noise_injector.config import NOISE_PARAMS, SENSOR_CHANNEL_OFFSET
+from noise_injector.sensor_errors import DelayLine, SensorErrors
 from quad_contract.stepping import CLOCK_MODE_PARAM, LOCKSTEP
 from quad_contract import cdr, frames, topics
 from quad_contract.messages import wrench_bytes, wrench_from_bytes
@@ -44,6 +47,28 @@ def noisy_state(msg: Odometry, noise: np.ndarray) -> Odometry:
     return out
 
 
+def channels(msg: Odometry) -> np.ndarray:
+    """roll, pitch, yaw (rad) and z (m) of a state."""
+    q = msg.pose.pose.orientation
+    return np.array([*frames.quaternion_to_euler(q.x, q.y, q.z, q.w), msg.pose.pose.position.z])
+
+
+def erred_state(msg: Odometry, source: Odometry, offset: np.ndarray, errors: SensorErrors
+                ) -> tuple[Odometry, np.ndarray]:
+    """The state stamped as msg that a sensor with errors gives: source (msg, or an older
+    state for a delay) with offset (noise, bias and walk) on roll, pitch, yaw and z, each
+    channel quantised; and its error against msg, measured - true (rad, m)."""
+    measured = errors.quantised(channels(source) + offset)
+    out = copy.deepcopy(source)
+    out.header = copy.deepcopy(msg.header)
+    o = out.pose.pose.orientation
+    o.x, o.y, o.z, o.w = frames.euler_to_quaternion(*measured[:3])
+    out.pose.pose.position.z = float(measured[3])
+    error = measured - channels(msg)
+    error[:3] = [frames.wrap_angle(e) for e in error[:3]]
+    return out, error
+
+
 class NoiseInjectorNode(Node):
     SPECS = NOISE_PARAMS + [CLOCK_MODE_PARAM, EXECUTOR_PARAM]
 
@@ -57,6 +82,9 @@ class NoiseInjectorNode(Node):
             self.actuator_noise = self._generator(cfg, cfg["power"], 0)
         if on and where in ("sensor", "both"):
             self.sensor_noise = self._generator(cfg, cfg["sensor_power"], SENSOR_CHANNEL_OFFSET)
+        self.sensor_errors = SensorErrors(cfg["sensor_bias"], cfg["sensor_random_walk"],
+                                          cfg["sensor_delay"], cfg["sensor_quantum"], cfg["seed"])
+        self.delay_line = DelayLine(cfg["sensor_delay"])
         self.heartbeat = Heartbeat(self)
         self.noise_pub = self._publisher(WrenchStamped, topics.WRENCH_NOISE)
         self.applied_pub = self._publisher(WrenchStamped, topics.WRENCH_APPLIED)
@@ -120,10 +148,18 @@ class NoiseInjectorNode(Node):
     def on_state(self, msg: Odometry) -> None:
         t_ns = cdr.stamp_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
         noise = np.zeros(4) if self.sensor_noise is None else self.sensor_noise.at(t_ns)
-        self.state_noise_pub.publish(JointState(header=msg.header,
-                                                name=list(topics.SENSOR_NOISE_NAMES),
-                                                position=[float(v) for v in noise]))
-        self.measured_pub.publish(noisy_state(msg, noise))
+        names, values = list(topics.SENSOR_NOISE_NAMES), [float(v) for v in noise]
+        if self.sensor_errors.active:
+            source = self.delay_line.delayed(t_ns, msg)
+            measured, error = erred_state(msg, source, noise + self.sensor_errors.offset_at(t_ns),
+                                          self.sensor_errors)
+            # recorded beside the noise: what the controller's state is off by, in all
+            names += [f"{n}{topics.SENSOR_ERROR_SUFFIX}" for n in topics.SENSOR_NOISE_NAMES]
+            values += [float(v) for v in error]
+        else:
+            measured = noisy_state(msg, noise)
+        self.state_noise_pub.publish(JointState(header=msg.header, name=names, position=values))
+        self.measured_pub.publish(measured)
         if self.sensor_noise is not None:
             self.sensor_noise.draw_ahead()
 

@@ -122,6 +122,8 @@ BASE_TOPICS = tuple(t for t in TYPES
 # Topics that a node from outside the run may publish into (an external controller).
 OPEN_TOPICS = (WRENCH_COMMAND,)
 SENSOR_NOISE_NAMES = ("roll", "pitch", "yaw", "z")
+# /quad/state_noise with sensor errors set: also "roll_error", ... = measured - true
+SENSOR_ERROR_SUFFIX = "_error"
 
 
 ROTOR_NAMES = ("rotor_1", "rotor_2", "rotor_3", "rotor_4")

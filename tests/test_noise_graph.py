@@ -74,3 +74,37 @@ def test_sensor_injection_feeds_the_controller_the_noisy_state(runs_dir):
     replay = np.array([law.compute(measured[t], Reference(*ref))
                        for t, ref in zip(stamps, run.reference)])
     assert replay == pytest.approx(run.command, rel=1e-9, abs=1e-9)
+
+
+def test_sensor_errors_reach_the_controller_and_are_recorded(runs_dir):
+    """Bias, delay and quantisation on the measured state (issue 43): the state the
+    controller is given at t is the true state of t - delay, plus noise and bias, rounded;
+    /quad/state_noise keeps what it is off by."""
+    run_dir = finished_run(runs_dir, "sensor_errors", "white", "backstepping", "--duration", "2",
+                           "-p", "noise_injector:injection=sensor",
+                           "-p", "noise_injector:sensor_bias=[0.01,0.0,0.0,0.05]",
+                           "-p", "noise_injector:sensor_delay=0.02",
+                           "-p", "noise_injector:sensor_quantum=[0.0,0.0,0.0,0.01]")
+    run = load_run(run_dir)
+    measured, recorded = {}, {}
+    for topic, t_ns, msg in messages(run_dir / "bag", [topics.STATE_MEASURED,
+                                                       topics.STATE_NOISE]):
+        if topic == topics.STATE_NOISE:
+            recorded[t_ns] = dict(zip(msg.name, msg.position))
+        else:
+            p, q, v, w = (msg.pose.pose.position, msg.pose.pose.orientation,
+                          msg.twist.twist.linear, msg.twist.twist.angular)
+            measured[t_ns] = measurement_from_odometry(
+                t_ns * 1e-9, (p.x, p.y, p.z), (q.x, q.y, q.z, q.w), (v.x, v.y, v.z),
+                (w.x, w.y, w.z))
+    stamps = [round(t * 1e9) for t in run.t]
+    noise = np.array([[recorded[t][n] for n in ("roll", "pitch", "yaw", "z")] for t in stamps])
+    delayed = np.maximum(np.arange(len(stamps)) - 2, 0)       # 0.02 s: two control periods
+    roll = np.array([measured[t].euler[0] for t in stamps])
+    assert roll == pytest.approx(run.euler[delayed, 0] + noise[:, 0] + 0.01, abs=1e-9)
+    z = np.array([measured[t].position[2] for t in stamps])
+    assert z == pytest.approx(np.round((run.position[delayed, 2] + noise[:, 3] + 0.05) / 0.01)
+                              * 0.01, abs=1e-9)
+    assert np.all(np.abs(z / 0.01 - np.round(z / 0.01)) < 1e-6)   # on the quantum's grid
+    error = np.array([recorded[t]["z_error"] for t in stamps])
+    assert error == pytest.approx(z - run.position[:, 2], abs=1e-9)
