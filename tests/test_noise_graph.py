@@ -47,23 +47,30 @@ def test_pink_noise_read_back_from_the_bag_has_slope_minus_one(runs_dir):
     assert psd_slope(white_like, rate, band=(1.0, rate / 8), segment=512) > 0.5
 
 
-def test_sensor_injection_feeds_the_controller_the_noisy_state(runs_dir):
-    run_dir = finished_run(runs_dir, "sensor", "white", "backstepping", "--duration", "2",
-                           "-p", "noise_injector:injection=both")
-    run = load_run(run_dir)
-    measured, noise = {}, {}
+def measured_states(run_dir):
+    """A sensor run's bag: stamp -> the controller's Measurement, and stamp -> what
+    /quad/state_noise recorded, by name."""
+    measured, recorded = {}, {}
     for topic, t_ns, msg in messages(run_dir / "bag", [topics.STATE_MEASURED,
                                                        topics.STATE_NOISE]):
         if topic == topics.STATE_NOISE:
-            noise[t_ns] = list(msg.position)
+            recorded[t_ns] = dict(zip(msg.name, msg.position))
         else:
             p, q, v, w = (msg.pose.pose.position, msg.pose.pose.orientation,
                           msg.twist.twist.linear, msg.twist.twist.angular)
             measured[t_ns] = measurement_from_odometry(
                 t_ns * 1e-9, (p.x, p.y, p.z), (q.x, q.y, q.z, q.w), (v.x, v.y, v.z),
                 (w.x, w.y, w.z))
+    return measured, recorded
+
+
+def test_sensor_injection_feeds_the_controller_the_noisy_state(runs_dir):
+    run_dir = finished_run(runs_dir, "sensor", "white", "backstepping", "--duration", "2",
+                           "-p", "noise_injector:injection=both")
+    run = load_run(run_dir)
+    measured, recorded = measured_states(run_dir)
     stamps = [round(t * 1e9) for t in run.t]
-    sensor = np.array([noise[t] for t in stamps])
+    sensor = np.array([[recorded[t][n] for n in topics.SENSOR_NOISE_NAMES] for t in stamps])
     assert np.any(sensor != 0.0) and np.any(run.noise != 0.0)
     m_euler = np.array([measured[t].euler for t in stamps])
     m_z = np.array([measured[t].position[2] for t in stamps])
@@ -86,17 +93,7 @@ def test_sensor_errors_reach_the_controller_and_are_recorded(runs_dir):
                            "-p", "noise_injector:sensor_delay=0.02",
                            "-p", "noise_injector:sensor_quantum=[0.0,0.0,0.0,0.01]")
     run = load_run(run_dir)
-    measured, recorded = {}, {}
-    for topic, t_ns, msg in messages(run_dir / "bag", [topics.STATE_MEASURED,
-                                                       topics.STATE_NOISE]):
-        if topic == topics.STATE_NOISE:
-            recorded[t_ns] = dict(zip(msg.name, msg.position))
-        else:
-            p, q, v, w = (msg.pose.pose.position, msg.pose.pose.orientation,
-                          msg.twist.twist.linear, msg.twist.twist.angular)
-            measured[t_ns] = measurement_from_odometry(
-                t_ns * 1e-9, (p.x, p.y, p.z), (q.x, q.y, q.z, q.w), (v.x, v.y, v.z),
-                (w.x, w.y, w.z))
+    measured, recorded = measured_states(run_dir)
     stamps = [round(t * 1e9) for t in run.t]
     noise = np.array([[recorded[t][n] for n in ("roll", "pitch", "yaw", "z")] for t in stamps])
     delayed = np.maximum(np.arange(len(stamps)) - 2, 0)       # 0.02 s: two control periods
