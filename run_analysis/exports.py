@@ -5,7 +5,7 @@ run_analysis export RUN FILE``, call these.
 
 from __future__ import annotations
 
-import importlib
+import sys
 from pathlib import Path
 from typing import Any, Callable
 
@@ -102,8 +102,9 @@ def optional(module: str, extra: str):
     module
         The imported module.
     """
-    try:
-        return importlib.import_module(module)
+    try:   # __import__, as an import statement: a test stands in for a missing module there
+        __import__(module)
     except ImportError:
         raise ImportError(f"this needs {module}, which quadsil does not require: "
                           f"pip install -e '.[{extra}]' (or pip install {module})") from None
+    return sys.modules[module]

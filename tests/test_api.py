@@ -103,6 +103,9 @@ def test_load_gives_the_same_run_with_its_arrays_and_metrics(api_run):
 
 
 def test_to_csv_writes_every_column_without_pandas(api_run, tmp_path, monkeypatch):
+    # pandas imported already, as in a long session (CI's order): the check for it must
+    # still go through the import statement this test stands in for
+    import pandas  # noqa: F401
     real_import = builtins.__import__
 
     def no_pandas(name, *args, **kwargs):
