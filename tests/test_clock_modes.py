@@ -57,6 +57,11 @@ def step_timing(out) -> dict[str, list[float]]:
             for i, name in enumerate(topics.STEP_TIMING_NAMES)}
 
 
+def stale_steps(out) -> list[int]:
+    """The steps that held the last command because nothing new came (from the bag)."""
+    return [k for k, stale in enumerate(step_timing(out)["stale"]) if stale]
+
+
 def flown(tmp_path, controllers, *args):
     """A run that must finish, every controller ending by itself, the altitude reached.
 
@@ -92,11 +97,18 @@ def test_default_qos_node_answering_each_state_runs_in_lockstep(tmp_path):
 @pytest.fixture(scope="module")
 def stepped_timer_runs(tmp_path_factory):
     """The timer node on /clock (stepped), flown twice with one seed: what the two tests
-    below assert is of the same run (one flight fewer)."""
+    below assert is of the same run (one flight fewer).
+
+    Stepped mode gives the same bag twice when every command comes within command_wait;
+    at its default (0.25 s) a CI machine under a full suite once held one command past it,
+    and that run's trajectory parted from the other's. 2 s puts the condition out of a
+    load spike's reach; step 0 waits all of it (the timer's first tick is one period on).
+    """
     root = tmp_path_factory.mktemp("stepped")
     timer = ["examples/timer_controller.py", "--ros-args", "-p", "use_sim_time:=true"]
     return [run_with(root / name, [timer], "pink", "external", "--clock", "stepped",
-                     "--seed", "3") for name in ("first", "second")]
+                     "--seed", "3", "-p", f"{topics.PLANT_NODE}:command_wait=2.0")
+            for name in ("first", "second")]
 
 
 def test_timer_node_on_sim_time_steps_one_period_per_command(stepped_timer_runs):
@@ -115,6 +127,9 @@ def test_timer_node_on_sim_time_gives_the_same_bag_twice(stepped_timer_runs):
     bags = []
     for out, code, err, _, _ in stepped_timer_runs:
         assert code == 0, err
+        # The condition of the promise, checked first so that a failure names it: only
+        # step 0 waited out command_wait.
+        assert stale_steps(out) == [0], out
         bags.append(raw_messages(out / "bag"))
     assert bags[0].keys() == bags[1].keys()
     for topic in bags[0]:
