@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from quad_contract.params import Param, ParamError
 from quad_contract.vehicle import VEHICLE_PARAMS
+from quad_contract.references import REFERENCE_PARAMS
 from quad_contract.stepping import STEPPING_PARAMS
 
 RUN_PARAMS = [
@@ -24,15 +25,6 @@ PLANT_PARAMS = RUN_PARAMS + VEHICLE_PARAMS + [
           low=-1.5, high=1.5),
     Param("initial_euler_rates", [0.0, 0.0, 0.0], "Euler-angle rates at t = 0", "rad/s", length=3,
           low=-100.0, high=100.0),
-    Param("reference_times", [0.0, 1.0], "times at which the step references change", "s"),
-    Param("reference_roll", [0.0, 0.1], "roll reference from each reference time", "rad",
-          low=-0.5, high=0.5),
-    Param("reference_pitch", [0.0, 0.1], "pitch reference from each reference time", "rad",
-          low=-0.5, high=0.5),
-    Param("reference_yaw", [0.0, 0.1], "yaw reference from each reference time", "rad",
-          low=-3.14159, high=3.14159),
-    Param("reference_altitude", [0.0, 1.0], "altitude reference from each reference time", "m",
-          low=-100.0, high=100.0),
     Param("divergence_tilt", 1.5708, "a |roll| or |pitch| beyond this ends the run as diverged",
           "rad", strictly_positive=True),
     Param("divergence_min_altitude", -50.0, "an altitude below this ends the run as diverged",
@@ -40,7 +32,7 @@ PLANT_PARAMS = RUN_PARAMS + VEHICLE_PARAMS + [
     Param("lockstep_timeout", 10.0, "wall-clock seconds to wait for a step's command "
           "(stepped and wallclock modes: for any new command) before the run fails",
           "s", strictly_positive=True, high=3600.0),
-] + STEPPING_PARAMS
+] + REFERENCE_PARAMS + STEPPING_PARAMS
 
 
 def lockstep_counts(duration: float, control_period: float, physics_step: float

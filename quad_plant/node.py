@@ -30,7 +30,7 @@ from quad_plant import model
 from quad_contract import vehicle
 from quad_plant.config import PLANT_PARAMS, lockstep_counts
 from quad_contract.vehicle import quad_params
-from quad_contract.references import StepSchedule
+from quad_contract.references import reference_signal
 from quad_contract.stepping import (IGNORED, LOCKSTEP, REFUSED, STEPPED, WALLCLOCK, RecorderWindow,
                                  StepRow, make_rule)
 from quad_contract import cdr, frames, topics
@@ -52,9 +52,7 @@ class PlantNode(Node):
         self.period_ns, self.steps, self.substeps = lockstep_counts(
             cfg["duration"], cfg["control_period"], cfg["physics_step"])
         self.physics_step = cfg["physics_step"]
-        self.schedule = StepSchedule(cfg["reference_times"], cfg["reference_roll"],
-                                     cfg["reference_pitch"], cfg["reference_yaw"],
-                                     cfg["reference_altitude"])
+        self.schedule = reference_signal(cfg)
         self.state = np.array(cfg["initial_position"] + cfg["initial_velocity"]
                               + cfg["initial_euler"] + cfg["initial_euler_rates"])
         self.rule = make_rule(cfg["clock_mode"], self.period_ns,

@@ -174,11 +174,18 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "info":
             print(info(args.run))
         elif args.command == "metrics":
-            from run_analysis.metrics import metrics_table, run_metrics
+            from run_analysis import metrics
             from run_analysis.reader import load_run
             run = load_run(run_folder(args.run))
-            rows = run_metrics(run, band=band, window=window)
+            if metrics.scored_as_steps(run):
+                rows, table = metrics.run_metrics(run, band=band, window=window), metrics.metrics_table
+            else:
+                rows, table = metrics.tracking_metrics(run), metrics.tracking_table
             note = _status_note(run_folder(args.run), run.manifest)
+            if not metrics.scored_as_steps(run):
+                note = "\n".join(filter(None, [note, (
+                    f"references: {metrics.reference_shape(run)}, scored as tracking over "
+                    f"the whole run (rise, overshoot and settling are a step's)")]))
             if args.json:   # the note on stderr: stdout stays JSON
                 if note:
                     print(note, file=sys.stderr)
@@ -187,7 +194,7 @@ def main(argv: list[str] | None = None) -> int:
                 from quad_contract.status import loops_line, timing_line
                 after = [line for line in (timing_line(run.manifest.get("timing")),
                                            loops_line(run.manifest)) if line]
-                print((note + "\n" if note else "") + metrics_table(rows)
+                print((note + "\n" if note else "") + table(rows)
                       + "".join("\n" + line for line in after))
         elif args.command == "export":
             from run_analysis.actuators import vehicle_of

@@ -44,6 +44,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from quad_contract.references import REFERENCE_SHAPE, STEP_SHAPES, STEPS
 from quad_contract.runfolder import DEFAULT_METRICS_WINDOW, METRICS_WINDOW
 
 AXES = ("roll", "pitch", "yaw", "altitude")
@@ -483,15 +484,163 @@ def run_metrics(run, band: float = DEFAULT_BAND, rise_limits: tuple[float, float
     Returns
     -------
     list of StepMetrics
-        Roll, pitch, yaw, then altitude; in s, percent and the axis's units.
+        Roll, pitch, yaw, then altitude; in s, percent and the axis's units. None for
+        a run whose references are not steps (a sine has no rise time): see
+        ``tracking_metrics``.
     """
     window = run_window(run) if window is None else window
-    out = []
+    out: list[StepMetrics] = []
+    if not scored_as_steps(run):
+        return out
     for axis in AXES:
         y, reference = run.axis(axis)
         out += axis_metrics(axis, run.t, y, reference, run.command[:, AXIS_CHANNEL[axis]],
                             band, rise_limits, window)
     return out
+
+
+def reference_shape(run) -> str:
+    """What a run's references are.
+
+    Parameters
+    ----------
+    run : RunData
+        A loaded run.
+
+    Returns
+    -------
+    str
+        Its manifest's ``reference_shape`` (quad_contract.references.REFERENCE_SHAPES);
+        steps for a run made before the manifest kept it.
+    """
+    return str(run.manifest.get(REFERENCE_SHAPE, STEPS))
+
+
+def scored_as_steps(run) -> bool:
+    """Whether a run's references are steps, scored by rise, overshoot and settling.
+
+    Parameters
+    ----------
+    run : RunData
+        A loaded run.
+
+    Returns
+    -------
+    bool
+        True for the steps and staircase shapes; False for sine, chirp and file, which
+        are scored as tracking only.
+    """
+    return reference_shape(run) in STEP_SHAPES
+
+
+@dataclass(frozen=True)
+class TrackingMetrics:
+    axis: str
+    start: float            # s, the first sample scored
+    end: float              # s, the last
+    rms_error: float        # axis units
+    peak_error: float       # axis units, the largest |reference - y|
+    peak_error_time: float  # s, when
+    iae: float              # axis units x s
+    ise: float              # squared axis units x s
+    itae: float             # axis units x s^2, t from start
+    control_effort: float   # N or N m, RMS of the axis's command channel
+
+    def as_dict(self) -> dict:
+        """The row as JSON-ready values.
+
+        Returns
+        -------
+        dict
+            Every field; None for a metric that does not exist.
+        """
+        return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+                for k, v in asdict(self).items()}
+
+
+def axis_tracking(axis: str, t: np.ndarray, y: np.ndarray, reference: np.ndarray,
+                  command: np.ndarray) -> TrackingMetrics:
+    """How closely one degree of freedom followed its reference over the samples given.
+
+    Parameters
+    ----------
+    axis : str
+        roll, pitch, yaw or altitude.
+    t : (K,) array
+        s, increasing.
+    y, reference : (K,) array
+        The response and its reference (rad or m), any shape of reference.
+    command : (K,) array
+        The axis's command channel (N or N m).
+
+    Returns
+    -------
+    TrackingMetrics
+        RMS and peak error, IAE, ISE and ITAE (e = reference - y, by the trapezoidal
+        rule, ITAE's time from t[0]) and the RMS control effort.
+
+    Examples
+    --------
+    >>> t = np.linspace(0.0, 1.0, 1001)
+    >>> m = axis_tracking("roll", t, np.zeros_like(t), np.full_like(t, 0.1), np.ones_like(t))
+    >>> round(m.rms_error, 6), round(m.peak_error, 6), round(m.iae, 6), round(m.itae, 6)
+    (0.1, 0.1, 0.1, 0.05)
+    """
+    error = np.asarray(reference, float) - np.asarray(y, float)
+    k = int(np.argmax(np.abs(error))) if np.all(np.isfinite(error)) else 0
+    return TrackingMetrics(
+        axis=axis, start=float(t[0]), end=float(t[-1]),
+        rms_error=float(np.sqrt(np.mean(error ** 2))),
+        peak_error=float(np.abs(error[k])) if np.all(np.isfinite(error)) else math.nan,
+        peak_error_time=float(t[k]), **integral_errors(t, error),
+        control_effort=float(np.sqrt(np.mean(np.asarray(command, float) ** 2))))
+
+
+def tracking_metrics(run, start: float = 0.0) -> list[TrackingMetrics]:
+    """Tracking metrics of every axis of a run, from start to its end.
+
+    Parameters
+    ----------
+    run : RunData
+        A loaded run, of any reference shape.
+    start : float, optional
+        s: the first sample scored (0, the whole run).
+
+    Returns
+    -------
+    list of TrackingMetrics
+        Roll, pitch, yaw, then altitude.
+    """
+    i = int(np.searchsorted(run.t, start - 1e-9))
+    seg = slice(i, len(run.t))
+    return [axis_tracking(axis, run.t[seg], *(v[seg] for v in run.axis(axis)),
+                          run.command[seg, AXIS_CHANNEL[axis]]) for axis in AXES]
+
+
+def tracking_table(rows: list[TrackingMetrics]) -> str:
+    """Tracking metrics as a Markdown table.
+
+    Parameters
+    ----------
+    rows : list of TrackingMetrics
+        One row per axis (tracking_metrics).
+
+    Returns
+    -------
+    str
+        The span scored, RMS and peak error, IAE, ISE, ITAE and control effort, each
+        with its unit.
+    """
+    lines = ["| axis | from → to (s) | RMS error | peak error (at s) | IAE | ISE | ITAE "
+             "| control effort |", "|" + "---|" * 8]
+    for m in rows:
+        unit = AXIS_UNITS[m.axis]
+        lines.append(
+            f"| {m.axis} | {m.start:g} → {m.end:g} | {m.rms_error:.2e} {unit} "
+            f"| {m.peak_error:.2e} {unit} ({m.peak_error_time:g}) | {m.iae:.2e} {unit} s "
+            f"| {m.ise:.2e} {unit}² s | {m.itae:.2e} {unit} s² "
+            f"| {m.control_effort:.3g} {'N' if m.axis == 'altitude' else 'N m'} |")
+    return "\n".join(lines)
 
 
 def fmt(value: float, digits: int = 2) -> str:

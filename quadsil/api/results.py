@@ -112,6 +112,22 @@ class Signals:
         return run_metrics(self.data, band=band_from_percent(band, "band"),
                            window=checked_window(window, "window="))
 
+    def tracking(self, start: float = 0.0) -> list:
+        """Tracking metrics of every axis, whatever the references' shape.
+
+        Parameters
+        ----------
+        start : float, optional
+            s: the first sample scored (default 0, the whole run).
+
+        Returns
+        -------
+        list of run_analysis.metrics.TrackingMetrics
+            RMS and peak error, IAE, ISE, ITAE and control effort per axis.
+        """
+        from run_analysis.metrics import tracking_metrics
+        return tracking_metrics(self.data, start)
+
     def metrics_frame(self, band: float | None = None, window: float | None = None):
         """The step metrics as a tidy pandas DataFrame (run_analysis.tidy).
 

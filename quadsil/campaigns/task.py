@@ -260,14 +260,18 @@ def print_metrics(run_dir: Path, manifest: dict[str, Any], band: float) -> None:
     """The run's step metrics at a settling band of band (a fraction), over its window, and
     how it kept time."""
     from quad_contract.status import loops_line, timing_line
-    from run_analysis.metrics import (DEFAULT_HOLD, metrics_table, percent_text, run_metrics,
-                                      run_window, window_text)
+    from run_analysis import metrics
     from run_analysis.reader import load_run
 
     run = load_run(run_dir)
-    print(f"metrics (settling band {percent_text(band)}, held at least {DEFAULT_HOLD:g} s to "
-          f"the end of each step's window: {window_text({run_window(run)})}):")
-    print(metrics_table(run_metrics(run, band=band)))
+    if metrics.scored_as_steps(run):
+        print(f"metrics (settling band {metrics.percent_text(band)}, held at least "
+              f"{metrics.DEFAULT_HOLD:g} s to the end of each step's window: "
+              f"{metrics.window_text({metrics.run_window(run)})}):")
+        print(metrics.metrics_table(metrics.run_metrics(run, band=band)))
+    else:
+        print(f"tracking metrics (references: {metrics.reference_shape(run)}, the whole run):")
+        print(metrics.tracking_table(metrics.tracking_metrics(run)))
     for line in (timing_line(manifest.get("timing")), loops_line(manifest)):
         if line:
             print(line)

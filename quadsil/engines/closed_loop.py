@@ -19,7 +19,7 @@ from noise_injector.colored import HeldNoise, rms_from_power
 from quad_contract import topics
 from quad_contract.params import resolve
 from quad_contract.runfolder import ENGINE_SIMULATE
-from quad_contract.references import Reference, StepSchedule
+from quad_contract.references import Reference, ReferenceSignal
 from quad_contract.stepping import ACCEPTED, LOCKSTEP, Lockstep
 from quad_contract.vehicle import VEHICLE_PARAMS, QuadParams, quad_params, rotor_speeds
 from quad_controllers.base import ControlLaw, measurement_from_state
@@ -44,7 +44,7 @@ class Trajectory:
     diverged: str = ""        # why the loop stopped early ('' if it ran to the end)
 
 
-def simulate(law: ControlLaw, schedule: StepSchedule, vehicle: QuadParams, duration: float,
+def simulate(law: ControlLaw, schedule: ReferenceSignal, vehicle: QuadParams, duration: float,
              control_period: float = 0.01, physics_step: float = 0.001,
              initial_state: np.ndarray | None = None,
              disturbance: Callable[[int], np.ndarray] | None = None,
@@ -62,7 +62,7 @@ def simulate(law: ControlLaw, schedule: StepSchedule, vehicle: QuadParams, durat
                          initial_state, disturbance, limits, deadline)
 
 
-def _simulate(law: ControlLaw, schedule: StepSchedule, vehicle: QuadParams, duration: float,
+def _simulate(law: ControlLaw, schedule: ReferenceSignal, vehicle: QuadParams, duration: float,
               control_period: float, physics_step: float, initial_state: np.ndarray | None,
               disturbance: Callable[[int], np.ndarray] | None,
               limits: tuple[float, float] | None, deadline: Deadline) -> Trajectory:
@@ -111,7 +111,7 @@ class LoopSetup:
     gains: dict[str, Any]
     model: QuadParams       # the controller's own model of the vehicle
     vehicle: QuadParams     # the plant's vehicle
-    schedule: StepSchedule
+    schedule: ReferenceSignal
     initial: np.ndarray     # (12,) the plant's initial state
     noise: HeldNoise | None  # the injector's actuator stream (None: no noise)
     duration: float         # s
@@ -132,8 +132,7 @@ def loop_setup(scenario: Scenario) -> LoopSetup:
         law_class, gains,
         quad_params({p.name: scenario.value(ctrl, p.name) for p in VEHICLE_PARAMS}),
         scenario.plant_vehicle(),
-        StepSchedule(*(scenario.value(plant, f"reference_{n}")
-                       for n in ("times", "roll", "pitch", "yaw", "altitude"))),
+        scenario.reference(),
         np.array([v for n in ("position", "velocity", "euler", "euler_rates")
                   for v in scenario.value(plant, f"initial_{n}")]),
         _noise_stream(scenario), scenario.named(run_keys.DURATION),

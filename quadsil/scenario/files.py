@@ -27,7 +27,8 @@ from noise_injector.config import NOISE_PARAMS
 from quad_controllers.laws import CONTROLLER_PARAMS, LAWS, LawError, all_law_params
 from quad_plant.config import PLANT_PARAMS, lockstep_counts
 from quad_contract.vehicle import VEHICLE_PARAMS, QuadParams, quad_params
-from quad_contract.references import StepSchedule
+from quad_contract.references import (REFERENCE_FILE, REFERENCE_SHAPE, reference_names,
+                                      reference_signal)
 from quad_contract.stepping import CLOCK_MODE_PARAM
 from quad_contract import topics
 from quad_contract.runfolder import METRICS_WINDOW
@@ -199,9 +200,16 @@ class Scenario:
         return quad_params({p.name: self.value(topics.PLANT_NODE, p.name) for p in VEHICLE_PARAMS})
 
     def scoring(self) -> dict[str, Any]:
-        """What the manifest says of how the run's steps are scored (its metrics window),
-        whichever engine runs it."""
-        return {METRICS_WINDOW: self.value(topics.RECORDER_NODE, "metrics_window")}
+        """What the manifest says of how the run is scored, whichever engine runs it: its
+        metrics window, and the references' shape (steps are scored as steps, the rest
+        as tracking)."""
+        return {METRICS_WINDOW: self.value(topics.RECORDER_NODE, "metrics_window"),
+                REFERENCE_SHAPE: self.value(topics.PLANT_NODE, REFERENCE_SHAPE)}
+
+    def reference(self):
+        """The plant's reference signal (quad_contract.references); ValueError in one line."""
+        plant = topics.PLANT_NODE
+        return reference_signal({n: self.value(plant, n) for n in reference_names()})
 
     def value(self, node: str, name: str, spec: Param | None = None) -> Any:
         """What node will read for name: its own section, else SHARED, else the default
@@ -354,7 +362,8 @@ def load(files: list[Path], overrides: dict[str, dict[str, Any]] | None = None,
                                         f"(valid: {', '.join([SHARED, *NODE_SPECS])})")
                 merged = scenario.sections.setdefault(section, {})
                 for name, value in values.items():
-                    merged[name] = _check(path, section, name, value, node_specs)
+                    merged[name] = _resolved(path, name, _check(path, section, name, value,
+                                                                node_specs))
         for name, value in (overrides or {}).get(SHARED, {}).items():
             for section, merged in scenario.sections.items():
                 if section != SHARED and name in merged:
@@ -365,6 +374,15 @@ def load(files: list[Path], overrides: dict[str, dict[str, Any]] | None = None,
             _check_first_command(scenario, probe)
     _check_flight_stack(scenario)
     return scenario
+
+
+def _resolved(path: Path, name: str, value: Any) -> Any:
+    """A reference file's path made absolute: from the folder of the scenario file that
+    names it, or from the current folder for the command line's; other values as given."""
+    if name != REFERENCE_FILE or not value or Path(value).is_absolute():
+        return value
+    folder = Path.cwd() if path == Path("command line") else path.parent
+    return str((folder / value).resolve())
 
 
 def _plugin_law(layers: list[tuple[Path, dict]]) -> tuple[str | None, Path | None]:
@@ -444,8 +462,7 @@ def _check_consistency(s: Scenario) -> None:
     try:
         lockstep_counts(s.named(run_keys.DURATION), s.value(plant, "control_period"),
                         s.value(plant, "physics_step"))
-        StepSchedule(*(s.value(plant, f"reference_{n}")
-                       for n in ("times", "roll", "pitch", "yaw", "altitude")))
+        s.reference()
     except ValueError as err:
         raise ScenarioError(f"scenario {' + '.join(str(f) for f in s.files)}: {err}") from None
 
