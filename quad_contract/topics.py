@@ -22,6 +22,11 @@ RUN_STATUS = "/quad/run_status"
 STATE_MEASURED = "/quad/state_measured"   # only with sensor-noise injection
 STATE_NOISE = "/quad/state_noise"         # only with sensor-noise injection
 STEP_TIMING = "/quad/step_timing"         # only in the stepped and wallclock clock modes
+# Only with a disturbance set (quad_plant.disturbances), one per step, stamped t_k: the
+# air's velocity (m/s, world) held over step k, and the force (N) and torque (N m) from
+# outside on the airframe at the state of step k, drag included, in the body frame.
+WIND = "/quad/wind"
+EXTERNAL_WRENCH = "/quad/external_wrench"
 # A controller that gives up (a flight stack that disarmed or failed safe) says so here,
 # level ERROR: the plant ends the run with its message, diverged unless the status's
 # KeyValue CONTROLLER_STATUS_ENDS says "failed". Optional.
@@ -78,6 +83,8 @@ TYPES = {
     STATE_MEASURED: "nav_msgs/msg/Odometry",
     STATE_NOISE: "sensor_msgs/msg/JointState",
     STEP_TIMING: "sensor_msgs/msg/JointState",
+    WIND: "geometry_msgs/msg/Vector3Stamped",
+    EXTERNAL_WRENCH: "geometry_msgs/msg/WrenchStamped",
     CONTROLLER_STATUS: "diagnostic_msgs/msg/DiagnosticStatus",
     FLIGHT_STACK_MOTORS: "sensor_msgs/msg/JointState",
     FLIGHT_STACK_RC: "sensor_msgs/msg/JointState",
@@ -110,6 +117,7 @@ DERIVED = {EULER: (STATE, "geometry_msgs/msg/Vector3Stamped"),
            REFERENCE_EULER: (REFERENCE, "geometry_msgs/msg/Vector3Stamped")}
 SENSOR_TOPICS = (STATE_MEASURED, STATE_NOISE)
 TIMING_TOPICS = (STEP_TIMING,)
+DISTURBANCE_TOPICS = (WIND, EXTERNAL_WRENCH)
 FLIGHT_STACK_TOPICS = (CONTROLLER_STATUS, FLIGHT_STACK_MOTORS, FLIGHT_STACK_RC,
                        FLIGHT_STACK_ATTITUDE, FLIGHT_STACK_STATE) + PX4_RECORDED
 # /quad/step_timing's JointState: one `position` entry per name, for each step.
@@ -118,7 +126,8 @@ STEP_TIMING_NAMES = ("commands_received", "command_age", "stale", "lateness")
 LOCKSTEP_TOPICS = (CLOCK, REFERENCE, STATE, WRENCH_COMMAND, WRENCH_NOISE, WRENCH_APPLIED,
                    ROTOR_SPEEDS)
 BASE_TOPICS = tuple(t for t in TYPES
-                    if t not in SENSOR_TOPICS + TIMING_TOPICS + FLIGHT_STACK_TOPICS)
+                    if t not in SENSOR_TOPICS + TIMING_TOPICS + DISTURBANCE_TOPICS
+                    + FLIGHT_STACK_TOPICS)
 # Topics that a node from outside the run may publish into (an external controller).
 OPEN_TOPICS = (WRENCH_COMMAND,)
 SENSOR_NOISE_NAMES = ("roll", "pitch", "yaw", "z")
@@ -161,7 +170,8 @@ RECORDER_NODE = "metrics_recorder"
 # whichever single node joins.
 PUBLISHER_OF = {
     CLOCK: PLANT_NODE, STATE: PLANT_NODE, REFERENCE: PLANT_NODE, ROTOR_SPEEDS: PLANT_NODE,
-    RUN_STATUS: PLANT_NODE, STEP_TIMING: PLANT_NODE, WRENCH_COMMAND: CONTROLLER_NODE,
+    RUN_STATUS: PLANT_NODE, STEP_TIMING: PLANT_NODE, WIND: PLANT_NODE,
+    EXTERNAL_WRENCH: PLANT_NODE, WRENCH_COMMAND: CONTROLLER_NODE,
     WRENCH_NOISE: NOISE_NODE, WRENCH_APPLIED: NOISE_NODE, STATE_MEASURED: NOISE_NODE,
     STATE_NOISE: NOISE_NODE, CONTROLLER_STATUS: CONTROLLER_NODE,
     FLIGHT_STACK_MOTORS: CONTROLLER_NODE, FLIGHT_STACK_RC: CONTROLLER_NODE,

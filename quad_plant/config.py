@@ -6,6 +6,7 @@ from __future__ import annotations
 from quad_contract.params import Param, ParamError
 from quad_contract.vehicle import VEHICLE_PARAMS
 from quad_contract.references import REFERENCE_PARAMS
+from quad_plant.disturbances import DISTURBANCE_PARAMS
 from quad_contract.stepping import STEPPING_PARAMS
 
 RUN_PARAMS = [
@@ -32,7 +33,9 @@ PLANT_PARAMS = RUN_PARAMS + VEHICLE_PARAMS + [
     Param("lockstep_timeout", 10.0, "wall-clock seconds to wait for a step's command "
           "(stepped and wallclock modes: for any new command) before the run fails",
           "s", strictly_positive=True, high=3600.0),
-] + REFERENCE_PARAMS + STEPPING_PARAMS
+    Param("seed", 0, "the run's seed, the noise injector's (set from it, never on its own): "
+          "the turbulence's", low=0, high=2 ** 63 - 1),
+] + REFERENCE_PARAMS + DISTURBANCE_PARAMS + STEPPING_PARAMS
 
 
 def lockstep_counts(duration: float, control_period: float, physics_step: float

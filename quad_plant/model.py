@@ -180,6 +180,49 @@ def step_reference(s: np.ndarray, u: np.ndarray, p: QuadParams, dt: float, subst
     return np.array(x), w
 
 
+def step_disturbed(s: np.ndarray, u: np.ndarray, p: QuadParams, dt: float, substeps: int,
+                   drag: np.ndarray, air: np.ndarray, force: np.ndarray, torque: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """``step_reference`` with the disturbance terms of quad_plant.disturbances added.
+
+    drag (3,) N s/m per world axis, air (3,) m/s world, force (3,) N world and torque
+    (3,) N m body are held over the interval; the drag uses each stage's velocity. With
+    all of them zero it is step_reference's arithmetic plus zeros (tests hold it equal
+    to step to rounding)."""
+    w = rotor_speeds(u, p)
+    u_eff = tuple(float(v) for v in wrench_from_rotor_speeds(w, p))
+    w_r = relative_rotor_speed(w)
+    c = [float(v) for v in drag]
+    wind = [float(v) for v in air]
+    f = [float(v) for v in force]
+    angular = [float(torque[0]) / p.inertia_x, float(torque[1]) / p.inertia_y,
+               float(torque[2]) / p.inertia_z]
+
+    def derivative(x: list[float]) -> list[float]:
+        d = _derivative(x, u_eff, w_r, p)  # type: ignore[arg-type]
+        for i in range(3):
+            d[3 + i] += (c[i] * (wind[i] - x[3 + i]) + f[i]) / p.mass
+            d[9 + i] += angular[i]
+        return d
+
+    x = [float(v) for v in s]
+    h2, h6 = dt / 2, dt / 6
+    for _ in range(substeps):
+        k1 = derivative(x)
+        k2 = derivative([a + h2 * b for a, b in zip(x, k1)])
+        k3 = derivative([a + h2 * b for a, b in zip(x, k2)])
+        k4 = derivative([a + dt * b for a, b in zip(x, k3)])
+        x = [a + h6 * (b1 + 2 * b2 + 2 * b3 + b4)
+             for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
+    return np.array(x), w
+
+
+def external_force(s: np.ndarray, drag: np.ndarray, air: np.ndarray, force: np.ndarray
+                   ) -> np.ndarray:
+    """(3,) N, world: the drag of the air on the state s plus the set force."""
+    return np.asarray(drag) * (np.asarray(air) - np.asarray(s[3:6])) + np.asarray(force)
+
+
 def divergence(s: np.ndarray, max_tilt: float, min_altitude: float) -> str:
     """Why the state counts as diverged ('' if it does not): non-finite, tilt or altitude."""
     if not np.all(np.isfinite(s)):

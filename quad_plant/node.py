@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseStamped, WrenchStamped
+from geometry_msgs.msg import PoseStamped, Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -26,6 +26,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from quad_plant import model
+from quad_plant.disturbances import make_disturbances
 
 from quad_contract import vehicle
 from quad_plant.config import PLANT_PARAMS, lockstep_counts
@@ -53,6 +54,7 @@ class PlantNode(Node):
             cfg["duration"], cfg["control_period"], cfg["physics_step"])
         self.physics_step = cfg["physics_step"]
         self.schedule = reference_signal(cfg)
+        self.disturbances = make_disturbances(cfg, self.period_ns, self.steps, cfg["seed"])
         self.state = np.array(cfg["initial_position"] + cfg["initial_velocity"]
                               + cfg["initial_euler"] + cfg["initial_euler_rates"])
         self.rule = make_rule(cfg["clock_mode"], self.period_ns,
@@ -84,6 +86,9 @@ class PlantNode(Node):
         self.status_pub = pub(DiagnosticStatus, topics.RUN_STATUS)
         self.timing_pub = None if self.rule.mode == LOCKSTEP else pub(JointState,
                                                                       topics.STEP_TIMING)
+        if self.disturbances is not None:
+            self.wind_pub = pub(Vector3Stamped, topics.WIND)
+            self.external_pub = pub(WrenchStamped, topics.EXTERNAL_WRENCH)
         # Lockstep sends each reference one step ahead (a controller matching stamps holds
         # it before the state). A controller that takes the newest reference instead would
         # race the early one at a reference change, so the other modes send it with the state.
@@ -178,7 +183,13 @@ class PlantNode(Node):
             self.publish_timing(t_ns, row)
             self.finish(*self.verdict(t_ns))
             return
-        self.state, w = model.step(self.state, u, self.vehicle, self.physics_step, self.substeps)
+        if self.disturbances is None:   # the paper's model, exactly
+            self.state, w = model.step(self.state, u, self.vehicle, self.physics_step,
+                                       self.substeps)
+        else:
+            self.state, w = model.step_disturbed(
+                self.state, u, self.vehicle, self.physics_step, self.substeps,
+                *self.disturbances.at(t_ns // self.period_ns))
         self.publish_state()
         # Off the critical path from here: the state is on its way to the controller.
         self.diverged = model.divergence(self.state, *self.limits)
@@ -207,6 +218,28 @@ class PlantNode(Node):
         sec, nanosec = divmod(self.k * self.period_ns, 1_000_000_000)
         self.state_pub.publish(self.state_bytes(sec, nanosec))
         self.clock_pub.publish(cdr.encode_clock(sec, nanosec))
+        if self.disturbances is not None:
+            self.publish_disturbance(self.k, sec, nanosec)
+
+    def publish_disturbance(self, k: int, sec: int, nanosec: int) -> None:
+        """Step k's air velocity (world) and the wrench from outside at its state (body)."""
+        drag, air, force, torque = self.disturbances.at(k)
+        roll, pitch, yaw = (float(v) for v in self.state[6:9])
+        body_force = frames.world_to_body(
+            tuple(float(v) for v in model.external_force(self.state, drag, air, force)),
+            roll, pitch, yaw)
+        wind = Vector3Stamped()
+        wind.header.stamp.sec, wind.header.stamp.nanosec = sec, nanosec
+        wind.header.frame_id = topics.WORLD_FRAME
+        wind.vector.x, wind.vector.y, wind.vector.z = (float(v) for v in air)
+        self.wind_pub.publish(wind)
+        wrench = WrenchStamped()
+        wrench.header.stamp.sec, wrench.header.stamp.nanosec = sec, nanosec
+        wrench.header.frame_id = topics.BODY_FRAME
+        wrench.wrench.force.x, wrench.wrench.force.y, wrench.wrench.force.z = body_force
+        wrench.wrench.torque.x, wrench.wrench.torque.y, wrench.wrench.torque.z = (
+            float(v) for v in torque)
+        self.external_pub.publish(wrench)
 
     def publish_next_reference(self) -> None:
         """The reference for step k + 1 (lockstep only), unless the run ends at step k."""

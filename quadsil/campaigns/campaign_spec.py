@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any, Sequence
 from run_analysis.metrics import DEFAULT_BAND, band_from_percent
 from quad_contract import topics
-from quad_contract.runfolder import ARRAY_ENGINES, ENGINE_GRAPH, ENGINES
+from quad_contract.runfolder import ARRAY_ENGINES, ENGINE_BATCH, ENGINE_GRAPH, ENGINES
 from quadsil.scenario import run_keys
 from quadsil.scenario.files import (NODE_SPECS, SHARED, Scenario, ScenarioError, build,
                                     controller_reads, parse_param, read_yaml_file,
@@ -110,8 +110,8 @@ class CampaignSpec:
                                    named={run_keys.DURATION: self.duration, run_keys.SEED: run.seed})
         scenario = scaled_noise(scenario, run.scale)
         if self.engine in ARRAY_ENGINES:
-            from quadsil.engines.closed_loop import check_simulable
-            check_simulable(scenario)
+            from quadsil.engines.closed_loop import check_batchable, check_simulable
+            (check_batchable if self.engine == ENGINE_BATCH else check_simulable)(scenario)
         return scenario
 
 

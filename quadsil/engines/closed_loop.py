@@ -25,6 +25,7 @@ from quad_contract.vehicle import VEHICLE_PARAMS, QuadParams, quad_params, rotor
 from quad_controllers.base import ControlLaw, measurement_from_state
 from quad_controllers.laws import load_law
 from quad_plant import model
+from quad_plant.disturbances import Disturbances
 from quad_plant.config import lockstep_counts
 from quadsil.engines.watchdog import Deadline
 from quadsil.scenario import run_keys
@@ -49,8 +50,12 @@ def simulate(law: ControlLaw, schedule: ReferenceSignal, vehicle: QuadParams, du
              initial_state: np.ndarray | None = None,
              disturbance: Callable[[int], np.ndarray] | None = None,
              limits: tuple[float, float] | None = None,
-             law_timeout: float = math.inf) -> Trajectory:
+             law_timeout: float = math.inf,
+             outside: Disturbances | None = None) -> Trajectory:
     """Run the loop for duration s; disturbance(t_ns) is added to each command if given.
+
+    outside: the wind, forces and torques on the airframe (quad_plant.disturbances),
+    row k held over step k as the plant node holds them; None: the paper's model.
 
     limits: (tilt in rad, least altitude in m) beyond which the run ends diverged after
     answering the diverged state, as the plant node does. Raises ValueError where the
@@ -59,13 +64,14 @@ def simulate(law: ControlLaw, schedule: ReferenceSignal, vehicle: QuadParams, du
     """
     with Deadline(law_timeout) as deadline:
         return _simulate(law, schedule, vehicle, duration, control_period, physics_step,
-                         initial_state, disturbance, limits, deadline)
+                         initial_state, disturbance, limits, deadline, outside)
 
 
 def _simulate(law: ControlLaw, schedule: ReferenceSignal, vehicle: QuadParams, duration: float,
               control_period: float, physics_step: float, initial_state: np.ndarray | None,
               disturbance: Callable[[int], np.ndarray] | None,
-              limits: tuple[float, float] | None, deadline: Deadline) -> Trajectory:
+              limits: tuple[float, float] | None, deadline: Deadline,
+              outside: Disturbances | None) -> Trajectory:
     period_ns, steps, substeps = lockstep_counts(duration, control_period, physics_step)
     rule = Lockstep(period_ns, timeout=float("inf"))
     s = np.zeros(model.STATE_SIZE) if initial_state is None else np.array(initial_state, float)
@@ -90,7 +96,10 @@ def _simulate(law: ControlLaw, schedule: ReferenceSignal, vehicle: QuadParams, d
             rows[name].append(value)
         if k == steps or diverged:
             break
-        s, _ = model.step(s, held, vehicle, physics_step, substeps)
+        if outside is None:
+            s, _ = model.step(s, held, vehicle, physics_step, substeps)
+        else:
+            s, _ = model.step_disturbed(s, held, vehicle, physics_step, substeps, *outside.at(k))
         if limits is not None:
             diverged = model.divergence(s, *limits)
             diverged = diverged and f"at t = {(k + 1) * period_ns * 1e-9:.3f} s: {diverged}"
@@ -119,6 +128,7 @@ class LoopSetup:
     physics_step: float     # s
     limits: tuple[float, float]  # divergence: tilt (rad), least altitude (m)
     law_timeout: float      # s of wall time a compute may take (the plant's lockstep_timeout)
+    outside: Disturbances | None = None  # wind, forces, torques (None: the paper's model)
 
 
 def loop_setup(scenario: Scenario) -> LoopSetup:
@@ -138,7 +148,7 @@ def loop_setup(scenario: Scenario) -> LoopSetup:
         _noise_stream(scenario), scenario.named(run_keys.DURATION),
         scenario.value(plant, "control_period"), scenario.value(plant, "physics_step"),
         (scenario.value(plant, "divergence_tilt"), scenario.value(plant, "divergence_min_altitude")),
-        scenario.value(plant, "lockstep_timeout"))
+        scenario.value(plant, "lockstep_timeout"), scenario.disturbances())
 
 
 def simulate_scenario(scenario: Scenario) -> RunData:
@@ -152,7 +162,8 @@ def simulate_scenario(scenario: Scenario) -> RunData:
     trajectory = simulate(
         setup.law_class(setup.gains, setup.model), setup.schedule, setup.vehicle,
         setup.duration, setup.control_period, setup.physics_step, setup.initial,
-        None if setup.noise is None else setup.noise.at, setup.limits, setup.law_timeout)
+        None if setup.noise is None else setup.noise.at, setup.limits, setup.law_timeout,
+        setup.outside)
     return run_data(trajectory, scenario)
 
 
@@ -173,6 +184,15 @@ def check_simulable(scenario: Scenario) -> None:
     if scenario.named(run_keys.COLOR) != "none" and injection not in SIMULATED_INJECTIONS:
         raise ScenarioError(f"injection {injection!r}: simulate adds noise to the command "
                             f"only ({', '.join(SIMULATED_INJECTIONS)}): {GRAPH_RUNS_IT}")
+
+
+def check_batchable(scenario: Scenario) -> None:
+    """ScenarioError (one line) for a scenario the batch engine does not fly."""
+    check_simulable(scenario)
+    if scenario.disturbed():
+        raise ScenarioError("disturbances (wind, drag, forces, torques): the batch engine "
+                            "flies the paper's model only; simulate and the graph fly "
+                            "them (a campaign's --engine simulate or graph)")
 
 
 def _noise_stream(scenario: Scenario) -> HeldNoise | None:

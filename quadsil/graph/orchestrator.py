@@ -207,6 +207,8 @@ def _write_params(scenario: Scenario, run_dir: Path, info: dict[str, Any]) -> Pa
         recorded += topics.SENSOR_TOPICS
     if scenario.clock_mode() != LOCKSTEP:
         recorded += topics.TIMING_TOPICS
+    if scenario.disturbed():
+        recorded += topics.DISTURBANCE_TOPICS
     stack = topics.FLIGHT_STACKS.get(scenario.controller)
     extra: dict[str, dict[str, Any]] = {}
     if stack:

@@ -25,6 +25,7 @@ import yaml
 from metrics_recorder.config import RECORDER_PARAMS
 from noise_injector.config import NOISE_PARAMS
 from quad_controllers.laws import CONTROLLER_PARAMS, LAWS, LawError, all_law_params
+from quad_plant import disturbances
 from quad_plant.config import PLANT_PARAMS, lockstep_counts
 from quad_contract.vehicle import VEHICLE_PARAMS, QuadParams, quad_params
 from quad_contract.references import (REFERENCE_FILE, REFERENCE_SHAPE, reference_names,
@@ -206,6 +207,21 @@ class Scenario:
         return {METRICS_WINDOW: self.value(topics.RECORDER_NODE, "metrics_window"),
                 REFERENCE_SHAPE: self.value(topics.PLANT_NODE, REFERENCE_SHAPE)}
 
+    def disturbances(self):
+        """The plant's disturbances of every step (quad_plant.disturbances), None if none."""
+        plant = topics.PLANT_NODE
+        period_ns, steps, _ = lockstep_counts(self.named(run_keys.DURATION),
+                                              self.value(plant, "control_period"),
+                                              self.value(plant, "physics_step"))
+        cfg = {n: self.value(plant, n) for n in disturbances.DISTURBANCE_NAMES}
+        return disturbances.make_disturbances(cfg, period_ns, steps, self.value(plant, "seed"))
+
+    def disturbed(self) -> bool:
+        """Whether the plant's parameters set any disturbance."""
+        plant = topics.PLANT_NODE
+        return disturbances.disturbances_set(
+            {n: self.value(plant, n) for n in disturbances.DISTURBANCE_NAMES})
+
     def reference(self):
         """The plant's reference signal (quad_contract.references); ValueError in one line."""
         plant = topics.PLANT_NODE
@@ -369,11 +385,21 @@ def load(files: list[Path], overrides: dict[str, dict[str, Any]] | None = None,
                 if section != SHARED and name in merged:
                     merged[name] = _check(Path("command line"), section, name, value,
                                           node_specs)
+        _share_the_seed(scenario)
         _check_consistency(scenario)
         if probe and scenario.controller != EXTERNAL:
             _check_first_command(scenario, probe)
     _check_flight_stack(scenario)
     return scenario
+
+
+def _share_the_seed(scenario: Scenario) -> None:
+    """The plant's turbulence draws from the run's seed: the noise injector's, copied (a
+    run without turbulence keeps the plant's section as it was)."""
+    plant = topics.PLANT_NODE
+    if scenario.value(plant, "turbulence") != "none":
+        scenario.sections.setdefault(plant, {})[run_keys.SEED.name] = scenario.value(
+            run_keys.SEED.node, run_keys.SEED.name)
 
 
 def _resolved(path: Path, name: str, value: Any) -> Any:
@@ -460,9 +486,12 @@ def _check_consistency(s: Scenario) -> None:
                             f"run's simulated time, and cannot follow it; only a node that "
                             f"reads /clock sets it (the controller, or a node of yours)")
     try:
-        lockstep_counts(s.named(run_keys.DURATION), s.value(plant, "control_period"),
-                        s.value(plant, "physics_step"))
+        period_ns, steps, _ = lockstep_counts(s.named(run_keys.DURATION),
+                                              s.value(plant, "control_period"),
+                                              s.value(plant, "physics_step"))
         s.reference()
+        disturbances.check({n: s.value(plant, n) for n in disturbances.DISTURBANCE_NAMES},
+                           period_ns * 1e-9)
     except ValueError as err:
         raise ScenarioError(f"scenario {' + '.join(str(f) for f in s.files)}: {err}") from None
 
