@@ -2,6 +2,7 @@
 
 python -m quadsil install-px4-msgs: build PX4's message types into this Python.
 python -m quadsil install-betaflight-lockstep: build Betaflight's lockstep SITL binary.
+python -m quadsil linearize LAW: each law's loop around hover, gain and phase margins.
 python -m quadsil psd: draw the paper's Fig. 1, the PSDs of the five noise colors.
 """
 import sys
@@ -13,6 +14,9 @@ if sys.argv[1:2] == ["install-px4-msgs"]:
     sys.exit(main(sys.argv[2:]))
 if sys.argv[1:2] == ["install-betaflight-lockstep"]:
     from quadsil.betaflight_lockstep_build import main
+    sys.exit(main(sys.argv[2:]))
+if sys.argv[1:2] == ["linearize"]:
+    from quadsil.linearize import main
     sys.exit(main(sys.argv[2:]))
 if sys.argv[1:2] == ["psd"]:
     from quadsil.noise_figure import main

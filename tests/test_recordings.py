@@ -59,10 +59,24 @@ def test_the_layout_places_every_panel_once():
     assert sorted(leaves(layout["layout"])) == sorted(layout["configById"])
 
 
-def test_every_path_of_the_layout_is_a_number_in_a_run_bag(run_dir):
-    first = {}
+@pytest.fixture(scope="module")
+def gusty_run_dir(runs_dir):
+    """A run with a disturbance set: its bag has /quad/wind and /quad/external_wrench."""
+    return finished_run(runs_dir, "gusty", "none", "pid", "--duration", "1",
+                        "-p", "quad_plant:drag_translational=[0.3,0.3,0.3]",
+                        "-p", "quad_plant:gust_times=[0.2]",
+                        "-p", "quad_plant:gust_velocity=[1.0,0.0,0.0]")
+
+
+def test_every_path_of_the_layout_is_a_number_in_a_run_bag(run_dir, gusty_run_dir):
+    """The disturbances' panels in a bag that has them, every other panel in any bag."""
+    first, gusty = {}, {}
     for topic, _, msg in messages(run_dir / "bag"):
         first.setdefault(topic, msg)
+    for topic, _, msg in messages(gusty_run_dir / "bag", list(topics.DISTURBANCE_TOPICS)):
+        gusty.setdefault(topic, msg)
+    assert set(gusty) == set(topics.DISTURBANCE_TOPICS) and not set(gusty) & set(first)
+    first.update(gusty)
     for path in panel_paths():
         topic, _, fields = path.partition(".")
         assert topic in first, path
