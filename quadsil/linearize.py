@@ -221,6 +221,58 @@ def margins_table(law: str, result: dict[str, dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def run_model(run_dir: Path) -> tuple[str, dict[str, dict[str, Any]]] | None:
+    """The linearised loop of the law a run flew, from its params.yaml: (law, result), or
+    None for a run whose controller is not a law in this process (external, a flight
+    stack)."""
+    import yaml
+
+    from quad_contract import topics
+
+    params = yaml.safe_load((Path(run_dir) / "params.yaml").read_text()) or {}
+    shared = params.get("/**", {}).get("ros__parameters", {})
+    controller = {**shared, **params.get(topics.CONTROLLER_NODE, {}).get("ros__parameters", {})}
+    plant = {**shared, **params.get(topics.PLANT_NODE, {}).get("ros__parameters", {})}
+    law = controller.get("law")
+    if not law:
+        return None
+    law_class = load_law(law)
+    gains = {p.name: controller[p.name] for p in law_class.PARAMS if p.name in controller}
+    vehicle = quad_params({p.name: plant.get(p.name, p.default) for p in VEHICLE_PARAMS})
+    return law, linearize(law, float(plant.get("control_period", 0.01)), gains, vehicle)
+
+
+def bode_main(argv: list[str] | None = None) -> int:
+    """python -m quadsil bode RUN: run_analysis's estimate with the run's own law's
+    linearised closed loop beside it."""
+    from run_analysis.cli import bode
+
+    parser = argparse.ArgumentParser(prog="python -m quadsil bode",
+                                     description="a chirp run's frequency response beside "
+                                                 "its law's linearised model")
+    parser.add_argument("run", type=Path)
+    parser.add_argument("--out", type=Path, help="folder (default RUN/bode)")
+    args = parser.parse_args(argv)
+    try:
+        from quad_contract.runfolder import run_folder
+        run = run_folder(args.run)
+        out = args.out or run / "bode"
+        model = run_model(run)
+        model_path = None
+        if model is not None:
+            out.mkdir(parents=True, exist_ok=True)
+            model_path = out / "model.csv"
+            model_path.write_text(model_csv(model[1]))
+        lines = bode(run, out, model_path)
+    except (OSError, ValueError, ImportError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    note = (f"model: {model[0]} linearised at hover, {model_path}" if model
+            else "model: none (the run's controller is not a law of this process)")
+    print("\n".join([*lines, note]))
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m quadsil linearize",
                                      description="gain and phase margins of a law's loops "

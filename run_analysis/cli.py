@@ -1,4 +1,4 @@
-"""python -m run_analysis {info,metrics,plot,report,statistics} ...: inspect runs without
+"""python -m run_analysis {info,metrics,plot,report,export,bode,statistics} ...: inspect runs without
 their processes, on any later day."""
 
 from __future__ import annotations
@@ -119,6 +119,55 @@ def _status_note(run: Path, manifest: dict) -> str:
             + f"; metrics cover only what was recorded, to t = {manifest.get('ended_at_s')} s")
 
 
+def bode(run: Path, out: Path | None = None, model: Path | None = None,
+         segment: float | None = None) -> list[str]:
+    """``python -m run_analysis bode``: the estimate's table, figure and CSV.
+
+    Parameters
+    ----------
+    run : path
+        The run folder.
+    out : path, optional
+        The folder to write into (default RUN/bode).
+    model : path, optional
+        A model's curves (run_analysis.bode.read_model).
+    segment : float, optional
+        s per Welch segment.
+
+    Returns
+    -------
+    list of str
+        The lines to print: the table, then the files written.
+
+    Raises
+    ------
+    ValueError
+        A run whose references never move (nothing to estimate), a bad model file.
+    """
+    from run_analysis import bode as core
+    from run_analysis.reader import load_run
+
+    if segment is not None and segment <= 0:
+        raise ValueError(f"--segment {segment:g}: expected > 0 s")
+    from run_analysis.metrics import reference_shape, scored_as_steps
+
+    data = load_run(run)
+    if scored_as_steps(data):
+        raise ValueError(f"{run}: its references are {reference_shape(data)}; a frequency "
+                         f"response needs one that sweeps frequencies, a chirp "
+                         f"(scenarios/studies/frequency_sweep.yaml) or a multisine file")
+    results = core.run_frequency_response(data, segment)
+    if not results:
+        raise ValueError(f"{run}: no reference moves, nothing excites the loop: fly a chirp "
+                         f"(scenarios/studies/frequency_sweep.yaml)")
+    curves = core.read_model(model) if model else None
+    out = out or run / "bode"
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "bode.csv").write_text(core.responses_csv(results))
+    paths = core.bode_figure(out / "bode", results, curves)
+    return [core.summary_table(results), *map(str, paths), str(out / "bode.csv")]
+
+
 def main(argv: list[str] | None = None) -> int:
     """``python -m run_analysis COMMAND ...``.
 
@@ -160,6 +209,16 @@ def main(argv: list[str] | None = None) -> int:
                                       ".ulg (PX4's ULog, for Flight Review)")
     p.add_argument("run", type=Path)
     p.add_argument("file", type=Path, help="the file to write; its suffix says the format")
+    p = sub.add_parser("bode", help="closed-loop frequency response of a chirp or multisine "
+                                    "run: figure, CSV, bandwidth and peaks")
+    p.add_argument("run", type=Path)
+    p.add_argument("--out", type=Path, help="folder for bode.png, .svg and .csv "
+                                            "(default RUN/bode)")
+    p.add_argument("--model", type=Path, help="a model's curves to draw beside the estimate "
+                                              "(python -m quadsil linearize LAW --csv FILE)")
+    p.add_argument("--segment", type=arguments.decimal, default=None, metavar="S",
+                   help="s per Welch segment (default: a quarter of the span the reference "
+                        "moves in)")
     p = sub.add_parser("statistics", help="Monte Carlo statistics of a run_campaign.py folder")
     p.add_argument("campaign", type=Path)
     p.add_argument("--bootstrap", action="store_true",
@@ -205,6 +264,9 @@ def main(argv: list[str] | None = None) -> int:
                 raise ValueError(f"{args.file} is a folder: give a file in it, e.g. "
                                  f"{args.file / 'run.csv'}")
             print(export(args.file, load_run(run_dir), vehicle_of(run_dir)))
+        elif args.command == "bode":
+            for line in bode(run_folder(args.run), args.out, args.model, args.segment):
+                print(line)
         elif args.command == "statistics":
             from run_analysis.statistics import build_statistics_report
             print(build_statistics_report(args.campaign, band, window, args.bootstrap)[0])
