@@ -85,6 +85,10 @@ def run_folder(path: Path) -> Path:
 METRICS_WINDOW = "metrics_window_s"
 DEFAULT_METRICS_WINDOW = 15.0   # s: the paper's laws rise and settle within it, but Lyapunov's yaw
 
+# The manifest's key for the plant's disturbance parameters that differ from their
+# defaults (quad_plant.disturbances; {} for the paper's model, without aerodynamics).
+DISTURBANCES = "disturbances"
+
 BAG_DIGEST = "bag_sha256"  # the manifest's key: the SHA-256 of RUN/bag/bag.mcap, once closed
 
 

@@ -333,3 +333,54 @@ def divergence_many(x: np.ndarray, max_tilt: np.ndarray, min_altitude: np.ndarra
     with np.errstate(invalid="ignore"):
         return (~np.all(np.isfinite(x), axis=0) | (np.abs(x[6]) > max_tilt)
                 | (np.abs(x[7]) > max_tilt) | (x[2] < min_altitude))
+
+
+def step_disturbed_many(x: np.ndarray, u: np.ndarray, p: QuadParams, dt: float, substeps: int,
+                        drag: np.ndarray, air: np.ndarray, force: np.ndarray,
+                        torque: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``step_disturbed`` of N runs: x (12, N), u (4, N); drag, air, force, torque (3, N),
+    as step_disturbed takes them per run (zeros for a run without). Its plain twin is
+    step_disturbed run by run (tests/test_batch.py holds them equal to rounding)."""
+    w = rotor_speeds_many(u, p)
+    u_eff = wrench_many(w, p)
+    w_r = -w[0] + w[1] - w[2] + w[3]
+    angular = np.array([torque[0] / p.inertia_x, torque[1] / p.inertia_y,
+                        torque[2] / p.inertia_z])
+
+    def derivative(s: np.ndarray) -> np.ndarray:
+        d = _derivative_columns(s, u_eff, w_r, p)
+        d[3:6] += (drag * (air - s[3:6]) + force) / p.mass
+        d[9:12] += angular
+        return d
+
+    s = np.array(x, float)
+    h2, h6 = dt / 2, dt / 6
+    for _ in range(substeps):
+        k1 = derivative(s)
+        k2 = derivative(s + h2 * k1)
+        k3 = derivative(s + h2 * k2)
+        k4 = derivative(s + dt * k3)
+        s = s + h6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return s, w
+
+
+def _derivative_columns(s: np.ndarray, u: np.ndarray, w_r: np.ndarray, p: QuadParams
+                        ) -> np.ndarray:
+    """_derivative of (12, N) states, written term for term as it is."""
+    _, _, _, vx, vy, vz, roll, pitch, yaw, droll, dpitch, dyaw = s
+    u1, u2, u3, u4 = u
+    ix, iy, iz, jr = p.inertia_x, p.inertia_y, p.inertia_z, p.rotor_inertia
+    cf, sf = np.cos(roll), np.sin(roll)
+    ct, st = np.cos(pitch), np.sin(pitch)
+    cp, sp = np.cos(yaw), np.sin(yaw)
+    a = u1 / p.mass
+    return np.array([
+        vx, vy, vz,
+        a * (cf * st * cp + sf * sp),
+        a * (st * sp * cf - sf * cp),
+        -p.gravity + a * cf * ct,
+        droll, dpitch, dyaw,
+        u2 / ix + (iy - iz) / ix * dyaw * dpitch + w_r * jr / ix * dpitch,
+        u3 / iy + (iz - ix) / iy * droll * dyaw - w_r * jr / iy * droll,
+        u4 / iz + (ix - iy) / iz * dpitch * droll,
+    ])

@@ -110,7 +110,18 @@ def read_off(axis: str, f: np.ndarray, h: np.ndarray, coherence: np.ndarray
 
 
 def moving_span(reference: np.ndarray) -> slice:
-    """The samples from the reference's first change to its last (all if it never moves)."""
+    """Where a reference moves.
+
+    Parameters
+    ----------
+    reference : (K,) array
+        One axis's reference.
+
+    Returns
+    -------
+    slice
+        The samples from its first change to its last (all if it never moves).
+    """
     changes = np.flatnonzero(np.diff(reference) != 0)
     return slice(int(changes[0]), int(changes[-1]) + 2) if len(changes) else slice(None)
 

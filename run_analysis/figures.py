@@ -16,7 +16,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from run_analysis.metrics import AXES, StepMetrics, run_metrics
+from run_analysis.metrics import AXES, StepMetrics, run_metrics, scored_as_steps
 from run_analysis.figure_style import (  # noqa: F401  (figures.save is patched in tests)
     COMMANDS, CONTROLLER_LABELS, FORMATS, HATCHES, MAX_SERIES, NOISE_LINE_COLORS, QUANTITY,
     ZOOM_S, band_edges, legend_once, pyplot, save, series_styles)
@@ -117,11 +117,13 @@ def _draw_responses(row: Sequence[Any], axis: str, seeds: dict[str, list[Any]],
     low, high = band_edges(reference, band)
     for ax in row:
         # The band is 4 % of the step at 2 %: filled, and edged, so that it shows at full
-        # scale too (a fill alone was a hairline there).
-        ax.fill_between(longest.t, low, high, color="0.75", alpha=0.8, lw=0,
-                        label=f"±{band * 100:g} % band")
-        for edge in (low, high):
-            ax.plot(longest.t, edge, color="0.35", lw=0.7, gid="band edge")
+        # scale too (a fill alone was a hairline there). A sine or a file has no steps,
+        # so no band.
+        if scored_as_steps(longest):
+            ax.fill_between(longest.t, low, high, color="0.75", alpha=0.8, lw=0,
+                            label=f"±{band * 100:g} % band")
+            for edge in (low, high):
+                ax.plot(longest.t, edge, color="0.35", lw=0.7, gid="band edge")
         ax.plot(longest.t, reference, "k--", lw=1, label="reference")
     styles = series_styles(list(shown))
     for k, (label, run) in enumerate(shown.items()):

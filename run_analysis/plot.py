@@ -19,6 +19,7 @@ import numpy as np
 
 from quad_contract.runfolder import MANIFEST
 from run_analysis import actuators, columns, figures, spectrum, spectrum_figures
+from quad_contract.references import REFERENCE_SHAPE, STEP_SHAPES, STEPS
 from run_analysis.metrics import DEFAULT_BAND, run_metrics, step_times
 from run_analysis.reader import RunData, load_run
 from run_analysis.runs import setup_of
@@ -183,8 +184,11 @@ def plot_runs(run_dirs: list[Path], out: Path, band: float = DEFAULT_BAND,
     vehicles = {label: actuators.vehicle_of(folder) for label, (folder, _) in found.items()}
     out.mkdir(parents=True, exist_ok=True)
     first = next(iter(runs.values())).manifest
-    caption = (f"{len(runs)} run(s): {'; '.join(runs)}. Settling band ±{band * 100:g} % of "
-               f"the step; clock {first.get('clock_mode', 'lockstep')}.")
+    shape = first.get(REFERENCE_SHAPE, STEPS)
+    scoring = (f"Settling band ±{band * 100:g} % of the step" if shape in STEP_SHAPES else
+               f"References: {shape}, no steps (scored as tracking)")
+    caption = (f"{len(runs)} run(s): {'; '.join(runs)}. {scoring}; clock "
+               f"{first.get('clock_mode', 'lockstep')}.")
     groups = seed_groups(found)
     written = figures.tracking_figure(out / "responses", groups, band, caption, window=window)
     written += figures.commands_figure(out / "commands", runs, caption, vehicles)

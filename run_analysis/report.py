@@ -27,7 +27,9 @@ from typing import Any, Callable
 from run_analysis import figures
 from run_analysis.figure_style import CONTROLLER_LABELS
 from run_analysis.runs import OURS, FoundRun, check_one_setup, find_runs
-from quad_contract.runfolder import engine_of
+from quad_contract.references import (CHIRP, FILE, REFERENCE_PARAMS, REFERENCE_SHAPE, SINE,
+                                      STAIRCASE, STEPS)
+from quad_contract.runfolder import DISTURBANCES, engine_of
 from run_analysis.claim import Cell, Cells, claim_check, samples, winners
 from run_analysis.metrics import (AXES, AXIS_UNITS, DEFAULT_BAND, DEFAULT_HOLD, StepMetrics, fmt,
                                   run_metrics, run_window, window_text)
@@ -338,11 +340,8 @@ def disclosures(runs: list[FoundRun], level: str, band: float) -> list[str]:
         ratio = PAPER_POWER / torque if torque else math.inf
         lines.append(say("noise_as_paper", power=power) if all(p == PAPER_POWER for p in power)
                      else say("noise_ours", power=power, ratio=f"{ratio:,.0f}"))
-    times = setup.get("quad_plant:reference_times")
-    steps = ", ".join(
-        f"{axis} {_step(setup.get(f'quad_plant:reference_{axis}'))} {AXIS_UNITS[axis]}"
-        for axis in AXES)
-    lines += [say("steps", times=times, steps=steps), say("band", band=f"{band * 100:g}"),
+    lines += [_references_line(runs[0]), _disturbances_line(runs[0]),
+              say("band", band=f"{band * 100:g}"),
               say("pid_altitude"),
               say("duration", duration=setup.get("/**:duration"),
                   period=setup.get("/**:control_period"), clock=setup.get("/**:clock_mode"))]
@@ -376,6 +375,43 @@ def flight_stack_disclosures(runs: list[FoundRun]) -> list[str]:
         clock = say("firmware_lockstep" if clocks == {"lockstep"} else "firmware_wallclock")
         out.append(say("firmware", label=label(controller), loops=loops, clock=" " + clock))
     return out
+
+
+def _references_line(run: FoundRun) -> str:
+    """The set-up's line on the references: the paper's steps, or what replaced them."""
+    setup = run.setup
+    shape = run.manifest.get(REFERENCE_SHAPE, STEPS)
+    if shape == STEPS:
+        steps = ", ".join(
+            f"{axis} {_step(setup.get(f'quad_plant:reference_{axis}'))} {AXIS_UNITS[axis]}"
+            for axis in AXES)
+        return say("steps", times=setup.get("quad_plant:reference_times"), steps=steps)
+    defaults = {p.name: p.default for p in REFERENCE_PARAMS}
+
+    def value(name: str) -> Any:
+        return setup.get(f"quad_plant:{name}", defaults[name])
+    detail = {
+        SINE: lambda: f"{value('reference_frequency'):g} Hz",
+        CHIRP: lambda: "{0:g} to {1:g} Hz over ".format(*value("reference_chirp_frequencies"))
+        + f"{value('reference_chirp_time'):g} s",
+        STAIRCASE: lambda: f"{value('reference_stair_count')} stair(s) every "
+                           f"{value('reference_stair_period'):g} s",
+        FILE: lambda: f"the trajectory in {value('reference_file')}"}[shape]()
+    if shape != FILE:
+        detail += (f" from t = {value('reference_start'):g} s, amplitude "
+                   f"{value('reference_amplitude')} about {value('reference_offset')} "
+                   f"(roll, pitch, yaw rad; altitude m)")
+    return say("references_stairs" if shape == STAIRCASE else "references", shape=shape,
+               detail=detail)
+
+
+def _disturbances_line(run: FoundRun) -> str:
+    """The set-up's line on the disturbances the plant applied (the manifest's)."""
+    settings = run.manifest.get(DISTURBANCES) or {}
+    if not settings:
+        return say("no_disturbances")
+    what = "; ".join(f"{name} {value}" for name, value in settings.items())
+    return say("disturbances", what=what)
 
 
 def _step(values: list | None) -> str:

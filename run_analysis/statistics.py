@@ -21,13 +21,18 @@ import numpy as np
 from quad_contract.runfolder import (BAG_DIR, DEFAULT_METRICS_WINDOW, ENGINE_GRAPH, METRICS_WINDOW,
                                      engine_of, read_manifest)
 from run_analysis.runs import campaign_runs
-from run_analysis.metrics import AXES, fmt, run_metrics, window_text
+from run_analysis.metrics import AXES, fmt, run_metrics, tracking_metrics, window_text
 from run_analysis.reader import load_run
 from run_analysis.summary import (CROSSES_ZERO_NOTE, ENGINE_NOTES, LOWER_BOUNDS, bootstrap_ci,
                                   interval_text, one_engine, summarize, wilson_interval)
 
-METRIC_KEYS = ("rise_time", "overshoot", "settling_time", "steady_state_error")
-STEP_KEYS = METRIC_KEYS[:3]  # the paper's three
+STEP_METRIC_KEYS = ("rise_time", "overshoot", "settling_time", "steady_state_error")
+STEP_KEYS = STEP_METRIC_KEYS[:3]  # the paper's three
+# Over the whole run, whatever the references (tracking_metrics): what a wind or a
+# trajectory is scored by, and the steps' runs have them too.
+TRACKING_KEYS = ("rms_error", "peak_error")
+# A record's metrics: the first step's, and the whole run's tracking as run_rms_error ...
+RECORD_KEYS = STEP_METRIC_KEYS + tuple(f"run_{k}" for k in TRACKING_KEYS)
 GROUP = ("controller", "noise", "scale", "injection")
 
 
@@ -100,12 +105,17 @@ def _run_records(run_dir: Path, band: float, window: float | None) -> list[dict[
             METRICS_WINDOW: m.get(METRICS_WINDOW, DEFAULT_METRICS_WINDOW) if window is None
             else window}
     if m.get("status") not in ("finished", "diverged"):
-        return [{**base, "axis": axis, **{k: math.nan for k in METRIC_KEYS}} for axis in AXES]
+        return [{**base, "axis": axis, **{k: math.nan for k in RECORD_KEYS}} for axis in AXES]
     firsts = {}
-    for row in run_metrics(load_run(run_dir), band=band, window=window):
+    run = load_run(run_dir)
+    for row in run_metrics(run, band=band, window=window):
         firsts.setdefault(row.axis, row)
-    return [{**base, "axis": axis, **{k: getattr(firsts[axis], k) if axis in firsts else math.nan
-                                      for k in METRIC_KEYS}} for axis in AXES]
+    tracking = {row.axis: row for row in tracking_metrics(run)}
+    return [{**base, "axis": axis,
+             **{k: getattr(firsts[axis], k) if axis in firsts else math.nan
+                for k in STEP_METRIC_KEYS},
+             **{f"run_{k}": getattr(tracking[axis], k) for k in TRACKING_KEYS}}
+            for axis in AXES]
 
 
 def campaign_statistics(records: list[dict[str, Any]], bootstrap: bool = False
@@ -140,8 +150,8 @@ def campaign_statistics(records: list[dict[str, Any]], bootstrap: bool = False
         entry = dict(zip(group + ("axis",), key))
         entry["runs"] = n
         entry["engine"] = rows[0]["engine"]  # one per table: _collect_records refuses a mix
-        for metric in METRIC_KEYS:
-            values = [r[metric] for r in rows]
+        for metric in RECORD_KEYS:
+            values = [r.get(metric, math.nan) for r in rows]
             for stat, value in summarize(values).items():
                 entry[f"{metric}_{stat}"] = value
             if bootstrap:
@@ -215,8 +225,8 @@ def _markdown(table: list[dict[str, Any]], out: Path) -> str:
         section = dict(zip(keys, values))
         lines += [f"### {_section_title(section)}", "",
                   "| Controller | Rise time (s) | Overshoot (%) | Settling time (s) | "
-                  "Steady-state error (rad, m) | runs settled | diverged | failed | "
-                  "worst overshoot |", "|---" * 9 + "|"]
+                  "Steady-state error (rad, m) | RMS error, whole run (rad, m) | runs settled "
+                  "| diverged | failed | worst overshoot |", "|---" * 10 + "|"]
         for axis in AXES:
             for r in table:
                 if r["axis"] != axis or any(r[k] != v for k, v in section.items()):
@@ -226,6 +236,7 @@ def _markdown(table: list[dict[str, Any]], out: Path) -> str:
                 lines.append(f"| {axis} {r['controller']} | {_pm(r, 'rise_time')} | "
                              f"{_pm(r, 'overshoot')} | {_pm(r, 'settling_time')} | "
                              f"{_pm(r, 'steady_state_error', digits=3)} | "
+                             f"{_pm(r, 'run_rms_error', digits=3)} | "
                              f"{_fraction(r, 'settled')} | {_fraction(r, 'diverged')} | "
                              f"{r['failed_fraction']:.0%} | {link} |")
         lines.append("")

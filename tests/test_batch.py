@@ -236,3 +236,36 @@ def test_runs_of_another_duration_are_another_batch(tmp_path):
     assert sorted({b.runs[0].scenario.named(run_keys.DURATION) for b in batches(todo, jobs=1)}) == [1.0, 2.0]
     assert all(len({r.scenario.named(run_keys.DURATION) for r in b.runs}) == 1
                for b in batches(todo, jobs=1))
+
+
+WINDY = {"drag_translational": [0.3, 0.3, 0.3], "wind_velocity": [3.0, 0.0, 0.0],
+         "turbulence": "moderate", "gust_times": [0.3], "gust_duration": 0.4,
+         "gust_velocity": [0.0, 2.0, 0.0], "disturbance_times": [0.5],
+         "disturbance_durations": [0.05], "disturbance_torque": [0.01, 0.0, 0.0]}
+
+
+def test_disturbed_and_paper_runs_of_one_batch_each_equal_simulate():
+    """Turbulence of two seeds and two intensities, a gust and a torque pulse, beside a
+    run of the paper's model: each as simulate flies it."""
+    runs = [scenario("brown", law, seed, quad_plant={**WINDY, "turbulence": level})
+            for law in ("pid", "backstepping") for seed in (0, 1)
+            for level in ("light", "severe")] + [scenario("brown", "pid", 0)]
+    results = simulate_scenarios(runs)
+    for batch, run in zip(results, runs):
+        assert_runs_equal(batch, simulate_scenario(run))
+    assert not np.allclose(results[0].position, results[1].position)   # the intensity
+    assert results[-1].manifest["disturbances"] == {}
+
+
+def test_step_disturbed_many_equals_step_disturbed_run_by_run():
+    vehicles = random_vehicles(8)
+    x = RNG.normal(0, 0.4, (12, 8))
+    u = np.vstack([[v.mass * v.gravity for v in vehicles], RNG.normal(0, 0.05, (3, 8))])
+    outside = [RNG.uniform(0, 1, (3, 8)), RNG.normal(0, 3, (3, 8)), RNG.normal(0, 1, (3, 8)),
+               RNG.normal(0, 0.01, (3, 8))]
+    stepped, w = model.step_disturbed_many(x, u, stack_vehicles(vehicles), 0.001, 10, *outside)
+    for i, vehicle in enumerate(vehicles):
+        plain, plain_w = model.step_disturbed(x[:, i], u[:, i], vehicle, 0.001, 10,
+                                              *(o[:, i] for o in outside))
+        np.testing.assert_allclose(stepped[:, i], plain, rtol=1e-13, atol=1e-15)
+        np.testing.assert_array_equal(w[:, i], plain_w)

@@ -333,3 +333,25 @@ def test_the_scenario_s_metrics_window_reaches_the_manifest_and_scores_the_steps
     assert {m.window for m in sim.metrics(window=1.0)} == {1.0}
     with pytest.raises(ValueError, match=r"^window= 0: expected seconds after each step"):
         sim.metrics(window=0)
+
+
+def test_a_batch_campaign_sweeps_the_turbulence_and_scores_the_whole_run(tmp_path):
+    """Wind robustness as a campaign: the turbulence's intensity swept, the attitude's
+    RMS error over the whole run in the statistics; each run as simulate flies it."""
+    spec = {**SPEC, "noises": ["none"], "seeds": 2,
+            "params": ["quad_plant:drag_translational=[0.3,0.3,0.3]",
+                       "quad_plant:wind_velocity=[3.0,0.0,0.0]"],
+            "sweep": {"quad_plant:turbulence": ["light", "severe"]}}
+    table = quadsil.campaign(spec, out=tmp_path / "out", jobs=1, engine="batch")
+    assert table.failed == 0
+    roll = {r["quad_plant:turbulence"]: r for r in table if r["axis"] == "roll"}
+    assert roll["light"]["runs"] == roll["severe"]["runs"] == 2
+    assert 0 < roll["light"]["run_rms_error_mean"] < roll["severe"]["run_rms_error_mean"]
+    run = tmp_path / "out" / "runs" / ("backstepping_none_x1_actuator_"
+                                       "quad_plant.turbulence=severe_seed1")
+    stored = quadsil.load(run)
+    assert stored.manifest["disturbances"]["turbulence"] == "severe"
+    direct = quadsil.simulate("none", "backstepping", duration=2.0, seed=1,
+                              params=[*spec["params"], "quad_plant:turbulence=severe"])
+    np.testing.assert_allclose(stored.euler, direct.euler, rtol=1e-9, atol=1e-12)
+    assert "RMS error, whole run" in (tmp_path / "out" / "report" / "statistics.md").read_text()

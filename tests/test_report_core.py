@@ -193,3 +193,29 @@ def test_a_truncated_signals_file_is_one_line_naming_it(tmp_path, keep):
         load_run(tmp_path)
     assert "a simulated run's signals are missing or damaged" in str(refused.value)
     assert "\n" not in str(refused.value)
+
+
+def test_the_set_up_names_the_references_and_the_disturbances_a_run_flew(tmp_path):
+    from quadsil.api.checks import build_scenario
+    from run_analysis.report import _disturbances_line, _references_line
+    from run_analysis.runs import FoundRun
+
+    windy = build_scenario("none", "pid", params={
+        "quad_plant:reference_shape": "chirp", "quad_plant:drag_translational": [0.3] * 3,
+        "quad_plant:wind_velocity": [3.0, 0.0, 0.0], "quad_plant:turbulence": "severe"})
+    manifest = windy.scoring()
+    setup = {f"quad_plant:{k}": v for k, v in windy.sections["quad_plant"].items()}
+    run = FoundRun(tmp_path, manifest, setup)
+    assert _references_line(run).startswith("- **References:** chirp: 0.1 to 5 Hz over 20 s")
+    line = _disturbances_line(run)
+    assert "turbulence severe" in line and "wind_velocity [3.0, 0.0, 0.0]" in line
+    assert "drag_translational [0.3, 0.3, 0.3]" in line and "seed" not in line
+    plain = build_scenario("none", "pid")
+    paper = FoundRun(tmp_path, plain.scoring(),
+                     {"quad_plant:reference_times": [0.0, 1.0],
+                      **{f"quad_plant:reference_{a}": [0.0, 0.1]
+                         for a in ("roll", "pitch", "yaw")},
+                      "quad_plant:reference_altitude": [0.0, 1.0]})
+    assert plain.scoring()["disturbances"] == {}
+    assert _disturbances_line(paper).startswith("- **Disturbances:** none")
+    assert _references_line(paper).startswith("- **Steps:** at t = [0.0, 1.0] s: roll 0 → 0.1")

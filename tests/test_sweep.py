@@ -132,3 +132,15 @@ def test_each_run_s_scenario_is_the_one_its_own_build_gives_seed_and_all():
         assert fast.sections == plain.sections and fast.files == plain.files
         assert list(fast.sections["noise_injector"]) == list(plain.sections["noise_injector"])
         assert fast.value("noise_injector", "seed") == run.seed
+
+
+def test_a_turbulent_run_s_plant_draws_from_the_run_s_seed_on_the_fast_path_too():
+    """The fast path set the seed on the noise injector only: every run of a turbulence
+    sweep flew seed 0's turbulence (its plant's copy of the seed was the seedless build's)."""
+    spec = campaign_spec.load_spec({**BASE, "seeds": [0, 3], "params": [
+        "quad_plant:drag_translational=[0.3,0.3,0.3]", "quad_plant:wind_velocity=[2.0,0.0,0.0]"],
+        "sweep": {"quad_plant:turbulence": ["light", "severe"]}})
+    for run in spec.runs():
+        fast = spec.task(run, campaign_spec.Path("x")).scenario
+        assert fast.sections == spec.build_run(run).sections
+        assert fast.value("quad_plant", "seed") == run.seed

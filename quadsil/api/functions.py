@@ -182,7 +182,7 @@ def simulate_batch(noise: str, controller: str, *, seeds: Iterable[int] = (0,),
         with a note naming the run.
     """
     from quadsil.engines.batch import chunk_size, simulate_scenarios
-    from quadsil.engines.closed_loop import check_batchable
+    from quadsil.engines.closed_loop import check_simulable
 
     check_run_arguments(noise, controller, duration, None, params, scenario_files,
                         progress=progress)
@@ -195,7 +195,7 @@ def simulate_batch(noise: str, controller: str, *, seeds: Iterable[int] = (0,),
             scenario = build_scenario(noise, controller, duration=duration, seed=seed,
                                       params=merged, scenario_files=scenario_files,
                                       noise_level=noise_level)
-            check_batchable(scenario)
+            check_simulable(scenario)
             runs.append((scenario, {topics.NOISE_LEVEL_TAG: noise_level, **dict(point)}))
     out: list[Simulation] = []
     size = chunk_size(runs[0][0])

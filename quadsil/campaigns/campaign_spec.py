@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any, Sequence
 from run_analysis.metrics import DEFAULT_BAND, band_from_percent
 from quad_contract import topics
-from quad_contract.runfolder import ARRAY_ENGINES, ENGINE_BATCH, ENGINE_GRAPH, ENGINES
+from quad_contract.runfolder import ARRAY_ENGINES, ENGINE_GRAPH, ENGINES
 from quadsil.scenario import run_keys
 from quadsil.scenario.files import (NODE_SPECS, SHARED, Scenario, ScenarioError, build,
                                     controller_reads, parse_param, read_yaml_file,
@@ -96,8 +96,7 @@ class CampaignSpec:
         key = (run.controller, run.noise, run.scale, run.injection, repr(run.point))
         if key not in self._seedless:
             self._seedless[key] = self.build_run(run)
-        seed = NODE_SPECS[run_keys.SEED.node][run_keys.SEED.name].check(run.seed)
-        return self._seedless[key].updated({run_keys.SEED.section: {run_keys.SEED.name: seed}})
+        return self._seedless[key].seeded(run.seed)
 
     def build_run(self, run: RunSpec) -> Scenario:
         """The run's scenario built and checked from its files and overrides, seed and all."""
@@ -110,8 +109,8 @@ class CampaignSpec:
                                    named={run_keys.DURATION: self.duration, run_keys.SEED: run.seed})
         scenario = scaled_noise(scenario, run.scale)
         if self.engine in ARRAY_ENGINES:
-            from quadsil.engines.closed_loop import check_batchable, check_simulable
-            (check_batchable if self.engine == ENGINE_BATCH else check_simulable)(scenario)
+            from quadsil.engines.closed_loop import check_simulable
+            check_simulable(scenario)
         return scenario
 
 
@@ -162,9 +161,11 @@ def _seeds(data: dict, path: Path) -> range | list[int]:
     return values
 
 
-def _sweep(data: dict, path: Path, controllers: list[str], noise: str) -> dict[str, list[Any]]:
+def _sweep(data: dict, path: Path, controllers: list[str], noise: str,
+           params: dict[str, dict[str, Any]]) -> dict[str, list[Any]]:
     """sweep: {NODE:NAME: [values]}: each key a known parameter, each list non-empty, of one
-    type, without repeats, and every value in the parameter's range."""
+    type, without repeats, and every value in the parameter's range, with the spec's
+    params (a turbulence needs the drag and the wind that params set)."""
     sweep = data.get("sweep") or {}
     if not isinstance(sweep, dict):
         raise ScenarioError(f"{path}: sweep: expected NODE:NAME: [values, ...], "
@@ -188,8 +189,9 @@ def _sweep(data: dict, path: Path, controllers: list[str], noise: str) -> dict[s
         if len({json.dumps(v) for v in values}) < len(values):
             raise ScenarioError(f"{where}: a value is given twice in {values!r}")
         for value, controller in itertools.product(values, controllers):
+            with_value = {**params, section: {**params.get(section, {}), name: value}}
             try:
-                build(noise, controller, {section: {name: value}})
+                build(noise, controller, with_value)
             except ScenarioError as err:
                 text = str(err).replace("command line: ", "", 1)
                 raise ScenarioError(f"{path}: sweep: {text}") from None
@@ -299,7 +301,7 @@ def load_spec(spec: Path | str | dict, max_runs: int = MAX_RUNS,
     if count > max_runs:
         raise ScenarioError(f"{path}: {count} runs; more than {max_runs} must be "
                                       f"asked for (--max-runs {count}, or max_runs= in Python)")
-    sweep = _sweep(data, path, controllers, noises[0])
+    sweep = _sweep(data, path, controllers, noises[0], params)
     spec = CampaignSpec(path, controllers, noises, scales, injections, list(seeds), float(duration),
                         band, params, sweep, engine)
     for run in spec.runs():  # each run's scenario, as it will run: duration, seed, scale

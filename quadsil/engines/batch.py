@@ -53,6 +53,29 @@ def chunk_size(scenario: Scenario) -> int:
     return max(1, min(CHUNK, CHUNK_BYTES // ((steps + 1) * ROW_BYTES)))
 
 
+@dataclass(frozen=True)
+class Outside:
+    """N runs' disturbances (quad_plant.disturbances.Disturbances, stacked; zeros for a
+    run without): drag (3, N) N s/m, air (K+1, 3, N) m/s, force (K+1, 3, N) N, torque
+    (K+1, 3, N) N m."""
+
+    drag: np.ndarray
+    air: np.ndarray
+    force: np.ndarray
+    torque: np.ndarray
+
+
+def stacked_outside(setups: Sequence[LoopSetup], rows: int) -> Outside | None:
+    """The setups' disturbances as one Outside (None when no run has any)."""
+    if all(s.outside is None for s in setups):
+        return None
+    zero = np.zeros((rows, 3))
+    each = [(np.zeros(3), zero, zero, zero) if s.outside is None else
+            (s.outside.drag, s.outside.air, s.outside.force, s.outside.torque) for s in setups]
+    drag, air, force, torque = (np.stack(column, axis=-1) for column in zip(*each))
+    return Outside(drag, air, force, torque)
+
+
 @dataclass
 class BatchTrajectory:
     """N runs' rows: row k of run i is step k, up to its own last row ``last[i]``."""
@@ -101,8 +124,8 @@ class RunByRun:
 def simulate_many(laws: Sequence[tuple[Any, np.ndarray]], references: np.ndarray,
                   vehicles: QuadParams, duration: float, control_period: float,
                   physics_step: float, initial: np.ndarray, noise: np.ndarray | None,
-                  limits: tuple[np.ndarray, np.ndarray], law_timeout: float = math.inf
-                  ) -> BatchTrajectory:
+                  limits: tuple[np.ndarray, np.ndarray], law_timeout: float = math.inf,
+                  outside: Outside | None = None) -> BatchTrajectory:
     """N runs of closed_loop.simulate at once.
 
     laws: (law, columns) pairs, each law (``BATCHED``, or a RunByRun) flying the runs
@@ -112,21 +135,29 @@ def simulate_many(laws: Sequence[tuple[Any, np.ndarray]], references: np.ndarray
     (K+1, 4, N) added to each command, or None; limits (tilt rad (N,), least altitude m
     (N,)). A run whose command is not finite fails with the ValueError simulate raises;
     a law that raises, or whose compute takes more than law_timeout s (watchdog.LawTimeout),
-    fails every run it still flies (a RunByRun: that run).
+    fails every run it still flies (a RunByRun: that run). outside: the runs' wind,
+    forces and torques (Outside), None for the paper's model in every run.
     """
     with Deadline(law_timeout) as deadline:
         return _simulate_many(laws, references, vehicles, duration, control_period,
-                              physics_step, initial, noise, limits, deadline)
+                              physics_step, initial, noise, limits, deadline, outside)
 
 
 @np.errstate(all="ignore")  # a stopped run's state may be anything: it is no longer read
 def _simulate_many(laws: Sequence[tuple[Any, np.ndarray]], references: np.ndarray,
                    vehicles: QuadParams, duration: float, control_period: float,
                    physics_step: float, initial: np.ndarray, noise: np.ndarray | None,
-                   limits: tuple[np.ndarray, np.ndarray], deadline: Deadline
-                   ) -> BatchTrajectory:
+                   limits: tuple[np.ndarray, np.ndarray], deadline: Deadline,
+                   outside: Outside | None = None) -> BatchTrajectory:
     period_ns, steps, substeps = lockstep_counts(duration, control_period, physics_step)
-    step_many = jit.stepper()
+    paper_step = jit.stepper()
+
+    def step_many(x: np.ndarray, u: np.ndarray, p: QuadParams, dt: float, n: int
+                  ) -> tuple[np.ndarray, np.ndarray]:
+        if outside is None:
+            return paper_step(x, u, p, dt, n)
+        return model.step_disturbed_many(x, u, p, dt, n, outside.drag, outside.air[k],
+                                         outside.force[k], outside.torque[k])
     n = initial.shape[1]
     rows = {name: np.zeros((steps + 1, size, n)) for name, size in
             (("states", 12), ("commands", 4), ("disturbance", 4), ("applied", 4),
@@ -238,7 +269,7 @@ def _simulate_chunk(scenarios: Sequence[Scenario]) -> list[RunData | Exception]:
         first.physics_step, np.stack([s.initial for s in setups], axis=-1),
         _noise(setups, t_ns),
         (np.array([s.limits[0] for s in setups]), np.array([s.limits[1] for s in setups])),
-        min(s.law_timeout for s in setups))
+        min(s.law_timeout for s in setups), stacked_outside(setups, steps + 1))
     out: list[RunData | Exception] = []
     for i, (scenario, setup) in enumerate(zip(scenarios, setups)):
         if i in trajectory.failed:

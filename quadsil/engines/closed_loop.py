@@ -186,15 +186,6 @@ def check_simulable(scenario: Scenario) -> None:
                             f"only ({', '.join(SIMULATED_INJECTIONS)}): {GRAPH_RUNS_IT}")
 
 
-def check_batchable(scenario: Scenario) -> None:
-    """ScenarioError (one line) for a scenario the batch engine does not fly."""
-    check_simulable(scenario)
-    if scenario.disturbed():
-        raise ScenarioError("disturbances (wind, drag, forces, torques): the batch engine "
-                            "flies the paper's model only; simulate and the graph fly "
-                            "them (a campaign's --engine simulate or graph)")
-
-
 def _noise_stream(scenario: Scenario) -> HeldNoise | None:
     """The noise injector's actuator stream for the scenario (noise_injector.node's)."""
     noise = topics.NOISE_NODE

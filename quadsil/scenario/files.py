@@ -32,7 +32,7 @@ from quad_contract.references import (REFERENCE_FILE, REFERENCE_SHAPE, reference
                                       reference_signal)
 from quad_contract.stepping import CLOCK_MODE_PARAM
 from quad_contract import topics
-from quad_contract.runfolder import METRICS_WINDOW
+from quad_contract.runfolder import DISTURBANCES, METRICS_WINDOW
 from quadsil.scenario import law_probe, run_keys, stacks
 from quadsil.scenario.run_keys import SHARED
 from quad_contract.params import EXECUTOR_PARAM, Param, ParamError, by_name
@@ -205,7 +205,25 @@ class Scenario:
         metrics window, and the references' shape (steps are scored as steps, the rest
         as tracking)."""
         return {METRICS_WINDOW: self.value(topics.RECORDER_NODE, "metrics_window"),
-                REFERENCE_SHAPE: self.value(topics.PLANT_NODE, REFERENCE_SHAPE)}
+                REFERENCE_SHAPE: self.value(topics.PLANT_NODE, REFERENCE_SHAPE),
+                DISTURBANCES: self.disturbance_settings()}
+
+    def disturbance_settings(self) -> dict[str, Any]:
+        """The plant's disturbance parameters that differ from their defaults ({}: the
+        paper's model), as the manifest names them."""
+        plant = topics.PLANT_NODE
+        if not self.disturbed():
+            return {}
+        return {p.name: self.value(plant, p.name) for p in disturbances.DISTURBANCE_PARAMS
+                if self.value(plant, p.name) != p.default}
+
+    def seeded(self, seed: int) -> "Scenario":
+        """A copy with the run's seed set (checked), where every node that draws from it
+        reads it: the noise injector, and the plant when it has turbulence."""
+        seed = NODE_SPECS[run_keys.SEED.node][run_keys.SEED.name].check(seed)
+        out = self.updated({run_keys.SEED.section: {run_keys.SEED.name: seed}})
+        _share_the_seed(out)
+        return out
 
     def disturbances(self):
         """The plant's disturbances of every step (quad_plant.disturbances), None if none."""
