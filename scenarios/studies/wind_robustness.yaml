@@ -1,15 +1,10 @@
-# Wind robustness (docs/scenarios.md): hover at 1 m, attitude held level, in a 3 m/s
-# wind along x with moderate Dryden turbulence and a 2 m/s 1 - cos gust across it at
-# t = 8 s; a 0.02 N m roll torque pulse of 0.1 s at t = 14 s. The drag coefficient is
-# an assumption of ours (the paper's model has no aerodynamics): set yours.
+# Wind robustness (docs/scenarios.md): the paper's steps at t = 1 s in a 3 m/s wind
+# along x with moderate Dryden turbulence, a 2 m/s 1 - cos gust across it at t = 8 s
+# and a 0.02 N m roll torque pulse of 0.1 s at t = 14 s. The drag coefficient is an
+# assumption of ours (the paper's model has no aerodynamics): set yours.
 # python run_scenario.py none backstepping --scenario scenarios/studies/wind_robustness.yaml
 quad_plant:
   ros__parameters:
-    reference_shape: staircase     # one stair: hold 1 m, level, from t = 0
-    reference_offset: [0.0, 0.0, 0.0, 0.0]
-    reference_amplitude: [0.0, 0.0, 0.0, 1.0]
-    reference_start: 0.0
-    reference_stair_count: 1
     drag_translational: [0.3, 0.3, 0.3]   # N s/m
     wind_velocity: [3.0, 0.0, 0.0]        # m/s, world
     turbulence: moderate
