@@ -369,7 +369,8 @@ def test_statistics_md_links_open_the_worst_runs_and_every_cell_has_its_n(local_
     assert len(links) == 2 * 2 * 2 * 4   # controllers x colors x scales x axes
     assert all((report / link / "metadata.yaml").exists() for link in links)
     rows = [line for line in text.splitlines() if line.startswith("| roll ")]
-    assert rows and all(line.count("(n=") == 4 for line in rows)
+    # rise, overshoot, settling, steady-state error and the whole run's RMS error
+    assert rows and all(line.count("(n=") == 5 for line in rows)
     claim = text[text.index("## The paper's claim over the seeds"):]
     assert claim.count("| brown | ") == claim.count("| white | ") == 2   # a table per scale
     svg = (report / "robustness_actuator.svg").read_text()
