@@ -36,12 +36,18 @@ STATE_SIZE = 12  # x, y, z, vx, vy, vz, roll, pitch, yaw and the three Euler-ang
 def _derivative(s: list[float], u: tuple[float, float, float, float], w_r: float,
                 p: QuadParams) -> list[float]:
     # Plain floats: a 12-state RK4 with NumPy would spend its time in per-call overhead.
+    return _equations(s, u, w_r, p, math.cos, math.sin)
+
+
+def _equations(s, u, w_r, p: QuadParams, cos, sin) -> list:
+    """Eqs. 17-22 (21 mended), written once for floats (math's cos and sin) and for
+    columns of runs (NumPy's)."""
     _, _, _, vx, vy, vz, roll, pitch, yaw, droll, dpitch, dyaw = s
     u1, u2, u3, u4 = u
     ix, iy, iz, jr = p.inertia_x, p.inertia_y, p.inertia_z, p.rotor_inertia
-    cf, sf = math.cos(roll), math.sin(roll)
-    ct, st = math.cos(pitch), math.sin(pitch)
-    cp, sp = math.cos(yaw), math.sin(yaw)
+    cf, sf = cos(roll), sin(roll)
+    ct, st = cos(pitch), sin(pitch)
+    cp, sp = cos(yaw), sin(yaw)
     a = u1 / p.mass
     return [
         vx, vy, vz,
@@ -366,21 +372,5 @@ def step_disturbed_many(x: np.ndarray, u: np.ndarray, p: QuadParams, dt: float, 
 
 def _derivative_columns(s: np.ndarray, u: np.ndarray, w_r: np.ndarray, p: QuadParams
                         ) -> np.ndarray:
-    """_derivative of (12, N) states, written term for term as it is."""
-    _, _, _, vx, vy, vz, roll, pitch, yaw, droll, dpitch, dyaw = s
-    u1, u2, u3, u4 = u
-    ix, iy, iz, jr = p.inertia_x, p.inertia_y, p.inertia_z, p.rotor_inertia
-    cf, sf = np.cos(roll), np.sin(roll)
-    ct, st = np.cos(pitch), np.sin(pitch)
-    cp, sp = np.cos(yaw), np.sin(yaw)
-    a = u1 / p.mass
-    return np.array([
-        vx, vy, vz,
-        a * (cf * st * cp + sf * sp),
-        a * (st * sp * cf - sf * cp),
-        -p.gravity + a * cf * ct,
-        droll, dpitch, dyaw,
-        u2 / ix + (iy - iz) / ix * dyaw * dpitch + w_r * jr / ix * dpitch,
-        u3 / iy + (iz - ix) / iy * droll * dyaw - w_r * jr / iy * droll,
-        u4 / iz + (ix - iy) / iz * dpitch * droll,
-    ])
+    """_derivative of (12, N) states: the same equations on columns."""
+    return np.array(_equations(s, u, w_r, p, np.cos, np.sin))
