@@ -246,15 +246,18 @@ WINDY = {"drag_translational": [0.3, 0.3, 0.3], "wind_velocity": [3.0, 0.0, 0.0]
 
 def test_disturbed_and_paper_runs_of_one_batch_each_equal_simulate():
     """Turbulence of two seeds and two intensities, a gust and a torque pulse, beside a
-    run of the paper's model: each as simulate flies it."""
+    run of the paper's model and a chirp's: each as simulate flies it."""
     runs = [scenario("brown", law, seed, quad_plant={**WINDY, "turbulence": level})
             for law in ("pid", "backstepping") for seed in (0, 1)
-            for level in ("light", "severe")] + [scenario("brown", "pid", 0)]
+            for level in ("light", "severe")] + [
+        scenario("brown", "pid", 0), scenario("white", "lyapunov", 2, quad_plant={
+            "reference_shape": "chirp", "reference_start": 0.1, "reference_chirp_time": 0.8})]
     results = simulate_scenarios(runs)
     for batch, run in zip(results, runs):
         assert_runs_equal(batch, simulate_scenario(run))
     assert not np.allclose(results[0].position, results[1].position)   # the intensity
-    assert results[-1].manifest["disturbances"] == {}
+    assert results[-2].manifest["disturbances"] == {}
+    assert results[-1].manifest["reference_shape"] == "chirp"
 
 
 def test_step_disturbed_many_equals_step_disturbed_run_by_run():

@@ -144,3 +144,11 @@ def test_a_turbulent_run_s_plant_draws_from_the_run_s_seed_on_the_fast_path_too(
         fast = spec.task(run, campaign_spec.Path("x")).scenario
         assert fast.sections == spec.build_run(run).sections
         assert fast.value("quad_plant", "seed") == run.seed
+
+
+def test_a_campaign_sweeps_a_reference_s_frequency():
+    spec = campaign_spec.load_spec({**BASE, "seeds": 1, "params": [
+        "quad_plant:reference_shape=sine"], "sweep": {"quad_plant:reference_frequency": [0.5, 2.0]}})
+    frequencies = {spec.task(run, campaign_spec.Path("x")).scenario.reference().frequency
+                   for run in spec.runs()}
+    assert frequencies == {0.5, 2.0}
