@@ -10,6 +10,10 @@ simulated time, one at a time (``at``: the plant node and simulate) or many at o
 - ``sine``: offset + amplitude sin(2 pi f (t - start)) from ``reference_start``.
 - ``chirp``: a logarithmic sweep from f0 to f1 Hz over ``reference_chirp_time`` s from
   ``reference_start`` (scipy.signal.chirp's 'logarithmic' phase), then the offset.
+- ``multisine``: the harmonics k / P of a period P = ``reference_multisine_period`` s
+  within ``reference_multisine_band`` Hz, in Schroeder's phases (a low crest factor),
+  scaled so that the sum peaks at the amplitude; periodic, so a whole number of periods
+  leaks nothing into an estimate of the frequency response;
 - ``staircase``: offset + amplitude n, n = 1, 2, ... reference_stair_count, a stair every
   ``reference_stair_period`` s from ``reference_start``.
 - ``file``: a CSV with the header t,roll,pitch,yaw,altitude (s, rad, rad, rad, m),
@@ -31,8 +35,9 @@ import numpy as np
 
 from quad_contract.params import Param
 
-STEPS, SINE, CHIRP, STAIRCASE, FILE = "steps", "sine", "chirp", "staircase", "file"
-REFERENCE_SHAPES = (STEPS, SINE, CHIRP, STAIRCASE, FILE)
+STEPS, SINE, CHIRP, MULTISINE, STAIRCASE, FILE = (
+    "steps", "sine", "chirp", "multisine", "staircase", "file")
+REFERENCE_SHAPES = (STEPS, SINE, CHIRP, MULTISINE, STAIRCASE, FILE)
 # The shapes whose changes are steps, each scored by rise, overshoot and settling; the
 # others are scored as tracking (run_analysis.metrics.tracking_metrics).
 STEP_SHAPES = (STEPS, STAIRCASE)
@@ -42,7 +47,7 @@ REFERENCE_FILE = "reference_file"
 
 REFERENCE_PARAMS = [
     Param(REFERENCE_SHAPE, STEPS, "what the references are: steps (reference_times and the "
-          "lists), sine, chirp, staircase or file (quad_contract/references.py)",
+          "lists), sine, chirp, multisine, staircase or file (quad_contract/references.py)",
           choices=REFERENCE_SHAPES),
     Param("reference_times", [0.0, 1.0], "steps: times at which the references change", "s"),
     Param("reference_roll", [0.0, 0.1], "steps: roll reference from each reference time",
@@ -53,13 +58,13 @@ REFERENCE_PARAMS = [
           "rad", low=-3.14159, high=3.14159),
     Param("reference_altitude", [0.0, 1.0], "steps: altitude reference from each reference "
           "time", "m", low=-100.0, high=100.0),
-    Param("reference_offset", [0.0, 0.0, 0.0, 1.0], "sine, chirp, staircase: roll, pitch, "
+    Param("reference_offset", [0.0, 0.0, 0.0, 1.0], "sine, chirp, multisine, staircase: roll, pitch, "
           "yaw (rad) and altitude (m) before reference_start and about which each moves",
           length=4, low=-100.0, high=100.0),
-    Param("reference_amplitude", [0.1, 0.0, 0.0, 0.0], "sine, chirp: each axis's amplitude; "
+    Param("reference_amplitude", [0.1, 0.0, 0.0, 0.0], "sine, chirp, multisine: each axis's amplitude; "
           "staircase: each stair's height (rad, rad, rad, m; 0 holds the offset)", length=4,
           low=-10.0, high=10.0),
-    Param("reference_start", 1.0, "sine, chirp, staircase: when the signal starts", "s",
+    Param("reference_start", 1.0, "sine, chirp, multisine, staircase: when the signal starts", "s",
           low=0.0),
     Param("reference_frequency", 0.5, "sine: frequency", "Hz", strictly_positive=True,
           high=500.0),
@@ -67,6 +72,10 @@ REFERENCE_PARAMS = [
           length=2, strictly_positive=True, high=500.0),
     Param("reference_chirp_time", 20.0, "chirp: how long the sweep lasts", "s",
           strictly_positive=True),
+    Param("reference_multisine_band", [0.1, 5.0], "multisine: the lowest and highest "
+          "frequency", "Hz", length=2, strictly_positive=True, high=500.0),
+    Param("reference_multisine_period", 10.0, "multisine: its period (its harmonics are "
+          "k / period)", "s", strictly_positive=True, high=3600.0),
     Param("reference_stair_period", 2.0, "staircase: time between stairs", "s",
           strictly_positive=True),
     Param("reference_stair_count", 4, "staircase: how many stairs", low=1, high=10000),
@@ -189,6 +198,39 @@ class Chirp(_FromStart):
         return np.where(tau <= self.sweep_time, np.sin(phase), 0.0)
 
 
+class Multisine(_FromStart):
+    """Schroeder-phased harmonics k / period within band Hz, peaking at 1 before scaling."""
+
+    shape = MULTISINE
+
+    def __init__(self, offset: Sequence[float], amplitude: Sequence[float], start: float,
+                 band: Sequence[float], period: float) -> None:
+        super().__init__(offset, amplitude, start)
+        low, high = (float(f) for f in band)
+        first, last = math.ceil(low * period - 1e-9), math.floor(high * period + 1e-9)
+        if not 0 < low < high or last < first:
+            raise ValueError(f"reference_multisine_band {list(band)} Hz holds no harmonic of "
+                             f"1/{period:g} s: give a rising band at least 1/period wide")
+        self.harmonics = np.arange(first, last + 1)
+        self.period = float(period)
+        n = len(self.harmonics)
+        self.phases = -math.pi * np.arange(1, n + 1) * np.arange(n) / n   # Schroeder's
+        grid = np.linspace(0.0, self.period, 20 * int(last) + 1000, endpoint=False)
+        self.scale = 1.0 / float(np.max(np.abs(self._sum(grid))))
+
+    def frequencies(self) -> np.ndarray:
+        """The harmonics' frequencies (Hz)."""
+        return self.harmonics / self.period
+
+    def _sum(self, tau: np.ndarray) -> np.ndarray:
+        arguments = 2.0 * math.pi * np.outer(tau, self.frequencies()) + self.phases
+        return np.sum(np.cos(arguments), axis=-1)
+
+    def wave(self, tau: np.ndarray) -> np.ndarray:
+        # The sum at tau = 0 is not 0: the reference jumps once, at the start.
+        return self.scale * self._sum(np.asarray(tau, float))
+
+
 class Staircase(_FromStart):
     """offset + amplitude n, the n-th stair from start + (n - 1) period, n <= count."""
 
@@ -265,6 +307,9 @@ def reference_signal(cfg: Mapping[str, Any]) -> ReferenceSignal:
         return Sine(*common, cfg["reference_frequency"])
     if shape == CHIRP:
         return Chirp(*common, cfg["reference_chirp_frequencies"], cfg["reference_chirp_time"])
+    if shape == MULTISINE:
+        return Multisine(*common, cfg["reference_multisine_band"],
+                         cfg["reference_multisine_period"])
     if shape == STAIRCASE:
         return Staircase(*common, cfg["reference_stair_period"], cfg["reference_stair_count"])
     raise ValueError(f"reference_shape {shape!r}: expected one of {', '.join(REFERENCE_SHAPES)}")

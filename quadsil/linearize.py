@@ -252,6 +252,10 @@ def bode_main(argv: list[str] | None = None) -> int:
                                                  "its law's linearised model")
     parser.add_argument("run", type=Path)
     parser.add_argument("--out", type=Path, help="folder (default RUN/bode)")
+    parser.add_argument("--segment", type=float, default=None, metavar="S",
+                        help="s per Welch segment (python -m run_analysis bode's)")
+    parser.add_argument("--taper", choices=("hann", "boxcar"), default="hann",
+                        help="each segment's window (boxcar for a multisine in whole periods)")
     args = parser.parse_args(argv)
     try:
         from quad_contract.runfolder import run_folder
@@ -263,7 +267,7 @@ def bode_main(argv: list[str] | None = None) -> int:
             out.mkdir(parents=True, exist_ok=True)
             model_path = out / "model.csv"
             model_path.write_text(model_csv(model[1]))
-        lines = bode(run, out, model_path)
+        lines = bode(run, out, model_path, args.segment, args.taper)
     except (OSError, ValueError, ImportError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

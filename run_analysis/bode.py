@@ -4,8 +4,9 @@
 per axis whose reference moves, the closed loop from the reference r to the response y
 by the H1 estimate H = P_ry / P_rr (scipy.signal.csd and welch, Hann segments with half
 overlap, the mean removed), and the coherence of r and y. Over the frequencies where the
-coherence is at least ``MIN_COHERENCE`` (where the reference excited the loop and the
-loop answered it linearly) it reads off:
+coherence is at least ``MIN_COHERENCE`` and the reference has at least ``UNEXCITED`` of
+its largest power (where the reference excited the loop and the loop answered it
+linearly) it reads off:
 
 * bandwidth: the first frequency at which |H| falls 3 dB below its value at the lowest
   trusted frequency, interpolated in dB (NaN if it never does within them);
@@ -25,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 MIN_COHERENCE = 0.8
+UNEXCITED = 1e-4   # of the reference's largest PSD: below it a frequency was not excited
 SEGMENTS = 4   # Welch segments in the span, at least (then half overlap: 7 averages)
 
 
@@ -47,7 +49,8 @@ class FrequencyResponse:
 
 
 def estimate(t: np.ndarray, reference: np.ndarray, response: np.ndarray,
-             segment: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+             segment: int | None = None, taper: str = "hann"
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The H1 estimate of response / reference, and their coherence.
 
     Parameters
@@ -58,22 +61,30 @@ def estimate(t: np.ndarray, reference: np.ndarray, response: np.ndarray,
         The input and the output, in their own units.
     segment : int, optional
         Samples per Welch segment (default: a quarter of the samples).
+    taper : str, optional
+        Each segment's window: ``hann`` (default), or ``boxcar`` for a periodic input
+        (a multisine) with segments of whole periods, where Hann's main lobe would mix
+        each harmonic with its neighbours.
 
     Returns
     -------
     frequency_hz, response, coherence : (F,) arrays
-        Hz; the complex ratio (output units per input unit); in [0, 1].
+        Hz; the complex ratio (output units per input unit); in [0, 1], and 0 where the
+        reference's PSD is under UNEXCITED of its largest (it did not excite it).
     """
     import scipy.signal
 
     fs = 1.0 / float(np.median(np.diff(t)))
     nperseg = int(segment or max(16, len(t) // SEGMENTS))
-    options = {"fs": fs, "nperseg": nperseg, "detrend": "constant"}
+    options = {"fs": fs, "nperseg": nperseg, "detrend": "constant", "window": taper}
     f, p_rr = scipy.signal.welch(reference, **options)
     _, p_ry = scipy.signal.csd(reference, response, **options)
     _, coherence = scipy.signal.coherence(reference, response, **options)
+    # A frequency the reference did not excite has no estimate to read, even where a
+    # noiseless loop's coherence says 1 (its y is r's function at every frequency).
+    coherence = np.where(p_rr >= UNEXCITED * np.max(p_rr), np.nan_to_num(coherence), 0.0)
     with np.errstate(invalid="ignore", divide="ignore"):
-        return f, p_ry / p_rr, np.nan_to_num(coherence)
+        return f, p_ry / p_rr, coherence
 
 
 def read_off(axis: str, f: np.ndarray, h: np.ndarray, coherence: np.ndarray
@@ -126,7 +137,8 @@ def moving_span(reference: np.ndarray) -> slice:
     return slice(int(changes[0]), int(changes[-1]) + 2) if len(changes) else slice(None)
 
 
-def run_frequency_response(run, segment_s: float | None = None) -> list[FrequencyResponse]:
+def run_frequency_response(run, segment_s: float | None = None, taper: str = "hann"
+                           ) -> list[FrequencyResponse]:
     """The closed loop's estimate on every axis whose reference moves.
 
     Parameters
@@ -135,6 +147,8 @@ def run_frequency_response(run, segment_s: float | None = None) -> list[Frequenc
         A loaded run (a chirp's or a multisine's is what excites it).
     segment_s : float, optional
         s per Welch segment (default: a quarter of the moving span).
+    taper : str, optional
+        As for ``estimate``.
 
     Returns
     -------
@@ -151,7 +165,7 @@ def run_frequency_response(run, segment_s: float | None = None) -> list[Frequenc
         span = moving_span(r)
         t = run.t[span]
         segment = None if segment_s is None else round(segment_s / float(np.median(np.diff(t))))
-        out.append(read_off(axis, *estimate(t, r[span], y[span], segment)))
+        out.append(read_off(axis, *estimate(t, r[span], y[span], segment, taper)))
     return out
 
 
@@ -283,7 +297,8 @@ def bode_figure(stem: Path, results: list[FrequencyResponse],
     grid[0, 0].legend(loc="lower left", fontsize=8)
     fig.text(0.01, 0.005, caption or "Closed loop from the reference to the response, H1 "
              "estimate; faint where the coherence is under "
-             f"{MIN_COHERENCE:g}; dotted: the -3 dB bandwidth.", fontsize=8, va="bottom",
+             f"{MIN_COHERENCE:g} or the reference did not excite it; dotted: the -3 dB "
+             "bandwidth.", fontsize=8, va="bottom",
              wrap=True)
     fig.subplots_adjust(left=0.08, right=0.99, bottom=0.12, top=0.94, hspace=0.1, wspace=0.25)
     return save(fig, stem)

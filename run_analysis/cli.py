@@ -120,7 +120,7 @@ def _status_note(run: Path, manifest: dict) -> str:
 
 
 def bode(run: Path, out: Path | None = None, model: Path | None = None,
-         segment: float | None = None) -> list[str]:
+         segment: float | None = None, taper: str = "hann") -> list[str]:
     """``python -m run_analysis bode``: the estimate's table, figure and CSV.
 
     Parameters
@@ -133,6 +133,8 @@ def bode(run: Path, out: Path | None = None, model: Path | None = None,
         A model's curves (run_analysis.bode.read_model).
     segment : float, optional
         s per Welch segment.
+    taper : str, optional
+        Each segment's window, hann or boxcar (run_analysis.bode.estimate).
 
     Returns
     -------
@@ -156,7 +158,7 @@ def bode(run: Path, out: Path | None = None, model: Path | None = None,
         raise ValueError(f"{run}: its references are {reference_shape(data)}; a frequency "
                          f"response needs one that sweeps frequencies, a chirp "
                          f"(scenarios/studies/frequency_sweep.yaml) or a multisine file")
-    results = core.run_frequency_response(data, segment)
+    results = core.run_frequency_response(data, segment, taper)
     if not results:
         raise ValueError(f"{run}: no reference moves, nothing excites the loop: fly a chirp "
                          f"(scenarios/studies/frequency_sweep.yaml)")
@@ -218,7 +220,9 @@ def main(argv: list[str] | None = None) -> int:
                                               "(python -m quadsil linearize LAW --csv FILE)")
     p.add_argument("--segment", type=arguments.decimal, default=None, metavar="S",
                    help="s per Welch segment (default: a quarter of the span the reference "
-                        "moves in)")
+                        "moves in; for a multisine, its period)")
+    p.add_argument("--taper", choices=("hann", "boxcar"), default="hann",
+                   help="each segment's window (boxcar for a multisine in whole periods)")
     p = sub.add_parser("statistics", help="Monte Carlo statistics of a run_campaign.py folder")
     p.add_argument("campaign", type=Path)
     p.add_argument("--bootstrap", action="store_true",
@@ -265,7 +269,8 @@ def main(argv: list[str] | None = None) -> int:
                                  f"{args.file / 'run.csv'}")
             print(export(args.file, load_run(run_dir), vehicle_of(run_dir)))
         elif args.command == "bode":
-            for line in bode(run_folder(args.run), args.out, args.model, args.segment):
+            for line in bode(run_folder(args.run), args.out, args.model, args.segment,
+                             args.taper):
                 print(line)
         elif args.command == "statistics":
             from run_analysis.statistics import build_statistics_report

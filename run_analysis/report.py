@@ -27,8 +27,8 @@ from typing import Any, Callable
 from run_analysis import figures
 from run_analysis.figure_style import CONTROLLER_LABELS
 from run_analysis.runs import OURS, FoundRun, check_one_setup, find_runs
-from quad_contract.references import (CHIRP, FILE, REFERENCE_PARAMS, REFERENCE_SHAPE, SINE,
-                                      STAIRCASE, STEPS)
+from quad_contract.references import (CHIRP, FILE, MULTISINE, REFERENCE_PARAMS,
+                                      REFERENCE_SHAPE, SINE, STAIRCASE, STEPS)
 from quad_contract.runfolder import DISTURBANCES, engine_of
 from run_analysis.claim import Cell, Cells, claim_check, samples, winners
 from run_analysis.metrics import (AXES, AXIS_UNITS, DEFAULT_BAND, DEFAULT_HOLD, StepMetrics, fmt,
@@ -394,6 +394,8 @@ def _references_line(run: FoundRun) -> str:
         SINE: lambda: f"{value('reference_frequency'):g} Hz",
         CHIRP: lambda: "{0:g} to {1:g} Hz over ".format(*value("reference_chirp_frequencies"))
         + f"{value('reference_chirp_time'):g} s",
+        MULTISINE: lambda: "harmonics of 1/{0:g} s within ".format(value("reference_multisine_period"))
+        + "{0:g} to {1:g} Hz".format(*value("reference_multisine_band")),
         STAIRCASE: lambda: f"{value('reference_stair_count')} stair(s) every "
                            f"{value('reference_stair_period'):g} s",
         FILE: lambda: f"the trajectory in {value('reference_file')}"}[shape]()

@@ -10,7 +10,7 @@ import pytest
 import scipy.signal
 
 import quadsil
-from quad_contract.references import Chirp
+from quad_contract.references import Chirp, Multisine
 from quadsil.linearize import linearize
 from run_analysis.bode import estimate, read_off, run_frequency_response
 
@@ -40,6 +40,22 @@ def test_a_chirp_through_a_known_system_recovers_its_magnitude_and_phase():
     db = 20 * np.log10(np.abs(h[band]) / np.abs(truth))
     phase = np.degrees(np.angle(h[band] / truth))
     assert np.max(np.abs(db)) < 0.5 and np.max(np.abs(phase)) < 3.0
+
+
+def test_a_multisine_through_the_system_gives_its_response_at_every_harmonic():
+    """Periodic, so Welch segments of one period see each harmonic on a bin of its own."""
+    ms = Multisine([0, 0, 0, 0], [1, 0, 0, 0], 0.0, [0.2, 10.0], 10.0)
+    t = np.arange(0, 60 * 100 + 1) / FS
+    r = ms.values(t)[:, 0]
+    y = scipy.signal.lfilter(B, A, r)
+    # From a period on (the start's transient left out), boxcar segments of a period.
+    f, h, coherence = estimate(t[1000:], r[1000:], y[1000:], segment=1000, taper="boxcar")
+    on = np.isin(np.round(f, 6), np.round(ms.frequencies(), 6))
+    assert np.count_nonzero(on) == len(ms.frequencies())
+    truth = true_response(f[on])
+    assert np.max(np.abs(20 * np.log10(np.abs(h[on] / truth)))) < 0.1
+    assert np.max(np.abs(np.degrees(np.angle(h[on] / truth)))) < 1.0
+    assert np.all(coherence[on] > 0.99)
 
 
 def test_the_bandwidth_and_the_peaks_are_read_off_where_the_system_has_them():

@@ -8,8 +8,8 @@ import scipy.signal
 
 import quadsil
 from quad_contract.params import resolve
-from quad_contract.references import (REFERENCE_PARAMS, Chirp, FromFile, Sine, Staircase,
-                                      StepSchedule, reference_signal)
+from quad_contract.references import (REFERENCE_PARAMS, Chirp, FromFile, Multisine, Sine,
+                                      Staircase, StepSchedule, reference_signal)
 from quadsil.scenario.files import ScenarioError, build
 from run_analysis.metrics import axis_tracking, run_metrics, tracking_metrics
 
@@ -43,6 +43,23 @@ def test_a_chirp_is_scipy_s_logarithmic_chirp_then_the_offset():
     assert np.all(rows[tau > 20.0] == OFFSET) and np.all(rows[tau < 0] == OFFSET)
     assert chirp.frequency(np.array([0.0, 10.0, 20.0])) == pytest.approx(
         [0.2, math.sqrt(0.2 * 4.0), 4.0])
+
+
+def test_a_multisine_holds_the_band_s_harmonics_peaks_at_its_amplitude_and_repeats():
+    ms = Multisine(OFFSET, AMPLITUDE, start=1.0, band=[0.3, 2.0], period=5.0)
+    assert ms.frequencies().tolist() == pytest.approx([0.4, 0.6, 0.8, 1.0, 1.2, 1.4, 1.6,
+                                                       1.8, 2.0])
+    rows = ms.table(T_NS)
+    t = T_NS * 1e-9
+    roll = rows[:, 0]
+    assert np.max(np.abs(roll)) == pytest.approx(0.1, rel=0.01) and np.all(rows[t < 1, 0] == 0)
+    one, next_one = (t >= 1.0) & (t < 6.0), (t >= 6.0) & (t < 11.0)
+    assert np.allclose(roll[one], roll[next_one], atol=1e-12)       # its period
+    spectrum = np.abs(np.fft.rfft(roll[one]))
+    lines = np.flatnonzero(spectrum > 0.01 * spectrum.max())
+    assert (lines / 5.0).tolist() == pytest.approx(ms.frequencies().tolist())
+    with pytest.raises(ValueError, match="holds no harmonic"):
+        Multisine(OFFSET, AMPLITUDE, 0.0, [0.31, 0.39], 5.0)
 
 
 def test_a_staircase_climbs_one_stair_per_period_on_the_sample_of_each_stair():
@@ -82,7 +99,7 @@ def test_every_shape_gives_the_same_floats_one_at_a_time_and_as_a_table(tmp_path
     path = tmp_path / "traj.csv"
     path.write_text("t,roll,pitch,yaw,altitude\n0,0,0,0,1\n2.005,0.3,0,0.1,1.5\n")
     shapes = [cfg(), cfg(reference_shape="sine"), cfg(reference_shape="chirp"),
-              cfg(reference_shape="staircase"),
+              cfg(reference_shape="multisine"), cfg(reference_shape="staircase"),
               cfg(reference_shape="file", reference_file=str(path))]
     for signal in map(reference_signal, shapes):
         table = signal.table(T_NS[::37])
