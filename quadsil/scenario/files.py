@@ -28,8 +28,8 @@ from quad_controllers.laws import CONTROLLER_PARAMS, LAWS, LawError, all_law_par
 from quad_plant import disturbances
 from quad_plant.config import PLANT_PARAMS, lockstep_counts
 from quad_contract.vehicle import VEHICLE_PARAMS, QuadParams, quad_params
-from quad_contract.references import (REFERENCE_FILE, REFERENCE_SHAPE, reference_names,
-                                      reference_signal)
+from quad_contract.references import (REFERENCE_FILE, REFERENCE_SHAPE, ReferenceSignal,
+                                      reference_names, reference_signal)
 from quad_contract.stepping import CLOCK_MODE_PARAM
 from quad_contract import topics
 from quad_contract.runfolder import DISTURBANCES, METRICS_WINDOW
@@ -202,8 +202,8 @@ class Scenario:
 
     def scoring(self) -> dict[str, Any]:
         """What the manifest says of how the run is scored, whichever engine runs it: its
-        metrics window, and the references' shape (steps are scored as steps, the rest
-        as tracking)."""
+        metrics window, the references' shape (steps are scored as steps, the rest as
+        tracking) and the disturbances that were set."""
         return {METRICS_WINDOW: self.value(topics.RECORDER_NODE, "metrics_window"),
                 REFERENCE_SHAPE: self.value(topics.PLANT_NODE, REFERENCE_SHAPE),
                 DISTURBANCES: self.disturbance_settings()}
@@ -211,11 +211,15 @@ class Scenario:
     def disturbance_settings(self) -> dict[str, Any]:
         """The plant's disturbance parameters that differ from their defaults ({}: the
         paper's model), as the manifest names them."""
-        plant = topics.PLANT_NODE
         if not self.disturbed():
             return {}
-        return {p.name: self.value(plant, p.name) for p in disturbances.DISTURBANCE_PARAMS
-                if self.value(plant, p.name) != p.default}
+        values = self.disturbance_values()
+        return {p.name: values[p.name] for p in disturbances.DISTURBANCE_PARAMS
+                if values[p.name] != p.default}
+
+    def disturbance_values(self) -> dict[str, Any]:
+        """What the plant reads of each of quad_plant.disturbances' parameters."""
+        return {n: self.value(topics.PLANT_NODE, n) for n in disturbances.DISTURBANCE_NAMES}
 
     def seeded(self, seed: int) -> "Scenario":
         """A copy with the run's seed set (checked), where every node that draws from it
@@ -225,22 +229,20 @@ class Scenario:
         _share_the_seed(out)
         return out
 
-    def disturbances(self):
+    def disturbances(self) -> disturbances.Disturbances | None:
         """The plant's disturbances of every step (quad_plant.disturbances), None if none."""
         plant = topics.PLANT_NODE
         period_ns, steps, _ = lockstep_counts(self.named(run_keys.DURATION),
                                               self.value(plant, "control_period"),
                                               self.value(plant, "physics_step"))
-        cfg = {n: self.value(plant, n) for n in disturbances.DISTURBANCE_NAMES}
-        return disturbances.make_disturbances(cfg, period_ns, steps, self.value(plant, "seed"))
+        return disturbances.make_disturbances(self.disturbance_values(), period_ns, steps,
+                                              self.value(plant, "seed"))
 
     def disturbed(self) -> bool:
         """Whether the plant's parameters set any disturbance."""
-        plant = topics.PLANT_NODE
-        return disturbances.disturbances_set(
-            {n: self.value(plant, n) for n in disturbances.DISTURBANCE_NAMES})
+        return disturbances.disturbances_set(self.disturbance_values())
 
-    def reference(self):
+    def reference(self) -> ReferenceSignal:
         """The plant's reference signal (quad_contract.references); ValueError in one line."""
         plant = topics.PLANT_NODE
         return reference_signal({n: self.value(plant, n) for n in reference_names()})
@@ -504,12 +506,11 @@ def _check_consistency(s: Scenario) -> None:
                             f"run's simulated time, and cannot follow it; only a node that "
                             f"reads /clock sets it (the controller, or a node of yours)")
     try:
-        period_ns, steps, _ = lockstep_counts(s.named(run_keys.DURATION),
-                                              s.value(plant, "control_period"),
-                                              s.value(plant, "physics_step"))
+        period_ns, _, _ = lockstep_counts(s.named(run_keys.DURATION),
+                                          s.value(plant, "control_period"),
+                                          s.value(plant, "physics_step"))
         s.reference()
-        disturbances.check({n: s.value(plant, n) for n in disturbances.DISTURBANCE_NAMES},
-                           period_ns * 1e-9)
+        disturbances.check(s.disturbance_values(), period_ns * 1e-9)
     except ValueError as err:
         raise ScenarioError(f"scenario {' + '.join(str(f) for f in s.files)}: {err}") from None
 
