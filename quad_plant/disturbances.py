@@ -191,9 +191,14 @@ class Disturbances:
 
 def disturbances_set(cfg: Mapping[str, Any]) -> bool:
     """Whether the plant's parameters set any disturbance (else the paper's model)."""
-    return cfg["turbulence"] != "none" or any(
-        any(cfg[name]) for name in ("drag_translational", "wind_velocity", "gust_velocity",
-                                    "disturbance_force", "disturbance_torque"))
+    return _windy(cfg) or any(any(cfg[name]) for name in (
+        "drag_translational", "disturbance_force", "disturbance_torque"))
+
+
+def _windy(cfg: Mapping[str, Any]) -> bool:
+    """Whether the air moves: a wind, a gust or turbulence."""
+    return (any(cfg["wind_velocity"]) or any(cfg["gust_velocity"])
+            or cfg["turbulence"] != "none")
 
 
 def make_disturbances(cfg: Mapping[str, Any], period_ns: int, steps: int, seed: int
@@ -243,9 +248,7 @@ def check(cfg: Mapping[str, Any], control_period: float) -> None:
         raise ValueError(f"disturbance_durations {short[0]:g} s is under one control period "
                          f"({control_period:g} s): disturbances are held per step; give "
                          f"an impulse as a pulse of at least one period")
-    windy = (any(cfg["wind_velocity"]) or any(cfg["gust_velocity"])
-             or cfg["turbulence"] != "none")
-    if windy and not any(cfg["drag_translational"]):
+    if _windy(cfg) and not any(cfg["drag_translational"]):
         raise ValueError("wind, gusts or turbulence act on the airframe through drag: set "
                          "quad_plant drag_translational (N s/m per world axis), e.g. "
                          "[0.3, 0.3, 0.3]")
